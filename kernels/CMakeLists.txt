@@ -1,0 +1,12 @@
+# Compute backends: the interface (backend.h) and the CPU reference implementation.
+add_library(wingman_kernels
+  backend.cc
+  cpu/backend_cpu.cc
+  cpu/fhog_cpu.cc
+  cpu/patch_cpu.cc
+  cpu/spectral_cpu.cc
+)
+target_include_directories(wingman_kernels PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(wingman_kernels PUBLIC ${OpenCV_LIBS} absl::status absl::statusor absl::span
+                                      PRIVATE Eigen3::Eigen)
+wingman_warnings(wingman_kernels)

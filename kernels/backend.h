@@ -1,0 +1,164 @@
+// The compute backend interface: the tracker's per-frame numerical work, one coarse call per step.
+//
+// A backend owns the correlation-filter models (translation filters of SPEC eqs. 4, 6, 7 and the
+// 1-D scale filters of SPEC section 2) and does everything that touches pixels or spectra:
+// patch sampling with border replication, fHOG + intensity features, cosine windows, FFTs, the
+// multichannel spectral correlation, the filter update, and the response reductions (sub-cell
+// peak, PSR, APCE). The tracker (service/tracker) keeps only geometry and control flow, so a GPU
+// backend can record one call's whole chain of dispatches as one submission and keep the models
+// resident on the device.
+//
+// Every call takes a batch: several targets, several windows per target (the block search of a
+// re-detector), several models. Backends are not thread-safe; use one per thread or serialize.
+#ifndef WINGMAN_KERNELS_BACKEND_H_
+#define WINGMAN_KERNELS_BACKEND_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+
+namespace wingman::kernels {
+
+// A frame handed to a backend: CV_8UC1 (gray), CV_8UC3 (BGR, converted to gray where sampled),
+// or CV_16UC1 (thermal, scaled by 1/256 to the 8-bit range). Backends read only the pixels
+// they sample. `id` is unique per distinct frame content, so a backend may cache an upload
+// across calls on the same frame; 0 means "do not cache".
+struct Frame {
+  cv::Mat image;
+  std::uint64_t id = 0;
+};
+
+// An axis-aligned sampling window in frame pixels (sub-pixel center and size). It is resampled
+// bilinearly to a model's patch size; pixels outside the frame replicate the border.
+struct Window {
+  cv::Point2f center;  // frame pixels, 0-based, +x right, +y down
+  cv::Size2f size;     // frame pixels
+};
+
+// Number of feature channels every model sees: 31 fHOG (18 signed + 9 unsigned orientations +
+// 4 texture/energy) and 1 normalized intensity (mean gray of the cell, in [-0.5, 0.5]).
+inline constexpr int kFhogChannels = 31;
+inline constexpr int kFeatureChannels = kFhogChannels + 1;
+
+// Geometry and constants of a 2-D translation filter, fixed when the model is created.
+struct TranslationSpec {
+  cv::Size cells;            // feature grid = FFT size, each side 2,3,5-smooth
+  int cell_size = 4;         // fHOG cell size in patch pixels; the window maps to cells*cell_size px
+  float label_sigma = 1.0f;  // Gaussian label sigma in cells (SPEC: output sigma factor x
+                             // sqrt(target area), converted to cells)
+  float lambda = 1e-2f;      // regularizer of SPEC eq. 7
+  int psr_exclusion = 2;     // PSR sidelobe excludes the (2r+1)x(2r+1) cells around the peak
+};
+
+// Geometry and constants of a 1-D scale filter (DSST scale filter, SPEC section 2).
+struct ScaleSpec {
+  int num_scales = 33;          // S; odd, the middle sample is the current scale
+  float scale_step = 1.02f;     // a; sample n covers base_size * a^(n - (S-1)/2)
+  cv::Size patch_px;            // every scale sample is resampled to this size (multiple of cell)
+  int cell_size = 4;            // feature cell size in patch pixels
+  float label_sigma = 1.4361f;  // Gaussian label sigma in scale samples
+  float lambda = 1e-2f;         // regularizer
+  int psr_exclusion = 3;        // PSR sidelobe excludes the 2r+1 samples around the peak
+};
+
+using ModelId = std::int32_t;
+
+// Translation detection: correlate a model with the window's features (SPEC eq. 7).
+struct TranslationDetectRequest {
+  ModelId model = -1;
+  Window window;
+  bool want_response = false;  // also return the full response map (tests, visualisation)
+};
+
+struct TranslationDetectResult {
+  // Displacement of the response peak from the window center, sub-cell (quadratic fit), in cells,
+  // +x right, +y down. Multiply by window.size / (cells * cell_size) * cell_size for frame px.
+  cv::Point2f shift_cells;
+  float peak = 0.f;  // response value at the integer peak
+  float psr = 0.f;   // peak-to-sidelobe ratio (SPEC section 2)
+  float apce = 0.f;  // average peak-to-correlation energy (SPEC section 4)
+  cv::Mat response;  // CV_32F, cells-sized, zero shift at the center; only if want_response
+};
+
+// Translation update (SPEC eqs. 4 and 6): A = (1-eta) A + eta conj(Y) F, B likewise.
+// A learning rate of 1 replaces the model (initialization).
+struct TranslationUpdateRequest {
+  ModelId model = -1;
+  Window window;
+  float learning_rate = 1.f;
+};
+
+// Scale detection: S windows of base_size * a^k around center, one feature column each.
+struct ScaleDetectRequest {
+  ModelId model = -1;
+  cv::Point2f center;   // frame pixels
+  cv::Size2f base_size; // the target size at the current scale, frame pixels
+};
+
+struct ScaleDetectResult {
+  float scale_factor = 1.f;    // a^(refined peak offset): multiply the current scale by it
+  float peak_offset = 0.f;     // refined peak position minus the middle sample, in samples
+  float peak = 0.f;
+  float psr = 0.f;
+  std::vector<float> response; // S values, index (S-1)/2 = current scale
+};
+
+struct ScaleUpdateRequest {
+  ModelId model = -1;
+  cv::Point2f center;
+  cv::Size2f base_size;
+  float learning_rate = 1.f;
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+
+  // Short identifier, e.g. "cpu".
+  virtual std::string_view name() const = 0;
+
+  // Models live in the backend until released. A new model is untrained: Update with learning
+  // rate 1 before Detect, or Detect fails with FAILED_PRECONDITION.
+  virtual absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) = 0;
+  virtual absl::StatusOr<ModelId> CreateScaleModel(const ScaleSpec& spec) = 0;
+  virtual absl::Status ReleaseModel(ModelId model) = 0;
+  // Copies a trained model's state into another model of the same spec (a re-detector snapshot).
+  virtual absl::Status CopyModel(ModelId from, ModelId to) = 0;
+
+  // Batched steps. `out` is resized to the number of requests, in request order.
+  virtual absl::Status DetectTranslation(const Frame& frame,
+                                         absl::Span<const TranslationDetectRequest> requests,
+                                         std::vector<TranslationDetectResult>* out) = 0;
+  virtual absl::Status UpdateTranslation(const Frame& frame,
+                                         absl::Span<const TranslationUpdateRequest> requests) = 0;
+  virtual absl::Status DetectScale(const Frame& frame,
+                                   absl::Span<const ScaleDetectRequest> requests,
+                                   std::vector<ScaleDetectResult>* out) = 0;
+  virtual absl::Status UpdateScale(const Frame& frame,
+                                   absl::Span<const ScaleUpdateRequest> requests) = 0;
+};
+
+// Which backend to create. "cpu" is the reference; "auto" picks the best available (the CPU
+// until the Vulkan backend lands).
+struct BackendOptions {
+  std::string kind = "auto";
+};
+
+absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options);
+
+// True if n's only prime factors are 2, 3 and 5 (FFT-friendly sizes).
+bool IsFftFriendly(int n);
+// The smallest 2,3,5-smooth integer >= n (n >= 1).
+int NextFftFriendly(int n);
+
+}  // namespace wingman::kernels
+
+#endif  // WINGMAN_KERNELS_BACKEND_H_

@@ -1,0 +1,323 @@
+#include "kernels/cpu/backend_cpu.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "kernels/cpu/fhog_cpu.h"
+#include "kernels/cpu/patch_cpu.h"
+#include "kernels/cpu/spectral_cpu.h"
+
+namespace wingman::kernels {
+namespace {
+
+using cpu::FeatureMap;
+using cpu::ScaleFilterCpu;
+using cpu::SourceRegion;
+using cpu::TranslationFilterCpu;
+
+absl::Status CheckFrame(const Frame& frame) {
+  if (frame.image.empty()) return absl::InvalidArgumentError("frame is empty");
+  const int t = frame.image.type();
+  if (t != CV_8UC1 && t != CV_8UC3 && t != CV_16UC1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame type ", t, " unsupported: use CV_8UC1, CV_8UC3 (BGR) or CV_16UC1"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckWindow(const Window& w) {
+  if (!std::isfinite(w.center.x) || !std::isfinite(w.center.y) || !std::isfinite(w.size.width) ||
+      !std::isfinite(w.size.height) || w.size.width <= 0.f || w.size.height <= 0.f) {
+    return absl::InvalidArgumentError("sampling window must have a finite center and size > 0");
+  }
+  // A window of more than 2^15 px per side cannot come from a real frame.
+  if (w.size.width > 32768.f || w.size.height > 32768.f) {
+    return absl::InvalidArgumentError("sampling window larger than 32768 px");
+  }
+  return absl::OkStatus();
+}
+
+class CpuBackend final : public Backend {
+ public:
+  std::string_view name() const override { return "cpu"; }
+
+  absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
+    if (spec.cell_size < 1 || spec.cells.width < 4 || spec.cells.height < 4) {
+      return absl::InvalidArgumentError("translation model needs >= 4x4 cells and cell_size >= 1");
+    }
+    if (!IsFftFriendly(spec.cells.width) || !IsFftFriendly(spec.cells.height)) {
+      return absl::InvalidArgumentError(absl::StrCat("translation grid ", spec.cells.width, "x",
+                                                     spec.cells.height, " is not 2,3,5-smooth"));
+    }
+    if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f) || spec.psr_exclusion < 0) {
+      return absl::InvalidArgumentError("label_sigma and lambda must be > 0, psr_exclusion >= 0");
+    }
+    const ModelId id = next_id_++;
+    translation_.emplace(id, TranslationFilterCpu(spec));
+    return id;
+  }
+
+  absl::StatusOr<ModelId> CreateScaleModel(const ScaleSpec& spec) override {
+    if (spec.num_scales < 3 || spec.num_scales % 2 == 0) {
+      return absl::InvalidArgumentError("num_scales must be odd and >= 3");
+    }
+    if (!(spec.scale_step > 1.f) || spec.cell_size < 1 || spec.patch_px.width < spec.cell_size ||
+        spec.patch_px.height < spec.cell_size || spec.patch_px.width % spec.cell_size != 0 ||
+        spec.patch_px.height % spec.cell_size != 0) {
+      return absl::InvalidArgumentError(
+          "scale model needs scale_step > 1 and a patch that is a positive multiple of the cell");
+    }
+    if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f)) {
+      return absl::InvalidArgumentError("scale label_sigma and lambda must be > 0");
+    }
+    const int dim = (spec.patch_px.width / spec.cell_size) *
+                    (spec.patch_px.height / spec.cell_size) * kFeatureChannels;
+    const ModelId id = next_id_++;
+    scale_.emplace(id, ScaleFilterCpu(spec, dim));
+    return id;
+  }
+
+  absl::Status ReleaseModel(ModelId model) override {
+    if (translation_.erase(model) + scale_.erase(model) == 0) {
+      return absl::NotFoundError(absl::StrCat("no model ", model));
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status CopyModel(ModelId from, ModelId to) override {
+    if (auto f = translation_.find(from), t = translation_.find(to);
+        f != translation_.end() && t != translation_.end()) {
+      if (f->second.spec().cells != t->second.spec().cells) {
+        return absl::InvalidArgumentError("CopyModel: translation models differ in size");
+      }
+      t->second = f->second;
+      return absl::OkStatus();
+    }
+    if (auto f = scale_.find(from), t = scale_.find(to); f != scale_.end() && t != scale_.end()) {
+      if (f->second.feature_dim() != t->second.feature_dim() ||
+          f->second.spec().num_scales != t->second.spec().num_scales) {
+        return absl::InvalidArgumentError("CopyModel: scale models differ in size");
+      }
+      t->second = f->second;
+      return absl::OkStatus();
+    }
+    return absl::NotFoundError(absl::StrCat("CopyModel: no pair of models ", from, ", ", to));
+  }
+
+  absl::Status DetectTranslation(const Frame& frame,
+                                 absl::Span<const TranslationDetectRequest> requests,
+                                 std::vector<TranslationDetectResult>* out) override {
+    if (auto s = CheckFrame(frame); !s.ok()) return s;
+    out->assign(requests.size(), TranslationDetectResult{});
+    for (size_t i = 0; i < requests.size(); ++i) {
+      const auto& req = requests[i];
+      auto it = translation_.find(req.model);
+      if (it == translation_.end()) {
+        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+      }
+      if (!it->second.trained()) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("translation model ", req.model, " is untrained"));
+      }
+      if (auto s = CheckWindow(req.window); !s.ok()) return s;
+      TranslationSpectra(frame, it->second, req.window);
+      cv::Mat response;
+      it->second.Respond(spectra_, &response);
+      const cpu::PeakStats stats = cpu::AnalyzeResponse(response, it->second.spec().psr_exclusion);
+      auto& r = (*out)[i];
+      r.shift_cells = stats.shift;
+      r.peak = stats.value;
+      r.psr = stats.psr;
+      r.apce = stats.apce;
+      if (req.want_response) r.response = CenterZeroShift(response);
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status UpdateTranslation(const Frame& frame,
+                                 absl::Span<const TranslationUpdateRequest> requests) override {
+    if (auto s = CheckFrame(frame); !s.ok()) return s;
+    for (const auto& req : requests) {
+      auto it = translation_.find(req.model);
+      if (it == translation_.end()) {
+        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+      }
+      if (auto s = CheckWindow(req.window); !s.ok()) return s;
+      if (!(req.learning_rate > 0.f && req.learning_rate <= 1.f)) {
+        return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
+      }
+      TranslationSpectra(frame, it->second, req.window);
+      it->second.Update(spectra_, req.learning_rate);
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status DetectScale(const Frame& frame, absl::Span<const ScaleDetectRequest> requests,
+                           std::vector<ScaleDetectResult>* out) override {
+    if (auto s = CheckFrame(frame); !s.ok()) return s;
+    out->assign(requests.size(), ScaleDetectResult{});
+    for (size_t i = 0; i < requests.size(); ++i) {
+      const auto& req = requests[i];
+      auto it = scale_.find(req.model);
+      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      if (!it->second.trained()) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("scale model ", req.model, " is untrained"));
+      }
+      if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
+      cv::Mat spectrum, response;
+      ScaleSpectrum(frame, it->second, req.center, req.base_size, &spectrum);
+      it->second.Respond(spectrum, &response);
+      const ScaleSpec& spec = it->second.spec();
+      // 1-D reductions: argmax, parabolic refinement, PSR with a +-r exclusion.
+      const float* v = response.ptr<float>();
+      const int s = spec.num_scales;
+      const int best = static_cast<int>(std::max_element(v, v + s) - v);
+      float offset = 0.f;
+      if (best > 0 && best < s - 1) {
+        const float denom = v[best - 1] - 2.f * v[best] + v[best + 1];
+        if (denom < 0.f) offset = std::clamp(0.5f * (v[best - 1] - v[best + 1]) / denom, -.5f, .5f);
+      }
+      double sum = 0.0, sum_sq = 0.0;
+      int count = 0;
+      for (int n = 0; n < s; ++n) {
+        if (std::abs(n - best) <= spec.psr_exclusion) continue;
+        sum += v[n];
+        sum_sq += static_cast<double>(v[n]) * v[n];
+        ++count;
+      }
+      auto& r = (*out)[i];
+      if (count >= 2) {
+        const double mean = sum / count;
+        const double sd = std::sqrt(std::max(0.0, sum_sq / count - mean * mean));
+        r.psr = sd > 1e-12 ? static_cast<float>((v[best] - mean) / sd) : 0.f;
+      }
+      r.peak = v[best];
+      r.peak_offset = static_cast<float>(best - (s - 1) / 2) + offset;
+      r.scale_factor = std::pow(spec.scale_step, r.peak_offset);
+      r.response.assign(v, v + s);
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status UpdateScale(const Frame& frame,
+                           absl::Span<const ScaleUpdateRequest> requests) override {
+    if (auto s = CheckFrame(frame); !s.ok()) return s;
+    for (const auto& req : requests) {
+      auto it = scale_.find(req.model);
+      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
+      if (!(req.learning_rate > 0.f && req.learning_rate <= 1.f)) {
+        return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
+      }
+      cv::Mat spectrum;
+      ScaleSpectrum(frame, it->second, req.center, req.base_size, &spectrum);
+      it->second.Update(spectrum, req.learning_rate);
+    }
+    return absl::OkStatus();
+  }
+
+ private:
+  // Returns a gray region of the frame covering `need` at decimation k, reusing one made
+  // earlier for the same frame where it covers the request.
+  const SourceRegion& Region(const Frame& frame, const cv::Rect& need, int k) {
+    if (frame.id == 0 || frame.id != cached_frame_) {
+      regions_.clear();
+      cached_frame_ = frame.id;
+    }
+    if (frame.id != 0) {
+      for (const auto& r : regions_) {
+        if (r.decimation == k && (r.frame_rect() & need) == need) return r;
+      }
+    }
+    // Pad so that the next step on this frame (the update after a detection, the scale samples
+    // around the new center) usually finds its pixels here already.
+    const int pad = std::max(4 * k, static_cast<int>(0.15f * std::max(need.width, need.height)));
+    cv::Rect rect(need.x - pad, need.y - pad, need.width + 2 * pad, need.height + 2 * pad);
+    // Keep the region's pixel grid aligned to k so that regions at the same k agree.
+    rect.x = static_cast<int>(std::floor(static_cast<float>(rect.x) / k)) * k;
+    rect.y = static_cast<int>(std::floor(static_cast<float>(rect.y) / k)) * k;
+    if (regions_.size() >= 4) regions_.erase(regions_.begin());
+    regions_.emplace_back();
+    cpu::ExtractRegion(frame.image, rect, k, &regions_.back());
+    regions_.back().frame_id = frame.id;
+    return regions_.back();
+  }
+
+  // Samples the window (plus one cell of normalization margin), computes its features and
+  // their per-channel spectra into spectra_.
+  void TranslationSpectra(const Frame& frame, const TranslationFilterCpu& filter,
+                          const Window& window) {
+    const TranslationSpec& spec = filter.spec();
+    const cv::Size window_px(spec.cells.width * spec.cell_size, spec.cells.height * spec.cell_size);
+    const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+    const int k = cpu::DecimationFor(window.size, window_px);
+    const Window extended{window.center,
+                          {window.size.width * patch_px.width / window_px.width,
+                           window.size.height * patch_px.height / window_px.height}};
+    const SourceRegion& region = Region(frame, cpu::WindowFootprint(extended, k), k);
+    cpu::SampleBilinear(region, window, window_px, patch_px, &patch_);
+    cpu::ComputeFhog(patch_, spec.cell_size, &features_);
+    filter.Transform(features_, &spectra_);
+  }
+
+  // Samples the S scale windows, one feature column each, and transforms along scales.
+  void ScaleSpectrum(const Frame& frame, const ScaleFilterCpu& filter, const cv::Point2f& center,
+                     const cv::Size2f& base_size, cv::Mat* spectrum) {
+    const ScaleSpec& spec = filter.spec();
+    const int s = spec.num_scales;
+    const int mid = (s - 1) / 2;
+    const cv::Size patch_px = spec.patch_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+    const float smallest = std::pow(spec.scale_step, static_cast<float>(-mid));
+    const float largest = std::pow(spec.scale_step, static_cast<float>(mid));
+    const int k = cpu::DecimationFor(base_size * smallest, spec.patch_px);
+    const float grow_x = static_cast<float>(patch_px.width) / spec.patch_px.width;
+    const float grow_y = static_cast<float>(patch_px.height) / spec.patch_px.height;
+    const Window outer{center,
+                       {base_size.width * largest * grow_x, base_size.height * largest * grow_y}};
+    const SourceRegion& region = Region(frame, cpu::WindowFootprint(outer, k), k);
+    samples_.create(filter.feature_dim(), s, CV_32FC1);
+    for (int n = 0; n < s; ++n) {
+      const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
+      const Window w{center, {base_size.width * f, base_size.height * f}};
+      cpu::SampleBilinear(region, w, spec.patch_px, patch_px, &patch_);
+      cpu::ComputeFhog(patch_, spec.cell_size, &features_);
+      CV_Assert(static_cast<int>(features_.data.size()) == filter.feature_dim());
+      for (int d = 0; d < filter.feature_dim(); ++d) samples_.at<float>(d, n) = features_.data[d];
+    }
+    filter.Transform(samples_, spectrum);
+  }
+
+  // Moves zero shift from index (0, 0) to the map's center (for display).
+  static cv::Mat CenterZeroShift(const cv::Mat& response) {
+    cv::Mat out(response.size(), response.type());
+    const int cy = response.rows / 2;
+    const int cx = response.cols / 2;
+    for (int y = 0; y < response.rows; ++y) {
+      for (int x = 0; x < response.cols; ++x) {
+        out.at<float>((y + cy) % response.rows, (x + cx) % response.cols) = response.at<float>(y, x);
+      }
+    }
+    return out;
+  }
+
+  ModelId next_id_ = 1;
+  std::map<ModelId, TranslationFilterCpu> translation_;
+  std::map<ModelId, ScaleFilterCpu> scale_;
+  std::uint64_t cached_frame_ = 0;
+  std::vector<SourceRegion> regions_;
+  // Scratch buffers reused across calls.
+  cv::Mat patch_;
+  cv::Mat samples_;
+  FeatureMap features_;
+  std::vector<cv::Mat> spectra_;
+};
+
+}  // namespace
+
+std::unique_ptr<Backend> CreateCpuBackend() { return std::make_unique<CpuBackend>(); }
+
+}  // namespace wingman::kernels

@@ -1,0 +1,17 @@
+// The CPU backend: the reference implementation of kernels::Backend (cv::dft FFTs, fHOG of
+// voc-release5, bilinear patch sampling). Single-threaded by design: on two cores a second
+// thread for patches of this size costs more in hand-over than it saves (FACTS.md).
+#ifndef WINGMAN_KERNELS_CPU_BACKEND_CPU_H_
+#define WINGMAN_KERNELS_CPU_BACKEND_CPU_H_
+
+#include <memory>
+
+#include "kernels/backend.h"
+
+namespace wingman::kernels {
+
+std::unique_ptr<Backend> CreateCpuBackend();
+
+}  // namespace wingman::kernels
+
+#endif  // WINGMAN_KERNELS_CPU_BACKEND_CPU_H_

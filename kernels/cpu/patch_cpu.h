@@ -1,0 +1,49 @@
+// Patch sampling on the CPU: gray conversion of only the frame region that is needed, integer
+// pre-decimation by area averaging where a window is strongly downsampled (anti-aliasing), and
+// bilinear resampling with replicated border at sub-pixel window positions.
+#ifndef WINGMAN_KERNELS_CPU_PATCH_CPU_H_
+#define WINGMAN_KERNELS_CPU_PATCH_CPU_H_
+
+#include <cstdint>
+
+#include <opencv2/core.hpp>
+
+#include "kernels/backend.h"
+
+namespace wingman::kernels::cpu {
+
+// A gray float copy of a rectangle of a frame, decimated by an integer factor.
+// Continuous frame coordinates: pixel i covers [i, i+1). Region pixel (r, c) is the mean of the
+// frame pixels [origin + (c, r) * decimation, + decimation), border-replicated outside the frame.
+struct SourceRegion {
+  cv::Mat gray;          // CV_32FC1, values in [0, 255]
+  cv::Point origin;      // frame pixel of the region's top-left corner (may be negative)
+  int decimation = 1;    // frame pixels per region pixel, per axis
+  std::uint64_t frame_id = 0;
+
+  // Frame rectangle covered by the region.
+  cv::Rect frame_rect() const {
+    return {origin.x, origin.y, gray.cols * decimation, gray.rows * decimation};
+  }
+};
+
+// Converts frame pixels of `rect` (may reach outside the frame) to gray, decimated by `k`.
+// Frame types: CV_8UC1, CV_8UC3 (BGR, ITU-R BT.601 luma), CV_16UC1 (divided by 256).
+void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, SourceRegion* out);
+
+// The integer decimation for a window of `window` frame pixels resampled to `out` pixels.
+int DecimationFor(const cv::Size2f& window, const cv::Size& out);
+
+// The frame rectangle a window needs (with one pixel of interpolation margin and `k` rounding).
+cv::Rect WindowFootprint(const Window& window, int k);
+
+// Resamples `window` from the region to `out_size` pixels (bilinear; region border replicated).
+// Output pixel (u, v) samples the frame at window.center + ((u, v) + 0.5 - out_size / 2) * step,
+// step = window.size / window_out_size, where window_out_size is the size the window maps to
+// (it may differ from out_size when the output carries a margin around the window).
+void SampleBilinear(const SourceRegion& region, const Window& window, const cv::Size& window_px,
+                    const cv::Size& out_size, cv::Mat* out);
+
+}  // namespace wingman::kernels::cpu
+
+#endif  // WINGMAN_KERNELS_CPU_PATCH_CPU_H_

@@ -1,0 +1,240 @@
+#include "kernels/cpu/spectral_cpu.h"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+
+namespace wingman::kernels::cpu {
+namespace {
+
+using Complex = std::complex<float>;
+
+inline Complex* CPtr(cv::Mat& m) { return reinterpret_cast<Complex*>(m.ptr<float>()); }
+inline const Complex* CPtr(const cv::Mat& m) {
+  return reinterpret_cast<const Complex*>(m.ptr<float>());
+}
+
+// Circular distance of index i from 0 on a ring of n.
+inline int Wrap(int i, int n) { return i <= n / 2 ? i : i - n; }
+
+// Vertex offset of the parabola through (-1, l), (0, c), (1, r), clamped to [-0.5, 0.5].
+inline float ParabolaOffset(float l, float c, float r) {
+  const float denom = l - 2.f * c + r;
+  if (denom >= 0.f) return 0.f;  // not a maximum
+  return std::clamp(0.5f * (l - r) / denom, -0.5f, 0.5f);
+}
+
+}  // namespace
+
+std::vector<float> HannWindow(int n) {
+  std::vector<float> w(n);
+  for (int i = 0; i < n; ++i) {
+    w[i] = static_cast<float>(0.5 * (1.0 - std::cos(2.0 * M_PI * (i + 1) / (n + 1))));
+  }
+  return w;
+}
+
+cv::Mat GaussianLabelSpectrum2D(const cv::Size& size, float sigma) {
+  cv::Mat label(size, CV_32FC1);
+  const float inv = -0.5f / (sigma * sigma);
+  for (int y = 0; y < size.height; ++y) {
+    const int dy = Wrap(y, size.height);
+    for (int x = 0; x < size.width; ++x) {
+      const int dx = Wrap(x, size.width);
+      label.at<float>(y, x) = std::exp(inv * static_cast<float>(dx * dx + dy * dy));
+    }
+  }
+  cv::Mat spectrum;
+  cv::dft(label, spectrum, cv::DFT_COMPLEX_OUTPUT);
+  return spectrum;
+}
+
+cv::Mat GaussianLabelSpectrum1D(int n, float sigma) {
+  cv::Mat label(1, n, CV_32FC1);
+  const float mid = 0.5f * static_cast<float>(n - 1);
+  for (int i = 0; i < n; ++i) {
+    const float d = static_cast<float>(i) - mid;
+    label.at<float>(0, i) = std::exp(-0.5f * d * d / (sigma * sigma));
+  }
+  cv::Mat spectrum;
+  cv::dft(label, spectrum, cv::DFT_COMPLEX_OUTPUT | cv::DFT_ROWS);
+  return spectrum;
+}
+
+PeakStats AnalyzeResponse(const cv::Mat& response, int exclusion_radius) {
+  CV_Assert(response.type() == CV_32FC1 && response.isContinuous());
+  const int rows = response.rows;
+  const int cols = response.cols;
+  PeakStats s;
+  double min_v = 0.0, max_v = 0.0;
+  cv::minMaxLoc(response, &min_v, &max_v, nullptr, &s.peak);
+  s.value = static_cast<float>(max_v);
+
+  // Sub-cell refinement (circular neighbours).
+  auto at = [&](int y, int x) {
+    return response.at<float>((y + rows) % rows, (x + cols) % cols);
+  };
+  const int px = s.peak.x;
+  const int py = s.peak.y;
+  const float ox = cols >= 3 ? ParabolaOffset(at(py, px - 1), s.value, at(py, px + 1)) : 0.f;
+  const float oy = rows >= 3 ? ParabolaOffset(at(py - 1, px), s.value, at(py + 1, px)) : 0.f;
+  s.shift = {static_cast<float>(Wrap(px, cols)) + ox, static_cast<float>(Wrap(py, rows)) + oy};
+
+  // PSR over the sidelobe; APCE over the whole map.
+  double sum = 0.0, sum_sq = 0.0, energy = 0.0;
+  int count = 0;
+  for (int y = 0; y < rows; ++y) {
+    const float* row = response.ptr<float>(y);
+    int dy = std::abs(y - py);
+    dy = std::min(dy, rows - dy);
+    for (int x = 0; x < cols; ++x) {
+      const double v = row[x];
+      const double d = v - min_v;
+      energy += d * d;
+      int dx = std::abs(x - px);
+      dx = std::min(dx, cols - dx);
+      if (dx <= exclusion_radius && dy <= exclusion_radius) continue;
+      sum += v;
+      sum_sq += v * v;
+      ++count;
+    }
+  }
+  if (count >= 2) {
+    const double mean = sum / count;
+    const double var = std::max(0.0, sum_sq / count - mean * mean);
+    const double sd = std::sqrt(var);
+    s.psr = sd > 1e-12 ? static_cast<float>((max_v - mean) / sd) : 0.f;
+  }
+  const double mean_energy = energy / (static_cast<double>(rows) * cols);
+  s.apce = mean_energy > 1e-20
+               ? static_cast<float>((max_v - min_v) * (max_v - min_v) / mean_energy)
+               : 0.f;
+  return s;
+}
+
+// ---------------------------------------------------------------- translation filter
+
+TranslationFilterCpu::TranslationFilterCpu(const TranslationSpec& spec) : spec_(spec) {
+  const std::vector<float> wy = HannWindow(spec.cells.height);
+  const std::vector<float> wx = HannWindow(spec.cells.width);
+  window_.create(spec.cells, CV_32FC1);
+  for (int y = 0; y < spec.cells.height; ++y) {
+    for (int x = 0; x < spec.cells.width; ++x) window_.at<float>(y, x) = wy[y] * wx[x];
+  }
+  label_spectrum_ = GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
+}
+
+void TranslationFilterCpu::Transform(const FeatureMap& features,
+                                     std::vector<cv::Mat>* spectra) const {
+  CV_Assert(features.rows == spec_.cells.height && features.cols == spec_.cells.width);
+  spectra->resize(features.channels);
+  cv::Mat windowed(spec_.cells, CV_32FC1);
+  for (int c = 0; c < features.channels; ++c) {
+    const cv::Mat plane(spec_.cells, CV_32FC1, const_cast<float*>(features.channel(c)));
+    cv::multiply(plane, window_, windowed);
+    cv::dft(windowed, (*spectra)[c], cv::DFT_COMPLEX_OUTPUT);
+  }
+}
+
+void TranslationFilterCpu::Update(const std::vector<cv::Mat>& spectra, float learning_rate) {
+  const int n = spec_.cells.area();
+  const float eta = trained_ ? learning_rate : 1.f;
+  if (!trained_) {
+    num_.assign(spectra.size(), cv::Mat());
+    for (auto& a : num_) a = cv::Mat::zeros(spec_.cells, CV_32FC2);
+    den_ = cv::Mat::zeros(spec_.cells, CV_32FC1);
+  }
+  const Complex* y = CPtr(label_spectrum_);
+  std::vector<float> b_new(n, 0.f);
+  for (size_t c = 0; c < spectra.size(); ++c) {
+    const Complex* f = CPtr(spectra[c]);
+    Complex* a = CPtr(num_[c]);
+    for (int i = 0; i < n; ++i) {
+      a[i] = (1.f - eta) * a[i] + eta * (std::conj(y[i]) * f[i]);  // eq. 4 then eq. 6
+      b_new[i] += std::norm(f[i]);
+    }
+  }
+  float* b = den_.ptr<float>();
+  for (int i = 0; i < n; ++i) b[i] = (1.f - eta) * b[i] + eta * b_new[i];
+  trained_ = true;
+}
+
+void TranslationFilterCpu::Respond(const std::vector<cv::Mat>& spectra, cv::Mat* response) const {
+  CV_Assert(trained_ && spectra.size() == num_.size());
+  const int n = spec_.cells.area();
+  cv::Mat acc = cv::Mat::zeros(spec_.cells, CV_32FC2);
+  Complex* g = CPtr(acc);
+  for (size_t c = 0; c < spectra.size(); ++c) {
+    const Complex* z = CPtr(spectra[c]);
+    const Complex* a = CPtr(num_[c]);
+    for (int i = 0; i < n; ++i) g[i] += std::conj(a[i]) * z[i];
+  }
+  const float* b = den_.ptr<float>();
+  for (int i = 0; i < n; ++i) g[i] /= (b[i] + spec_.lambda);  // eq. 7
+  cv::dft(acc, *response, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+}
+
+// ---------------------------------------------------------------- scale filter
+
+ScaleFilterCpu::ScaleFilterCpu(const ScaleSpec& spec, int feature_dim)
+    : spec_(spec), dim_(feature_dim) {
+  // DSST uses MATLAB's hann(S), which is zero at both ends.
+  window_.resize(spec.num_scales);
+  for (int i = 0; i < spec.num_scales; ++i) {
+    window_[i] = spec.num_scales > 1
+                     ? static_cast<float>(0.5 * (1.0 - std::cos(2.0 * M_PI * i /
+                                                                 (spec.num_scales - 1))))
+                     : 1.f;
+  }
+  label_spectrum_ = GaussianLabelSpectrum1D(spec.num_scales, spec.label_sigma);
+}
+
+void ScaleFilterCpu::Transform(const cv::Mat& samples, cv::Mat* spectrum) const {
+  CV_Assert(samples.type() == CV_32FC1 && samples.rows == dim_ &&
+            samples.cols == spec_.num_scales);
+  cv::Mat windowed = samples.clone();
+  for (int r = 0; r < dim_; ++r) {
+    float* row = windowed.ptr<float>(r);
+    for (int n = 0; n < spec_.num_scales; ++n) row[n] *= window_[n];
+  }
+  cv::dft(windowed, *spectrum, cv::DFT_ROWS | cv::DFT_COMPLEX_OUTPUT);
+}
+
+void ScaleFilterCpu::Update(const cv::Mat& spectrum, float learning_rate) {
+  const int s = spec_.num_scales;
+  const float eta = trained_ ? learning_rate : 1.f;
+  if (!trained_) {
+    num_ = cv::Mat::zeros(dim_, s, CV_32FC2);
+    den_ = cv::Mat::zeros(1, s, CV_32FC1);
+  }
+  const Complex* y = CPtr(label_spectrum_);
+  std::vector<float> b_new(s, 0.f);
+  for (int r = 0; r < dim_; ++r) {
+    const Complex* f = reinterpret_cast<const Complex*>(spectrum.ptr<float>(r));
+    Complex* a = reinterpret_cast<Complex*>(num_.ptr<float>(r));
+    for (int n = 0; n < s; ++n) {
+      a[n] = (1.f - eta) * a[n] + eta * (std::conj(y[n]) * f[n]);
+      b_new[n] += std::norm(f[n]);
+    }
+  }
+  float* b = den_.ptr<float>();
+  for (int n = 0; n < s; ++n) b[n] = (1.f - eta) * b[n] + eta * b_new[n];
+  trained_ = true;
+}
+
+void ScaleFilterCpu::Respond(const cv::Mat& spectrum, cv::Mat* response) const {
+  CV_Assert(trained_);
+  const int s = spec_.num_scales;
+  cv::Mat acc = cv::Mat::zeros(1, s, CV_32FC2);
+  Complex* g = CPtr(acc);
+  for (int r = 0; r < dim_; ++r) {
+    const Complex* z = reinterpret_cast<const Complex*>(spectrum.ptr<float>(r));
+    const Complex* a = reinterpret_cast<const Complex*>(num_.ptr<float>(r));
+    for (int n = 0; n < s; ++n) g[n] += std::conj(a[n]) * z[n];
+  }
+  const float* b = den_.ptr<float>();
+  for (int n = 0; n < s; ++n) g[n] /= (b[n] + spec_.lambda);
+  cv::dft(acc, *response, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE | cv::DFT_ROWS);
+}
+
+}  // namespace wingman::kernels::cpu

@@ -1,0 +1,91 @@
+// The correlation-filter math on the CPU (cv::dft): DSST's multichannel translation filter
+// (SPEC eqs. 4, 6, 7), the 1-D scale filter, and the response reductions (sub-cell peak, PSR,
+// APCE). These functions are the reference the Vulkan kernels are tested against.
+#ifndef WINGMAN_KERNELS_CPU_SPECTRAL_CPU_H_
+#define WINGMAN_KERNELS_CPU_SPECTRAL_CPU_H_
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "kernels/backend.h"
+#include "kernels/cpu/fhog_cpu.h"
+
+namespace wingman::kernels::cpu {
+
+// Hann window that stays positive at the ends: w(i) = 0.5 (1 - cos(2 pi (i + 1) / (n + 1))).
+std::vector<float> HannWindow(int n);
+
+// 2-D Gaussian label with its peak at (0, 0) and circular wrap (zero shift = index 0), sigma in
+// cells; returns its DFT (CV_32FC2, full complex spectrum).
+cv::Mat GaussianLabelSpectrum2D(const cv::Size& size, float sigma);
+// 1-D Gaussian label over n samples peaking at the middle sample (n - 1) / 2 (DSST's scale
+// label: response index n then means scale offset n - (S - 1) / 2); its DFT, 1 x n CV_32FC2.
+cv::Mat GaussianLabelSpectrum1D(int n, float sigma);
+
+// Reductions on a real response map (CV_32FC1) whose zero shift is at index (0, 0).
+struct PeakStats {
+  cv::Point peak;            // integer peak, index in the map
+  cv::Point2f shift;         // sub-cell displacement from zero shift, wrapped to [-n/2, n/2)
+  float value = 0.f;         // response at the integer peak
+  float psr = 0.f;
+  float apce = 0.f;
+};
+// PSR = (peak - mean(sidelobe)) / std(sidelobe); the sidelobe is every value outside the
+// (2r+1) x (2r+1) window around the peak (circular). APCE = |max - min|^2 / mean((F - min)^2).
+// The sub-cell shift is a parabola through the peak and its two neighbours, per axis.
+PeakStats AnalyzeResponse(const cv::Mat& response, int exclusion_radius);
+
+// A multichannel 2-D translation filter in DSST form, spectra as full complex CV_32FC2 maps.
+class TranslationFilterCpu {
+ public:
+  explicit TranslationFilterCpu(const TranslationSpec& spec);
+
+  const TranslationSpec& spec() const { return spec_; }
+  bool trained() const { return trained_; }
+
+  // Windowed features -> per-channel spectra.
+  void Transform(const FeatureMap& features, std::vector<cv::Mat>* spectra) const;
+  // Eq. 4 on the new sample, blended into the model with eq. 6 (rate 1 = replace).
+  void Update(const std::vector<cv::Mat>& spectra, float learning_rate);
+  // Eq. 7: gamma = IDFT(sum_l conj(A^l) Z^l / (B + lambda)); real CV_32FC1, zero shift at (0, 0).
+  void Respond(const std::vector<cv::Mat>& spectra, cv::Mat* response) const;
+
+ private:
+  TranslationSpec spec_;
+  cv::Mat window_;             // cos window, CV_32FC1, cells-sized
+  cv::Mat label_spectrum_;     // Y
+  std::vector<cv::Mat> num_;   // A^l, CV_32FC2
+  cv::Mat den_;                // B, CV_32FC1 (real)
+  bool trained_ = false;
+};
+
+// DSST's 1-D scale filter over S samples, each sample one feature column of d values.
+class ScaleFilterCpu {
+ public:
+  ScaleFilterCpu(const ScaleSpec& spec, int feature_dim);
+
+  const ScaleSpec& spec() const { return spec_; }
+  int feature_dim() const { return dim_; }
+  bool trained() const { return trained_; }
+
+  // `samples` is d x S (CV_32FC1, column n = scale sample n); applies the scale window and
+  // returns the DFT along the scale axis per row (d x S CV_32FC2).
+  void Transform(const cv::Mat& samples, cv::Mat* spectrum) const;
+  void Update(const cv::Mat& spectrum, float learning_rate);
+  // Response over the S scales (index (S - 1) / 2 = current scale), CV_32FC1 1 x S.
+  void Respond(const cv::Mat& spectrum, cv::Mat* response) const;
+
+ private:
+  ScaleSpec spec_;
+  int dim_;
+  std::vector<float> window_;
+  cv::Mat label_spectrum_;  // 1 x S
+  cv::Mat num_;             // d x S CV_32FC2
+  cv::Mat den_;             // 1 x S CV_32FC1
+  bool trained_ = false;
+};
+
+}  // namespace wingman::kernels::cpu
+
+#endif  // WINGMAN_KERNELS_CPU_SPECTRAL_CPU_H_

@@ -1,0 +1,76 @@
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "service/tracker/tracker.h"
+
+namespace wingman {
+namespace {
+
+absl::Status Bad(const char* field, float value, const char* rule) {
+  return absl::InvalidArgumentError(absl::StrCat("TrackerOptions.", field, " = ", value, ": ", rule));
+}
+
+}  // namespace
+
+absl::Status TrackerOptions::Validate() const {
+  auto finite = [](float v) { return std::isfinite(v); };
+  if (!finite(padding) || padding < 0.f || padding > 10.f) return Bad("padding", padding, "in [0, 10]");
+  if (cell_size < 1 || cell_size > 16) return Bad("cell_size", cell_size, "in [1, 16]");
+  if (!finite(min_window_px) || min_window_px < 8.f * cell_size) {
+    return Bad("min_window_px", min_window_px, ">= 8 cells");
+  }
+  if (!finite(max_window_px) || max_window_px < min_window_px || max_window_px > 1024.f) {
+    return Bad("max_window_px", max_window_px, "in [min_window_px, 1024]");
+  }
+  if (!finite(output_sigma_factor) || output_sigma_factor <= 0.f) {
+    return Bad("output_sigma_factor", output_sigma_factor, "> 0");
+  }
+  if (!(learning_rate > 0.f && learning_rate <= 1.f)) {
+    return Bad("learning_rate", learning_rate, "in (0, 1]");
+  }
+  if (!(lambda > 0.f) || !finite(lambda)) return Bad("lambda", lambda, "> 0");
+  if (psr_exclusion_cells < 0 || psr_exclusion_cells > 8) {
+    return Bad("psr_exclusion_cells", psr_exclusion_cells, "in [0, 8]");
+  }
+  if (num_scales < 1 || num_scales > 129 || num_scales % 2 == 0) {
+    return Bad("num_scales", num_scales, "odd, in [1, 129] (1 disables scale estimation)");
+  }
+  if (!(scale_step > 1.f && scale_step < 2.f)) return Bad("scale_step", scale_step, "in (1, 2)");
+  if (!(scale_sigma_factor > 0.f) || !finite(scale_sigma_factor)) {
+    return Bad("scale_sigma_factor", scale_sigma_factor, "> 0");
+  }
+  if (!(scale_learning_rate > 0.f && scale_learning_rate <= 1.f)) {
+    return Bad("scale_learning_rate", scale_learning_rate, "in (0, 1]");
+  }
+  if (!(scale_lambda > 0.f) || !finite(scale_lambda)) return Bad("scale_lambda", scale_lambda, "> 0");
+  if (!(scale_model_max_area >= 64.f && scale_model_max_area <= 16384.f)) {
+    return Bad("scale_model_max_area", scale_model_max_area, "in [64, 16384]");
+  }
+  if (!finite(scale_update_psr)) return Bad("scale_update_psr", scale_update_psr, "finite");
+  if (!finite(scale_apply_psr)) return Bad("scale_apply_psr", scale_apply_psr, "finite");
+  if (!(min_scale > 0.f && min_scale <= 1.f)) return Bad("min_scale", min_scale, "in (0, 1]");
+  if (!(max_scale >= 1.f) || !finite(max_scale)) return Bad("max_scale", max_scale, ">= 1");
+  if (!finite(psr_lost) || !finite(psr_update) || !finite(psr_redetector)) {
+    return absl::InvalidArgumentError("TrackerOptions: PSR thresholds must be finite");
+  }
+  if (!(psr_lost < psr_update && psr_update < psr_redetector)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "TrackerOptions: thresholds must satisfy psr_lost (T_m = ", psr_lost,
+        ") < psr_update (T_t = ", psr_update, ") < psr_redetector (T_d = ", psr_redetector, ")"));
+  }
+  return absl::OkStatus();
+}
+
+const char* TrackStatusName(TrackStatus status) {
+  switch (status) {
+    case TrackStatus::kTracking:
+      return "tracking";
+    case TrackStatus::kUncertain:
+      return "uncertain";
+    case TrackStatus::kLost:
+      return "lost";
+  }
+  return "?";
+}
+
+}  // namespace wingman
