@@ -56,6 +56,13 @@ struct TranslationSpec {
                              // sqrt(target area), converted to cells)
   float lambda = 1e-2f;      // regularizer of SPEC eq. 7
   int psr_exclusion = 2;     // PSR sidelobe excludes the (2r+1)x(2r+1) cells around the peak
+  // Staple's colour/intensity histogram model (kernels/cpu/histogram_cpu.h), merged into the
+  // response as (1 - w) * correlation + w * histogram; w = 0 disables it. The peak is taken on
+  // the merged response, PSR and APCE on the correlation response alone.
+  float histogram_weight = 0.f;
+  float histogram_learning_rate = 0.04f;
+  int histogram_bins = 32;   // per colour channel (32^3 BGR bins); gray frames: intensity bins
+  cv::Size2f target_cells;   // target size in cells, centred in the window (foreground box)
 };
 
 // Geometry and constants of a 1-D scale filter (DSST scale filter, SPEC section 2).

@@ -8,3 +8,4 @@ target_link_libraries(wingman_tracker PUBLIC wingman_kernels)
 wingman_warnings(wingman_tracker)
 
 add_subdirectory(sequence)
+add_subdirectory(tools)

@@ -3,17 +3,21 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "kernels/cpu/fhog_cpu.h"
+#include "kernels/cpu/histogram_cpu.h"
 #include "kernels/cpu/patch_cpu.h"
 #include "kernels/cpu/spectral_cpu.h"
 
 namespace wingman::kernels {
 namespace {
 
+using cpu::BinMap;
 using cpu::FeatureMap;
+using cpu::HistogramModelCpu;
 using cpu::ScaleFilterCpu;
 using cpu::SourceRegion;
 using cpu::TranslationFilterCpu;
@@ -40,6 +44,13 @@ absl::Status CheckWindow(const Window& w) {
   return absl::OkStatus();
 }
 
+// A translation model: the correlation filter and, when enabled, its histogram model.
+struct TranslationModel {
+  TranslationFilterCpu filter;
+  std::optional<HistogramModelCpu> histogram;
+  const TranslationSpec& spec() const { return filter.spec(); }
+};
+
 class CpuBackend final : public Backend {
  public:
   std::string_view name() const override { return "cpu"; }
@@ -55,8 +66,22 @@ class CpuBackend final : public Backend {
     if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f) || spec.psr_exclusion < 0) {
       return absl::InvalidArgumentError("label_sigma and lambda must be > 0, psr_exclusion >= 0");
     }
+    if (spec.histogram_weight < 0.f || spec.histogram_weight > 1.f) {
+      return absl::InvalidArgumentError("histogram_weight must be in [0, 1]");
+    }
+    TranslationModel model{TranslationFilterCpu(spec), std::nullopt};
+    if (spec.histogram_weight > 0.f) {
+      if (!(spec.target_cells.width > 0.f && spec.target_cells.height > 0.f) ||
+          spec.histogram_bins < 2 || spec.histogram_bins > 64 ||
+          !(spec.histogram_learning_rate > 0.f && spec.histogram_learning_rate <= 1.f)) {
+        return absl::InvalidArgumentError(
+            "histogram model needs target_cells > 0, 2..64 bins and a rate in (0, 1]");
+      }
+      model.histogram.emplace(spec.cells, spec.cell_size, spec.target_cells,
+                              spec.histogram_learning_rate);
+    }
     const ModelId id = next_id_++;
-    translation_.emplace(id, TranslationFilterCpu(spec));
+    translation_.emplace(id, std::move(model));
     return id;
   }
 
@@ -118,20 +143,31 @@ class CpuBackend final : public Backend {
       if (it == translation_.end()) {
         return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
       }
-      if (!it->second.trained()) {
+      TranslationModel& model = it->second;
+      if (!model.filter.trained()) {
         return absl::FailedPreconditionError(
             absl::StrCat("translation model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
-      TranslationSpectra(frame, it->second, req.window);
+      TranslationSpectra(frame, model, req.window);
       cv::Mat response;
-      it->second.Respond(spectra_, &response);
-      const cpu::PeakStats stats = cpu::AnalyzeResponse(response, it->second.spec().psr_exclusion);
+      model.filter.Respond(spectra_, &response);
+      const cpu::PeakStats stats = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
       auto& r = (*out)[i];
       r.shift_cells = stats.shift;
       r.peak = stats.value;
       r.psr = stats.psr;
       r.apce = stats.apce;
+      if (model.histogram) {
+        // Staple's merge: the peak of (1 - w) cf + w hist; confidence stays the filter's.
+        cv::Mat hist_response;
+        model.histogram->Respond(bins_, &hist_response);
+        const float w = model.spec().histogram_weight;
+        cv::addWeighted(response, 1.f - w, hist_response, w, 0.0, response);
+        const cpu::PeakStats merged = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
+        r.shift_cells = merged.shift;
+        r.peak = merged.value;
+      }
       if (req.want_response) r.response = CenterZeroShift(response);
     }
     return absl::OkStatus();
@@ -149,8 +185,10 @@ class CpuBackend final : public Backend {
       if (!(req.learning_rate > 0.f && req.learning_rate <= 1.f)) {
         return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
       }
-      TranslationSpectra(frame, it->second, req.window);
-      it->second.Update(spectra_, req.learning_rate);
+      TranslationModel& model = it->second;
+      TranslationSpectra(frame, model, req.window);
+      model.filter.Update(spectra_, req.learning_rate);
+      if (model.histogram) model.histogram->Update(bins_);
     }
     return absl::OkStatus();
   }
@@ -223,14 +261,17 @@ class CpuBackend final : public Backend {
  private:
   // Returns a gray region of the frame covering `need` at decimation k, reusing one made
   // earlier for the same frame where it covers the request.
-  const SourceRegion& Region(const Frame& frame, const cv::Rect& need, int k) {
+  const SourceRegion& Region(const Frame& frame, const cv::Rect& need, int k, bool with_color) {
     if (frame.id == 0 || frame.id != cached_frame_) {
       regions_.clear();
       cached_frame_ = frame.id;
     }
     if (frame.id != 0) {
       for (const auto& r : regions_) {
-        if (r.decimation == k && (r.frame_rect() & need) == need) return r;
+        if (r.decimation == k && (r.frame_rect() & need) == need &&
+            (!with_color || !r.color.empty())) {
+          return r;
+        }
       }
     }
     // Pad so that the next step on this frame (the update after a detection, the scale samples
@@ -242,26 +283,35 @@ class CpuBackend final : public Backend {
     rect.y = static_cast<int>(std::floor(static_cast<float>(rect.y) / k)) * k;
     if (regions_.size() >= 4) regions_.erase(regions_.begin());
     regions_.emplace_back();
-    cpu::ExtractRegion(frame.image, rect, k, &regions_.back());
+    cpu::ExtractRegion(frame.image, rect, k, with_color && frame.image.type() == CV_8UC3,
+                       &regions_.back());
     regions_.back().frame_id = frame.id;
     return regions_.back();
   }
 
   // Samples the window (plus one cell of normalization margin), computes its features and
-  // their per-channel spectra into spectra_.
-  void TranslationSpectra(const Frame& frame, const TranslationFilterCpu& filter,
+  // their per-channel spectra into spectra_, and with a histogram model the bins into bins_.
+  void TranslationSpectra(const Frame& frame, const TranslationModel& model,
                           const Window& window) {
-    const TranslationSpec& spec = filter.spec();
+    const TranslationSpec& spec = model.spec();
+    const bool hist = model.histogram.has_value();
     const cv::Size window_px(spec.cells.width * spec.cell_size, spec.cells.height * spec.cell_size);
     const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
     const int k = cpu::DecimationFor(window.size, window_px);
     const Window extended{window.center,
                           {window.size.width * patch_px.width / window_px.width,
                            window.size.height * patch_px.height / window_px.height}};
-    const SourceRegion& region = Region(frame, cpu::WindowFootprint(extended, k), k);
+    const SourceRegion& region = Region(frame, cpu::WindowFootprint(extended, k), k, hist);
     cpu::SampleBilinear(region, window, window_px, patch_px, &patch_);
     cpu::ComputeFhog(patch_, spec.cell_size, &features_);
-    filter.Transform(features_, &spectra_);
+    model.filter.Transform(features_, &spectra_);
+    if (hist) {
+      // Two histogram samples per cell and axis: fine enough for the box sums, 4x cheaper than
+      // sampling every working pixel.
+      const int per_cell = std::max(1, spec.cell_size / 2);
+      cpu::SampleBins(region, window, spec.cells * per_cell, spec.histogram_bins, &bins_.bins,
+                      &bins_.num_bins);
+    }
   }
 
   // Samples the S scale windows, one feature column each, and transforms along scales.
@@ -278,7 +328,7 @@ class CpuBackend final : public Backend {
     const float grow_y = static_cast<float>(patch_px.height) / spec.patch_px.height;
     const Window outer{center,
                        {base_size.width * largest * grow_x, base_size.height * largest * grow_y}};
-    const SourceRegion& region = Region(frame, cpu::WindowFootprint(outer, k), k);
+    const SourceRegion& region = Region(frame, cpu::WindowFootprint(outer, k), k, false);
     samples_.create(filter.feature_dim(), s, CV_32FC1);
     for (int n = 0; n < s; ++n) {
       const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
@@ -305,7 +355,7 @@ class CpuBackend final : public Backend {
   }
 
   ModelId next_id_ = 1;
-  std::map<ModelId, TranslationFilterCpu> translation_;
+  std::map<ModelId, TranslationModel> translation_;
   std::map<ModelId, ScaleFilterCpu> scale_;
   std::uint64_t cached_frame_ = 0;
   std::vector<SourceRegion> regions_;
@@ -314,6 +364,7 @@ class CpuBackend final : public Backend {
   cv::Mat samples_;
   FeatureMap features_;
   std::vector<cv::Mat> spectra_;
+  BinMap bins_;
 };
 
 }  // namespace

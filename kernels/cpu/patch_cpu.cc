@@ -24,7 +24,8 @@ inline float GrayAt(const cv::Mat& frame, int x, int y) {
 
 }  // namespace
 
-void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, SourceRegion* out) {
+void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_color,
+                   SourceRegion* out) {
   CV_Assert(!frame.empty() && k >= 1);
   CV_Assert(frame.type() == CV_8UC1 || frame.type() == CV_8UC3 || frame.type() == CV_16UC1);
   const int rows = std::max(1, (rect.height + k - 1) / k);
@@ -37,6 +38,29 @@ void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, SourceRegi
   // Clamped column indices of every frame column the region touches.
   std::vector<int> xs(static_cast<size_t>(cols) * k);
   for (int i = 0; i < cols * k; ++i) xs[i] = Clamp(rect.x + i, 0, max_x);
+  if (with_color && frame.type() == CV_8UC3) {
+    out->color.create(rows, cols, CV_32FC3);
+    const float inv = 1.f / static_cast<float>(k * k);
+    std::vector<float> acc(3 * static_cast<size_t>(cols));
+    for (int r = 0; r < rows; ++r) {
+      std::fill(acc.begin(), acc.end(), 0.f);
+      for (int dy = 0; dy < k; ++dy) {
+        const std::uint8_t* src = frame.ptr<std::uint8_t>(Clamp(rect.y + r * k + dy, 0, max_y));
+        for (int c = 0; c < cols; ++c) {
+          for (int dx = 0; dx < k; ++dx) {
+            const std::uint8_t* p = src + 3 * xs[c * k + dx];
+            acc[3 * c] += p[0];
+            acc[3 * c + 1] += p[1];
+            acc[3 * c + 2] += p[2];
+          }
+        }
+      }
+      float* dst = out->color.ptr<float>(r);
+      for (int c = 0; c < 3 * cols; ++c) dst[c] = acc[c] * inv;
+    }
+  } else {
+    out->color.release();
+  }
 
   if (k == 1) {
     for (int r = 0; r < rows; ++r) {
@@ -128,6 +152,44 @@ void SampleBilinear(const SourceRegion& region, const Window& window, const cv::
       const float top = r0[cx0[u]] + ax[u] * (r0[cx1[u]] - r0[cx0[u]]);
       const float bot = r1[cx0[u]] + ax[u] * (r1[cx1[u]] - r1[cx0[u]]);
       dst[u] = top + ay * (bot - top);
+    }
+  }
+}
+
+void SampleBins(const SourceRegion& region, const Window& window, const cv::Size& out_size,
+                int bins_per_channel, cv::Mat* bins, int* num_bins) {
+  CV_Assert(bins_per_channel >= 2 && bins_per_channel <= 64);
+  const bool color = !region.color.empty();
+  *num_bins = color ? bins_per_channel * bins_per_channel * bins_per_channel : bins_per_channel;
+  bins->create(out_size, CV_16UC1);
+  const float step_x = window.size.width / out_size.width;
+  const float step_y = window.size.height / out_size.height;
+  const float k = static_cast<float>(region.decimation);
+  const cv::Mat& src = color ? region.color : region.gray;
+  const int max_c = src.cols - 1;
+  const int max_r = src.rows - 1;
+  const float to_bin = bins_per_channel / 256.f;
+  auto bin_of = [&](float v) {
+    return std::min(bins_per_channel - 1, static_cast<int>(v * to_bin));
+  };
+  std::vector<int> cols(out_size.width);
+  for (int u = 0; u < out_size.width; ++u) {
+    const float X = window.center.x + (u + 0.5f - 0.5f * out_size.width) * step_x;
+    cols[u] = Clamp(static_cast<int>(std::floor((X - region.origin.x) / k)), 0, max_c);
+  }
+  for (int v = 0; v < out_size.height; ++v) {
+    const float Y = window.center.y + (v + 0.5f - 0.5f * out_size.height) * step_y;
+    const int r = Clamp(static_cast<int>(std::floor((Y - region.origin.y) / k)), 0, max_r);
+    const float* row = src.ptr<float>(r);
+    std::uint16_t* dst = bins->ptr<std::uint16_t>(v);
+    for (int u = 0; u < out_size.width; ++u) {
+      if (color) {
+        const float* p = row + 3 * cols[u];
+        dst[u] = static_cast<std::uint16_t>(
+            (bin_of(p[0]) * bins_per_channel + bin_of(p[1])) * bins_per_channel + bin_of(p[2]));
+      } else {
+        dst[u] = static_cast<std::uint16_t>(bin_of(row[cols[u]]));
+      }
     }
   }
 }

@@ -17,6 +17,7 @@ namespace wingman::kernels::cpu {
 // frame pixels [origin + (c, r) * decimation, + decimation), border-replicated outside the frame.
 struct SourceRegion {
   cv::Mat gray;          // CV_32FC1, values in [0, 255]
+  cv::Mat color;         // CV_32FC3 BGR in [0, 255] for colour frames when asked, else empty
   cv::Point origin;      // frame pixel of the region's top-left corner (may be negative)
   int decimation = 1;    // frame pixels per region pixel, per axis
   std::uint64_t frame_id = 0;
@@ -29,7 +30,9 @@ struct SourceRegion {
 
 // Converts frame pixels of `rect` (may reach outside the frame) to gray, decimated by `k`.
 // Frame types: CV_8UC1, CV_8UC3 (BGR, ITU-R BT.601 luma), CV_16UC1 (divided by 256).
-void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, SourceRegion* out);
+// With `with_color` and a CV_8UC3 frame, also fills `color`, decimated the same way.
+void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_color,
+                   SourceRegion* out);
 
 // The integer decimation for a window of `window` frame pixels resampled to `out` pixels.
 int DecimationFor(const cv::Size2f& window, const cv::Size& out);
@@ -43,6 +46,11 @@ cv::Rect WindowFootprint(const Window& window, int k);
 // (it may differ from out_size when the output carries a margin around the window).
 void SampleBilinear(const SourceRegion& region, const Window& window, const cv::Size& window_px,
                     const cv::Size& out_size, cv::Mat* out);
+
+// Histogram bin of every pixel of `window` sampled at `out_size` (nearest neighbour): colour
+// regions use bins_per_channel^3 BGR bins, gray ones bins_per_channel intensity bins.
+void SampleBins(const SourceRegion& region, const Window& window, const cv::Size& out_size,
+                int bins_per_channel, cv::Mat* bins, int* num_bins);
 
 }  // namespace wingman::kernels::cpu
 

@@ -105,7 +105,7 @@ absl::StatusOr<std::vector<GroundTruthBox>> ParseGroundTruth(std::string_view te
     int nan_count = 0;
     for (int k = 0; k < 4; ++k) {
       if (!ParseNumber(fields[k], &v[k])) {
-        return error(absl::StrCat("field ", k + 1, " \"", fields[k], "\" is not a number"));
+        return error(absl::StrCat("field ", k + 1, " \"", std::string(fields[k]), "\" is not a number"));
       }
       if (std::isnan(v[k])) {
         ++nan_count;
@@ -254,7 +254,7 @@ absl::StatusOr<std::unique_ptr<DiskSequence>> DiskSequence::Open(const std::stri
   const fs::path root(dir);
   const fs::path gt_path = root / kGroundTruthFile;
   if (!fs::is_regular_file(gt_path, ec)) {
-    return absl::NotFoundError(absl::StrCat("sequence ", dir, " has no ", kGroundTruthFile));
+    return absl::NotFoundError(absl::StrCat("sequence ", dir, " has no ", std::string(kGroundTruthFile)));
   }
   absl::StatusOr<std::vector<std::string>> frames = ListFrameFiles((root / kImgDir).string());
   if (!frames.ok()) return frames.status();

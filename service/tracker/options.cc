@@ -32,6 +32,15 @@ absl::Status TrackerOptions::Validate() const {
   if (psr_exclusion_cells < 0 || psr_exclusion_cells > 8) {
     return Bad("psr_exclusion_cells", psr_exclusion_cells, "in [0, 8]");
   }
+  if (!(histogram_weight >= 0.f && histogram_weight <= 1.f)) {
+    return Bad("histogram_weight", histogram_weight, "in [0, 1] (0 disables the histograms)");
+  }
+  if (!(histogram_learning_rate > 0.f && histogram_learning_rate <= 1.f)) {
+    return Bad("histogram_learning_rate", histogram_learning_rate, "in (0, 1]");
+  }
+  if (histogram_bins < 2 || histogram_bins > 64) {
+    return Bad("histogram_bins", histogram_bins, "in [2, 64]");
+  }
   if (num_scales < 1 || num_scales > 129 || num_scales % 2 == 0) {
     return Bad("num_scales", num_scales, "odd, in [1, 129] (1 disables scale estimation)");
   }
@@ -52,6 +61,9 @@ absl::Status TrackerOptions::Validate() const {
   if (!(max_scale >= 1.f) || !finite(max_scale)) return Bad("max_scale", max_scale, ">= 1");
   if (!finite(psr_lost) || !finite(psr_update) || !finite(psr_redetector)) {
     return absl::InvalidArgumentError("TrackerOptions: PSR thresholds must be finite");
+  }
+  if (!(apce_update_ratio >= 0.f && apce_update_ratio <= 1.f)) {
+    return Bad("apce_update_ratio", apce_update_ratio, "in [0, 1] (0 disables the gate)");
   }
   if (!(psr_lost < psr_update && psr_update < psr_redetector)) {
     return absl::InvalidArgumentError(absl::StrCat(

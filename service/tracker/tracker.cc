@@ -67,9 +67,11 @@ class DsstTracker final : public Tracker {
     base_size_ = {box.width, box.height};
     scale_ = 1.f;
 
-    // Translation geometry: the search window (1 + padding) x target, brought to a working
-    // resolution where sqrt(area) lies in [min_window_px, max_window_px].
-    const cv::Size2f window = base_size_ * (1.f + options_.padding);
+    // Translation geometry: the search window is the target plus padding x (w + h) / 2 on each
+    // axis (isotropic, as Staple's: an elongated target still gets room to move sideways),
+    // brought to a working resolution where sqrt(area) lies in [min_window_px, max_window_px].
+    const float margin = options_.padding * 0.5f * (base_size_.width + base_size_.height);
+    const cv::Size2f window(base_size_.width + margin, base_size_.height + margin);
     const float side = std::sqrt(window.area());
     const float working_side = std::clamp(side, options_.min_window_px, options_.max_window_px);
     const float resize = working_side / side;  // working px per frame px
@@ -85,6 +87,10 @@ class DsstTracker final : public Tracker {
     tspec.label_sigma = options_.output_sigma_factor * std::sqrt(base_size_.area()) * resize / cs;
     tspec.lambda = options_.lambda;
     tspec.psr_exclusion = options_.psr_exclusion_cells;
+    tspec.histogram_weight = options_.histogram_weight;
+    tspec.histogram_learning_rate = options_.histogram_learning_rate;
+    tspec.histogram_bins = options_.histogram_bins;
+    tspec.target_cells = base_size_ * (resize / cs);
     auto tmodel = backend_->CreateTranslationModel(tspec);
     if (!tmodel.ok()) return tmodel.status();
     translation_model_ = *tmodel;
@@ -115,6 +121,8 @@ class DsstTracker final : public Tracker {
       if (auto s = backend_->UpdateScale(f, {&sreq, 1}); !s.ok()) return s;
     }
     last_box_ = box;
+    apce_mean_ = 0.0;
+    num_updates_ = 0;
     initialized_ = true;
     return absl::OkStatus();
   }
@@ -159,7 +167,9 @@ class DsstTracker final : public Tracker {
       }
       result.scale_psr = scale_psr;
 
-      const bool confident = det[0].psr > options_.psr_update;
+      const bool confident =
+          det[0].psr > options_.psr_update &&
+          det[0].apce >= options_.apce_update_ratio * static_cast<float>(apce_mean_);
       result.status = confident ? TrackStatus::kTracking : TrackStatus::kUncertain;
       if (confident) {
         // Eq. 6 with rate eta, on a sample taken at the new position and scale.
@@ -167,6 +177,8 @@ class DsstTracker final : public Tracker {
                                                      options_.learning_rate};
         if (auto s = backend_->UpdateTranslation(f, {&ureq, 1}); !s.ok()) return s;
         result.model_updated = true;
+        ++num_updates_;
+        apce_mean_ += (det[0].apce - apce_mean_) / num_updates_;
         if (scale_model_ >= 0 && scale_psr > options_.scale_update_psr) {
           const kernels::ScaleUpdateRequest su{scale_model_, center_, base_size_ * scale_,
                                                options_.scale_learning_rate};
@@ -215,6 +227,8 @@ class DsstTracker final : public Tracker {
   cv::Size cells_;          // translation grid
   cv::Size2f window_base_;  // search window at scale 1, frame px
   cv::Rect2f last_box_;
+  double apce_mean_ = 0.0;  // running mean APCE of the frames the filter learned from
+  int num_updates_ = 0;
 };
 
 }  // namespace

@@ -23,8 +23,8 @@ namespace wingman {
 // Tracker options. Defaults were chosen on the dev set (docs/tracker.md gives the numbers).
 struct TrackerOptions {
   // --- translation filter (SPEC eqs. 4, 6, 7) ---
-  // Search window = (1 + padding) x target size, per axis.
-  float padding = 2.0f;
+  // Search window = target size + padding x (w + h) / 2 on each axis.
+  float padding = 1.0f;
   // fHOG cell size in working pixels.
   int cell_size = 4;
   // The search window is resampled so that sqrt(its area) in working pixels lies in
@@ -40,6 +40,12 @@ struct TrackerOptions {
   float lambda = 1e-2f;
   // PSR sidelobe excludes (2r+1)x(2r+1) cells around the peak.
   int psr_exclusion_cells = 2;
+
+  // --- colour/intensity histograms (Staple), merged into the translation response ---
+  // Merge weight w: response = (1 - w) correlation + w histogram likelihood; 0 disables.
+  float histogram_weight = 0.3f;
+  float histogram_learning_rate = 0.04f;
+  int histogram_bins = 32;  // per BGR channel on day frames, intensity bins on gray/thermal
 
   // --- scale filter (SPEC section 2) ---
   int num_scales = 33;          // S
@@ -57,6 +63,11 @@ struct TrackerOptions {
   float psr_lost = 3.0f;        // T_m: PSR <= T_m reports the target lost
   float psr_update = 4.5f;      // T_t: PSR > T_t updates the translation filter
   float psr_redetector = 8.0f;  // T_d: PSR > T_d marks a frame fit to train the re-detector
+  // High-confidence update (LMCF, Wang et al. CVPR 2017): besides PSR > T_t, the filter learns
+  // only when APCE >= apce_update_ratio x the running mean APCE of the frames it learned from,
+  // so a sudden drop of response quality (occlusion, a distractor crossing) is not learned.
+  // 0 disables the relative gate.
+  float apce_update_ratio = 0.45f;
 
   // Checks ranges and the ordering of thresholds; INVALID_ARGUMENT names the bad field.
   absl::Status Validate() const;

@@ -1,0 +1,21 @@
+# Evaluation tool and benchmarks.
+
+# wingman_eval: scoring (metrics), tracker adapters (wingman and the OpenCV trackers), the runner
+# over sequences, and the reports (CSV, markdown, PNG plots, OTB result files).
+add_library(wingman_eval
+  eval/cli.cc
+  eval/metrics.cc
+  eval/report.cc
+  eval/runner.cc
+  eval/trackers.cc
+)
+target_include_directories(wingman_eval PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(wingman_eval PUBLIC wingman_sequence wingman_tracker ${OpenCV_LIBS}
+                                   absl::strings absl::str_format absl::status absl::statusor
+                                   absl::span)
+wingman_warnings(wingman_eval)
+
+# wingman-eval: runs trackers over OTB/UAV123-layout sequences and writes the reports.
+add_executable(wingman-eval eval/eval_main.cc)
+target_link_libraries(wingman-eval PRIVATE wingman_eval)
+wingman_warnings(wingman-eval)

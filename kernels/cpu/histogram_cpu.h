@@ -1,0 +1,66 @@
+// The colour/intensity histogram model of Staple (L. Bertinetto et al., "Staple: Complementary
+// Learners for Real-Time Tracking", CVPR 2016) on the CPU: a foreground and a background
+// histogram learned from the target box and its surroundings, a per-pixel foreground likelihood,
+// and its average over target-sized boxes as a second translation response that is merged with
+// the correlation filter's (SPEC section 2, features beyond fHOG). Correlation filters are
+// sensitive to deformation and shape; histograms are insensitive to both but sensitive to colour
+// and brightness, so the merged response is robust where either alone fails.
+//
+// Day frames use 32 x 32 x 32 BGR bins; gray and 16-bit thermal frames use 32 (or `bins`)
+// intensity bins, so a hot target on a cooler background is modelled by its brightness.
+#ifndef WINGMAN_KERNELS_CPU_HISTOGRAM_CPU_H_
+#define WINGMAN_KERNELS_CPU_HISTOGRAM_CPU_H_
+
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace wingman::kernels::cpu {
+
+// Bin index of every pixel of a window sample (CV_16UC1), and the number of bins it uses.
+struct BinMap {
+  cv::Mat bins;         // CV_16UC1, one bin index per sampled pixel
+  int num_bins = 0;
+};
+
+// Foreground/background histograms over one search window. The window is a grid of
+// cells.width x cells.height cells of cell_size pixels each; the target occupies the central
+// target_cells (fractional) of it.
+class HistogramModelCpu {
+ public:
+  // `target_cells`: target size in cells; `learning_rate`: Staple's rate for both histograms.
+  HistogramModelCpu(const cv::Size& cells, int cell_size, const cv::Size2f& target_cells,
+                    float learning_rate);
+
+  bool trained() const { return trained_; }
+
+  // Learns from a window sample centred on the target (rate 1 on the first call): foreground =
+  // the target box shrunk by 20% per side pair, background = the box of (w + h) / 2 padding
+  // around the target minus the target box itself.
+  void Update(const BinMap& sample);
+
+  // Per-pixel likelihood P = h_fg / (h_fg + h_bg) averaged over every target-sized box of the
+  // window, one value per cell shift, with zero shift at index (0, 0) and circular wrap (the
+  // layout of the correlation response). Boxes are clipped to the window.
+  void Respond(const BinMap& sample, cv::Mat* response) const;
+
+  // The per-pixel likelihood map of a sample (for visualisation and tests).
+  void Likelihood(const BinMap& sample, cv::Mat* likelihood) const;
+
+  const std::vector<float>& foreground() const { return fg_; }
+  const std::vector<float>& background() const { return bg_; }
+
+ private:
+  cv::Size cells_;
+  int cell_size_;
+  cv::Size2f target_cells_;
+  float learning_rate_;
+  std::vector<float> fg_;
+  std::vector<float> bg_;
+  bool trained_ = false;
+};
+
+}  // namespace wingman::kernels::cpu
+
+#endif  // WINGMAN_KERNELS_CPU_HISTOGRAM_CPU_H_

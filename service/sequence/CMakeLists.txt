@@ -1,0 +1,9 @@
+# Frame sources: OTB/UAV123 sequences on disk and the built-in synthetic generator.
+add_library(wingman_sequence
+  sequence.cc
+  synthetic.cc
+)
+target_include_directories(wingman_sequence PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(wingman_sequence PUBLIC ${OpenCV_LIBS} absl::status absl::statusor
+                                        absl::span absl::strings absl::str_format)
+wingman_warnings(wingman_sequence)
