@@ -3,6 +3,7 @@ add_library(wingman_kernels
   backend.cc
   cpu/backend_cpu.cc
   cpu/fhog_cpu.cc
+  cpu/histogram_cpu.cc
   cpu/patch_cpu.cc
   cpu/spectral_cpu.cc
 )

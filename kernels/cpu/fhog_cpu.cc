@@ -40,48 +40,84 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
   const int cols = wb - 2;
 
   // 1. Orientation histograms with bilinear spatial interpolation (voc-release5 "hist").
-  std::vector<float> hist(static_cast<size_t>(hb) * wb * 2 * kOrientations, 0.f);
-  auto bin = [&](int by, int bx) { return hist.data() + (static_cast<size_t>(by) * wb + bx) * 18; };
+  // The histogram grid carries one extra ring of cells on every side so that the four votes of
+  // a pixel need no bounds checks; the ring is discarded (voc-release5 drops those votes).
+  const int hw = wb + 2;
+  thread_local std::vector<float> padded;
+  padded.assign(static_cast<size_t>(hb + 2) * hw * 18, 0.f);
+  auto bin = [&](int by, int bx) {
+    return padded.data() + (static_cast<size_t>(by + 1) * hw + (bx + 1)) * 18;
+  };
+  // Per column: the left cell of its bilinear pair and the weight of the right one.
   const float inv_cell = 1.f / cell_size;
+  thread_local std::vector<int> cell_x;
+  thread_local std::vector<float> weight_x;
+  cell_x.resize(patch.cols);
+  weight_x.resize(patch.cols);
+  for (int x = 0; x < patch.cols; ++x) {
+    const float xp = (x + 0.5f) * inv_cell - 0.5f;
+    cell_x[x] = static_cast<int>(std::floor(xp));
+    weight_x[x] = xp - cell_x[x];
+  }
+  thread_local std::vector<float> gx, gy, mag;
+  gx.resize(patch.cols);
+  gy.resize(patch.cols);
+  mag.resize(patch.cols);
   for (int y = 1; y < patch.rows - 1; ++y) {
     const float* prev = patch.ptr<float>(y - 1);
     const float* row = patch.ptr<float>(y);
     const float* next = patch.ptr<float>(y + 1);
+    // Gradients and magnitudes of the row first (a loop the compiler vectorizes).
+    for (int x = 1; x < patch.cols - 1; ++x) {
+      gx[x] = row[x + 1] - row[x - 1];
+      gy[x] = next[x] - prev[x];
+      mag[x] = std::sqrt(gx[x] * gx[x] + gy[x] * gy[x]);
+    }
     const float yp = (y + 0.5f) * inv_cell - 0.5f;
     const int iyp = static_cast<int>(std::floor(yp));
     const float vy0 = yp - iyp;
     const float vy1 = 1.f - vy0;
     for (int x = 1; x < patch.cols - 1; ++x) {
-      const float dx = row[x + 1] - row[x - 1];
-      const float dy = next[x] - prev[x];
-      const float mag = std::sqrt(dx * dx + dy * dy);
-      if (mag == 0.f) continue;
-      // Snap to one of 18 signed orientations.
+      if (mag[x] == 0.f) continue;
+      // Snap to one of 18 signed orientations: the unsigned bin o whose axis has the largest
+      // |dot product| with the gradient, then o + 9 when the gradient points the other way.
+      float best = -1.f;
       float best_dot = 0.f;
       int best_o = 0;
       for (int o = 0; o < kOrientations; ++o) {
-        const float dot = kTable.u[o] * dx + kTable.v[o] * dy;
-        if (dot > best_dot) {
-          best_dot = dot;
-          best_o = o;
-        } else if (-dot > best_dot) {
-          best_dot = -dot;
-          best_o = o + kOrientations;
-        }
+        const float dot = kTable.u[o] * gx[x] + kTable.v[o] * gy[x];
+        const float a = std::abs(dot);
+        const bool better = a > best;
+        best = better ? a : best;
+        best_dot = better ? dot : best_dot;
+        best_o = better ? o : best_o;
       }
-      const float xp = (x + 0.5f) * inv_cell - 0.5f;
-      const int ixp = static_cast<int>(std::floor(xp));
-      const float vx0 = xp - ixp;
+      if (best_dot < 0.f) best_o += kOrientations;
+      const float vx0 = weight_x[x];
       const float vx1 = 1.f - vx0;
-      if (ixp >= 0 && iyp >= 0) bin(iyp, ixp)[best_o] += vx1 * vy1 * mag;
-      if (ixp + 1 < wb && iyp >= 0) bin(iyp, ixp + 1)[best_o] += vx0 * vy1 * mag;
-      if (ixp >= 0 && iyp + 1 < hb) bin(iyp + 1, ixp)[best_o] += vx1 * vy0 * mag;
-      if (ixp + 1 < wb && iyp + 1 < hb) bin(iyp + 1, ixp + 1)[best_o] += vx0 * vy0 * mag;
+      const float m = mag[x];
+      float* top = bin(iyp, cell_x[x]);
+      float* bottom = top + static_cast<size_t>(hw) * 18;
+      top[best_o] += vx1 * vy1 * m;
+      top[18 + best_o] += vx0 * vy1 * m;
+      bottom[best_o] += vx1 * vy0 * m;
+      bottom[18 + best_o] += vx0 * vy0 * m;
     }
   }
+  // The unpadded histograms the normalization reads.
+  thread_local std::vector<float> hist;
+  hist.resize(static_cast<size_t>(hb) * wb * 18);
+  for (int by = 0; by < hb; ++by) {
+    std::copy_n(bin(by, 0), static_cast<size_t>(wb) * 18,
+                hist.data() + static_cast<size_t>(by) * wb * 18);
+  }
+  auto cell = [&](int by, int bx) {
+    return hist.data() + (static_cast<size_t>(by) * wb + bx) * 18;
+  };
 
   // 2. Gradient energy per cell, from the contrast-insensitive sums.
-  std::vector<float> norm(static_cast<size_t>(hb) * wb, 0.f);
+  thread_local std::vector<float> norm;
+  norm.assign(static_cast<size_t>(hb) * wb, 0.f);
   for (int i = 0; i < hb * wb; ++i) {
     const float* h = hist.data() + static_cast<size_t>(i) * 18;
     float e = 0.f;
@@ -113,7 +149,7 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
                           energy(by + 1, bx) + kEps),
           1.f / std::sqrt(energy(by - 1, bx - 1) + energy(by - 1, bx) + energy(by, bx - 1) +
                           energy(by, bx) + kEps)};
-      const float* h = bin(by, bx);
+      const float* h = cell(by, bx);
       float* dst = out->data.data() + static_cast<size_t>(y) * cols + x;
       float t[4] = {0.f, 0.f, 0.f, 0.f};
       for (int o = 0; o < 2 * kOrientations; ++o) {

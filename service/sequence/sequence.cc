@@ -190,9 +190,10 @@ absl::StatusOr<std::vector<std::string>> ListSequences(const std::string& dir) {
   }
   std::vector<std::string> names;
   for (const fs::directory_entry& entry : fs::directory_iterator(dir, ec)) {
-    if (!entry.is_directory(ec)) continue;
-    if (fs::is_directory(entry.path() / kImgDir, ec) &&
-        fs::is_regular_file(entry.path() / kGroundTruthFile, ec)) {
+    std::error_code entry_ec;  // a missing img/ or groundtruth.txt is not a listing error
+    if (!entry.is_directory(entry_ec)) continue;
+    if (fs::is_directory(entry.path() / kImgDir, entry_ec) &&
+        fs::is_regular_file(entry.path() / kGroundTruthFile, entry_ec)) {
       names.push_back(entry.path().filename().string());
     }
   }

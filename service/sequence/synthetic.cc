@@ -14,11 +14,11 @@ namespace wingman::sequence {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kSuper = 4;        // sprites are rendered at kSuper x kSuper samples per pixel
-constexpr int kFixedShift = 4;   // fractional bits of the polygon vertices given to cv::fillPoly
+constexpr int kSuper = 4;       // sprites are rendered at kSuper x kSuper samples per pixel
+constexpr int kFixedShift = 4;  // fractional bits of the polygon vertices given to cv::fillPoly
 constexpr int kMaxFrameSide = 4096;
-constexpr int kHalfAlpha = 128;  // sprite alpha (0..255) of a pixel at least half covered
-constexpr double kDayNoiseSigma = 2.5;       // gray levels at noise_scale 1
+constexpr int kHalfAlpha = 128;         // sprite alpha (0..255) of a pixel at least half covered
+constexpr double kDayNoiseSigma = 2.5;  // gray levels at noise_scale 1
 constexpr double kThermalNoiseSigma = 35.0;  // counts at noise_scale 1
 constexpr double kBankUnit = 4096.0;         // the noise bank holds N(0,1) samples in Q12
 
@@ -31,7 +31,9 @@ std::uint64_t Mix(std::uint64_t x) {
 }
 
 // The seed of one random stream of the sequence ("stream" names its purpose).
-std::uint64_t StreamSeed(std::uint64_t seed, std::uint64_t stream) { return Mix(Mix(seed) ^ stream); }
+std::uint64_t StreamSeed(std::uint64_t seed, std::uint64_t stream) {
+  return Mix(Mix(seed) ^ stream);
+}
 
 // Scene randomness on std::mt19937_64 with portable helpers (the std:: distributions are allowed
 // to differ between standard libraries; these give the same numbers everywhere).
@@ -191,12 +193,11 @@ std::vector<Part> Quadcopter(cv::Size2f size, const DronePalette& p, float rotor
   parts.push_back({{at(-0.2f, -0.2f), at(0.2f, -0.2f), at(0.245f, -0.08f), at(0.18f, 0.08f),
                     at(-0.18f, 0.08f), at(-0.245f, -0.08f)},
                    p.body});
-  parts.push_back({{at(-0.235f, -0.1f), at(0.235f, -0.1f), at(0.222f, -0.045f),
-                    at(-0.222f, -0.045f)},
-                   p.stripe});
-  parts.push_back({{at(-0.12f, -0.245f), at(0.12f, -0.245f), at(0.15f, -0.16f),
-                    at(-0.15f, -0.16f)},
-                   p.cover});
+  parts.push_back(
+      {{at(-0.235f, -0.1f), at(0.235f, -0.1f), at(0.222f, -0.045f), at(-0.222f, -0.045f)},
+       p.stripe});
+  parts.push_back(
+      {{at(-0.12f, -0.245f), at(0.12f, -0.245f), at(0.15f, -0.16f), at(-0.15f, -0.16f)}, p.cover});
   parts.push_back({Bar(at(-0.14f, -0.1f), at(-0.33f, -0.26f), 0.07f * h), p.arm});
   parts.push_back({Bar(at(0.14f, -0.1f), at(0.33f, -0.26f), 0.07f * h), p.arm});
   disc(-0.33f, -0.26f, 0.07f, p.motor);
@@ -246,15 +247,16 @@ Sprite RenderSprite(const std::vector<Part>& parts, const Pose& pose, SyntheticL
     }
   }
   Sprite sprite;
-  sprite.origin = cv::Point(static_cast<int>(std::floor(x0)) - 1,
-                            static_cast<int>(std::floor(y0)) - 1);
+  sprite.origin =
+      cv::Point(static_cast<int>(std::floor(x0)) - 1, static_cast<int>(std::floor(y0)) - 1);
   const cv::Size size(static_cast<int>(std::ceil(x1)) + 2 - sprite.origin.x,
                       static_cast<int>(std::ceil(y1)) + 2 - sprite.origin.y);
   const cv::Size hi_size(size.width * kSuper, size.height * kSuper);
   cv::Mat alpha_hi(hi_size, CV_8UC1, cv::Scalar(0));
   cv::Mat color_hi;
   if (with_color) {
-    color_hi = cv::Mat(hi_size, look == SyntheticLook::kDay ? CV_8UC3 : CV_16UC1, cv::Scalar::all(0));
+    color_hi =
+        cv::Mat(hi_size, look == SyntheticLook::kDay ? CV_8UC3 : CV_16UC1, cv::Scalar::all(0));
   }
   std::vector<cv::Point> fixed;
   for (size_t k = 0; k < parts.size(); ++k) {
@@ -351,9 +353,11 @@ cv::Mat MakeBackground(cv::Size size, int horizon, SyntheticLook look, SceneRng&
   // both: clouds above the horizon, soil below).
   const cv::Mat noise = FractalNoise(size, 5, 5, rng);
   std::vector<float> nrow(size.width), mix(size.width), shade(size.width);
-  const cv::Scalar sky_top = value({{205, 150, 95}, 2600}), sky_low = value({{238, 220, 200}, 3500});
+  const cv::Scalar sky_top = value({{205, 150, 95}, 2600}),
+                   sky_low = value({{238, 220, 200}, 3500});
   const cv::Scalar cloud = value({{246, 246, 244}, 4100});
-  const cv::Scalar ground_a = value({{70, 128, 96}, 5400}), ground_b = value({{80, 118, 134}, 6100});
+  const cv::Scalar ground_a = value({{70, 128, 96}, 5400}),
+                   ground_b = value({{80, 118, 134}, 6100});
   for (int y = 0; y < size.height; ++y) {
     const bool sky_row = y < horizon;
     SampleRow(noise, y, nrow);
@@ -396,8 +400,10 @@ cv::Mat MakeBackground(cv::Size size, int horizon, SyntheticLook look, SceneRng&
   };
 
   // Fields: skewed quadrilaterals with furrows.
-  const Paint field_paints[] = {{{60, 150, 90}, 5000},  {{50, 100, 60}, 4700},
-                                {{90, 190, 205}, 6400}, {{60, 95, 125}, 6000},
+  const Paint field_paints[] = {{{60, 150, 90}, 5000},
+                                {{50, 100, 60}, 4700},
+                                {{90, 190, 205}, 6400},
+                                {{60, 95, 125}, 6000},
                                 {{95, 160, 150}, 5600}};
   for (int k = 0; k < 28; ++k) {
     const cv::Point2f c = ground_point(10);
@@ -421,8 +427,8 @@ cv::Mat MakeBackground(cv::Size size, int horizon, SyntheticLook look, SceneRng&
     const cv::Point2f mid(roi.width / 2.f, roi.height / 2.f);
     for (double o = -reach / 2; o < reach / 2; o += spacing) {
       const cv::Point2f base = mid + nrm * static_cast<float>(o);
-      cv::line(furrows, base - dir * static_cast<float>(reach), base + dir * static_cast<float>(reach),
-               cv::Scalar(255), 2);
+      cv::line(furrows, base - dir * static_cast<float>(reach),
+               base + dir * static_cast<float>(reach), cv::Scalar(255), 2);
     }
     furrows &= mask;
     const Paint& paint = field_paints[rng.Int(0, 4)];
@@ -470,7 +476,9 @@ cv::Mat MakeBackground(cv::Size size, int horizon, SyntheticLook look, SceneRng&
     const Paint wall{{rng.Uniform(120, 180), rng.Uniform(130, 180), rng.Uniform(140, 190)},
                      rng.Uniform(6000, 7200)};
     cv::rectangle(canvas, cv::Rect(x, base - h, w, h), value(wall), cv::FILLED);
-    fill({{x - 3.f, base - h + 1.f}, {x + w / 2.f, base - h - h * 0.35f}, {x + w + 3.f, base - h + 1.f}},
+    fill({{x - 3.f, base - h + 1.f},
+          {x + w / 2.f, base - h - h * 0.35f},
+          {x + w + 3.f, base - h + 1.f}},
          {{50, 60, rng.Uniform(90, 150)}, 6400});
     for (int wy = base - h + 5; wy + 6 < base; wy += 11) {
       for (int wx = x + 4; wx + 5 < x + w; wx += 10) {
@@ -481,7 +489,8 @@ cv::Mat MakeBackground(cv::Size size, int horizon, SyntheticLook look, SceneRng&
                       cv::FILLED);
       }
     }
-    cv::circle(canvas, cv::Point(x + w / 3, base - h - 2), 3, value({{90, 90, 95}, 9500}), cv::FILLED);
+    cv::circle(canvas, cv::Point(x + w / 3, base - h - 2), 3, value({{90, 90, 95}, 9500}),
+               cv::FILLED);
   }
 
   // Tree clusters on the ground and a tree line along the horizon.
@@ -501,24 +510,15 @@ cv::Mat MakeBackground(cv::Size size, int horizon, SyntheticLook look, SceneRng&
          rng.Uniform(8, 19));
   }
 
-  // Fine grain (uniform noise, made one row at a time), stronger on the ground.
-  cv::Mat grain(1, size.width, CV_32FC1);
+  // Fine grain: uniform noise per channel, one row at a time (no big temporaries), stronger on
+  // the ground.
+  cv::Mat grain(1, size.width, CV_16SC(cn));
   cv::RNG grain_rng(static_cast<std::uint64_t>(rng.Uniform(1, 1e15)));
   for (int y = 0; y < size.height; ++y) {
-    grain_rng.fill(grain, cv::RNG::UNIFORM, -1.0, 1.0);
-    const float* g = grain.ptr<float>(0);
-    const float amp = (day ? 10.f : 160.f) * (y < horizon ? 0.3f : 1.f);
-    uchar* row8 = canvas.ptr<uchar>(y);
-    ushort* row16 = canvas.ptr<ushort>(y);
-    for (int x = 0; x < size.width; ++x) {
-      if (day) {
-        for (int ch = 0; ch < cn; ++ch) {
-          row8[x * cn + ch] = cv::saturate_cast<uchar>(row8[x * cn + ch] + amp * g[x]);
-        }
-      } else {
-        row16[x] = cv::saturate_cast<ushort>(row16[x] + amp * g[x]);
-      }
-    }
+    const int amp = (day ? 10 : 160) * (y < horizon ? 3 : 10) / 10;
+    grain_rng.fill(grain, cv::RNG::UNIFORM, -amp, amp + 1);
+    cv::Mat row = canvas.row(y);
+    cv::add(row, grain, row, cv::noArray(), canvas.type());
   }
   return canvas;
 }
@@ -596,8 +596,8 @@ void DrawPole(const cv::Mat& texture, double left, double right, cv::Mat* frame)
 // The sensor: gain (day) or column pattern plus drift (thermal), then temporal noise from the
 // bank at (bank_x, bank_y). T, kCn as in Composite.
 template <typename T, int kCn>
-void ApplySensor(const SceneData& scene, int i, double noise_scale, int bank_x,
-                 int bank_y, cv::Mat* frame) {
+void ApplySensor(const SceneData& scene, int i, double noise_scale, int bank_x, int bank_y,
+                 cv::Mat* frame) {
   const float k = static_cast<float>(scene.noise_sigma * noise_scale / kBankUnit);
   const bool day = scene.look == SyntheticLook::kDay;
   const cv::Vec3f gain = day ? scene.gain[i] : cv::Vec3f(1, 1, 1);
@@ -666,12 +666,19 @@ void BuildScene(const SyntheticOptions& o, SceneData* scene) {
   const double edge = (width - 0.5) / width;
   const double outside = edge + (0.75 * scale(0.69 * last) * o.target_size.width + 12) / width;
   const bool exits = o.exit_and_reentry;
-  std::vector<Waypoint> path = {
-      {0, .30, .45, .02},    {.10, .42, .36, .04},   {.20, .56, .42, .04},
-      {.28, .62, .55, .04},  {.35, .52, .52, .02},   {.45, .45, .46, .04},
-      {.54, .72, .38, .03},  {.62, exits ? edge : .76, .42, 0},
-      {.69, exits ? outside : .80, .46, 0},          {.76, exits ? edge : .74, .50, 0},
-      {.86, .68, .56, .04},  {.94, .50, .48, .04},   {1, .40, .42, .04}};
+  std::vector<Waypoint> path = {{0, .30, .45, .02},
+                                {.10, .42, .36, .04},
+                                {.20, .56, .42, .04},
+                                {.28, .62, .55, .04},
+                                {.35, .52, .52, .02},
+                                {.45, .45, .46, .04},
+                                {.54, .72, .38, .03},
+                                {.62, exits ? edge : .76, .42, 0},
+                                {.69, exits ? outside : .80, .46, 0},
+                                {.76, exits ? edge : .74, .50, 0},
+                                {.86, .68, .56, .04},
+                                {.94, .50, .48, .04},
+                                {1, .40, .42, .04}};
   for (Waypoint& w : path) {
     w.x += rng.Uniform(-w.jitter, w.jitter);
     w.y += rng.Uniform(-w.jitter, w.jitter) + (w.jitter == 0 ? rng.Uniform(-0.03, 0.03) : 0);
@@ -687,8 +694,8 @@ void BuildScene(const SyntheticOptions& o, SceneData* scene) {
     return cv::Point2f(path_x(t) + 2.5 * std::sin(a), path_y(t) + 2.0 * std::sin(1.37 * a));
   };
   for (int i = 0; i < n; ++i) {
-    s.target.push_back({target_center(i), static_cast<float>(scale(i)),
-                        static_cast<float>(roll(i)), static_cast<float>(squash(i))});
+    s.target.push_back({target_center(i), static_cast<float>(scale(i)), static_cast<float>(roll(i)),
+                        static_cast<float>(squash(i))});
   }
 
   // The look-alike drone: its own path, near the target around 20% and 86% and in view while
@@ -743,7 +750,7 @@ void BuildScene(const SyntheticOptions& o, SceneData* scene) {
         const double shade = 0.45 + 0.55 * std::sqrt(1 - q * q) * (1 - 0.25 * q);
         const double tex = 1 + 0.08 * bark[u] + 0.04 * row_noise;
         const cv::Scalar v = band ? PaintValue({{150, 150, 155}, 5900}, o.look) * shade
-                                   : PaintValue({{62, 80, 98}, 5000}, o.look) * (shade * tex);
+                                  : PaintValue({{62, 80, 98}, 5000}, o.look) * (shade * tex);
         const double heat_bonus = day ? 0 : 400 * shade;
         for (int ch = 0; ch < cn; ++ch) row[u * cn + ch] = static_cast<float>(v[ch] + heat_bonus);
       }
@@ -807,7 +814,8 @@ absl::Status SyntheticOptions::Validate() const {
   const std::string size_text = absl::StrFormat("%gx%g", target_size.width, target_size.height);
   const float max_side = std::min(frame_size.width, frame_size.height) / 4.f;
   for (float side : {target_size.width, target_size.height}) {
-    if (!std::isfinite(side) || side < 8.f) return bad("target_size", ">= 8 on each side", size_text);
+    if (!std::isfinite(side) || side < 8.f)
+      return bad("target_size", ">= 8 on each side", size_text);
     if (side > max_side) {
       return bad("target_size",
                  absl::StrCat("at most a quarter of the smaller frame side (", max_side, ")"),
@@ -847,8 +855,7 @@ void SyntheticSequence::ComputeGroundTruth() {
   const cv::Rect frame(cv::Point(0, 0), s.frame_size);
   for (int i = 0; i < size(); ++i) {
     const Sprite sprite = RenderSprite(s.TargetParts(i), s.target[i], s.look, false);
-    const auto [pole_left, pole_right] =
-        s.pole_x.empty() ? std::pair{-1e9, -1e9} : s.PoleSpan(i);
+    const auto [pole_left, pole_right] = s.pole_x.empty() ? std::pair{-1e9, -1e9} : s.PoleSpan(i);
     int total = 0, in_frame = 0, visible = 0;
     int x0 = s.frame_size.width, y0 = s.frame_size.height, x1 = -1, y1 = -1;
     for (int y = 0; y < sprite.alpha.rows; ++y) {
@@ -872,9 +879,8 @@ void SyntheticSequence::ComputeGroundTruth() {
     info.visible_fraction = total > 0 ? static_cast<float>(visible) / total : 0.f;
     info.present = info.visible_fraction >= kMinVisibleFraction;
     info_.push_back(info);
-    ground_truth_.push_back(info.present ? GroundTruthBox(cv::Rect2f(x0, y0, x1 - x0 + 1,
-                                                                     y1 - y0 + 1))
-                                         : std::nullopt);
+    ground_truth_.push_back(
+        info.present ? GroundTruthBox(cv::Rect2f(x0, y0, x1 - x0 + 1, y1 - y0 + 1)) : std::nullopt);
   }
   occlusion_ = LongestRun(size(), [&](int i) {
     return !info_[i].present && info_[i].in_frame_fraction >= kMinVisibleFraction;
@@ -912,13 +918,13 @@ absl::StatusOr<SyntheticFrame> SyntheticSequence::Render(int index) const {
     out.image = s.background(cv::Rect(s.pan[i], s.frame_size)).clone();
     if (s.distractors) {
       if (s.bird[i].scale > 0) {
-        composite(RenderSprite(Bird(0.7f * s.target_size.width, s.bird_flap[i],
-                                    {{40, 45, 50}, 8000}),
-                               s.bird[i], s.look, true),
-                  &out.image);
+        composite(
+            RenderSprite(Bird(0.7f * s.target_size.width, s.bird_flap[i], {{40, 45, 50}, 8000}),
+                         s.bird[i], s.look, true),
+            &out.image);
       }
-      composite(RenderSprite(Quadcopter(s.target_size, DistractorPalette(), -1.1f * i),
-                             s.drone[i], s.look, true),
+      composite(RenderSprite(Quadcopter(s.target_size, DistractorPalette(), -1.1f * i), s.drone[i],
+                             s.look, true),
                 &out.image);
     }
     const Sprite target = RenderSprite(s.TargetParts(i), s.target[i], s.look, true);
@@ -926,8 +932,8 @@ absl::StatusOr<SyntheticFrame> SyntheticSequence::Render(int index) const {
 
     // Masks: the target's alpha >= 0.5 inside the frame, then minus the pole's columns.
     out.target_mask = cv::Mat(s.frame_size, CV_8UC1, cv::Scalar(0));
-    const cv::Rect roi = cv::Rect(target.origin, target.alpha.size()) &
-                         cv::Rect(cv::Point(0, 0), s.frame_size);
+    const cv::Rect roi =
+        cv::Rect(target.origin, target.alpha.size()) & cv::Rect(cv::Point(0, 0), s.frame_size);
     if (!roi.empty()) {
       cv::Mat alpha = target.alpha(roi - target.origin);
       out.target_mask(roi).setTo(cv::Scalar(255), alpha >= kHalfAlpha);

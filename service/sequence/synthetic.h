@@ -58,7 +58,7 @@ struct SyntheticOptions {
   SyntheticLook look = SyntheticLook::kDay;
   // Number of frames (>= 10). Events are placed at fixed fractions of the sequence.
   int num_frames = 300;
-  // Frame size in pixels (each side >= 160).
+  // Frame size in pixels (each side 160..4096).
   cv::Size frame_size{640, 480};
   // Target silhouette width x height at scale 1 (the first frame), pixels; each side >= 8 and
   // the larger side at most a quarter of the smaller frame side.

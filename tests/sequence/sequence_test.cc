@@ -107,8 +107,8 @@ TEST(ParseGroundTruthTest, AcceptsCommaTabAndSpaceRuns) {
 }
 
 TEST(ParseGroundTruthTest, NanAndEmptyBoxesAreAbsent) {
-  auto boxes = ParseGroundTruth("NaN,NaN,NaN,NaN\nnan,NAN,nan,Nan\n0,0,0,0\n5,5,-1,4\n1,1,2,2\n",
-                                "gt.txt");
+  auto boxes =
+      ParseGroundTruth("NaN,NaN,NaN,NaN\nnan,NAN,nan,Nan\n0,0,0,0\n5,5,-1,4\n1,1,2,2\n", "gt.txt");
   ASSERT_TRUE(boxes.ok()) << boxes.status();
   ASSERT_EQ(boxes->size(), 5u);
   EXPECT_FALSE((*boxes)[0].has_value());
@@ -137,13 +137,13 @@ TEST(ParseGroundTruthTest, BadLinesNameTheFileAndLine) {
     std::string where;
   };
   const std::vector<Case> cases = {
-      {"1,2,3\n", "gt.txt:1:"},                         // too few fields
-      {"1,2,3,4\n1,2,3,4,5\n", "gt.txt:2:"},            // too many fields
-      {"1,2,3,4\n1,2,x,4\n", "gt.txt:2:"},              // not a number
-      {"1,2,3,4\n1,2,3,4\n1,inf,3,4\n", "gt.txt:3:"},   // infinity
-      {"NaN,2,3,4\n", "gt.txt:1:"},                     // partly NaN
-      {"1,2,3,4\n\n1,2,3,4\n", "gt.txt:2:"},            // empty line before the end
-      {"1,2,3,4\r\n1;2;3;4\r\n", "gt.txt:2:"},          // wrong separator
+      {"1,2,3\n", "gt.txt:1:"},                        // too few fields
+      {"1,2,3,4\n1,2,3,4,5\n", "gt.txt:2:"},           // too many fields
+      {"1,2,3,4\n1,2,x,4\n", "gt.txt:2:"},             // not a number
+      {"1,2,3,4\n1,2,3,4\n1,inf,3,4\n", "gt.txt:3:"},  // infinity
+      {"NaN,2,3,4\n", "gt.txt:1:"},                    // partly NaN
+      {"1,2,3,4\n\n1,2,3,4\n", "gt.txt:2:"},           // empty line before the end
+      {"1,2,3,4\r\n1;2;3;4\r\n", "gt.txt:2:"},         // wrong separator
   };
   for (const Case& c : cases) {
     auto boxes = ParseGroundTruth(c.text, "gt.txt");
@@ -267,8 +267,7 @@ TEST(WriteSequenceTest, RefusesAnImgDirectoryThatHoldsFrames) {
   TempDir root("refuse");
   FakeSource source(RandomFrames(1, CV_8UC3), {cv::Rect2f(0, 0, 2, 2)});
   ASSERT_TRUE(WriteSequence(source, root.path().string()).ok());
-  EXPECT_EQ(WriteSequence(source, root.path().string()).code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(WriteSequence(source, root.path().string()).code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST(DiskSequenceTest, OpenErrors) {

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <memory>
+#include <ostream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -17,6 +19,10 @@
 #include <opencv2/imgproc.hpp>
 
 namespace wingman::sequence {
+
+// Lets gtest print looks by name (found by argument-dependent lookup).
+void PrintTo(SyntheticLook look, std::ostream* os) { *os << SyntheticLookName(look); }
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -49,7 +55,9 @@ class SyntheticLookTest : public ::testing::TestWithParam<SyntheticLook> {};
 
 INSTANTIATE_TEST_SUITE_P(Looks, SyntheticLookTest,
                          ::testing::Values(SyntheticLook::kDay, SyntheticLook::kThermal),
-                         [](const auto& param_info) { return SyntheticLookName(param_info.param); });
+                         [](const auto& param_info) {
+                           return SyntheticLookName(param_info.param);
+                         });
 
 TEST_P(SyntheticLookTest, SameOptionsGiveIdenticalPixelsAndGroundTruth) {
   auto a = MakeOrDie(Options(GetParam()));
@@ -231,7 +239,7 @@ TEST_P(SyntheticLookTest, DistractorsChangePixelsButNotGroundTruth) {
   auto without = MakeOrDie(options);
   ASSERT_TRUE(with && without);
   EXPECT_EQ(with->AllGroundTruth(), without->AllGroundTruth());
-  EXPECT_GT(MaxAbsDiff(*with->Frame(60), *without->Frame(60)), 0.0);  // the look-alike
+  EXPECT_GT(MaxAbsDiff(*with->Frame(60), *without->Frame(60)), 0.0);    // the look-alike
   EXPECT_GT(MaxAbsDiff(*with->Frame(135), *without->Frame(135)), 0.0);  // the bird
 }
 
@@ -395,8 +403,8 @@ TEST(SyntheticTest, WritesAndReadsBackThroughDiskSequence) {
   options.target_size = {32, 20};
   auto seq = MakeOrDie(options);
   ASSERT_TRUE(seq);
-  const fs::path dir = fs::path(::testing::TempDir()) /
-                       ("wingman_synthetic_roundtrip_" + std::to_string(getpid()));
+  const fs::path dir =
+      fs::path(::testing::TempDir()) / ("wingman_synthetic_roundtrip_" + std::to_string(getpid()));
   fs::remove_all(dir);
   ASSERT_TRUE(WriteSequence(*seq, dir.string()).ok());
   auto disk = DiskSequence::Open(dir.string());

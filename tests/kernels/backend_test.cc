@@ -1,0 +1,185 @@
+// The CPU backend's contract: model lifecycle and errors, batching, sub-cell translation and
+// scale recovery on rendered frames.
+#include "kernels/backend.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace wingman::kernels {
+namespace {
+
+// A smooth random texture, 8-bit gray.
+cv::Mat Texture(int w, int h, std::uint64_t seed) {
+  cv::Mat f(h, w, CV_32FC1);
+  cv::RNG rng(seed);
+  rng.fill(f, cv::RNG::NORMAL, 128.0, 60.0);
+  cv::GaussianBlur(f, f, {0, 0}, 2.0);
+  cv::normalize(f, f, 0, 255, cv::NORM_MINMAX);
+  cv::Mat out;
+  f.convertTo(out, CV_8UC1);
+  return out;
+}
+
+TranslationSpec Spec16() {
+  TranslationSpec spec;
+  spec.cells = {16, 16};
+  spec.cell_size = 4;
+  spec.label_sigma = 1.0f;
+  spec.lambda = 1e-2f;
+  return spec;
+}
+
+std::unique_ptr<Backend> Cpu() { return std::move(CreateBackend({"cpu"}).value()); }
+
+TEST(BackendFactoryTest, KindsAndErrors) {
+  auto cpu = CreateBackend({"cpu"});
+  ASSERT_TRUE(cpu.ok());
+  EXPECT_EQ((*cpu)->name(), "cpu");
+  auto automatic = CreateBackend({"auto"});
+  ASSERT_TRUE(automatic.ok());
+  auto bad = CreateBackend({"quantum"});
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("quantum"), absl::string_view::npos);
+}
+
+TEST(BackendTest, ModelLifecycleErrors) {
+  auto b = Cpu();
+  const Frame frame{Texture(128, 128, 1), 1};
+  auto id = b->CreateTranslationModel(Spec16());
+  ASSERT_TRUE(id.ok());
+  std::vector<TranslationDetectResult> out;
+  const TranslationDetectRequest req{*id, {{64.f, 64.f}, {64.f, 64.f}}, false};
+  EXPECT_EQ(b->DetectTranslation(frame, {&req, 1}, &out).code(),
+            absl::StatusCode::kFailedPrecondition);  // untrained
+  const TranslationDetectRequest unknown{*id + 100, req.window, false};
+  EXPECT_EQ(b->DetectTranslation(frame, {&unknown, 1}, &out).code(), absl::StatusCode::kNotFound);
+  const TranslationUpdateRequest bad_window{*id, {{64.f, 64.f}, {0.f, 10.f}}, 1.f};
+  EXPECT_EQ(b->UpdateTranslation(frame, {&bad_window, 1}).code(),
+            absl::StatusCode::kInvalidArgument);
+  const TranslationUpdateRequest nan_window{*id, {{NAN, 64.f}, {10.f, 10.f}}, 1.f};
+  EXPECT_EQ(b->UpdateTranslation(frame, {&nan_window, 1}).code(),
+            absl::StatusCode::kInvalidArgument);
+  const Frame float_frame{cv::Mat(8, 8, CV_32FC1, cv::Scalar(0)), 2};
+  const TranslationUpdateRequest ok_req{*id, req.window, 1.f};
+  EXPECT_EQ(b->UpdateTranslation(float_frame, {&ok_req, 1}).code(),
+            absl::StatusCode::kInvalidArgument);
+  TranslationSpec not_smooth = Spec16();
+  not_smooth.cells = {14, 16};  // 14 = 2 * 7
+  EXPECT_EQ(b->CreateTranslationModel(not_smooth).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(b->ReleaseModel(*id).ok());
+  EXPECT_EQ(b->ReleaseModel(*id).code(), absl::StatusCode::kNotFound);
+}
+
+// Sub-cell accuracy: a model trained at the window centre, asked at a window moved by a
+// fractional number of pixels, reports the target at minus that offset.
+TEST(BackendTest, RecoversSubCellTranslation) {
+  auto b = Cpu();
+  const Frame frame{Texture(256, 256, 3), 10};
+  auto id = b->CreateTranslationModel(Spec16());
+  ASSERT_TRUE(id.ok());
+  const cv::Point2f c(128.f, 128.f);
+  const TranslationUpdateRequest train{*id, {c, {64.f, 64.f}}, 1.f};
+  ASSERT_TRUE(b->UpdateTranslation(frame, {&train, 1}).ok());
+  for (const cv::Point2f d : {cv::Point2f(3.3f, -2.6f), cv::Point2f(-6.5f, 1.25f),
+                              cv::Point2f(0.f, 0.f), cv::Point2f(9.f, 7.5f)}) {
+    const TranslationDetectRequest req{*id, {c + d, {64.f, 64.f}}, true};
+    std::vector<TranslationDetectResult> out;
+    ASSERT_TRUE(b->DetectTranslation(frame, {&req, 1}, &out).ok());
+    const float px_per_cell = 64.f / 16.f;
+    EXPECT_NEAR(out[0].shift_cells.x * px_per_cell, -d.x, 0.6f) << d;
+    EXPECT_NEAR(out[0].shift_cells.y * px_per_cell, -d.y, 0.6f) << d;
+    EXPECT_GT(out[0].psr, 10.f);
+    EXPECT_EQ(out[0].response.size(), cv::Size(16, 16));
+  }
+}
+
+// A batch of requests gives the same results as the requests one by one.
+TEST(BackendTest, BatchEqualsSingleCalls) {
+  auto b = Cpu();
+  const Frame frame{Texture(256, 256, 4), 20};
+  std::vector<ModelId> ids;
+  const cv::Point2f centers[] = {{60.f, 70.f}, {180.f, 150.f}, {128.f, 40.f}};
+  for (const cv::Point2f& c : centers) {
+    ids.push_back(b->CreateTranslationModel(Spec16()).value());
+    const TranslationUpdateRequest train{ids.back(), {c, {48.f, 48.f}}, 1.f};
+    ASSERT_TRUE(b->UpdateTranslation(frame, {&train, 1}).ok());
+  }
+  std::vector<TranslationDetectRequest> reqs;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    reqs.push_back({ids[i], {centers[i] + cv::Point2f(2.f, -1.f), {48.f, 48.f}}, false});
+  }
+  std::vector<TranslationDetectResult> batch;
+  ASSERT_TRUE(b->DetectTranslation(frame, reqs, &batch).ok());
+  ASSERT_EQ(batch.size(), reqs.size());
+  for (size_t i = 0; i < reqs.size(); ++i) {
+    std::vector<TranslationDetectResult> one;
+    ASSERT_TRUE(b->DetectTranslation(frame, {&reqs[i], 1}, &one).ok());
+    EXPECT_EQ(batch[i].shift_cells, one[0].shift_cells);
+    EXPECT_EQ(batch[i].psr, one[0].psr);
+  }
+}
+
+TEST(BackendTest, CopyModelGivesIdenticalResponses) {
+  auto b = Cpu();
+  const Frame frame{Texture(200, 200, 5), 30};
+  const ModelId a = b->CreateTranslationModel(Spec16()).value();
+  const ModelId c = b->CreateTranslationModel(Spec16()).value();
+  const TranslationUpdateRequest train{a, {{100.f, 100.f}, {64.f, 64.f}}, 1.f};
+  ASSERT_TRUE(b->UpdateTranslation(frame, {&train, 1}).ok());
+  ASSERT_TRUE(b->CopyModel(a, c).ok());
+  const TranslationDetectRequest reqs[] = {{a, {{104.f, 98.f}, {64.f, 64.f}}, false},
+                                           {c, {{104.f, 98.f}, {64.f, 64.f}}, false}};
+  std::vector<TranslationDetectResult> out;
+  ASSERT_TRUE(b->DetectTranslation(frame, reqs, &out).ok());
+  EXPECT_EQ(out[0].shift_cells, out[1].shift_cells);
+  EXPECT_EQ(out[0].psr, out[1].psr);
+  TranslationSpec other = Spec16();
+  other.cells = {20, 20};
+  const ModelId d = b->CreateTranslationModel(other).value();
+  EXPECT_EQ(b->CopyModel(a, d).code(), absl::StatusCode::kInvalidArgument);
+}
+
+// The scale filter recovers a known rescale: trained on a target of size s, asked with a
+// current size 1.08 s, it answers a factor of about 1 / 1.08.
+TEST(BackendTest, ScaleFilterRecoversKnownRescale) {
+  auto b = Cpu();
+  // A textured blob on a flat background, so that scale is visible in the features.
+  cv::Mat frame(240, 320, CV_8UC1, cv::Scalar(90));
+  Texture(70, 50, 6).copyTo(frame(cv::Rect(125, 95, 70, 50)));
+  const Frame f{frame, 40};
+  ScaleSpec spec;
+  spec.num_scales = 33;
+  spec.scale_step = 1.02f;
+  spec.patch_px = {28, 20};
+  spec.label_sigma = 0.25f * std::sqrt(33.f);
+  auto id = b->CreateScaleModel(spec);
+  ASSERT_TRUE(id.ok());
+  const cv::Point2f c(160.f, 120.f);
+  const ScaleUpdateRequest train{*id, c, {70.f, 50.f}, 1.f};
+  ASSERT_TRUE(b->UpdateScale(f, {&train, 1}).ok());
+  for (float true_factor : {1.08f, 0.93f, 1.0f}) {
+    const ScaleDetectRequest req{*id, c, {70.f * true_factor, 50.f * true_factor}};
+    std::vector<ScaleDetectResult> out;
+    ASSERT_TRUE(b->DetectScale(f, {&req, 1}, &out).ok());
+    ASSERT_EQ(out[0].response.size(), 33u);
+    EXPECT_NEAR(out[0].scale_factor * true_factor, 1.f, 0.025f) << true_factor;
+  }
+}
+
+TEST(BackendTest, ScaleSpecValidation) {
+  auto b = Cpu();
+  ScaleSpec spec;
+  spec.patch_px = {16, 16};
+  spec.num_scales = 32;  // even
+  EXPECT_EQ(b->CreateScaleModel(spec).status().code(), absl::StatusCode::kInvalidArgument);
+  spec.num_scales = 33;
+  spec.patch_px = {18, 16};  // not a multiple of the cell
+  EXPECT_EQ(b->CreateScaleModel(spec).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace wingman::kernels

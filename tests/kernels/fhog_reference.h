@@ -1,0 +1,16 @@
+// Reference fHOG for tests (see fhog_reference.cc).
+#ifndef WINGMAN_TESTS_KERNELS_FHOG_REFERENCE_H_
+#define WINGMAN_TESTS_KERNELS_FHOG_REFERENCE_H_
+
+#include <opencv2/core.hpp>
+
+#include "kernels/cpu/fhog_cpu.h"
+
+namespace wingman::testing {
+
+// Same contract as kernels::cpu::ComputeFhog.
+void ReferenceFhog(const cv::Mat& patch, int cell_size, kernels::cpu::FeatureMap* out);
+
+}  // namespace wingman::testing
+
+#endif  // WINGMAN_TESTS_KERNELS_FHOG_REFERENCE_H_

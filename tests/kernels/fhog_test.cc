@@ -1,0 +1,123 @@
+// fHOG + intensity features: hand-computed cases and the optimized implementation against a
+// direct transcription of voc-release5.
+#include "kernels/cpu/fhog_cpu.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "kernels/backend.h"
+#include "tests/kernels/fhog_reference.h"
+
+namespace wingman::kernels::cpu {
+namespace {
+
+constexpr int kCell = 4;
+
+cv::Mat Ramp(int cells_x, int cells_y, float slope_x) {
+  cv::Mat patch((cells_y + 2) * kCell, (cells_x + 2) * kCell, CV_32FC1);
+  for (int y = 0; y < patch.rows; ++y) {
+    for (int x = 0; x < patch.cols; ++x) patch.at<float>(y, x) = 128.f + slope_x * x;
+  }
+  return patch;
+}
+
+float At(const FeatureMap& f, int c, int y, int x) { return f.channel(c)[y * f.cols + x]; }
+
+TEST(FhogTest, OutputGeometry) {
+  FeatureMap f;
+  ComputeFhog(cv::Mat(7 * kCell, 5 * kCell, CV_32FC1, cv::Scalar(10)), kCell, &f);
+  EXPECT_EQ(f.rows, 5);
+  EXPECT_EQ(f.cols, 3);
+  EXPECT_EQ(f.channels, kFeatureChannels);
+  EXPECT_EQ(f.data.size(), 5u * 3u * kFeatureChannels);
+}
+
+// A uniform patch has no gradient: every fHOG channel is 0, intensity = v / 255 - 0.5.
+TEST(FhogTest, UniformPatch) {
+  FeatureMap f;
+  ComputeFhog(cv::Mat(6 * kCell, 6 * kCell, CV_32FC1, cv::Scalar(51)), kCell, &f);
+  for (int c = 0; c < kFhogChannels; ++c) {
+    for (int i = 0; i < f.rows * f.cols; ++i) ASSERT_EQ(f.channel(c)[i], 0.f) << "channel " << c;
+  }
+  for (int i = 0; i < f.rows * f.cols; ++i) {
+    EXPECT_NEAR(f.channel(kFhogChannels)[i], 51.f / 255.f - 0.5f, 1e-6f);
+  }
+}
+
+// Hand computation for a horizontal ramp I = 128 + x: every pixel's gradient is (2, 0), angle 0,
+// so it votes into signed bin 0 with magnitude 2. An interior cell collects 16 pixel-weights:
+// h[0] = 32, energy = 32^2, each 2x2-block norm = 1 / sqrt(4 * 32^2) = 1/64, h * n = 0.5 which
+// truncates to 0.2. Channel 0 = 0.5 * 4 * 0.2 = 0.4, unsigned channel 18 likewise, texture
+// channels 27..30 = 0.2357 * 0.2, all others 0.
+TEST(FhogTest, HorizontalRampHandComputed) {
+  FeatureMap f;
+  ComputeFhog(Ramp(6, 6, 1.f), kCell, &f);
+  for (int y = 1; y < f.rows - 1; ++y) {
+    for (int x = 1; x < f.cols - 1; ++x) {
+      for (int c = 0; c < kFhogChannels; ++c) {
+        float expected = 0.f;
+        if (c == 0 || c == 18) expected = 0.4f;
+        if (c >= 27) expected = 0.2357f * 0.2f;
+        EXPECT_NEAR(At(f, c, y, x), expected, 1e-5f) << "channel " << c << " cell " << x << "," << y;
+      }
+    }
+  }
+}
+
+// The opposite gradient direction (angle 180 degrees) lands in signed bin 9 and the same
+// unsigned bin 18: fHOG's contrast-sensitive channels tell a dark-to-bright edge from a
+// bright-to-dark one, the insensitive ones do not.
+TEST(FhogTest, SignedOrientation) {
+  FeatureMap f;
+  ComputeFhog(Ramp(6, 6, -1.f), kCell, &f);
+  EXPECT_NEAR(At(f, 9, 2, 2), 0.4f, 1e-5f);
+  EXPECT_NEAR(At(f, 0, 2, 2), 0.f, 1e-6f);
+  EXPECT_NEAR(At(f, 18, 2, 2), 0.4f, 1e-5f);
+}
+
+// The optimized implementation equals the transcription of voc-release5 on random patches of
+// several shapes (including the thin ones of the scale samples).
+TEST(FhogTest, MatchesReferenceOnRandomPatches) {
+  cv::RNG rng(7);
+  const cv::Size cells[] = {{1, 1}, {3, 5}, {8, 8}, {40, 30}, {7, 2}};
+  for (const cv::Size& c : cells) {
+    cv::Mat patch((c.height + 2) * kCell, (c.width + 2) * kCell, CV_32FC1);
+    rng.fill(patch, cv::RNG::UNIFORM, 0.0, 255.0);
+    cv::GaussianBlur(patch, patch, {0, 0}, 1.0);
+    FeatureMap fast, ref;
+    ComputeFhog(patch, kCell, &fast);
+    testing::ReferenceFhog(patch, kCell, &ref);
+    ASSERT_EQ(fast.data.size(), ref.data.size());
+    float worst = 0.f;
+    for (size_t i = 0; i < ref.data.size(); ++i) {
+      worst = std::max(worst, std::abs(fast.data[i] - ref.data[i]));
+    }
+    EXPECT_LT(worst, 1e-5f) << c.width << "x" << c.height << " cells";
+  }
+}
+
+// Features of a shifted image are the shifted features (cell-aligned shift).
+TEST(FhogTest, ShiftEquivariance) {
+  cv::RNG rng(3);
+  cv::Mat big(20 * kCell, 20 * kCell, CV_32FC1);
+  rng.fill(big, cv::RNG::UNIFORM, 0.0, 255.0);
+  FeatureMap a, b;
+  ComputeFhog(big(cv::Rect(0, 0, 12 * kCell, 12 * kCell)).clone(), kCell, &a);
+  ComputeFhog(big(cv::Rect(2 * kCell, kCell, 12 * kCell, 12 * kCell)).clone(), kCell, &b);
+  for (int c = 0; c < kFeatureChannels; ++c) {
+    // Cells whose normalization blocks reach the patch's outer ring differ (the ring sees the
+    // patch border); compare the cells whose neighbourhoods lie inside both patches.
+    for (int y = 1; y + 2 < b.rows; ++y) {
+      for (int x = 1; x + 3 < b.cols; ++x) {
+        ASSERT_NEAR(At(b, c, y, x), At(a, c, y + 1, x + 2), 1e-5f)
+            << "channel " << c << " cell " << x << "," << y;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace wingman::kernels::cpu
