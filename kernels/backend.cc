@@ -7,7 +7,7 @@ namespace wingman::kernels {
 
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options) {
   // The one place that decides the backend; nothing else asks again.
-  if (options.kind == "cpu" || options.kind == "auto") return CreateCpuBackend();
+  if (options.kind == "cpu" || options.kind == "auto") return CreateCpuBackend(options.threads);
   return absl::InvalidArgumentError(
       absl::StrCat("unknown backend '", options.kind, "': valid are auto, cpu"));
 }

@@ -157,6 +157,9 @@ class Backend {
 // until the Vulkan backend lands).
 struct BackendOptions {
   std::string kind = "auto";
+  // CPU backend: 1 keeps every step on the calling thread; 0 (default) lets independent work of
+  // a step (the S scale samples, the feature channels' FFTs) run on OpenCV's worker pool.
+  int threads = 0;
 };
 
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options);

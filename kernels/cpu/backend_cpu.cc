@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "kernels/cpu/fhog_cpu.h"
 #include "kernels/cpu/histogram_cpu.h"
+#include "kernels/cpu/parallel_cpu.h"
 #include "kernels/cpu/patch_cpu.h"
 #include "kernels/cpu/spectral_cpu.h"
 
@@ -53,6 +54,8 @@ struct TranslationModel {
 
 class CpuBackend final : public Backend {
  public:
+  explicit CpuBackend(bool parallel) : parallel_(parallel) {}
+
   std::string_view name() const override { return "cpu"; }
 
   absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
@@ -304,7 +307,7 @@ class CpuBackend final : public Backend {
     const SourceRegion& region = Region(frame, cpu::WindowFootprint(extended, k), k, hist);
     cpu::SampleBilinear(region, window, window_px, patch_px, &patch_);
     cpu::ComputeFhog(patch_, spec.cell_size, &features_);
-    model.filter.Transform(features_, &spectra_);
+    model.filter.Transform(features_, &spectra_, parallel_);
     if (hist) {
       // Two histogram samples per cell and axis: fine enough for the box sums, 4x cheaper than
       // sampling every working pixel.
@@ -330,14 +333,20 @@ class CpuBackend final : public Backend {
                        {base_size.width * largest * grow_x, base_size.height * largest * grow_y}};
     const SourceRegion& region = Region(frame, cpu::WindowFootprint(outer, k), k, false);
     samples_.create(filter.feature_dim(), s, CV_32FC1);
-    for (int n = 0; n < s; ++n) {
-      const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
-      const Window w{center, {base_size.width * f, base_size.height * f}};
-      cpu::SampleBilinear(region, w, spec.patch_px, patch_px, &patch_);
-      cpu::ComputeFhog(patch_, spec.cell_size, &features_);
-      CV_Assert(static_cast<int>(features_.data.size()) == filter.feature_dim());
-      for (int d = 0; d < filter.feature_dim(); ++d) samples_.at<float>(d, n) = features_.data[d];
-    }
+    // The S samples are independent: spread them over the worker threads (each writes only its
+    // own columns).
+    cpu::ParallelFor(s, parallel_, [&](int begin, int end) {
+      cv::Mat patch;
+      FeatureMap features;
+      for (int n = begin; n < end; ++n) {
+        const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
+        const Window w{center, {base_size.width * f, base_size.height * f}};
+        cpu::SampleBilinear(region, w, spec.patch_px, patch_px, &patch);
+        cpu::ComputeFhog(patch, spec.cell_size, &features);
+        CV_Assert(static_cast<int>(features.data.size()) == filter.feature_dim());
+        for (int d = 0; d < filter.feature_dim(); ++d) samples_.at<float>(d, n) = features.data[d];
+      }
+    });
     filter.Transform(samples_, spectrum);
   }
 
@@ -354,6 +363,7 @@ class CpuBackend final : public Backend {
     return out;
   }
 
+  const bool parallel_;  // spread independent work over OpenCV's worker threads
   ModelId next_id_ = 1;
   std::map<ModelId, TranslationModel> translation_;
   std::map<ModelId, ScaleFilterCpu> scale_;
@@ -369,6 +379,8 @@ class CpuBackend final : public Backend {
 
 }  // namespace
 
-std::unique_ptr<Backend> CreateCpuBackend() { return std::make_unique<CpuBackend>(); }
+std::unique_ptr<Backend> CreateCpuBackend(int threads) {
+  return std::make_unique<CpuBackend>(threads != 1);
+}
 
 }  // namespace wingman::kernels

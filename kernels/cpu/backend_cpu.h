@@ -10,7 +10,9 @@
 
 namespace wingman::kernels {
 
-std::unique_ptr<Backend> CreateCpuBackend();
+// threads: 1 runs every step on the calling thread; any other value lets independent work of a
+// step (scale samples, feature channels) use OpenCV's worker pool (cv::setNumThreads sizes it).
+std::unique_ptr<Backend> CreateCpuBackend(int threads);
 
 }  // namespace wingman::kernels
 

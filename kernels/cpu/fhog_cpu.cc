@@ -59,10 +59,11 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
     cell_x[x] = static_cast<int>(std::floor(xp));
     weight_x[x] = xp - cell_x[x];
   }
-  thread_local std::vector<float> gx, gy, mag;
-  gx.resize(patch.cols);
-  gy.resize(patch.cols);
-  mag.resize(patch.cols);
+  thread_local std::vector<float> gx, gy, mag, best;
+  thread_local std::vector<int> best_o, negative;
+  for (auto* v : {&gx, &gy, &mag, &best}) v->resize(patch.cols);
+  best_o.resize(patch.cols);
+  negative.resize(patch.cols);
   for (int y = 1; y < patch.rows - 1; ++y) {
     const float* prev = patch.ptr<float>(y - 1);
     const float* row = patch.ptr<float>(y);
@@ -77,31 +78,48 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
     const int iyp = static_cast<int>(std::floor(yp));
     const float vy0 = yp - iyp;
     const float vy1 = 1.f - vy0;
+    // Snap every pixel to one of 18 signed orientations: the unsigned bin o whose axis has the
+    // largest |dot product| with the gradient, then o + 9 when the gradient points the other
+    // way. Bin-major loops over the row keep this branch-free and vectorizable.
+    for (int x = 1; x < patch.cols - 1; ++x) {
+      best[x] = -1.f;
+      negative[x] = 0;
+      best_o[x] = 0;
+    }
+    {
+      const float* __restrict pgx = gx.data();
+      const float* __restrict pgy = gy.data();
+      float* __restrict pbest = best.data();
+      int* __restrict pneg = negative.data();
+      int* __restrict po = best_o.data();
+      const int end = patch.cols - 1;
+      for (int o = 0; o < kOrientations; ++o) {
+        const float u = kTable.u[o];
+        const float v = kTable.v[o];
+        for (int x = 1; x < end; ++x) {
+          // Arithmetic selects instead of branches: gradients of real images change direction
+          // often enough that a branch here mispredicts badly.
+          const float dot = u * pgx[x] + v * pgy[x];
+          const float a = std::abs(dot);
+          const int better = a > pbest[x];
+          pbest[x] = std::max(a, pbest[x]);
+          po[x] += better * (o - po[x]);
+          pneg[x] += better * (static_cast<int>(dot < 0.f) - pneg[x]);
+        }
+      }
+    }
     for (int x = 1; x < patch.cols - 1; ++x) {
       if (mag[x] == 0.f) continue;
-      // Snap to one of 18 signed orientations: the unsigned bin o whose axis has the largest
-      // |dot product| with the gradient, then o + 9 when the gradient points the other way.
-      float best = -1.f;
-      float best_dot = 0.f;
-      int best_o = 0;
-      for (int o = 0; o < kOrientations; ++o) {
-        const float dot = kTable.u[o] * gx[x] + kTable.v[o] * gy[x];
-        const float a = std::abs(dot);
-        const bool better = a > best;
-        best = better ? a : best;
-        best_dot = better ? dot : best_dot;
-        best_o = better ? o : best_o;
-      }
-      if (best_dot < 0.f) best_o += kOrientations;
+      const int bo = best_o[x] + kOrientations * negative[x];
       const float vx0 = weight_x[x];
       const float vx1 = 1.f - vx0;
       const float m = mag[x];
       float* top = bin(iyp, cell_x[x]);
       float* bottom = top + static_cast<size_t>(hw) * 18;
-      top[best_o] += vx1 * vy1 * m;
-      top[18 + best_o] += vx0 * vy1 * m;
-      bottom[best_o] += vx1 * vy0 * m;
-      bottom[18 + best_o] += vx0 * vy0 * m;
+      top[bo] += vx1 * vy1 * m;
+      top[18 + bo] += vx0 * vy1 * m;
+      bottom[bo] += vx1 * vy0 * m;
+      bottom[18 + bo] += vx0 * vy0 * m;
     }
   }
   // The unpadded histograms the normalization reads.

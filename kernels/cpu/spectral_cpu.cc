@@ -4,6 +4,8 @@
 #include <cmath>
 #include <complex>
 
+#include "kernels/cpu/parallel_cpu.h"
+
 namespace wingman::kernels::cpu {
 namespace {
 
@@ -124,16 +126,18 @@ TranslationFilterCpu::TranslationFilterCpu(const TranslationSpec& spec) : spec_(
   label_spectrum_ = GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
 }
 
-void TranslationFilterCpu::Transform(const FeatureMap& features,
-                                     std::vector<cv::Mat>* spectra) const {
+void TranslationFilterCpu::Transform(const FeatureMap& features, std::vector<cv::Mat>* spectra,
+                                     bool parallel) const {
   CV_Assert(features.rows == spec_.cells.height && features.cols == spec_.cells.width);
   spectra->resize(features.channels);
-  cv::Mat windowed(spec_.cells, CV_32FC1);
-  for (int c = 0; c < features.channels; ++c) {
-    const cv::Mat plane(spec_.cells, CV_32FC1, const_cast<float*>(features.channel(c)));
-    cv::multiply(plane, window_, windowed);
-    cv::dft(windowed, (*spectra)[c], cv::DFT_COMPLEX_OUTPUT);
-  }
+  ParallelFor(features.channels, parallel, [&](int begin, int end) {
+    cv::Mat windowed(spec_.cells, CV_32FC1);
+    for (int c = begin; c < end; ++c) {
+      const cv::Mat plane(spec_.cells, CV_32FC1, const_cast<float*>(features.channel(c)));
+      cv::multiply(plane, window_, windowed);
+      cv::dft(windowed, (*spectra)[c], cv::DFT_COMPLEX_OUTPUT);
+    }
+  });
 }
 
 void TranslationFilterCpu::Update(const std::vector<cv::Mat>& spectra, float learning_rate) {

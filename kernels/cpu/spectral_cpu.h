@@ -44,8 +44,9 @@ class TranslationFilterCpu {
   const TranslationSpec& spec() const { return spec_; }
   bool trained() const { return trained_; }
 
-  // Windowed features -> per-channel spectra.
-  void Transform(const FeatureMap& features, std::vector<cv::Mat>* spectra) const;
+  // Windowed features -> per-channel spectra (channels in parallel when `parallel`).
+  void Transform(const FeatureMap& features, std::vector<cv::Mat>* spectra,
+                 bool parallel = false) const;
   // Eq. 4 on the new sample, blended into the model with eq. 6 (rate 1 = replace).
   void Update(const std::vector<cv::Mat>& spectra, float learning_rate);
   // Eq. 7: gamma = IDFT(sum_l conj(A^l) Z^l / (B + lambda)); real CV_32FC1, zero shift at (0, 0).

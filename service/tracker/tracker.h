@@ -60,9 +60,9 @@ struct TrackerOptions {
   float max_scale = 20.f;
 
   // --- control flow (Algorithm 1), thresholds on the translation PSR, T_m < T_t < T_d ---
-  float psr_lost = 3.0f;        // T_m: PSR <= T_m reports the target lost
-  float psr_update = 4.5f;      // T_t: PSR > T_t updates the translation filter
-  float psr_redetector = 8.0f;  // T_d: PSR > T_d marks a frame fit to train the re-detector
+  float psr_lost = 5.0f;        // T_m: PSR <= T_m reports the target lost
+  float psr_update = 6.0f;      // T_t: PSR > T_t updates the translation filter
+  float psr_redetector = 10.0f; // T_d: PSR > T_d marks a frame fit to train the re-detector
   // High-confidence update (LMCF, Wang et al. CVPR 2017): besides PSR > T_t, the filter learns
   // only when APCE >= apce_update_ratio x the running mean APCE of the frames it learned from,
   // so a sudden drop of response quality (occlusion, a distractor crossing) is not learned.

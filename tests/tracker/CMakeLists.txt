@@ -1,1 +1,11 @@
-# Tests of tracker/.
+# Tests of tracker/: the API contract (options, errors), tracking on generated scenes (motion,
+# scale, borders, tiny and huge boxes), loss handling, and accuracy regressions on the built-in
+# synthetic sequences and the dev set.
+wingman_test(tracker_api_test SOURCES tracker_api_test.cc
+             LIBS wingman_tracker GTest::gmock)
+wingman_test(tracker_motion_test SOURCES tracker_motion_test.cc
+             LIBS wingman_tracker)
+wingman_test(tracker_lost_test SOURCES tracker_lost_test.cc
+             LIBS wingman_tracker)
+wingman_test(tracker_regression_test SOURCES tracker_regression_test.cc
+             LIBS wingman_tracker wingman_sequence)

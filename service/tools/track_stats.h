@@ -1,0 +1,54 @@
+// Scoring of one wingman-track run: the one-pass-evaluation measures (Wu et al., CVPR 2013) over
+// the frames whose ground truth is present, and timing percentiles. Boxes are 0-based cv::Rect2f
+// in frame pixels; a missing result box (std::nullopt) means the tracker lost the target.
+#ifndef WINGMAN_SERVICE_TOOLS_TRACK_STATS_H_
+#define WINGMAN_SERVICE_TOOLS_TRACK_STATS_H_
+
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "absl/types/span.h"
+
+namespace wingman::tools {
+
+// Number of IoU thresholds of the success curve: 0, 0.05, ..., 1.
+inline constexpr int kNumIouThresholds = 21;
+// Center-error threshold of the precision score, pixels.
+inline constexpr double kPrecisionThresholdPx = 20.0;
+
+// Intersection over union, in [0, 1]; 0 when the boxes do not overlap, a side is <= 0 or a
+// coordinate is not finite.
+double IoU(const cv::Rect2f& a, const cv::Rect2f& b);
+
+// Distance between the box centers, pixels.
+double CenterError(const cv::Rect2f& a, const cv::Rect2f& b);
+
+// Success AUC: the mean over the 21 thresholds t = 0, 0.05, ..., 1 of the share of `ious`
+// strictly greater than t. 0 for an empty list.
+double SuccessAuc(absl::Span<const double> ious);
+
+// Share of `center_errors` <= threshold_px (infinite errors never count). 0 for an empty list.
+double PrecisionAt(absl::Span<const double> center_errors, double threshold_px);
+
+// The p-th percentile (p in [0, 100]) with linear interpolation between ranks; NaN when empty.
+double Percentile(std::vector<double> values, double p);
+
+// Scores of a run over its frames.
+struct RunScore {
+  int frames = 0;          // frames processed
+  int present_frames = 0;  // frames with ground truth present: the scored frames
+  double mean_iou = 0.0;   // over the present frames, lost = 0
+  double success_auc = 0.0;
+  double precision20 = 0.0;
+};
+
+// Scores per-frame results against ground truth (equally long; extra entries of the longer one
+// are ignored). Present frames without a result box count as IoU 0, center error infinity.
+RunScore ScoreRun(absl::Span<const std::optional<cv::Rect2f>> results,
+                  absl::Span<const std::optional<cv::Rect2f>> ground_truth);
+
+}  // namespace wingman::tools
+
+#endif  // WINGMAN_SERVICE_TOOLS_TRACK_STATS_H_

@@ -1,0 +1,392 @@
+// Loss handling (SPEC section 2, Algorithm 1; service/tracker/tracker.h): when the target
+// vanishes (the frame shows the bare background, a uniform gray, or pure noise) the tracker must
+// report kLost within a few frames, and while lost it must not learn (model_updated false, no
+// filter update reaches the backend, the box stays the last good one). Every result's status must
+// agree with the thresholds on its PSR, and a model kept clean during the loss must recognise the
+// target when it comes back.
+#include "service/tracker/tracker.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <tuple>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "kernels/backend.h"
+
+namespace wingman {
+namespace {
+
+// A smooth random texture: uniform noise blurred with `sigma`, stretched to [lo, hi]. CV_32FC(ch).
+cv::Mat SmoothTexture(cv::Size size, int channels, std::uint64_t seed, double sigma, float lo,
+                      float hi) {
+  cv::RNG rng(seed);
+  cv::Mat m(size, CV_32FC(channels));
+  rng.fill(m, cv::RNG::UNIFORM, 0.0, 1.0);
+  cv::GaussianBlur(m, m, cv::Size(0, 0), sigma, sigma, cv::BORDER_REFLECT);
+  cv::normalize(m.reshape(1), m.reshape(1), lo, hi, cv::NORM_MINMAX);
+  return m;
+}
+
+// The target's exact state in one frame.
+struct TargetState {
+  cv::Point2f center;  // frame px, box convention: center = top-left + size / 2
+  float scale = 1.f;   // size relative to the base size
+};
+
+// A generated scene: the background stays, the target texture is drawn at a sub-pixel position
+// and scale. Frames are CV_8UC1, CV_8UC3 or CV_16UC1 (thermal: 8-bit values * 40 + 2000).
+class Scene {
+ public:
+  Scene(cv::Size frame_size, cv::Size2f base_size, int type, std::uint64_t seed = 1)
+      : frame_size_(frame_size), base_size_(base_size), type_(type), seed_(seed) {
+    const int ch = type == CV_8UC3 ? 3 : 1;
+    background_ = SmoothTexture(frame_size, ch, seed * 7919 + 1, 4.0, 20.f, 235.f);
+    const cv::Size tex(std::max(1, static_cast<int>(std::lround(base_size.width))),
+                       std::max(1, static_cast<int>(std::lround(base_size.height))));
+    // Blur relative to the target size so tiny targets still have texture.
+    const double sigma = std::clamp(0.05 * std::min(tex.width, tex.height), 0.6, 2.5);
+    target_ = SmoothTexture(tex, ch, seed * 104729 + 2, sigma, 0.f, 255.f);
+    ones_ = cv::Mat(target_.size(), CV_32FC1, cv::Scalar(1.f));
+    cv::RNG rng(seed * 31 + 5);
+    for (auto& n : noise_) {
+      n.create(frame_size, background_.type());
+      rng.fill(n, cv::RNG::NORMAL, 0.0, 1.5);
+    }
+  }
+
+  cv::Rect2f Box(const TargetState& s) const {
+    const cv::Size2f size = base_size_ * s.scale;
+    return {s.center.x - 0.5f * size.width, s.center.y - 0.5f * size.height, size.width,
+            size.height};
+  }
+
+  // Renders the frame with the target in state `s` (or without it), plus sensor noise (one of a
+  // few fixed noise images, picked by `index`). One pass over the pixels, no big temporaries.
+  cv::Mat Render(const TargetState& s, int index, bool draw_target = true) const {
+    const cv::Rect2f box = Box(s);
+    cv::Rect roi = cv::Rect(static_cast<int>(std::floor(box.x)) - 2,
+                            static_cast<int>(std::floor(box.y)) - 2,
+                            static_cast<int>(std::ceil(box.width)) + 5,
+                            static_cast<int>(std::ceil(box.height)) + 5) &
+                   cv::Rect(cv::Point(0, 0), frame_size_);
+    if (!draw_target) roi = cv::Rect();
+    if (!roi.empty()) {
+      // Texture px u (centre u + 0.5) maps to frame x = box.x + (u + 0.5) * kx - 0.5.
+      const float kx = box.width / target_.cols;
+      const float ky = box.height / target_.rows;
+      const cv::Matx23f m(kx, 0.f, box.x + 0.5f * kx - 0.5f - roi.x, 0.f, ky,
+                          box.y + 0.5f * ky - 0.5f - roi.y);
+      cv::warpAffine(target_, warped_, m, roi.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      cv::warpAffine(ones_, alpha_, m, roi.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                     cv::Scalar(0.f));
+    }
+    const cv::Mat& noise = noise_[static_cast<size_t>(index) % noise_.size()];
+    const int ch = background_.channels();
+    cv::Mat out(frame_size_, type_);
+    for (int y = 0; y < frame_size_.height; ++y) {
+      const float* bg = background_.ptr<float>(y);
+      const float* nz = noise.ptr<float>(y);
+      const bool in_rows = y >= roi.y && y < roi.y + roi.height;
+      const float* tex = in_rows ? warped_.ptr<float>(y - roi.y) : nullptr;
+      const float* al = in_rows ? alpha_.ptr<float>(y - roi.y) : nullptr;
+      for (int x = 0; x < frame_size_.width; ++x) {
+        const bool in = in_rows && x >= roi.x && x < roi.x + roi.width;
+        const float a = in ? al[x - roi.x] : 0.f;
+        for (int c = 0; c < ch; ++c) {
+          const int i = x * ch + c;
+          float v = bg[i];
+          if (in) v += a * (tex[(x - roi.x) * ch + c] - v);
+          v += nz[i];
+          if (type_ == CV_16UC1) {
+            out.ptr<std::uint16_t>(y)[i] = cv::saturate_cast<std::uint16_t>(v * 40.f + 2000.f);
+          } else {
+            out.ptr<std::uint8_t>(y)[i] = cv::saturate_cast<std::uint8_t>(v);
+          }
+        }
+      }
+    }
+    return out;
+  }
+
+  cv::Size frame_size() const { return frame_size_; }
+
+ private:
+  cv::Size frame_size_;
+  cv::Size2f base_size_;
+  int type_;
+  std::uint64_t seed_;
+  cv::Mat background_;  // CV_32FC(ch), [20, 235]
+  cv::Mat target_;      // CV_32FC(ch), [0, 255]
+  cv::Mat ones_;        // CV_32FC1 ones of the texture size (warped into the alpha)
+  std::array<cv::Mat, 5> noise_;  // sensor noise, sigma 1.5 gray levels
+  mutable cv::Mat warped_, alpha_;  // scratch of Render
+};
+
+
+// A backend that forwards to the CPU backend and counts the model updates it is asked for.
+class CountingBackend final : public kernels::Backend {
+ public:
+  explicit CountingBackend(std::unique_ptr<kernels::Backend> inner) : inner_(std::move(inner)) {}
+
+  std::string_view name() const override { return inner_->name(); }
+  absl::StatusOr<kernels::ModelId> CreateTranslationModel(
+      const kernels::TranslationSpec& spec) override {
+    return inner_->CreateTranslationModel(spec);
+  }
+  absl::StatusOr<kernels::ModelId> CreateScaleModel(const kernels::ScaleSpec& spec) override {
+    return inner_->CreateScaleModel(spec);
+  }
+  absl::Status ReleaseModel(kernels::ModelId model) override { return inner_->ReleaseModel(model); }
+  absl::Status CopyModel(kernels::ModelId from, kernels::ModelId to) override {
+    return inner_->CopyModel(from, to);
+  }
+  absl::Status DetectTranslation(const kernels::Frame& frame,
+                                 absl::Span<const kernels::TranslationDetectRequest> requests,
+                                 std::vector<kernels::TranslationDetectResult>* out) override {
+    return inner_->DetectTranslation(frame, requests, out);
+  }
+  absl::Status UpdateTranslation(const kernels::Frame& frame,
+                                 absl::Span<const kernels::TranslationUpdateRequest> requests) override {
+    translation_updates += static_cast<int>(requests.size());
+    return inner_->UpdateTranslation(frame, requests);
+  }
+  absl::Status DetectScale(const kernels::Frame& frame,
+                           absl::Span<const kernels::ScaleDetectRequest> requests,
+                           std::vector<kernels::ScaleDetectResult>* out) override {
+    return inner_->DetectScale(frame, requests, out);
+  }
+  absl::Status UpdateScale(const kernels::Frame& frame,
+                           absl::Span<const kernels::ScaleUpdateRequest> requests) override {
+    scale_updates += static_cast<int>(requests.size());
+    return inner_->UpdateScale(frame, requests);
+  }
+
+  int translation_updates = 0;
+  int scale_updates = 0;
+
+ private:
+  std::unique_ptr<kernels::Backend> inner_;
+};
+
+// The relation of a result's status to its PSR (tracker.h, TrackStatus and TrackerOptions;
+// tracker.cc, Update):
+//   kLost      <=> psr <= psr_lost;
+//   kTracking  <=> the translation filter learned (model_updated), which needs psr > psr_update
+//                  (and the APCE gate), so psr <= psr_update (and not lost) gives kUncertain;
+//   redetector_candidate <=> not lost and psr > psr_redetector;
+//   a lost frame runs no scale estimation (scale_psr 0) and keeps the last box.
+void ExpectConsistent(const TrackResult& r, const TrackerOptions& o, const std::string& where) {
+  SCOPED_TRACE(where);
+  ASSERT_TRUE(std::isfinite(r.psr) && std::isfinite(r.apce) && std::isfinite(r.scale_psr));
+  EXPECT_EQ(r.status == TrackStatus::kLost, r.psr <= o.psr_lost)
+      << TrackStatusName(r.status) << " psr " << r.psr;
+  EXPECT_EQ(r.status == TrackStatus::kTracking, r.model_updated)
+      << TrackStatusName(r.status) << " psr " << r.psr;
+  if (r.status == TrackStatus::kTracking) {
+    EXPECT_GT(r.psr, o.psr_update);
+  }
+  if (r.psr > o.psr_lost && r.psr <= o.psr_update) {
+    EXPECT_EQ(r.status, TrackStatus::kUncertain) << "psr " << r.psr;
+  }
+  EXPECT_EQ(r.redetector_candidate, r.status != TrackStatus::kLost && r.psr > o.psr_redetector)
+      << TrackStatusName(r.status) << " psr " << r.psr;
+  if (r.status == TrackStatus::kLost) {
+    EXPECT_FALSE(r.model_updated);
+    EXPECT_EQ(r.scale_psr, 0.f);
+  }
+}
+
+// What the frames show once the target is gone.
+enum class Vanish { kBackground, kGray, kNoise };
+
+std::string VanishName(Vanish v) {
+  switch (v) {
+    case Vanish::kBackground:
+      return "background";
+    case Vanish::kGray:
+      return "gray";
+    case Vanish::kNoise:
+      return "noise";
+  }
+  return "?";
+}
+
+struct Param {
+  Vanish vanish;
+  int type;
+};
+
+std::string TypeName(int type) {
+  return type == CV_8UC1 ? "gray8" : type == CV_8UC3 ? "bgr8" : "thermal16";
+}
+
+constexpr int kVisible = 20;  // frames 0..19 show the target
+constexpr int kGone = 25;     // then 25 frames without it
+constexpr int kBack = 15;     // then it is back where it was last seen
+constexpr int kFrames = kVisible + kGone + kBack;
+// "Within a few frames": the first lost report may come at most this many frames after the
+// target vanished (0 = on the first empty frame).
+constexpr int kMaxFramesToLost = 4;
+// Scene seeds (textures, noise): each scenario is run on all of them.
+constexpr std::array<std::uint64_t, 3> kSeeds = {1, 2, 3};
+
+TargetState Path(int t) {
+  const int tt = std::min(t, kVisible - 1);  // it stops where it vanished
+  return TargetState{{120.f + 1.7f * tt, 110.f + 0.8f * tt}, 1.f};
+}
+
+cv::Mat ScenarioFrame(const Scene& scene, const Param& p, int t) {
+  if (t < kVisible || t >= kVisible + kGone) return scene.Render(Path(t), t);
+  cv::Mat f = scene.Render(Path(t), t, /*draw_target=*/false);
+  switch (p.vanish) {
+    case Vanish::kBackground:
+      break;
+    case Vanish::kGray:
+      f.setTo(cv::Scalar::all(p.type == CV_16UC1 ? 7000 : 128));
+      break;
+    case Vanish::kNoise: {
+      cv::RNG rng(1000 + t);
+      rng.fill(f, cv::RNG::UNIFORM, p.type == CV_16UC1 ? 2000 : 0, p.type == CV_16UC1 ? 12000 : 256);
+      break;
+    }
+  }
+  return f;
+}
+
+// One run of a scenario: the results, what reached the backend, and the failures of the checks
+// that every frame must pass (collected here, reported by the test).
+struct Scenario {
+  std::vector<TrackResult> results;        // index = frame; [0] unused (Init)
+  std::vector<int> translation_updates;    // backend translation updates during frame t's Update
+  std::vector<int> scale_updates;
+  int first_lost = -1;                     // first lost frame in the gap, -1 if none
+  int lost_in_gap = 0;
+};
+
+const Scenario& RunScenario(const Param& p, std::uint64_t seed) {
+  // Both tests of a parameter look at the same runs.
+  static std::map<std::tuple<int, int, std::uint64_t>, Scenario> cache;
+  const auto key = std::make_tuple(static_cast<int>(p.vanish), p.type, seed);
+  if (auto it = cache.find(key); it != cache.end()) return it->second;
+  Scenario& sc = cache[key];
+  const Scene scene({320, 240}, {40.f, 32.f}, p.type, seed);
+  auto counting = std::make_shared<CountingBackend>(*kernels::CreateBackend({"cpu"}));
+  auto tracker = Tracker::Create(TrackerOptions{}, counting);
+  EXPECT_TRUE(tracker.ok()) << tracker.status();
+  if (!tracker.ok()) return sc;
+  const absl::Status init = (*tracker)->Init(ScenarioFrame(scene, p, 0), scene.Box(Path(0)));
+  EXPECT_TRUE(init.ok()) << init;
+  if (!init.ok()) return sc;
+  sc.results.resize(kFrames);
+  sc.translation_updates.assign(kFrames, 0);
+  sc.scale_updates.assign(kFrames, 0);
+  for (int t = 1; t < kFrames; ++t) {
+    const int tu0 = counting->translation_updates;
+    const int su0 = counting->scale_updates;
+    const auto r = (*tracker)->Update(ScenarioFrame(scene, p, t));
+    EXPECT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
+    if (!r.ok()) {
+      sc.results.resize(t);
+      return sc;
+    }
+    sc.results[t] = *r;
+    sc.translation_updates[t] = counting->translation_updates - tu0;
+    sc.scale_updates[t] = counting->scale_updates - su0;
+    if (t >= kVisible && t < kVisible + kGone && r->status == TrackStatus::kLost) {
+      if (sc.first_lost < 0) sc.first_lost = t;
+      ++sc.lost_in_gap;
+    }
+  }
+  return sc;
+}
+
+class LostTest : public ::testing::TestWithParam<Param> {};
+
+// While the target is visible the tracker tracks; once it is gone, nothing is learned (no frame
+// of the gap updates a filter, whatever its status), lost frames keep the last good box, every
+// status agrees with its PSR, and when the target comes back the clean model finds it again.
+TEST_P(LostTest, DoesNotLearnWhileTheTargetIsGone) {
+  const TrackerOptions options;
+  for (std::uint64_t seed : kSeeds) {
+    SCOPED_TRACE(testing::Message() << "seed " << seed);
+    const Scenario& sc = RunScenario(GetParam(), seed);
+    ASSERT_EQ(static_cast<int>(sc.results.size()), kFrames);
+    cv::Rect2f last_good;
+    for (int t = 1; t < kFrames; ++t) {
+      const TrackResult& r = sc.results[t];
+      const std::string where = "frame " + std::to_string(t);
+      ExpectConsistent(r, options, where);
+      // model_updated reports exactly what reached the backend; the scale filter learns only
+      // on frames where the translation filter does.
+      EXPECT_EQ(sc.translation_updates[t], r.model_updated ? 1 : 0) << where;
+      if (!r.model_updated) {
+        EXPECT_EQ(sc.scale_updates[t], 0) << where;
+      }
+      if (t < kVisible) {
+        EXPECT_NE(r.status, TrackStatus::kLost) << where << " psr " << r.psr;
+      } else if (t < kVisible + kGone) {
+        EXPECT_FALSE(r.model_updated) << where << " (target gone) psr " << r.psr << " apce "
+                                      << r.apce;
+      }
+      if (r.status == TrackStatus::kLost) {
+        EXPECT_EQ(r.box, last_good) << where << ": a lost frame keeps the last good box";
+      } else {
+        last_good = r.box;
+      }
+    }
+    // The target is back where it vanished: found again within 3 frames, tracked at the end.
+    int found = -1;
+    for (int t = kVisible + kGone; t < kFrames && found < 0; ++t) {
+      if (sc.results[t].status != TrackStatus::kLost) found = t;
+    }
+    ASSERT_GE(found, 0) << "did not recover when the target came back";
+    EXPECT_LE(found - (kVisible + kGone), 3);
+    const TrackResult& last = sc.results.back();
+    EXPECT_EQ(last.status, TrackStatus::kTracking) << "psr " << last.psr;
+    const cv::Rect2f gt = Scene({320, 240}, {40.f, 32.f}, GetParam().type, seed).Box(Path(kFrames - 1));
+    EXPECT_NEAR(last.center.x, gt.x + 0.5f * gt.width, 3.f);
+    EXPECT_NEAR(last.center.y, gt.y + 0.5f * gt.height, 3.f);
+  }
+}
+
+// The target vanishes: kLost (PSR <= psr_lost) within kMaxFramesToLost frames.
+TEST_P(LostTest, ReportsLostWithinAFewFrames) {
+  for (std::uint64_t seed : kSeeds) {
+    SCOPED_TRACE(testing::Message() << "seed " << seed);
+    const Scenario& sc = RunScenario(GetParam(), seed);
+    ASSERT_EQ(static_cast<int>(sc.results.size()), kFrames);
+    std::string psrs;
+    for (int t = kVisible; t < kVisible + kGone; ++t) {
+      psrs += " " + std::to_string(sc.results[t].psr).substr(0, 4);
+    }
+    ASSERT_GE(sc.first_lost, 0) << "never reported lost in " << kGone
+                                << " frames without the target; psr_lost "
+                                << TrackerOptions{}.psr_lost << ", PSRs of the gap:" << psrs;
+    EXPECT_LE(sc.first_lost - kVisible, kMaxFramesToLost)
+        << "first lost on the " << sc.first_lost - kVisible + 1
+        << "th frame without the target; psr_lost " << TrackerOptions{}.psr_lost
+        << ", PSRs of the gap:" << psrs;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Vanishing, LostTest,
+    ::testing::Values(Param{Vanish::kBackground, CV_8UC1}, Param{Vanish::kBackground, CV_8UC3},
+                      Param{Vanish::kBackground, CV_16UC1}, Param{Vanish::kGray, CV_8UC1},
+                      Param{Vanish::kGray, CV_8UC3}, Param{Vanish::kGray, CV_16UC1},
+                      Param{Vanish::kNoise, CV_8UC1}, Param{Vanish::kNoise, CV_8UC3},
+                      Param{Vanish::kNoise, CV_16UC1}),
+    [](const auto& param_info) {
+      return VanishName(param_info.param.vanish) + "_" + TypeName(param_info.param.type);
+    });
+
+}  // namespace
+}  // namespace wingman
