@@ -162,6 +162,12 @@ class CpuBackend final : public Backend {
       r.psr = stats.psr;
       r.apce = stats.apce;
       if (model.histogram) {
+        if (model.histogram->num_bins() != bins_.num_bins) {
+          return absl::InvalidArgumentError(absl::StrCat(
+              "translation model ", req.model, " learned its histograms on ",
+              model.histogram->num_bins() > 64 ? "colour" : "gray",
+              " frames; this frame is ", bins_.num_bins > 64 ? "colour" : "gray"));
+        }
         // Staple's merge: the peak of (1 - w) cf + w hist; confidence stays the filter's.
         cv::Mat hist_response;
         model.histogram->Respond(bins_, &hist_response);
@@ -190,6 +196,13 @@ class CpuBackend final : public Backend {
       }
       TranslationModel& model = it->second;
       TranslationSpectra(frame, model, req.window);
+      if (model.histogram && model.histogram->trained() &&
+          model.histogram->num_bins() != bins_.num_bins) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "translation model ", req.model, " learned its histograms on ",
+            model.histogram->num_bins() > 64 ? "colour" : "gray", " frames; this frame is ",
+            bins_.num_bins > 64 ? "colour" : "gray"));
+      }
       model.filter.Update(spectra_, req.learning_rate);
       if (model.histogram) model.histogram->Update(bins_);
     }

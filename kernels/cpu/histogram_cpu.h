@@ -34,6 +34,8 @@ class HistogramModelCpu {
                     float learning_rate);
 
   bool trained() const { return trained_; }
+  // Number of bins learned (0 before the first Update).
+  int num_bins() const { return static_cast<int>(fg_.size()); }
 
   // Learns from a window sample centred on the target (rate 1 on the first call): foreground =
   // the target box shrunk by 20% per side pair, background = the box of (w + h) / 2 padding

@@ -59,8 +59,11 @@ absl::Status TrackerOptions::Validate() const {
   if (!finite(scale_apply_psr)) return Bad("scale_apply_psr", scale_apply_psr, "finite");
   if (!(min_scale > 0.f && min_scale <= 1.f)) return Bad("min_scale", min_scale, "in (0, 1]");
   if (!(max_scale >= 1.f) || !finite(max_scale)) return Bad("max_scale", max_scale, ">= 1");
-  if (!finite(psr_lost) || !finite(psr_update) || !finite(psr_redetector)) {
-    return absl::InvalidArgumentError("TrackerOptions: PSR thresholds must be finite");
+  if (!finite(psr_lost)) return Bad("psr_lost", psr_lost, "finite");
+  if (!finite(psr_update)) return Bad("psr_update", psr_update, "finite");
+  if (!finite(psr_redetector)) return Bad("psr_redetector", psr_redetector, "finite");
+  if (!(psr_lost_ratio >= 0.f && psr_lost_ratio < 1.f)) {
+    return Bad("psr_lost_ratio", psr_lost_ratio, "in [0, 1) (0 disables the relative rule)");
   }
   if (!(apce_update_ratio >= 0.f && apce_update_ratio <= 1.f)) {
     return Bad("apce_update_ratio", apce_update_ratio, "in [0, 1] (0 disables the gate)");

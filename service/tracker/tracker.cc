@@ -62,6 +62,7 @@ class DsstTracker final : public Tracker {
     }
     ReleaseModels();
     initialized_ = false;
+    color_ = frame.type() == CV_8UC3;
 
     center_ = {box.x + 0.5f * box.width, box.y + 0.5f * box.height};
     base_size_ = {box.width, box.height};
@@ -122,6 +123,7 @@ class DsstTracker final : public Tracker {
     }
     last_box_ = box;
     apce_mean_ = 0.0;
+    psr_mean_ = 0.0;
     num_updates_ = 0;
     initialized_ = true;
     return absl::OkStatus();
@@ -130,6 +132,12 @@ class DsstTracker final : public Tracker {
   absl::StatusOr<TrackResult> Update(const cv::Mat& frame) override {
     if (!initialized_) return absl::FailedPreconditionError("Update before a successful Init");
     if (auto s = CheckFrame(frame); !s.ok()) return s;
+    if ((frame.type() == CV_8UC3) != color_) {
+      // The histograms (and the features' meaning) were learned on the other kind of image.
+      return absl::InvalidArgumentError(absl::StrCat(
+          "frame is ", color_ ? "gray" : "BGR colour", " but the tracker was initialized on a ",
+          color_ ? "BGR colour" : "gray", " frame; call Reinit to switch cameras"));
+    }
     const auto t0 = std::chrono::steady_clock::now();
     const Frame f{frame, NextFrameId()};
     TrackResult result;
@@ -142,7 +150,10 @@ class DsstTracker final : public Tracker {
     result.psr = det[0].psr;
     result.apce = det[0].apce;
 
-    if (det[0].psr <= options_.psr_lost) {
+    const bool lost =
+        det[0].psr <= options_.psr_lost ||
+        det[0].psr < options_.psr_lost_ratio * static_cast<float>(psr_mean_);
+    if (lost) {
       // Algorithm 1: PSR <= T_m is a tracking failure. Keep the state; the next frame searches
       // at the last position (the re-detector will take over here).
       result.status = TrackStatus::kLost;
@@ -179,6 +190,7 @@ class DsstTracker final : public Tracker {
         result.model_updated = true;
         ++num_updates_;
         apce_mean_ += (det[0].apce - apce_mean_) / num_updates_;
+        psr_mean_ += (det[0].psr - psr_mean_) / num_updates_;
         if (scale_model_ >= 0 && scale_psr > options_.scale_update_psr) {
           const kernels::ScaleUpdateRequest su{scale_model_, center_, base_size_ * scale_,
                                                options_.scale_learning_rate};
@@ -219,6 +231,7 @@ class DsstTracker final : public Tracker {
   const TrackerOptions options_;
   std::shared_ptr<Backend> backend_;
   bool initialized_ = false;
+  bool color_ = false;      // initialized on a BGR frame (else gray 8- or 16-bit)
   ModelId translation_model_ = -1;
   ModelId scale_model_ = -1;
   cv::Point2f center_;      // target center, frame px
@@ -228,6 +241,7 @@ class DsstTracker final : public Tracker {
   cv::Size2f window_base_;  // search window at scale 1, frame px
   cv::Rect2f last_box_;
   double apce_mean_ = 0.0;  // running mean APCE of the frames the filter learned from
+  double psr_mean_ = 0.0;   // running mean PSR of the same frames
   int num_updates_ = 0;
 };
 

@@ -61,6 +61,9 @@ struct TrackerOptions {
 
   // --- control flow (Algorithm 1), thresholds on the translation PSR, T_m < T_t < T_d ---
   float psr_lost = 5.0f;        // T_m: PSR <= T_m reports the target lost
+  // Also lost when PSR < psr_lost_ratio x the running mean PSR of the frames the filter learned
+  // from: a response that collapsed relative to this target's usual quality. 0 disables.
+  float psr_lost_ratio = 0.0f;
   float psr_update = 6.0f;      // T_t: PSR > T_t updates the translation filter
   float psr_redetector = 10.0f; // T_d: PSR > T_d marks a frame fit to train the re-detector
   // High-confidence update (LMCF, Wang et al. CVPR 2017): besides PSR > T_t, the filter learns

@@ -113,7 +113,7 @@ TEST(ParseTrackCommandLineTest, RejectsBadCommandLines) {
       {"--padding", "11"},                    // Validate(): out of range
       {"--num-scales", "4"},                  // Validate(): even
       {"--num-scales", "3.5"},                // not an integer
-      {"--psr-lost", "5"},                    // Validate(): T_m >= T_t
+      {"--psr-lost", "50"},                   // Validate(): T_m >= T_t
   };
   for (const Args& args : bad) {
     EXPECT_EQ(ParseTrackCommandLine(args).status().code(), absl::StatusCode::kInvalidArgument)

@@ -1,23 +1,22 @@
 // Tests of the tracker's API contract (service/tracker/tracker.h): option validation, Init and
 // Update errors and their codes, recovery after a rejected frame, Reinit, and the sanity of every
 // returned field.
-#include "service/tracker/tracker.h"
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <memory>
+#include <opencv2/imgproc.hpp>
 #include <regex>
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <opencv2/imgproc.hpp>
+#include "service/tracker/tracker.h"
 
 namespace wingman {
 namespace {
-
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -88,7 +87,7 @@ TEST_F(ValidateTest, AcceptsBoundaryValues) {
   TrackerOptions o;
   o.padding = 0.f;
   o.learning_rate = 1.f;
-  o.histogram_weight = 0.f;  // disables the histograms
+  o.histogram_weight = 0.f;   // disables the histograms
   o.apce_update_ratio = 0.f;  // disables the gate
   o.num_scales = 1;           // disables scale estimation
   EXPECT_TRUE(o.Validate().ok()) << o.Validate();
@@ -98,30 +97,41 @@ TEST_F(ValidateTest, AcceptsBoundaryValues) {
 }
 
 TEST_F(ValidateTest, RejectsBadRanges) {
-  ExpectFieldRejected("padding", [](TrackerOptions& o) { o.padding = -0.5f; }, "< 0");
-  ExpectFieldRejected("cell_size", [](TrackerOptions& o) { o.cell_size = 0; }, "0");
-  ExpectFieldRejected("cell_size", [](TrackerOptions& o) { o.cell_size = -4; }, "< 0");
-  ExpectFieldRejected("learning_rate", [](TrackerOptions& o) { o.learning_rate = 0.f; }, "0");
-  ExpectFieldRejected("learning_rate", [](TrackerOptions& o) { o.learning_rate = 1.5f; }, "> 1");
-  ExpectFieldRejected("learning_rate", [](TrackerOptions& o) { o.learning_rate = -0.1f; }, "< 0");
-  ExpectFieldRejected("num_scales", [](TrackerOptions& o) { o.num_scales = 32; }, "even");
-  ExpectFieldRejected("num_scales", [](TrackerOptions& o) { o.num_scales = 0; }, "0");
-  ExpectFieldRejected("histogram_weight", [](TrackerOptions& o) { o.histogram_weight = 1.1f; },
-                      "> 1");
-  ExpectFieldRejected("histogram_weight", [](TrackerOptions& o) { o.histogram_weight = -0.1f; },
-                      "< 0");
-  ExpectFieldRejected("apce_update_ratio", [](TrackerOptions& o) { o.apce_update_ratio = 1.5f; },
-                      "> 1");
-  ExpectFieldRejected("apce_update_ratio", [](TrackerOptions& o) { o.apce_update_ratio = -1.f; },
-                      "< 0");
-  ExpectFieldRejected("scale_step", [](TrackerOptions& o) { o.scale_step = 1.f; }, "1");
-  ExpectFieldRejected("lambda", [](TrackerOptions& o) { o.lambda = 0.f; }, "0");
-  ExpectFieldRejected("histogram_bins", [](TrackerOptions& o) { o.histogram_bins = 1; }, "1");
-  ExpectFieldRejected("scale_learning_rate",
-                      [](TrackerOptions& o) { o.scale_learning_rate = 2.f; }, "> 1");
-  ExpectFieldRejected("max_window_px",
-                      [](TrackerOptions& o) { o.max_window_px = o.min_window_px - 1.f; },
-                      "< min_window_px");
+  ExpectFieldRejected(
+      "padding", [](TrackerOptions& o) { o.padding = -0.5f; }, "< 0");
+  ExpectFieldRejected(
+      "cell_size", [](TrackerOptions& o) { o.cell_size = 0; }, "0");
+  ExpectFieldRejected(
+      "cell_size", [](TrackerOptions& o) { o.cell_size = -4; }, "< 0");
+  ExpectFieldRejected(
+      "learning_rate", [](TrackerOptions& o) { o.learning_rate = 0.f; }, "0");
+  ExpectFieldRejected(
+      "learning_rate", [](TrackerOptions& o) { o.learning_rate = 1.5f; }, "> 1");
+  ExpectFieldRejected(
+      "learning_rate", [](TrackerOptions& o) { o.learning_rate = -0.1f; }, "< 0");
+  ExpectFieldRejected(
+      "num_scales", [](TrackerOptions& o) { o.num_scales = 32; }, "even");
+  ExpectFieldRejected(
+      "num_scales", [](TrackerOptions& o) { o.num_scales = 0; }, "0");
+  ExpectFieldRejected(
+      "histogram_weight", [](TrackerOptions& o) { o.histogram_weight = 1.1f; }, "> 1");
+  ExpectFieldRejected(
+      "histogram_weight", [](TrackerOptions& o) { o.histogram_weight = -0.1f; }, "< 0");
+  ExpectFieldRejected(
+      "apce_update_ratio", [](TrackerOptions& o) { o.apce_update_ratio = 1.5f; }, "> 1");
+  ExpectFieldRejected(
+      "apce_update_ratio", [](TrackerOptions& o) { o.apce_update_ratio = -1.f; }, "< 0");
+  ExpectFieldRejected(
+      "scale_step", [](TrackerOptions& o) { o.scale_step = 1.f; }, "1");
+  ExpectFieldRejected(
+      "lambda", [](TrackerOptions& o) { o.lambda = 0.f; }, "0");
+  ExpectFieldRejected(
+      "histogram_bins", [](TrackerOptions& o) { o.histogram_bins = 1; }, "1");
+  ExpectFieldRejected(
+      "scale_learning_rate", [](TrackerOptions& o) { o.scale_learning_rate = 2.f; }, "> 1");
+  ExpectFieldRejected(
+      "max_window_px", [](TrackerOptions& o) { o.max_window_px = o.min_window_px - 1.f; },
+      "< min_window_px");
 }
 
 TEST_F(ValidateTest, RejectsThresholdsOutOfOrder) {
@@ -245,7 +255,7 @@ TEST_F(TrackerApiTest, InitRejectsBadFrames) {
   u8c2.create(gray.size(), CV_8UC2);
   u8c2.setTo(cv::Scalar(10, 20));
   const std::vector<Case> cases = {
-      {"empty", cv::Mat()}, {"CV_32F", f32},     {"CV_64F", f64},     {"CV_16S", s16},
+      {"empty", cv::Mat()}, {"CV_32F", f32},     {"CV_64F", f64},   {"CV_16S", s16},
       {"CV_8UC4", u8c4},    {"CV_16UC3", u16c3}, {"CV_8UC2", u8c2},
   };
   for (const auto& c : cases) {

@@ -3,19 +3,18 @@
 // along a known path. Checks accuracy for every frame type, the scale estimate on a known
 // growth, and robustness (finite results, no crash) for tiny boxes, boxes at and past the frame
 // border, a target that runs into a corner, and a box almost as large as the frame.
-#include "service/tracker/tracker.h"
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <opencv2/imgproc.hpp>
+#include "service/tracker/tracker.h"
 
 namespace wingman {
 namespace {
@@ -68,11 +67,11 @@ class Scene {
   // few fixed noise images, picked by `index`). One pass over the pixels, no big temporaries.
   cv::Mat Render(const TargetState& s, int index, bool draw_target = true) const {
     const cv::Rect2f box = Box(s);
-    cv::Rect roi = cv::Rect(static_cast<int>(std::floor(box.x)) - 2,
-                            static_cast<int>(std::floor(box.y)) - 2,
-                            static_cast<int>(std::ceil(box.width)) + 5,
-                            static_cast<int>(std::ceil(box.height)) + 5) &
-                   cv::Rect(cv::Point(0, 0), frame_size_);
+    cv::Rect roi =
+        cv::Rect(static_cast<int>(std::floor(box.x)) - 2, static_cast<int>(std::floor(box.y)) - 2,
+                 static_cast<int>(std::ceil(box.width)) + 5,
+                 static_cast<int>(std::ceil(box.height)) + 5) &
+        cv::Rect(cv::Point(0, 0), frame_size_);
     if (!draw_target) roi = cv::Rect();
     if (!roi.empty()) {
       // Texture px u (centre u + 0.5) maps to frame x = box.x + (u + 0.5) * kx - 0.5.
@@ -119,10 +118,10 @@ class Scene {
   cv::Size2f base_size_;
   int type_;
   std::uint64_t seed_;
-  cv::Mat background_;  // CV_32FC(ch), [20, 235]
-  cv::Mat target_;      // CV_32FC(ch), [0, 255]
-  cv::Mat ones_;        // CV_32FC1 ones of the texture size (warped into the alpha)
-  std::array<cv::Mat, 5> noise_;  // sensor noise, sigma 1.5 gray levels
+  cv::Mat background_;              // CV_32FC(ch), [20, 235]
+  cv::Mat target_;                  // CV_32FC(ch), [0, 255]
+  cv::Mat ones_;                    // CV_32FC1 ones of the texture size (warped into the alpha)
+  std::array<cv::Mat, 5> noise_;    // sensor noise, sigma 1.5 gray levels
   mutable cv::Mat warped_, alpha_;  // scratch of Render
 };
 
@@ -159,9 +158,8 @@ struct RunStats {
 // Initializes on frame 0's exact box and tracks frames 1..n-1 of `path`. Every result must be
 // finite and the status OK; a lost frame counts IoU 0.
 RunStats Track(const Scene& scene, const std::function<TargetState(int)>& path, int n,
-             const TrackerOptions& options = TrackerOptions{}) {
+               const TrackerOptions& options = TrackerOptions{}) {
   RunStats st;
-  if (getenv("DBG3")) { auto t0 = std::chrono::steady_clock::now(); for (int i = 0; i < 10; ++i) scene.Render(path(i), i); fprintf(stderr, "render %.1f ms\n", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / 10); }
   auto tracker = Tracker::Create(options);
   EXPECT_TRUE(tracker.ok()) << tracker.status();
   if (!tracker.ok()) return st;
@@ -183,11 +181,9 @@ RunStats Track(const Scene& scene, const std::function<TargetState(int)>& path, 
     st.final_center_error = CenterError(r->box, gt);
     st.final_scale = r->scale;
     st.results.push_back(*r);
-    if (getenv("DBG")) fprintf(stderr, "%d err %.2f %.2f iou %.3f ce %.2f scale %.3f/%.3f psr %.2f st %d upd %d t %.1f\n", i, r->center.x - s.center.x, r->center.y - s.center.y, iou, CenterError(r->box, gt), r->scale, s.scale, r->psr, (int)r->status, r->model_updated, r->time_ms);
   }
   st.frames = n - 1;
   st.mean_iou = iou_sum / st.frames;
-  if (getenv("DBG2")) fprintf(stderr, "SUMMARY miou %.3f ce %.2f fiou %.3f scale %.3f/%.3f lost %d\n", st.mean_iou, st.final_center_error, st.final_iou, st.final_scale, path(n-1).scale, st.lost);
   return st;
 }
 
@@ -212,8 +208,8 @@ INSTANTIATE_TEST_SUITE_P(FrameTypes, MotionTest, ::testing::Values(CV_8UC1, CV_8
 TEST_P(MotionTest, FollowsSmoothPath) {
   const Scene scene({320, 240}, {40.f, 30.f}, GetParam());
   auto path = [](int t) {
-    return TargetState{{160.f + 80.f * std::sin(0.035f * t), 120.f + 55.f * std::sin(0.05f * t + 0.3f)
-                                                                 - 55.f * std::sin(0.3f)},
+    return TargetState{{160.f + 80.f * std::sin(0.035f * t),
+                        120.f + 55.f * std::sin(0.05f * t + 0.3f) - 55.f * std::sin(0.3f)},
                        1.f};
   };
   const RunStats st = Track(scene, path, 90);
@@ -254,7 +250,8 @@ TEST_P(MotionTest, FollowsScaleGrowth) {
 TEST_P(MotionTest, FollowsScaleShrink) {
   const Scene scene({320, 240}, {56.f, 44.f}, GetParam(), 4);
   auto path = [](int t) {
-    return TargetState{{170.f - 0.6f * t, 120.f + 0.3f * t}, std::pow(0.995f, static_cast<float>(t))};
+    return TargetState{{170.f - 0.6f * t, 120.f + 0.3f * t},
+                       std::pow(0.995f, static_cast<float>(t))};
   };
   const RunStats st = Track(scene, path, 51);
   const float truth = std::pow(0.995f, 50.f);
@@ -284,8 +281,8 @@ INSTANTIATE_TEST_SUITE_P(FrameTypes, EdgeCaseTest, ::testing::Values(CV_8UC1, CV
                          [](const auto& param_info) { return TypeName(param_info.param); });
 
 TEST_P(EdgeCaseTest, TinyBoxes) {
-  for (const cv::Size2f size : {cv::Size2f(3.f, 3.f), cv::Size2f(6.f, 4.f), cv::Size2f(1.f, 1.f),
-                                cv::Size2f(2.5f, 7.f)}) {
+  for (const cv::Size2f size :
+       {cv::Size2f(3.f, 3.f), cv::Size2f(6.f, 4.f), cv::Size2f(1.f, 1.f), cv::Size2f(2.5f, 7.f)}) {
     SCOPED_TRACE(testing::Message() << "box " << size);
     const Scene scene({160, 120}, size, GetParam(), 6);
     auto path = [](int t) { return TargetState{{80.3f + 0.6f * t, 60.2f + 0.3f * t}, 1.f}; };
@@ -322,9 +319,9 @@ TEST_P(EdgeCaseTest, BoxAtEveryBorder) {
   const cv::Size frame(200, 150);
   // Flush with, and partly past, each edge; the target stays put.
   const std::vector<cv::Point2f> centers = {
-      {10.f, 75.f}, {190.f, 75.f}, {100.f, 8.f}, {100.f, 142.f},  // flush with an edge
-      {3.f, 75.f},  {197.f, 75.f}, {100.f, 1.f}, {100.f, 149.f},  // mostly outside
-      {0.5f, 0.5f}, {199.f, 149.f},                               // corners
+      {10.f, 75.f}, {190.f, 75.f},  {100.f, 8.f}, {100.f, 142.f},  // flush with an edge
+      {3.f, 75.f},  {197.f, 75.f},  {100.f, 1.f}, {100.f, 149.f},  // mostly outside
+      {0.5f, 0.5f}, {199.f, 149.f},                                // corners
   };
   for (const auto& c : centers) {
     SCOPED_TRACE(testing::Message() << "center " << c);

@@ -6,16 +6,16 @@
 //
 // Data directory: $WINGMAN_DATA_DIR if set, else WINGMAN_DEFAULT_DATA_DIR (set by CMake to
 // ../shared/data/sequences next to the source tree).
-#include <chrono>
+#include <gtest/gtest.h>
+
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "service/sequence/sequence.h"
 #include "service/sequence/synthetic.h"
@@ -88,9 +88,8 @@ Evaluation Evaluate(const SequenceSource& seq, int end) {
     const auto r = (*tracker)->Update(*frame);
     EXPECT_TRUE(r.ok()) << seq.name() << " frame " << i << ": " << r.status();
     if (!r.ok()) return ev;
-    EXPECT_TRUE(std::isfinite(r->box.x) && std::isfinite(r->box.y) &&
-                std::isfinite(r->box.width) && std::isfinite(r->box.height) &&
-                std::isfinite(r->psr))
+    EXPECT_TRUE(std::isfinite(r->box.x) && std::isfinite(r->box.y) && std::isfinite(r->box.width) &&
+                std::isfinite(r->box.height) && std::isfinite(r->psr))
         << seq.name() << " frame " << i;
     tracker_ms += r->time_ms;
     const GroundTruthBox gt = seq.GroundTruth(i);

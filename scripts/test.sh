@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Command two of the README (and what CI runs): installs the packages, builds and runs the whole
+# test suite twice: the default configuration, then under AddressSanitizer +
+# UndefinedBehaviorSanitizer. Tests that need ../shared/data skip with a message when it is
+# absent.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install_deps.sh
+for preset in default asan; do
+  echo "=== ${preset}: configure, build, test"
+  cmake --preset "${preset}" >/dev/null
+  cmake --build --preset "${preset}"
+  ctest --preset "${preset}"
+done
+echo "=== all test suites passed"
