@@ -19,3 +19,10 @@ wingman_warnings(wingman_eval)
 add_executable(wingman-eval eval/eval_main.cc)
 target_link_libraries(wingman-eval PRIVATE wingman_eval)
 wingman_warnings(wingman-eval)
+
+# wingman-cpu-bench: Google Benchmark timings of the CPU backend's steps and of a whole tracker
+# update, on rendered frames (no data needed).
+find_package(benchmark REQUIRED)
+add_executable(wingman-cpu-bench cpu_bench.cc)
+target_link_libraries(wingman-cpu-bench PRIVATE wingman_tracker wingman_kernels benchmark::benchmark)
+wingman_warnings(wingman-cpu-bench)

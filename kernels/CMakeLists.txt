@@ -11,6 +11,6 @@ target_include_directories(wingman_kernels PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(wingman_kernels PUBLIC ${OpenCV_LIBS} absl::status absl::statusor absl::span
                                       PRIVATE Eigen3::Eigen)
 wingman_warnings(wingman_kernels)
-# The per-pixel loops (fHOG orientation binning, sampling) need -O3's vectorizer: about 3x faster
-# fHOG than -O2 on this code (bench numbers in README). Debug builds stay unoptimized.
+# The per-pixel loops (fHOG's branch-free orientation binning, sampling) need -O3's vectorizer;
+# wingman-cpu-bench's BM_Fhog measures them (README). Debug builds stay unoptimized.
 target_compile_options(wingman_kernels PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
