@@ -345,9 +345,10 @@ class CpuBackend final : public Backend {
     const Window outer{center,
                        {base_size.width * largest * grow_x, base_size.height * largest * grow_y}};
     const SourceRegion& region = Region(frame, cpu::WindowFootprint(outer, k), k, false);
-    samples_.create(filter.feature_dim(), s, CV_32FC1);
+    // One row per sample (contiguous writes), transposed to the filter's d x S layout below.
     // The S samples are independent: spread them over the worker threads (each writes only its
-    // own columns).
+    // own rows).
+    sample_rows_.create(s, filter.feature_dim(), CV_32FC1);
     cpu::ParallelFor(s, parallel_, [&](int begin, int end) {
       cv::Mat patch;
       FeatureMap features;
@@ -357,9 +358,10 @@ class CpuBackend final : public Backend {
         cpu::SampleBilinear(region, w, spec.patch_px, patch_px, &patch);
         cpu::ComputeFhog(patch, spec.cell_size, &features);
         CV_Assert(static_cast<int>(features.data.size()) == filter.feature_dim());
-        for (int d = 0; d < filter.feature_dim(); ++d) samples_.at<float>(d, n) = features.data[d];
+        std::copy(features.data.begin(), features.data.end(), sample_rows_.ptr<float>(n));
       }
     });
+    cv::transpose(sample_rows_, samples_);
     filter.Transform(samples_, spectrum);
   }
 
@@ -385,6 +387,7 @@ class CpuBackend final : public Backend {
   // Scratch buffers reused across calls.
   cv::Mat patch_;
   cv::Mat samples_;
+  cv::Mat sample_rows_;
   FeatureMap features_;
   std::vector<cv::Mat> spectra_;
   BinMap bins_;

@@ -122,28 +122,22 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
       bottom[18 + bo] += vx0 * vy0 * m;
     }
   }
-  // The unpadded histograms the normalization reads.
-  thread_local std::vector<float> hist;
-  hist.resize(static_cast<size_t>(hb) * wb * 18);
-  for (int by = 0; by < hb; ++by) {
-    std::copy_n(bin(by, 0), static_cast<size_t>(wb) * 18,
-                hist.data() + static_cast<size_t>(by) * wb * 18);
-  }
-  auto cell = [&](int by, int bx) {
-    return hist.data() + (static_cast<size_t>(by) * wb + bx) * 18;
-  };
+  // The normalization reads the histograms in place (cells 0..hb-1 of the padded grid).
+  auto cell = [&](int by, int bx) -> const float* { return bin(by, bx); };
 
   // 2. Gradient energy per cell, from the contrast-insensitive sums.
   thread_local std::vector<float> norm;
   norm.assign(static_cast<size_t>(hb) * wb, 0.f);
-  for (int i = 0; i < hb * wb; ++i) {
-    const float* h = hist.data() + static_cast<size_t>(i) * 18;
-    float e = 0.f;
-    for (int o = 0; o < kOrientations; ++o) {
-      const float s = h[o] + h[o + kOrientations];
-      e += s * s;
+  for (int by = 0; by < hb; ++by) {
+    for (int bx = 0; bx < wb; ++bx) {
+      const float* h = cell(by, bx);
+      float e = 0.f;
+      for (int o = 0; o < kOrientations; ++o) {
+        const float s = h[o] + h[o + kOrientations];
+        e += s * s;
+      }
+      norm[static_cast<size_t>(by) * wb + bx] = e;
     }
-    norm[i] = e;
   }
   auto energy = [&](int by, int bx) { return norm[static_cast<size_t>(by) * wb + bx]; };
 

@@ -16,6 +16,31 @@ inline const Complex* CPtr(const cv::Mat& m) {
   return reinterpret_cast<const Complex*>(m.ptr<float>());
 }
 
+// The spectral inner loops, written on interleaved (re, im) floats so that they vectorize
+// (std::complex multiplication carries NaN/inf recovery branches that block the vectorizer).
+
+// g += conj(a) . z over n complex values (the channel sum of eq. 7).
+void AccumulateConjProduct(const float* __restrict a, const float* __restrict z,
+                           float* __restrict g, int n) {
+  for (int i = 0; i < 2 * n; i += 2) {
+    g[i] += a[i] * z[i] + a[i + 1] * z[i + 1];
+    g[i + 1] += a[i] * z[i + 1] - a[i + 1] * z[i];
+  }
+}
+
+// a = (1 - eta) a + eta conj(y) . f and b += |f|^2 over n values (eqs. 4 and 6, numerator).
+void BlendNumerator(const float* __restrict y, const float* __restrict f, float eta,
+                    float* __restrict a, float* __restrict b, int n) {
+  const float keep = 1.f - eta;
+  for (int i = 0; i < n; ++i) {
+    const float fr = f[2 * i], fi = f[2 * i + 1];
+    const float yr = y[2 * i], yi = y[2 * i + 1];
+    a[2 * i] = keep * a[2 * i] + eta * (yr * fr + yi * fi);
+    a[2 * i + 1] = keep * a[2 * i + 1] + eta * (yr * fi - yi * fr);
+    b[i] += fr * fr + fi * fi;
+  }
+}
+
 // Circular distance of index i from 0 on a ring of n.
 inline int Wrap(int i, int n) { return i <= n / 2 ? i : i - n; }
 
@@ -148,15 +173,11 @@ void TranslationFilterCpu::Update(const std::vector<cv::Mat>& spectra, float lea
     for (auto& a : num_) a = cv::Mat::zeros(spec_.cells, CV_32FC2);
     den_ = cv::Mat::zeros(spec_.cells, CV_32FC1);
   }
-  const Complex* y = CPtr(label_spectrum_);
   std::vector<float> b_new(n, 0.f);
   for (size_t c = 0; c < spectra.size(); ++c) {
-    const Complex* f = CPtr(spectra[c]);
-    Complex* a = CPtr(num_[c]);
-    for (int i = 0; i < n; ++i) {
-      a[i] = (1.f - eta) * a[i] + eta * (std::conj(y[i]) * f[i]);  // eq. 4 then eq. 6
-      b_new[i] += std::norm(f[i]);
-    }
+    // Eq. 4 (A^l = conj(Y) F^l, B += |F^l|^2) blended by eq. 6.
+    BlendNumerator(label_spectrum_.ptr<float>(), spectra[c].ptr<float>(), eta,
+                   num_[c].ptr<float>(), b_new.data(), n);
   }
   float* b = den_.ptr<float>();
   for (int i = 0; i < n; ++i) b[i] = (1.f - eta) * b[i] + eta * b_new[i];
@@ -169,9 +190,7 @@ void TranslationFilterCpu::Respond(const std::vector<cv::Mat>& spectra, cv::Mat*
   cv::Mat acc = cv::Mat::zeros(spec_.cells, CV_32FC2);
   Complex* g = CPtr(acc);
   for (size_t c = 0; c < spectra.size(); ++c) {
-    const Complex* z = CPtr(spectra[c]);
-    const Complex* a = CPtr(num_[c]);
-    for (int i = 0; i < n; ++i) g[i] += std::conj(a[i]) * z[i];
+    AccumulateConjProduct(num_[c].ptr<float>(), spectra[c].ptr<float>(), acc.ptr<float>(), n);
   }
   const float* b = den_.ptr<float>();
   for (int i = 0; i < n; ++i) g[i] /= (b[i] + spec_.lambda);  // eq. 7
@@ -211,15 +230,10 @@ void ScaleFilterCpu::Update(const cv::Mat& spectrum, float learning_rate) {
     num_ = cv::Mat::zeros(dim_, s, CV_32FC2);
     den_ = cv::Mat::zeros(1, s, CV_32FC1);
   }
-  const Complex* y = CPtr(label_spectrum_);
   std::vector<float> b_new(s, 0.f);
   for (int r = 0; r < dim_; ++r) {
-    const Complex* f = reinterpret_cast<const Complex*>(spectrum.ptr<float>(r));
-    Complex* a = reinterpret_cast<Complex*>(num_.ptr<float>(r));
-    for (int n = 0; n < s; ++n) {
-      a[n] = (1.f - eta) * a[n] + eta * (std::conj(y[n]) * f[n]);
-      b_new[n] += std::norm(f[n]);
-    }
+    BlendNumerator(label_spectrum_.ptr<float>(), spectrum.ptr<float>(r), eta, num_.ptr<float>(r),
+                   b_new.data(), s);
   }
   float* b = den_.ptr<float>();
   for (int n = 0; n < s; ++n) b[n] = (1.f - eta) * b[n] + eta * b_new[n];
@@ -232,9 +246,7 @@ void ScaleFilterCpu::Respond(const cv::Mat& spectrum, cv::Mat* response) const {
   cv::Mat acc = cv::Mat::zeros(1, s, CV_32FC2);
   Complex* g = CPtr(acc);
   for (int r = 0; r < dim_; ++r) {
-    const Complex* z = reinterpret_cast<const Complex*>(spectrum.ptr<float>(r));
-    const Complex* a = reinterpret_cast<const Complex*>(num_.ptr<float>(r));
-    for (int n = 0; n < s; ++n) g[n] += std::conj(a[n]) * z[n];
+    AccumulateConjProduct(num_.ptr<float>(r), spectrum.ptr<float>(r), acc.ptr<float>(), s);
   }
   const float* b = den_.ptr<float>();
   for (int n = 0; n < s; ++n) g[n] /= (b[n] + spec_.lambda);
