@@ -319,7 +319,11 @@ class CpuBackend final : public Backend {
                            window.size.height * patch_px.height / window_px.height}};
     const SourceRegion& region = Region(frame, cpu::WindowFootprint(extended, k), k, hist);
     cpu::SampleBilinear(region, window, window_px, patch_px, &patch_);
-    cpu::ComputeFhog(patch_, spec.cell_size, &features_);
+    if (parallel_) {
+      cpu::ComputeFhogBands(patch_, spec.cell_size, cv::getNumThreads(), &features_);
+    } else {
+      cpu::ComputeFhog(patch_, spec.cell_size, &features_);
+    }
     model.filter.Transform(features_, &spectra_, parallel_);
     if (hist) {
       // Two histogram samples per cell and axis: fine enough for the box sums, 4x cheaper than

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "kernels/backend.h"
+#include "kernels/cpu/parallel_cpu.h"
 
 namespace wingman::kernels::cpu {
 namespace {
@@ -196,6 +197,45 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
       inten[y * cols + x] = s * inv_area - 0.5f;
     }
   }
+}
+
+void ComputeFhogBands(const cv::Mat& patch, int cell_size, int bands, FeatureMap* out,
+                      int min_rows_per_band) {
+  const int hb = patch.rows / cell_size;  // cell rows of the patch, incl. the border ring
+  const int rows = hb - 2;                // output rows
+  bands = std::min(bands, rows / std::max(1, min_rows_per_band));
+  if (bands < 2) {
+    ComputeFhog(patch, cell_size, out);
+    return;
+  }
+  const int cols = patch.cols / cell_size - 2;
+  out->rows = rows;
+  out->cols = cols;
+  out->channels = kFeatureChannels;
+  out->data.resize(static_cast<size_t>(rows) * cols * kFeatureChannels);
+  const size_t plane = static_cast<size_t>(rows) * cols;
+  ParallelFor(bands, true, [&](int first, int last) {
+    FeatureMap band;
+    for (int k = first; k < last; ++k) {
+      // Output rows [a, b). Output row y is patch cell row y + 1; its block normalization reads
+      // the energies of cell rows y .. y + 2, whose histograms collect votes from the pixels of
+      // cell rows y - 1 .. y + 3 (bilinear spread) plus one pixel row for the gradient. Two cell
+      // rows of margin above and four below the band's own rows cover that.
+      const int a = rows * k / bands;
+      const int b = rows * (k + 1) / bands;
+      const int s0 = std::max(0, a - 2);
+      const int s1 = std::min(hb, b + 4);
+      const cv::Mat sub = patch.rowRange(s0 * cell_size, s1 * cell_size);
+      ComputeFhog(sub, cell_size, &band);
+      // Band output row j is whole-patch output row s0 + j.
+      for (int c = 0; c < kFeatureChannels; ++c) {
+        for (int y = a; y < b; ++y) {
+          std::copy_n(band.channel(c) + static_cast<size_t>(y - s0) * cols, cols,
+                      out->data.data() + c * plane + static_cast<size_t>(y) * cols);
+        }
+      }
+    }
+  });
 }
 
 }  // namespace wingman::kernels::cpu

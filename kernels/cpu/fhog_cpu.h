@@ -32,6 +32,13 @@ struct FeatureMap {
 // texture, 31: mean intensity / 255 - 0.5.
 void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out);
 
+// The same features, computed in horizontal bands on OpenCV's worker pool. Each band works on a
+// sub-patch with enough cells of margin above and below that its cells see exactly the pixels
+// they see in the whole patch, so the result equals ComputeFhog's bit for bit. Small patches
+// (fewer than `min_rows_per_band` output rows per band) run ComputeFhog directly.
+void ComputeFhogBands(const cv::Mat& patch, int cell_size, int bands, FeatureMap* out,
+                      int min_rows_per_band = 8);
+
 }  // namespace wingman::kernels::cpu
 
 #endif  // WINGMAN_KERNELS_CPU_FHOG_CPU_H_

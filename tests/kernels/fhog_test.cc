@@ -99,6 +99,24 @@ TEST(FhogTest, MatchesReferenceOnRandomPatches) {
   }
 }
 
+// Computing in bands equals computing the whole patch, bit for bit, for every band count.
+TEST(FhogTest, BandsEqualWholePatch) {
+  cv::RNG rng(9);
+  for (const cv::Size c : {cv::Size(40, 40), cv::Size(33, 17), cv::Size(12, 50)}) {
+    cv::Mat patch((c.height + 2) * kCell, (c.width + 2) * kCell, CV_32FC1);
+    rng.fill(patch, cv::RNG::UNIFORM, 0.0, 255.0);
+    FeatureMap whole;
+    ComputeFhog(patch, kCell, &whole);
+    for (int bands : {2, 3, 4, 7}) {
+      FeatureMap banded;
+      ComputeFhogBands(patch, kCell, bands, &banded, 1);
+      ASSERT_EQ(banded.rows, whole.rows);
+      ASSERT_EQ(banded.cols, whole.cols);
+      ASSERT_EQ(banded.data, whole.data) << c << " in " << bands << " bands";
+    }
+  }
+}
+
 // Features of a shifted image are the shifted features (cell-aligned shift).
 TEST(FhogTest, ShiftEquivariance) {
   cv::RNG rng(3);
