@@ -77,8 +77,8 @@ struct TrackerOptions {
 };
 
 enum class TrackStatus {
-  kTracking,   // PSR > T_t: confident, filter updated
-  kUncertain,  // T_m < PSR <= T_t: box reported, filter not updated
+  kTracking,   // PSR > T_t and APCE >= apce_update_ratio x its mean: confident, filter updated
+  kUncertain,  // otherwise, with PSR > T_m: box reported, filter not updated
   kLost,       // PSR <= T_m: no box; the tracker keeps its last state and searches there
 };
 
