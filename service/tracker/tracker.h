@@ -20,7 +20,8 @@
 
 namespace wingman {
 
-// Tracker options. Defaults were chosen on the dev set (docs/tracker.md gives the numbers).
+// Tracker options. Defaults are the published ones (DSST, Staple, LMCF) except padding and the PSR
+// thresholds, which the dev set decided (README, "Options", gives the numbers).
 struct TrackerOptions {
   // --- translation filter (SPEC eqs. 4, 6, 7) ---
   // Search window = target size + padding x (w + h) / 2 on each axis.
