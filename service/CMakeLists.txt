@@ -2,9 +2,10 @@
 add_library(wingman_tracker
   tracker/tracker.cc
   tracker/options.cc
+  tracker/kalman.cc
 )
 target_include_directories(wingman_tracker PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(wingman_tracker PUBLIC wingman_kernels)
+target_link_libraries(wingman_tracker PUBLIC wingman_kernels Eigen3::Eigen)
 wingman_warnings(wingman_tracker)
 
 add_subdirectory(sequence)

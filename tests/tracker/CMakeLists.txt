@@ -9,3 +9,4 @@ wingman_test(tracker_lost_test SOURCES tracker_lost_test.cc
              LIBS wingman_tracker)
 wingman_test(tracker_regression_test SOURCES tracker_regression_test.cc
              LIBS wingman_tracker wingman_sequence)
+wingman_test(tracker_kalman_test SOURCES kalman_test.cc LIBS wingman_tracker)
