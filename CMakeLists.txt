@@ -26,6 +26,9 @@ endif()
 option(WINGMAN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(WINGMAN_BUILD_TESTS "Build the test suite" ON)
 option(WINGMAN_BUILD_BENCH "Build the evaluation tool and benchmarks" ON)
+# The Vulkan compute backend (kernels/vulkan, shaders/). OFF is the CPU-only mode: the project
+# then needs no Vulkan package at all (no loader, headers, shader compiler or SPIR-V tools).
+option(WINGMAN_VULKAN "Build the Vulkan compute backend and its shaders" ON)
 
 include(cmake/WingmanWarnings.cmake)
 
@@ -33,6 +36,11 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio trackin
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(absl CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+if(WINGMAN_VULKAN)
+  find_package(Vulkan REQUIRED)
+  find_program(WINGMAN_GLSLANG_VALIDATOR glslangValidator REQUIRED)
+  find_program(WINGMAN_SPIRV_VAL spirv-val REQUIRED)
+endif()
 
 if(WINGMAN_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -43,6 +51,9 @@ endif()
 set(WINGMAN_DEFAULT_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data/sequences" CACHE PATH
     "Directory with OTB-layout sequences used by data-dependent tests")
 
+if(WINGMAN_VULKAN)
+  add_subdirectory(shaders)
+endif()
 add_subdirectory(kernels)
 add_subdirectory(service)
 if(WINGMAN_BUILD_BENCH)
