@@ -14,3 +14,18 @@ wingman_warnings(wingman_kernels)
 # The per-pixel loops (fHOG's branch-free orientation binning, sampling) need -O3's vectorizer;
 # wingman-cpu-bench's BM_Fhog measures them (README). Debug builds stay unoptimized.
 target_compile_options(wingman_kernels PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
+
+# The Vulkan compute layer (context, buffers, pipelines, recorder) and its kernels; the shaders
+# are compiled in shaders/ and embedded. Not built in the CPU-only mode (WINGMAN_VULKAN=OFF).
+if(WINGMAN_VULKAN)
+  add_library(wingman_kernels_vulkan
+    vulkan/compute.cc
+    vulkan/spectral_vulkan.cc
+    vulkan/vulkan_context.cc
+  )
+  target_include_directories(wingman_kernels_vulkan PUBLIC ${CMAKE_SOURCE_DIR})
+  target_link_libraries(wingman_kernels_vulkan
+    PUBLIC Vulkan::Vulkan absl::status absl::statusor absl::span
+    PRIVATE wingman_shaders absl::strings)
+  wingman_warnings(wingman_kernels_vulkan)
+endif()

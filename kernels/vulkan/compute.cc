@@ -1,0 +1,371 @@
+#include "kernels/vulkan/compute.h"
+
+#include <algorithm>
+#include <cstring>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+
+namespace wingman::kernels::vulkan {
+namespace {
+
+constexpr std::uint64_t kFenceTimeoutNs = 60ull * 1000 * 1000 * 1000;  // a lost device, not work
+
+}  // namespace
+
+// ---------------------------------------------------------------- ComputePipeline
+
+ComputePipeline::ComputePipeline(VkDevice device, std::string name, std::vector<Access> bindings,
+                                 std::uint32_t push_constant_bytes)
+    : device_(device),
+      name_(std::move(name)),
+      bindings_(std::move(bindings)),
+      push_constant_bytes_(push_constant_bytes) {}
+
+ComputePipeline::~ComputePipeline() {
+  if (pipeline_ != VK_NULL_HANDLE) vkDestroyPipeline(device_, pipeline_, nullptr);
+  if (layout_ != VK_NULL_HANDLE) vkDestroyPipelineLayout(device_, layout_, nullptr);
+  if (set_layout_ != VK_NULL_HANDLE) vkDestroyDescriptorSetLayout(device_, set_layout_, nullptr);
+}
+
+absl::StatusOr<std::unique_ptr<ComputePipeline>> ComputePipeline::Create(
+    const VulkanContext& context, std::string name, absl::Span<const std::uint32_t> spirv,
+    std::vector<Access> bindings, std::uint32_t push_constant_bytes) {
+  if (spirv.empty()) return absl::InvalidArgumentError(absl::StrCat(name, ": empty SPIR-V"));
+  if (bindings.size() > 16) {
+    return absl::InvalidArgumentError(absl::StrCat(name, ": more than 16 buffer bindings"));
+  }
+  if (push_constant_bytes % 4 != 0 || push_constant_bytes > context.limits().maxPushConstantsSize) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        name, ": push-constant block of ", push_constant_bytes, " bytes (multiple of 4, at most ",
+        context.limits().maxPushConstantsSize, ")"));
+  }
+  const VkDevice device = context.device();
+  std::unique_ptr<ComputePipeline> p(
+      new ComputePipeline(device, std::move(name), std::move(bindings), push_constant_bytes));
+
+  std::vector<VkDescriptorSetLayoutBinding> layout_bindings(p->bindings_.size());
+  for (std::size_t i = 0; i < layout_bindings.size(); ++i) {
+    layout_bindings[i].binding = static_cast<std::uint32_t>(i);
+    layout_bindings[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    layout_bindings[i].descriptorCount = 1;
+    layout_bindings[i].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
+  }
+  VkDescriptorSetLayoutCreateInfo set_info{};
+  set_info.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO;
+  set_info.bindingCount = static_cast<std::uint32_t>(layout_bindings.size());
+  set_info.pBindings = layout_bindings.data();
+  WINGMAN_VK_RETURN_IF_ERROR(
+      vkCreateDescriptorSetLayout(device, &set_info, nullptr, &p->set_layout_));
+
+  VkPushConstantRange range{};
+  range.stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
+  range.offset = 0;
+  range.size = push_constant_bytes;
+  VkPipelineLayoutCreateInfo layout_info{};
+  layout_info.sType = VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO;
+  layout_info.setLayoutCount = 1;
+  layout_info.pSetLayouts = &p->set_layout_;
+  layout_info.pushConstantRangeCount = push_constant_bytes > 0 ? 1 : 0;
+  layout_info.pPushConstantRanges = &range;
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreatePipelineLayout(device, &layout_info, nullptr, &p->layout_));
+
+  VkShaderModuleCreateInfo module_info{};
+  module_info.sType = VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO;
+  module_info.codeSize = spirv.size() * sizeof(std::uint32_t);
+  module_info.pCode = spirv.data();
+  VkShaderModule module = VK_NULL_HANDLE;
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreateShaderModule(device, &module_info, nullptr, &module));
+
+  VkComputePipelineCreateInfo info{};
+  info.sType = VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO;
+  info.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+  info.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+  info.stage.module = module;
+  info.stage.pName = "main";
+  info.layout = p->layout_;
+  const VkResult result =
+      vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &info, nullptr, &p->pipeline_);
+  vkDestroyShaderModule(device, module, nullptr);
+  if (result != VK_SUCCESS) {
+    p->pipeline_ = VK_NULL_HANDLE;
+    return absl::InternalError(
+        absl::StrCat("vkCreateComputePipelines failed for ", p->name_, ": ", VkResultName(result)));
+  }
+  return p;
+}
+
+// ---------------------------------------------------------------- Recorder
+
+Recorder::Recorder(const VulkanContext& context, const RecorderOptions& options)
+    : context_(context), options_(options) {}
+
+Recorder::~Recorder() {
+  const VkDevice device = context_.device();
+  if (fence_ != VK_NULL_HANDLE) vkDestroyFence(device, fence_, nullptr);
+  if (query_pool_ != VK_NULL_HANDLE) vkDestroyQueryPool(device, query_pool_, nullptr);
+  for (VkDescriptorPool pool : descriptor_pools_) vkDestroyDescriptorPool(device, pool, nullptr);
+  if (command_pool_ != VK_NULL_HANDLE) vkDestroyCommandPool(device, command_pool_, nullptr);
+}
+
+absl::StatusOr<std::unique_ptr<Recorder>> Recorder::Create(const VulkanContext& context,
+                                                           const RecorderOptions& options) {
+  std::unique_ptr<Recorder> recorder(new Recorder(context, options));
+  absl::Status status = recorder->Init();
+  if (!status.ok()) return status;
+  return recorder;
+}
+
+absl::Status Recorder::Init() {
+  const VkDevice device = context_.device();
+  VkCommandPoolCreateInfo pool_info{};
+  pool_info.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
+  pool_info.flags = VK_COMMAND_POOL_CREATE_TRANSIENT_BIT;
+  pool_info.queueFamilyIndex = context_.queue_family();
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreateCommandPool(device, &pool_info, nullptr, &command_pool_));
+
+  VkCommandBufferAllocateInfo alloc{};
+  alloc.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
+  alloc.commandPool = command_pool_;
+  alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  alloc.commandBufferCount = 1;
+  WINGMAN_VK_RETURN_IF_ERROR(vkAllocateCommandBuffers(device, &alloc, &command_buffer_));
+
+  VkFenceCreateInfo fence_info{};
+  fence_info.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO;
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreateFence(device, &fence_info, nullptr, &fence_));
+
+  timestamps_ =
+      options_.timestamps && context_.timestamps_supported() && options_.max_timed_dispatches > 0;
+  if (timestamps_) {
+    VkQueryPoolCreateInfo query_info{};
+    query_info.sType = VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO;
+    query_info.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    query_info.queryCount = 2 * static_cast<std::uint32_t>(options_.max_timed_dispatches);
+    WINGMAN_VK_RETURN_IF_ERROR(vkCreateQueryPool(device, &query_info, nullptr, &query_pool_));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Recorder::Begin() {
+  VkCommandBufferBeginInfo begin{};
+  begin.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
+  begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  WINGMAN_VK_RETURN_IF_ERROR(vkBeginCommandBuffer(command_buffer_, &begin));
+  recording_ = true;
+  if (timestamps_) {
+    vkCmdResetQueryPool(command_buffer_, query_pool_, 0,
+                        2 * static_cast<std::uint32_t>(options_.max_timed_dispatches));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<VkDescriptorSet> Recorder::AllocateSet(const ComputePipeline& pipeline) {
+  const VkDevice device = context_.device();
+  if (pools_in_use_ == 0 || sets_in_last_pool_ == kSetsPerPool) {
+    if (pools_in_use_ == descriptor_pools_.size()) {
+      VkDescriptorPoolSize size{};
+      size.type = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      size.descriptorCount = kSetsPerPool * kMaxBindings;
+      VkDescriptorPoolCreateInfo info{};
+      info.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
+      info.maxSets = kSetsPerPool;
+      info.poolSizeCount = 1;
+      info.pPoolSizes = &size;
+      VkDescriptorPool pool = VK_NULL_HANDLE;
+      WINGMAN_VK_RETURN_IF_ERROR(vkCreateDescriptorPool(device, &info, nullptr, &pool));
+      descriptor_pools_.push_back(pool);
+    }
+    ++pools_in_use_;
+    sets_in_last_pool_ = 0;
+  }
+  const VkDescriptorSetLayout layout = pipeline.set_layout();
+  VkDescriptorSetAllocateInfo alloc{};
+  alloc.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO;
+  alloc.descriptorPool = descriptor_pools_[pools_in_use_ - 1];
+  alloc.descriptorSetCount = 1;
+  alloc.pSetLayouts = &layout;
+  VkDescriptorSet set = VK_NULL_HANDLE;
+  WINGMAN_VK_RETURN_IF_ERROR(vkAllocateDescriptorSets(device, &alloc, &set));
+  ++sets_in_last_pool_;
+  return set;
+}
+
+absl::Status Recorder::Dispatch(const ComputePipeline& pipeline,
+                                absl::Span<const Buffer* const> buffers,
+                                absl::Span<const std::uint8_t> push_constants,
+                                std::uint32_t groups_x, std::uint32_t groups_y,
+                                std::uint32_t groups_z, std::string label) {
+  // Validate everything before recording anything.
+  if (buffers.size() != pipeline.bindings().size()) {
+    return absl::InvalidArgumentError(absl::StrCat(pipeline.name(), ": ", buffers.size(),
+                                                   " buffers for ", pipeline.bindings().size(),
+                                                   " bindings"));
+  }
+  for (std::size_t i = 0; i < buffers.size(); ++i) {
+    if (buffers[i] == nullptr || buffers[i]->handle() == VK_NULL_HANDLE) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(pipeline.name(), ": binding ", i, " has no buffer"));
+    }
+  }
+  if (push_constants.size() != pipeline.push_constant_bytes()) {
+    return absl::InvalidArgumentError(absl::StrCat(pipeline.name(), ": ", push_constants.size(),
+                                                   " push-constant bytes, the pipeline takes ",
+                                                   pipeline.push_constant_bytes()));
+  }
+  const std::uint32_t* max_groups = context_.limits().maxComputeWorkGroupCount;
+  if (groups_x > max_groups[0] || groups_y > max_groups[1] || groups_z > max_groups[2]) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(pipeline.name(), ": ", groups_x, "x", groups_y, "x", groups_z,
+                     " workgroups exceed the device's maxComputeWorkGroupCount ", max_groups[0],
+                     "x", max_groups[1], "x", max_groups[2]));
+  }
+  if (groups_x == 0 || groups_y == 0 || groups_z == 0) return absl::OkStatus();  // nothing to do
+
+  if (!recording_) {
+    absl::Status status = Begin();
+    if (!status.ok()) return status;
+  }
+  absl::StatusOr<VkDescriptorSet> set = AllocateSet(pipeline);
+  if (!set.ok()) return set.status();
+
+  std::vector<VkDescriptorBufferInfo> infos(buffers.size());
+  std::vector<VkWriteDescriptorSet> writes(buffers.size());
+  for (std::size_t i = 0; i < buffers.size(); ++i) {
+    infos[i].buffer = buffers[i]->handle();
+    infos[i].offset = 0;
+    infos[i].range = VK_WHOLE_SIZE;
+    writes[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
+    writes[i].dstSet = *set;
+    writes[i].dstBinding = static_cast<std::uint32_t>(i);
+    writes[i].descriptorCount = 1;
+    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    writes[i].pBufferInfo = &infos[i];
+  }
+  vkUpdateDescriptorSets(context_.device(), static_cast<std::uint32_t>(writes.size()),
+                         writes.data(), 0, nullptr);
+
+  // Hazards against the dispatches since the last barrier.
+  bool need_barrier = false;
+  for (std::size_t i = 0; i < buffers.size() && !need_barrier; ++i) {
+    const VkBuffer b = buffers[i]->handle();
+    const bool writes_it = pipeline.bindings()[i] != Access::kRead;
+    if (written_since_barrier_.count(b) > 0) need_barrier = true;            // RAW, WAW
+    if (writes_it && read_since_barrier_.count(b) > 0) need_barrier = true;  // WAR
+  }
+  if (need_barrier) {
+    VkMemoryBarrier barrier{};
+    barrier.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
+    barrier.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+    barrier.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+    vkCmdPipelineBarrier(command_buffer_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                         VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &barrier, 0, nullptr, 0,
+                         nullptr);
+    ++barriers_;
+    written_since_barrier_.clear();
+    read_since_barrier_.clear();
+  }
+  for (std::size_t i = 0; i < buffers.size(); ++i) {
+    const VkBuffer b = buffers[i]->handle();
+    if (pipeline.bindings()[i] != Access::kWrite) read_since_barrier_.insert(b);
+    if (pipeline.bindings()[i] != Access::kRead) written_since_barrier_.insert(b);
+  }
+
+  const bool timed = timestamps_ && dispatches_ < options_.max_timed_dispatches;
+  const std::uint32_t query = 2 * static_cast<std::uint32_t>(dispatches_);
+  if (timed) {
+    vkCmdWriteTimestamp(command_buffer_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, query_pool_, query);
+  }
+  vkCmdBindPipeline(command_buffer_, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.pipeline());
+  vkCmdBindDescriptorSets(command_buffer_, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1,
+                          &*set, 0, nullptr);
+  if (!push_constants.empty()) {
+    vkCmdPushConstants(command_buffer_, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
+                       static_cast<std::uint32_t>(push_constants.size()), push_constants.data());
+  }
+  vkCmdDispatch(command_buffer_, groups_x, groups_y, groups_z);
+  if (timed) {
+    vkCmdWriteTimestamp(command_buffer_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_pool_,
+                        query + 1);
+  }
+  labels_.push_back(label.empty() ? pipeline.name() : std::move(label));
+  ++dispatches_;
+  return absl::OkStatus();
+}
+
+void Recorder::ResetRecording() {
+  const VkDevice device = context_.device();
+  vkResetCommandPool(device, command_pool_, 0);
+  for (std::size_t i = 0; i < pools_in_use_; ++i) {
+    vkResetDescriptorPool(device, descriptor_pools_[i], 0);
+  }
+  pools_in_use_ = 0;
+  sets_in_last_pool_ = 0;
+  recording_ = false;
+  last_dispatches_ = dispatches_;
+  last_barriers_ = barriers_;
+  dispatches_ = 0;
+  barriers_ = 0;
+  labels_.clear();
+  written_since_barrier_.clear();
+  read_since_barrier_.clear();
+}
+
+absl::Status Recorder::Submit() {
+  timings_.clear();
+  if (!recording_) {
+    ResetRecording();
+    return absl::OkStatus();
+  }
+  // Make the shaders' writes visible to the host once the fence signals.
+  VkMemoryBarrier to_host{};
+  to_host.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
+  to_host.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+  to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+  vkCmdPipelineBarrier(command_buffer_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                       VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
+
+  const VkDevice device = context_.device();
+  absl::Status status = VkCallStatus(vkEndCommandBuffer(command_buffer_), "vkEndCommandBuffer");
+  if (status.ok()) {
+    VkSubmitInfo submit{};
+    submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
+    submit.commandBufferCount = 1;
+    submit.pCommandBuffers = &command_buffer_;
+    status = VkCallStatus(vkQueueSubmit(context_.queue(), 1, &submit, fence_), "vkQueueSubmit");
+    if (status.ok()) {
+      const VkResult wait = vkWaitForFences(device, 1, &fence_, VK_TRUE, kFenceTimeoutNs);
+      if (wait == VK_TIMEOUT) {
+        // The work may still be running: wait for the queue before reusing its resources.
+        vkQueueWaitIdle(context_.queue());
+        status = absl::DeadlineExceededError("vkWaitForFences timed out after 60 s");
+      } else {
+        status = VkCallStatus(wait, "vkWaitForFences");
+      }
+      vkResetFences(device, 1, &fence_);
+    }
+  }
+
+  if (status.ok() && timestamps_) {
+    const int timed = std::min(dispatches_, options_.max_timed_dispatches);
+    std::vector<std::uint64_t> ticks(2 * static_cast<std::size_t>(timed));
+    status =
+        VkCallStatus(vkGetQueryPoolResults(
+                         device, query_pool_, 0, static_cast<std::uint32_t>(ticks.size()),
+                         ticks.size() * sizeof(std::uint64_t), ticks.data(), sizeof(std::uint64_t),
+                         VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+                     "vkGetQueryPoolResults");
+    if (status.ok()) {
+      const double ns_per_tick = context_.timestamp_period_ns();
+      for (int i = 0; i < timed; ++i) {
+        const std::uint64_t d =
+            ticks[2 * i + 1] >= ticks[2 * i] ? ticks[2 * i + 1] - ticks[2 * i] : 0;
+        timings_.push_back({labels_[i], static_cast<double>(d) * ns_per_tick * 1e-6});
+      }
+    }
+  }
+  ResetRecording();
+  return status;
+}
+
+}  // namespace wingman::kernels::vulkan
