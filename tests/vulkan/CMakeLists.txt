@@ -1,0 +1,27 @@
+# Tests of the Vulkan compute layer and kernels (only with WINGMAN_VULKAN). They run on whatever
+# Vulkan device exists (lavapipe without a GPU) with the validation layer on, and skip with a
+# message where there is none.
+
+# Every compiled shader module passes spirv-val.
+get_property(shader_names GLOBAL PROPERTY WINGMAN_SHADER_NAMES)
+get_property(shader_dir GLOBAL PROPERTY WINGMAN_SHADER_DIR)
+foreach(shader IN LISTS shader_names)
+  add_test(NAME shader_spirv_val.${shader}
+           COMMAND ${WINGMAN_SPIRV_VAL} --target-env vulkan1.1 ${shader_dir}/${shader}.spv)
+endforeach()
+
+wingman_test(vulkan_compute_test SOURCES compute_test.cc
+             LIBS wingman_kernels_vulkan ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+wingman_test(vulkan_spectral_test SOURCES spectral_vulkan_test.cc
+             LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+
+# No driver: context creation must fail with UNAVAILABLE, not crash. A plain add_test (not
+# discovered) so that the loader sees the variables from the start.
+add_executable(vulkan_no_device_test no_device_test.cc)
+target_link_libraries(vulkan_no_device_test PRIVATE wingman_kernels_vulkan GTest::gtest
+                                                    GTest::gtest_main)
+wingman_warnings(vulkan_no_device_test)
+add_test(NAME vulkan_no_device_test COMMAND vulkan_no_device_test)
+set_tests_properties(vulkan_no_device_test PROPERTIES
+  ENVIRONMENT "VK_ICD_FILENAMES=/nonexistent;VK_DRIVER_FILES=/nonexistent;WINGMAN_VK_VALIDATION=1"
+  TIMEOUT 120)

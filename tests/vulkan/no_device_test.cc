@@ -1,0 +1,28 @@
+// Without a Vulkan driver (ctest runs this with VK_ICD_FILENAMES=/nonexistent), creating a
+// context fails with UNAVAILABLE and a clear message instead of crashing.
+#include <cstdlib>
+
+#include <gtest/gtest.h>
+
+#include "kernels/vulkan/vulkan_context.h"
+
+namespace wingman::kernels::vulkan {
+namespace {
+
+TEST(VulkanNoDeviceTest, ContextCreationIsUnavailable) {
+  if (std::getenv("VK_ICD_FILENAMES") == nullptr) {
+    GTEST_SKIP() << "run with VK_ICD_FILENAMES=/nonexistent (ctest sets it)";
+  }
+  for (bool validation : {false, true}) {
+    VulkanContextOptions options;
+    options.validation = validation;
+    auto context = VulkanContext::Create(options);
+    ASSERT_FALSE(context.ok());
+    EXPECT_EQ(context.status().code(), absl::StatusCode::kUnavailable) << context.status();
+    EXPECT_FALSE(context.status().message().empty());
+    std::cout << context.status() << "\n";
+  }
+}
+
+}  // namespace
+}  // namespace wingman::kernels::vulkan
