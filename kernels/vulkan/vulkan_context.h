@@ -4,7 +4,8 @@
 // Every failure is an absl::Status, never an abort: no Vulkan loader driver or no usable device
 // is UNAVAILABLE with a message saying so; a failing Vulkan call is INTERNAL naming the call and
 // its VkResult. Contexts and buffers are not thread-safe; use one context per thread or
-// serialize (like the backends).
+// serialize (like the backends). Buffers, pipelines and recorders must be destroyed before the
+// context they were made from.
 #ifndef WINGMAN_KERNELS_VULKAN_VULKAN_CONTEXT_H_
 #define WINGMAN_KERNELS_VULKAN_VULKAN_CONTEXT_H_
 
