@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <iostream>
 #include <memory>
 #include <numeric>
 #include <random>
@@ -329,7 +330,12 @@ TEST_F(VulkanTest, MatchesTranslationFilterCpu) {
     ASSERT_EQ((*recorder)->timings().size(), 3u);
     EXPECT_EQ((*recorder)->timings()[0].label, "update");
     EXPECT_EQ((*recorder)->timings()[2].label, "correlate");
-    for (const DispatchTiming& t : (*recorder)->timings()) EXPECT_GE(t.milliseconds, 0.0);
+    for (const DispatchTiming& t : (*recorder)->timings()) {
+      EXPECT_GE(t.milliseconds, 0.0);
+      std::cout << t.label << " (" << spec.cells.width << "x" << spec.cells.height << "x"
+                << channels << "): " << t.milliseconds << " ms on " << context_->device_name()
+                << "\n";
+    }
   }
 
   const cv::Mat spectrum(spec.cells, CV_32FC2, g.data());
