@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Command two of the README (and what CI runs): installs the packages, builds and runs the whole
-# test suite twice: the default configuration, then under AddressSanitizer +
+# test suite three times: the default configuration (with the Vulkan tests on lavapipe and the
+# validation layers), the CPU-only mode (-DWINGMAN_VULKAN=OFF), then under AddressSanitizer +
 # UndefinedBehaviorSanitizer. Tests that need ../shared/data skip with a message when it is
 # absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
-for preset in default asan; do
+for preset in default cpu-only asan; do
   echo "=== ${preset}: configure, build, test"
   cmake --preset "${preset}" >/dev/null
   cmake --build --preset "${preset}"
