@@ -1,10 +1,9 @@
 # Evaluation tool and benchmarks.
 
-# wingman_eval: scoring (metrics), tracker adapters (wingman and the OpenCV trackers), the runner
+# wingman_eval: tracker adapters (wingman and the OpenCV trackers), the runner
 # over sequences, and the reports (CSV, markdown, PNG plots, OTB result files).
 add_library(wingman_eval
   eval/cli.cc
-  eval/metrics.cc
   eval/report.cc
   eval/runner.cc
   eval/trackers.cc

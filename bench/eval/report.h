@@ -17,7 +17,7 @@
 
 #include "absl/status/status.h"
 #include "absl/types/span.h"
-#include "bench/eval/metrics.h"
+#include "service/sequence/metrics.h"
 #include "bench/eval/runner.h"
 
 namespace wingman::eval {

@@ -19,7 +19,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "bench/eval/metrics.h"
+#include "service/sequence/metrics.h"
 #include "bench/eval/trackers.h"
 #include "service/sequence/sequence.h"
 

@@ -208,7 +208,7 @@ int Run(const TrackCommandLine& cl) {
 
     std::optional<double> iou;
     if (ground_truth[i].has_value()) {
-      iou = results[i].has_value() ? IoU(*results[i], *ground_truth[i]) : 0.0;
+      iou = results[i].has_value() ? eval::IoU(*results[i], *ground_truth[i]) : 0.0;
     }
     if (!cl.quiet) std::cout << FrameLine(i, state, drawn_box, result, iou) << "\n";
 

@@ -10,27 +10,9 @@
 #include <opencv2/core.hpp>
 
 #include "absl/types/span.h"
+#include "service/sequence/metrics.h"
 
 namespace wingman::tools {
-
-// Number of IoU thresholds of the success curve: 0, 0.05, ..., 1.
-inline constexpr int kNumIouThresholds = 21;
-// Center-error threshold of the precision score, pixels.
-inline constexpr double kPrecisionThresholdPx = 20.0;
-
-// Intersection over union, in [0, 1]; 0 when the boxes do not overlap, a side is <= 0 or a
-// coordinate is not finite.
-double IoU(const cv::Rect2f& a, const cv::Rect2f& b);
-
-// Distance between the box centers, pixels.
-double CenterError(const cv::Rect2f& a, const cv::Rect2f& b);
-
-// Success AUC: the mean over the 21 thresholds t = 0, 0.05, ..., 1 of the share of `ious`
-// strictly greater than t. 0 for an empty list.
-double SuccessAuc(absl::Span<const double> ious);
-
-// Share of `center_errors` <= threshold_px (infinite errors never count). 0 for an empty list.
-double PrecisionAt(absl::Span<const double> center_errors, double threshold_px);
 
 // The p-th percentile (p in [0, 100]) with linear interpolation between ranks; NaN when empty.
 double Percentile(std::vector<double> values, double p);
@@ -44,8 +26,9 @@ struct RunScore {
   double precision20 = 0.0;
 };
 
-// Scores per-frame results against ground truth (equally long; extra entries of the longer one
-// are ignored). Present frames without a result box count as IoU 0, center error infinity.
+// Scores per-frame results against ground truth with eval::ScoreSequence (service/sequence/
+// metrics.h; extra entries of the longer list are ignored). Present frames without a result box
+// count as IoU 0, center error infinity.
 RunScore ScoreRun(absl::Span<const std::optional<cv::Rect2f>> results,
                   absl::Span<const std::optional<cv::Rect2f>> ground_truth);
 

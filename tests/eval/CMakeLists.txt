@@ -1,4 +1,5 @@
-# Tests of eval/ (bench/eval: metrics, tracker adapters, reports, the wingman-eval tool).
+# Tests of bench/eval (tracker adapters, reports, the wingman-eval tool) and of the scoring they
+# use (service/sequence/metrics.h).
 add_library(wingman_eval_test_util STATIC test_sequence.cc)
 target_link_libraries(wingman_eval_test_util PUBLIC ${OpenCV_LIBS} absl::status)
 target_include_directories(wingman_eval_test_util PUBLIC ${CMAKE_SOURCE_DIR})

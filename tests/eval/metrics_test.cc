@@ -1,4 +1,4 @@
-#include "bench/eval/metrics.h"
+#include "service/sequence/metrics.h"
 
 #include <gtest/gtest.h>
 

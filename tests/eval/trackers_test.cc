@@ -5,7 +5,7 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
-#include "bench/eval/metrics.h"
+#include "service/sequence/metrics.h"
 #include "tests/eval/test_sequence.h"
 
 namespace wingman::eval {

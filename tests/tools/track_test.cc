@@ -125,26 +125,26 @@ TEST(ParseTrackCommandLineTest, RejectsBadCommandLines) {
 
 TEST(TrackStatsTest, IoUAndCenterError) {
   const cv::Rect2f a(0, 0, 10, 10);
-  EXPECT_DOUBLE_EQ(IoU(a, a), 1.0);
-  EXPECT_DOUBLE_EQ(IoU(a, cv::Rect2f(5, 0, 10, 10)), 50.0 / 150.0);
-  EXPECT_DOUBLE_EQ(IoU(a, cv::Rect2f(10, 0, 10, 10)), 0.0);  // touching
-  EXPECT_DOUBLE_EQ(IoU(a, cv::Rect2f(0, 0, 0, 10)), 0.0);
-  EXPECT_DOUBLE_EQ(IoU(a, cv::Rect2f(std::nanf(""), 0, 10, 10)), 0.0);
-  EXPECT_DOUBLE_EQ(CenterError(a, cv::Rect2f(3, 4, 10, 10)), 5.0);
+  EXPECT_DOUBLE_EQ(eval::IoU(a, a), 1.0);
+  EXPECT_DOUBLE_EQ(eval::IoU(a, cv::Rect2f(5, 0, 10, 10)), 50.0 / 150.0);
+  EXPECT_DOUBLE_EQ(eval::IoU(a, cv::Rect2f(10, 0, 10, 10)), 0.0);  // touching
+  EXPECT_DOUBLE_EQ(eval::IoU(a, cv::Rect2f(0, 0, 0, 10)), 0.0);
+  EXPECT_DOUBLE_EQ(eval::IoU(a, cv::Rect2f(std::nanf(""), 0, 10, 10)), 0.0);
+  EXPECT_DOUBLE_EQ(eval::CenterError(a, cv::Rect2f(3, 4, 10, 10)), 5.0);
 }
 
 TEST(TrackStatsTest, SuccessAucUsesStrictThresholds) {
-  EXPECT_DOUBLE_EQ(SuccessAuc({}), 0.0);
-  EXPECT_DOUBLE_EQ(SuccessAuc({0.0}), 0.0);
-  EXPECT_DOUBLE_EQ(SuccessAuc({1.0}), 20.0 / 21.0);  // fails only at t = 1
-  EXPECT_DOUBLE_EQ(SuccessAuc({0.5}), 10.0 / 21.0);  // > 0, 0.05, ..., 0.45
-  EXPECT_DOUBLE_EQ(SuccessAuc({1.0, 0.0}), 10.0 / 21.0);
+  EXPECT_DOUBLE_EQ(eval::Auc(eval::SuccessCurve({})), 0.0);
+  EXPECT_DOUBLE_EQ(eval::Auc(eval::SuccessCurve({0.0})), 0.0);
+  EXPECT_DOUBLE_EQ(eval::Auc(eval::SuccessCurve({1.0})), 20.0 / 21.0);  // fails only at t = 1
+  EXPECT_DOUBLE_EQ(eval::Auc(eval::SuccessCurve({0.5})), 10.0 / 21.0);  // > 0, 0.05, ..., 0.45
+  EXPECT_DOUBLE_EQ(eval::Auc(eval::SuccessCurve({1.0, 0.0})), 10.0 / 21.0);
 }
 
 TEST(TrackStatsTest, PrecisionAndPercentile) {
   const double inf = std::numeric_limits<double>::infinity();
-  EXPECT_DOUBLE_EQ(PrecisionAt({}, 20.0), 0.0);
-  EXPECT_DOUBLE_EQ(PrecisionAt({0.0, 20.0, 20.5, inf}, 20.0), 0.5);
+  EXPECT_DOUBLE_EQ(eval::PrecisionAt({}, 20.0), 0.0);
+  EXPECT_DOUBLE_EQ(eval::PrecisionAt({0.0, 20.0, 20.5, inf}, 20.0), 0.5);
   EXPECT_TRUE(std::isnan(Percentile({}, 50.0)));
   EXPECT_DOUBLE_EQ(Percentile({3.0, 1.0, 2.0}, 50.0), 2.0);
   EXPECT_DOUBLE_EQ(Percentile({1.0, 2.0, 3.0, 4.0}, 50.0), 2.5);

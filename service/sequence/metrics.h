@@ -8,8 +8,8 @@
 // Absent ground truth: the long-term protocols (UAV20L, LaSOT, got10k) drop those frames, the OTB
 // toolkit keeps them in the denominator as failures. SequenceScore carries both; the headline
 // numbers (success_auc, precision20, the results.csv columns) are the dropped variant.
-#ifndef WINGMAN_BENCH_EVAL_METRICS_H_
-#define WINGMAN_BENCH_EVAL_METRICS_H_
+#ifndef WINGMAN_SERVICE_SEQUENCE_METRICS_H_
+#define WINGMAN_SERVICE_SEQUENCE_METRICS_H_
 
 #include <opencv2/core.hpp>
 #include <optional>
@@ -87,4 +87,4 @@ double Median(std::vector<double> values);
 
 }  // namespace wingman::eval
 
-#endif  // WINGMAN_BENCH_EVAL_METRICS_H_
+#endif  // WINGMAN_SERVICE_SEQUENCE_METRICS_H_
