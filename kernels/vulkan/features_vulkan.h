@@ -1,0 +1,89 @@
+// Patch sampling and fHOG + intensity features on a Vulkan device, batched over patches; each
+// matches its CPU reference (kernels/cpu/patch_cpu.h SampleBilinear, kernels/cpu/fhog_cpu.h
+// ComputeFhog) to float rounding.
+//
+// The host prepares gray source regions exactly like the CPU backend (cpu::ExtractRegion: only
+// the needed rectangle, BT.601 gray, integer area decimation) and uploads them; everything after
+// that runs on the device: one dispatch resamples every patch of a batch (translation patches,
+// the S scale samples, the blocks of a block search, from one or several regions), the fHOG
+// dispatches compute the 31 + 1 channels of every patch, optionally multiply them by a cosine
+// window and write them as real floats or as complex values (imaginary 0) ready for the FFT.
+#ifndef WINGMAN_KERNELS_VULKAN_FEATURES_VULKAN_H_
+#define WINGMAN_KERNELS_VULKAN_FEATURES_VULKAN_H_
+
+#include <cstdint>
+#include <memory>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/vulkan_context.h"
+
+namespace wingman::kernels::vulkan {
+
+// Where one output patch samples its region (std430 layout of sample.comp's PatchParams).
+// Output pixel (u, v) of the patch reads the region at continuous region-pixel coordinates
+//   t_x = x0 + u * dx,  t_y = y0 + v * dy     (integer t = that pixel's center)
+// bilinearly, with the region's border replicated (indices clamped), exactly the arithmetic of
+// cpu::SampleBilinear once the host has mapped window -> region coordinates:
+//   x0 = (center.x + (0.5 - 0.5 * out_w) * step_x - origin.x) / k - 0.5,  dx = step_x / k.
+// (The host must compute x0 with the same float operations for bit-level agreement; small
+// differences are within the parity tolerance.)
+struct SampleParams {
+  std::uint32_t region_offset = 0;  // first float of the region in the regions buffer
+  std::uint32_t region_width = 0;   // region pixels per row (row stride)
+  std::uint32_t region_height = 0;
+  std::uint32_t pad = 0;
+  float x0 = 0.f, y0 = 0.f;
+  float dx = 1.f, dy = 1.f;
+};
+static_assert(sizeof(SampleParams) == 32);
+
+struct SampleArgs {
+  std::uint32_t out_width = 0;     // every patch of the batch has this size
+  std::uint32_t out_height = 0;
+  std::uint32_t patches = 0;       // P
+  const Buffer* regions = nullptr; // gray floats in [0, 255], regions concatenated
+  const Buffer* params = nullptr;  // P x SampleParams
+  const Buffer* patches_out = nullptr;  // P x out_height x out_width floats (written)
+};
+
+// fHOG of P patches of (rows + 2) * cell x (cols + 2) * cell pixels (cpu::ComputeFhog's layout:
+// the outer ring of cells only normalizes), 32 channels per cell, channel-major per patch:
+// out[p][c][y][x], c = 0..30 fHOG, 31 intensity.
+struct FhogArgs {
+  std::uint32_t rows = 0;       // output cells
+  std::uint32_t cols = 0;
+  std::uint32_t cell_size = 4;
+  std::uint32_t patches = 0;
+  const Buffer* patches_in = nullptr;  // P x (rows+2)*cell x (cols+2)*cell floats
+  // Optional rows x cols window multiplied into every channel (nullptr: none).
+  const Buffer* window = nullptr;
+  // false: out is P x 32 x rows x cols floats; true: the same as complex (value, 0) pairs.
+  bool complex_output = false;
+  const Buffer* out = nullptr;
+  // Scratch: at least ScratchBytes(rows, cols, patches) bytes (per-cell histograms and norms).
+  const Buffer* scratch = nullptr;
+};
+
+class FeatureKernels {
+ public:
+  static absl::StatusOr<std::unique_ptr<FeatureKernels>> Create(const VulkanContext& context);
+
+  static std::size_t ScratchBytes(std::uint32_t rows, std::uint32_t cols, std::uint32_t patches);
+
+  absl::Status RecordSample(Recorder* recorder, const SampleArgs& args) const;
+  // Records the fHOG dispatches (a few, with barriers between dependent ones).
+  absl::Status RecordFhog(Recorder* recorder, const FhogArgs& args) const;
+
+ private:
+  FeatureKernels() = default;
+  std::unique_ptr<ComputePipeline> sample_;
+  // fHOG stages; the implementation decides how many dispatches it needs.
+  std::unique_ptr<ComputePipeline> fhog_histogram_;
+  std::unique_ptr<ComputePipeline> fhog_features_;
+};
+
+}  // namespace wingman::kernels::vulkan
+
+#endif  // WINGMAN_KERNELS_VULKAN_FEATURES_VULKAN_H_

@@ -1,0 +1,105 @@
+// Response reductions on a Vulkan device (shaders/peak.comp and shaders/scale_*.comp): what the
+// host needs of a correlation response, computed where the response is, so that only a few
+// floats per patch come back. Each matches its CPU reference in kernels/cpu/spectral_cpu.h and
+// kernels/cpu/backend_cpu.cc.
+//
+// 2-D (translation): integer peak, sub-cell parabolic shift wrapped to [-n/2, n/2), PSR with a
+// (2r+1)^2 circular exclusion, APCE (cpu::AnalyzeResponse), optionally on a merged response
+// (1 - w) * correlation + w * histogram for the peak and shift (Staple), PSR/APCE always on the
+// correlation alone.
+// 1-D (scale): the S-point spectrum of SPEC's scale filter (correlate.comp's output) inverse
+// transformed (direct DFT), argmax, parabolic offset clamped to +-0.5, PSR with a +-r exclusion.
+// Also the forward scale transform: windowed real samples -> per-row S-point DFT (direct DFT,
+// S need not be 2,3,5-smooth; S = 33 by default).
+#ifndef WINGMAN_KERNELS_VULKAN_RESPONSE_VULKAN_H_
+#define WINGMAN_KERNELS_VULKAN_RESPONSE_VULKAN_H_
+
+#include <cstdint>
+#include <memory>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/vulkan_context.h"
+
+namespace wingman::kernels::vulkan {
+
+// Per-patch parameters of a 2-D reduction (std430 of peak.comp's PatchParams).
+struct PeakPatch {
+  std::uint32_t exclusion = 2;   // PSR exclusion radius r in cells
+  float histogram_weight = 0.f;  // w; 0: no merge (histogram map not read)
+  std::uint32_t histogram_offset = 0;  // first float of this patch's rows x cols histogram map
+  std::uint32_t pad = 0;
+};
+static_assert(sizeof(PeakPatch) == 16);
+
+// One patch's result (std430 of peak.comp's PeakResult), as cpu::PeakStats (+ merged peak).
+struct PeakResult {
+  std::int32_t peak_x = 0, peak_y = 0;  // integer peak of the (merged) response
+  float shift_x = 0.f, shift_y = 0.f;   // sub-cell shift of the (merged) response, in cells
+  float value = 0.f;                    // (merged) response at the integer peak
+  float psr = 0.f;                      // of the correlation response
+  float apce = 0.f;                     // of the correlation response
+  float pad = 0.f;
+};
+static_assert(sizeof(PeakResult) == 32);
+
+struct PeakArgs {
+  std::uint32_t rows = 0, cols = 0;
+  std::uint32_t patches = 0;
+  // P x rows x cols complex (the inverse FFT of correlate.comp's output); the real part is the
+  // response, zero shift at index (0, 0).
+  const Buffer* responses = nullptr;
+  const Buffer* histograms = nullptr;  // floats, read only where histogram_weight > 0; may be
+                                       // nullptr when no patch merges
+  const Buffer* params = nullptr;      // P x PeakPatch
+  const Buffer* results = nullptr;     // P x PeakResult (written)
+};
+
+// Scale forward transform: out[r][d][k] = sum_n window[n] * samples[r][n][d] e^{-2 pi i k n / S}.
+struct ScaleTransformArgs {
+  std::uint32_t num_scales = 0;  // S
+  std::uint32_t dim = 0;         // d: feature values per scale sample
+  std::uint32_t requests = 0;    // R
+  const Buffer* samples = nullptr;  // R x S x d floats (each sample's features, channel-major)
+  const Buffer* window = nullptr;   // S floats
+  const Buffer* spectra = nullptr;  // R x d x S complex (written)
+};
+
+// One request's scale result (std430 of scale_peak.comp's ScaleResult); the response itself is
+// written to `responses`.
+struct ScalePeakResult {
+  std::int32_t best = 0;       // argmax sample index
+  float peak_offset = 0.f;     // best - (S-1)/2 + parabolic offset in [-0.5, 0.5]
+  float peak = 0.f;            // response at best
+  float psr = 0.f;             // 0 when fewer than 2 sidelobe samples
+};
+static_assert(sizeof(ScalePeakResult) == 16);
+
+struct ScalePeakArgs {
+  std::uint32_t num_scales = 0;
+  std::uint32_t requests = 0;
+  std::uint32_t exclusion = 3;         // PSR excludes |n - best| <= exclusion
+  const Buffer* spectra = nullptr;     // R x S complex: sum_d conj(A) Z / (B + lambda)
+  const Buffer* responses = nullptr;   // R x S floats (written): the real inverse DFT / S
+  const Buffer* results = nullptr;     // R x ScalePeakResult (written)
+};
+
+class ResponseKernels {
+ public:
+  static absl::StatusOr<std::unique_ptr<ResponseKernels>> Create(const VulkanContext& context);
+
+  absl::Status RecordPeak(Recorder* recorder, const PeakArgs& args) const;
+  absl::Status RecordScaleTransform(Recorder* recorder, const ScaleTransformArgs& args) const;
+  absl::Status RecordScalePeak(Recorder* recorder, const ScalePeakArgs& args) const;
+
+ private:
+  ResponseKernels() = default;
+  std::unique_ptr<ComputePipeline> peak_;
+  std::unique_ptr<ComputePipeline> scale_transform_;
+  std::unique_ptr<ComputePipeline> scale_peak_;
+};
+
+}  // namespace wingman::kernels::vulkan
+
+#endif  // WINGMAN_KERNELS_VULKAN_RESPONSE_VULKAN_H_
