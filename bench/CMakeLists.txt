@@ -25,3 +25,12 @@ find_package(benchmark REQUIRED)
 add_executable(wingman-cpu-bench cpu_bench.cc)
 target_link_libraries(wingman-cpu-bench PRIVATE wingman_tracker wingman_kernels benchmark::benchmark)
 wingman_warnings(wingman-cpu-bench)
+
+# wingman-kernel-bench: every compute kernel and the whole per-frame chain, CPU and Vulkan side
+# by side, sizes 32/64/128 cells, batches 1/9/25/64; --csv FILE (README, "Benchmarks").
+if(WINGMAN_VULKAN)
+  add_executable(wingman-kernel-bench kernel_bench.cc)
+  target_link_libraries(wingman-kernel-bench PRIVATE wingman_kernels wingman_kernels_vulkan
+                                                     Eigen3::Eigen absl::strings)
+  wingman_warnings(wingman-kernel-bench)
+endif()

@@ -29,3 +29,11 @@ if(WINGMAN_VULKAN)
     PRIVATE wingman_shaders absl::strings)
   wingman_warnings(wingman_kernels_vulkan)
 endif()
+
+# The Vulkan backend (kernels::Backend on the kernels above) joins the backends library, which
+# owns the OpenCV-facing interface; CreateBackend can then choose it.
+if(WINGMAN_VULKAN)
+  target_sources(wingman_kernels PRIVATE vulkan/backend_vulkan.cc)
+  target_link_libraries(wingman_kernels PRIVATE wingman_kernels_vulkan)
+  target_compile_definitions(wingman_kernels PRIVATE WINGMAN_HAVE_VULKAN=1)
+endif()

@@ -1,15 +1,99 @@
 #include "kernels/backend.h"
 
+#include <iostream>
+#include <map>
+#include <mutex>
+
 #include "absl/strings/str_cat.h"
 #include "kernels/cpu/backend_cpu.h"
+#if WINGMAN_HAVE_VULKAN
+#include "kernels/vulkan/backend_vulkan.h"
+#include "kernels/vulkan/vulkan_context.h"
+#endif
 
 namespace wingman::kernels {
+namespace {
+
+// One line per process and reason: a daemon opening many sessions says it once.
+void LogOnce(const std::string& line) {
+  static std::mutex mutex;
+  static std::string last;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (line == last) return;
+  last = line;
+  std::cerr << line << "\n";
+}
+
+}  // namespace
 
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options) {
   // The one place that decides the backend; nothing else asks again.
-  if (options.kind == "cpu" || options.kind == "auto") return CreateCpuBackend(options.threads);
-  return absl::InvalidArgumentError(
-      absl::StrCat("unknown backend '", options.kind, "': valid are auto, cpu"));
+  if (options.kind == "cpu") return CreateCpuBackend(options.threads);
+  if (options.kind != "auto" && options.kind != "vulkan") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown backend '", options.kind, "': valid are auto, vulkan, cpu"));
+  }
+#if WINGMAN_HAVE_VULKAN
+  VulkanBackendOptions vopts;
+  vopts.device_index = options.device_index;
+  vopts.validation = options.validation;
+  if (options.kind == "vulkan") {
+    auto b = CreateVulkanBackend(vopts);
+    if (!b.ok()) {
+      return absl::UnavailableError(absl::StrCat("backend 'vulkan' requested but unusable: ",
+                                                 std::string(b.status().message())));
+    }
+    return b;
+  }
+  // auto
+  if (const std::string reason = VulkanUnhealthyReason(); !reason.empty()) {
+    LogOnce(absl::StrCat("wingman: backend auto: using the CPU backend (the Vulkan device failed "
+                         "earlier in this process: ", reason, ")"));
+    return CreateCpuBackend(options.threads);
+  }
+  // Probe the devices once per process (and device index): creating a backend per tracker
+  // just to learn that the only device is lavapipe would cost every session.
+  static std::mutex probe_mutex;
+  static std::map<int, std::string> probe;  // device index -> "" (use Vulkan) or why not
+  std::string why_not;
+  {
+    std::lock_guard<std::mutex> lock(probe_mutex);
+    auto it = probe.find(options.device_index);
+    if (it == probe.end()) {
+      vulkan::VulkanContextOptions copts;
+      copts.device_index = options.device_index;
+      auto context = vulkan::VulkanContext::Create(copts);
+      std::string reason;
+      if (!context.ok()) {
+        reason = absl::StrCat("no usable Vulkan device: ", std::string(context.status().message()));
+      } else if ((*context)->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU &&
+                 options.device_index < 0) {
+        reason = absl::StrCat("the only Vulkan device, '", (*context)->device_name(),
+                              "', is a CPU implementation; choose backend vulkan to use it");
+      }
+      it = probe.emplace(options.device_index, reason).first;
+    }
+    why_not = it->second;
+  }
+  if (!why_not.empty()) {
+    LogOnce(absl::StrCat("wingman: backend auto: using the CPU backend (", why_not, ")"));
+    return CreateCpuBackend(options.threads);
+  }
+  auto b = CreateVulkanBackend(vopts);
+  if (!b.ok()) {
+    LogOnce(absl::StrCat("wingman: backend auto: using the CPU backend (Vulkan setup failed: ",
+                         std::string(b.status().message()), ")"));
+    return CreateCpuBackend(options.threads);
+  }
+  return b;
+#else
+  if (options.kind == "vulkan") {
+    return absl::UnavailableError(
+        "backend 'vulkan' requested but this build has no Vulkan (built with WINGMAN_VULKAN=OFF)");
+  }
+  LogOnce("wingman: backend auto: using the CPU backend (built without Vulkan)");
+  return CreateCpuBackend(options.threads);
+#endif
 }
 
 bool IsFftFriendly(int n) {

@@ -153,13 +153,23 @@ class Backend {
                                    absl::Span<const ScaleUpdateRequest> requests) = 0;
 };
 
-// Which backend to create. "cpu" is the reference; "auto" picks the best available (the CPU
-// until the Vulkan backend lands).
+// Which backend to create. CreateBackend is the one place that decides:
+//   "cpu"    the CPU reference backend;
+//   "vulkan" the Vulkan backend on the chosen device (lavapipe included); UNAVAILABLE with the
+//            reason when there is none (or the build has no Vulkan);
+//   "auto"   Vulkan when a GPU (discrete, integrated or virtual) is usable, otherwise the CPU,
+//            with one log line on stderr saying why. A CPU Vulkan device (lavapipe) is not chosen
+//            by auto: it is a correctness path, slower than the CPU backend. After a Vulkan
+//            device failure in this process, auto chooses the CPU for new backends.
 struct BackendOptions {
   std::string kind = "auto";
   // CPU backend: 1 keeps every step on the calling thread; 0 (default) lets independent work of
   // a step (the S scale samples, the feature channels' FFTs) run on OpenCV's worker pool.
   int threads = 0;
+  // Vulkan backend: index into vkEnumeratePhysicalDevices (-1: discrete > integrated > virtual >
+  // CPU), and the validation layer (also WINGMAN_VK_VALIDATION=1).
+  int device_index = -1;
+  bool validation = false;
 };
 
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options);

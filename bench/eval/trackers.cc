@@ -56,7 +56,8 @@ TrackerOutput Lost() { return TrackerOutput{std::nullopt, 0.f}; }
 // wingman::Tracker: box unless status is kLost; confidence = translation PSR.
 class WingmanAdapter : public TrackerAdapter {
  public:
-  explicit WingmanAdapter(std::unique_ptr<Tracker> tracker) : tracker_(std::move(tracker)) {}
+  WingmanAdapter(std::string name, std::unique_ptr<Tracker> tracker)
+      : name_(std::move(name)), tracker_(std::move(tracker)) {}
 
   const std::string& name() const override { return name_; }
 
@@ -72,7 +73,7 @@ class WingmanAdapter : public TrackerAdapter {
   }
 
  private:
-  const std::string name_ = "wingman";
+  const std::string name_;
   std::unique_ptr<Tracker> tracker_;
 };
 
@@ -175,7 +176,8 @@ cv::Ptr<cv::legacy::Tracker> MakeTld() { return cv::legacy::TrackerTLD::create()
 
 const std::vector<std::string>& TrackerNames() {
   static const auto* const kNames =
-      new std::vector<std::string>{"wingman", "csrt", "kcf", "mosse", "tld"};
+      new std::vector<std::string>{"wingman", "wingman-cpu", "wingman-vulkan", "csrt",
+                                   "kcf", "mosse", "tld"};
   return *kNames;
 }
 
@@ -185,10 +187,17 @@ bool IsKnownTracker(std::string_view name) {
 }
 
 absl::StatusOr<std::unique_ptr<TrackerAdapter>> CreateTrackerAdapter(std::string_view name) {
-  if (name == "wingman") {
-    absl::StatusOr<std::unique_ptr<Tracker>> tracker = Tracker::Create(TrackerOptions{});
+  // wingman on the backend "auto" chooses; wingman-cpu / wingman-vulkan force one (the
+  // Vulkan one fails clearly where there is no Vulkan device).
+  if (name == "wingman" || name == "wingman-cpu" || name == "wingman-vulkan") {
+    kernels::BackendOptions backend_options;
+    backend_options.kind = name == "wingman" ? "auto" : std::string(name.substr(8));
+    auto backend = kernels::CreateBackend(backend_options);
+    if (!backend.ok()) return backend.status();
+    absl::StatusOr<std::unique_ptr<Tracker>> tracker =
+        Tracker::Create(TrackerOptions{}, std::shared_ptr<kernels::Backend>(*std::move(backend)));
     if (!tracker.ok()) return tracker.status();
-    return std::make_unique<WingmanAdapter>(*std::move(tracker));
+    return std::make_unique<WingmanAdapter>(std::string(name), *std::move(tracker));
   }
   if (name == "csrt") return std::make_unique<OpenCvAdapter>("csrt", &MakeCsrt);
   if (name == "kcf") return std::make_unique<OpenCvAdapter>("kcf", &MakeKcf);

@@ -275,34 +275,8 @@ class CpuBackend final : public Backend {
   }
 
  private:
-  // Returns a gray region of the frame covering `need` at decimation k, reusing one made
-  // earlier for the same frame where it covers the request.
   const SourceRegion& Region(const Frame& frame, const cv::Rect& need, int k, bool with_color) {
-    if (frame.id == 0 || frame.id != cached_frame_) {
-      regions_.clear();
-      cached_frame_ = frame.id;
-    }
-    if (frame.id != 0) {
-      for (const auto& r : regions_) {
-        if (r.decimation == k && (r.frame_rect() & need) == need &&
-            (!with_color || !r.color.empty())) {
-          return r;
-        }
-      }
-    }
-    // Pad so that the next step on this frame (the update after a detection, the scale samples
-    // around the new center) usually finds its pixels here already.
-    const int pad = std::max(4 * k, static_cast<int>(0.15f * std::max(need.width, need.height)));
-    cv::Rect rect(need.x - pad, need.y - pad, need.width + 2 * pad, need.height + 2 * pad);
-    // Keep the region's pixel grid aligned to k so that regions at the same k agree.
-    rect.x = static_cast<int>(std::floor(static_cast<float>(rect.x) / k)) * k;
-    rect.y = static_cast<int>(std::floor(static_cast<float>(rect.y) / k)) * k;
-    if (regions_.size() >= 4) regions_.erase(regions_.begin());
-    regions_.emplace_back();
-    cpu::ExtractRegion(frame.image, rect, k, with_color && frame.image.type() == CV_8UC3,
-                       &regions_.back());
-    regions_.back().frame_id = frame.id;
-    return regions_.back();
+    return regions_.Get(frame, need, k, with_color);
   }
 
   // Samples the window (plus one cell of normalization margin), computes its features and
@@ -386,8 +360,7 @@ class CpuBackend final : public Backend {
   ModelId next_id_ = 1;
   std::map<ModelId, TranslationModel> translation_;
   std::map<ModelId, ScaleFilterCpu> scale_;
-  std::uint64_t cached_frame_ = 0;
-  std::vector<SourceRegion> regions_;
+  cpu::RegionCache regions_;
   // Scratch buffers reused across calls.
   cv::Mat patch_;
   cv::Mat samples_;

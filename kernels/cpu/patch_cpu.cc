@@ -194,4 +194,33 @@ void SampleBins(const SourceRegion& region, const Window& window, const cv::Size
   }
 }
 
+const SourceRegion& RegionCache::Get(const Frame& frame, const cv::Rect& need, int k,
+                                     bool with_color) {
+  if (frame.id == 0 || frame.id != cached_frame_) {
+    regions_.clear();
+    cached_frame_ = frame.id;
+  }
+  if (frame.id != 0) {
+    for (const auto& r : regions_) {
+      if (r.decimation == k && (r.frame_rect() & need) == need &&
+          (!with_color || !r.color.empty())) {
+        return r;
+      }
+    }
+  }
+  // Pad so that the next step on this frame (the update after a detection, the scale samples
+  // around the new center) usually finds its pixels here already.
+  const int pad = std::max(4 * k, static_cast<int>(0.15f * std::max(need.width, need.height)));
+  cv::Rect rect(need.x - pad, need.y - pad, need.width + 2 * pad, need.height + 2 * pad);
+  // Keep the region's pixel grid aligned to k so that regions at the same k agree.
+  rect.x = static_cast<int>(std::floor(static_cast<float>(rect.x) / k)) * k;
+  rect.y = static_cast<int>(std::floor(static_cast<float>(rect.y) / k)) * k;
+  if (regions_.size() >= kMaxRegions) regions_.erase(regions_.begin());
+  regions_.emplace_back();
+  ExtractRegion(frame.image, rect, k, with_color && frame.image.type() == CV_8UC3,
+                &regions_.back());
+  regions_.back().frame_id = frame.id;
+  return regions_.back();
+}
+
 }  // namespace wingman::kernels::cpu

@@ -5,6 +5,7 @@
 #define WINGMAN_KERNELS_CPU_PATCH_CPU_H_
 
 #include <cstdint>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -51,6 +52,22 @@ void SampleBilinear(const SourceRegion& region, const Window& window, const cv::
 // regions use bins_per_channel^3 BGR bins, gray ones bins_per_channel intensity bins.
 void SampleBins(const SourceRegion& region, const Window& window, const cv::Size& out_size,
                 int bins_per_channel, cv::Mat* bins, int* num_bins);
+
+// The gray regions made for one frame, reused by later steps on the same frame (the update after
+// a detection, the scale samples around the new center) where they cover the request. Both
+// backends prepare their source pixels through it, so they sample identical regions.
+class RegionCache {
+ public:
+  // A region of `frame` covering `need` at decimation k (with colour if asked and the frame is
+  // BGR), padded so that the next step on this frame usually finds its pixels here. Frames with
+  // id 0 are never reused. The reference stays valid until the next call.
+  const SourceRegion& Get(const Frame& frame, const cv::Rect& need, int k, bool with_color);
+
+ private:
+  static constexpr std::size_t kMaxRegions = 4;
+  std::uint64_t cached_frame_ = 0;
+  std::vector<SourceRegion> regions_;
+};
 
 }  // namespace wingman::kernels::cpu
 

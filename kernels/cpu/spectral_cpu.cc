@@ -61,6 +61,14 @@ std::vector<float> HannWindow(int n) {
   return w;
 }
 
+std::vector<float> ScaleHannWindow(int n) {
+  std::vector<float> w(n, 1.f);
+  for (int i = 0; n > 1 && i < n; ++i) {
+    w[i] = static_cast<float>(0.5 * (1.0 - std::cos(2.0 * M_PI * i / (n - 1))));
+  }
+  return w;
+}
+
 cv::Mat GaussianLabelSpectrum2D(const cv::Size& size, float sigma) {
   cv::Mat label(size, CV_32FC1);
   const float inv = -0.5f / (sigma * sigma);
@@ -201,14 +209,7 @@ void TranslationFilterCpu::Respond(const std::vector<cv::Mat>& spectra, cv::Mat*
 
 ScaleFilterCpu::ScaleFilterCpu(const ScaleSpec& spec, int feature_dim)
     : spec_(spec), dim_(feature_dim) {
-  // DSST uses MATLAB's hann(S), which is zero at both ends.
-  window_.resize(spec.num_scales);
-  for (int i = 0; i < spec.num_scales; ++i) {
-    window_[i] = spec.num_scales > 1
-                     ? static_cast<float>(0.5 * (1.0 - std::cos(2.0 * M_PI * i /
-                                                                 (spec.num_scales - 1))))
-                     : 1.f;
-  }
+  window_ = ScaleHannWindow(spec.num_scales);
   label_spectrum_ = GaussianLabelSpectrum1D(spec.num_scales, spec.label_sigma);
 }
 

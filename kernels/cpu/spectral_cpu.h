@@ -15,6 +15,9 @@ namespace wingman::kernels::cpu {
 
 // Hann window that stays positive at the ends: w(i) = 0.5 (1 - cos(2 pi (i + 1) / (n + 1))).
 std::vector<float> HannWindow(int n);
+// The scale filter's window over S samples: MATLAB's hann(S) as in DSST, zero at both ends,
+// w(i) = 0.5 (1 - cos(2 pi i / (S - 1))); 1 for S = 1.
+std::vector<float> ScaleHannWindow(int n);
 
 // 2-D Gaussian label with its peak at (0, 0) and circular wrap (zero shift = index 0), sigma in
 // cells; returns its DFT (CV_32FC2, full complex spectrum).

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include <opencv2/imgproc.hpp>
 #include <string>
 
@@ -19,6 +21,10 @@ constexpr int kFrames = 15;
 TEST(TrackerAdapterTest, EveryKnownNameCreatesATrackerOfThatName) {
   for (const std::string& name : TrackerNames()) {
     absl::StatusOr<std::unique_ptr<TrackerAdapter>> tracker = CreateTrackerAdapter(name);
+    if (name == "wingman-vulkan" && absl::IsUnavailable(tracker.status())) {
+      std::cout << "no Vulkan device: " << tracker.status() << "\n";  // the clear error
+      continue;
+    }
     ASSERT_TRUE(tracker.ok()) << name << ": " << tracker.status();
     EXPECT_EQ((*tracker)->name(), name);
     EXPECT_TRUE(IsKnownTracker(name));

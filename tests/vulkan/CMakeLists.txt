@@ -15,13 +15,27 @@ wingman_test(vulkan_compute_test SOURCES compute_test.cc
 wingman_test(vulkan_spectral_test SOURCES spectral_vulkan_test.cc
              LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 
+wingman_test(vulkan_backend_test SOURCES backend_vulkan_test.cc
+             LIBS wingman_kernels wingman_kernels_vulkan wingman_tracker wingman_sequence
+             ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+
 # No driver: context creation must fail with UNAVAILABLE, not crash. A plain add_test (not
 # discovered) so that the loader sees the variables from the start.
 add_executable(vulkan_no_device_test no_device_test.cc)
-target_link_libraries(vulkan_no_device_test PRIVATE wingman_kernels_vulkan GTest::gtest
+target_link_libraries(vulkan_no_device_test PRIVATE wingman_kernels wingman_kernels_vulkan GTest::gtest
                                                     GTest::gtest_main)
 wingman_warnings(vulkan_no_device_test)
 add_test(NAME vulkan_no_device_test COMMAND vulkan_no_device_test)
 set_tests_properties(vulkan_no_device_test PROPERTIES
   ENVIRONMENT "VK_ICD_FILENAMES=/nonexistent;VK_DRIVER_FILES=/nonexistent;WINGMAN_VK_VALIDATION=1"
   TIMEOUT 120)
+
+# The kernel benchmark runs end to end (one small size, short budget) and writes its CSV.
+if(TARGET wingman-kernel-bench)
+  add_test(NAME kernel_bench_smoke
+           COMMAND ${CMAKE_COMMAND} -DBENCH=$<TARGET_FILE:wingman-kernel-bench>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/kernel_bench_smoke.csv
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/kernel_bench_smoke.cmake)
+  set_tests_properties(kernel_bench_smoke PROPERTIES TIMEOUT 300
+                       ENVIRONMENT WINGMAN_VK_VALIDATION=0)
+endif()

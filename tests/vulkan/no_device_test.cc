@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "kernels/backend.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::kernels::vulkan {
@@ -22,6 +23,20 @@ TEST(VulkanNoDeviceTest, ContextCreationIsUnavailable) {
     EXPECT_FALSE(context.status().message().empty());
     std::cout << context.status() << "\n";
   }
+}
+
+// The one place that chooses: "vulkan" fails clearly, "auto" falls back to the CPU.
+TEST(VulkanNoDeviceTest, BackendChoiceFallsBackToCpu) {
+  if (std::getenv("VK_ICD_FILENAMES") == nullptr) {
+    GTEST_SKIP() << "run with VK_ICD_FILENAMES=/nonexistent (ctest sets it)";
+  }
+  auto vk = CreateBackend({"vulkan"});
+  ASSERT_FALSE(vk.ok());
+  EXPECT_EQ(vk.status().code(), absl::StatusCode::kUnavailable) << vk.status();
+  EXPECT_NE(std::string(vk.status().message()).find("vulkan"), std::string::npos) << vk.status();
+  auto automatic = CreateBackend({"auto"});
+  ASSERT_TRUE(automatic.ok()) << automatic.status();
+  EXPECT_EQ((*automatic)->name(), "cpu");
 }
 
 }  // namespace

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# bench/gpu_check.sh [BUILD_DIR]: the Vulkan backend's parity tests and wingman-kernel-bench on
+# whatever Vulkan device this machine has, printed as one table. Meant for a machine with a real
+# GPU: build here (or there) with the release preset, carry build/release, run it there.
+#
+#   ./bench/gpu_check.sh                 # uses build/release, builds it if missing
+#   OUT=/tmp/gpu ./bench/gpu_check.sh    # also keeps kernel_bench.csv and the test logs in $OUT
+#
+# Exit status: 0 when every parity test passed, 1 otherwise.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+BUILD="${1:-build/release}"
+OUT="${OUT:-$(mktemp -d)}"
+mkdir -p "$OUT"
+
+TESTS=(vulkan_fft_test vulkan_features_test vulkan_response_test vulkan_spectral_test
+       vulkan_backend_test)
+if [ ! -x "$BUILD/bin/wingman-kernel-bench" ]; then
+  echo "gpu_check: building $BUILD (release preset)"
+  cmake --preset release >/dev/null && ninja -C "$BUILD" wingman-kernel-bench "${TESTS[@]}" \
+    >"$OUT/build.log" 2>&1 || { echo "gpu_check: build failed, see $OUT/build.log"; exit 1; }
+fi
+
+if command -v vulkaninfo >/dev/null 2>&1; then
+  vulkaninfo --summary 2>/dev/null | grep -E "deviceName|deviceType|apiVersion|driverName" \
+    | sed 's/^[[:space:]]*/  /' >"$OUT/devices.txt" || true
+fi
+
+echo "== parity tests (Vulkan vs CPU backend, validation on) =="
+printf '%-24s %-6s %8s %s\n' test result ms note
+fail=0
+for t in "${TESTS[@]}"; do
+  bin="$BUILD/bin/$t"
+  if [ ! -x "$bin" ]; then
+    printf '%-24s %-6s %8s %s\n' "$t" "-" "-" "not built"
+    continue
+  fi
+  start=$(date +%s%N)
+  WINGMAN_VK_VALIDATION=1 "$bin" --gtest_brief=1 >"$OUT/$t.log" 2>&1
+  rc=$?
+  ms=$(( ($(date +%s%N) - start) / 1000000 ))
+  skipped=$(grep -c "SKIPPED" "$OUT/$t.log" || true)
+  passed=$(grep -oE "[0-9]+ tests?, listed below|PASSED[^0-9]*[0-9]+ tests?" "$OUT/$t.log" | tail -1)
+  if [ $rc -eq 0 ]; then result=pass; else result=FAIL; fail=1; fi
+  printf '%-24s %-6s %8d %s\n' "$t" "$result" "$ms" "${passed} ${skipped:+($skipped skipped lines)}"
+done
+
+echo
+echo "== wingman-kernel-bench =="
+"$BUILD/bin/wingman-kernel-bench" --csv "$OUT/kernel_bench.csv" 2>"$OUT/kernel_bench.log"
+echo
+echo "== batch-25 speed-up, Vulkan vs CPU (median, same run) =="
+awk -F, 'NR > 1 && $5 == 25 { key = $3 " " $4; if ($1 == "cpu") cpu[key] = $6; if ($1 == "vulkan") vk[key] = $6; dev[$1] = $2 }
+  END { for (k in vk) if (k in cpu) printf "  %-22s cpu %10.1f us  vulkan %10.1f us  speed-up %6.2fx\n", k, cpu[k], vk[k], cpu[k] / vk[k];
+        printf "  devices: cpu = %s; vulkan = %s\n", dev["cpu"], dev["vulkan"] }' \
+  "$OUT/kernel_bench.csv" | sort
+echo
+echo "results in $OUT"
+exit $fail

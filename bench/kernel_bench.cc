@@ -1,0 +1,588 @@
+// wingman-kernel-bench: the compute kernels and the whole per-frame chain, CPU backend and
+// Vulkan backend side by side in one run, at the feature-map sizes the tracker uses (32x32,
+// 64x64, 128x128 cells) and batches of 1, 9, 25 and 64 patches. Prints one table (median and p95
+// latency, patches/s, Vulkan/CPU ratio) and, with --csv FILE, one row per measurement:
+//   backend,device,kernel,size,batch,median_us,p95_us,patches_per_s
+//
+// Kernels (each timed as one call: recording + one submission + wait on Vulkan):
+//   features   sampling + fHOG + intensity + cosine window of `batch` patches
+//   fft        forward 2-D FFT of 32 channels per patch
+//   correlate  eq. 7 over 32 channels + inverse 2-D FFT of the response
+//   peak       peak, sub-cell shift, PSR and APCE of each response
+//   scale      the 33-sample scale filter (sampling, fHOG, transform, correlation, reductions)
+//   frame      a tracker frame: translation detection of `batch` windows + scale detection,
+//              through kernels::Backend (what the tracker calls)
+// plus the CPU FFT alternatives (backend "cpu-eigen": Eigen's FFT, the same transform).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <unsupported/Eigen/FFT>
+
+#include "absl/strings/str_cat.h"
+#include "kernels/backend.h"
+#include "kernels/cpu/backend_cpu.h"
+#include "kernels/cpu/fhog_cpu.h"
+#include "kernels/cpu/patch_cpu.h"
+#include "kernels/cpu/spectral_cpu.h"
+#include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/features_vulkan.h"
+#include "kernels/vulkan/fft_vulkan.h"
+#include "kernels/vulkan/response_vulkan.h"
+#include "kernels/vulkan/spectral_vulkan.h"
+#include "kernels/vulkan/vulkan_context.h"
+
+namespace wingman::bench {
+namespace {
+
+using kernels::vulkan::Buffer;
+using kernels::vulkan::VulkanContext;
+using Clock = std::chrono::steady_clock;
+
+struct Options {
+  std::string csv;
+  bool quick = false;  // one small size, batches 1 and 25, few repetitions (CI smoke run)
+  int device = -1;
+  double budget_s = 0.4;  // time per measurement
+  std::vector<int> sizes = {32, 64, 128};
+  std::vector<int> batches = {1, 9, 25, 64};
+};
+
+struct Row {
+  std::string backend, device, kernel;
+  int size = 0, batch = 0;
+  double median_us = 0, p95_us = 0, patches_per_s = 0;
+};
+
+// Runs fn until the budget is spent (at least 3, at most 200 times, after one warm-up call).
+std::vector<double> Time(const std::function<bool()>& fn, double budget_s, int min_reps = 3) {
+  std::vector<double> us;
+  if (!fn()) return us;  // warm-up; a failure yields no samples
+  const auto start = Clock::now();
+  while (static_cast<int>(us.size()) < min_reps ||
+         (std::chrono::duration<double>(Clock::now() - start).count() < budget_s &&
+          us.size() < 200)) {
+    const auto t0 = Clock::now();
+    if (!fn()) return {};
+    us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+  }
+  return us;
+}
+
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = q * (v.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  const double f = pos - i;
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+
+std::string CpuName() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      const size_t colon = line.find(':');
+      if (colon != std::string::npos) return line.substr(colon + 2);
+    }
+  }
+  return "unknown CPU";
+}
+
+cv::Mat RandomFrame(cv::Size size, std::uint64_t seed) {
+  cv::RNG rng(seed);
+  cv::Mat noise(size, CV_32FC3);
+  rng.fill(noise, cv::RNG::UNIFORM, 0.0, 255.0);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 2.5);
+  cv::normalize(noise.reshape(1), noise.reshape(1), 0, 255, cv::NORM_MINMAX);
+  cv::Mat out;
+  noise.convertTo(out, CV_8UC3);
+  return out;
+}
+
+class Bench {
+ public:
+  explicit Bench(Options options) : options_(std::move(options)) {}
+
+  int Run() {
+    cpu_device_ = CpuName();
+    kernels::vulkan::VulkanContextOptions copts;
+    copts.device_index = options_.device;
+    auto context = VulkanContext::Create(copts);
+    if (!context.ok()) {
+      std::cerr << "wingman-kernel-bench: no Vulkan device (" << context.status().message()
+                << "); measuring the CPU only\n";
+    } else {
+      context_ = *std::move(context);
+      vk_device_ = context_->device_name();
+      if (!SetUpVulkan()) return 1;
+    }
+    std::printf("CPU: %s\nVulkan: %s\n\n", cpu_device_.c_str(),
+                context_ ? vk_device_.c_str() : "none");
+    for (int size : options_.sizes) {
+      for (int batch : options_.batches) {
+        MeasureKernels(size, batch);
+      }
+    }
+    PrintTable();
+    if (!options_.csv.empty() && !WriteCsv()) return 1;
+    return 0;
+  }
+
+ private:
+  bool SetUpVulkan() {
+    auto recorder = kernels::vulkan::Recorder::Create(*context_);
+    auto fft = kernels::vulkan::FftKernels::Create(*context_);
+    auto features = kernels::vulkan::FeatureKernels::Create(*context_);
+    auto spectral = kernels::vulkan::SpectralKernels::Create(*context_);
+    auto response = kernels::vulkan::ResponseKernels::Create(*context_);
+    for (const absl::Status& s : {recorder.status(), fft.status(), features.status(),
+                                  spectral.status(), response.status()}) {
+      if (!s.ok()) {
+        std::cerr << "wingman-kernel-bench: Vulkan setup failed: " << s << "\n";
+        return false;
+      }
+    }
+    recorder_ = *std::move(recorder);
+    fft_ = *std::move(fft);
+    features_ = *std::move(features);
+    spectral_ = *std::move(spectral);
+    response_ = *std::move(response);
+    return true;
+  }
+
+  void Add(const std::string& backend, const std::string& kernel, int size, int batch,
+           const std::vector<double>& us) {
+    if (us.empty()) return;
+    Row r;
+    r.backend = backend;
+    r.device = backend == "vulkan" ? vk_device_ : cpu_device_;
+    r.kernel = kernel;
+    r.size = size;
+    r.batch = batch;
+    r.median_us = Quantile(us, 0.5);
+    r.p95_us = Quantile(us, 0.95);
+    r.patches_per_s = batch / (r.median_us * 1e-6);
+    rows_.push_back(r);
+    std::fprintf(stderr, "  %-9s %-10s %3dx%-3d batch %2d: median %9.1f us\n", backend.c_str(),
+                 kernel.c_str(), size, size, batch, r.median_us);
+  }
+
+  absl::StatusOr<Buffer> Make(std::size_t bytes) { return context_->CreateBuffer(bytes); }
+
+  // Measures every kernel of one (size, batch) on both backends.
+  void MeasureKernels(int size, int batch) {
+    const int n = size * size;
+    const int channels = kernels::kFeatureChannels;
+    const int cell = 4;
+    const int patch_side = (size + 2) * cell;
+    // Vulkan buffers of this configuration; skipped where they exceed the device's limit.
+    const std::size_t spectra_bytes = sizeof(float) * 2 * channels * n * batch;
+    const bool vk = context_ && spectra_bytes <= context_->limits().maxStorageBufferRange;
+    if (context_ && !vk) {
+      std::fprintf(stderr, "  vulkan: %dx%d batch %d skipped (%zu MiB > maxStorageBufferRange)\n",
+                   size, size, batch, spectra_bytes >> 20);
+    }
+    const double budget = options_.budget_s;
+
+    // Source frame and windows (the batch's patches sit at different places).
+    const cv::Size frame_size(std::max(1280, patch_side * 3), std::max(720, patch_side * 3));
+    const cv::Mat frame = RandomFrame(frame_size, 7 + size);
+    std::vector<kernels::Window> windows;
+    for (int i = 0; i < batch; ++i) {
+      const float fx = 0.3f + 0.4f * ((i * 37) % 64) / 64.f;
+      const float fy = 0.3f + 0.4f * ((i * 11) % 64) / 64.f;
+      windows.push_back({{fx * frame_size.width, fy * frame_size.height},
+                         {static_cast<float>(size * cell), static_cast<float>(size * cell)}});
+    }
+    kernels::cpu::SourceRegion region;
+    kernels::cpu::ExtractRegion(frame, cv::Rect(0, 0, frame_size.width, frame_size.height), 1,
+                                false, &region);
+    const cv::Size window_px(size * cell, size * cell);
+    const cv::Size patch_px(patch_side, patch_side);
+
+    // ---- features
+    {
+      cv::Mat patch;
+      kernels::cpu::FeatureMap fm;
+      Add("cpu", "features", size, batch, Time([&] {
+            for (int i = 0; i < batch; ++i) {
+              kernels::cpu::SampleBilinear(region, windows[i], window_px, patch_px, &patch);
+              kernels::cpu::ComputeFhog(patch, cell, &fm);
+            }
+            return true;
+          }, budget));
+    }
+    std::unique_ptr<VkSet> set;
+    if (vk) {
+      set = MakeVkSet(size, batch, region, windows, window_px, patch_px);
+      if (set == nullptr) return;
+      Add("vulkan", "features", size, batch, Time([&] {
+            return RecordFeatures(*set, size, batch) && Submit();
+          }, budget));
+    }
+
+    // ---- fft (forward, 32 channels per patch)
+    {
+      std::vector<cv::Mat> planes(channels);
+      for (int c = 0; c < channels; ++c) {
+        planes[c].create(size, size, CV_32FC1);
+        cv::randu(planes[c], -1.f, 1.f);
+      }
+      cv::Mat spectrum;
+      Add("cpu", "fft", size, batch, Time([&] {
+            for (int i = 0; i < batch; ++i) {
+              for (int c = 0; c < channels; ++c) {
+                cv::dft(planes[c], spectrum, cv::DFT_COMPLEX_OUTPUT);
+              }
+            }
+            return true;
+          }, budget));
+      // The alternative: Eigen's FFT (kissfft, MPL-2.0), rows then columns.
+      Eigen::FFT<float> eigen_fft;
+      std::vector<std::complex<float>> line(size), out_line(size), image(n);
+      Add("cpu-eigen", "fft", size, batch, Time([&] {
+            for (int i = 0; i < batch; ++i) {
+              for (int c = 0; c < channels; ++c) {
+                const float* src = planes[c].ptr<float>();
+                for (int y = 0; y < size; ++y) {
+                  for (int x = 0; x < size; ++x) line[x] = src[y * size + x];
+                  eigen_fft.fwd(out_line, line);
+                  std::copy(out_line.begin(), out_line.end(), image.begin() + y * size);
+                }
+                for (int x = 0; x < size; ++x) {
+                  for (int y = 0; y < size; ++y) line[y] = image[y * size + x];
+                  eigen_fft.fwd(out_line, line);
+                  for (int y = 0; y < size; ++y) image[y * size + x] = out_line[y];
+                }
+              }
+            }
+            return true;
+          }, budget));
+    }
+    if (vk) {
+      Add("vulkan", "fft", size, batch, Time([&] {
+            return fft_->Record2D(recorder_.get(), set->features, size, size, batch * channels,
+                                  false)
+                       .ok() &&
+                   Submit();
+          }, budget));
+    }
+
+    // ---- correlate (+ inverse FFT) and peak
+    {
+      kernels::TranslationSpec spec;
+      spec.cells = {size, size};
+      spec.label_sigma = size / 16.f;
+      kernels::cpu::TranslationFilterCpu filter(spec);
+      kernels::cpu::FeatureMap fm;
+      cv::Mat patch;
+      kernels::cpu::SampleBilinear(region, windows[0], window_px, patch_px, &patch);
+      kernels::cpu::ComputeFhog(patch, cell, &fm);
+      std::vector<cv::Mat> spectra;
+      filter.Transform(fm, &spectra);
+      filter.Update(spectra, 1.f);
+      cv::Mat response;
+      Add("cpu", "correlate", size, batch, Time([&] {
+            for (int i = 0; i < batch; ++i) filter.Respond(spectra, &response);
+            return true;
+          }, budget));
+      Add("cpu", "peak", size, batch, Time([&] {
+            float sink = 0.f;
+            for (int i = 0; i < batch; ++i) sink += kernels::cpu::AnalyzeResponse(response, 2).psr;
+            return std::isfinite(sink);
+          }, budget));
+    }
+    if (vk) {
+      Add("vulkan", "correlate", size, batch, Time([&] {
+            return RecordCorrelate(*set, size, batch) && Submit();
+          }, budget));
+      Add("vulkan", "peak", size, batch, Time([&] {
+            return RecordPeak(*set, size, batch) && Submit();
+          }, budget));
+    }
+    set.reset();
+
+    // ---- scale and frame, through the Backend interface (what the tracker calls)
+    MeasureBackend("cpu", size, batch, frame, windows);
+    if (vk) MeasureBackend("vulkan", size, batch, frame, windows);
+  }
+
+  void MeasureBackend(const std::string& kind, int size, int batch, const cv::Mat& frame,
+                      const std::vector<kernels::Window>& windows) {
+    kernels::BackendOptions bopts;
+    bopts.kind = kind;
+    bopts.threads = 1;  // one core per backend: the ratio compares kernels, not thread pools
+    bopts.device_index = options_.device;
+    auto backend = kernels::CreateBackend(bopts);
+    if (!backend.ok()) {
+      std::cerr << "  " << kind << ": " << backend.status() << "\n";
+      return;
+    }
+    kernels::Backend& b = **backend;
+    kernels::TranslationSpec tspec;
+    tspec.cells = {size, size};
+    tspec.label_sigma = size / 16.f;
+    tspec.histogram_weight = 0.f;
+    kernels::ScaleSpec sspec;
+    sspec.patch_px = {24, 20};
+    auto t = b.CreateTranslationModel(tspec);
+    auto s = b.CreateScaleModel(sspec);
+    if (!t.ok() || !s.ok()) return;
+    const kernels::Frame f{frame, 1};
+    const cv::Size2f target(size * 4 / 2.f, size * 4 / 2.f);
+    if (!b.UpdateTranslation(f, {{*t, windows[0], 1.f}}).ok()) return;
+    if (!b.UpdateScale(f, {{*s, windows[0].center, target, 1.f}}).ok()) return;
+    std::vector<kernels::TranslationDetectRequest> treq;
+    std::vector<kernels::ScaleDetectRequest> sreq;
+    for (const auto& w : windows) {
+      treq.push_back({*t, w, false});
+      sreq.push_back({*s, w.center, target});
+    }
+    std::vector<kernels::TranslationDetectResult> tout;
+    std::vector<kernels::ScaleDetectResult> sout;
+    const double budget = options_.budget_s;
+    Add(kind, "scale", size, batch, Time([&] { return b.DetectScale(f, sreq, &sout).ok(); },
+                                         budget));
+    Add(kind, "frame", size, batch, Time([&] {
+          return b.DetectTranslation(f, treq, &tout).ok() && b.DetectScale(f, sreq, &sout).ok();
+        }, budget));
+  }
+
+  // Device buffers of one (size, batch): regions, patches, features/spectra, model, responses.
+  struct VkSet {
+    Buffer regions, sample_params, patches, scratch, window, features, num, den, patch_params,
+        responses, peak_params, histograms, results;
+  };
+
+  std::unique_ptr<VkSet> MakeVkSet(int size, int batch, const kernels::cpu::SourceRegion& region,
+                                   const std::vector<kernels::Window>& windows,
+                                   const cv::Size& window_px, const cv::Size& patch_px) {
+    auto set = std::make_unique<VkSet>();
+    const int n = size * size;
+    const int channels = kernels::kFeatureChannels;
+    const std::size_t pix = static_cast<std::size_t>(patch_px.area());
+    struct Want {
+      Buffer* buffer;
+      std::size_t bytes;
+    };
+    for (const Want& w : std::vector<Want>{
+             {&set->regions, sizeof(float) * region.gray.total()},
+             {&set->sample_params, sizeof(kernels::vulkan::SampleParams) * batch},
+             {&set->patches, sizeof(float) * pix * batch},
+             {&set->scratch, kernels::vulkan::FeatureKernels::ScratchBytes(size, size, batch)},
+             {&set->window, sizeof(float) * n},
+             {&set->features, sizeof(float) * 2 * channels * n * batch},
+             {&set->num, sizeof(float) * 2 * channels * n},
+             {&set->den, sizeof(float) * n},
+             {&set->patch_params, sizeof(kernels::vulkan::CorrelatePatch) * batch},
+             {&set->responses, sizeof(float) * 2 * n * batch},
+             {&set->peak_params, sizeof(kernels::vulkan::PeakPatch) * batch},
+             {&set->histograms, 256},
+             {&set->results, sizeof(kernels::vulkan::PeakResult) * batch}}) {
+      auto b = Make(w.bytes);
+      if (!b.ok()) {
+        std::cerr << "  vulkan: buffer of " << w.bytes << " bytes: " << b.status() << "\n";
+        return nullptr;
+      }
+      *w.buffer = *std::move(b);
+    }
+    std::copy(region.gray.ptr<float>(), region.gray.ptr<float>() + region.gray.total(),
+              set->regions.as<float>().data());
+    auto params = set->sample_params.as<kernels::vulkan::SampleParams>();
+    for (int i = 0; i < batch; ++i) {
+      const float step = windows[i].size.width / window_px.width;
+      auto& p = params[i];
+      p.region_offset = 0;
+      p.region_width = region.gray.cols;
+      p.region_height = region.gray.rows;
+      p.x0 = windows[i].center.x + (0.5f - 0.5f * patch_px.width) * step - 0.5f;
+      p.y0 = windows[i].center.y + (0.5f - 0.5f * patch_px.height) * step - 0.5f;
+      p.dx = p.dy = step;
+    }
+    std::fill_n(set->window.as<float>().data(), n, 1.f);
+    cv::RNG rng(3);
+    for (float& v : set->num.as<float>()) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+    for (float& v : set->den.as<float>()) v = static_cast<float>(rng.uniform(1.0, 2.0));
+    for (float& v : set->features.as<float>()) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+    for (auto& p : set->patch_params.as<kernels::vulkan::CorrelatePatch>()) p = {0, 1e-2f};
+    for (auto& p : set->peak_params.as<kernels::vulkan::PeakPatch>()) p = {2, 0.f, 0, 0};
+    return set;
+  }
+
+  bool RecordFeatures(VkSet& s, int size, int batch) {
+    kernels::vulkan::SampleArgs sa;
+    sa.out_width = sa.out_height = static_cast<std::uint32_t>((size + 2) * 4);
+    sa.patches = batch;
+    sa.regions = &s.regions;
+    sa.params = &s.sample_params;
+    sa.patches_out = &s.patches;
+    kernels::vulkan::FhogArgs fa;
+    fa.rows = fa.cols = size;
+    fa.cell_size = 4;
+    fa.patches = batch;
+    fa.patches_in = &s.patches;
+    fa.window = &s.window;
+    fa.complex_output = true;
+    fa.out = &s.features;
+    fa.scratch = &s.scratch;
+    return features_->RecordSample(recorder_.get(), sa).ok() &&
+           features_->RecordFhog(recorder_.get(), fa).ok();
+  }
+
+  bool RecordCorrelate(VkSet& s, int size, int batch) {
+    kernels::vulkan::CorrelateArgs c;
+    c.n = size * size;
+    c.channels = kernels::kFeatureChannels;
+    c.patches = batch;
+    c.models = 1;
+    c.numerators = &s.num;
+    c.denominators = &s.den;
+    c.samples = &s.features;
+    c.patch_params = &s.patch_params;
+    c.responses = &s.responses;
+    return spectral_->RecordCorrelate(recorder_.get(), c).ok() &&
+           fft_->Record2D(recorder_.get(), s.responses, size, size, batch, true).ok();
+  }
+
+  bool RecordPeak(VkSet& s, int size, int batch) {
+    kernels::vulkan::PeakArgs p;
+    p.rows = p.cols = size;
+    p.patches = batch;
+    p.responses = &s.responses;
+    p.histograms = &s.histograms;
+    p.params = &s.peak_params;
+    p.results = &s.results;
+    return response_->RecordPeak(recorder_.get(), p).ok();
+  }
+
+  bool Submit() {
+    const absl::Status s = recorder_->Submit();
+    if (!s.ok()) std::cerr << "submit: " << s << "\n";
+    return s.ok();
+  }
+
+  void PrintTable() const {
+    std::printf("%-10s %-10s %-8s %5s %12s %12s %14s %10s\n", "backend", "kernel", "size", "batch",
+                "median_us", "p95_us", "patches/s", "vk/cpu");
+    for (const Row& r : rows_) {
+      double ratio = 0.0;
+      if (r.backend == "vulkan") {
+        for (const Row& c : rows_) {
+          if (c.backend == "cpu" && c.kernel == r.kernel && c.size == r.size &&
+              c.batch == r.batch) {
+            ratio = r.median_us / c.median_us;
+          }
+        }
+      }
+      const std::string size = absl::StrCat(r.size, "x", r.size);
+      std::printf("%-10s %-10s %-8s %5d %12.1f %12.1f %14.1f %10s\n", r.backend.c_str(),
+                  r.kernel.c_str(), size.c_str(), r.batch, r.median_us, r.p95_us, r.patches_per_s,
+                  ratio > 0 ? absl::StrCat(static_cast<int>(ratio * 100 + 0.5) / 100.0).c_str()
+                            : "");
+    }
+  }
+
+  bool WriteCsv() const {
+    std::ofstream out(options_.csv);
+    if (!out) {
+      std::cerr << "wingman-kernel-bench: cannot write " << options_.csv << "\n";
+      return false;
+    }
+    out << "backend,device,kernel,size,batch,median_us,p95_us,patches_per_s\n";
+    for (const Row& r : rows_) {
+      std::string device = r.device;
+      std::replace(device.begin(), device.end(), ',', ' ');
+      out << r.backend << "," << device << "," << r.kernel << "," << r.size << "x" << r.size << ","
+          << r.batch << "," << r.median_us << "," << r.p95_us << "," << r.patches_per_s << "\n";
+    }
+    return static_cast<bool>(out);
+  }
+
+  Options options_;
+  std::string cpu_device_, vk_device_;
+  std::unique_ptr<VulkanContext> context_;
+  std::unique_ptr<kernels::vulkan::Recorder> recorder_;
+  std::unique_ptr<kernels::vulkan::FftKernels> fft_;
+  std::unique_ptr<kernels::vulkan::FeatureKernels> features_;
+  std::unique_ptr<kernels::vulkan::SpectralKernels> spectral_;
+  std::unique_ptr<kernels::vulkan::ResponseKernels> response_;
+  std::vector<Row> rows_;
+};
+
+std::vector<int> ParseList(const std::string& s, bool* ok) {
+  std::vector<int> out;
+  size_t start = 0;
+  while (start <= s.size()) {
+    const size_t comma = s.find(',', start);
+    const std::string item = s.substr(start, comma == std::string::npos ? std::string::npos
+                                                                        : comma - start);
+    try {
+      size_t used = 0;
+      const int v = std::stoi(item, &used);
+      if (used != item.size() || v < 1) *ok = false;
+      out.push_back(v);
+    } catch (...) {
+      *ok = false;
+    }
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+int Usage(const char* error) {
+  if (error != nullptr) std::cerr << "wingman-kernel-bench: " << error << "\n";
+  std::cerr << "usage: wingman-kernel-bench [--csv FILE] [--sizes 32,64,128] [--batches 1,9,25,64]\n"
+               "                            [--device N] [--budget SECONDS] [--quick]\n";
+  return error != nullptr ? 2 : 0;
+}
+
+}  // namespace
+}  // namespace wingman::bench
+
+int main(int argc, char** argv) {
+  using wingman::bench::Usage;
+  wingman::bench::Options options;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
+    bool ok = true;
+    if (a == "--help" || a == "-h") return Usage(nullptr);
+    if (a == "--quick") {
+      options.quick = true;
+      options.sizes = {32};
+      options.batches = {1, 25};
+      options.budget_s = 0.05;
+    } else if (a == "--csv" || a == "--sizes" || a == "--batches" || a == "--device" ||
+               a == "--budget") {
+      const char* v = value();
+      if (v == nullptr) return Usage((a + " needs a value").c_str());
+      if (a == "--csv") options.csv = v;
+      if (a == "--sizes") options.sizes = wingman::bench::ParseList(v, &ok);
+      if (a == "--batches") options.batches = wingman::bench::ParseList(v, &ok);
+      if (a == "--device") options.device = std::atoi(v);
+      if (a == "--budget") options.budget_s = std::atof(v);
+      if (!ok) return Usage((a + ": expected positive integers separated by commas").c_str());
+      if (a == "--budget" && !(options.budget_s > 0)) return Usage("--budget must be > 0");
+    } else {
+      return Usage(("unknown argument " + a).c_str());
+    }
+  }
+  for (int s : options.sizes) {
+    if (!wingman::kernels::IsFftFriendly(s)) {
+      return Usage(("size " + std::to_string(s) + " is not 2,3,5-smooth").c_str());
+    }
+  }
+  return wingman::bench::Bench(options).Run();
+}

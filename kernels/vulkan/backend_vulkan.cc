@@ -1,0 +1,1098 @@
+#include "kernels/vulkan/backend_vulkan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "kernels/cpu/histogram_cpu.h"
+#include "kernels/cpu/patch_cpu.h"
+#include "kernels/cpu/spectral_cpu.h"
+#include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/features_vulkan.h"
+#include "kernels/vulkan/fft_vulkan.h"
+#include "kernels/vulkan/response_vulkan.h"
+#include "kernels/vulkan/spectral_vulkan.h"
+#include "kernels/vulkan/vulkan_context.h"
+
+namespace wingman::kernels {
+namespace {
+
+using vulkan::Buffer;
+using vulkan::VulkanContext;
+
+constexpr int kChannels = kFeatureChannels;
+
+std::mutex& UnhealthyMutex() {
+  static std::mutex m;
+  return m;
+}
+std::string& UnhealthyReason() {
+  static std::string reason;
+  return reason;
+}
+
+absl::Status CheckFrame(const Frame& frame) {
+  if (frame.image.empty()) return absl::InvalidArgumentError("frame is empty");
+  const int t = frame.image.type();
+  if (t != CV_8UC1 && t != CV_8UC3 && t != CV_16UC1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame type ", t, " unsupported: use CV_8UC1, CV_8UC3 (BGR) or CV_16UC1"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckWindow(const Window& w) {
+  if (!std::isfinite(w.center.x) || !std::isfinite(w.center.y) || !std::isfinite(w.size.width) ||
+      !std::isfinite(w.size.height) || w.size.width <= 0.f || w.size.height <= 0.f) {
+    return absl::InvalidArgumentError("sampling window must have a finite center and size > 0");
+  }
+  if (w.size.width > 32768.f || w.size.height > 32768.f) {
+    return absl::InvalidArgumentError("sampling window larger than 32768 px");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckRate(float rate) {
+  if (!(rate > 0.f && rate <= 1.f)) {
+    return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
+  }
+  return absl::OkStatus();
+}
+
+std::string ColourName(int num_bins) { return num_bins > 64 ? "colour" : "gray"; }
+
+// Moves zero shift from index (0, 0) to the map's center (for display), as the CPU backend.
+cv::Mat CenterZeroShift(const cv::Mat& response) {
+  cv::Mat out(response.size(), response.type());
+  const int cy = response.rows / 2;
+  const int cx = response.cols / 2;
+  for (int y = 0; y < response.rows; ++y) {
+    for (int x = 0; x < response.cols; ++x) {
+      out.at<float>((y + cy) % response.rows, (x + cx) % response.cols) = response.at<float>(y, x);
+    }
+  }
+  return out;
+}
+
+// Models of one geometry share device buffers, one slot per model, so that one dispatch can
+// serve requests on many models (the correlate and update kernels index models by slot).
+struct ModelPool {
+  int slot_floats_num = 0;  // complex values per slot in `num` (channels x n)
+  int n = 0;                // frequencies per channel
+  int capacity = 0;
+  std::vector<int> free_slots;
+  Buffer num;     // capacity x channels x n complex
+  Buffer den;     // capacity x n real
+  Buffer labels;  // capacity x n complex: each model's label spectrum
+  Buffer window;  // the pool's window (cells for translation, S for scale)
+};
+
+struct TranslationModel {
+  TranslationSpec spec;
+  int pool = 0;
+  int slot = 0;
+  bool trained = false;
+  std::optional<cpu::HistogramModelCpu> histogram;
+};
+
+struct ScaleModel {
+  ScaleSpec spec;
+  int dim = 0;  // feature values per scale sample
+  int pool = 0;
+  int slot = 0;
+  bool trained = false;
+};
+
+// Scratch buffers of one group of requests recorded into a submission.
+struct Workspace {
+  Buffer sample_params;
+  Buffer patches;
+  Buffer fhog_scratch;
+  Buffer features;  // translation: complex spectra in place; scale: real samples
+  Buffer spectra;   // scale: R x d x S complex
+  Buffer responses;
+  Buffer scale_responses;
+  Buffer request_params;
+  Buffer peak_params;
+  Buffer results;
+};
+
+class VulkanBackend final : public Backend, public VulkanBackendInfo {
+ public:
+  static absl::StatusOr<std::unique_ptr<VulkanBackend>> Create(
+      const VulkanBackendOptions& options) {
+    vulkan::VulkanContextOptions copts;
+    copts.device_index = options.device_index;
+    copts.validation = options.validation;
+    auto context = VulkanContext::Create(copts);
+    if (!context.ok()) return context.status();
+    std::unique_ptr<VulkanBackend> b(new VulkanBackend(*std::move(context)));
+    if (auto s = b->Init(options); !s.ok()) return s;
+    return b;
+  }
+
+  ~VulkanBackend() override {
+    // Kernels, buffers and the recorder go before the context they were made from.
+    pools_.clear();
+    scale_pools_.clear();
+    workspaces_.clear();
+    regions_buffer_ = Buffer();
+    histograms_buffer_ = Buffer();
+    dummy_ = Buffer();
+    recorder_.reset();
+    spectral_.reset();
+    fft_.reset();
+    features_.reset();
+    response_.reset();
+  }
+
+  // ------------------------------------------------------------------ VulkanBackendInfo
+  std::string device_name() const override { return context_->device_name(); }
+  bool is_cpu_device() const override {
+    return context_->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+  }
+  int validation_error_count() const override { return context_->validation_error_count(); }
+  int last_dispatch_count() const override { return recorder_->last_dispatch_count(); }
+  std::string last_timings() const override {
+    std::string out;
+    for (const auto& t : recorder_->timings()) {
+      absl::StrAppend(&out, out.empty() ? "" : "; ", t.label, " ", t.milliseconds);
+    }
+    return out;
+  }
+  void InjectDeviceLossForTesting() override { inject_loss_ = true; }
+
+  // ------------------------------------------------------------------ Backend
+  std::string_view name() const override { return "vulkan"; }
+
+  absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
+    if (!broken_.ok()) return broken_;
+    if (spec.cell_size < 1 || spec.cells.width < 4 || spec.cells.height < 4) {
+      return absl::InvalidArgumentError("translation model needs >= 4x4 cells and cell_size >= 1");
+    }
+    if (!fft_->Supports(spec.cells.width) || !fft_->Supports(spec.cells.height)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("translation grid ", spec.cells.width, "x", spec.cells.height,
+                       " is not 2,3,5-smooth or exceeds the device FFT length ",
+                       fft_->max_length()));
+    }
+    if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f) || spec.psr_exclusion < 0) {
+      return absl::InvalidArgumentError("label_sigma and lambda must be > 0, psr_exclusion >= 0");
+    }
+    if (spec.histogram_weight < 0.f || spec.histogram_weight > 1.f) {
+      return absl::InvalidArgumentError("histogram_weight must be in [0, 1]");
+    }
+    TranslationModel model;
+    model.spec = spec;
+    if (spec.histogram_weight > 0.f) {
+      if (!(spec.target_cells.width > 0.f && spec.target_cells.height > 0.f) ||
+          spec.histogram_bins < 2 || spec.histogram_bins > 64 ||
+          !(spec.histogram_learning_rate > 0.f && spec.histogram_learning_rate <= 1.f)) {
+        return absl::InvalidArgumentError(
+            "histogram model needs target_cells > 0, 2..64 bins and a rate in (0, 1]");
+      }
+      model.histogram.emplace(spec.cells, spec.cell_size, spec.target_cells,
+                              spec.histogram_learning_rate);
+    }
+    const int n = spec.cells.area();
+    const PoolKey key{spec.cells.width, spec.cells.height, spec.cell_size, 0};
+    auto [it, inserted] = pool_index_.try_emplace(key, static_cast<int>(pools_.size()));
+    if (inserted) {
+      pools_.emplace_back();
+      ModelPool& pool = pools_.back();
+      pool.n = n;
+      pool.slot_floats_num = kChannels * n;
+      auto window = context_->CreateBuffer(sizeof(float) * n);
+      if (!window.ok()) return Fail(window.status());
+      pool.window = *std::move(window);
+      const std::vector<float> wy = cpu::HannWindow(spec.cells.height);
+      const std::vector<float> wx = cpu::HannWindow(spec.cells.width);
+      float* w = pool.window.as<float>().data();
+      for (int y = 0; y < spec.cells.height; ++y) {
+        for (int x = 0; x < spec.cells.width; ++x) w[y * spec.cells.width + x] = wy[y] * wx[x];
+      }
+    }
+    model.pool = it->second;
+    auto slot = AcquireSlot(&pools_[model.pool]);
+    if (!slot.ok()) return slot.status();
+    model.slot = *slot;
+    // The label spectrum of this model into its slot.
+    const cv::Mat label = cpu::GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
+    std::memcpy(pools_[model.pool].labels.as<float>().data() + 2 * static_cast<size_t>(n) * model.slot,
+                label.ptr<float>(), sizeof(float) * 2 * n);
+    const ModelId id = next_id_++;
+    translation_.emplace(id, std::move(model));
+    return id;
+  }
+
+  absl::StatusOr<ModelId> CreateScaleModel(const ScaleSpec& spec) override {
+    if (!broken_.ok()) return broken_;
+    if (spec.num_scales < 3 || spec.num_scales % 2 == 0) {
+      return absl::InvalidArgumentError("num_scales must be odd and >= 3");
+    }
+    if (!(spec.scale_step > 1.f) || spec.cell_size < 1 || spec.patch_px.width < spec.cell_size ||
+        spec.patch_px.height < spec.cell_size || spec.patch_px.width % spec.cell_size != 0 ||
+        spec.patch_px.height % spec.cell_size != 0) {
+      return absl::InvalidArgumentError(
+          "scale model needs scale_step > 1 and a patch that is a positive multiple of the cell");
+    }
+    if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f)) {
+      return absl::InvalidArgumentError("scale label_sigma and lambda must be > 0");
+    }
+    ScaleModel model;
+    model.spec = spec;
+    model.dim = (spec.patch_px.width / spec.cell_size) * (spec.patch_px.height / spec.cell_size) *
+                kChannels;
+    const int s = spec.num_scales;
+    const PoolKey key{spec.patch_px.width, spec.patch_px.height, spec.cell_size, s};
+    auto [it, inserted] = scale_pool_index_.try_emplace(key, static_cast<int>(scale_pools_.size()));
+    if (inserted) {
+      scale_pools_.emplace_back();
+      ModelPool& pool = scale_pools_.back();
+      pool.n = s;
+      pool.slot_floats_num = model.dim * s;
+      auto window = context_->CreateBuffer(sizeof(float) * s);
+      if (!window.ok()) return Fail(window.status());
+      pool.window = *std::move(window);
+      const std::vector<float> w = cpu::ScaleHannWindow(s);
+      std::copy(w.begin(), w.end(), pool.window.as<float>().data());
+    }
+    model.pool = it->second;
+    auto slot = AcquireSlot(&scale_pools_[model.pool]);
+    if (!slot.ok()) return slot.status();
+    model.slot = *slot;
+    const cv::Mat label = cpu::GaussianLabelSpectrum1D(s, spec.label_sigma);
+    std::memcpy(scale_pools_[model.pool].labels.as<float>().data() +
+                    2 * static_cast<size_t>(s) * model.slot,
+                label.ptr<float>(), sizeof(float) * 2 * s);
+    const ModelId id = next_id_++;
+    scale_.emplace(id, std::move(model));
+    return id;
+  }
+
+  absl::Status ReleaseModel(ModelId model) override {
+    if (auto it = translation_.find(model); it != translation_.end()) {
+      pools_[it->second.pool].free_slots.push_back(it->second.slot);
+      translation_.erase(it);
+      return absl::OkStatus();
+    }
+    if (auto it = scale_.find(model); it != scale_.end()) {
+      scale_pools_[it->second.pool].free_slots.push_back(it->second.slot);
+      scale_.erase(it);
+      return absl::OkStatus();
+    }
+    return absl::NotFoundError(absl::StrCat("no model ", model));
+  }
+
+  absl::Status CopyModel(ModelId from, ModelId to) override {
+    if (!broken_.ok()) return broken_;
+    if (auto f = translation_.find(from), t = translation_.find(to);
+        f != translation_.end() && t != translation_.end()) {
+      if (f->second.spec.cells != t->second.spec.cells) {
+        return absl::InvalidArgumentError("CopyModel: translation models differ in size");
+      }
+      CopySlot(pools_[f->second.pool], f->second.slot, t->second.slot);
+      const int slot = t->second.slot;
+      t->second = f->second;
+      t->second.slot = slot;
+      return absl::OkStatus();
+    }
+    if (auto f = scale_.find(from), t = scale_.find(to); f != scale_.end() && t != scale_.end()) {
+      if (f->second.dim != t->second.dim ||
+          f->second.spec.num_scales != t->second.spec.num_scales) {
+        return absl::InvalidArgumentError("CopyModel: scale models differ in size");
+      }
+      CopySlot(scale_pools_[f->second.pool], f->second.slot, t->second.slot);
+      const int slot = t->second.slot;
+      t->second = f->second;
+      t->second.slot = slot;
+      return absl::OkStatus();
+    }
+    return absl::NotFoundError(absl::StrCat("CopyModel: no pair of models ", from, ", ", to));
+  }
+
+  absl::Status DetectTranslation(const Frame& frame,
+                                 absl::Span<const TranslationDetectRequest> requests,
+                                 std::vector<TranslationDetectResult>* out) override {
+    if (!broken_.ok()) return broken_;
+    if (auto s = CheckFrame(frame); !s.ok()) return s;
+    out->assign(requests.size(), TranslationDetectResult{});
+    std::vector<const TranslationModel*> models;
+    for (const auto& req : requests) {
+      auto it = translation_.find(req.model);
+      if (it == translation_.end()) {
+        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+      }
+      if (!it->second.trained) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("translation model ", req.model, " is untrained"));
+      }
+      if (auto s = CheckWindow(req.window); !s.ok()) return s;
+      models.push_back(&it->second);
+    }
+    std::vector<Window> windows;
+    for (const auto& req : requests) windows.push_back(req.window);
+    std::vector<TranslationSample> samples;
+    if (auto s = PrepareTranslation(frame, models, windows, /*want_histogram_response=*/true,
+                                    &samples);
+        !s.ok()) {
+      return s;
+    }
+    std::vector<Group> groups = GroupByPool(models, /*distinct_models=*/false);
+    if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
+    for (size_t g = 0; g < groups.size(); ++g) {
+      if (auto s = RecordTranslationFeatures(groups[g], models, samples, &workspaces_[g]); !s.ok()) {
+        return s;
+      }
+      if (auto s = RecordDetect(groups[g], models, samples, &workspaces_[g]); !s.ok()) return s;
+    }
+    if (auto s = Submit(); !s.ok()) return s;
+    for (size_t g = 0; g < groups.size(); ++g) {
+      const Group& group = groups[g];
+      const Workspace& ws = workspaces_[g];
+      const auto results = ws.results.as<vulkan::PeakResult>();
+      for (size_t j = 0; j < group.requests.size(); ++j) {
+        const int i = group.requests[j];
+        const vulkan::PeakResult& p = results[j];
+        TranslationDetectResult& r = (*out)[i];
+        r.shift_cells = {p.shift_x, p.shift_y};
+        r.peak = p.value;
+        r.psr = p.psr;
+        r.apce = p.apce;
+        if (requests[i].want_response) {
+          const TranslationSpec& spec = models[i]->spec;
+          const int n = spec.cells.area();
+          cv::Mat response(spec.cells, CV_32FC1);
+          const float* g_data = ws.responses.as<float>().data() + 2 * static_cast<size_t>(n) * j;
+          float* dst = response.ptr<float>();
+          for (int k = 0; k < n; ++k) dst[k] = g_data[2 * k];
+          if (!samples[i].histogram_response.empty()) {
+            const float w = spec.histogram_weight;
+            cv::addWeighted(response, 1.f - w, samples[i].histogram_response, w, 0.0, response);
+          }
+          r.response = CenterZeroShift(response);
+        }
+      }
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status UpdateTranslation(const Frame& frame,
+                                 absl::Span<const TranslationUpdateRequest> requests) override {
+    if (!broken_.ok()) return broken_;
+    if (auto s = CheckFrame(frame); !s.ok()) return s;
+    std::vector<const TranslationModel*> models;
+    for (const auto& req : requests) {
+      auto it = translation_.find(req.model);
+      if (it == translation_.end()) {
+        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+      }
+      if (auto s = CheckWindow(req.window); !s.ok()) return s;
+      if (auto s = CheckRate(req.learning_rate); !s.ok()) return s;
+      models.push_back(&it->second);
+    }
+    std::vector<Window> windows;
+    for (const auto& req : requests) windows.push_back(req.window);
+    std::vector<TranslationSample> samples;
+    if (auto s = PrepareTranslation(frame, models, windows, /*want_histogram_response=*/false,
+                                    &samples);
+        !s.ok()) {
+      return s;
+    }
+    // The update kernel writes each model once per dispatch: a model named twice in one call
+    // goes to a later group, recorded after (the recorder orders the two writes).
+    std::vector<Group> groups = GroupByPool(models, /*distinct_models=*/true);
+    if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
+    std::vector<bool> trained_before(models.size());
+    for (size_t g = 0; g < groups.size(); ++g) {
+      Workspace& ws = workspaces_[g];
+      const Group& group = groups[g];
+      if (auto s = RecordTranslationFeatures(group, models, samples, &ws); !s.ok()) return s;
+      ModelPool& pool = pools_[group.pool];
+      if (auto s = Ensure(&ws.request_params, sizeof(vulkan::UpdateRequest) * group.requests.size());
+          !s.ok()) {
+        return s;
+      }
+      auto params = ws.request_params.as<vulkan::UpdateRequest>();
+      for (size_t j = 0; j < group.requests.size(); ++j) {
+        const int i = group.requests[j];
+        TranslationModel& model = translation_.at(requests[i].model);
+        params[j].model = static_cast<std::uint32_t>(model.slot);
+        params[j].label = static_cast<std::uint32_t>(model.slot);
+        // An untrained model is replaced (rate 1), as on the CPU.
+        params[j].learning_rate = model.trained ? requests[i].learning_rate : 1.f;
+        params[j].pad = 0;
+        model.trained = true;
+      }
+      vulkan::UpdateArgs args;
+      args.n = static_cast<std::uint32_t>(pool.n);
+      args.channels = kChannels;
+      args.requests = static_cast<std::uint32_t>(group.requests.size());
+      args.models = static_cast<std::uint32_t>(pool.capacity);
+      args.labels = static_cast<std::uint32_t>(pool.capacity);
+      args.samples = &ws.features;
+      args.label_spectra = &pool.labels;
+      args.request_params = &ws.request_params;
+      args.numerators = &pool.num;
+      args.denominators = &pool.den;
+      if (auto s = spectral_->RecordUpdate(recorder_.get(), args); !s.ok()) return s;
+    }
+    if (auto s = Submit(); !s.ok()) return s;
+    // Histograms learn on the host, in request order.
+    for (size_t i = 0; i < requests.size(); ++i) {
+      TranslationModel& model = translation_.at(requests[i].model);
+      if (model.histogram) model.histogram->Update(samples[i].bins);
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status DetectScale(const Frame& frame, absl::Span<const ScaleDetectRequest> requests,
+                           std::vector<ScaleDetectResult>* out) override {
+    if (!broken_.ok()) return broken_;
+    if (auto s = CheckFrame(frame); !s.ok()) return s;
+    out->assign(requests.size(), ScaleDetectResult{});
+    std::vector<const ScaleModel*> models;
+    std::vector<ScaleWindowSet> sets;
+    for (const auto& req : requests) {
+      auto it = scale_.find(req.model);
+      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      if (!it->second.trained) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("scale model ", req.model, " is untrained"));
+      }
+      if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
+      models.push_back(&it->second);
+      sets.push_back({req.center, req.base_size});
+    }
+    std::vector<Group> groups = GroupScaleByPool(models, /*distinct_models=*/false);
+    if (auto s = PrepareScale(frame, models, sets); !s.ok()) return s;
+    if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
+    for (size_t g = 0; g < groups.size(); ++g) {
+      Workspace& ws = workspaces_[g];
+      const Group& group = groups[g];
+      if (auto s = RecordScaleFeatures(group, models, &ws); !s.ok()) return s;
+      ModelPool& pool = scale_pools_[group.pool];
+      const ScaleModel& first = *models[group.requests[0]];
+      const std::uint32_t s = static_cast<std::uint32_t>(first.spec.num_scales);
+      const std::uint32_t r = static_cast<std::uint32_t>(group.requests.size());
+      if (auto st = Ensure(&ws.request_params, sizeof(vulkan::CorrelatePatch) * r); !st.ok()) {
+        return st;
+      }
+      if (auto st = Ensure(&ws.responses, sizeof(float) * 2 * s * r); !st.ok()) return st;
+      if (auto st = Ensure(&ws.scale_responses, sizeof(float) * s * r); !st.ok()) return st;
+      if (auto st = Ensure(&ws.results, sizeof(vulkan::ScalePeakResult) * r); !st.ok()) return st;
+      auto params = ws.request_params.as<vulkan::CorrelatePatch>();
+      for (std::uint32_t j = 0; j < r; ++j) {
+        const ScaleModel& m = *models[group.requests[j]];
+        params[j].model = static_cast<std::uint32_t>(m.slot);
+        params[j].lambda = m.spec.lambda;
+      }
+      vulkan::CorrelateArgs c;
+      c.n = s;
+      c.channels = static_cast<std::uint32_t>(first.dim);
+      c.patches = r;
+      c.models = static_cast<std::uint32_t>(pool.capacity);
+      c.numerators = &pool.num;
+      c.denominators = &pool.den;
+      c.samples = &ws.spectra;
+      c.patch_params = &ws.request_params;
+      c.responses = &ws.responses;
+      if (auto st = spectral_->RecordCorrelate(recorder_.get(), c); !st.ok()) return st;
+      vulkan::ScalePeakArgs p;
+      p.num_scales = s;
+      p.requests = r;
+      p.exclusion = static_cast<std::uint32_t>(first.spec.psr_exclusion);
+      p.spectra = &ws.responses;
+      p.responses = &ws.scale_responses;
+      p.results = &ws.results;
+      if (auto st = response_->RecordScalePeak(recorder_.get(), p); !st.ok()) return st;
+    }
+    if (auto s = Submit(); !s.ok()) return s;
+    for (size_t g = 0; g < groups.size(); ++g) {
+      const Workspace& ws = workspaces_[g];
+      const Group& group = groups[g];
+      const auto results = ws.results.as<vulkan::ScalePeakResult>();
+      for (size_t j = 0; j < group.requests.size(); ++j) {
+        const int i = group.requests[j];
+        const ScaleSpec& spec = models[i]->spec;
+        const int s = spec.num_scales;
+        ScaleDetectResult& r = (*out)[i];
+        r.peak = results[j].peak;
+        r.psr = results[j].psr;
+        r.peak_offset = results[j].peak_offset;
+        r.scale_factor = std::pow(spec.scale_step, r.peak_offset);
+        const float* v = ws.scale_responses.as<float>().data() + static_cast<size_t>(s) * j;
+        r.response.assign(v, v + s);
+      }
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status UpdateScale(const Frame& frame,
+                           absl::Span<const ScaleUpdateRequest> requests) override {
+    if (!broken_.ok()) return broken_;
+    if (auto s = CheckFrame(frame); !s.ok()) return s;
+    std::vector<const ScaleModel*> models;
+    std::vector<ScaleWindowSet> sets;
+    for (const auto& req : requests) {
+      auto it = scale_.find(req.model);
+      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
+      if (auto s = CheckRate(req.learning_rate); !s.ok()) return s;
+      models.push_back(&it->second);
+      sets.push_back({req.center, req.base_size});
+    }
+    std::vector<Group> groups = GroupScaleByPool(models, /*distinct_models=*/true);
+    if (auto s = PrepareScale(frame, models, sets); !s.ok()) return s;
+    if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
+    for (size_t g = 0; g < groups.size(); ++g) {
+      Workspace& ws = workspaces_[g];
+      const Group& group = groups[g];
+      if (auto s = RecordScaleFeatures(group, models, &ws); !s.ok()) return s;
+      ModelPool& pool = scale_pools_[group.pool];
+      const ScaleModel& first = *models[group.requests[0]];
+      if (auto s = Ensure(&ws.request_params, sizeof(vulkan::UpdateRequest) * group.requests.size());
+          !s.ok()) {
+        return s;
+      }
+      auto params = ws.request_params.as<vulkan::UpdateRequest>();
+      for (size_t j = 0; j < group.requests.size(); ++j) {
+        const int i = group.requests[j];
+        ScaleModel& model = scale_.at(requests[i].model);
+        params[j].model = static_cast<std::uint32_t>(model.slot);
+        params[j].label = static_cast<std::uint32_t>(model.slot);
+        params[j].learning_rate = model.trained ? requests[i].learning_rate : 1.f;
+        params[j].pad = 0;
+        model.trained = true;
+      }
+      vulkan::UpdateArgs args;
+      args.n = static_cast<std::uint32_t>(first.spec.num_scales);
+      args.channels = static_cast<std::uint32_t>(first.dim);
+      args.requests = static_cast<std::uint32_t>(group.requests.size());
+      args.models = static_cast<std::uint32_t>(pool.capacity);
+      args.labels = static_cast<std::uint32_t>(pool.capacity);
+      args.samples = &ws.spectra;
+      args.label_spectra = &pool.labels;
+      args.request_params = &ws.request_params;
+      args.numerators = &pool.num;
+      args.denominators = &pool.den;
+      if (auto s = spectral_->RecordUpdate(recorder_.get(), args); !s.ok()) return s;
+    }
+    return Submit();
+  }
+
+ private:
+  // One translation request's host-side preparation.
+  struct TranslationSample {
+    vulkan::SampleParams params;
+    cpu::BinMap bins;            // histogram bins (models with a histogram)
+    cv::Mat histogram_response;  // detect: the histogram response (CV_32F, cells), merged later
+    std::uint32_t histogram_offset = 0;
+  };
+  struct ScaleWindowSet {
+    cv::Point2f center;
+    cv::Size2f base_size;
+  };
+  // Requests recorded together: same pool, in request order.
+  struct Group {
+    int pool = 0;
+    std::vector<int> requests;
+  };
+
+  explicit VulkanBackend(std::unique_ptr<VulkanContext> context) : context_(std::move(context)) {}
+
+  absl::Status Init(const VulkanBackendOptions& options) {
+    vulkan::RecorderOptions ropts;
+    ropts.timestamps = options.timestamps;
+    auto recorder = vulkan::Recorder::Create(*context_, ropts);
+    if (!recorder.ok()) return recorder.status();
+    recorder_ = *std::move(recorder);
+    auto spectral = vulkan::SpectralKernels::Create(*context_);
+    if (!spectral.ok()) return spectral.status();
+    spectral_ = *std::move(spectral);
+    auto fft = vulkan::FftKernels::Create(*context_);
+    if (!fft.ok()) return fft.status();
+    fft_ = *std::move(fft);
+    auto features = vulkan::FeatureKernels::Create(*context_);
+    if (!features.ok()) return features.status();
+    features_ = *std::move(features);
+    auto response = vulkan::ResponseKernels::Create(*context_);
+    if (!response.ok()) return response.status();
+    response_ = *std::move(response);
+    auto dummy = context_->CreateBuffer(256);
+    if (!dummy.ok()) return dummy.status();
+    dummy_ = *std::move(dummy);
+    return absl::OkStatus();
+  }
+
+  // A device failure ends this backend: the call and every later one fail with UNAVAILABLE,
+  // and CreateBackend("auto") chooses the CPU for new backends.
+  absl::Status Fail(const absl::Status& cause) {
+    broken_ = absl::UnavailableError(
+        absl::StrCat("Vulkan backend on '", context_->device_name(), "' failed: ",
+                     std::string(cause.message()),
+                     "; this backend cannot continue (new sessions with backend auto use the CPU)"));
+    MarkVulkanUnhealthy(std::string(cause.message()));
+    return broken_;
+  }
+
+  absl::Status Submit() {
+    if (inject_loss_) {
+      inject_loss_ = false;
+      // Discard the recording the way a failed submission does.
+      (void)recorder_->Submit();
+      return Fail(absl::InternalError("vkQueueSubmit failed: VK_ERROR_DEVICE_LOST (injected)"));
+    }
+    absl::Status s = recorder_->Submit();
+    if (!s.ok()) return Fail(s);
+    return absl::OkStatus();
+  }
+
+  // Grows a scratch buffer to at least `bytes` (contents are not kept).
+  absl::Status Ensure(Buffer* buffer, std::size_t bytes) {
+    bytes = std::max<std::size_t>(bytes, 64);
+    if (buffer->handle() != VK_NULL_HANDLE && buffer->size() >= bytes) return absl::OkStatus();
+    const std::size_t want = std::max(bytes, buffer->size() + buffer->size() / 2);
+    auto b = context_->CreateBuffer(want);
+    if (!b.ok()) return Fail(b.status());
+    *buffer = *std::move(b);
+    return absl::OkStatus();
+  }
+
+  absl::Status EnsureWorkspaces(std::size_t groups) {
+    while (workspaces_.size() < groups) workspaces_.emplace_back();
+    return absl::OkStatus();
+  }
+
+  absl::StatusOr<int> AcquireSlot(ModelPool* pool) {
+    if (pool->free_slots.empty()) {
+      // Double the pool; the models' contents move to the new buffers.
+      const int old_cap = pool->capacity;
+      const int cap = std::max(4, 2 * old_cap);
+      auto num = context_->CreateBuffer(sizeof(float) * 2 * pool->slot_floats_num * cap);
+      auto den = context_->CreateBuffer(sizeof(float) * pool->n * cap);
+      auto labels = context_->CreateBuffer(sizeof(float) * 2 * pool->n * cap);
+      if (!num.ok()) return Fail(num.status());
+      if (!den.ok()) return Fail(den.status());
+      if (!labels.ok()) return Fail(labels.status());
+      if (old_cap > 0) {
+        std::memcpy(num->data(), pool->num.data(), pool->num.size());
+        std::memcpy(den->data(), pool->den.data(), pool->den.size());
+        std::memcpy(labels->data(), pool->labels.data(), pool->labels.size());
+      }
+      pool->num = *std::move(num);
+      pool->den = *std::move(den);
+      pool->labels = *std::move(labels);
+      for (int s = cap - 1; s >= old_cap; --s) pool->free_slots.push_back(s);
+      pool->capacity = cap;
+    }
+    const int slot = pool->free_slots.back();
+    pool->free_slots.pop_back();
+    return slot;
+  }
+
+  static void CopySlot(ModelPool& pool, int from, int to) {
+    if (from == to) return;
+    const std::size_t num = 2 * static_cast<std::size_t>(pool.slot_floats_num);
+    float* a = pool.num.as<float>().data();
+    std::memcpy(a + num * to, a + num * from, sizeof(float) * num);
+    float* b = pool.den.as<float>().data();
+    std::memcpy(b + static_cast<std::size_t>(pool.n) * to, b + static_cast<std::size_t>(pool.n) * from,
+                sizeof(float) * pool.n);
+    float* y = pool.labels.as<float>().data();
+    std::memcpy(y + 2 * static_cast<std::size_t>(pool.n) * to,
+                y + 2 * static_cast<std::size_t>(pool.n) * from, sizeof(float) * 2 * pool.n);
+  }
+
+  template <typename Model>
+  static std::vector<Group> Grouped(const std::vector<const Model*>& models, bool distinct_models) {
+    std::vector<Group> groups;
+    for (size_t i = 0; i < models.size(); ++i) {
+      Group* target = nullptr;
+      for (Group& g : groups) {
+        if (g.pool != models[i]->pool) continue;
+        if (distinct_models &&
+            std::any_of(g.requests.begin(), g.requests.end(),
+                        [&](int j) { return models[j]->slot == models[i]->slot; })) {
+          continue;
+        }
+        target = &g;
+        break;
+      }
+      if (target == nullptr) {
+        groups.push_back({models[i]->pool, {}});
+        target = &groups.back();
+      }
+      target->requests.push_back(static_cast<int>(i));
+    }
+    return groups;
+  }
+  std::vector<Group> GroupByPool(const std::vector<const TranslationModel*>& models,
+                                 bool distinct) const {
+    return Grouped(models, distinct);
+  }
+  std::vector<Group> GroupScaleByPool(const std::vector<const ScaleModel*>& models,
+                                      bool distinct) const {
+    return Grouped(models, distinct);
+  }
+
+  // Appends a region's gray pixels to the upload (once per region per call); returns its offset.
+  std::uint32_t StageRegion(const cpu::SourceRegion& region) {
+    for (const StagedRegion& s : staged_) {
+      if (s.origin == region.origin && s.decimation == region.decimation &&
+          s.size == region.gray.size()) {
+        return s.offset;
+      }
+    }
+    const std::uint32_t offset = static_cast<std::uint32_t>(region_data_.size());
+    CV_Assert(region.gray.isContinuous());
+    region_data_.insert(region_data_.end(), region.gray.ptr<float>(),
+                        region.gray.ptr<float>() + region.gray.total());
+    staged_.push_back({region.origin, region.decimation, region.gray.size(), offset});
+    return offset;
+  }
+
+  // The same window -> region mapping as cpu::SampleBilinear.
+  static vulkan::SampleParams MapWindow(const cpu::SourceRegion& region, const Window& window,
+                                        const cv::Size& window_px, const cv::Size& out_size,
+                                        std::uint32_t offset) {
+    vulkan::SampleParams p;
+    const float step_x = window.size.width / window_px.width;
+    const float step_y = window.size.height / window_px.height;
+    const float k = static_cast<float>(region.decimation);
+    p.region_offset = offset;
+    p.region_width = static_cast<std::uint32_t>(region.gray.cols);
+    p.region_height = static_cast<std::uint32_t>(region.gray.rows);
+    const float x_first = window.center.x + (0.5f - 0.5f * out_size.width) * step_x;
+    const float y_first = window.center.y + (0.5f - 0.5f * out_size.height) * step_y;
+    p.x0 = (x_first - region.origin.x) / k - 0.5f;
+    p.y0 = (y_first - region.origin.y) / k - 0.5f;
+    p.dx = step_x / k;
+    p.dy = step_y / k;
+    return p;
+  }
+
+  absl::Status UploadStaged() {
+    if (auto s = Ensure(&regions_buffer_, sizeof(float) * region_data_.size()); !s.ok()) return s;
+    std::copy(region_data_.begin(), region_data_.end(), regions_buffer_.as<float>().data());
+    if (!histogram_data_.empty()) {
+      if (auto s = Ensure(&histograms_buffer_, sizeof(float) * histogram_data_.size()); !s.ok()) {
+        return s;
+      }
+      std::copy(histogram_data_.begin(), histogram_data_.end(),
+                histograms_buffer_.as<float>().data());
+    }
+    return absl::OkStatus();
+  }
+
+  // Host side of translation requests: regions, sampling parameters, histogram bins and (for
+  // detection) the histogram responses; then uploads the regions.
+  absl::Status PrepareTranslation(const Frame& frame,
+                                  const std::vector<const TranslationModel*>& models,
+                                  const std::vector<Window>& windows, bool want_histogram_response,
+                                  std::vector<TranslationSample>* samples) {
+    staged_.clear();
+    region_data_.clear();
+    histogram_data_.clear();
+    samples->assign(models.size(), TranslationSample{});
+    for (size_t i = 0; i < models.size(); ++i) {
+      const TranslationModel& model = *models[i];
+      const TranslationSpec& spec = model.spec;
+      const bool hist = model.histogram.has_value();
+      const cv::Size window_px(spec.cells.width * spec.cell_size,
+                               spec.cells.height * spec.cell_size);
+      const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+      const int k = cpu::DecimationFor(windows[i].size, window_px);
+      const Window extended{windows[i].center,
+                            {windows[i].size.width * patch_px.width / window_px.width,
+                             windows[i].size.height * patch_px.height / window_px.height}};
+      const cpu::SourceRegion& region =
+          regions_.Get(frame, cpu::WindowFootprint(extended, k), k, hist);
+      TranslationSample& s = (*samples)[i];
+      s.params = MapWindow(region, windows[i], window_px, patch_px, StageRegion(region));
+      if (hist) {
+        const int per_cell = std::max(1, spec.cell_size / 2);
+        cpu::SampleBins(region, windows[i], spec.cells * per_cell, spec.histogram_bins,
+                        &s.bins.bins, &s.bins.num_bins);
+        const cpu::HistogramModelCpu& h = *model.histogram;
+        if (h.trained() && h.num_bins() != s.bins.num_bins) {
+          return absl::InvalidArgumentError(absl::StrCat(
+              "translation model learned its histograms on ", ColourName(h.num_bins()),
+              " frames; this frame is ", ColourName(s.bins.num_bins)));
+        }
+        if (want_histogram_response && h.trained()) {
+          h.Respond(s.bins, &s.histogram_response);
+          CV_Assert(s.histogram_response.isContinuous() &&
+                    s.histogram_response.size() == spec.cells);
+          s.histogram_offset = static_cast<std::uint32_t>(histogram_data_.size());
+          histogram_data_.insert(histogram_data_.end(), s.histogram_response.ptr<float>(),
+                                 s.histogram_response.ptr<float>() + spec.cells.area());
+        }
+      }
+    }
+    return UploadStaged();
+  }
+
+  // Records sampling + fHOG (windowed, complex) + forward FFT of a translation group into
+  // ws.features (P x 32 x n complex).
+  absl::Status RecordTranslationFeatures(const Group& group,
+                                         const std::vector<const TranslationModel*>& models,
+                                         const std::vector<TranslationSample>& samples,
+                                         Workspace* ws) {
+    const TranslationSpec& spec = models[group.requests[0]]->spec;
+    const std::uint32_t p = static_cast<std::uint32_t>(group.requests.size());
+    const std::uint32_t rows = static_cast<std::uint32_t>(spec.cells.height);
+    const std::uint32_t cols = static_cast<std::uint32_t>(spec.cells.width);
+    const std::uint32_t cell = static_cast<std::uint32_t>(spec.cell_size);
+    const std::uint32_t out_w = (cols + 2) * cell;
+    const std::uint32_t out_h = (rows + 2) * cell;
+    if (auto s = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * p); !s.ok()) return s;
+    if (auto s = Ensure(&ws->patches, sizeof(float) * out_w * out_h * p); !s.ok()) return s;
+    if (auto s = Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, p));
+        !s.ok()) {
+      return s;
+    }
+    if (auto s = Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p); !s.ok()) {
+      return s;
+    }
+    auto params = ws->sample_params.as<vulkan::SampleParams>();
+    for (std::uint32_t j = 0; j < p; ++j) params[j] = samples[group.requests[j]].params;
+    vulkan::SampleArgs sa;
+    sa.out_width = out_w;
+    sa.out_height = out_h;
+    sa.patches = p;
+    sa.regions = &regions_buffer_;
+    sa.params = &ws->sample_params;
+    sa.patches_out = &ws->patches;
+    if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
+    vulkan::FhogArgs fa;
+    fa.rows = rows;
+    fa.cols = cols;
+    fa.cell_size = cell;
+    fa.patches = p;
+    fa.patches_in = &ws->patches;
+    fa.window = &pools_[group.pool].window;
+    fa.complex_output = true;
+    fa.out = &ws->features;
+    fa.scratch = &ws->fhog_scratch;
+    if (auto s = features_->RecordFhog(recorder_.get(), fa); !s.ok()) return s;
+    return fft_->Record2D(recorder_.get(), ws->features, rows, cols, p * kChannels,
+                          /*inverse=*/false);
+  }
+
+  // Records correlation, inverse FFT and the peak reductions of a detection group.
+  absl::Status RecordDetect(const Group& group, const std::vector<const TranslationModel*>& models,
+                            const std::vector<TranslationSample>& samples, Workspace* ws) {
+    const TranslationSpec& spec = models[group.requests[0]]->spec;
+    ModelPool& pool = pools_[group.pool];
+    const std::uint32_t p = static_cast<std::uint32_t>(group.requests.size());
+    const std::uint32_t n = static_cast<std::uint32_t>(pool.n);
+    if (auto s = Ensure(&ws->request_params, sizeof(vulkan::CorrelatePatch) * p); !s.ok()) return s;
+    if (auto s = Ensure(&ws->responses, sizeof(float) * 2 * n * p); !s.ok()) return s;
+    if (auto s = Ensure(&ws->peak_params, sizeof(vulkan::PeakPatch) * p); !s.ok()) return s;
+    if (auto s = Ensure(&ws->results, sizeof(vulkan::PeakResult) * p); !s.ok()) return s;
+    auto cparams = ws->request_params.as<vulkan::CorrelatePatch>();
+    auto pparams = ws->peak_params.as<vulkan::PeakPatch>();
+    bool any_histogram = false;
+    for (std::uint32_t j = 0; j < p; ++j) {
+      const int i = group.requests[j];
+      const TranslationModel& m = *models[i];
+      cparams[j].model = static_cast<std::uint32_t>(m.slot);
+      cparams[j].lambda = m.spec.lambda;
+      pparams[j].exclusion = static_cast<std::uint32_t>(m.spec.psr_exclusion);
+      const bool merge = !samples[i].histogram_response.empty();
+      pparams[j].histogram_weight = merge ? m.spec.histogram_weight : 0.f;
+      pparams[j].histogram_offset = samples[i].histogram_offset;
+      pparams[j].pad = 0;
+      any_histogram = any_histogram || merge;
+    }
+    vulkan::CorrelateArgs c;
+    c.n = n;
+    c.channels = kChannels;
+    c.patches = p;
+    c.models = static_cast<std::uint32_t>(pool.capacity);
+    c.numerators = &pool.num;
+    c.denominators = &pool.den;
+    c.samples = &ws->features;
+    c.patch_params = &ws->request_params;
+    c.responses = &ws->responses;
+    if (auto s = spectral_->RecordCorrelate(recorder_.get(), c); !s.ok()) return s;
+    const std::uint32_t rows = static_cast<std::uint32_t>(spec.cells.height);
+    const std::uint32_t cols = static_cast<std::uint32_t>(spec.cells.width);
+    if (auto s = fft_->Record2D(recorder_.get(), ws->responses, rows, cols, p, /*inverse=*/true);
+        !s.ok()) {
+      return s;
+    }
+    vulkan::PeakArgs pa;
+    pa.rows = rows;
+    pa.cols = cols;
+    pa.patches = p;
+    pa.responses = &ws->responses;
+    pa.histograms = any_histogram ? &histograms_buffer_ : &dummy_;
+    pa.params = &ws->peak_params;
+    pa.results = &ws->results;
+    return response_->RecordPeak(recorder_.get(), pa);
+  }
+
+  // Host side of scale requests: one region per request covering its S windows, S sampling
+  // parameters each (request-major), uploaded.
+  absl::Status PrepareScale(const Frame& frame, const std::vector<const ScaleModel*>& models,
+                            const std::vector<ScaleWindowSet>& sets) {
+    staged_.clear();
+    region_data_.clear();
+    histogram_data_.clear();
+    scale_params_.clear();
+    scale_param_offset_.clear();
+    for (size_t i = 0; i < models.size(); ++i) {
+      const ScaleSpec& spec = models[i]->spec;
+      const int s = spec.num_scales;
+      const int mid = (s - 1) / 2;
+      const cv::Size patch_px = spec.patch_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+      const float smallest = std::pow(spec.scale_step, static_cast<float>(-mid));
+      const float largest = std::pow(spec.scale_step, static_cast<float>(mid));
+      const int k = cpu::DecimationFor(sets[i].base_size * smallest, spec.patch_px);
+      const float grow_x = static_cast<float>(patch_px.width) / spec.patch_px.width;
+      const float grow_y = static_cast<float>(patch_px.height) / spec.patch_px.height;
+      const Window outer{sets[i].center, {sets[i].base_size.width * largest * grow_x,
+                                          sets[i].base_size.height * largest * grow_y}};
+      const cpu::SourceRegion& region = regions_.Get(frame, cpu::WindowFootprint(outer, k), k,
+                                                     false);
+      const std::uint32_t offset = StageRegion(region);
+      scale_param_offset_.push_back(scale_params_.size());
+      for (int n = 0; n < s; ++n) {
+        const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
+        const Window w{sets[i].center, {sets[i].base_size.width * f, sets[i].base_size.height * f}};
+        scale_params_.push_back(MapWindow(region, w, spec.patch_px, patch_px, offset));
+      }
+    }
+    return UploadStaged();
+  }
+
+  // Records sampling + fHOG (real) + the scale transform of a scale group into ws.spectra
+  // (R x d x S complex).
+  absl::Status RecordScaleFeatures(const Group& group, const std::vector<const ScaleModel*>& models,
+                                   Workspace* ws) {
+    const ScaleModel& first = *models[group.requests[0]];
+    const ScaleSpec& spec = first.spec;
+    const std::uint32_t s = static_cast<std::uint32_t>(spec.num_scales);
+    const std::uint32_t r = static_cast<std::uint32_t>(group.requests.size());
+    const std::uint32_t p = r * s;
+    const std::uint32_t cell = static_cast<std::uint32_t>(spec.cell_size);
+    const std::uint32_t rows = static_cast<std::uint32_t>(spec.patch_px.height) / cell;
+    const std::uint32_t cols = static_cast<std::uint32_t>(spec.patch_px.width) / cell;
+    const std::uint32_t out_w = (cols + 2) * cell;
+    const std::uint32_t out_h = (rows + 2) * cell;
+    const std::uint32_t dim = static_cast<std::uint32_t>(first.dim);
+    if (auto st = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * p); !st.ok()) return st;
+    if (auto st = Ensure(&ws->patches, sizeof(float) * out_w * out_h * p); !st.ok()) return st;
+    if (auto st = Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, p));
+        !st.ok()) {
+      return st;
+    }
+    if (auto st = Ensure(&ws->features, sizeof(float) * dim * p); !st.ok()) return st;
+    if (auto st = Ensure(&ws->spectra, sizeof(float) * 2 * dim * s * r); !st.ok()) return st;
+    auto params = ws->sample_params.as<vulkan::SampleParams>();
+    for (std::uint32_t j = 0; j < r; ++j) {
+      const int i = group.requests[j];
+      for (std::uint32_t n = 0; n < s; ++n) {
+        params[j * s + n] = scale_params_[scale_param_offset_[i] + n];
+      }
+    }
+    vulkan::SampleArgs sa;
+    sa.out_width = out_w;
+    sa.out_height = out_h;
+    sa.patches = p;
+    sa.regions = &regions_buffer_;
+    sa.params = &ws->sample_params;
+    sa.patches_out = &ws->patches;
+    if (auto st = features_->RecordSample(recorder_.get(), sa); !st.ok()) return st;
+    vulkan::FhogArgs fa;
+    fa.rows = rows;
+    fa.cols = cols;
+    fa.cell_size = cell;
+    fa.patches = p;
+    fa.patches_in = &ws->patches;
+    fa.window = nullptr;
+    fa.complex_output = false;
+    fa.out = &ws->features;
+    fa.scratch = &ws->fhog_scratch;
+    if (auto st = features_->RecordFhog(recorder_.get(), fa); !st.ok()) return st;
+    vulkan::ScaleTransformArgs ta;
+    ta.num_scales = s;
+    ta.dim = dim;
+    ta.requests = r;
+    ta.samples = &ws->features;
+    ta.window = &scale_pools_[group.pool].window;
+    ta.spectra = &ws->spectra;
+    return response_->RecordScaleTransform(recorder_.get(), ta);
+  }
+
+  struct StagedRegion {
+    cv::Point origin;
+    int decimation;
+    cv::Size size;
+    std::uint32_t offset;
+  };
+
+  std::unique_ptr<VulkanContext> context_;
+  std::unique_ptr<vulkan::Recorder> recorder_;
+  std::unique_ptr<vulkan::SpectralKernels> spectral_;
+  std::unique_ptr<vulkan::FftKernels> fft_;
+  std::unique_ptr<vulkan::FeatureKernels> features_;
+  std::unique_ptr<vulkan::ResponseKernels> response_;
+
+  ModelId next_id_ = 1;
+  std::map<ModelId, TranslationModel> translation_;
+  std::map<ModelId, ScaleModel> scale_;
+  // Models share a pool when every size the kernels see is the same.
+  using PoolKey = std::tuple<int, int, int, int>;  // width, height, cell size, S
+  std::map<PoolKey, int> pool_index_;        // translation: (cells, cell size, 0) -> pools_
+  std::map<PoolKey, int> scale_pool_index_;  // scale: (patch px, cell size, S) -> scale_pools_
+  std::vector<ModelPool> pools_;
+  std::vector<ModelPool> scale_pools_;
+  std::vector<Workspace> workspaces_;
+
+  cpu::RegionCache regions_;
+  std::vector<StagedRegion> staged_;
+  std::vector<float> region_data_;
+  std::vector<float> histogram_data_;
+  std::vector<vulkan::SampleParams> scale_params_;  // S per scale request, request-major
+  std::vector<std::size_t> scale_param_offset_;     // first of each request's S
+  Buffer regions_buffer_;
+  Buffer histograms_buffer_;
+  Buffer dummy_;
+
+  absl::Status broken_;
+  bool inject_loss_ = false;
+};
+
+}  // namespace
+
+void MarkVulkanUnhealthy(const std::string& reason) {
+  std::lock_guard<std::mutex> lock(UnhealthyMutex());
+  if (UnhealthyReason().empty()) UnhealthyReason() = reason.empty() ? "device failure" : reason;
+}
+
+std::string VulkanUnhealthyReason() {
+  std::lock_guard<std::mutex> lock(UnhealthyMutex());
+  return UnhealthyReason();
+}
+
+absl::StatusOr<std::unique_ptr<Backend>> CreateVulkanBackend(const VulkanBackendOptions& options) {
+  auto b = VulkanBackend::Create(options);
+  if (!b.ok()) return b.status();
+  return std::unique_ptr<Backend>(*std::move(b));
+}
+
+VulkanBackendInfo* AsVulkanBackend(Backend* backend) {
+  return dynamic_cast<VulkanBackendInfo*>(backend);
+}
+
+}  // namespace wingman::kernels

@@ -1,0 +1,64 @@
+// The Vulkan backend: kernels::Backend on a Vulkan compute device, the same per-frame math as
+// the CPU backend (kernels/cpu/backend_cpu.h) in GLSL compute shaders.
+//
+// One backend call records its whole chain of dispatches — patch sampling, fHOG + window, 2-D
+// FFTs, the spectral correlation or update, the inverse FFT and the response reductions — into
+// one command buffer and submits it once. Every request of a call is batched into the same
+// dispatches (all blocks of a block search, the S scale samples, the targets of several trackers
+// sharing the backend). The filter models live in device buffers for their whole life: only the
+// frame's gray source regions go up and a few floats per request come down.
+//
+// What stays on the host: gray conversion and integer decimation of the needed frame regions
+// (cpu::RegionCache, the same as the CPU backend, so both sample identical pixels) and the
+// Staple colour histograms (small per-pixel table lookups); the histogram response is uploaded
+// and merged on the device.
+//
+// A Vulkan failure during a call (device lost, out of memory) fails that call with UNAVAILABLE
+// naming the cause; the backend then refuses further work with the same error, and
+// CreateBackend("auto") stops choosing Vulkan for new backends in this process.
+#ifndef WINGMAN_KERNELS_VULKAN_BACKEND_VULKAN_H_
+#define WINGMAN_KERNELS_VULKAN_BACKEND_VULKAN_H_
+
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "kernels/backend.h"
+
+namespace wingman::kernels {
+
+struct VulkanBackendOptions {
+  int device_index = -1;    // -1: the first discrete GPU, else integrated, virtual, CPU (lavapipe)
+  bool validation = false;  // VK_LAYER_KHRONOS_validation (also WINGMAN_VK_VALIDATION=1)
+  bool timestamps = false;  // per-dispatch GPU timings of the last call (last_timings())
+};
+
+// Extra surface of the Vulkan backend for benchmarks and tests.
+class VulkanBackendInfo {
+ public:
+  virtual ~VulkanBackendInfo() = default;
+  virtual std::string device_name() const = 0;
+  // True if the device is a CPU implementation (lavapipe).
+  virtual bool is_cpu_device() const = 0;
+  virtual int validation_error_count() const = 0;
+  // Dispatches, barriers and per-dispatch timings ("label ms; ...") of the last submission.
+  virtual int last_dispatch_count() const = 0;
+  virtual std::string last_timings() const = 0;
+  // Makes the next submission fail as if the device were lost (tests of the error path).
+  virtual void InjectDeviceLossForTesting() = 0;
+};
+
+// UNAVAILABLE when there is no Vulkan driver or device; INTERNAL when the device cannot set up.
+absl::StatusOr<std::unique_ptr<Backend>> CreateVulkanBackend(const VulkanBackendOptions& options);
+
+// Process-wide health of the Vulkan path: a backend that hits a device failure marks it, and
+// CreateBackend("auto") then chooses the CPU for new backends. Empty reason = healthy.
+void MarkVulkanUnhealthy(const std::string& reason);
+std::string VulkanUnhealthyReason();
+
+// The VulkanBackendInfo of a backend made by CreateVulkanBackend, nullptr for any other.
+VulkanBackendInfo* AsVulkanBackend(Backend* backend);
+
+}  // namespace wingman::kernels
+
+#endif  // WINGMAN_KERNELS_VULKAN_BACKEND_VULKAN_H_

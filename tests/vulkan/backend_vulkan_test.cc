@@ -1,0 +1,382 @@
+// The Vulkan backend against the CPU backend (the reference), through the kernels::Backend
+// interface the tracker uses: translation and scale detection/update on generated and real
+// frames, batching (one submission per call whatever the batch), model pools, errors, the
+// device-failure path, CreateBackend's choice, and whole-tracker parity on a synthetic and a real
+// sequence (per-frame boxes IoU > 0.95 for at least 100 frames).
+//
+// Tolerances (float32 on both sides, different FFT algorithms and summation orders): response
+// maps within 2e-3 of a peak of about 1 (absolute), sub-cell shifts within 0.02 cells, PSR and
+// APCE within 1 % relative, integer peaks equal.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "kernels/backend.h"
+#include "kernels/cpu/backend_cpu.h"
+#include "kernels/vulkan/backend_vulkan.h"
+#include "service/sequence/sequence.h"
+#include "service/sequence/synthetic.h"
+#include "service/tracker/tracker.h"
+
+#ifndef WINGMAN_DEFAULT_DATA_DIR
+#define WINGMAN_DEFAULT_DATA_DIR ""
+#endif
+
+namespace wingman::kernels {
+namespace {
+
+std::string DataDir() {
+  const char* env = std::getenv("WINGMAN_DATA_DIR");
+  if (env != nullptr && env[0] != '\0') return env;
+  return WINGMAN_DEFAULT_DATA_DIR;
+}
+
+// A textured frame with a distinct blob, deterministic.
+cv::Mat TexturedFrame(int type, std::uint64_t seed, cv::Size size = {640, 480}) {
+  cv::RNG rng(seed);
+  cv::Mat base(size, CV_32FC3);
+  rng.fill(base, cv::RNG::UNIFORM, 0.0, 255.0);
+  cv::Mat smooth;
+  cv::GaussianBlur(base, smooth, cv::Size(0, 0), 3.0);
+  cv::normalize(smooth.reshape(1), smooth.reshape(1), 0, 255, cv::NORM_MINMAX);
+  cv::rectangle(smooth, cv::Rect(300, 200, 40, 30), cv::Scalar(250, 30, 30), -1);
+  cv::circle(smooth, cv::Point(320, 215), 8, cv::Scalar(10, 200, 240), -1);
+  cv::Mat out;
+  if (type == CV_8UC3) {
+    smooth.convertTo(out, CV_8UC3);
+  } else {
+    cv::Mat gray;
+    cv::cvtColor(smooth, gray, cv::COLOR_BGR2GRAY);
+    if (type == CV_8UC1) gray.convertTo(out, CV_8UC1);
+    else gray.convertTo(out, CV_16UC1, 200.0, 1000.0);
+  }
+  return out;
+}
+
+class VulkanBackendTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    VulkanBackendOptions options;
+    options.validation = true;
+    auto vk = CreateVulkanBackend(options);
+    if (absl::IsUnavailable(vk.status())) GTEST_SKIP() << "no Vulkan device: " << vk.status();
+    ASSERT_TRUE(vk.ok()) << vk.status();
+    vulkan_ = *std::move(vk);
+    info_ = AsVulkanBackend(vulkan_.get());
+    ASSERT_NE(info_, nullptr);
+    cpu_ = CreateCpuBackend(1);
+  }
+  void TearDown() override {
+    if (info_ != nullptr) {
+      EXPECT_EQ(info_->validation_error_count(), 0);
+    }
+  }
+
+  static TranslationSpec Spec(cv::Size cells, float hist_weight) {
+    TranslationSpec spec;
+    spec.cells = cells;
+    spec.cell_size = 4;
+    spec.label_sigma = 1.2f;
+    spec.lambda = 1e-2f;
+    spec.psr_exclusion = 2;
+    spec.histogram_weight = hist_weight;
+    spec.target_cells = {cells.width / 2.5f, cells.height / 2.5f};
+    return spec;
+  }
+
+  // Creates the same model on both backends.
+  std::pair<ModelId, ModelId> Both(const TranslationSpec& spec) {
+    auto a = cpu_->CreateTranslationModel(spec);
+    auto b = vulkan_->CreateTranslationModel(spec);
+    EXPECT_TRUE(a.ok()) << a.status();
+    EXPECT_TRUE(b.ok()) << b.status();
+    return {a.value_or(-1), b.value_or(-1)};
+  }
+
+  static void ExpectSameDetection(const TranslationDetectResult& c, const TranslationDetectResult& v,
+                                  const std::string& what) {
+    EXPECT_NEAR(v.shift_cells.x, c.shift_cells.x, 0.02) << what;
+    EXPECT_NEAR(v.shift_cells.y, c.shift_cells.y, 0.02) << what;
+    EXPECT_NEAR(v.peak, c.peak, 2e-3 + 1e-3 * std::abs(c.peak)) << what;
+    EXPECT_NEAR(v.psr, c.psr, 0.01 * std::abs(c.psr) + 1e-3) << what;
+    EXPECT_NEAR(v.apce, c.apce, 0.01 * std::abs(c.apce) + 1e-3) << what;
+    if (!c.response.empty()) {
+      ASSERT_EQ(v.response.size(), c.response.size()) << what;
+      EXPECT_LT(cv::norm(v.response, c.response, cv::NORM_INF), 2e-3) << what;
+    }
+  }
+
+  std::unique_ptr<Backend> vulkan_;
+  VulkanBackendInfo* info_ = nullptr;
+  std::unique_ptr<Backend> cpu_;
+};
+
+TEST_F(VulkanBackendTest, TranslationMatchesCpuOnEveryFrameType) {
+  for (int type : {CV_8UC1, CV_8UC3, CV_16UC1}) {
+    for (float hist : {0.f, 0.3f}) {
+      const std::string what = "type " + std::to_string(type) + " hist " + std::to_string(hist);
+      const TranslationSpec spec = Spec({36, 40}, hist);
+      auto [mc, mv] = Both(spec);
+      const Frame f0{TexturedFrame(type, 1), 101};
+      const Window w0{{320.f, 215.f}, {150.f, 165.f}};
+      ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{mc, w0, 1.f}}).ok());
+      ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{mv, w0, 1.f}}).ok()) << what;
+      // A second frame shifted by a few pixels; a second update with a rate.
+      cv::Mat shifted;
+      const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, 5.5, 0, 1, -3.25);
+      cv::warpAffine(f0.image, shifted, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      const Frame f1{shifted, 102};
+      std::vector<TranslationDetectResult> rc, rv;
+      const TranslationDetectRequest req{mc, w0, true};
+      const TranslationDetectRequest reqv{mv, w0, true};
+      ASSERT_TRUE(cpu_->DetectTranslation(f1, {&req, 1}, &rc).ok());
+      const absl::Status s = vulkan_->DetectTranslation(f1, {&reqv, 1}, &rv);
+      ASSERT_TRUE(s.ok()) << what << ": " << s;
+      ExpectSameDetection(rc[0], rv[0], what);
+      EXPECT_GT(rc[0].shift_cells.x, 0.5f) << what;  // the target moved right: a real signal
+      ASSERT_TRUE(cpu_->UpdateTranslation(f1, {{mc, w0, 0.1f}}).ok());
+      ASSERT_TRUE(vulkan_->UpdateTranslation(f1, {{mv, w0, 0.1f}}).ok());
+      ASSERT_TRUE(cpu_->DetectTranslation(f0, {&req, 1}, &rc).ok());
+      ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&reqv, 1}, &rv).ok());
+      ExpectSameDetection(rc[0], rv[0], what + " after blend");
+    }
+  }
+}
+
+TEST_F(VulkanBackendTest, BlockSearchBatchIsOneSubmissionAndMatchesSingleCalls) {
+  const TranslationSpec spec = Spec({32, 32}, 0.3f);
+  auto [mc, mv] = Both(spec);
+  const Frame f0{TexturedFrame(CV_8UC3, 7, {1280, 720}), 201};
+  const Window w0{{320.f, 215.f}, {140.f, 140.f}};
+  ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{mc, w0, 1.f}}).ok());
+  ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{mv, w0, 1.f}}).ok());
+  // A 5x5 block search over a 3x area, windows partly outside the frame.
+  std::vector<TranslationDetectRequest> rq_c, rq_v;
+  for (int by = 0; by < 5; ++by) {
+    for (int bx = 0; bx < 5; ++bx) {
+      const Window w{{320.f + (bx - 2) * 140.f, 215.f + (by - 2) * 140.f}, {140.f, 140.f}};
+      rq_c.push_back({mc, w, false});
+      rq_v.push_back({mv, w, false});
+    }
+  }
+  std::vector<TranslationDetectResult> rc, rv;
+  ASSERT_TRUE(cpu_->DetectTranslation(f0, rq_c, &rc).ok());
+  ASSERT_TRUE(vulkan_->DetectTranslation(f0, rq_v, &rv).ok());
+  const int batch_dispatches = info_->last_dispatch_count();
+  ASSERT_EQ(rv.size(), 25u);
+  for (int i = 0; i < 25; ++i) ExpectSameDetection(rc[i], rv[i], "block " + std::to_string(i));
+  // The block on the target wins, as on the CPU.
+  int best = 0;
+  for (int i = 1; i < 25; ++i) best = rv[i].psr > rv[best].psr ? i : best;
+  EXPECT_EQ(best, 12);
+  // One request: the same dispatches (a batch does not add dispatches, it widens them).
+  std::vector<TranslationDetectResult> single;
+  ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&rq_v[3], 1}, &single).ok());
+  EXPECT_EQ(info_->last_dispatch_count(), batch_dispatches);
+  ExpectSameDetection(rv[3], single[0], "single vs batched");
+}
+
+TEST_F(VulkanBackendTest, ManyModelsOfSeveralSizesInOneCall) {
+  // Ten models (the pool grows past its first capacity), two grid sizes, one call.
+  const Frame f0{TexturedFrame(CV_8UC1, 3), 301};
+  std::vector<std::pair<ModelId, ModelId>> ids;
+  std::vector<Window> windows;
+  for (int i = 0; i < 10; ++i) {
+    const TranslationSpec spec = Spec(i % 2 ? cv::Size(32, 32) : cv::Size(40, 36), 0.f);
+    ids.push_back(Both(spec));
+    windows.push_back({{200.f + 25.f * i, 150.f + 12.f * i}, {120.f, 110.f}});
+    ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{ids.back().first, windows.back(), 1.f}}).ok());
+    ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{ids.back().second, windows.back(), 1.f}}).ok());
+  }
+  std::vector<TranslationDetectRequest> rq_c, rq_v;
+  for (int i = 0; i < 10; ++i) {
+    const Window w{windows[i].center + cv::Point2f(3.f, -2.f), windows[i].size};
+    rq_c.push_back({ids[i].first, w, false});
+    rq_v.push_back({ids[i].second, w, false});
+  }
+  std::vector<TranslationDetectResult> rc, rv;
+  ASSERT_TRUE(cpu_->DetectTranslation(f0, rq_c, &rc).ok());
+  ASSERT_TRUE(vulkan_->DetectTranslation(f0, rq_v, &rv).ok());
+  for (int i = 0; i < 10; ++i) ExpectSameDetection(rc[i], rv[i], "model " + std::to_string(i));
+  // A copy (re-detector snapshot) answers like its source; release frees the slot.
+  auto copy = vulkan_->CreateTranslationModel(Spec({32, 32}, 0.f));
+  ASSERT_TRUE(copy.ok());
+  ASSERT_TRUE(vulkan_->CopyModel(ids[1].second, *copy).ok());
+  std::vector<TranslationDetectResult> rcopy;
+  const TranslationDetectRequest rq{*copy, rq_v[1].window, false};
+  ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&rq, 1}, &rcopy).ok());
+  ExpectSameDetection(rv[1], rcopy[0], "copy");
+  EXPECT_TRUE(vulkan_->ReleaseModel(*copy).ok());
+  EXPECT_EQ(vulkan_->ReleaseModel(*copy).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(vulkan_->CopyModel(ids[0].second, ids[1].second).code(),
+            absl::StatusCode::kInvalidArgument);  // different sizes
+}
+
+TEST_F(VulkanBackendTest, ScaleMatchesCpu) {
+  ScaleSpec spec;
+  spec.num_scales = 33;
+  spec.scale_step = 1.02f;
+  spec.patch_px = {24, 20};
+  spec.cell_size = 4;
+  auto mc = cpu_->CreateScaleModel(spec);
+  auto mv = vulkan_->CreateScaleModel(spec);
+  ASSERT_TRUE(mc.ok() && mv.ok());
+  const Frame f0{TexturedFrame(CV_8UC3, 5), 401};
+  const cv::Point2f c{320.f, 215.f};
+  const cv::Size2f base{44.f, 34.f};
+  ASSERT_TRUE(cpu_->UpdateScale(f0, {{*mc, c, base, 1.f}}).ok());
+  ASSERT_TRUE(vulkan_->UpdateScale(f0, {{*mv, c, base, 1.f}}).ok());
+  for (float zoom : {1.f, 1.06f, 0.95f}) {
+    cv::Mat zoomed;
+    const cv::Mat m = cv::getRotationMatrix2D(c, 0.0, zoom);
+    cv::warpAffine(f0.image, zoomed, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    const Frame f{zoomed, 402 + static_cast<std::uint64_t>(zoom * 100)};
+    std::vector<ScaleDetectResult> rc, rv;
+    const ScaleDetectRequest qc{*mc, c, base}, qv{*mv, c, base};
+    ASSERT_TRUE(cpu_->DetectScale(f, {&qc, 1}, &rc).ok());
+    ASSERT_TRUE(vulkan_->DetectScale(f, {&qv, 1}, &rv).ok());
+    const std::string what = "zoom " + std::to_string(zoom);
+    ASSERT_EQ(rv[0].response.size(), rc[0].response.size());
+    for (size_t n = 0; n < rc[0].response.size(); ++n) {
+      EXPECT_NEAR(rv[0].response[n], rc[0].response[n], 2e-3) << what << " n " << n;
+    }
+    EXPECT_NEAR(rv[0].peak_offset, rc[0].peak_offset, 0.02) << what;
+    EXPECT_NEAR(rv[0].scale_factor, rc[0].scale_factor, 1e-3) << what;
+    EXPECT_NEAR(rv[0].psr, rc[0].psr, 0.01 * std::abs(rc[0].psr) + 1e-3) << what;
+    ASSERT_TRUE(cpu_->UpdateScale(f, {{*mc, c, base, 0.025f}}).ok());
+    ASSERT_TRUE(vulkan_->UpdateScale(f, {{*mv, c, base, 0.025f}}).ok());
+  }
+}
+
+TEST_F(VulkanBackendTest, BadRequestsAreClearErrors) {
+  const Frame f{TexturedFrame(CV_8UC1, 9), 501};
+  auto m = vulkan_->CreateTranslationModel(Spec({32, 32}, 0.f));
+  ASSERT_TRUE(m.ok());
+  std::vector<TranslationDetectResult> r;
+  const TranslationDetectRequest untrained{*m, {{100.f, 100.f}, {80.f, 80.f}}, false};
+  EXPECT_EQ(vulkan_->DetectTranslation(f, {&untrained, 1}, &r).code(),
+            absl::StatusCode::kFailedPrecondition);
+  const TranslationDetectRequest unknown{999, {{100.f, 100.f}, {80.f, 80.f}}, false};
+  EXPECT_EQ(vulkan_->DetectTranslation(f, {&unknown, 1}, &r).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(vulkan_->UpdateTranslation(f, {{*m, {{1.f, 1.f}, {0.f, 5.f}}, 1.f}}).code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(vulkan_->UpdateTranslation(f, {{*m, {{1.f, 1.f}, {50.f, 50.f}}, 1.5f}}).code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(vulkan_->UpdateTranslation(Frame{cv::Mat(), 0}, {{*m, {{1.f, 1.f}, {50.f, 50.f}}, 1.f}})
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(vulkan_->CreateTranslationModel(Spec({7, 32}, 0.f)).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  // The backend still works after the errors.
+  EXPECT_TRUE(vulkan_->UpdateTranslation(f, {{*m, {{100.f, 100.f}, {80.f, 80.f}}, 1.f}}).ok());
+  EXPECT_TRUE(vulkan_->DetectTranslation(f, {&untrained, 1}, &r).ok());
+}
+
+TEST_F(VulkanBackendTest, DeviceFailureEndsTheBackendAndAutoFallsBack) {
+  const Frame f{TexturedFrame(CV_8UC1, 11), 601};
+  auto m = vulkan_->CreateTranslationModel(Spec({32, 32}, 0.f));
+  ASSERT_TRUE(m.ok());
+  const TranslationUpdateRequest u{*m, {{100.f, 100.f}, {80.f, 80.f}}, 1.f};
+  ASSERT_TRUE(vulkan_->UpdateTranslation(f, {&u, 1}).ok());
+  info_->InjectDeviceLossForTesting();
+  const absl::Status lost = vulkan_->UpdateTranslation(f, {&u, 1});
+  EXPECT_EQ(lost.code(), absl::StatusCode::kUnavailable) << lost;
+  EXPECT_NE(std::string(lost.message()).find("DEVICE_LOST"), std::string::npos) << lost;
+  // Every later call reports the same failure instead of touching the device.
+  std::vector<TranslationDetectResult> r;
+  const TranslationDetectRequest d{*m, u.window, false};
+  EXPECT_EQ(vulkan_->DetectTranslation(f, {&d, 1}, &r).code(), absl::StatusCode::kUnavailable);
+  EXPECT_FALSE(VulkanUnhealthyReason().empty());
+  // New work under "auto" goes to the CPU; "vulkan" can still be asked for explicitly.
+  auto fallback = CreateBackend({"auto"});
+  ASSERT_TRUE(fallback.ok());
+  EXPECT_EQ((*fallback)->name(), "cpu");
+}
+
+TEST(CreateBackendTest, KindsOnThisMachine) {
+  auto vk = CreateBackend({"vulkan"});
+  if (absl::IsUnavailable(vk.status())) GTEST_SKIP() << vk.status();
+  ASSERT_TRUE(vk.ok()) << vk.status();
+  EXPECT_EQ((*vk)->name(), "vulkan");
+  auto cpu = CreateBackend({"cpu"});
+  ASSERT_TRUE(cpu.ok());
+  EXPECT_EQ((*cpu)->name(), "cpu");
+  // auto takes a GPU, never a CPU Vulkan device.
+  auto automatic = CreateBackend({"auto"});
+  ASSERT_TRUE(automatic.ok());
+  EXPECT_EQ((*automatic)->name(), AsVulkanBackend(vk->get())->is_cpu_device() ? "cpu" : "vulkan");
+  EXPECT_EQ(CreateBackend({"cuda"}).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// ------------------------------------------------------------------ whole-tracker parity
+
+double IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
+  const float inter = (a & b).area();
+  const float uni = a.area() + b.area() - inter;
+  return uni > 0.f ? inter / uni : 0.0;
+}
+
+// Tracks `frames` frames of `seq` with both backends; returns how many leading frames agree
+// (both report a box with IoU > 0.95, or both report lost).
+int AgreeingFrames(const sequence::SequenceSource& seq, int frames) {
+  auto vk = CreateBackend({"vulkan"});
+  if (!vk.ok()) return -1;
+  auto tv = Tracker::Create(TrackerOptions{}, std::shared_ptr<Backend>(*std::move(vk)));
+  auto tc = Tracker::Create(TrackerOptions{}, std::shared_ptr<Backend>(CreateCpuBackend(1)));
+  EXPECT_TRUE(tv.ok() && tc.ok());
+  auto first = seq.Frame(0);
+  EXPECT_TRUE(first.ok());
+  const auto box = seq.GroundTruth(0);
+  EXPECT_TRUE(box.has_value());
+  EXPECT_TRUE((*tv)->Init(*first, *box).ok());
+  EXPECT_TRUE((*tc)->Init(*first, *box).ok());
+  for (int i = 1; i < std::min(frames, seq.size()); ++i) {
+    auto frame = seq.Frame(i);
+    EXPECT_TRUE(frame.ok());
+    auto rv = (*tv)->Update(*frame);
+    auto rc = (*tc)->Update(*frame);
+    EXPECT_TRUE(rv.ok()) << rv.status();
+    EXPECT_TRUE(rc.ok()) << rc.status();
+    if (!rv.ok() || !rc.ok()) return i - 1;
+    const bool both_lost =
+        rv->status == TrackStatus::kLost && rc->status == TrackStatus::kLost;
+    const double iou = IoU(rv->box, rc->box);
+    if (!both_lost && iou <= 0.95) {
+      std::printf("%s: frame %d differs: IoU %.3f, psr %.2f vs %.2f\n", seq.name().c_str(), i, iou,
+                  rv->psr, rc->psr);
+      return i - 1;
+    }
+  }
+  return std::min(frames, seq.size()) - 1;
+}
+
+TEST(VulkanTrackerParityTest, SyntheticDaySequence) {
+  if (!CreateBackend({"vulkan"}).ok()) GTEST_SKIP() << "no Vulkan device";
+  auto seq = sequence::MakeBuiltinSynthetic(sequence::SyntheticLook::kDay);
+  ASSERT_TRUE(seq.ok());
+  const int agree = AgreeingFrames(**seq, 121);
+  std::printf("[ PARITY   ] synthetic_day: %d frames agree\n", agree);
+  EXPECT_GE(agree, 120);
+}
+
+TEST(VulkanTrackerParityTest, RealDevSequence) {
+  if (!CreateBackend({"vulkan"}).ok()) GTEST_SKIP() << "no Vulkan device";
+  const std::string dir = DataDir() + "/otb_crossing";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "data absent: " << dir;
+  auto seq = sequence::DiskSequence::Open(dir);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  const int agree = AgreeingFrames(**seq, 120);
+  std::printf("[ PARITY   ] %s: %d frames agree\n", (*seq)->name().c_str(), agree);
+  EXPECT_GE(agree, std::min(119, (*seq)->size() - 1));
+}
+
+}  // namespace
+}  // namespace wingman::kernels
