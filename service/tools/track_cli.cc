@@ -16,7 +16,8 @@ namespace {
 // Flags that take no value.
 constexpr const char* kSwitches[] = {"--quiet", "--no-video"};
 // Flags of the tool itself that take a value (the tracker flags are in TrackerFlags()).
-constexpr const char* kValueFlags[] = {"--synthetic", "--seq", "--init", "--frames", "--out"};
+constexpr const char* kValueFlags[] = {"--synthetic", "--seq",     "--init",  "--frames",
+                                       "--out",       "--backend", "--device"};
 
 template <typename List>
 bool Contains(const List& list, const std::string& flag) {
@@ -88,6 +89,16 @@ absl::Status ApplyValueFlag(const std::string& flag, const std::string& value,
     cl.max_frames = *n;
   } else if (flag == "--out") {
     cl.out_dir = value;
+  } else if (flag == "--backend") {
+    if (value != "auto" && value != "vulkan" && value != "cpu") {
+      return BadValue(flag, value, "auto, vulkan or cpu");
+    }
+    cl.backend = value;
+  } else if (flag == "--device") {
+    absl::StatusOr<int> n = ParseInt(flag, value);
+    if (!n.ok()) return n.status();
+    if (*n < 0) return BadValue(flag, value, "a Vulkan device index >= 0");
+    cl.device = *n;
   } else if (const TrackerFlag* tf = FindTrackerFlag(flag); tf != nullptr) {
     if (auto* f = std::get_if<float TrackerOptions::*>(&tf->field)) {
       absl::StatusOr<float> v = ParseFloat(flag, value);
@@ -179,7 +190,8 @@ absl::StatusOr<TrackCommandLine> ParseTrackCommandLine(absl::Span<const std::str
 std::string TrackUsage() {
   std::string usage = absl::StrCat(
       "usage: wingman-track [--synthetic day|thermal | --seq DIR] [--init x,y,w,h]\n"
-      "                     [--frames N] [--out DIR] [--quiet] [--no-video] [tracker flags]\n"
+      "                     [--frames N] [--out DIR] [--quiet] [--no-video]\n"
+      "                     [--backend auto|vulkan|cpu] [--device N] [tracker flags]\n"
       "\n"
       "Runs the wingman tracker over one sequence, prints a line per frame and a summary,\n"
       "and writes annotated outputs.\n"
@@ -194,6 +206,9 @@ std::string TrackUsage() {
       "\n"
       "  --quiet            print the summary only\n"
       "  --no-video         do not write track.avi\n"
+      "  --backend KIND     compute backend: auto (default; a Vulkan GPU if there is one,\n"
+      "                     else the CPU), vulkan (any Vulkan device, lavapipe included), cpu\n"
+      "  --device N         Vulkan device index (vulkaninfo order); default: the best GPU\n"
       "  --help             this text\n"
       "\n"
       "Tracker flags (TrackerOptions fields; default in brackets):\n");

@@ -43,6 +43,8 @@ struct TrackCommandLine {
   std::string out_dir = kDefaultOutDir;
   bool quiet = false;  // --quiet: print the summary only, no per-frame lines
   bool video = true;   // false with --no-video: skip track.avi (strip.png is still written)
+  std::string backend = "auto";  // --backend: kernels::BackendOptions::kind
+  int device = -1;               // --device: Vulkan device index; -1 = automatic
   TrackerOptions tracker;  // defaults overridden by the tracker flags; Validate()d by the parser
 };
 

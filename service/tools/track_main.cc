@@ -145,7 +145,14 @@ int Run(const TrackCommandLine& cl) {
     init_box = *ground_truth[init_frame];
   }
 
-  absl::StatusOr<std::unique_ptr<Tracker>> tracker = Tracker::Create(cl.tracker);
+  kernels::BackendOptions backend_options;
+  backend_options.kind = cl.backend;
+  backend_options.device_index = cl.device;
+  absl::StatusOr<std::unique_ptr<kernels::Backend>> backend =
+      kernels::CreateBackend(backend_options);
+  if (!backend.ok()) return Fail(kExitFailure, backend.status().ToString());
+  absl::StatusOr<std::unique_ptr<Tracker>> tracker =
+      Tracker::Create(cl.tracker, std::shared_ptr<kernels::Backend>(*std::move(backend)));
   if (!tracker.ok()) return Fail(kExitFailure, tracker.status().ToString());
 
   std::error_code ec;

@@ -51,6 +51,13 @@ TEST(ParseTrackCommandLineTest, ParsesToolFlags) {
   cl = ParseTrackCommandLine(Args{"--seq=/data/seq"});
   ASSERT_TRUE(cl.ok()) << cl.status();
   EXPECT_EQ(cl->seq_dir, "/data/seq");
+  EXPECT_EQ(cl->backend, "auto");
+  EXPECT_EQ(cl->device, -1);
+
+  cl = ParseTrackCommandLine(Args{"--backend", "vulkan", "--device=1"});
+  ASSERT_TRUE(cl.ok()) << cl.status();
+  EXPECT_EQ(cl->backend, "vulkan");
+  EXPECT_EQ(cl->device, 1);
 }
 
 TEST(ParseTrackCommandLineTest, TrackerFlagsSetTheirFields) {
@@ -114,6 +121,8 @@ TEST(ParseTrackCommandLineTest, RejectsBadCommandLines) {
       {"--num-scales", "4"},                  // Validate(): even
       {"--num-scales", "3.5"},                // not an integer
       {"--psr-lost", "50"},                   // Validate(): T_m >= T_t
+      {"--backend", "cuda"},                  // unknown backend
+      {"--device", "-2"},                     // negative device index
   };
   for (const Args& args : bad) {
     EXPECT_EQ(ParseTrackCommandLine(args).status().code(), absl::StatusCode::kInvalidArgument)
