@@ -6,6 +6,9 @@ file(MAKE_DIRECTORY ${WINGMAN_SHADER_DIR})
 
 set(WINGMAN_SHADERS
   correlate
+  peak
+  scale_peak
+  scale_transform
   update
 )
 

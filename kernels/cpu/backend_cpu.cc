@@ -229,28 +229,11 @@ class CpuBackend final : public Backend {
       // 1-D reductions: argmax, parabolic refinement, PSR with a +-r exclusion.
       const float* v = response.ptr<float>();
       const int s = spec.num_scales;
-      const int best = static_cast<int>(std::max_element(v, v + s) - v);
-      float offset = 0.f;
-      if (best > 0 && best < s - 1) {
-        const float denom = v[best - 1] - 2.f * v[best] + v[best + 1];
-        if (denom < 0.f) offset = std::clamp(0.5f * (v[best - 1] - v[best + 1]) / denom, -.5f, .5f);
-      }
-      double sum = 0.0, sum_sq = 0.0;
-      int count = 0;
-      for (int n = 0; n < s; ++n) {
-        if (std::abs(n - best) <= spec.psr_exclusion) continue;
-        sum += v[n];
-        sum_sq += static_cast<double>(v[n]) * v[n];
-        ++count;
-      }
+      const cpu::ScalePeakStats stats = cpu::AnalyzeScaleResponse(v, s, spec.psr_exclusion);
       auto& r = (*out)[i];
-      if (count >= 2) {
-        const double mean = sum / count;
-        const double sd = std::sqrt(std::max(0.0, sum_sq / count - mean * mean));
-        r.psr = sd > 1e-12 ? static_cast<float>((v[best] - mean) / sd) : 0.f;
-      }
-      r.peak = v[best];
-      r.peak_offset = static_cast<float>(best - (s - 1) / 2) + offset;
+      r.psr = stats.psr;
+      r.peak = stats.peak;
+      r.peak_offset = stats.peak_offset;
       r.scale_factor = std::pow(spec.scale_step, r.peak_offset);
       r.response.assign(v, v + s);
     }

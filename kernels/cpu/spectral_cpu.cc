@@ -139,6 +139,34 @@ PeakStats AnalyzeResponse(const cv::Mat& response, int exclusion_radius) {
   return s;
 }
 
+ScalePeakStats AnalyzeScaleResponse(const float* v, int n, int exclusion_radius) {
+  ScalePeakStats s;
+  if (n <= 0) return s;
+  const int best = static_cast<int>(std::max_element(v, v + n) - v);
+  float offset = 0.f;
+  if (best > 0 && best < n - 1) {
+    const float denom = v[best - 1] - 2.f * v[best] + v[best + 1];
+    if (denom < 0.f) offset = std::clamp(0.5f * (v[best - 1] - v[best + 1]) / denom, -.5f, .5f);
+  }
+  double sum = 0.0, sum_sq = 0.0;
+  int count = 0;
+  for (int i = 0; i < n; ++i) {
+    if (std::abs(i - best) <= exclusion_radius) continue;
+    sum += v[i];
+    sum_sq += static_cast<double>(v[i]) * v[i];
+    ++count;
+  }
+  if (count >= 2) {
+    const double mean = sum / count;
+    const double sd = std::sqrt(std::max(0.0, sum_sq / count - mean * mean));
+    s.psr = sd > 1e-12 ? static_cast<float>((v[best] - mean) / sd) : 0.f;
+  }
+  s.best = best;
+  s.peak = v[best];
+  s.peak_offset = static_cast<float>(best - (n - 1) / 2) + offset;
+  return s;
+}
+
 // ---------------------------------------------------------------- translation filter
 
 TranslationFilterCpu::TranslationFilterCpu(const TranslationSpec& spec) : spec_(spec) {

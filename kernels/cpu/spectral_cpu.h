@@ -36,6 +36,18 @@ struct PeakStats {
 // The sub-cell shift is a parabola through the peak and its two neighbours, per axis.
 PeakStats AnalyzeResponse(const cv::Mat& response, int exclusion_radius);
 
+// Reductions on a 1-D scale response of n samples (index (n - 1) / 2 = current scale).
+struct ScalePeakStats {
+  int best = 0;             // index of the first maximum
+  float peak = 0.f;         // response at best
+  float peak_offset = 0.f;  // best - (n - 1) / 2 (integer division) + parabolic offset
+  float psr = 0.f;          // 0 with fewer than 2 sidelobe samples
+};
+// The parabola through the maximum and its two neighbours (none at the ends) gives an offset
+// clamped to [-0.5, 0.5] (0 where it does not open downwards); PSR is taken over the samples
+// with |i - best| > exclusion_radius.
+ScalePeakStats AnalyzeScaleResponse(const float* response, int n, int exclusion_radius);
+
 // A multichannel 2-D translation filter in DSST form, spectra as full complex CV_32FC2 maps.
 class TranslationFilterCpu {
  public:

@@ -44,6 +44,8 @@ struct PeakResult {
 };
 static_assert(sizeof(PeakResult) == 32);
 
+// A patch with histogram_weight > 0 whose map does not lie inside `histograms` (or with no
+// histogram buffer) gets peak_x = peak_y = -1 and zeros.
 struct PeakArgs {
   std::uint32_t rows = 0, cols = 0;
   std::uint32_t patches = 0;
@@ -87,8 +89,13 @@ struct ScalePeakArgs {
 
 class ResponseKernels {
  public:
+  // The most scale samples S the scale kernels take (their twiddles live in shared memory).
+  static constexpr std::uint32_t kMaxScales = 1024;
+
   static absl::StatusOr<std::unique_ptr<ResponseKernels>> Create(const VulkanContext& context);
 
+  // Record one dispatch each; INVALID_ARGUMENT for a zero size (rows, cols, num_scales, dim),
+  // S > kMaxScales, or a missing or too small buffer. A batch of 0 records nothing.
   absl::Status RecordPeak(Recorder* recorder, const PeakArgs& args) const;
   absl::Status RecordScaleTransform(Recorder* recorder, const ScaleTransformArgs& args) const;
   absl::Status RecordScalePeak(Recorder* recorder, const ScalePeakArgs& args) const;
