@@ -7,11 +7,12 @@
 // and value are those of the merged map (1 - w) * correlation + w * histogram (Staple), PSR and
 // APCE stay the correlation's (CpuBackend::DetectTranslation).
 //
-// Three passes over the map, each reduced through a shared-memory tree: (1) max with
-// lowest-index tie-break, min, merged max; (2) sidelobe sum of (v - max) and count, energy
-// sum of (v - min)^2; (3) sidelobe sum of squared deviations from the sidelobe mean. Summing
-// offsets from the peak and the mean (rather than raw values and squares) keeps the float
-// error small next to the CPU's double-precision sums.
+// Two passes over the map, each reduced through a shared-memory tree: (1) max with
+// lowest-index tie-break, min, merged max, the map's mean; (2) energy sum of (v - min)^2 and,
+// over the sidelobe, the count and the sums of (v - mean) and (v - mean)^2. The map's mean is
+// within (window excess) / (rows cols) of the sidelobe's, so the variance formula does not
+// cancel; with per-invocation partial sums and a tree the float results stay within ~1e-6 of
+// the CPU's double-precision sums.
 
 layout(local_size_x = 256, local_size_y = 1, local_size_z = 1) in;
 
@@ -53,6 +54,7 @@ shared float s_min[kThreads];
 shared float s_mmax[kThreads];
 shared uint s_marg[kThreads];
 shared float s_sum[kThreads];
+shared float s_sq[kThreads];
 shared float s_energy[kThreads];
 shared uint s_count[kThreads];
 
@@ -108,9 +110,10 @@ void main() {
     }
   }
   const float kInf = uintBitsToFloat(0x7f800000u);
+  const float v0 = g[g_base].x;  // reference for the map's sum
 
-  // Pass 1: max (first in row-major order), min, merged max.
-  float best = -kInf, lo = kInf, mbest = -kInf;
+  // Pass 1: max (first in row-major order), min, merged max, sum of (v - v0).
+  float best = -kInf, lo = kInf, mbest = -kInf, sum = 0.0;
   uint arg = 0xffffffffu, marg = 0xffffffffu;
   for (uint i = tid; i < n; i += kThreads) {
     const float v = g[g_base + i].x;
@@ -119,6 +122,7 @@ void main() {
       arg = i;
     }
     lo = min(lo, v);
+    sum += v - v0;
     if (merge) {
       const float m = Merged(i);
       if (m > mbest) {
@@ -132,6 +136,7 @@ void main() {
   s_min[tid] = lo;
   s_mmax[tid] = mbest;
   s_marg[tid] = marg;
+  s_sum[tid] = sum;
   barrier();
   for (uint stride = kThreads / 2; stride > 0; stride >>= 1) {
     if (tid < stride) {
@@ -145,26 +150,28 @@ void main() {
         s_mmax[tid] = s_mmax[o];
         s_marg[tid] = s_marg[o];
       }
+      s_sum[tid] += s_sum[tid + stride];
     }
     barrier();
   }
   const float max_v = s_max[0];
   const float min_v = s_min[0];
   const uint peak = s_arg[0] < n ? s_arg[0] : 0u;  // all-NaN maps: index 0
+  // The whole map's mean: close to the sidelobe's, so deviations from it do not cancel.
+  const float mean_offset = s_sum[0] / float(n);  // mean - v0
+  const float ref = v0 + mean_offset;
   const int py = int(peak / pc.cols), px = int(peak % pc.cols);
   const int rows = int(pc.rows), cols = int(pc.cols);
   const int r = int(min(params.exclusion, 0x7fffffffu));
   barrier();  // everyone has read the pass-1 results before the arrays are reused
 
-  // Each invocation walks its cells i = tid + j * kThreads keeping (y, x) of i up to date
-  // without a division per cell.
+  // Pass 2: energy about the min; sidelobe count, sums of (v - ref) and (v - ref)^2. Each
+  // invocation walks its cells i = tid + j * kThreads keeping (y, x) of i up to date without
+  // a division per cell.
   const int step_y = int(kThreads / pc.cols), step_x = int(kThreads % pc.cols);
-  const int start_y = int(tid / pc.cols), start_x = int(tid % pc.cols);
-
-  // Pass 2: sidelobe sum of (v - max) and count; energy about the min.
-  float sum = 0.0, energy = 0.0;
+  int y = int(tid / pc.cols), x = int(tid % pc.cols);
+  float energy = 0.0, s1 = 0.0, s2 = 0.0;
   uint count = 0;
-  int y = start_y, x = start_x;
   for (uint i = tid; i < n; i += kThreads) {
     const float v = g[g_base + i].x;
     const float e = v - min_v;
@@ -174,7 +181,9 @@ void main() {
     int dx = abs(x - px);
     dx = min(dx, cols - dx);
     if (dx > r || dy > r) {
-      sum += v - max_v;
+      const float d = v - ref;
+      s1 += d;
+      s2 += d * d;
       ++count;
     }
     x += step_x;
@@ -184,49 +193,22 @@ void main() {
       ++y;
     }
   }
-  s_sum[tid] = sum;
+  s_sum[tid] = s1;
+  s_sq[tid] = s2;
   s_energy[tid] = energy;
   s_count[tid] = count;
   barrier();
   for (uint stride = kThreads / 2; stride > 0; stride >>= 1) {
     if (tid < stride) {
       s_sum[tid] += s_sum[tid + stride];
+      s_sq[tid] += s_sq[tid + stride];
       s_energy[tid] += s_energy[tid + stride];
       s_count[tid] += s_count[tid + stride];
     }
     barrier();
   }
   const uint sidelobe = s_count[0];
-  const float mean_offset = sidelobe > 0 ? s_sum[0] / float(sidelobe) : 0.0;  // mean - max
   const float total_energy = s_energy[0];
-  barrier();
-
-  // Pass 3: sidelobe sum of squared deviations from its mean.
-  float sq = 0.0;
-  y = start_y;
-  x = start_x;
-  for (uint i = tid; i < n; i += kThreads) {
-    int dy = abs(y - py);
-    dy = min(dy, rows - dy);
-    int dx = abs(x - px);
-    dx = min(dx, cols - dx);
-    if (dx > r || dy > r) {
-      const float d = (g[g_base + i].x - max_v) - mean_offset;
-      sq += d * d;
-    }
-    x += step_x;
-    y += step_y;
-    if (x >= cols) {
-      x -= cols;
-      ++y;
-    }
-  }
-  s_sum[tid] = sq;
-  barrier();
-  for (uint stride = kThreads / 2; stride > 0; stride >>= 1) {
-    if (tid < stride) s_sum[tid] += s_sum[tid + stride];
-    barrier();
-  }
 
   if (tid != 0) return;
   PeakResult result;
@@ -247,8 +229,9 @@ void main() {
   // PSR = (max - mean) / sd of the sidelobe, population variance.
   result.psr = 0.0;
   if (sidelobe >= 2) {
-    const float sd = sqrt(max(0.0, s_sum[0] / float(sidelobe)));
-    result.psr = sd > 1e-12 ? -mean_offset / sd : 0.0;
+    const float mean_d = s_sum[0] / float(sidelobe);  // sidelobe mean - ref
+    const float sd = sqrt(max(0.0, s_sq[0] / float(sidelobe) - mean_d * mean_d));
+    result.psr = sd > 1e-12 ? ((max_v - ref) - mean_d) / sd : 0.0;
   }
   // APCE = |max - min|^2 / mean((v - min)^2).
   const float mean_energy = total_energy / float(n);

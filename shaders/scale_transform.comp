@@ -5,9 +5,10 @@
 //   out[r][c][k] = sum_n window[n] * samples[r][n][c] * e^{-2 pi i k n / S}.
 // Samples are R x S x d floats (one sample's features contiguous); the output is R x d x S
 // complex (interleaved re, im), the channel-major layout of update.comp and correlate.comp.
-// One invocation per (channel c, frequency k, request r): x = c, y = k, z = r. The workgroup's
-// S twiddles are computed once into shared memory, exactly reduced to [0, pi/4] and evaluated
-// by polynomials accurate to float rounding (GLSL's sin/cos need not be).
+// One invocation per (channel c, request r), x = c, y = r, computing all S frequencies: few
+// workgroups, each of which computes the S twiddles once into shared memory (exactly reduced to
+// [0, pi/4] and evaluated by polynomials accurate to float rounding; GLSL's sin/cos need not
+// be).
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
@@ -23,6 +24,7 @@ layout(push_constant) uniform PushConstants {
 
 const uint kThreads = 64;      // local_size_x
 const uint kMaxScales = 1024;  // ResponseKernels::kMaxScales
+const uint kBlock = 8;         // frequencies per sweep over the samples
 
 shared vec2 twiddle[kMaxScales];  // e^{-2 pi i m / S}, m = 0..S-1
 
@@ -52,23 +54,42 @@ vec2 CosSin(uint m, uint s) {
 
 void main() {
   const uint c = gl_GlobalInvocationID.x;
-  const uint k = gl_WorkGroupID.y;
-  const uint r = gl_WorkGroupID.z;
+  const uint r = gl_WorkGroupID.y;
   const uint s = pc.num_scales;
   for (uint m = gl_LocalInvocationID.x; m < s; m += kThreads) {
     const vec2 cs = CosSin(m, s);
     twiddle[m] = vec2(cs.x, -cs.y);
   }
   barrier();
-  if (c >= pc.dim || k >= s || r >= pc.requests) return;
-  const uint base = r * s * pc.dim + c;
-  vec2 acc = vec2(0.0);
-  uint m = 0;  // k * n mod S
-  for (uint n = 0; n < s; ++n) {
-    const float v = window[n] * x[base + n * pc.dim];
-    acc += v * twiddle[m];
-    m += k;
-    if (m >= s) m -= s;
+  if (c >= pc.dim || r >= pc.requests) return;
+  const uint in_base = r * s * pc.dim + c;
+  const uint out_base = (r * pc.dim + c) * s;
+  // The input is real: only k = 0..S/2 are computed, the others are their conjugates (as
+  // cv::dft's complex output of a real input is). Blocks of kBlock frequencies share each
+  // sample load.
+  const uint upper_k = s / 2 + 1;
+  for (uint k0 = 0; k0 < upper_k; k0 += kBlock) {
+    vec2 acc[kBlock];
+    uint m[kBlock];     // (k0 + j) * n mod S
+    uint step[kBlock];  // k0 + j, 0 past the end
+    for (uint j = 0; j < kBlock; ++j) {
+      acc[j] = vec2(0.0);
+      m[j] = 0;
+      step[j] = k0 + j < upper_k ? k0 + j : 0;
+    }
+    for (uint n = 0; n < s; ++n) {
+      const float v = window[n] * x[in_base + n * pc.dim];
+      for (uint j = 0; j < kBlock; ++j) {
+        acc[j] += v * twiddle[m[j]];
+        m[j] += step[j];
+        if (m[j] >= s) m[j] -= s;
+      }
+    }
+    for (uint j = 0; j < kBlock; ++j) {
+      const uint k = k0 + j;
+      if (k >= upper_k) break;
+      spectra[out_base + k] = acc[j];
+      if (k > 0 && s - k != k) spectra[out_base + s - k] = vec2(acc[j].x, -acc[j].y);
+    }
   }
-  spectra[(r * pc.dim + c) * s + k] = acc;
 }

@@ -127,8 +127,8 @@ absl::Status ResponseKernels::RecordScaleTransform(Recorder* recorder,
   const ScaleTransformPush push{a.num_scales, a.dim, a.requests};
   const Buffer* buffers[] = {a.samples, a.window, a.spectra};
   return recorder->Dispatch(*scale_transform_, buffers, Recorder::AsBytes(push),
-                            (a.dim + kScaleWorkgroupSize - 1) / kScaleWorkgroupSize, a.num_scales,
-                            a.requests, "scale_transform");
+                            (a.dim + kScaleWorkgroupSize - 1) / kScaleWorkgroupSize, a.requests,
+                            1, "scale_transform");
 }
 
 absl::Status ResponseKernels::RecordScalePeak(Recorder* recorder, const ScalePeakArgs& a) const {

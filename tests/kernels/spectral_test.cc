@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <numeric>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
@@ -233,6 +234,33 @@ TEST(AnalyzeResponseTest, SubCellParabolaVertex) {
   const PeakStats s = AnalyzeResponse(r, 1);
   EXPECT_NEAR(s.shift.x, vx, 1e-4);
   EXPECT_NEAR(s.shift.y, vy, 1e-4);
+}
+
+// 1-D scale reductions on hand-made responses: a parabola's vertex, no refinement at the ends,
+// the first of equal maxima, and PSR = (peak - mean) / sd of the samples beyond +-r.
+TEST(AnalyzeScaleResponseTest, HandComputed) {
+  // Vertex of -(n - 3.25)^2 + 4 sampled at n = 0..6 (middle index 3): offset 0.25.
+  std::vector<float> v(7);
+  for (int n = 0; n < 7; ++n) v[n] = 4.f - (n - 3.25f) * (n - 3.25f);
+  ScalePeakStats s = AnalyzeScaleResponse(v.data(), 7, 1);
+  EXPECT_EQ(s.best, 3);
+  EXPECT_FLOAT_EQ(s.peak, v[3]);
+  EXPECT_NEAR(s.peak_offset, 0.25f, 1e-6);
+  // Sidelobe n = 0, 1, 5, 6.
+  double mean = 0.0, sq = 0.0;
+  for (int n : {0, 1, 5, 6}) mean += v[n] / 4.0;
+  for (int n : {0, 1, 5, 6}) sq += (v[n] - mean) * (v[n] - mean) / 4.0;
+  EXPECT_NEAR(s.psr, (v[3] - mean) / std::sqrt(sq), 1e-5);
+
+  const float edge[] = {3.f, 2.f, 1.f, 0.f, 0.f, 1.f};  // maximum at an end: no parabola
+  s = AnalyzeScaleResponse(edge, 6, 1);
+  EXPECT_EQ(s.best, 0);
+  EXPECT_FLOAT_EQ(s.peak_offset, 0.f - 2.f);  // (6 - 1) / 2 = 2 in integers
+
+  const float ties[] = {0.f, 2.f, 1.f, 2.f, 0.f};
+  s = AnalyzeScaleResponse(ties, 5, 4);  // no sidelobe left
+  EXPECT_EQ(s.best, 1);
+  EXPECT_FLOAT_EQ(s.psr, 0.f);
 }
 
 // The scale filter trained on columns that vary smoothly with scale finds a sample offset.

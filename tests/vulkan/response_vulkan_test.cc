@@ -31,8 +31,8 @@
 namespace wingman::kernels::vulkan {
 namespace {
 
-constexpr double kShiftTolerance = 1e-4;   // cells (or scale samples), absolute
-constexpr double kRatioTolerance = 1e-4;   // PSR and APCE of 2-D maps, relative
+constexpr double kShiftTolerance = 1e-4;     // cells (or scale samples), absolute
+constexpr double kRatioTolerance = 1e-4;     // PSR and APCE of 2-D maps, relative
 constexpr double kScalePsrTolerance = 1e-3;  // PSR of the scale chain, relative
 
 template <typename T>
@@ -130,7 +130,7 @@ cv::Mat PeakedMap(int rows, int cols, float dx, float dy, float sigma, float amp
   return m;
 }
 
-class ResponseTest : public VulkanTest {
+class VulkanResponseTest : public VulkanTest {
  protected:
   void SetUp() override {
     VulkanTest::SetUp();
@@ -205,7 +205,7 @@ PeakInput Plain(const cv::Mat& response, std::uint32_t exclusion) {
   return in;
 }
 
-TEST_F(ResponseTest, SingleSpike) {
+TEST_F(VulkanResponseTest, SingleSpike) {
   cv::Mat m = cv::Mat::zeros(36, 40, CV_32FC1);
   m.at<float>(5, 7) = 1.f;
   const PeakInput in = Plain(m, 2);
@@ -222,7 +222,7 @@ TEST_F(ResponseTest, SingleSpike) {
 
 // Spikes at (0, 0) and at the last cell: the parabola's neighbours wrap around the map and the
 // shift wraps to negative values.
-TEST_F(ResponseTest, CornerSpikesWrap) {
+TEST_F(VulkanResponseTest, CornerSpikesWrap) {
   const int rows = 36, cols = 40;
   cv::Mat first = cv::Mat::zeros(rows, cols, CV_32FC1);
   first.at<float>(0, 0) = 1.f;
@@ -250,7 +250,7 @@ TEST_F(ResponseTest, CornerSpikesWrap) {
 
 // Equal maxima: the first in row-major order wins, also where a later invocation of the
 // workgroup holds it (index 250 vs 260 with 256 invocations) and in the merged map.
-TEST_F(ResponseTest, EqualMaximaTakeTheFirst) {
+TEST_F(VulkanResponseTest, EqualMaximaTakeTheFirst) {
   std::mt19937 rng(5);
   const int rows = 36, cols = 40;
   std::vector<PeakInput> inputs;
@@ -277,7 +277,7 @@ TEST_F(ResponseTest, EqualMaximaTakeTheFirst) {
   }
 }
 
-TEST_F(ResponseTest, FlatMapHasZeroPsrAndApce) {
+TEST_F(VulkanResponseTest, FlatMapHasZeroPsrAndApce) {
   const PeakInput in = Plain(cv::Mat(64, 64, CV_32FC1, cv::Scalar(0.25f)), 2);
   const PeakResult got = RunPeak({in})[0];
   EXPECT_EQ(got.peak_x, 0);
@@ -291,7 +291,7 @@ TEST_F(ResponseTest, FlatMapHasZeroPsrAndApce) {
 }
 
 // An exclusion covering the whole map leaves no sidelobe: PSR 0, APCE unaffected.
-TEST_F(ResponseTest, NoSidelobeHasZeroPsr) {
+TEST_F(VulkanResponseTest, NoSidelobeHasZeroPsr) {
   std::mt19937 rng(8);
   const PeakInput in = Plain(RandomMap(5, 7, -1.f, 1.f, &rng), 100);
   const PeakResult got = RunPeak({in})[0];
@@ -301,7 +301,7 @@ TEST_F(ResponseTest, NoSidelobeHasZeroPsr) {
 }
 
 // A merging patch whose histogram map is missing or outside the buffer is marked, not read.
-TEST_F(ResponseTest, BadHistogramIsMarked) {
+TEST_F(VulkanResponseTest, BadHistogramIsMarked) {
   std::mt19937 rng(9);
   const int rows = 16, cols = 16, n = rows * cols;
   Buffer rb = MakeBuffer(2 * n * 8), pb = MakeBuffer(2 * sizeof(PeakPatch));
@@ -343,11 +343,12 @@ void PrintTo(const MapShape& s, std::ostream* os) {
   *os << s.rows << "x" << s.cols << " batch " << s.batch;
 }
 
-class PeakParityTest : public ResponseTest, public ::testing::WithParamInterface<MapShape> {};
+class VulkanResponsePeakTest : public VulkanResponseTest,
+                               public ::testing::WithParamInterface<MapShape> {};
 
 // Random maps and Gaussian-peaked maps with noise, exclusion radii 0..5, histogram weights 0
 // and 0.1..0.7 (realistic histogram maps: a broad bump elsewhere), all against the CPU.
-TEST_P(PeakParityTest, MatchesCpu) {
+TEST_P(VulkanResponsePeakTest, MatchesCpu) {
   const MapShape s = GetParam();
   std::mt19937 rng(31 * s.rows + s.cols + s.batch);
   std::uniform_real_distribution<float> unit(0.f, 1.f);
@@ -386,7 +387,7 @@ TEST_P(PeakParityTest, MatchesCpu) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Sizes, PeakParityTest,
+INSTANTIATE_TEST_SUITE_P(Sizes, VulkanResponsePeakTest,
                          ::testing::Values(MapShape{36, 40, 1}, MapShape{36, 40, 25},
                                            MapShape{64, 64, 1}, MapShape{64, 64, 25},
                                            MapShape{128, 128, 1}, MapShape{128, 128, 25},
@@ -428,9 +429,10 @@ void PrintTo(const ScaleShape& s, std::ostream* os) {
   *os << "S" << s.scales << " d" << s.dim << " R" << s.requests;
 }
 
-class ScaleTransformTest : public ResponseTest, public ::testing::WithParamInterface<ScaleShape> {};
+class VulkanResponseScaleTransformTest : public VulkanResponseTest,
+                                         public ::testing::WithParamInterface<ScaleShape> {};
 
-TEST_P(ScaleTransformTest, MatchesDoubleDft) {
+TEST_P(VulkanResponseScaleTransformTest, MatchesDoubleDft) {
   const ScaleShape sh = GetParam();
   const std::size_t s = sh.scales, d = sh.dim, r = sh.requests;
   std::mt19937 rng(17 * s + d + r);
@@ -469,14 +471,14 @@ TEST_P(ScaleTransformTest, MatchesDoubleDft) {
   EXPECT_LT(RelativeError(Download<float>(fb, want.size()), want), 2e-6);
 }
 
-INSTANTIATE_TEST_SUITE_P(Sizes, ScaleTransformTest,
+INSTANTIATE_TEST_SUITE_P(Sizes, VulkanResponseScaleTransformTest,
                          ::testing::Values(ScaleShape{33, 960, 1}, ScaleShape{33, 70, 3},
                                            ScaleShape{17, 64, 2}, ScaleShape{64, 31, 1},
                                            ScaleShape{97, 5, 2}, ScaleShape{1, 3, 1},
                                            ScaleShape{2, 65, 1}));
 
 // The window and DFT match ScaleFilterCpu::Transform (d x S samples, d x S spectrum).
-TEST_F(ResponseTest, ScaleTransformMatchesScaleFilterCpu) {
+TEST_F(VulkanResponseTest, ScaleTransformMatchesScaleFilterCpu) {
   ScaleSpec spec;
   const int s = spec.num_scales, d = 744;
   cpu::ScaleFilterCpu filter(spec, d);
@@ -511,7 +513,7 @@ TEST_F(ResponseTest, ScaleTransformMatchesScaleFilterCpu) {
 // The inverse DFT of spectra of known real signals and the 1-D reductions on it: the response
 // against a double-precision inverse DFT, the reductions against cpu::AnalyzeScaleResponse on
 // the very response the device wrote.
-TEST_F(ResponseTest, ScalePeakMatchesCpu) {
+TEST_F(VulkanResponseTest, ScalePeakMatchesCpu) {
   std::mt19937 rng(21);
   std::uniform_real_distribution<float> unit(0.f, 1.f);
   for (const int s : {33, 17, 64, 100, 5}) {
@@ -599,7 +601,7 @@ std::vector<float> ScaleSamples(int s, int d, double shift, const std::vector<fl
 // The whole scale filter on the device in one submission (transform, update at rate 1,
 // transform, update at 0.025, transform, correlate, scale peak) for two models, against
 // ScaleFilterCpu plus cpu::AnalyzeScaleResponse.
-TEST_F(ResponseTest, ScaleChainMatchesScaleFilterCpu) {
+TEST_F(VulkanResponseTest, ScaleChainMatchesScaleFilterCpu) {
   ScaleSpec spec;
   const int s = spec.num_scales, d = 32 * 6 * 5;
   const std::size_t r = 2;
@@ -639,7 +641,8 @@ TEST_F(ResponseTest, ScaleChainMatchesScaleFilterCpu) {
   }
 
   const std::size_t sample_bytes = r * s * d * 4, spectrum_bytes = r * d * s * 8;
-  Buffer xb = MakeBuffer(sample_bytes), x2b = MakeBuffer(sample_bytes), zb = MakeBuffer(sample_bytes);
+  Buffer xb = MakeBuffer(sample_bytes), x2b = MakeBuffer(sample_bytes);
+  Buffer zb = MakeBuffer(sample_bytes);
   Buffer wb = MakeBuffer(s * 4), fb = MakeBuffer(spectrum_bytes), zfb = MakeBuffer(spectrum_bytes);
   Buffer ab = MakeBuffer(spectrum_bytes), bb = MakeBuffer(r * s * 4), yb = MakeBuffer(s * 8);
   Buffer u1 = MakeBuffer(r * sizeof(UpdateRequest)), u2 = MakeBuffer(r * sizeof(UpdateRequest));
@@ -734,7 +737,7 @@ TEST_F(ResponseTest, ScaleChainMatchesScaleFilterCpu) {
 
 // ------------------------------------------------------------------ argument checks
 
-TEST_F(ResponseTest, RejectsBadArguments) {
+TEST_F(VulkanResponseTest, RejectsBadArguments) {
   Buffer small = MakeBuffer(16), big = MakeBuffer(1 << 20);
   PeakArgs peak;
   peak.rows = 8;
@@ -850,7 +853,7 @@ double MedianMs(std::vector<double> v) {
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
-TEST_F(ResponseTest, Timings) {
+TEST_F(VulkanResponseTest, Timings) {
   constexpr int kReps = 9;
   using Clock = std::chrono::steady_clock;
   auto ms_since = [](Clock::time_point t0) {
@@ -900,7 +903,8 @@ TEST_F(ResponseTest, Timings) {
   const int s = spec.num_scales, d = 32 * 6 * 5;
   const std::vector<float> samples = RandomVector(static_cast<std::size_t>(s) * d, 0.f, 1.f, &rng);
   Buffer xb = MakeBuffer(samples.size() * 4), wb = MakeBuffer(s * 4), fb = MakeBuffer(d * s * 8);
-  Buffer ab = MakeBuffer(d * s * 8), bb = MakeBuffer(s * 4), cp = MakeBuffer(sizeof(CorrelatePatch));
+  Buffer ab = MakeBuffer(d * s * 8), bb = MakeBuffer(s * 4);
+  Buffer cp = MakeBuffer(sizeof(CorrelatePatch));
   Buffer gb = MakeBuffer(s * 8), vb = MakeBuffer(s * 4), ob = MakeBuffer(sizeof(ScalePeakResult));
   Upload(samples, &xb);
   Upload(ScaleWindow(s), &wb);
