@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <iomanip>
 #include <iostream>
 #include <limits>
 #include <memory>
@@ -298,6 +299,24 @@ TEST_F(VulkanResponseTest, NoSidelobeHasZeroPsr) {
   EXPECT_FLOAT_EQ(got.psr, 0.f);
   EXPECT_GT(got.apce, 0.f);
   ExpectPeakEq(got, CpuPeak(in), 0);
+}
+
+// Float sums stay close to the CPU's double ones where they are hardest: very high PSR (a
+// sharp peak over faint noise), a large constant offset, tiny values.
+TEST_F(VulkanResponseTest, PrecisionAtExtremes) {
+  std::mt19937 rng(12);
+  std::vector<PeakInput> inputs = {
+      Plain(PeakedMap(128, 128, 3.3f, -7.6f, 0.5f, 1.f, 1e-4f, 0.f, &rng), 2),     // PSR ~ 1e4
+      Plain(PeakedMap(64, 64, -10.f, 2.5f, 2.f, 1.f, 0.05f, 100.f, &rng), 3),      // offset 100
+      Plain(PeakedMap(36, 40, 0.4f, 0.f, 1.5f, 1e-6f, 1e-8f, -1e-6f, &rng), 1)};  // tiny
+  for (std::size_t i = 0; i < inputs.size(); ++i) {  // one dispatch each: sizes differ
+    const PeakResult got = RunPeak({inputs[i]})[0];
+    const PeakResult want = CpuPeak(inputs[i]);
+    std::cout << std::setprecision(9) << "patch " << i << ": psr " << got.psr << " (cpu "
+              << want.psr << "), apce " << got.apce << " (cpu " << want.apce << ")\n"
+              << std::setprecision(6);
+    ExpectPeakEq(got, want, static_cast<int>(i));
+  }
 }
 
 // A merging patch whose histogram map is missing or outside the buffer is marked, not read.
