@@ -6,6 +6,9 @@ file(MAKE_DIRECTORY ${WINGMAN_SHADER_DIR})
 
 set(WINGMAN_SHADERS
   correlate
+  fhog_features
+  fhog_histogram
+  sample
   update
 )
 

@@ -39,6 +39,23 @@ struct SampleParams {
 };
 static_assert(sizeof(SampleParams) == 32);
 
+// Where a window lies in the frame and in its region, as cpu::SampleBilinear sees it.
+struct SampleGeometry {
+  float center_x = 0.f, center_y = 0.f;  // window center, frame pixels
+  float step_x = 1.f, step_y = 1.f;      // frame pixels per output pixel (window / window_px)
+  int origin_x = 0, origin_y = 0;        // frame pixel of the region's top-left corner
+  int decimation = 1;                    // frame pixels per region pixel (k >= 1)
+  std::uint32_t out_width = 0;           // output patch size (window_px plus any margin)
+  std::uint32_t out_height = 0;
+};
+
+// The SampleParams of `geometry` for a region of region_width x region_height pixels starting at
+// float `region_offset` of the regions buffer: x0, dx (and y0, dy) by the formula above, in
+// float with cpu::SampleBilinear's operations, so that x0 is bit-identical to the CPU's first
+// sample coordinate.
+SampleParams MakeSampleParams(const SampleGeometry& geometry, std::uint32_t region_offset,
+                              std::uint32_t region_width, std::uint32_t region_height);
+
 struct SampleArgs {
   std::uint32_t out_width = 0;     // every patch of the batch has this size
   std::uint32_t out_height = 0;

@@ -14,6 +14,9 @@ wingman_test(vulkan_compute_test SOURCES compute_test.cc
              LIBS wingman_kernels_vulkan ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 wingman_test(vulkan_spectral_test SOURCES spectral_vulkan_test.cc
              LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+wingman_test(vulkan_features_test SOURCES features_vulkan_test.cc
+             LIBS wingman_kernels_vulkan wingman_kernels wingman_sequence
+             ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 
 # No driver: context creation must fail with UNAVAILABLE, not crash. A plain add_test (not
 # discovered) so that the loader sees the variables from the start.

@@ -1,0 +1,212 @@
+#include "kernels/vulkan/features_vulkan.h"
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+
+namespace wingman::kernels::vulkan {
+namespace {
+
+// The SPIR-V compiled from shaders/*.comp at build time.
+#include "shaders/fhog_features.h"
+#include "shaders/fhog_histogram.h"
+#include "shaders/sample.h"
+
+constexpr std::uint32_t kTile = 8;       // local_size_x = local_size_y of the three shaders
+constexpr std::uint32_t kChannels = 32;  // 31 fHOG + intensity
+constexpr std::uint32_t kBins = 18;      // signed orientation bins per cell
+constexpr int kOrientations = 9;
+// Sizes beyond these cannot come from a tracker and would overflow the shaders' 32-bit indices.
+constexpr std::uint32_t kMaxSide = 1u << 14;  // pixels or cells per side
+constexpr std::uint32_t kMaxCellSize = 64;
+
+// Push-constant blocks, matching the shaders.
+struct SamplePush {
+  std::uint32_t out_width, out_height, patches;
+};
+struct HistogramPush {
+  std::uint32_t hb, wb, cell_size, patches;
+  float inv_cell;
+  float u[kOrientations];
+  float v[kOrientations];
+};
+static_assert(sizeof(HistogramPush) == 92);
+struct FeaturesPush {
+  std::uint32_t rows, cols, cell_size, patches, use_window, complex_out;
+  float inv_area;
+};
+
+absl::Status CheckBuffer(const char* kernel, const char* what, const Buffer* buffer,
+                         std::size_t needed_bytes) {
+  if (buffer == nullptr || buffer->handle() == VK_NULL_HANDLE) {
+    return absl::InvalidArgumentError(absl::StrCat(kernel, ": no ", what, " buffer"));
+  }
+  if (buffer->size() < needed_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat(kernel, ": ", what, " buffer has ",
+                                                   buffer->size(), " bytes, needs ", needed_bytes));
+  }
+  return absl::OkStatus();
+}
+
+// The written buffer must not alias one the same dispatch chain reads.
+absl::Status CheckDistinct(const char* kernel, const char* what, const Buffer* written,
+                           const char* other_name, const Buffer* other) {
+  if (other != nullptr && written->handle() == other->handle()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(kernel, ": the ", what, " buffer is also the ", other_name, " buffer"));
+  }
+  return absl::OkStatus();
+}
+
+std::uint32_t Groups(std::uint32_t n) { return (n + kTile - 1) / kTile; }
+
+}  // namespace
+
+SampleParams MakeSampleParams(const SampleGeometry& g, std::uint32_t region_offset,
+                              std::uint32_t region_width, std::uint32_t region_height) {
+  // cpu::SampleBilinear at output pixel 0: X = center + (0 + 0.5 - 0.5 * out) * step,
+  // t = (X - origin) / k - 0.5.
+  const float k = static_cast<float>(g.decimation);
+  const float first_x = g.center_x + (0.5f - 0.5f * g.out_width) * g.step_x;
+  const float first_y = g.center_y + (0.5f - 0.5f * g.out_height) * g.step_y;
+  SampleParams p;
+  p.region_offset = region_offset;
+  p.region_width = region_width;
+  p.region_height = region_height;
+  p.x0 = (first_x - g.origin_x) / k - 0.5f;
+  p.y0 = (first_y - g.origin_y) / k - 0.5f;
+  p.dx = g.step_x / k;
+  p.dy = g.step_y / k;
+  return p;
+}
+
+absl::StatusOr<std::unique_ptr<FeatureKernels>> FeatureKernels::Create(
+    const VulkanContext& context) {
+  std::unique_ptr<FeatureKernels> k(new FeatureKernels());
+  auto sample = ComputePipeline::Create(context, "sample", sample_spv,
+                                        {Access::kRead, Access::kRead, Access::kWrite},
+                                        sizeof(SamplePush));
+  if (!sample.ok()) return sample.status();
+  k->sample_ = *std::move(sample);
+  auto histogram = ComputePipeline::Create(context, "fhog_histogram", fhog_histogram_spv,
+                                           {Access::kRead, Access::kWrite}, sizeof(HistogramPush));
+  if (!histogram.ok()) return histogram.status();
+  k->fhog_histogram_ = *std::move(histogram);
+  auto features = ComputePipeline::Create(
+      context, "fhog_features", fhog_features_spv,
+      {Access::kRead, Access::kRead, Access::kRead, Access::kWrite}, sizeof(FeaturesPush));
+  if (!features.ok()) return features.status();
+  k->fhog_features_ = *std::move(features);
+  return k;
+}
+
+std::size_t FeatureKernels::ScratchBytes(std::uint32_t rows, std::uint32_t cols,
+                                         std::uint32_t patches) {
+  // Per cell of the histogram grid (border ring included): 18 bins and one energy.
+  return static_cast<std::size_t>(patches) * (std::size_t{rows} + 2) * (std::size_t{cols} + 2) *
+         (kBins + 1) * sizeof(float);
+}
+
+absl::Status FeatureKernels::RecordSample(Recorder* recorder, const SampleArgs& a) const {
+  if (recorder == nullptr) return absl::InvalidArgumentError("sample: no recorder");
+  if (a.out_width == 0 || a.out_height == 0) {
+    return absl::InvalidArgumentError(absl::StrCat("sample: output size ", a.out_width, "x",
+                                                   a.out_height, " must be positive"));
+  }
+  if (a.out_width > kMaxSide || a.out_height > kMaxSide) {
+    return absl::InvalidArgumentError(absl::StrCat("sample: output size ", a.out_width, "x",
+                                                   a.out_height, " exceeds ", kMaxSide,
+                                                   " pixels per side"));
+  }
+  if (a.patches == 0) return absl::OkStatus();
+  const std::size_t pixels = std::size_t{a.out_width} * a.out_height;
+  for (absl::Status s :
+       {CheckBuffer("sample", "region", a.regions, sizeof(float)),
+        CheckBuffer("sample", "parameter", a.params, a.patches * sizeof(SampleParams)),
+        CheckBuffer("sample", "patch", a.patches_out, a.patches * pixels * sizeof(float))}) {
+    if (!s.ok()) return s;
+  }
+  for (absl::Status s : {CheckDistinct("sample", "patch", a.patches_out, "region", a.regions),
+                         CheckDistinct("sample", "patch", a.patches_out, "parameter", a.params)}) {
+    if (!s.ok()) return s;
+  }
+  const SamplePush push{a.out_width, a.out_height, a.patches};
+  const Buffer* buffers[] = {a.regions, a.params, a.patches_out};
+  return recorder->Dispatch(*sample_, buffers, Recorder::AsBytes(push), Groups(a.out_width),
+                            Groups(a.out_height), a.patches, "sample");
+}
+
+absl::Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
+  if (recorder == nullptr) return absl::InvalidArgumentError("fhog: no recorder");
+  if (a.rows == 0 || a.cols == 0 || a.cell_size == 0) {
+    return absl::InvalidArgumentError(absl::StrCat("fhog: rows ", a.rows, ", cols ", a.cols,
+                                                   " and cell_size ", a.cell_size,
+                                                   " must be positive"));
+  }
+  if (a.cell_size > kMaxCellSize || (std::size_t{a.rows} + 2) * a.cell_size > kMaxSide ||
+      (std::size_t{a.cols} + 2) * a.cell_size > kMaxSide) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "fhog: ", a.rows, "x", a.cols, " cells of ", a.cell_size, " px exceed ", kMaxSide,
+        " px per patch side or ", kMaxCellSize, " px per cell"));
+  }
+  if (a.patches == 0) return absl::OkStatus();
+  const std::uint32_t hb = a.rows + 2, wb = a.cols + 2;
+  const std::size_t patch_floats = std::size_t{hb} * a.cell_size * wb * a.cell_size;
+  const std::size_t out_floats =
+      std::size_t{a.patches} * kChannels * a.rows * a.cols * (a.complex_output ? 2 : 1);
+  for (absl::Status s :
+       {CheckBuffer("fhog", "patch", a.patches_in, a.patches * patch_floats * sizeof(float)),
+        CheckBuffer("fhog", "output", a.out, out_floats * sizeof(float)),
+        CheckBuffer("fhog", "scratch", a.scratch, ScratchBytes(a.rows, a.cols, a.patches))}) {
+    if (!s.ok()) return s;
+  }
+  if (a.window != nullptr) {
+    absl::Status s = CheckBuffer("fhog", "window", a.window,
+                                 std::size_t{a.rows} * a.cols * sizeof(float));
+    if (!s.ok()) return s;
+  }
+  for (absl::Status s : {CheckDistinct("fhog", "output", a.out, "patch", a.patches_in),
+                         CheckDistinct("fhog", "output", a.out, "scratch", a.scratch),
+                         CheckDistinct("fhog", "output", a.out, "window", a.window),
+                         CheckDistinct("fhog", "scratch", a.scratch, "patch", a.patches_in),
+                         CheckDistinct("fhog", "scratch", a.scratch, "window", a.window)}) {
+    if (!s.ok()) return s;
+  }
+
+  // The CPU's constants, computed with the same float operations.
+  HistogramPush hist{};
+  hist.hb = hb;
+  hist.wb = wb;
+  hist.cell_size = a.cell_size;
+  hist.patches = a.patches;
+  hist.inv_cell = 1.f / static_cast<int>(a.cell_size);
+  for (int o = 0; o < kOrientations; ++o) {
+    const double angle = o * M_PI / kOrientations;
+    hist.u[o] = static_cast<float>(std::cos(angle));
+    hist.v[o] = static_cast<float>(std::sin(angle));
+  }
+  const int cell = static_cast<int>(a.cell_size);
+  const FeaturesPush features{a.rows,
+                              a.cols,
+                              a.cell_size,
+                              a.patches,
+                              a.window != nullptr ? 1u : 0u,
+                              a.complex_output ? 1u : 0u,
+                              1.f / (255.f * cell * cell)};
+
+  // Stage 1 writes the scratch; stage 2 reads it (the Recorder puts the barrier between).
+  const Buffer* hist_buffers[] = {a.patches_in, a.scratch};
+  absl::Status s = recorder->Dispatch(*fhog_histogram_, hist_buffers, Recorder::AsBytes(hist),
+                                      Groups(wb), Groups(hb), a.patches, "fhog_histogram");
+  if (!s.ok()) return s;
+  // Without a window, binding 2 gets a buffer the shader never reads.
+  const Buffer* window = a.window != nullptr ? a.window : a.patches_in;
+  const Buffer* feature_buffers[] = {a.patches_in, a.scratch, window, a.out};
+  return recorder->Dispatch(*fhog_features_, feature_buffers, Recorder::AsBytes(features),
+                            Groups(a.cols), Groups(a.rows), a.patches, "fhog_features");
+}
+
+}  // namespace wingman::kernels::vulkan
