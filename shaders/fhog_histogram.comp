@@ -12,9 +12,11 @@
 //
 // A gather instead of the CPU's scatter: one invocation per cell walks the pixels that vote into
 // it in raster order (y, then x), so every bin sums the same terms in the same order as the CPU
-// and no atomics are needed. Every pixel's gradient and orientation is recomputed by the (up to)
-// four cells it votes into. `precise` keeps each multiply and add separately rounded, like the
-// CPU's float code. Energy = sum over the 9 unsigned bins of (h[o] + h[o + 9])^2.
+// and no atomics are needed. For cells of up to 4 px (the tracker's), a workgroup of 8x8 cells
+// first computes every pixel's magnitude and bin of its tile once into shared memory (12 KB, below
+// Vulkan's guaranteed 16 KB); larger cells recompute a pixel in each of the (up to) four cells it
+// votes into. `precise` keeps each multiply and add separately rounded, like the CPU's float code.
+// Energy = sum over the 9 unsigned bins of (h[o] + h[o + 9])^2.
 //
 // Scratch: histograms P x hb x wb x 18 floats, then energies P x hb x wb floats.
 // One invocation per cell: x = cell column, y = cell row, z = patch.
@@ -34,55 +36,111 @@ layout(push_constant) uniform PushConstants {
   float v[9];      // sin(o * pi / 9)
 } pc;
 
+const int kTileCells = 8;    // = local_size_x = local_size_y
+const int kTiledMaxCell = 4;  // cells of at most this many px use the shared tile
+// Pixels per side of a tile: 8 cells plus the bilinear reach and one pixel of slack each side
+// (see TileWidth), at most 8 * 4 + 2 * 2 + 3.
+const int kTileMaxPx = kTileCells * kTiledMaxCell + 2 * (kTiledMaxCell / 2) + 3;
+shared float tile_mag[kTileMaxPx * kTileMaxPx];
+shared int tile_bin[kTileMaxPx * kTileMaxPx];
+
+// Gradient magnitude and orientation bin of pixel (x, y), 1 <= x < width-1, 1 <= y < height-1.
+void PixelVote(uint base, int width, int x, int y, out float m, out int bo) {
+  const uint i = base + uint(y) * uint(width) + uint(x);
+  precise float gx = pixels[i + 1] - pixels[i - 1];
+  precise float gy = pixels[i + uint(width)] - pixels[i - uint(width)];
+  precise float mag = sqrt(gx * gx + gy * gy);
+  m = mag;
+  float best = -1.0;
+  bo = 0;
+  for (int o = 0; o < 9; ++o) {
+    precise float dot = pc.u[o] * gx + pc.v[o] * gy;
+    const float a = abs(dot);
+    if (a > best) {
+      best = a;
+      bo = dot < 0.0 ? o + 9 : o;
+    }
+  }
+}
+
+// The left (top) cell of pixel column (row) x's bilinear pair, computed like the CPU's.
+int CellOf(int x) {
+  precise float xp = (float(x) + 0.5) * pc.inv_cell - 0.5;
+  return int(floor(xp));
+}
+
+// The pixels that can vote into cell c lie in [c * cs - cs/2 - 1, c * cs + cs + cs/2 + 1] (one
+// pixel of slack each side; the exact test is the cell index, computed like the CPU's). A tile of
+// 8 cells spans this many of them.
+int TileWidth(int cs) { return kTileCells * cs + 2 * (cs / 2) + 3; }
+
 void main() {
   const uint cx = gl_GlobalInvocationID.x;
   const uint cy = gl_GlobalInvocationID.y;
   const uint p = gl_GlobalInvocationID.z;
-  if (cx >= pc.wb || cy >= pc.hb || p >= pc.patches) return;
   const int cs = int(pc.cell_size);
   const int width = int(pc.wb) * cs;
   const int height = int(pc.hb) * cs;
   const uint base = p * uint(width) * uint(height);
 
+  const bool tiled = cs <= kTiledMaxCell;  // uniform: a push constant
+  const int tile_w = TileWidth(cs);
+  const int tile_x0 = int(gl_WorkGroupID.x) * kTileCells * cs - cs / 2 - 1;
+  const int tile_y0 = int(gl_WorkGroupID.y) * kTileCells * cs - cs / 2 - 1;
+  if (tiled) {
+    for (int i = int(gl_LocalInvocationIndex); i < tile_w * tile_w;
+         i += kTileCells * kTileCells) {
+      const int x = tile_x0 + i % tile_w;
+      const int y = tile_y0 + i / tile_w;
+      float m = 0.0;
+      int bo = 0;
+      if (x >= 1 && x <= width - 2 && y >= 1 && y <= height - 2 && p < pc.patches) {
+        PixelVote(base, width, x, y, m, bo);
+      }
+      tile_mag[i] = m;
+      tile_bin[i] = bo;
+    }
+    barrier();
+  }
+  if (cx >= pc.wb || cy >= pc.hb || p >= pc.patches) return;
+
   precise float h[18];
   for (int o = 0; o < 18; ++o) h[o] = 0.0;
 
-  // Pixels whose bilinear footprint can reach this cell (one pixel of slack each side; the
-  // exact test is the cell index below, computed like the CPU's).
+  // The pixels voting into this cell: those whose left (top) cell is this one or the one before,
+  // a contiguous range since the cell index is monotonic in x (y).
   const int icx = int(cx), icy = int(cy);
-  const int y_lo = max(1, icy * cs - cs / 2 - 1);
-  const int y_hi = min(height - 2, icy * cs + cs + cs / 2 + 1);
-  const int x_lo = max(1, icx * cs - cs / 2 - 1);
-  const int x_hi = min(width - 2, icx * cs + cs + cs / 2 + 1);
+  int x_lo = icx * cs - cs / 2 - 1, x_hi = icx * cs + cs + cs / 2 + 1;
+  while (CellOf(x_lo) < icx - 1) ++x_lo;
+  while (CellOf(x_hi) > icx) --x_hi;
+  int y_lo = icy * cs - cs / 2 - 1, y_hi = icy * cs + cs + cs / 2 + 1;
+  while (CellOf(y_lo) < icy - 1) ++y_lo;
+  while (CellOf(y_hi) > icy) --y_hi;
+  x_lo = max(x_lo, 1);
+  x_hi = min(x_hi, width - 2);
+  y_lo = max(y_lo, 1);
+  y_hi = min(y_hi, height - 2);
   for (int y = y_lo; y <= y_hi; ++y) {
     precise float yp = (float(y) + 0.5) * pc.inv_cell - 0.5;
     const float fyp = floor(yp);
     const int iyp = int(fyp);
-    if (iyp != icy && iyp != icy - 1) continue;
     precise float vy0 = yp - fyp;
     precise float vy1 = 1.0 - vy0;
     const float wy = iyp == icy ? vy1 : vy0;  // this cell is the top or the bottom one
-    const uint row = base + uint(y) * uint(width);
     for (int x = x_lo; x <= x_hi; ++x) {
       precise float xp = (float(x) + 0.5) * pc.inv_cell - 0.5;
       const float fxp = floor(xp);
       const int ixp = int(fxp);
-      if (ixp != icx && ixp != icx - 1) continue;
-      const uint i = row + uint(x);
-      precise float gx = pixels[i + 1] - pixels[i - 1];
-      precise float gy = pixels[i + uint(width)] - pixels[i - uint(width)];
-      precise float m = sqrt(gx * gx + gy * gy);
-      if (m == 0.0) continue;
-      float best = -1.0;
-      int bo = 0;
-      for (int o = 0; o < 9; ++o) {
-        precise float dot = pc.u[o] * gx + pc.v[o] * gy;
-        const float a = abs(dot);
-        if (a > best) {
-          best = a;
-          bo = dot < 0.0 ? o + 9 : o;
-        }
+      float m;
+      int bo;
+      if (tiled) {
+        const int t = (y - tile_y0) * tile_w + (x - tile_x0);
+        m = tile_mag[t];
+        bo = tile_bin[t];
+      } else {
+        PixelVote(base, width, x, y, m, bo);
       }
+      if (m == 0.0) continue;
       precise float vx0 = xp - fxp;
       precise float vx1 = 1.0 - vx0;
       const float wx = ixp == icx ? vx1 : vx0;  // this cell is the left or the right one

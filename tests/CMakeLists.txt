@@ -1,19 +1,24 @@
 include(GoogleTest)
 
-# wingman_test(<name> SOURCES ... LIBS ... [ENVIRONMENT VAR=value]): one gtest executable, its
-# tests registered with ctest (with one environment variable set, if given).
+# wingman_test(<name> SOURCES ... LIBS ... [ENVIRONMENT VAR=value] [TEST_PREFIX prefix]): one
+# gtest executable, its tests registered with ctest (with one environment variable set, if given;
+# with their names prefixed, if given, so that `ctest -R <prefix>` selects them).
 function(wingman_test name)
-  cmake_parse_arguments(T "" "ENVIRONMENT" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "ENVIRONMENT;TEST_PREFIX" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     WINGMAN_DEFAULT_DATA_DIR="${WINGMAN_DEFAULT_DATA_DIR}")
   wingman_warnings(${name})
+  set(prefix)
+  if(T_TEST_PREFIX)
+    set(prefix TEST_PREFIX ${T_TEST_PREFIX})
+  endif()
   if(T_ENVIRONMENT)
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 ${prefix}
                          PROPERTIES TIMEOUT 600 ENVIRONMENT ${T_ENVIRONMENT})
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 ${prefix} PROPERTIES TIMEOUT 600)
   endif()
 endfunction()
 

@@ -16,7 +16,7 @@ wingman_test(vulkan_spectral_test SOURCES spectral_vulkan_test.cc
              LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 wingman_test(vulkan_features_test SOURCES features_vulkan_test.cc
              LIBS wingman_kernels_vulkan wingman_kernels wingman_sequence
-             ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+             ENVIRONMENT WINGMAN_VK_VALIDATION=1 TEST_PREFIX vulkan_features.)
 
 # No driver: context creation must fail with UNAVAILABLE, not crash. A plain add_test (not
 # discovered) so that the loader sees the variables from the start.
