@@ -690,6 +690,86 @@ TEST_F(RealImageTest, FhogOfSampledPatchesMatchesCpu) {
   std::cout << "real scale samples: fhog max |gpu - cpu| = " << cmp.max_diff << "\n";
 }
 
+// The tracker's own float geometry (translation window and 33 scale samples): device sampling
+// differs from the CPU's by the sample-coordinate rounding only (bounded as in
+// ArbitraryWindowsMatchCpuWithinCoordinateRounding), and the fHOG of the device's samples stays
+// close to the CPU's features: a sampling difference of a few 1e-3 gray levels can move a
+// pixel's orientation across a bin boundary (a discontinuity of fHOG), so a few values may
+// differ by more than the fHOG tolerance; their share is measured and bounded.
+TEST_F(RealImageTest, TrackerGeometryEndToEnd) {
+  const int cell = 4;
+  struct Batch {
+    cv::Size cells;
+    std::vector<Window> windows;
+    int k = 1;
+    cpu::SourceRegion region;
+  };
+  std::vector<Batch> batches(2);
+  {
+    Batch& b = batches[0];
+    b.cells = {36, 36};
+    const float pad = 0.5f * (target_.size.width + target_.size.height);
+    b.windows.push_back({target_.center + cv::Point2f(0.37f, -0.61f),
+                         {target_.size.width + pad, target_.size.height + pad}});
+    const cv::Size window_px = b.cells * cell;
+    b.k = cpu::DecimationFor(b.windows[0].size, window_px);
+    b.region = RegionFor({b.windows[0].center, b.windows[0].size * 1.1f}, b.k);
+  }
+  {
+    Batch& b = batches[1];
+    b.cells = {7, 4};
+    const cv::Size window_px = b.cells * cell;
+    for (int n = 0; n < 33; ++n) {
+      b.windows.push_back(
+          {target_.center, target_.size * std::pow(1.02f, static_cast<float>(n - 16))});
+    }
+    b.k = cpu::DecimationFor(target_.size * std::pow(1.02f, -16.f), window_px);
+    b.region = RegionFor({target_.center, target_.size * std::pow(1.02f, 16.f) * 1.5f}, b.k);
+  }
+  for (const Batch& b : batches) {
+    const cv::Size window_px = b.cells * cell;
+    const cv::Size patch_px = window_px + cv::Size(2 * cell, 2 * cell);
+    std::vector<SampleParams> params;
+    std::vector<cv::Mat> cpu_patches;
+    for (const Window& w : b.windows) {
+      params.push_back(ParamsFor(b.region, 0, w, window_px, patch_px));
+      cv::Mat p;
+      cpu::SampleBilinear(b.region, w, window_px, patch_px, &p);
+      cpu_patches.push_back(p);
+    }
+    const std::vector<float> sampled = SampleOnDevice({b.region}, params, patch_px);
+    std::vector<cv::Mat> gpu_patches;
+    double worst_sample = 0.0;
+    const cv::Point2d slope = MaxSlope(b.region.gray);
+    for (std::size_t i = 0; i < b.windows.size(); ++i) {
+      cv::Mat p(patch_px, CV_32FC1);
+      std::memcpy(p.ptr<float>(), sampled.data() + i * patch_px.area(),
+                  patch_px.area() * sizeof(float));
+      const double d = MaxAbsDiff(cpu_patches[i], p.ptr<float>());
+      const cv::Point2d dt = CoordinateDifference(b.region, b.windows[i], window_px, patch_px,
+                                                  params[i]);
+      EXPECT_LE(d, kSampleTolerance + dt.x * slope.x + dt.y * slope.y) << "patch " << i;
+      worst_sample = std::max(worst_sample, d);
+      gpu_patches.push_back(p);
+    }
+    const std::vector<float> got =
+        FhogOnDevice(gpu_patches, b.cells.height, b.cells.width, cell, nullptr, false);
+    const std::vector<float> want = FhogOnCpu(cpu_patches, cell, nullptr);
+    const Comparison cmp = Compare(got, want, kFhogTolerance);
+    double sum = 0.0;
+    for (std::size_t i = 0; i < got.size(); ++i) sum += std::abs(double{got[i]} - want[i]);
+    EXPECT_EQ(cmp.nan, 0u);
+    EXPECT_LE(static_cast<double>(cmp.over), 0.01 * got.size());  // at most 1% of the values
+    EXPECT_LT(sum / got.size(), 1e-4);                              // mean |difference|
+    std::cout << b.windows.size() << " window(s) of " << b.cells.width << "x" << b.cells.height
+              << " cells, k = " << b.k << ": sampling max |gpu - cpu| = " << worst_sample
+              << " gray levels (slope bound " << slope.x << ", " << slope.y
+              << "); fhog: " << cmp.over << " of " << got.size() << " values over "
+              << kFhogTolerance << ", max " << cmp.max_diff << ", mean " << sum / got.size()
+              << "\n";
+  }
+}
+
 // The whole chain on the device in one submission (sample -> histogram -> features, two
 // barriers): 33 scale samples and 25 block-search windows from two regions in one batch, against
 // CPU sampling + CPU fHOG. Dyadic geometry keeps the samples equal, so the features agree to the
