@@ -12,10 +12,10 @@
 //
 // A gather instead of the CPU's scatter: one invocation per cell walks the pixels that vote into
 // it in raster order (y, then x), so every bin sums the same terms in the same order as the CPU
-// and no atomics are needed. For cells of up to 4 px (the tracker's), a workgroup of 8x8 cells
-// first computes every pixel's magnitude and bin of its tile once into shared memory (12 KB, below
-// Vulkan's guaranteed 16 KB); larger cells recompute a pixel in each of the (up to) four cells it
-// votes into. `precise` keeps each multiply and add separately rounded, like the CPU's float code.
+// and no atomics are needed. Each pixel's gradient and orientation is recomputed by the (up to)
+// four cells it votes into: cheap arithmetic on cached loads. (A variant that first computed a
+// workgroup tile's pixels once into shared memory was not faster on lavapipe.) `precise` keeps
+// each multiply and add separately rounded, like the CPU's float code.
 // Energy = sum over the 9 unsigned bins of (h[o] + h[o + 9])^2.
 //
 // Scratch: histograms P x hb x wb x 18 floats, then energies P x hb x wb floats.
@@ -35,14 +35,6 @@ layout(push_constant) uniform PushConstants {
   float u[9];      // cos(o * pi / 9), from the host (the CPU's table)
   float v[9];      // sin(o * pi / 9)
 } pc;
-
-const int kTileCells = 8;    // = local_size_x = local_size_y
-const int kTiledMaxCell = 4;  // cells of at most this many px use the shared tile
-// Pixels per side of a tile: 8 cells plus the bilinear reach and one pixel of slack each side
-// (see TileWidth), at most 8 * 4 + 2 * 2 + 3.
-const int kTileMaxPx = kTileCells * kTiledMaxCell + 2 * (kTiledMaxCell / 2) + 3;
-shared float tile_mag[kTileMaxPx * kTileMaxPx];
-shared int tile_bin[kTileMaxPx * kTileMaxPx];
 
 // Gradient magnitude and orientation bin of pixel (x, y), 1 <= x < width-1, 1 <= y < height-1.
 void PixelVote(uint base, int width, int x, int y, out float m, out int bo) {
@@ -69,40 +61,15 @@ int CellOf(int x) {
   return int(floor(xp));
 }
 
-// The pixels that can vote into cell c lie in [c * cs - cs/2 - 1, c * cs + cs + cs/2 + 1] (one
-// pixel of slack each side; the exact test is the cell index, computed like the CPU's). A tile of
-// 8 cells spans this many of them.
-int TileWidth(int cs) { return kTileCells * cs + 2 * (cs / 2) + 3; }
-
 void main() {
   const uint cx = gl_GlobalInvocationID.x;
   const uint cy = gl_GlobalInvocationID.y;
   const uint p = gl_GlobalInvocationID.z;
+  if (cx >= pc.wb || cy >= pc.hb || p >= pc.patches) return;
   const int cs = int(pc.cell_size);
   const int width = int(pc.wb) * cs;
   const int height = int(pc.hb) * cs;
   const uint base = p * uint(width) * uint(height);
-
-  const bool tiled = cs <= kTiledMaxCell;  // uniform: a push constant
-  const int tile_w = TileWidth(cs);
-  const int tile_x0 = int(gl_WorkGroupID.x) * kTileCells * cs - cs / 2 - 1;
-  const int tile_y0 = int(gl_WorkGroupID.y) * kTileCells * cs - cs / 2 - 1;
-  if (tiled) {
-    for (int i = int(gl_LocalInvocationIndex); i < tile_w * tile_w;
-         i += kTileCells * kTileCells) {
-      const int x = tile_x0 + i % tile_w;
-      const int y = tile_y0 + i / tile_w;
-      float m = 0.0;
-      int bo = 0;
-      if (x >= 1 && x <= width - 2 && y >= 1 && y <= height - 2 && p < pc.patches) {
-        PixelVote(base, width, x, y, m, bo);
-      }
-      tile_mag[i] = m;
-      tile_bin[i] = bo;
-    }
-    barrier();
-  }
-  if (cx >= pc.wb || cy >= pc.hb || p >= pc.patches) return;
 
   precise float h[18];
   for (int o = 0; o < 18; ++o) h[o] = 0.0;
@@ -133,13 +100,7 @@ void main() {
       const int ixp = int(fxp);
       float m;
       int bo;
-      if (tiled) {
-        const int t = (y - tile_y0) * tile_w + (x - tile_x0);
-        m = tile_mag[t];
-        bo = tile_bin[t];
-      } else {
-        PixelVote(base, width, x, y, m, bo);
-      }
+      PixelVote(base, width, x, y, m, bo);
       if (m == 0.0) continue;
       precise float vx0 = xp - fxp;
       precise float vx1 = 1.0 - vx0;

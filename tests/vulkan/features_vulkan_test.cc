@@ -990,7 +990,7 @@ TEST_F(FeaturesVulkanTest, PrintTimings) {
       fhog.out = &out;
       fhog.scratch = &scratch;
       double best_wall = 1e9, gpu[3] = {0, 0, 0};
-      for (int rep = 0; rep < 3; ++rep) {
+      for (int rep = 0; rep < 5; ++rep) {
         const auto t0 = Clock::now();
         ASSERT_TRUE(kernels_->RecordSample(recorder_.get(), sample).ok());
         ASSERT_TRUE(kernels_->RecordFhog(recorder_.get(), fhog).ok());
@@ -1004,7 +1004,7 @@ TEST_F(FeaturesVulkanTest, PrintTimings) {
         }
       }
       double best_cpu = 1e9;
-      for (int rep = 0; rep < 3; ++rep) {
+      for (int rep = 0; rep < 5; ++rep) {
         const auto t0 = Clock::now();
         cv::Mat p;
         cpu::FeatureMap f;
