@@ -17,7 +17,12 @@
 //  - fHOG: 2e-4 per feature value when both sides see the same patch. The shaders mirror the
 //    CPU's float operations and summation orders (precise, no fused multiply-add), so the
 //    orientation choice, including exact ties on integer-valued patches, is the CPU's; no value
-//    is allowed to differ by more.
+//    is allowed to differ by more (on lavapipe they are bit-identical).
+//  - sampling + fHOG with the tracker's float geometry (TrackerGeometryEndToEnd): the sampling
+//    difference above (~1e-3 gray) moves pixels of nearly flat areas, whose gradient is tiny,
+//    across orientation-bin boundaries, a discontinuity of fHOG. On the synthetic scene's 36x36
+//    translation window 146 of 41472 values (0.35 %) differ by more than 2e-4 (the largest by
+//    0.07), mean |difference| 1.6e-5; the test allows 1 % and a mean of 1e-4.
 #include "kernels/vulkan/features_vulkan.h"
 
 #include <algorithm>
