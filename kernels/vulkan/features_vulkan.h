@@ -61,7 +61,8 @@ struct SampleArgs {
   std::uint32_t out_height = 0;
   std::uint32_t patches = 0;       // P
   const Buffer* regions = nullptr; // gray floats in [0, 255], regions concatenated
-  const Buffer* params = nullptr;  // P x SampleParams
+  const Buffer* params = nullptr;  // P x SampleParams (a patch whose region is empty or does
+                                   // not lie inside the regions buffer is written as zeros)
   const Buffer* patches_out = nullptr;  // P x out_height x out_width floats (written)
 };
 
