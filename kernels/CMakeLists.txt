@@ -21,6 +21,7 @@ if(WINGMAN_VULKAN)
   add_library(wingman_kernels_vulkan
     vulkan/compute.cc
     vulkan/response_vulkan.cc
+    vulkan/features_vulkan.cc
     vulkan/spectral_vulkan.cc
     vulkan/vulkan_context.cc
   )

@@ -9,6 +9,9 @@ set(WINGMAN_SHADERS
   peak
   scale_peak
   scale_transform
+  fhog_features
+  fhog_histogram
+  sample
   update
 )
 

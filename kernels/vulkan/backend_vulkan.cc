@@ -763,20 +763,18 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   static vulkan::SampleParams MapWindow(const cpu::SourceRegion& region, const Window& window,
                                         const cv::Size& window_px, const cv::Size& out_size,
                                         std::uint32_t offset) {
-    vulkan::SampleParams p;
-    const float step_x = window.size.width / window_px.width;
-    const float step_y = window.size.height / window_px.height;
-    const float k = static_cast<float>(region.decimation);
-    p.region_offset = offset;
-    p.region_width = static_cast<std::uint32_t>(region.gray.cols);
-    p.region_height = static_cast<std::uint32_t>(region.gray.rows);
-    const float x_first = window.center.x + (0.5f - 0.5f * out_size.width) * step_x;
-    const float y_first = window.center.y + (0.5f - 0.5f * out_size.height) * step_y;
-    p.x0 = (x_first - region.origin.x) / k - 0.5f;
-    p.y0 = (y_first - region.origin.y) / k - 0.5f;
-    p.dx = step_x / k;
-    p.dy = step_y / k;
-    return p;
+    vulkan::SampleGeometry g;
+    g.center_x = window.center.x;
+    g.center_y = window.center.y;
+    g.step_x = window.size.width / window_px.width;
+    g.step_y = window.size.height / window_px.height;
+    g.origin_x = region.origin.x;
+    g.origin_y = region.origin.y;
+    g.decimation = region.decimation;
+    g.out_width = static_cast<std::uint32_t>(out_size.width);
+    g.out_height = static_cast<std::uint32_t>(out_size.height);
+    return vulkan::MakeSampleParams(g, offset, static_cast<std::uint32_t>(region.gray.cols),
+                                    static_cast<std::uint32_t>(region.gray.rows));
   }
 
   absl::Status UploadStaged() {

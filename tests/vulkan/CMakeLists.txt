@@ -16,6 +16,9 @@ wingman_test(vulkan_response_test SOURCES response_vulkan_test.cc
              LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 wingman_test(vulkan_spectral_test SOURCES spectral_vulkan_test.cc
              LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+wingman_test(vulkan_features_test SOURCES features_vulkan_test.cc
+             LIBS wingman_kernels_vulkan wingman_kernels wingman_sequence
+             ENVIRONMENT WINGMAN_VK_VALIDATION=1 TEST_PREFIX vulkan_features.)
 
 wingman_test(vulkan_backend_test SOURCES backend_vulkan_test.cc
              LIBS wingman_kernels wingman_kernels_vulkan wingman_tracker wingman_sequence
