@@ -20,6 +20,7 @@ target_compile_options(wingman_kernels PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
 if(WINGMAN_VULKAN)
   add_library(wingman_kernels_vulkan
     vulkan/compute.cc
+    vulkan/fft_vulkan.cc
     vulkan/spectral_vulkan.cc
     vulkan/vulkan_context.cc
   )

@@ -12,6 +12,8 @@ endforeach()
 
 wingman_test(vulkan_compute_test SOURCES compute_test.cc
              LIBS wingman_kernels_vulkan ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+wingman_test(vulkan_fft_test SOURCES fft_vulkan_test.cc
+             LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 wingman_test(vulkan_spectral_test SOURCES spectral_vulkan_test.cc
              LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 
