@@ -6,12 +6,13 @@ file(MAKE_DIRECTORY ${WINGMAN_SHADER_DIR})
 
 set(WINGMAN_SHADERS
   correlate
-  peak
-  scale_peak
-  scale_transform
+  fft
   fhog_features
   fhog_histogram
+  peak
   sample
+  scale_peak
+  scale_transform
   update
 )
 
