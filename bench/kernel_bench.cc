@@ -406,9 +406,9 @@ class Bench {
       p.region_offset = 0;
       p.region_width = region.gray.cols;
       p.region_height = region.gray.rows;
-      p.x0 = windows[i].center.x + (0.5f - 0.5f * patch_px.width) * step - 0.5f;
-      p.y0 = windows[i].center.y + (0.5f - 0.5f * patch_px.height) * step - 0.5f;
-      p.dx = p.dy = step;
+      p.center_x = windows[i].center.x;
+      p.center_y = windows[i].center.y;
+      p.step_x = p.step_y = step;
     }
     std::fill_n(set->window.as<float>().data(), n, 1.f);
     cv::RNG rng(3);
@@ -460,7 +460,7 @@ class Bench {
     p.rows = p.cols = size;
     p.patches = batch;
     p.responses = &s.responses;
-    p.histograms = &s.histograms;
+    p.histograms = nullptr;  // no histogram merge
     p.params = &s.peak_params;
     p.results = &s.results;
     return response_->RecordPeak(recorder_.get(), p).ok();

@@ -1,8 +1,9 @@
 #version 450
 // Bilinear patch sampling with replicated border, batched over patches (the device side of
 // kernels/cpu/patch_cpu.h SampleBilinear). Every patch of the batch has the same output size and
-// its own region (a gray float image inside the regions buffer) and sampling grid:
-//   t_x = x0 + u * dx,  t_y = y0 + v * dy   (continuous region coordinates; integer = pixel center)
+// its own region (a gray float image inside the regions buffer) and window:
+//   X = center_x + (u + 0.5 - 0.5 * W) * step_x,  t_x = (X - origin_x) / k - 0.5
+// (continuous region coordinates; integer = pixel center), operation for operation as the CPU.
 // The interpolation is SampleBilinear's: i = floor(t), a = t - i, indices i and i + 1 clamped to
 // the region, then top = r0[c0] + ax (r0[c1] - r0[c0]), the same for the bottom row, and
 // top + ay (bottom - top). `precise` keeps every multiply and add separately rounded (no fused
@@ -15,9 +16,12 @@ struct PatchParams {
   uint region_offset;  // first float of the region in the regions buffer
   uint region_width;   // pixels per row (row stride)
   uint region_height;
-  uint pad;
-  float x0, y0;
-  float dx, dy;
+  uint pad0;
+  float center_x, center_y;  // window center, frame pixels
+  float step_x, step_y;      // frame pixels per output pixel
+  float origin_x, origin_y;  // frame pixel of the region's top-left corner
+  float decimation;          // k
+  float pad1;
 };
 
 layout(std430, set = 0, binding = 0) readonly buffer Regions { float regions[]; };
@@ -47,14 +51,16 @@ void main() {
   const int max_c = int(q.region_width) - 1;
   const int max_r = int(q.region_height) - 1;
 
-  precise float tx = q.x0 + float(u) * q.dx;
+  precise float X = q.center_x + ((float(u) + 0.5) - 0.5 * float(pc.out_width)) * q.step_x;
+  precise float tx = (X - q.origin_x) / q.decimation - 0.5;
   precise float fx = floor(tx);
   precise float ax = tx - fx;
   const int ix = int(fx);
   const uint c0 = uint(clamp(ix, 0, max_c));
   const uint c1 = uint(clamp(ix + 1, 0, max_c));
 
-  precise float ty = q.y0 + float(v) * q.dy;
+  precise float Y = q.center_y + ((float(v) + 0.5) - 0.5 * float(pc.out_height)) * q.step_y;
+  precise float ty = (Y - q.origin_y) / q.decimation - 0.5;
   precise float fy = floor(ty);
   precise float ay = ty - fy;
   const int iy = int(fy);

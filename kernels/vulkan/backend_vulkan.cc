@@ -933,7 +933,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     pa.cols = cols;
     pa.patches = p;
     pa.responses = &ws->responses;
-    pa.histograms = any_histogram ? &histograms_buffer_ : &dummy_;
+    pa.histograms = any_histogram ? &histograms_buffer_ : nullptr;
     pa.params = &ws->peak_params;
     pa.results = &ws->results;
     return response_->RecordPeak(recorder_.get(), pa);

@@ -67,19 +67,17 @@ std::uint32_t Groups(std::uint32_t n) { return (n + kTile - 1) / kTile; }
 
 SampleParams MakeSampleParams(const SampleGeometry& g, std::uint32_t region_offset,
                               std::uint32_t region_width, std::uint32_t region_height) {
-  // cpu::SampleBilinear at output pixel 0: X = center + (0 + 0.5 - 0.5 * out) * step,
-  // t = (X - origin) / k - 0.5.
-  const float k = static_cast<float>(g.decimation);
-  const float first_x = g.center_x + (0.5f - 0.5f * g.out_width) * g.step_x;
-  const float first_y = g.center_y + (0.5f - 0.5f * g.out_height) * g.step_y;
   SampleParams p;
   p.region_offset = region_offset;
   p.region_width = region_width;
   p.region_height = region_height;
-  p.x0 = (first_x - g.origin_x) / k - 0.5f;
-  p.y0 = (first_y - g.origin_y) / k - 0.5f;
-  p.dx = g.step_x / k;
-  p.dy = g.step_y / k;
+  p.center_x = g.center_x;
+  p.center_y = g.center_y;
+  p.step_x = g.step_x;
+  p.step_y = g.step_y;
+  p.origin_x = static_cast<float>(g.origin_x);
+  p.origin_y = static_cast<float>(g.origin_y);
+  p.decimation = static_cast<float>(g.decimation);
   return p;
 }
 

@@ -23,21 +23,22 @@ namespace wingman::kernels::vulkan {
 
 // Where one output patch samples its region (std430 layout of sample.comp's PatchParams).
 // Output pixel (u, v) of the patch reads the region at continuous region-pixel coordinates
-//   t_x = x0 + u * dx,  t_y = y0 + v * dy     (integer t = that pixel's center)
-// bilinearly, with the region's border replicated (indices clamped), exactly the arithmetic of
-// cpu::SampleBilinear once the host has mapped window -> region coordinates:
-//   x0 = (center.x + (0.5 - 0.5 * out_w) * step_x - origin.x) / k - 0.5,  dx = step_x / k.
-// (The host must compute x0 with the same float operations for bit-level agreement; small
-// differences are within the parity tolerance.)
+//   X = center_x + (u + 0.5 - 0.5 * out_width) * step_x,   t_x = (X - origin_x) / k - 0.5
+// (the same for y; integer t = that pixel's center) bilinearly, with the region's border
+// replicated (indices clamped): cpu::SampleBilinear's arithmetic operation for operation, so
+// the two agree bit for bit wherever the device rounds +, -, *, / like the CPU.
 struct SampleParams {
   std::uint32_t region_offset = 0;  // first float of the region in the regions buffer
   std::uint32_t region_width = 0;   // region pixels per row (row stride)
   std::uint32_t region_height = 0;
-  std::uint32_t pad = 0;
-  float x0 = 0.f, y0 = 0.f;
-  float dx = 1.f, dy = 1.f;
+  std::uint32_t pad0 = 0;
+  float center_x = 0.f, center_y = 0.f;  // window center, frame pixels
+  float step_x = 1.f, step_y = 1.f;      // frame pixels per output pixel
+  float origin_x = 0.f, origin_y = 0.f;  // frame pixel of the region's top-left corner
+  float decimation = 1.f;                // k: frame pixels per region pixel
+  float pad1 = 0.f;
 };
-static_assert(sizeof(SampleParams) == 32);
+static_assert(sizeof(SampleParams) == 48);
 
 // Where a window lies in the frame and in its region, as cpu::SampleBilinear sees it.
 struct SampleGeometry {
@@ -50,9 +51,7 @@ struct SampleGeometry {
 };
 
 // The SampleParams of `geometry` for a region of region_width x region_height pixels starting at
-// float `region_offset` of the regions buffer: x0, dx (and y0, dy) by the formula above, in
-// float with cpu::SampleBilinear's operations, so that x0 is bit-identical to the CPU's first
-// sample coordinate.
+// float `region_offset` of the regions buffer.
 SampleParams MakeSampleParams(const SampleGeometry& geometry, std::uint32_t region_offset,
                               std::uint32_t region_width, std::uint32_t region_height);
 

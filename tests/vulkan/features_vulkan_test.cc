@@ -7,13 +7,11 @@
 // asserts that it reported no error.
 //
 // Tolerances:
-//  - sampling: 1e-4 gray levels against cpu::SampleBilinear where the window's sample
-//    coordinates are exact in float (dyadic geometry), and against a host mirror of the shader's
-//    arithmetic (t = x0 + u * dx) for any geometry. For arbitrary float geometry the CPU rounds
-//    its frame coordinate X = center + (u + 0.5 - out / 2) * step at frame scale before mapping it
-//    to the region, while the shader steps from x0; the two sample coordinates differ by a few
-//    float ulps, so the values may differ by up to |dt| times the region's local slope. That
-//    bound is computed per batch and checked, and the measured differences are printed.
+//  - sampling: 1e-4 gray levels against cpu::SampleBilinear. The shader evaluates the CPU's
+//    sample coordinate X = center + (u + 0.5 - out / 2) * step, t = (X - origin) / k - 0.5
+//    operation for operation (precise), so on lavapipe the two are bit-identical; the bound
+//    |dt| x local slope is still computed per batch (it is 0 where the device rounds like the
+//    CPU) and the measured differences are printed.
 //  - fHOG: 2e-4 per feature value when both sides see the same patch. The shaders mirror the
 //    CPU's float operations and summation orders (precise, no fused multiply-add), so the
 //    orientation choice, including exact ties on integer-valued patches, is the CPU's; no value
@@ -106,19 +104,21 @@ SampleParams ParamsFor(const cpu::SourceRegion& region, std::uint32_t offset, co
                           static_cast<std::uint32_t>(region.gray.rows));
 }
 
-// The shader's arithmetic on the host: t = x0 + u * dx, then SampleBilinear's interpolation.
+// The shader's arithmetic on the host (the CPU's, operation for operation).
 cv::Mat MirrorSample(const cpu::SourceRegion& region, const SampleParams& p,
                      const cv::Size& out_size) {
   cv::Mat out(out_size, CV_32FC1);
   const int max_c = region.gray.cols - 1, max_r = region.gray.rows - 1;
   for (int v = 0; v < out_size.height; ++v) {
-    const float ty = p.y0 + static_cast<float>(v) * p.dy;
+    const float Y = p.center_y + (v + 0.5f - 0.5f * out_size.height) * p.step_y;
+    const float ty = (Y - p.origin_y) / p.decimation - 0.5f;
     const float fy = std::floor(ty);
     const float ay = ty - fy;
     const float* r0 = region.gray.ptr<float>(std::clamp(static_cast<int>(fy), 0, max_r));
     const float* r1 = region.gray.ptr<float>(std::clamp(static_cast<int>(fy) + 1, 0, max_r));
     for (int u = 0; u < out_size.width; ++u) {
-      const float tx = p.x0 + static_cast<float>(u) * p.dx;
+      const float X = p.center_x + (u + 0.5f - 0.5f * out_size.width) * p.step_x;
+      const float tx = (X - p.origin_x) / p.decimation - 0.5f;
       const float fx = std::floor(tx);
       const float ax = tx - fx;
       const int c0 = std::clamp(static_cast<int>(fx), 0, max_c);
@@ -143,12 +143,14 @@ cv::Point2d CoordinateDifference(const cpu::SourceRegion& region, const Window& 
   for (int u = 0; u < out_size.width; ++u) {
     const float X = w.center.x + (u + 0.5f - 0.5f * out_size.width) * step_x;
     const float t = (X - region.origin.x) / k - 0.5f;
-    d.x = std::max(d.x, std::abs(double{t} - (p.x0 + static_cast<float>(u) * p.dx)));
+    const float Xs = p.center_x + (u + 0.5f - 0.5f * out_size.width) * p.step_x;
+    d.x = std::max(d.x, std::abs(double{t} - ((Xs - p.origin_x) / p.decimation - 0.5f)));
   }
   for (int v = 0; v < out_size.height; ++v) {
     const float Y = w.center.y + (v + 0.5f - 0.5f * out_size.height) * step_y;
     const float t = (Y - region.origin.y) / k - 0.5f;
-    d.y = std::max(d.y, std::abs(double{t} - (p.y0 + static_cast<float>(v) * p.dy)));
+    const float Ys = p.center_y + (v + 0.5f - 0.5f * out_size.height) * p.step_y;
+    d.y = std::max(d.y, std::abs(double{t} - ((Ys - p.origin_y) / p.decimation - 0.5f)));
   }
   return d;
 }
@@ -880,7 +882,7 @@ TEST_F(FeaturesVulkanTest, RejectsBadSampleArguments) {
   expect_invalid(bad, "no region buffer");
   bad = a;
   bad.patches = 3;
-  expect_invalid(bad, "parameter buffer has 64 bytes, needs 96");
+  expect_invalid(bad, "parameter buffer has 96 bytes, needs 144");
   bad = a;
   bad.out_height = 9;
   expect_invalid(bad, "patch buffer has 512 bytes, needs 576");
