@@ -322,7 +322,9 @@ class Bench {
                       const std::vector<kernels::Window>& windows) {
     kernels::BackendOptions bopts;
     bopts.kind = kind;
-    bopts.threads = 1;  // one core per backend: the ratio compares kernels, not thread pools
+    // Both backends use every core: the CPU backend OpenCV's worker pool (the requests of a batch
+    // in parallel), lavapipe its own threads.
+    bopts.threads = 0;
     bopts.device_index = options_.device;
     auto backend = kernels::CreateBackend(bopts);
     if (!backend.ok()) {

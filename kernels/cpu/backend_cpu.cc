@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <optional>
 #include <utility>
 
@@ -50,6 +51,14 @@ struct TranslationModel {
   TranslationFilterCpu filter;
   std::optional<HistogramModelCpu> histogram;
   const TranslationSpec& spec() const { return filter.spec(); }
+};
+
+// Buffers of one translation step, reused across calls.
+struct Scratch {
+  cv::Mat patch;
+  FeatureMap features;
+  std::vector<cv::Mat> spectra;
+  BinMap bins;
 };
 
 class CpuBackend final : public Backend {
@@ -140,45 +149,70 @@ class CpuBackend final : public Backend {
                                  std::vector<TranslationDetectResult>* out) override {
     if (auto s = CheckFrame(frame); !s.ok()) return s;
     out->assign(requests.size(), TranslationDetectResult{});
+    // Serial part: checks and the source regions (the region cache is not thread-safe).
+    std::vector<const TranslationModel*> models(requests.size());
+    std::vector<std::shared_ptr<const SourceRegion>> regions(requests.size());
     for (size_t i = 0; i < requests.size(); ++i) {
       const auto& req = requests[i];
       auto it = translation_.find(req.model);
       if (it == translation_.end()) {
         return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
       }
-      TranslationModel& model = it->second;
-      if (!model.filter.trained()) {
+      if (!it->second.filter.trained()) {
         return absl::FailedPreconditionError(
             absl::StrCat("translation model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
-      TranslationSpectra(frame, model, req.window);
-      cv::Mat response;
-      model.filter.Respond(spectra_, &response);
-      const cpu::PeakStats stats = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
-      auto& r = (*out)[i];
-      r.shift_cells = stats.shift;
-      r.peak = stats.value;
-      r.psr = stats.psr;
-      r.apce = stats.apce;
-      if (model.histogram) {
-        if (model.histogram->num_bins() != bins_.num_bins) {
-          return absl::InvalidArgumentError(absl::StrCat(
-              "translation model ", req.model, " learned its histograms on ",
-              model.histogram->num_bins() > 64 ? "colour" : "gray",
-              " frames; this frame is ", bins_.num_bins > 64 ? "colour" : "gray"));
-        }
-        // Staple's merge: the peak of (1 - w) cf + w hist; confidence stays the filter's.
-        cv::Mat hist_response;
-        model.histogram->Respond(bins_, &hist_response);
-        const float w = model.spec().histogram_weight;
-        cv::addWeighted(response, 1.f - w, hist_response, w, 0.0, response);
-        const cpu::PeakStats merged = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
-        r.shift_cells = merged.shift;
-        r.peak = merged.value;
-      }
-      if (req.want_response) r.response = CenterZeroShift(response);
+      models[i] = &it->second;
+      regions[i] = TranslationRegion(frame, *models[i], req.window);
     }
+    // The requests of a batch (the blocks of a block search, several targets) are independent:
+    // spread over the worker pool, each chunk with its own scratch. One request alone uses the
+    // pool inside its steps instead.
+    const bool across = parallel_ && requests.size() > 1;
+    std::vector<absl::Status> status(requests.size());
+    cpu::ParallelFor(static_cast<int>(requests.size()), across, [&](int begin, int end) {
+      Scratch local;
+      Scratch& scratch = across ? local : scratch_;
+      for (int i = begin; i < end; ++i) {
+        status[i] = DetectOne(*models[i], requests[i], *regions[i], !across, &scratch, &(*out)[i]);
+      }
+    });
+    for (const absl::Status& s : status) {
+      if (!s.ok()) return s;
+    }
+    return absl::OkStatus();
+  }
+
+  // One translation detection from its prepared region.
+  absl::Status DetectOne(const TranslationModel& model, const TranslationDetectRequest& req,
+                         const SourceRegion& region, bool inner_parallel, Scratch* scratch,
+                         TranslationDetectResult* r) const {
+    TranslationSpectra(region, model, req.window, inner_parallel, scratch);
+    cv::Mat response;
+    model.filter.Respond(scratch->spectra, &response);
+    const cpu::PeakStats stats = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
+    r->shift_cells = stats.shift;
+    r->peak = stats.value;
+    r->psr = stats.psr;
+    r->apce = stats.apce;
+    if (model.histogram) {
+      if (model.histogram->num_bins() != scratch->bins.num_bins) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "translation model ", req.model, " learned its histograms on ",
+            model.histogram->num_bins() > 64 ? "colour" : "gray", " frames; this frame is ",
+            scratch->bins.num_bins > 64 ? "colour" : "gray"));
+      }
+      // Staple's merge: the peak of (1 - w) cf + w hist; confidence stays the filter's.
+      cv::Mat hist_response;
+      model.histogram->Respond(scratch->bins, &hist_response);
+      const float w = model.spec().histogram_weight;
+      cv::addWeighted(response, 1.f - w, hist_response, w, 0.0, response);
+      const cpu::PeakStats merged = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
+      r->shift_cells = merged.shift;
+      r->peak = merged.value;
+    }
+    if (req.want_response) r->response = CenterZeroShift(response);
     return absl::OkStatus();
   }
 
@@ -195,7 +229,10 @@ class CpuBackend final : public Backend {
         return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
       }
       TranslationModel& model = it->second;
-      TranslationSpectra(frame, model, req.window);
+      const std::shared_ptr<const SourceRegion> region =
+          TranslationRegion(frame, model, req.window);
+      TranslationSpectra(*region, model, req.window, parallel_, &scratch_);
+      const BinMap& bins_ = scratch_.bins;
       if (model.histogram && model.histogram->trained() &&
           model.histogram->num_bins() != bins_.num_bins) {
         return absl::InvalidArgumentError(absl::StrCat(
@@ -203,7 +240,7 @@ class CpuBackend final : public Backend {
             model.histogram->num_bins() > 64 ? "colour" : "gray", " frames; this frame is ",
             bins_.num_bins > 64 ? "colour" : "gray"));
       }
-      model.filter.Update(spectra_, req.learning_rate);
+      model.filter.Update(scratch_.spectra, req.learning_rate);
       if (model.histogram) model.histogram->Update(bins_);
     }
     return absl::OkStatus();
@@ -258,36 +295,47 @@ class CpuBackend final : public Backend {
   }
 
  private:
-  const SourceRegion& Region(const Frame& frame, const cv::Rect& need, int k, bool with_color) {
+  std::shared_ptr<const SourceRegion> Region(const Frame& frame, const cv::Rect& need, int k,
+                                             bool with_color) {
     return regions_.Get(frame, need, k, with_color);
   }
 
-  // Samples the window (plus one cell of normalization margin), computes its features and
-  // their per-channel spectra into spectra_, and with a histogram model the bins into bins_.
-  void TranslationSpectra(const Frame& frame, const TranslationModel& model,
-                          const Window& window) {
+  // The source region a translation window (plus one cell of normalization margin) samples.
+  std::shared_ptr<const SourceRegion> TranslationRegion(const Frame& frame,
+                                                        const TranslationModel& model,
+                                                        const Window& window) {
     const TranslationSpec& spec = model.spec();
-    const bool hist = model.histogram.has_value();
     const cv::Size window_px(spec.cells.width * spec.cell_size, spec.cells.height * spec.cell_size);
     const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
     const int k = cpu::DecimationFor(window.size, window_px);
     const Window extended{window.center,
                           {window.size.width * patch_px.width / window_px.width,
                            window.size.height * patch_px.height / window_px.height}};
-    const SourceRegion& region = Region(frame, cpu::WindowFootprint(extended, k), k, hist);
-    cpu::SampleBilinear(region, window, window_px, patch_px, &patch_);
-    if (parallel_) {
-      cpu::ComputeFhogBands(patch_, spec.cell_size, cv::getNumThreads(), &features_);
+    return Region(frame, cpu::WindowFootprint(extended, k), k, model.histogram.has_value());
+  }
+
+  // Samples the window (plus one cell of normalization margin) from its region, computes its
+  // features and their per-channel spectra into scratch->spectra, and with a histogram model
+  // the bins into scratch->bins. `parallel`: the steps may use the worker pool.
+  void TranslationSpectra(const SourceRegion& region, const TranslationModel& model,
+                          const Window& window, bool parallel, Scratch* scratch) const {
+    const TranslationSpec& spec = model.spec();
+    const cv::Size window_px(spec.cells.width * spec.cell_size, spec.cells.height * spec.cell_size);
+    const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+    cpu::SampleBilinear(region, window, window_px, patch_px, &scratch->patch);
+    if (parallel) {
+      cpu::ComputeFhogBands(scratch->patch, spec.cell_size, cv::getNumThreads(),
+                            &scratch->features);
     } else {
-      cpu::ComputeFhog(patch_, spec.cell_size, &features_);
+      cpu::ComputeFhog(scratch->patch, spec.cell_size, &scratch->features);
     }
-    model.filter.Transform(features_, &spectra_, parallel_);
-    if (hist) {
+    model.filter.Transform(scratch->features, &scratch->spectra, parallel);
+    if (model.histogram) {
       // Two histogram samples per cell and axis: fine enough for the box sums, 4x cheaper than
       // sampling every working pixel.
       const int per_cell = std::max(1, spec.cell_size / 2);
-      cpu::SampleBins(region, window, spec.cells * per_cell, spec.histogram_bins, &bins_.bins,
-                      &bins_.num_bins);
+      cpu::SampleBins(region, window, spec.cells * per_cell, spec.histogram_bins,
+                      &scratch->bins.bins, &scratch->bins.num_bins);
     }
   }
 
@@ -305,7 +353,9 @@ class CpuBackend final : public Backend {
     const float grow_y = static_cast<float>(patch_px.height) / spec.patch_px.height;
     const Window outer{center,
                        {base_size.width * largest * grow_x, base_size.height * largest * grow_y}};
-    const SourceRegion& region = Region(frame, cpu::WindowFootprint(outer, k), k, false);
+    const std::shared_ptr<const SourceRegion> region_ptr =
+        Region(frame, cpu::WindowFootprint(outer, k), k, false);
+    const SourceRegion& region = *region_ptr;
     // One row per sample (contiguous writes), transposed to the filter's d x S layout below.
     // The S samples are independent: spread them over the worker threads (each writes only its
     // own rows).
@@ -345,12 +395,9 @@ class CpuBackend final : public Backend {
   std::map<ModelId, ScaleFilterCpu> scale_;
   cpu::RegionCache regions_;
   // Scratch buffers reused across calls.
-  cv::Mat patch_;
   cv::Mat samples_;
   cv::Mat sample_rows_;
-  FeatureMap features_;
-  std::vector<cv::Mat> spectra_;
-  BinMap bins_;
+  Scratch scratch_;  // the translation steps' buffers when not spread over the pool
 };
 
 }  // namespace

@@ -194,16 +194,16 @@ void SampleBins(const SourceRegion& region, const Window& window, const cv::Size
   }
 }
 
-const SourceRegion& RegionCache::Get(const Frame& frame, const cv::Rect& need, int k,
-                                     bool with_color) {
+std::shared_ptr<const SourceRegion> RegionCache::Get(const Frame& frame, const cv::Rect& need,
+                                                     int k, bool with_color) {
   if (frame.id == 0 || frame.id != cached_frame_) {
     regions_.clear();
     cached_frame_ = frame.id;
   }
   if (frame.id != 0) {
     for (const auto& r : regions_) {
-      if (r.decimation == k && (r.frame_rect() & need) == need &&
-          (!with_color || !r.color.empty())) {
+      if (r->decimation == k && (r->frame_rect() & need) == need &&
+          (!with_color || !r->color.empty())) {
         return r;
       }
     }
@@ -216,11 +216,11 @@ const SourceRegion& RegionCache::Get(const Frame& frame, const cv::Rect& need, i
   rect.x = static_cast<int>(std::floor(static_cast<float>(rect.x) / k)) * k;
   rect.y = static_cast<int>(std::floor(static_cast<float>(rect.y) / k)) * k;
   if (regions_.size() >= kMaxRegions) regions_.erase(regions_.begin());
-  regions_.emplace_back();
-  ExtractRegion(frame.image, rect, k, with_color && frame.image.type() == CV_8UC3,
-                &regions_.back());
-  regions_.back().frame_id = frame.id;
-  return regions_.back();
+  auto region = std::make_shared<SourceRegion>();
+  ExtractRegion(frame.image, rect, k, with_color && frame.image.type() == CV_8UC3, region.get());
+  region->frame_id = frame.id;
+  regions_.push_back(region);
+  return region;
 }
 
 }  // namespace wingman::kernels::cpu

@@ -5,6 +5,7 @@
 #define WINGMAN_KERNELS_CPU_PATCH_CPU_H_
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -60,13 +61,14 @@ class RegionCache {
  public:
   // A region of `frame` covering `need` at decimation k (with colour if asked and the frame is
   // BGR), padded so that the next step on this frame usually finds its pixels here. Frames with
-  // id 0 are never reused. The reference stays valid until the next call.
-  const SourceRegion& Get(const Frame& frame, const cv::Rect& need, int k, bool with_color);
+  // id 0 are never reused. The region stays valid as long as the caller holds it.
+  std::shared_ptr<const SourceRegion> Get(const Frame& frame, const cv::Rect& need, int k,
+                                          bool with_color);
 
  private:
   static constexpr std::size_t kMaxRegions = 4;
   std::uint64_t cached_frame_ = 0;
-  std::vector<SourceRegion> regions_;
+  std::vector<std::shared_ptr<SourceRegion>> regions_;
 };
 
 }  // namespace wingman::kernels::cpu

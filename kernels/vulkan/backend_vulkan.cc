@@ -811,8 +811,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const Window extended{windows[i].center,
                             {windows[i].size.width * patch_px.width / window_px.width,
                              windows[i].size.height * patch_px.height / window_px.height}};
-      const cpu::SourceRegion& region =
+      const std::shared_ptr<const cpu::SourceRegion> region_ptr =
           regions_.Get(frame, cpu::WindowFootprint(extended, k), k, hist);
+      const cpu::SourceRegion& region = *region_ptr;
       TranslationSample& s = (*samples)[i];
       s.params = MapWindow(region, windows[i], window_px, patch_px, StageRegion(region));
       if (hist) {
@@ -960,8 +961,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const float grow_y = static_cast<float>(patch_px.height) / spec.patch_px.height;
       const Window outer{sets[i].center, {sets[i].base_size.width * largest * grow_x,
                                           sets[i].base_size.height * largest * grow_y}};
-      const cpu::SourceRegion& region = regions_.Get(frame, cpu::WindowFootprint(outer, k), k,
-                                                     false);
+      const std::shared_ptr<const cpu::SourceRegion> region_ptr =
+          regions_.Get(frame, cpu::WindowFootprint(outer, k), k, false);
+      const cpu::SourceRegion& region = *region_ptr;
       const std::uint32_t offset = StageRegion(region);
       scale_param_offset_.push_back(scale_params_.size());
       for (int n = 0; n < s; ++n) {
