@@ -9,4 +9,5 @@ target_link_libraries(wingman_tracker PUBLIC wingman_kernels Eigen3::Eigen)
 wingman_warnings(wingman_tracker)
 
 add_subdirectory(sequence)
+add_subdirectory(sim)
 add_subdirectory(tools)

@@ -20,6 +20,7 @@ endfunction()
 add_subdirectory(kernels)
 add_subdirectory(tracker)
 add_subdirectory(sequence)
+add_subdirectory(sim)
 if(WINGMAN_BUILD_BENCH)
   add_subdirectory(eval)  # needs the wingman-eval target
 endif()
