@@ -889,7 +889,27 @@ void FlightSimulator::PlaceOccluders() {
   }
   // Nominal moments spread over the flight, away from the exit window.
   auto allowed = [&](double f) {
-    return f >= 0.05 && f <= 0.95 && !(options_.exit_and_reentry && f > 0.33 && f < 0.67);
+    return f >= 0.1 && f <= 0.95 && !(options_.exit_and_reentry && f > 0.33 && f < 0.67);
+  };
+  // An occluder may cover the leader (angularly, seen from above) for at most this many frames,
+  // and never in the first 8% of the flight (so that a tracker can start on a visible leader).
+  const int max_cover = std::max(3, static_cast<int>(std::min(2.5 * options_.fps, 0.15 * frames)));
+  const int quiet_start = static_cast<int>(0.08 * frames);
+  auto covered_frames = [&](const Occluder& o) {
+    int count = 0;
+    for (int j = 0; j < frames; ++j) {
+      const cv::Vec3d c = cameras[j], l = leaders[j];
+      const double d_occ = std::hypot(o.x_m - c[0], o.y_m - c[1]);
+      const double d_leader = std::hypot(l[0] - c[0], l[1] - c[1]);
+      if (d_occ >= d_leader || d_occ <= o.radius_m) continue;
+      double gap = std::atan2(o.y_m - c[1], o.x_m - c[0]) - std::atan2(l[1] - c[1], l[0] - c[0]);
+      gap = std::remainder(gap, 2 * kPi);
+      if (std::abs(gap) < std::asin(o.radius_m / d_occ) + 0.5 * w / d_leader) {
+        if (j < quiet_start) return frames;  // too early
+        ++count;
+      }
+    }
+    return count;
   };
   std::vector<double> nominal;
   for (int k = 0; k < n; ++k) {
@@ -932,7 +952,8 @@ void FlightSimulator::PlaceOccluders() {
           }
           return true;
         };
-        bool ok = clear(cameras, 0.6) && clear(leaders, 0.5 * w + 0.3);
+        bool ok = clear(cameras, 0.6) && clear(leaders, 0.5 * w + 0.3) &&
+                  covered_frames(o) <= max_cover;
         for (const Occluder& other : occluders_) {
           if (std::hypot(other.x_m - o.x_m, other.y_m - o.y_m) < other.radius_m + o.radius_m + 1) {
             ok = false;
