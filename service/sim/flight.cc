@@ -135,13 +135,22 @@ cv::Vec3d Flight::FollowerPosition(double t) const {
   const cv::Vec3d leader = Track(t);
   const double r = Range(t);
   const cv::Vec3d back = leader - Track(t - r / std::max(0.1, params_.speed_mps));
-  const double heading = std::atan2(back[1], back[0]) + 0.38 * std::sin(2 * kPi * t / 13 + phase_[6]);
+  double swing = Swing(t);
+  for (double tk : params_.sidestep_times_s) {
+    const double bump = std::exp(-std::pow((t - tk) / 1.2, 2));
+    if (bump < 1e-4) continue;
+    const double target = std::asin(std::min(0.7, params_.sidestep_m / r));
+    swing = swing * (1 - bump) + std::copysign(target, Swing(tk)) * bump;
+  }
+  const double heading = std::atan2(back[1], back[0]) + swing;
   const double pitch = std::atan2(back[2], std::hypot(back[0], back[1])) +
                        0.07 * std::sin(2 * kPi * t / 9 + phase_[7]);
   const cv::Vec3d dir(std::cos(pitch) * std::cos(heading), std::cos(pitch) * std::sin(heading),
                       std::sin(pitch));
   return leader - r * dir;
 }
+
+double Flight::Swing(double t) const { return 0.38 * std::sin(2 * kPi * t / 13 + phase_[6]); }
 
 Pose Flight::Orient(const cv::Vec3d& position, const cv::Vec3d& acceleration, double yaw) const {
   const cv::Vec3d z = Normalized(acceleration + cv::Vec3d(0, 0, kGravity));

@@ -8,7 +8,8 @@
 // oscillation between the limits), behind it along the track (the direction from the track
 // point r / speed seconds back to the leader), swung sideways by up to +-22 degrees and up/down
 // by up to +-4 degrees (formation offsets). The follower yaws to look at where the leader was
-// 0.4 s before (a lagging gimbal-less pointing), plus, with exit_and_reentry, a yaw excursion
+// 0.4 s before (a lagging gimbal-less pointing); around the given sidestep moments it moves
+// further sideways, plus, with exit_and_reentry, a yaw excursion
 // between 38% and 62% of the flight large enough to put the leader out of view. Both UAVs tilt as
 // multirotors do: their body z is the thrust direction (acceleration + gravity), the follower
 // also has a small seeded vibration. Every choice (phases, start heading) comes from the seed.
@@ -44,6 +45,11 @@ struct FlightParams {
   double range_max_m = 8;
   bool exit_and_reentry = false;
   double exit_yaw_rad = 1.2;   // the follower's yaw excursion with exit_and_reentry
+  // Moments (s) around which the follower steps sideways until it is `sidestep_m` off the
+  // leader's track (within +-1.5 s), so that an occluder can stand on the line of sight clear of
+  // both UAVs' paths.
+  std::vector<double> sidestep_times_s;
+  double sidestep_m = 2.2;
 };
 
 // Both UAVs at one time.
@@ -73,6 +79,7 @@ class Flight {
   cv::Vec3d Track(double t) const;
   double Range(double t) const;
   double ExitYaw(double t) const;
+  double Swing(double t) const;  // sideways formation angle, rad
   Pose Orient(const cv::Vec3d& position, const cv::Vec3d& acceleration, double yaw) const;
 
   FlightParams params_;

@@ -686,6 +686,21 @@ void RenderBackground(const WorldData& w, const Pose& camera, double focal,
   }
 }
 
+// The moments (fractions of the flight) at which seeded occluders cross the line of sight: spread
+// over the flight, half before and half after the exit window when there is one.
+std::vector<double> OcclusionFractions(int n, bool exit_and_reentry) {
+  std::vector<double> fractions;
+  for (int k = 0; k < n; ++k) {
+    const double u = (k + 0.5) / n;
+    if (!exit_and_reentry) {
+      fractions.push_back(0.12 + 0.8 * u);
+    } else {
+      fractions.push_back(u < 0.5 ? 0.12 + 0.2 * (u / 0.5) : 0.7 + 0.22 * ((u - 0.5) / 0.5));
+    }
+  }
+  return fractions;
+}
+
 // Every pixel's undistorted unit ray in the camera frame (CV_32FC3). With distortion the rays are
 // undistorted on a grid every kRayStep pixels and interpolated (they vary smoothly).
 cv::Mat PixelRays(const CameraModel& camera) {
@@ -837,6 +852,9 @@ absl::StatusOr<std::unique_ptr<FlightSimulator>> FlightSimulator::Create(
     params.exit_yaw_rad = std::atan(corner) +
                           std::atan(0.5 * options.target_size_m.width / options.range_min_m) +
                           12 * kPi / 180;
+    for (double f : OcclusionFractions(options.num_occluders, options.exit_and_reentry)) {
+      params.sidestep_times_s.push_back(f * params.duration_s);
+    }
     auto flight = std::make_unique<Flight>(params);
 
     auto world = std::make_unique<World>();
@@ -911,17 +929,9 @@ void FlightSimulator::PlaceOccluders() {
     }
     return count;
   };
-  std::vector<double> nominal;
-  for (int k = 0; k < n; ++k) {
-    double f = (k + 1.0) / (n + 1);
-    if (options_.exit_and_reentry) {
-      const double u = (k + 0.5) / n;  // first half of the occluders before the exit, rest after
-      f = u < 0.5 ? 0.06 + 0.26 * (u / 0.5) : 0.68 + 0.26 * ((u - 0.5) / 0.5);
-    }
-    nominal.push_back(f);
-  }
-  std::vector<double> shifts = {0};
-  for (double s = 0.25; s <= 4; s += 0.25) {
+  const std::vector<double> nominal = OcclusionFractions(n, options_.exit_and_reentry);
+  std::vector<double> shifts = {0};  // seconds around the follower's sidestep
+  for (double s = 0.25; s <= 1.01; s += 0.25) {
     shifts.push_back(s);
     shifts.push_back(-s);
   }
@@ -952,7 +962,7 @@ void FlightSimulator::PlaceOccluders() {
           }
           return true;
         };
-        bool ok = clear(cameras, 0.6) && clear(leaders, 0.5 * w + 0.3) &&
+        bool ok = clear(cameras, 0.45) && clear(leaders, 0.5 * w + 0.15) &&
                   covered_frames(o) <= max_cover;
         for (const Occluder& other : occluders_) {
           if (std::hypot(other.x_m - o.x_m, other.y_m - o.y_m) < other.radius_m + o.radius_m + 1) {
