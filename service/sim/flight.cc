@@ -21,9 +21,10 @@ double SmoothStep(double x) {
   return x * x * (3 - 2 * x);
 }
 
-// A smoothed square wave in [-1, 1] with period `period` (tanh-shaped switches).
-double SoftSquare(double t, double period, double phase) {
-  return std::tanh(3 * std::sin(2 * kPi * t / period + phase)) / std::tanh(3.0);
+// A smoothed square wave in [-1, 1] with period `period` (tanh-shaped switches; `sharpness` 1
+// is nearly a sine, 3 nearly square).
+double SoftSquare(double t, double period, double phase, double sharpness) {
+  return std::tanh(sharpness * std::sin(2 * kPi * t / period + phase)) / std::tanh(sharpness);
 }
 
 cv::Vec3d Normalized(const cv::Vec3d& v) {
@@ -93,12 +94,12 @@ cv::Vec3d Flight::TrackVelocity(double t) const {
       climb = 0.03 * std::sin(2 * kPi * t / 13 + ph[2]);
       break;
     case FlightPath::kZigzag:
-      heading += 0.7 * SoftSquare(t, 10, ph[0]);
+      heading += 0.6 * SoftSquare(t, 10, ph[0], 1.5);
       climb = 0.03 * std::sin(2 * kPi * t / 13 + ph[2]);
       break;
     case FlightPath::kClimb:
       heading += 0.3 * std::sin(2 * kPi * t / 20 + ph[0]);
-      climb = 0.25 * SoftSquare(t, 14, ph[2]);
+      climb = 0.25 * SoftSquare(t, 14, ph[2], 2);
       break;
   }
   const double speed = params_.speed_mps * (1 + 0.1 * std::sin(2 * kPi * t / 11 + ph[3]));
@@ -119,8 +120,10 @@ cv::Vec3d Flight::Track(double t) const {
 double Flight::Range(double t) const {
   const double mid = 0.5 * (params_.range_min_m + params_.range_max_m);
   const double half = 0.5 * (params_.range_max_m - params_.range_min_m);
-  return mid + half * (0.75 * std::sin(2 * kPi * t / 17 + phase_[4]) +
-                       0.25 * std::sin(2 * kPi * t / 6.3 + phase_[5]));
+  // Wide limits swing slower, so that the follower's acceleration stays near 0.6 m/s^2.
+  const double period = std::max(17.0, 2 * kPi * std::sqrt(half / 0.6));
+  return mid + half * (0.75 * std::sin(2 * kPi * t / period + phase_[4]) +
+                       0.25 * std::sin(2 * kPi * t / (0.37 * period) + phase_[5]));
 }
 
 double Flight::ExitYaw(double t) const {
@@ -134,7 +137,7 @@ cv::Vec3d Flight::LeaderPosition(double t) const { return Track(t); }
 cv::Vec3d Flight::FollowerPosition(double t) const {
   const cv::Vec3d leader = Track(t);
   const double r = Range(t);
-  const cv::Vec3d back = leader - Track(t - r / std::max(0.1, params_.speed_mps));
+  const cv::Vec3d back = leader - Track(t - TrackLag(t, r));
   double swing = Swing(t);
   for (double tk : params_.sidestep_times_s) {
     const double bump = std::exp(-std::pow((t - tk) / 1.2, 2));
@@ -144,13 +147,39 @@ cv::Vec3d Flight::FollowerPosition(double t) const {
   }
   const double heading = std::atan2(back[1], back[0]) + swing;
   const double pitch = std::atan2(back[2], std::hypot(back[0], back[1])) +
-                       0.07 * std::sin(2 * kPi * t / 9 + phase_[7]);
+                       std::min(0.07, 0.6 / r) * std::sin(2 * kPi * t / 9 + phase_[7]);
   const cv::Vec3d dir(std::cos(pitch) * std::cos(heading), std::cos(pitch) * std::sin(heading),
                       std::sin(pitch));
   return leader - r * dir;
 }
 
-double Flight::Swing(double t) const { return 0.38 * std::sin(2 * kPi * t / 13 + phase_[6]); }
+double Flight::TrackLag(double t, double r) const {
+  // The smallest lag whose chord reaches r: step out, then bisect. The track table reaches back
+  // far enough for a chord of 2 range_max_m on a straight track; a tighter path (a small orbit)
+  // that never gets that far away takes the farthest point of the search.
+  const cv::Vec3d leader = Track(t);
+  const double step = 0.1;
+  const double max_lag = t - t0_ - 1;
+  double lo = 0;
+  for (double lag = step; lag <= max_lag; lag += step) {
+    if (cv::norm(leader - Track(t - lag)) >= r) {
+      double hi = lag;
+      for (int it = 0; it < 30; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (cv::norm(leader - Track(t - mid)) >= r ? hi : lo) = mid;
+      }
+      return hi;
+    }
+    lo = lag;
+  }
+  return lo;
+}
+
+double Flight::Swing(double t) const {
+  // Up to 22 degrees, and at most 2.5 m off the track at long range.
+  const double amplitude = std::min(0.38, std::asin(std::min(1.0, 2.5 / Range(t))));
+  return amplitude * std::sin(2 * kPi * t / 13 + phase_[6]);
+}
 
 Pose Flight::Orient(const cv::Vec3d& position, const cv::Vec3d& acceleration, double yaw) const {
   const cv::Vec3d z = Normalized(acceleration + cv::Vec3d(0, 0, kGravity));

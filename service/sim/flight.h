@@ -3,11 +3,12 @@
 //
 // The leader flies at about `speed_mps` along a track whose heading and climb angle follow the
 // path's profile (tandem: gentle turns and climbs; orbit: a steady 12 m-radius circle; zigzag:
-// +-40 degree heading switches every 5 s; climb: +-14 degree climbs and descents). The follower
+// +-35 degree heading switches every 5 s; climb: +-14 degree climbs and descents). The follower
 // sits at a distance r(t) in [range_min_m, range_max_m] from the leader (a slow seeded
-// oscillation between the limits), behind it along the track (the direction from the track
-// point r / speed seconds back to the leader), swung sideways by up to +-22 degrees and up/down
-// by up to +-4 degrees (formation offsets). The follower yaws to look at where the leader was
+// oscillation between the limits), on the leader's own track (the track point at distance r
+// behind it, as a follower flying to the leader's stored positions would be), swung sideways by up to +-22 degrees (at most
+// 2.5 m) and up/down by up to +-4 degrees (at most 0.6 m): formation offsets; wide range limits
+// are swept more slowly, so the follower's accelerations stay moderate. The follower yaws to look at where the leader was
 // 0.4 s before (a lagging gimbal-less pointing); around the given sidestep moments it moves
 // further sideways, plus, with exit_and_reentry, a yaw excursion
 // between 38% and 62% of the flight large enough to put the leader out of view. Both UAVs tilt as
@@ -80,6 +81,8 @@ class Flight {
   double Range(double t) const;
   double ExitYaw(double t) const;
   double Swing(double t) const;  // sideways formation angle, rad
+  // The time lag of the track point at chord distance r behind the leader's position at t.
+  double TrackLag(double t, double r) const;
   Pose Orient(const cv::Vec3d& position, const cv::Vec3d& acceleration, double yaw) const;
 
   FlightParams params_;

@@ -912,7 +912,7 @@ void FlightSimulator::PlaceOccluders() {
   // An occluder may cover the leader (angularly, seen from above) for at most this many frames,
   // and never in the first 8% of the flight (so that a tracker can start on a visible leader).
   const int max_cover = std::max(3, static_cast<int>(std::min(2.5 * options_.fps, 0.15 * frames)));
-  const int quiet_start = static_cast<int>(0.08 * frames);
+  const int quiet_start = std::max(1, static_cast<int>(0.08 * frames));
   auto covered_frames = [&](const Occluder& o) {
     int count = 0;
     for (int j = 0; j < frames; ++j) {
