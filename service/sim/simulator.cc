@@ -628,6 +628,8 @@ void RenderBackground(const WorldData& w, const Pose& camera, double focal,
   const cv::Vec3d c = camera.position;
   const double n0 = kGroundSize, n1 = kGroundSize / 4.0, n2 = kGroundSize / 16.0;
   auto wrap = [](double v, double n) { return static_cast<float>(v - n * std::floor(v / n)); };
+  const float inv_focal_texel = static_cast<float>(1 / (focal * kGroundTexel));
+  const float inv_haze = static_cast<float>(1 / kHazeDistance);
   for (int y = 0; y < size.height; ++y) {
     const cv::Vec3f* ray = w.rays.ptr<cv::Vec3f>(y);
     cv::Vec2f* m0 = map0.ptr<cv::Vec2f>(y);
@@ -643,12 +645,15 @@ void RenderBackground(const WorldData& w, const Pose& camera, double focal,
         m0[x] = {wrap(u, n0), wrap(v, n0)};
         m1[x] = {wrap((u + 0.5) / 4 - 0.5, n1), wrap((v + 0.5) / 4 - 0.5, n1)};
         m2[x] = {wrap((u + 0.5) / 16 - 0.5, n2), wrap((v + 0.5) / 16 - 0.5, n2)};
-        const double footprint = t / (focal * kGroundTexel) / std::sqrt(std::max(0.02, -d[2]));
-        wt[x] = {1.f, static_cast<float>(std::log2(std::max(1.0, footprint))),
-                 static_cast<float>(1 - std::exp(-t / kHazeDistance))};
+        // Single precision where it is enough (the texture coordinates above need double).
+        const float tf = static_cast<float>(t);
+        const float footprint = tf * inv_focal_texel / std::sqrt(std::max(0.02f, static_cast<float>(-d[2])));
+        wt[x] = {1.f, footprint > 1.f ? std::log2(footprint) : 0.f,
+                 tf > 12 * kHazeDistance ? 1.f : 1.f - std::exp(tf * -inv_haze)};
         ms[x] = {0, 0};
       } else {
-        const double az = std::atan2(d[1], d[0]), el = std::asin(std::clamp(d[2], -1.0, 1.0));
+        const float az = std::atan2(static_cast<float>(d[1]), static_cast<float>(d[0]));
+        const float el = std::asin(std::clamp(static_cast<float>(d[2]), -1.f, 1.f));
         ms[x] = {wrap((az + kPi) * kPanoPxPerRad - 0.5, kPanoWidth),
                  static_cast<float>(std::clamp(PanoRow(el), 0.0, kPanoHeight - 1.0))};
         m0[x] = m1[x] = m2[x] = {0, 0};

@@ -21,8 +21,11 @@
 //     the ground with its translation too.
 //   - occluders: vertical cylinders from the ground up (concrete pillars, tree trunks), drawn in
 //     depth order with the leader, so a nearer one hides it. `num_occluders` are placed by the
-//     seed on the line of sight at chosen moments (never in the way of either UAV); more can be
-//     given at explicit positions.
+//     seed on the line of sight at moments spread over the flight (away from the exit window),
+//     where the follower steps sideways so that the occluder stands clear of both UAVs' paths;
+//     none covers the leader in the first 8% of the flight or for more than 2.5 s. A moment where
+//     no such spot exists is skipped (occluders() tells how many were placed; nearly always
+//     all). More can be given at explicit positions.
 //   - the sensor: mild blur and per-frame Gaussian noise (seeded by seed and frame index); day:
 //     CV_8UC3 BGR; thermal: CV_16UC1 counts (sky ~2500-3600, ground ~4800-8000, leader
 //     7200-12500) with a fixed column pattern and a slow offset drift.
@@ -93,7 +96,7 @@ struct SimOptions {
   double altitude_m = 12;   // leader's starting altitude, 2..500
   double range_min_m = 3;   // follower-leader distance limits, 1 <= min <= max <= 200
   double range_max_m = 8;
-  int num_occluders = 0;    // seeded occluders on the line of sight, 0..50
+  int num_occluders = 0;    // seeded occluders on the line of sight, 0..50 (see above)
   std::vector<Occluder> occluders;  // more occluders at explicit positions
   bool exit_and_reentry = false;    // the follower looks away mid-flight (38%-62%) and back
   float noise_scale = 1.f;  // sensor noise multiplier (1: day sigma 2 levels, thermal 30 counts)
