@@ -806,6 +806,10 @@ absl::Status SimOptions::Validate() const {
     return bad("range_min_m/range_max_m", "1 <= min <= max <= 200",
                absl::StrFormat("%g..%g", range_min_m, range_max_m));
   }
+  if (path == FlightPath::kOrbit && range_max_m > 20) {
+    return bad("range_max_m", "at most 20 m on the orbit path (its circle is 24 m across)",
+               absl::StrCat(range_max_m));
+  }
   if (range_min_m < 2 * std::max(target_size_m.width, target_size_m.height)) {
     return bad("range_min_m", "at least twice the target's larger side",
                absl::StrFormat("%g with a %gx%g m target", range_min_m, target_size_m.width,

@@ -287,6 +287,10 @@ TEST(SimSimulatorTest, BadOptionsAndIndicesAreErrors) {
   o.range_min_m = 9;  // above range_max_m
   EXPECT_NE(FlightSimulator::Create(o).status().message().find("range"), std::string::npos);
   o = SmallOptions();
+  o.path = FlightPath::kOrbit;
+  o.range_max_m = 30;  // farther than the orbit is wide
+  EXPECT_NE(FlightSimulator::Create(o).status().message().find("orbit"), std::string::npos);
+  o = SmallOptions();
   o.camera.fy = std::nan("");
   EXPECT_NE(FlightSimulator::Create(o).status().message().find("fy"), std::string::npos);
   auto sim = Make(SmallOptions());
