@@ -7,6 +7,8 @@ add_library(wingman_sim STATIC
   geometry.cc
   flight.cc
   simulator.cc
+  internal/quadrotor.cc
+  internal/textures.cc
   writer.cc
   sim_cli.cc
 )
