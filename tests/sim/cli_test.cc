@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -215,6 +216,66 @@ TEST(SimCliTest, ThermalExitFlightWritesSixteenBitFramesAndNaNLines) {
   EXPECT_DOUBLE_EQ(d.at<double>(0, 0), -0.12);
   EXPECT_DOUBLE_EQ(d.at<double>(0, 3), -0.001);
   EXPECT_EQ(static_cast<std::string>(fs["camera_type"]), "thermal");
+}
+
+// Quaternion (w, x, y, z) -> rotation matrix.
+cv::Matx33d FromQuaternion(double w, double x, double y, double z) {
+  return cv::Matx33d(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                     2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                     2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y));
+}
+
+TEST(SimCliTest, FilesAgreeWithEachOther) {
+  // From poses.csv and calibration.yaml alone, recompute truth.csv's range and bearing, and
+  // check that the leader's center, projected with the calibration, lies in groundtruth.txt's
+  // box: the conventions of the files fit together.
+  const std::string dir = TempDir("agree");
+  const RunResult r = RunSim("--out " + dir +
+                             " --seed 8 --frames 20 --path climb --camera-pitch 5"
+                             " --camera-offset 0.12,0.03,-0.04"
+                             " --distortion -0.2,0.05,0.001,-0.001,0 --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  cv::FileStorage fs(dir + "/calibration.yaml", cv::FileStorage::READ);
+  cv::Mat k, d, t;
+  fs["camera_matrix"] >> k;
+  fs["distortion_coefficients"] >> d;
+  fs["camera_to_body"] >> t;
+  ASSERT_FALSE(k.empty() || d.empty() || t.empty());
+  cv::Matx33d r_bc;
+  cv::Vec3d t_bc;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) r_bc(i, j) = t.at<double>(i, j);
+    t_bc[i] = t.at<double>(i, 3);
+  }
+  const std::vector<std::string> poses = Lines(dir + "/poses.csv");
+  const std::vector<std::string> truth = Lines(dir + "/truth.csv");
+  absl::StatusOr<std::vector<sequence::GroundTruthBox>> boxes =
+      sequence::ReadGroundTruthFile(dir + "/groundtruth.txt");
+  ASSERT_TRUE(boxes.ok()) << boxes.status();
+  ASSERT_EQ(poses.size(), 21u);
+  int checked = 0;
+  for (int i = 0; i < 20; ++i) {
+    std::vector<double> p, q;
+    for (absl::string_view f : absl::StrSplit(poses[i + 1], ',')) p.push_back(std::stod(std::string(f)));
+    for (absl::string_view f : absl::StrSplit(truth[i + 1], ',')) q.push_back(std::stod(std::string(f)));
+    ASSERT_EQ(p.size(), 22u);
+    const cv::Vec3d follower(p[2], p[3], p[4]), leader(p[12], p[13], p[14]);
+    const cv::Matx33d r_wb = FromQuaternion(p[5], p[6], p[7], p[8]);
+    const cv::Matx33d r_wc = r_wb * r_bc;
+    const cv::Vec3d c = r_wb * t_bc + follower;
+    const cv::Vec3d lc = r_wc.t() * (leader - c);
+    EXPECT_NEAR(cv::norm(lc), q[2], 1e-4) << i;
+    EXPECT_NEAR(std::atan2(lc[0], lc[2]), q[3], 1e-5) << i;
+    EXPECT_NEAR(std::atan2(-lc[1], lc[2]), q[4], 1e-5) << i;
+    if (!(*boxes)[i].has_value()) continue;
+    std::vector<cv::Point2d> px;
+    cv::projectPoints(std::vector<cv::Point3d>{cv::Point3d(lc[0], lc[1], lc[2])}, cv::Vec3d(0, 0, 0),
+                      cv::Vec3d(0, 0, 0), k, d, px);
+    // groundtruth.txt is read back 0-based: pixel centers sit at +0.5 in box coordinates.
+    EXPECT_TRUE((*boxes)[i]->contains(cv::Point2f(px[0].x + 0.5, px[0].y + 0.5))) << i;
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
 }
 
 TEST(SimCliTest, SameSeedWritesTheSameBytes) {
