@@ -49,8 +49,8 @@ const char* FlightPathName(FlightPath path) {
 }
 
 absl::StatusOr<FlightPath> ParseFlightPath(std::string_view name) {
-  for (FlightPath p : {FlightPath::kTandem, FlightPath::kOrbit, FlightPath::kZigzag,
-                       FlightPath::kClimb}) {
+  for (FlightPath p :
+       {FlightPath::kTandem, FlightPath::kOrbit, FlightPath::kZigzag, FlightPath::kClimb}) {
     if (name == FlightPathName(p)) return p;
   }
   return absl::InvalidArgumentError(absl::StrFormat(
@@ -73,11 +73,13 @@ Flight::Flight(const FlightParams& params) : params_(params) {
   track_[before] = cv::Vec3d(0, 0, params_.altitude_m);
   for (int k = before + 1; k < static_cast<int>(track_.size()); ++k) {
     const double t = t0_ + k * kTrackStep;
-    track_[k] = track_[k - 1] + 0.5 * kTrackStep * (TrackVelocity(t - kTrackStep) + TrackVelocity(t));
+    track_[k] =
+        track_[k - 1] + 0.5 * kTrackStep * (TrackVelocity(t - kTrackStep) + TrackVelocity(t));
   }
   for (int k = before - 1; k >= 0; --k) {
     const double t = t0_ + k * kTrackStep;
-    track_[k] = track_[k + 1] - 0.5 * kTrackStep * (TrackVelocity(t) + TrackVelocity(t + kTrackStep));
+    track_[k] =
+        track_[k + 1] - 0.5 * kTrackStep * (TrackVelocity(t) + TrackVelocity(t + kTrackStep));
   }
 }
 
@@ -86,7 +88,8 @@ cv::Vec3d Flight::TrackVelocity(double t) const {
   double heading = heading0_, climb = 0;
   switch (params_.path) {
     case FlightPath::kTandem:
-      heading += 0.6 * std::sin(2 * kPi * t / 24 + ph[0]) + 0.25 * std::sin(2 * kPi * t / 9.5 + ph[1]);
+      heading +=
+          0.6 * std::sin(2 * kPi * t / 24 + ph[0]) + 0.25 * std::sin(2 * kPi * t / 9.5 + ph[1]);
       climb = 0.07 * std::sin(2 * kPi * t / 15 + ph[2]);
       break;
     case FlightPath::kOrbit:
@@ -206,9 +209,10 @@ FlightState Flight::At(double t) const {
   const double yaw = std::atan2(look[1], look[0]) + ExitYaw(t);
   s.follower = Orient(f1, (f2 - 2 * f1 + f0) / (h * h), yaw);
   // Airframe vibration: a few milliradians at a few hertz.
-  const cv::Matx33d shake = RotationFromYawPitchRoll(0.003 * std::sin(2 * kPi * 2.9 * t + phase_[0]),
-                                                     0.004 * std::sin(2 * kPi * 3.7 * t + phase_[1]),
-                                                     0.004 * std::sin(2 * kPi * 2.3 * t + phase_[2]));
+  const cv::Matx33d shake =
+      RotationFromYawPitchRoll(0.003 * std::sin(2 * kPi * 2.9 * t + phase_[0]),
+                               0.004 * std::sin(2 * kPi * 3.7 * t + phase_[1]),
+                               0.004 * std::sin(2 * kPi * 2.3 * t + phase_[2]));
   s.follower.rotation = s.follower.rotation * shake;
   return s;
 }

@@ -6,14 +6,15 @@
 // +-35 degree heading switches every 5 s; climb: +-14 degree climbs and descents). The follower
 // sits at a distance r(t) in [range_min_m, range_max_m] from the leader (a slow seeded
 // oscillation between the limits), on the leader's own track (the track point at distance r
-// behind it, as a follower flying to the leader's stored positions would be), swung sideways by up to +-22 degrees (at most
-// 2.5 m) and up/down by up to +-4 degrees (at most 0.6 m): formation offsets; wide range limits
-// are swept more slowly, so the follower's accelerations stay moderate. The follower yaws to look at where the leader was
-// 0.4 s before (a lagging gimbal-less pointing); around the given sidestep moments it moves
-// further sideways, plus, with exit_and_reentry, a yaw excursion
-// between 38% and 62% of the flight large enough to put the leader out of view. Both UAVs tilt as
-// multirotors do: their body z is the thrust direction (acceleration + gravity), the follower
-// also has a small seeded vibration. Every choice (phases, start heading) comes from the seed.
+// behind it, as a follower flying to the leader's stored positions would be), swung sideways by up
+// to +-22 degrees (at most 2.5 m) and up/down by up to +-4 degrees (at most 0.6 m): formation
+// offsets; wide range limits are swept more slowly, so the follower's accelerations stay moderate.
+// The follower yaws to look at where the leader was 0.4 s before (a lagging gimbal-less pointing);
+// around the given sidestep moments it moves further sideways, plus, with exit_and_reentry, a yaw
+// excursion between 38% and 62% of the flight large enough to put the leader out of view. Both UAVs
+// tilt as multirotors do: their body z is the thrust direction (acceleration + gravity), the
+// follower also has a small seeded vibration. Every choice (phases, start heading) comes from the
+// seed.
 #ifndef WINGMAN_SERVICE_SIM_FLIGHT_H_
 #define WINGMAN_SERVICE_SIM_FLIGHT_H_
 
@@ -39,13 +40,13 @@ absl::StatusOr<FlightPath> ParseFlightPath(std::string_view name);
 struct FlightParams {
   std::uint64_t seed = 1;
   FlightPath path = FlightPath::kTandem;
-  double duration_s = 10;      // the flight covers [0, duration_s]
-  double speed_mps = 3;        // leader's mean ground speed
-  double altitude_m = 12;      // leader's altitude above the ground plane at t = 0
-  double range_min_m = 3;      // follower-leader distance limits (body centers)
+  double duration_s = 10;  // the flight covers [0, duration_s]
+  double speed_mps = 3;    // leader's mean ground speed
+  double altitude_m = 12;  // leader's altitude above the ground plane at t = 0
+  double range_min_m = 3;  // follower-leader distance limits (body centers)
   double range_max_m = 8;
   bool exit_and_reentry = false;
-  double exit_yaw_rad = 1.2;   // the follower's yaw excursion with exit_and_reentry
+  double exit_yaw_rad = 1.2;  // the follower's yaw excursion with exit_and_reentry
   // Moments (s) around which the follower steps sideways until it is `sidestep_m` off the
   // leader's track (within +-1.5 s), so that an occluder can stand on the line of sight clear of
   // both UAVs' paths.
@@ -88,8 +89,8 @@ class Flight {
   FlightParams params_;
   double heading0_ = 0;
   double phase_[8] = {};
-  double t0_ = 0;                  // time of track_[0]
-  std::vector<cv::Vec3d> track_;   // leader track sampled every kTrackStep seconds
+  double t0_ = 0;                 // time of track_[0]
+  std::vector<cv::Vec3d> track_;  // leader track sampled every kTrackStep seconds
 };
 
 }  // namespace wingman::sim

@@ -82,9 +82,11 @@ cv::Vec4d QuaternionOf(const cv::Matx33d& r) {
 
 cv::Matx33d ForwardCameraRotation() {
   // Columns: the camera's x, y, z axes in body coordinates.
+  // clang-format off
   return cv::Matx33d(0, 0, 1,
                      -1, 0, 0,
                      0, -1, 0);
+  // clang-format on
 }
 
 Pose CameraToBody(double pitch_up_rad, const cv::Vec3d& offset_m) {
@@ -163,10 +165,9 @@ std::vector<cv::Point2d> UndistortToNormalized(const CameraModel& camera,
                                                const std::vector<cv::Point2d>& pixels) {
   std::vector<cv::Point2d> normalized;
   if (pixels.empty()) return normalized;
-  cv::undistortPoints(pixels, normalized, camera.CameraMatrix(), camera.DistortionCoefficients(),
-                      cv::noArray(), cv::noArray(),
-                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100,
-                                       1e-12));
+  cv::undistortPoints(
+      pixels, normalized, camera.CameraMatrix(), camera.DistortionCoefficients(), cv::noArray(),
+      cv::noArray(), cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
   return normalized;
 }
 

@@ -14,11 +14,14 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 constexpr const char* kSwitches[] = {"--exit", "--quiet"};
-constexpr const char* kValueFlags[] = {
-    "--out",  "--seed", "--frames", "--fps", "--look", "--target-size", "--width", "--height",
-    "--fx",   "--fy",   "--cx",     "--cy",  "--distortion", "--path", "--range-min",
-    "--range-max", "--speed", "--altitude", "--occluders", "--camera-pitch", "--camera-offset",
-    "--noise"};
+constexpr const char* kValueFlags[] = {"--out",        "--seed",         "--frames",
+                                       "--fps",        "--look",         "--target-size",
+                                       "--width",      "--height",       "--fx",
+                                       "--fy",         "--cx",           "--cy",
+                                       "--distortion", "--path",         "--range-min",
+                                       "--range-max",  "--speed",        "--altitude",
+                                       "--occluders",  "--camera-pitch", "--camera-offset",
+                                       "--noise"};
 
 template <typename List>
 bool Contains(const List& list, const std::string& flag) {
@@ -185,13 +188,15 @@ absl::StatusOr<SimCommandLine> ParseSimCommandLine(absl::Span<const std::string>
       return absl::InvalidArgumentError(absl::StrCat("unexpected argument '", flag, "'"));
     }
     if (!has_value) {
-      if (i + 1 >= args.size()) return absl::InvalidArgumentError(absl::StrCat(flag, " needs a value"));
+      if (i + 1 >= args.size())
+        return absl::InvalidArgumentError(absl::StrCat(flag, " needs a value"));
       value = args[++i];
     }
     if (absl::Status s = Apply(flag, value, cl, pending); !s.ok()) return s;
   }
   if (cl.out_dir.empty()) {
-    return absl::InvalidArgumentError("--out DIR is required (the directory to write the flight to)");
+    return absl::InvalidArgumentError(
+        "--out DIR is required (the directory to write the flight to)");
   }
   CameraModel& cam = cl.options.camera;
   cam.fy = pending.fy.value_or(cam.fx);
@@ -201,7 +206,8 @@ absl::StatusOr<SimCommandLine> ParseSimCommandLine(absl::Span<const std::string>
     return BadValue("--camera-pitch", absl::StrCat(pending.camera_pitch_deg),
                     "degrees in [-60, 60]");
   }
-  cl.options.camera_to_body = CameraToBody(pending.camera_pitch_deg * kPi / 180, pending.camera_offset);
+  cl.options.camera_to_body =
+      CameraToBody(pending.camera_pitch_deg * kPi / 180, pending.camera_offset);
   if (absl::Status s = cl.options.Validate(); !s.ok()) return s;
   return cl;
 }
@@ -217,22 +223,37 @@ std::string SimUsage() {
       "elevation_rad,visible), DIR/poses.csv and DIR/calibration.yaml.\n"
       "\n"
       "  --out DIR              output directory (required; img/ must hold no frames yet)\n"
-      "  --seed N               seed of everything random (default ", d.seed, ")\n"
-      "  --frames N             number of frames (default ", d.num_frames, ")\n"
-      "  --fps F                frame rate (default ", d.fps, ")\n"
+      "  --seed N               seed of everything random (default ",
+      d.seed,
+      ")\n"
+      "  --frames N             number of frames (default ",
+      d.num_frames,
+      ")\n"
+      "  --fps F                frame rate (default ",
+      d.fps,
+      ")\n"
       "  --look day|thermal     camera look (default day)\n"
-      "  --target-size WxH      leader width x height, metres (default ", d.target_size_m.width,
-      "x", d.target_size_m.height, ")\n"
-      "  --width W --height H   image size, pixels (default ", d.camera.image_size.width, "x",
-      d.camera.image_size.height, ")\n"
-      "  --fx F --fy F          focal lengths, pixels (default ", d.camera.fx, "; fy = fx)\n"
+      "  --target-size WxH      leader width x height, metres (default ",
+      d.target_size_m.width, "x", d.target_size_m.height,
+      ")\n"
+      "  --width W --height H   image size, pixels (default ",
+      d.camera.image_size.width, "x", d.camera.image_size.height,
+      ")\n"
+      "  --fx F --fy F          focal lengths, pixels (default ",
+      d.camera.fx,
+      "; fy = fx)\n"
       "  --cx X --cy Y          principal point, pixels (default the image center)\n"
       "  --distortion k1,k2,p1,p2,k3  OpenCV distortion (default none)\n"
       "  --path NAME            tandem (gentle turns, default), orbit, zigzag, climb\n"
-      "  --range-min M --range-max M  follower-leader distance limits (default ", d.range_min_m,
-      "..", d.range_max_m, " m)\n"
-      "  --speed MPS            leader speed (default ", d.speed_mps, " m/s)\n"
-      "  --altitude M           leader's starting altitude (default ", d.altitude_m, " m)\n"
+      "  --range-min M --range-max M  follower-leader distance limits (default ",
+      d.range_min_m, "..", d.range_max_m,
+      " m)\n"
+      "  --speed MPS            leader speed (default ",
+      d.speed_mps,
+      " m/s)\n"
+      "  --altitude M           leader's starting altitude (default ",
+      d.altitude_m,
+      " m)\n"
       "  --occluders N          pillars / tree trunks crossing the line of sight (default 0)\n"
       "  --exit                 the follower looks away mid-flight: the leader leaves the view\n"
       "                         and re-enters it\n"

@@ -35,11 +35,11 @@ using internal::ValueOf;
 constexpr int kSuper = 4;       // polygons are rasterized at kSuper x kSuper samples per pixel
 constexpr int kFixedShift = 4;  // fractional bits of the vertices given to cv::fillPoly
 constexpr double kNear = 0.05;  // m: points closer to the camera plane are not projected
-constexpr double kHazeDistance = 350;   // m: ground fades to haze with exp(-distance / this)
-constexpr double kDayNoiseSigma = 2.0;  // gray levels at noise_scale 1
+constexpr double kHazeDistance = 350;        // m: ground fades to haze with exp(-distance / this)
+constexpr double kDayNoiseSigma = 2.0;       // gray levels at noise_scale 1
 constexpr double kThermalNoiseSigma = 30.0;  // counts at noise_scale 1
-constexpr int kOccluderFacets = 8;      // facets of the visible half of a cylinder
-constexpr int kLineSamples = 24;        // points along each projected occluder edge
+constexpr int kOccluderFacets = 8;           // facets of the visible half of a cylinder
+constexpr int kLineSamples = 24;             // points along each projected occluder edge
 
 // A polygon in frame pixels (OpenCV convention) with its fill value.
 struct Polygon {
@@ -49,8 +49,8 @@ struct Polygon {
 
 // The leader as the camera sees it.
 struct LeaderView {
-  bool projectable = false;       // in front of the camera and within MaxNormalizedRadius
-  std::vector<Polygon> polygons;  // visible faces, farthest part first
+  bool projectable = false;               // in front of the camera and within MaxNormalizedRadius
+  std::vector<Polygon> polygons;          // visible faces, farthest part first
   double u0 = 0, v0 = 0, u1 = 0, v1 = 0;  // extent of all projected points, pixels
 };
 
@@ -77,7 +77,7 @@ LeaderView ProjectLeader(const CameraModel& camera, const Pose& camera_pose, con
   std::sort(parts.begin(), parts.end(), [&](const Part& a, const Part& b) {
     return cv::norm(leader_in_camera.Apply(a.center)) > cv::norm(leader_in_camera.Apply(b.center));
   });
-  std::vector<cv::Vec3d> points;             // every face's outline, camera frame
+  std::vector<cv::Vec3d> points;                 // every face's outline, camera frame
   std::vector<std::pair<size_t, size_t>> spans;  // [begin, end) of each drawn face in points
   std::vector<cv::Scalar> values;
   for (const Part& part : parts) {
@@ -144,9 +144,10 @@ bool ClipSegment(const cv::Vec3d& a, const cv::Vec3d& b, double r_max, cv::Point
     }
     return valid;
   };
-  const double s0 = first == 0 ? 0.0 : refine(first / (kSamples - 1.0), (first - 1) / (kSamples - 1.0));
-  const double s1 = last == kSamples - 1 ? 1.0
-                                         : refine(last / (kSamples - 1.0), (last + 1) / (kSamples - 1.0));
+  const double s0 =
+      first == 0 ? 0.0 : refine(first / (kSamples - 1.0), (first - 1) / (kSamples - 1.0));
+  const double s1 =
+      last == kSamples - 1 ? 1.0 : refine(last / (kSamples - 1.0), (last + 1) / (kSamples - 1.0));
   const cv::Vec3d p0 = at(s0), p1 = at(s1);
   *n0 = {p0[0] / p0[2], p0[1] / p0[2]};
   *n1 = {p1[0] / p1[2], p1[1] / p1[2]};
@@ -250,7 +251,8 @@ void DrawPolygons(const std::vector<Polygon>& polygons, cv::Mat* frame) {
   double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
   for (const Polygon& poly : polygons) {
     for (const cv::Point2d& p : poly.pixels) {
-      u0 = std::min(u0, p.x), u1 = std::max(u1, p.x), v0 = std::min(v0, p.y), v1 = std::max(v1, p.y);
+      u0 = std::min(u0, p.x), u1 = std::max(u1, p.x), v0 = std::min(v0, p.y),
+      v1 = std::max(v1, p.y);
     }
   }
   const cv::Rect roi = RegionOf(u0, v0, u1, v1) & cv::Rect(0, 0, frame->cols, frame->rows);
@@ -275,17 +277,17 @@ void DrawPolygons(const std::vector<Polygon>& polygons, cv::Mat* frame) {
 // Textures, per-pixel rays and sensor patterns, fixed at Create.
 struct WorldData {
   Look look = Look::kDay;
-  cv::Mat ground[3];  // frame type: full, 1/4 and 1/16 resolution
-  cv::Mat panorama;   // frame type
-  cv::Mat rays;       // CV_32FC3: each pixel's undistorted unit ray, camera frame
+  cv::Mat ground[3];                 // frame type: full, 1/4 and 1/16 resolution
+  cv::Mat panorama;                  // frame type
+  cv::Mat rays;                      // CV_32FC3: each pixel's undistorted unit ray, camera frame
   std::vector<float> column_offset;  // thermal fixed pattern, counts per column
   double drift_phase = 0;
 };
 
 // Renders the ground plane and the sky through every pixel's ray (frame type).
 template <typename T, int kCn>
-void RenderBackground(const WorldData& w, const Pose& camera, double focal,
-                      const cv::Scalar& haze, cv::Mat* out) {
+void RenderBackground(const WorldData& w, const Pose& camera, double focal, const cv::Scalar& haze,
+                      cv::Mat* out) {
   const cv::Size size = w.rays.size();
   cv::Mat map0(size, CV_32FC2), map1(size, CV_32FC2), map2(size, CV_32FC2), sky(size, CV_32FC2);
   cv::Mat weights(size, CV_32FC3);  // ground (0/1), level of detail, fog
@@ -312,7 +314,8 @@ void RenderBackground(const WorldData& w, const Pose& camera, double focal,
         m2[x] = {wrap((u + 0.5) / 16 - 0.5, n2), wrap((v + 0.5) / 16 - 0.5, n2)};
         // Single precision where it is enough (the texture coordinates above need double).
         const float tf = static_cast<float>(t);
-        const float footprint = tf * inv_focal_texel / std::sqrt(std::max(0.02f, static_cast<float>(-d[2])));
+        const float footprint =
+            tf * inv_focal_texel / std::sqrt(std::max(0.02f, static_cast<float>(-d[2])));
         wt[x] = {1.f, footprint > 1.f ? std::log2(footprint) : 0.f,
                  tf > 12 * kHazeDistance ? 1.f : 1.f - std::exp(tf * -inv_haze)};
         ms[x] = {0, 0};
@@ -347,8 +350,9 @@ void RenderBackground(const WorldData& w, const Pose& camera, double focal,
           continue;
         }
         const float lod = wt[x][1];
-        float v = lod < 2.f ? a0[i] + (a1[i] - static_cast<float>(a0[i])) * (lod / 2)
-                            : a1[i] + (a2[i] - static_cast<float>(a1[i])) * std::min(1.f, lod / 2 - 1);
+        float v = lod < 2.f
+                      ? a0[i] + (a1[i] - static_cast<float>(a0[i])) * (lod / 2)
+                      : a1[i] + (a2[i] - static_cast<float>(a1[i])) * std::min(1.f, lod / 2 - 1);
         v += (static_cast<float>(haze[ch]) - v) * wt[x][2];
         dst[i] = cv::saturate_cast<T>(v);
       }
@@ -437,7 +441,8 @@ absl::Status SimOptions::Validate() const {
   if (num_frames < 1 || num_frames > 100000) {
     return bad("num_frames", "1..100000", absl::StrCat(num_frames));
   }
-  if (!std::isfinite(fps) || fps <= 0 || fps > 1000) return bad("fps", "in (0, 1000]", absl::StrCat(fps));
+  if (!std::isfinite(fps) || fps <= 0 || fps > 1000)
+    return bad("fps", "in (0, 1000]", absl::StrCat(fps));
   if (look != Look::kDay && look != Look::kThermal) {
     return bad("look", "day or thermal", absl::StrCat(static_cast<int>(look)));
   }
@@ -451,8 +456,8 @@ absl::Status SimOptions::Validate() const {
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(camera_to_body.position[i]) || std::abs(camera_to_body.position[i]) > 5) {
       return bad("camera_to_body.position", "finite, within 5 m of the body center",
-                 absl::StrFormat("%g,%g,%g", camera_to_body.position[0],
-                                 camera_to_body.position[1], camera_to_body.position[2]));
+                 absl::StrFormat("%g,%g,%g", camera_to_body.position[0], camera_to_body.position[1],
+                                 camera_to_body.position[2]));
     }
   }
   const cv::Matx33d should_be_eye = camera_to_body.rotation.t() * camera_to_body.rotation;
@@ -486,9 +491,9 @@ absl::Status SimOptions::Validate() const {
   for (const Occluder& o : occluders) {
     if (!std::isfinite(o.x_m) || !std::isfinite(o.y_m) || !std::isfinite(o.radius_m) ||
         !std::isfinite(o.height_m) || o.radius_m <= 0 || o.radius_m > 20 || o.height_m <= 0) {
-      return bad("occluders", "finite, with radius in (0, 20] m and height > 0",
-                 absl::StrFormat("x=%g y=%g radius=%g height=%g", o.x_m, o.y_m, o.radius_m,
-                                 o.height_m));
+      return bad(
+          "occluders", "finite, with radius in (0, 20] m and height > 0",
+          absl::StrFormat("x=%g y=%g radius=%g height=%g", o.x_m, o.y_m, o.radius_m, o.height_m));
     }
   }
   if (!std::isfinite(noise_scale) || noise_scale < 0) {
@@ -500,10 +505,9 @@ absl::Status SimOptions::Validate() const {
 FlightSimulator::FlightSimulator(SimOptions options, std::unique_ptr<Flight> flight,
                                  std::unique_ptr<World> world)
     : options_(std::move(options)), flight_(std::move(flight)), world_(std::move(world)) {
-  name_ = options_.name.empty()
-              ? absl::StrCat("sim_", FlightPathName(options_.path), "_",
-                             sequence::SyntheticLookName(options_.look))
-              : options_.name;
+  name_ = options_.name.empty() ? absl::StrCat("sim_", FlightPathName(options_.path), "_",
+                                               sequence::SyntheticLookName(options_.look))
+                                : options_.name;
 }
 
 FlightSimulator::~FlightSimulator() = default;
@@ -613,8 +617,8 @@ void FlightSimulator::PlaceOccluders() {
   for (int k = 0; k < n; ++k) {
     const double jitter = rng.Uniform(-0.04, 0.04);
     const double size_factor = rng.Uniform(0.8, 1.1);
-    const Occluder::Kind kind = rng.Uniform(0, 1) < 0.5 ? Occluder::Kind::kPillar
-                                                        : Occluder::Kind::kTrunk;
+    const Occluder::Kind kind =
+        rng.Uniform(0, 1) < 0.5 ? Occluder::Kind::kPillar : Occluder::Kind::kTrunk;
     bool placed = false;
     for (double shift : shifts) {
       const double f = nominal[k] + shift * options_.fps / std::max(1, frames - 1);
@@ -684,8 +688,8 @@ absl::StatusOr<SimFrame> FlightSimulator::RenderInternal(const Pose& follower, c
   truth.leader_in_camera = truth.camera.ApplyInverse(leader.position);
   truth.range_bearing = RangeBearingOf(truth.leader_in_camera);
 
-  const LeaderView lv = ProjectLeader(cam, truth.camera, leader, options_.target_size_m,
-                                      1.3 * index, look);
+  const LeaderView lv =
+      ProjectLeader(cam, truth.camera, leader, options_.target_size_m, 1.3 * index, look);
   std::vector<OccluderView> ov;
   for (const Occluder& o : occluders_) ov.push_back(ProjectOccluder(cam, truth.camera, o, look));
   const cv::Vec3d to_leader = leader.position - truth.camera.position;
@@ -725,10 +729,12 @@ absl::StatusOr<SimFrame> FlightSimulator::RenderInternal(const Pose& follower, c
     truth.visible = truth.visible_fraction >= kMinVisibleFraction;
     if (truth.visible) {
       const cv::Rect2f clipped =
-          *truth.projected_box & cv::Rect2f(0, 0, static_cast<float>(size.width),
-                                            static_cast<float>(size.height));
-      if (clipped.area() > 0) truth.box = clipped;
-      else truth.visible = false;
+          *truth.projected_box &
+          cv::Rect2f(0, 0, static_cast<float>(size.width), static_cast<float>(size.height));
+      if (clipped.area() > 0)
+        truth.box = clipped;
+      else
+        truth.visible = false;
     }
   }
   if (!with_image) return out;
@@ -764,8 +770,8 @@ absl::StatusOr<SimFrame> FlightSimulator::RenderInternal(const Pose& follower, c
     f += noise;
   }
   if (!day) {
-    const float drift = static_cast<float>(
-        250 * std::sin(2 * kPi * timestamp_s / 23 + world_->drift_phase));
+    const float drift =
+        static_cast<float>(250 * std::sin(2 * kPi * timestamp_s / 23 + world_->drift_phase));
     for (int y = 0; y < f.rows; ++y) {
       float* row = f.ptr<float>(y);
       for (int x = 0; x < f.cols; ++x) row[x] += world_->column_offset[x] + drift;

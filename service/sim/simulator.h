@@ -75,7 +75,7 @@ struct Occluder {
   enum class Kind { kPillar, kTrunk };
   double x_m = 0, y_m = 0;  // its axis, world frame
   double radius_m = 0.3;
-  double height_m = 30;     // top above the ground
+  double height_m = 30;  // top above the ground
   Kind kind = Kind::kPillar;
 };
 
@@ -92,11 +92,11 @@ struct SimOptions {
   // Camera -> follower body (geometry.h): the forward camera 10 cm ahead of the body center.
   Pose camera_to_body = CameraToBody(0, {0.1, 0, 0});
   FlightPath path = FlightPath::kTandem;
-  double speed_mps = 3;     // leader's mean speed, (0, 30]
-  double altitude_m = 12;   // leader's starting altitude, 2..500
-  double range_min_m = 3;   // follower-leader distance limits, 1 <= min <= max <= 200
+  double speed_mps = 3;    // leader's mean speed, (0, 30]
+  double altitude_m = 12;  // leader's starting altitude, 2..500
+  double range_min_m = 3;  // follower-leader distance limits, 1 <= min <= max <= 200
   double range_max_m = 8;
-  int num_occluders = 0;    // seeded occluders on the line of sight, 0..50 (see above)
+  int num_occluders = 0;            // seeded occluders on the line of sight, 0..50 (see above)
   std::vector<Occluder> occluders;  // more occluders at explicit positions
   bool exit_and_reentry = false;    // the follower looks away mid-flight (38%-62%) and back
   float noise_scale = 1.f;  // sensor noise multiplier (1: day sigma 2 levels, thermal 30 counts)
@@ -110,15 +110,15 @@ struct SimOptions {
 struct FrameTruth {
   int index = 0;
   double timestamp_s = 0;
-  Pose follower;  // body -> world
-  Pose leader;    // body -> world
-  Pose camera;    // camera -> world (follower composed with camera_to_body)
+  Pose follower;                        // body -> world
+  Pose leader;                          // body -> world
+  Pose camera;                          // camera -> world (follower composed with camera_to_body)
   cv::Vec3d leader_in_camera{0, 0, 0};  // the leader's center, camera frame, metres
   RangeBearing range_bearing;           // of leader_in_camera
-  double in_view_fraction = 0;  // share of the silhouette inside the frame
-  double visible_fraction = 0;  // ... and not behind a nearer occluder
-  bool visible = false;         // visible_fraction >= kMinVisibleFraction
-  sequence::GroundTruthBox box;  // the box when visible, else nullopt
+  double in_view_fraction = 0;          // share of the silhouette inside the frame
+  double visible_fraction = 0;          // ... and not behind a nearer occluder
+  bool visible = false;                 // visible_fraction >= kMinVisibleFraction
+  sequence::GroundTruthBox box;         // the box when visible, else nullopt
   // The unclipped box of the projected silhouette whenever the leader is projectable (also when
   // it is occluded or partly outside the frame); nullopt when it is not.
   sequence::GroundTruthBox projected_box;
@@ -169,8 +169,7 @@ class FlightSimulator : public sequence::SequenceSource {
  private:
   struct World;  // textures and per-pixel rays; defined in simulator.cc
 
-  FlightSimulator(SimOptions options, std::unique_ptr<Flight> flight,
-                  std::unique_ptr<World> world);
+  FlightSimulator(SimOptions options, std::unique_ptr<Flight> flight, std::unique_ptr<World> world);
   void PlaceOccluders();
   absl::StatusOr<SimFrame> RenderInternal(const Pose& follower, const Pose& leader, int index,
                                           double timestamp_s, bool with_image) const;

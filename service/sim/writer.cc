@@ -22,8 +22,8 @@ std::string PoseFields(const Pose& pose) {
   const cv::Vec4d q = QuaternionOf(pose.rotation);
   const cv::Vec3d ypr = YawPitchRollOf(pose.rotation);
   return absl::StrFormat("%.6f,%.6f,%.6f,%.8f,%.8f,%.8f,%.8f,%.8f,%.8f,%.8f", pose.position[0],
-                         pose.position[1], pose.position[2], q[0], q[1], q[2], q[3], ypr[0],
-                         ypr[1], ypr[2]);
+                         pose.position[1], pose.position[2], q[0], q[1], q[2], q[3], ypr[0], ypr[1],
+                         ypr[2]);
 }
 
 bool IsFrameFile(const fs::path& path) {
@@ -53,8 +53,8 @@ absl::Status WriteCalibration(const SimOptions& options, const std::string& path
     fs << "distortion_coefficients" << options.camera.DistortionCoefficients();
     fs << "image_width" << options.camera.image_size.width;
     fs << "image_height" << options.camera.image_size.height;
-    fs << "target_size_m" << std::vector<double>{options.target_size_m.width,
-                                                 options.target_size_m.height};
+    fs << "target_size_m"
+       << std::vector<double>{options.target_size_m.width, options.target_size_m.height};
     fs << "target_width_m" << options.target_size_m.width;
     fs << "target_height_m" << options.target_size_m.height;
     fs << "camera_type" << sequence::SyntheticLookName(options.look);
@@ -79,7 +79,8 @@ absl::Status WriteFlight(const FlightSimulator& sim, const std::string& dir) {
   std::error_code ec;
   fs::create_directories(img_dir, ec);
   if (ec) {
-    return absl::InternalError(absl::StrCat("cannot create ", img_dir.string(), ": ", ec.message()));
+    return absl::InternalError(
+        absl::StrCat("cannot create ", img_dir.string(), ": ", ec.message()));
   }
   for (const fs::directory_entry& entry : fs::directory_iterator(img_dir, ec)) {
     if (entry.is_regular_file(ec) && IsFrameFile(entry.path())) {
@@ -102,8 +103,8 @@ absl::Status WriteFlight(const FlightSimulator& sim, const std::string& dir) {
     }
     if (!written) return absl::InternalError(absl::StrCat("cannot write ", path.string()));
   }
-  if (absl::Status s = sequence::WriteGroundTruthFile((root / "groundtruth.txt").string(),
-                                                      sim.AllGroundTruth());
+  if (absl::Status s =
+          sequence::WriteGroundTruthFile((root / "groundtruth.txt").string(), sim.AllGroundTruth());
       !s.ok()) {
     return s;
   }

@@ -70,8 +70,8 @@ TEST(SimCliTest, DefaultsAndDerivedCameraValues) {
   EXPECT_EQ(cl->options.num_frames, 300);
   EXPECT_DOUBLE_EQ(cl->options.camera.cx, 319.5);
   EXPECT_DOUBLE_EQ(cl->options.camera.cy, 239.5);
-  cl = Parse({"--out=/tmp/x", "--width", "800", "--height=600", "--fx", "700", "--look",
-              "thermal", "--path", "climb", "--exit", "--occluders", "2", "--distortion",
+  cl = Parse({"--out=/tmp/x", "--width", "800", "--height=600", "--fx", "700", "--look", "thermal",
+              "--path", "climb", "--exit", "--occluders", "2", "--distortion",
               "-0.1,0.02,0,0,0.001", "--target-size", "0.5x0.2", "--camera-pitch", "5"});
   ASSERT_TRUE(cl.ok()) << cl.status();
   EXPECT_DOUBLE_EQ(cl->options.camera.fy, 700);  // fy follows fx
@@ -150,8 +150,7 @@ TEST(SimCliTest, BinaryWritesEveryFileWithTheExactHeaders) {
             std::vector<std::string>(absl::StrSplit(poses[5], ',')).size());
 
   // groundtruth.txt parses as SPEC section 5 and matches the frames.
-  absl::StatusOr<std::unique_ptr<sequence::DiskSequence>> seq =
-      sequence::DiskSequence::Open(dir);
+  absl::StatusOr<std::unique_ptr<sequence::DiskSequence>> seq = sequence::DiskSequence::Open(dir);
   ASSERT_TRUE(seq.ok()) << seq.status();
   EXPECT_EQ((*seq)->size(), 12);
 
@@ -256,8 +255,10 @@ TEST(SimCliTest, FilesAgreeWithEachOther) {
   int checked = 0;
   for (int i = 0; i < 20; ++i) {
     std::vector<double> p, q;
-    for (absl::string_view f : absl::StrSplit(poses[i + 1], ',')) p.push_back(std::stod(std::string(f)));
-    for (absl::string_view f : absl::StrSplit(truth[i + 1], ',')) q.push_back(std::stod(std::string(f)));
+    for (absl::string_view f : absl::StrSplit(poses[i + 1], ','))
+      p.push_back(std::stod(std::string(f)));
+    for (absl::string_view f : absl::StrSplit(truth[i + 1], ','))
+      q.push_back(std::stod(std::string(f)));
     ASSERT_EQ(p.size(), 22u);
     const cv::Vec3d follower(p[2], p[3], p[4]), leader(p[12], p[13], p[14]);
     const cv::Matx33d r_wb = FromQuaternion(p[5], p[6], p[7], p[8]);
@@ -269,8 +270,8 @@ TEST(SimCliTest, FilesAgreeWithEachOther) {
     EXPECT_NEAR(std::atan2(-lc[1], lc[2]), q[4], 1e-5) << i;
     if (!(*boxes)[i].has_value()) continue;
     std::vector<cv::Point2d> px;
-    cv::projectPoints(std::vector<cv::Point3d>{cv::Point3d(lc[0], lc[1], lc[2])}, cv::Vec3d(0, 0, 0),
-                      cv::Vec3d(0, 0, 0), k, d, px);
+    cv::projectPoints(std::vector<cv::Point3d>{cv::Point3d(lc[0], lc[1], lc[2])},
+                      cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d, px);
     // groundtruth.txt is read back 0-based: pixel centers sit at +0.5 in box coordinates.
     EXPECT_TRUE((*boxes)[i]->contains(cv::Point2f(px[0].x + 0.5, px[0].y + 0.5))) << i;
     ++checked;

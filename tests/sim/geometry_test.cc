@@ -126,8 +126,8 @@ TEST(SimGeometryTest, MaxNormalizedRadiusLiesBeyondTheCorners) {
 }
 
 TEST(SimFlightTest, FormationStaysWithinTheRangeLimits) {
-  for (FlightPath path : {FlightPath::kTandem, FlightPath::kOrbit, FlightPath::kZigzag,
-                          FlightPath::kClimb}) {
+  for (FlightPath path :
+       {FlightPath::kTandem, FlightPath::kOrbit, FlightPath::kZigzag, FlightPath::kClimb}) {
     FlightParams p;
     p.path = path;
     p.seed = 5;

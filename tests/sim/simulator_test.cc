@@ -217,7 +217,8 @@ TEST(SimSimulatorTest, DistortedBoxSurroundsTheDistortedCenter) {
   EXPECT_GT(cv::norm(center - ideal), 5.0) << "the case should exercise the distortion";
   EXPECT_TRUE(t.box->contains(cv::Point2f(center.x + 0.5, center.y + 0.5)));
   // Undistorting the box center gives the bearing to within the box's asymmetry.
-  const cv::Point2d box_center(t.box->x + t.box->width / 2 - 0.5, t.box->y + t.box->height / 2 - 0.5);
+  const cv::Point2d box_center(t.box->x + t.box->width / 2 - 0.5,
+                               t.box->y + t.box->height / 2 - 0.5);
   const cv::Point2d n = UndistortToNormalized(o.camera, {box_center})[0];
   EXPECT_NEAR(std::atan(n.x), t.range_bearing.azimuth_rad, 0.01);
   EXPECT_NEAR(std::atan(-n.y), t.range_bearing.elevation_rad, 0.01);
@@ -245,8 +246,9 @@ TEST(SimSimulatorTest, LooksHaveTheirPixelTypes) {
   const cv::Rect box(cvRound(b.x), cvRound(b.y), cvRound(b.width), cvRound(b.height));
   double in_max = 0, around_median = 0;
   cv::minMaxLoc((*t)(box), nullptr, &in_max);
-  const cv::Rect ring = cv::Rect(box.x - box.width, box.y - box.height, 3 * box.width,
-                                 3 * box.height) & cv::Rect(0, 0, 320, 240);
+  const cv::Rect ring =
+      cv::Rect(box.x - box.width, box.y - box.height, 3 * box.width, 3 * box.height) &
+      cv::Rect(0, 0, 320, 240);
   cv::Mat around = (*t)(ring).clone().reshape(1, 1);
   cv::sort(around, around, cv::SORT_ASCENDING);
   around_median = around.at<ushort>(0, around.cols / 2);
@@ -281,8 +283,7 @@ TEST(SimSimulatorTest, BadOptionsAndIndicesAreErrors) {
   EXPECT_NE(s.status().message().find("fps"), std::string::npos);
   o = SmallOptions();
   o.target_size_m = {0.6, -1};
-  EXPECT_NE(FlightSimulator::Create(o).status().message().find("target_size_m"),
-            std::string::npos);
+  EXPECT_NE(FlightSimulator::Create(o).status().message().find("target_size_m"), std::string::npos);
   o = SmallOptions();
   o.range_min_m = 9;  // above range_max_m
   EXPECT_NE(FlightSimulator::Create(o).status().message().find("range"), std::string::npos);

@@ -35,9 +35,9 @@ Part Prism(const std::vector<cv::Vec3d>& base, const cv::Vec3d& extrude, int pai
 
 // An axis-aligned box [lo, hi] in the body frame.
 Part Box(const cv::Vec3d& lo, const cv::Vec3d& hi, int paint) {
-  return Prism({{lo[0], lo[1], lo[2]}, {hi[0], lo[1], lo[2]}, {hi[0], hi[1], lo[2]},
-                {lo[0], hi[1], lo[2]}},
-               {0, 0, hi[2] - lo[2]}, paint);
+  return Prism(
+      {{lo[0], lo[1], lo[2]}, {hi[0], lo[1], lo[2]}, {hi[0], hi[1], lo[2]}, {lo[0], hi[1], lo[2]}},
+      {0, 0, hi[2] - lo[2]}, paint);
 }
 
 // A vertical cylinder (an n-gon with a vertex on each axis direction when n % 4 == 0).
@@ -53,10 +53,9 @@ Part Cylinder(const cv::Vec3d& bottom_center, double radius, double height, int 
 }  // namespace
 
 const Paint kLeaderPaints[kNumPaints] = {
-    {{205, 205, 210}, 9400}, {{50, 50, 190}, 10200},  {{50, 50, 54}, 8300},
-    {{28, 28, 30}, 12500},   {{160, 164, 168}, 7200}, {{70, 70, 72}, 7600},
-    {{60, 60, 62}, 7800},    {{235, 235, 235}, 8600}, {{40, 40, 235}, 11000},
-    {{40, 220, 40}, 11000},  {{30, 30, 30}, 10500}};
+    {{205, 205, 210}, 9400}, {{50, 50, 190}, 10200}, {{50, 50, 54}, 8300}, {{28, 28, 30}, 12500},
+    {{160, 164, 168}, 7200}, {{70, 70, 72}, 7600},   {{60, 60, 62}, 7800}, {{235, 235, 235}, 8600},
+    {{40, 40, 235}, 11000},  {{40, 220, 40}, 11000}, {{30, 30, 30}, 10500}};
 
 // The leader: a "+" quadrotor of width w (body y) and height h (body z) centered on the body
 // origin (see simulator.h); blades turned by `blade_angle`.

@@ -27,8 +27,20 @@ struct Part {
 };
 
 // The leader's paints, by index (kLeaderPaints).
-enum PaintIndex { kHub, kCanopy, kArm, kMotor, kRotor, kBlade, kGear, kPuck, kLedLeft, kLedRight,
-                  kGimbal, kNumPaints };
+enum PaintIndex {
+  kHub,
+  kCanopy,
+  kArm,
+  kMotor,
+  kRotor,
+  kBlade,
+  kGear,
+  kPuck,
+  kLedLeft,
+  kLedRight,
+  kGimbal,
+  kNumPaints
+};
 extern const Paint kLeaderPaints[kNumPaints];
 
 // The leader of width w (body y) and height h (body z), metres, centered on the body origin;

@@ -189,7 +189,8 @@ cv::Mat MakePanorama(Look look, Rng& rng) {
       const double mix = SmoothStep((nrow[x] - 0.1) / 0.5) * 0.9 * near_horizon;
       for (int ch = 0; ch < cn; ++ch) {
         const double sky = horizon[ch] + (zenith[ch] - horizon[ch]) * g;
-        const double v = el < 0 ? haze[ch] : sky + (cloud[ch] * (0.92 + 0.08 * nrow[x]) - sky) * mix;
+        const double v =
+            el < 0 ? haze[ch] : sky + (cloud[ch] * (0.92 + 0.08 * nrow[x]) - sky) * mix;
         if (cn == 3) {
           row8[x * 3 + ch] = cv::saturate_cast<uchar>(v);
         } else {
@@ -210,8 +211,9 @@ cv::Mat MakePanorama(Look look, Rng& rng) {
     const int w = cvRound(deg(rng.Uniform(0.5, 4))), h = cvRound(deg(rng.Uniform(0.8, 6)));
     const int x = rng.Int(0, size.width - w - 1);
     const double gray = rng.Uniform(140, 190);
-    const Paint wall{{gray + rng.Uniform(-8, 12), gray + rng.Uniform(-8, 8), gray + rng.Uniform(-12, 8)},
-                     rng.Uniform(4900, 5700)};
+    const Paint wall{
+        {gray + rng.Uniform(-8, 12), gray + rng.Uniform(-8, 8), gray + rng.Uniform(-12, 8)},
+        rng.Uniform(4900, 5700)};
     cv::rectangle(out, cv::Rect(x, row0 - h, w, h + 1), value(wall), cv::FILLED);
     for (int wy = row0 - h + 3; wy + 3 < row0; wy += 6) {
       for (int wx = x + 2; wx + 3 < x + w; wx += 5) {

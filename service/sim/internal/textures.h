@@ -13,10 +13,10 @@ namespace wingman::sim::internal {
 using Look = sequence::SyntheticLook;
 
 inline constexpr double kPi = 3.14159265358979323846;
-inline constexpr int kGroundSize = 1024;       // ground texture side, texels (it tiles the plane)
-inline constexpr double kGroundTexel = 0.4;    // m per ground texel
-inline constexpr int kPanoWidth = 4096;        // sky panorama: 360 degrees of azimuth
-inline constexpr int kPanoHeight = 1024;       // ... and 90 degrees of elevation:
+inline constexpr int kGroundSize = 1024;     // ground texture side, texels (it tiles the plane)
+inline constexpr double kGroundTexel = 0.4;  // m per ground texel
+inline constexpr int kPanoWidth = 4096;      // sky panorama: 360 degrees of azimuth
+inline constexpr int kPanoHeight = 1024;     // ... and 90 degrees of elevation:
 inline constexpr double kPanoElevTop = 84 * kPi / 180;  // row 0
 inline constexpr double kPanoPxPerRad = kPanoWidth / (2 * kPi);
 
