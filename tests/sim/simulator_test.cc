@@ -301,6 +301,26 @@ TEST(SimSimulatorTest, BadOptionsAndIndicesAreErrors) {
   EXPECT_EQ(sim->name(), "sim_tandem_day");
 }
 
+TEST(SimSimulatorTest, LeaderAtTheFrameEdgeIsClippedThenDropped) {
+  auto sim = Make(SmallOptions());
+  ASSERT_NE(sim, nullptr);
+  // Center 10 px inside the right edge (u = 629.5 at Z = 5: X = 310 / 500 * 5 = 3.1): most of
+  // the silhouette in view, the box clipped at x = 640.
+  const FrameTruth in = sim->TruthForPoses(FollowerAtOrigin(), LeaderAt({5.1, -3.1, 12}), 0, 0);
+  EXPECT_GT(in.in_view_fraction, 0.5);
+  EXPECT_LT(in.in_view_fraction, 0.9);
+  ASSERT_TRUE(in.visible);
+  ASSERT_TRUE(in.box.has_value() && in.projected_box.has_value());
+  EXPECT_FLOAT_EQ(in.box->x + in.box->width, 640.f);
+  EXPECT_GT(in.projected_box->x + in.projected_box->width, 640.f);
+  // Center 10 px outside: less than half in view, no box.
+  const FrameTruth out = sim->TruthForPoses(FollowerAtOrigin(), LeaderAt({5.1, -3.3, 12}), 0, 0);
+  EXPECT_LT(out.in_view_fraction, 0.5);
+  EXPECT_GT(out.in_view_fraction, 0.1);
+  EXPECT_FALSE(out.visible);
+  EXPECT_FALSE(out.box.has_value());
+}
+
 TEST(SimSimulatorTest, LeaderBehindTheCameraIsNotVisible) {
   auto sim = Make(SmallOptions());
   ASSERT_NE(sim, nullptr);
