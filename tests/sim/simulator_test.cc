@@ -274,6 +274,22 @@ TEST(SimSimulatorTest, SameSeedSameBytesOtherSeedOtherPixels) {
   }
 }
 
+TEST(SimSimulatorTest, DayAndThermalShareTheGeometry) {
+  // The same seed flies the same flight in both looks (a day and a thermal camera side by side).
+  SimOptions o = SmallOptions();
+  o.num_occluders = 1;
+  o.seed = 9;
+  auto day = Make(o);
+  o.look = Look::kThermal;
+  auto thermal = Make(o);
+  ASSERT_TRUE(day && thermal);
+  ASSERT_EQ(day->occluders().size(), thermal->occluders().size());
+  for (int i = 0; i < day->size(); ++i) {
+    EXPECT_EQ(day->truth(i).range_bearing.range_m, thermal->truth(i).range_bearing.range_m);
+    EXPECT_EQ(day->GroundTruth(i), thermal->GroundTruth(i));
+  }
+}
+
 TEST(SimSimulatorTest, BadOptionsAndIndicesAreErrors) {
   SimOptions o = SmallOptions();
   o.fps = 0;
