@@ -2,8 +2,8 @@ cmake_minimum_required(VERSION 3.25)
 project(wingman VERSION 0.1.0 LANGUAGES CXX)
 
 # wingman: a perception service that tracks a leader UAV in a follower's camera video.
-# Layout: kernels/ (compute backends), service/ (tracker, sequences, daemon), bench/ (evaluation,
-# benchmarks), tests/. See docs/architecture.md.
+# Layout: kernels/ (compute backends), proto/ (gRPC API), service/ (tracker, sequences, geometry,
+# daemon), client/ (client library, CLI), bench/ (evaluation, benchmarks), tests/. See docs/architecture.md.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -36,6 +36,11 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio trackin
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(absl CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+# The gRPC daemon, its API and the client (proto/, service/daemon, client/).
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_program(WINGMAN_PROTOC protoc REQUIRED)
+find_program(WINGMAN_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
 if(WINGMAN_VULKAN)
   find_package(Vulkan REQUIRED)
   find_program(WINGMAN_GLSLANG_VALIDATOR glslangValidator REQUIRED)
@@ -55,7 +60,9 @@ if(WINGMAN_VULKAN)
   add_subdirectory(shaders)
 endif()
 add_subdirectory(kernels)
+add_subdirectory(proto)
 add_subdirectory(service)
+add_subdirectory(client)
 if(WINGMAN_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
