@@ -1,4 +1,5 @@
-# The perception service: tracker core, sequence sources, and (later) the gRPC daemon.
+# The perception service: tracker core, sequence sources, geometry (range/bearing, waypoints) and
+# the gRPC daemon wingmand.
 add_library(wingman_tracker
   tracker/tracker.cc
   tracker/options.cc
@@ -9,4 +10,5 @@ target_link_libraries(wingman_tracker PUBLIC wingman_kernels Eigen3::Eigen)
 wingman_warnings(wingman_tracker)
 
 add_subdirectory(sequence)
+add_subdirectory(geometry)
 add_subdirectory(tools)

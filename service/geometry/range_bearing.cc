@@ -1,0 +1,140 @@
+// Range and bearing from a box (range_bearing.h).
+#include "service/geometry/range_bearing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+
+namespace wingman::geometry {
+namespace {
+
+bool BoxOk(const cv::Rect2d& b) {
+  return std::isfinite(b.x) && std::isfinite(b.y) && std::isfinite(b.width) &&
+         std::isfinite(b.height) && b.width > 0.0 && b.height > 0.0;
+}
+
+absl::Status BadBox(const cv::Rect2d& b) {
+  return absl::InvalidArgumentError(absl::StrCat("box (", b.x, ", ", b.y, ", ", b.width, ", ",
+                                                 b.height, ") is not finite or has a side <= 0"));
+}
+
+// The measured size l_n in normalized coordinates, and the focal length it was measured with.
+struct NormalizedSize {
+  double l_n = 0.0;
+  double f = 0.0;
+};
+
+NormalizedSize MeasureSize(const CameraModel& camera, SizeReference ref, const cv::Rect2d& b) {
+  const double mx = b.x + b.width / 2.0;
+  const double my = b.y + b.height / 2.0;
+  const cv::Point2d left = camera.Normalize({b.x, my});
+  const cv::Point2d right = camera.Normalize({b.x + b.width, my});
+  const cv::Point2d top = camera.Normalize({mx, b.y});
+  const cv::Point2d bottom = camera.Normalize({mx, b.y + b.height});
+  const NormalizedSize w{right.x - left.x, camera.fx};
+  const NormalizedSize h{bottom.y - top.y, camera.fy};
+  switch (ref) {
+    case SizeReference::kWidth:
+      return w;
+    case SizeReference::kHeight:
+      return h;
+    case SizeReference::kLargerSide:
+      break;
+  }
+  return w.l_n >= h.l_n ? w : h;
+}
+
+}  // namespace
+
+absl::Status RangeBearingOptions::Validate() const {
+  if (!std::isfinite(target_size_m) || target_size_m <= 0.0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("target_size_m = ", target_size_m, " must be finite and > 0"));
+  }
+  if (smoothing_frames < 1 || smoothing_frames > 100) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("geometry.smoothing_frames = ", smoothing_frames, " must be in [1, 100]"));
+  }
+  if (!std::isfinite(center_sigma_px) || center_sigma_px <= 0.0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("geometry.center_sigma_px = ", center_sigma_px, " must be > 0"));
+  }
+  if (!std::isfinite(size_sigma_px) || size_sigma_px <= 0.0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("geometry.size_sigma_px = ", size_sigma_px, " must be > 0"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<double> RawDepth(const CameraModel& camera, const RangeBearingOptions& options,
+                                const cv::Rect2d& box) {
+  if (!BoxOk(box)) return BadBox(box);
+  const NormalizedSize s = MeasureSize(camera, options.size_reference, box);
+  if (!(s.l_n > 0.0) || !std::isfinite(s.l_n)) {
+    return absl::InvalidArgumentError("the undistorted box size is not positive");
+  }
+  return options.target_size_m / s.l_n;
+}
+
+absl::StatusOr<RangeBearing> ComputeRangeBearing(const CameraModel& camera,
+                                                 const RangeBearingOptions& options,
+                                                 const RigidTransform& camera_to_body,
+                                                 const cv::Rect2d& box, double depth_m,
+                                                 double raw_depth_m, bool uncertain) {
+  if (!BoxOk(box)) return BadBox(box);
+  if (!(depth_m > 0.0) || !std::isfinite(depth_m)) {
+    return absl::InvalidArgumentError(absl::StrCat("depth ", depth_m, " must be > 0"));
+  }
+  RangeBearing r;
+  const cv::Point2d n = camera.Normalize({box.x + box.width / 2.0, box.y + box.height / 2.0});
+  r.normalized = n;
+  r.depth_m = depth_m;
+  const double ray = std::sqrt(1.0 + n.x * n.x + n.y * n.y);
+  r.range_m = depth_m * ray;
+  r.raw_range_m = raw_depth_m * ray;
+  r.azimuth_rad = std::atan(n.x);
+  r.elevation_rad = std::atan(-n.y);
+  r.position_camera = Eigen::Vector3d(depth_m * n.x, depth_m * n.y, depth_m);
+  r.position_body = camera_to_body.Apply(r.position_camera);
+
+  const double k = uncertain ? 2.0 : 1.0;
+  const NormalizedSize s = MeasureSize(camera, options.size_reference, box);
+  const double l_px = s.l_n * s.f;
+  const double rel_z = k * options.size_sigma_px / l_px;
+  const double sigma_z = depth_m * rel_z;
+  const double sigma_xn = k * options.center_sigma_px / camera.fx;
+  const double sigma_yn = k * options.center_sigma_px / camera.fy;
+  Eigen::Matrix3d j;
+  j << n.x, depth_m, 0.0,  //
+      n.y, 0.0, depth_m,   //
+      1.0, 0.0, 0.0;
+  const Eigen::Vector3d var(sigma_z * sigma_z, sigma_xn * sigma_xn, sigma_yn * sigma_yn);
+  r.covariance_camera = j * var.asDiagonal() * j.transpose();
+  r.covariance_body = camera_to_body.ApplyToCovariance(r.covariance_camera);
+  r.range_sigma_m = r.range_m * rel_z;
+  r.azimuth_sigma_rad = sigma_xn / (1.0 + n.x * n.x);
+  r.elevation_sigma_rad = sigma_yn / (1.0 + n.y * n.y);
+  return r;
+}
+
+RangeBearingEstimator::RangeBearingEstimator(CameraModel camera, RangeBearingOptions options,
+                                             RigidTransform camera_to_body)
+    : camera_(std::move(camera)),
+      options_(options),
+      camera_to_body_(std::move(camera_to_body)) {}
+
+absl::StatusOr<RangeBearing> RangeBearingEstimator::Update(const cv::Rect2d& box, bool uncertain) {
+  absl::StatusOr<double> raw = RawDepth(camera_, options_, box);
+  if (!raw.ok()) return raw.status();
+  depths_.push_back(*raw);
+  while (static_cast<int>(depths_.size()) > options_.smoothing_frames) depths_.pop_front();
+  std::vector<double> sorted(depths_.begin(), depths_.end());
+  std::sort(sorted.begin(), sorted.end());
+  const size_t m = sorted.size();
+  const double median = m % 2 == 1 ? sorted[m / 2] : 0.5 * (sorted[m / 2 - 1] + sorted[m / 2]);
+  return ComputeRangeBearing(camera_, options_, camera_to_body_, box, median, *raw, uncertain);
+}
+
+}  // namespace wingman::geometry

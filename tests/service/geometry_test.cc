@@ -1,0 +1,299 @@
+// Tests of service/geometry: range/bearing against hand-computed cases (with and without
+// distortion), frame transforms and propagated uncertainty, calibration files, follow-point
+// selection with its fallbacks, and the vision/broadcast fusion rule.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/core/persistence.hpp>
+
+#include "service/geometry/camera.h"
+#include "service/geometry/follow.h"
+#include "service/geometry/range_bearing.h"
+
+namespace wingman::geometry {
+namespace {
+
+CameraModel Pinhole() {
+  CameraModel c;
+  c.fx = 500.0;
+  c.fy = 500.0;
+  c.cx = 320.0;
+  c.cy = 240.0;
+  c.image_size = {640, 480};
+  return c;
+}
+
+RangeBearingOptions Options(double target_size_m) {
+  RangeBearingOptions o;
+  o.target_size_m = target_size_m;
+  o.smoothing_frames = 1;
+  return o;
+}
+
+// The OpenCV radial model with k1 only: normalized (x, y) -> pixel.
+cv::Point2d DistortK1(const CameraModel& c, double k1, double x, double y) {
+  const double f = 1.0 + k1 * (x * x + y * y);
+  return {c.cx + c.fx * x * f, c.cy + c.fy * y * f};
+}
+
+TEST(RangeBearingTest, CenteredBoxGivesFocalTimesSizeOverPixels) {
+  // d = f L / l = 500 * 0.5 / 50 = 5 m, on the optical axis.
+  auto r = ComputeRangeBearing(Pinhole(), Options(0.5), {}, {295.0, 225.0, 50.0, 30.0}, 5.0, 5.0,
+                               false);
+  ASSERT_TRUE(r.ok()) << r.status();
+  auto depth = RawDepth(Pinhole(), Options(0.5), {295.0, 225.0, 50.0, 30.0});
+  ASSERT_TRUE(depth.ok());
+  EXPECT_NEAR(*depth, 5.0, 1e-12);
+  EXPECT_NEAR(r->range_m, 5.0, 1e-12);
+  EXPECT_NEAR(r->azimuth_rad, 0.0, 1e-12);
+  EXPECT_NEAR(r->elevation_rad, 0.0, 1e-12);
+  EXPECT_NEAR(r->position_camera.z(), 5.0, 1e-12);
+}
+
+TEST(RangeBearingTest, OffAxisBoxSignsAndPosition) {
+  // Center (420, 190): x_n = 0.2 (right), y_n = -0.1 (above). l = 25 px -> l_n = 0.05,
+  // z = 0.5 / 0.05 = 10 m, P = (2, -1, 10), range = sqrt(105).
+  RangeBearingEstimator est(Pinhole(), Options(0.5), {});
+  auto r = est.Update({407.5, 180.0, 25.0, 20.0}, false);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NEAR(r->depth_m, 10.0, 1e-9);
+  EXPECT_NEAR(r->azimuth_rad, std::atan(0.2), 1e-12);
+  EXPECT_NEAR(r->elevation_rad, std::atan(0.1), 1e-12);
+  EXPECT_GT(r->azimuth_rad, 0.0);    // right of the axis
+  EXPECT_GT(r->elevation_rad, 0.0);  // above the axis
+  EXPECT_NEAR(r->position_camera.x(), 2.0, 1e-9);
+  EXPECT_NEAR(r->position_camera.y(), -1.0, 1e-9);
+  EXPECT_NEAR(r->position_camera.z(), 10.0, 1e-9);
+  EXPECT_NEAR(r->range_m, std::sqrt(105.0), 1e-9);
+}
+
+TEST(RangeBearingTest, SizeReferenceChoosesTheDimension) {
+  CameraModel c = Pinhole();
+  c.fy = 400.0;  // non-square pixels
+  const cv::Rect2d box(300.0, 220.0, 40.0, 40.0);  // l_n: width 0.08, height 0.1
+  RangeBearingOptions o = Options(1.0);
+  o.size_reference = SizeReference::kWidth;
+  EXPECT_NEAR(*RawDepth(c, o, box), 12.5, 1e-9);
+  o.size_reference = SizeReference::kHeight;
+  EXPECT_NEAR(*RawDepth(c, o, box), 10.0, 1e-9);
+  o.size_reference = SizeReference::kLargerSide;
+  EXPECT_NEAR(*RawDepth(c, o, box), 10.0, 1e-9);
+}
+
+TEST(RangeBearingTest, BearingIsTakenAfterUndistortion) {
+  CameraModel c = Pinhole();
+  const double k1 = -0.2;
+  c.distortion = {k1, 0.0, 0.0, 0.0, 0.0};
+  const cv::Point2d px = DistortK1(c, k1, 0.3, -0.2);
+  const cv::Rect2d box(px.x - 10.0, px.y - 8.0, 20.0, 16.0);
+  auto r = ComputeRangeBearing(c, Options(0.5), {}, box, 4.0, 4.0, false);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NEAR(r->normalized.x, 0.3, 1e-4);
+  EXPECT_NEAR(r->normalized.y, -0.2, 1e-4);
+  EXPECT_NEAR(r->azimuth_rad, std::atan(0.3), 1e-4);
+  EXPECT_NEAR(r->elevation_rad, std::atan(0.2), 1e-4);
+  // Without undistortion the azimuth would be atan(0.3 * 0.974): off by more than 0.005 rad.
+  EXPECT_GT(std::abs(std::atan(0.3 * 0.974) - std::atan(0.3)), 0.005);
+}
+
+TEST(RangeBearingTest, SizeIsMeasuredAfterUndistortion) {
+  CameraModel c = Pinhole();
+  const double k1 = -0.2;
+  c.distortion = {k1, 0.0, 0.0, 0.0};
+  // Edges at normalized x = -0.2 and +0.2 on the axis: l_n = 0.4, so z = 2 / 0.4 = 5 m.
+  const cv::Point2d left = DistortK1(c, k1, -0.2, 0.0);
+  const cv::Point2d right = DistortK1(c, k1, 0.2, 0.0);
+  const cv::Rect2d box(left.x, c.cy - 20.0, right.x - left.x, 40.0);
+  RangeBearingOptions o = Options(2.0);
+  o.size_reference = SizeReference::kWidth;
+  auto d = RawDepth(c, o, box);
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_NEAR(*d, 5.0, 5e-4);
+  // The distorted width (0.4 * 0.992) would say 5.04 m.
+  EXPECT_GT(std::abs(2.0 / (box.width / c.fx) - 5.0), 0.03);
+}
+
+TEST(RangeBearingTest, MedianSmoothingRejectsAnOutlier) {
+  RangeBearingOptions o = Options(0.5);
+  o.smoothing_frames = 5;
+  RangeBearingEstimator est(Pinhole(), o, {});
+  const cv::Rect2d near(295.0, 225.0, 50.0, 30.0);  // 5 m
+  const cv::Rect2d far(307.5, 232.5, 25.0, 15.0);   // 10 m
+  for (const auto& b : {near, near, far, near}) ASSERT_TRUE(est.Update(b, false).ok());
+  auto r = est.Update(far, false);
+  ASSERT_TRUE(r.ok());
+  EXPECT_NEAR(r->depth_m, 5.0, 1e-9);
+  EXPECT_NEAR(r->raw_range_m, 10.0, 1e-9);
+  est.Reset();
+  r = est.Update(far, false);
+  EXPECT_NEAR(r->depth_m, 10.0, 1e-9);
+}
+
+TEST(RangeBearingTest, UncertaintyPropagatesFromPixelSigmas) {
+  // On the axis at 5 m with l = 50 px: sigma_z = 5 * 2 / 50 = 0.2 m; sigma_x = 5 * 1 / 500.
+  RangeBearingEstimator est(Pinhole(), Options(0.5), {});
+  auto r = est.Update({295.0, 225.0, 50.0, 30.0}, false);
+  ASSERT_TRUE(r.ok());
+  EXPECT_NEAR(r->range_sigma_m, 0.2, 1e-9);
+  EXPECT_NEAR(r->azimuth_sigma_rad, 0.002, 1e-12);
+  EXPECT_NEAR(r->elevation_sigma_rad, 0.002, 1e-12);
+  EXPECT_NEAR(r->covariance_camera(0, 0), 1e-4, 1e-12);
+  EXPECT_NEAR(r->covariance_camera(1, 1), 1e-4, 1e-12);
+  EXPECT_NEAR(r->covariance_camera(2, 2), 0.04, 1e-12);
+  EXPECT_NEAR(r->covariance_camera(0, 2), 0.0, 1e-12);
+  auto u = est.Update({295.0, 225.0, 50.0, 30.0}, true);
+  EXPECT_NEAR(u->range_sigma_m, 0.4, 1e-9);
+}
+
+TEST(RangeBearingTest, CameraToBodyTransformMovesPositionAndCovariance) {
+  // q = (0.5, 0.5, 0.5, 0.5): camera x -> body y, camera y -> body z, camera z -> body x.
+  auto t = MakeTransform(0.5, 0.5, 0.5, 0.5, 0.1, 0.0, 0.0);
+  ASSERT_TRUE(t.ok());
+  RangeBearingEstimator est(Pinhole(), Options(0.5), *t);
+  auto r = est.Update({407.5, 180.0, 25.0, 20.0}, false);  // P_cam = (2, -1, 10)
+  ASSERT_TRUE(r.ok());
+  EXPECT_NEAR(r->position_body.x(), 10.1, 1e-9);
+  EXPECT_NEAR(r->position_body.y(), 2.0, 1e-9);
+  EXPECT_NEAR(r->position_body.z(), -1.0, 1e-9);
+  EXPECT_NEAR(r->covariance_body(0, 0), r->covariance_camera(2, 2), 1e-12);
+  EXPECT_NEAR(r->covariance_body(1, 1), r->covariance_camera(0, 0), 1e-12);
+  EXPECT_NEAR(r->covariance_body(0, 1), r->covariance_camera(2, 0), 1e-12);
+}
+
+TEST(RangeBearingTest, BadInputsAreInvalidArgument) {
+  EXPECT_EQ(Options(std::nan("")).Validate().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Options(-1.0).Validate().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Options(0.3).Validate().ok());
+  CameraModel c = Pinhole();
+  c.fx = std::nan("");
+  EXPECT_EQ(c.Validate().code(), absl::StatusCode::kInvalidArgument);
+  c = Pinhole();
+  c.fy = -2.0;
+  EXPECT_EQ(c.Validate().code(), absl::StatusCode::kInvalidArgument);
+  c = Pinhole();
+  c.distortion = {0.1, 0.2, 0.3};
+  EXPECT_EQ(c.Validate().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(RawDepth(Pinhole(), Options(0.5), {10.0, 10.0, 0.0, 5.0}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(MakeTransform(std::nan(""), 0, 0, 0, 0, 0, 0).ok());
+}
+
+class CalibrationTest : public ::testing::Test {
+ protected:
+  std::string Path(const std::string& name) {
+    auto dir = std::filesystem::temp_directory_path() /
+               ("wingman_geometry_test_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    return (dir / name).string();
+  }
+};
+
+TEST_F(CalibrationTest, ReadsOpenCvFileStorage) {
+  const std::string path = Path("calib.yaml");
+  {
+    cv::FileStorage fs(path, cv::FileStorage::WRITE);
+    fs << "camera_matrix" << cv::Mat(cv::Matx33d(600, 0, 330, 0, 610, 250, 0, 0, 1));
+    fs << "distortion_coefficients" << cv::Mat(cv::Matx<double, 1, 5>(-0.1, 0.01, 0, 0, 0));
+    fs << "image_width" << 640 << "image_height" << 480 << "target_size_m" << 0.45;
+  }
+  auto c = LoadCalibration(path);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_DOUBLE_EQ(c->camera.fx, 600.0);
+  EXPECT_DOUBLE_EQ(c->camera.fy, 610.0);
+  EXPECT_DOUBLE_EQ(c->camera.cx, 330.0);
+  EXPECT_DOUBLE_EQ(c->camera.cy, 250.0);
+  ASSERT_EQ(c->camera.distortion.size(), 5u);
+  EXPECT_DOUBLE_EQ(c->camera.distortion[0], -0.1);
+  EXPECT_EQ(c->camera.image_size, cv::Size(640, 480));
+  EXPECT_DOUBLE_EQ(c->target_size_m, 0.45);
+}
+
+TEST_F(CalibrationTest, ReadsRosCameraInfo) {
+  const std::string path = Path("camera_info.yaml");
+  std::ofstream(path) << "image_width: 752\nimage_height: 480\ncamera_name: follower\n"
+                         "camera_matrix:\n  rows: 3\n  cols: 3\n"
+                         "  data: [450.0, 0.0, 376.0, 0.0, 451.0, 240.0, 0.0, 0.0, 1.0]\n"
+                         "distortion_model: plumb_bob\ndistortion_coefficients:\n"
+                         "  rows: 1\n  cols: 5\n  data: [-0.28, 0.07, 0.0002, 0.00002, 0.0]\n";
+  auto c = LoadCalibration(path);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_DOUBLE_EQ(c->camera.fx, 450.0);
+  EXPECT_DOUBLE_EQ(c->camera.fy, 451.0);
+  EXPECT_DOUBLE_EQ(c->camera.cx, 376.0);
+  EXPECT_EQ(c->camera.distortion.size(), 5u);
+  EXPECT_EQ(c->camera.image_size, cv::Size(752, 480));
+  EXPECT_EQ(c->target_size_m, 0.0);
+}
+
+TEST_F(CalibrationTest, MissingFileAndMissingEntries) {
+  EXPECT_EQ(LoadCalibration("/nonexistent/calib.yaml").status().code(),
+            absl::StatusCode::kNotFound);
+  const std::string path = Path("empty.yaml");
+  std::ofstream(path) << "%YAML:1.0\nimage_width: 640\n";
+  auto c = LoadCalibration(path);
+  EXPECT_EQ(c.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(c.status().message().find("camera_matrix"), std::string::npos) << c.status();
+}
+
+TEST(FollowTest, PicksTheMostRecentPositionBeyondTheSafetyDistance) {
+  LeaderTrajectory traj({});
+  for (int i = 0; i <= 10; ++i) traj.Add(i * 1'000'000'000LL, Eigen::Vector3d(i, 0, 0));
+  const FollowPoint p = traj.Select({10, 0, 0}, {5, 0, 0});
+  EXPECT_EQ(p.selection, WaypointSelection::kTrajectory);
+  EXPECT_NEAR((p.waypoint - Eigen::Vector3d(7, 0, 0)).norm(), 0.0, 1e-12);
+}
+
+TEST(FollowTest, FallsBackAlongTheDirectionOfMotion) {
+  LeaderTrajectory traj({});
+  traj.Add(0, {0, 0, 0});
+  traj.Add(1, {0, 0.5, 0});
+  traj.Add(2, {0, 1, 0});
+  const FollowPoint p = traj.Select({0, 1, 0}, {5, 5, 5});
+  EXPECT_EQ(p.selection, WaypointSelection::kMotionFallback);
+  EXPECT_NEAR((p.waypoint - Eigen::Vector3d(0, -2, 0)).norm(), 0.0, 1e-12);
+}
+
+TEST(FollowTest, HoldsAtTheSafetyDistanceWithoutMotion) {
+  LeaderTrajectory traj({});
+  traj.Add(0, {0, 0, 0});
+  const FollowPoint p = traj.Select({0, 0, 0}, {0, 4, 0});
+  EXPECT_EQ(p.selection, WaypointSelection::kHoldFallback);
+  EXPECT_NEAR((p.waypoint - Eigen::Vector3d(0, 3, 0)).norm(), 0.0, 1e-12);
+}
+
+TEST(FollowTest, ForgetsOldPositionsAndIgnoresOutOfOrderOnes) {
+  FollowOptions o;
+  o.trajectory_horizon_s = 2.0;
+  LeaderTrajectory traj(o);
+  for (int i = 0; i <= 10; ++i) traj.Add(i * 1'000'000'000LL, Eigen::Vector3d(i, 0, 0));
+  EXPECT_EQ(traj.size(), 3);  // t = 8, 9, 10 s
+  traj.Add(5'000'000'000LL, {100, 0, 0});
+  EXPECT_EQ(traj.size(), 3);
+  // Only 8..10 remain, none 3 m from 10: the motion fallback.
+  EXPECT_EQ(traj.Select({10, 0, 0}, {0, 0, 0}).selection, WaypointSelection::kMotionFallback);
+}
+
+TEST(FusionTest, BroadcastWinsBeyondTheTolerance) {
+  const Eigen::Vector3d vision(0, 0, 0);
+  const FusedLeader far = FuseLeader(vision, Eigen::Vector3d(1.0, 1.0, 0.0), 1.41);  // 1.414 m
+  EXPECT_EQ(far.source, LeaderSource::kBroadcast);
+  EXPECT_NEAR(far.difference_m, std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(far.position.x(), 1.0, 1e-12);
+  const FusedLeader near = FuseLeader(vision, Eigen::Vector3d(0.99, 0.99, 0.0), 1.41);  // 1.400
+  EXPECT_EQ(near.source, LeaderSource::kVision);
+  EXPECT_NEAR(near.position.x(), 0.0, 1e-12);
+}
+
+TEST(FusionTest, VisionLostUsesTheBroadcastAndNeitherGivesNone) {
+  const FusedLeader b = FuseLeader(std::nullopt, Eigen::Vector3d(3, 4, 5), 1.41);
+  EXPECT_EQ(b.source, LeaderSource::kBroadcast);
+  EXPECT_EQ(b.difference_m, -1.0);
+  EXPECT_EQ(FuseLeader(Eigen::Vector3d(1, 2, 3), std::nullopt, 1.41).source, LeaderSource::kVision);
+  EXPECT_EQ(FuseLeader(std::nullopt, std::nullopt, 1.41).source, LeaderSource::kNone);
+}
+
+}  // namespace
+}  // namespace wingman::geometry
