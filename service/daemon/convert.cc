@@ -1,0 +1,175 @@
+// Conversions between wingman.v1 and the core (convert.h).
+#include "service/daemon/convert.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+
+namespace wingman::daemon {
+
+grpc::Status ToGrpc(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+}
+
+absl::StatusOr<TrackerOptions> ToTrackerOptions(const wingman::v1::TrackerOptions& p) {
+  TrackerOptions o;
+#define WINGMAN_TAKE(field) \
+  if (p.has_##field()) o.field = p.field();
+  WINGMAN_TAKE(padding)
+  WINGMAN_TAKE(cell_size)
+  WINGMAN_TAKE(min_window_px)
+  WINGMAN_TAKE(max_window_px)
+  WINGMAN_TAKE(output_sigma_factor)
+  WINGMAN_TAKE(learning_rate)
+  WINGMAN_TAKE(lambda)
+  WINGMAN_TAKE(psr_exclusion_cells)
+  WINGMAN_TAKE(histogram_weight)
+  WINGMAN_TAKE(histogram_learning_rate)
+  WINGMAN_TAKE(histogram_bins)
+  WINGMAN_TAKE(num_scales)
+  WINGMAN_TAKE(scale_step)
+  WINGMAN_TAKE(scale_sigma_factor)
+  WINGMAN_TAKE(scale_learning_rate)
+  WINGMAN_TAKE(scale_lambda)
+  WINGMAN_TAKE(scale_model_max_area)
+  WINGMAN_TAKE(scale_update_psr)
+  WINGMAN_TAKE(scale_apply_psr)
+  WINGMAN_TAKE(min_scale)
+  WINGMAN_TAKE(max_scale)
+  WINGMAN_TAKE(psr_lost)
+  WINGMAN_TAKE(psr_lost_ratio)
+  WINGMAN_TAKE(psr_update)
+  WINGMAN_TAKE(psr_redetector)
+  WINGMAN_TAKE(apce_update_ratio)
+#undef WINGMAN_TAKE
+  if (absl::Status s = o.Validate(); !s.ok()) return s;
+  return o;
+}
+
+absl::StatusOr<geometry::RangeBearingOptions> ToRangeBearingOptions(
+    const wingman::v1::GeometryOptions& p, double target_size_m) {
+  geometry::RangeBearingOptions o;
+  o.target_size_m = target_size_m;
+  if (p.has_size_reference()) {
+    switch (p.size_reference()) {
+      case wingman::v1::SIZE_REFERENCE_WIDTH:
+        o.size_reference = geometry::SizeReference::kWidth;
+        break;
+      case wingman::v1::SIZE_REFERENCE_HEIGHT:
+        o.size_reference = geometry::SizeReference::kHeight;
+        break;
+      case wingman::v1::SIZE_REFERENCE_UNSPECIFIED:
+      case wingman::v1::SIZE_REFERENCE_LARGER_SIDE:
+        o.size_reference = geometry::SizeReference::kLargerSide;
+        break;
+      default:
+        return absl::InvalidArgumentError(absl::StrCat(
+            "geometry.size_reference = ", static_cast<int>(p.size_reference()), " unknown"));
+    }
+  }
+  if (p.has_smoothing_frames()) o.smoothing_frames = p.smoothing_frames();
+  if (p.has_center_sigma_px()) o.center_sigma_px = p.center_sigma_px();
+  if (p.has_size_sigma_px()) o.size_sigma_px = p.size_sigma_px();
+  if (absl::Status s = o.Validate(); !s.ok()) return s;
+  return o;
+}
+
+absl::StatusOr<geometry::FollowOptions> ToFollowOptions(const wingman::v1::FollowOptions& p) {
+  geometry::FollowOptions o;
+  if (p.has_safety_distance_m()) o.safety_distance_m = p.safety_distance_m();
+  if (p.has_fusion_tolerance_m()) o.fusion_tolerance_m = p.fusion_tolerance_m();
+  if (p.has_max_vision_age_s()) o.max_vision_age_s = p.max_vision_age_s();
+  if (p.has_trajectory_horizon_s()) o.trajectory_horizon_s = p.trajectory_horizon_s();
+  if (absl::Status s = o.Validate(); !s.ok()) return s;
+  return o;
+}
+
+geometry::CameraModel ToCameraModel(const wingman::v1::CameraIntrinsics& p) {
+  geometry::CameraModel c;
+  c.fx = p.fx();
+  c.fy = p.fy();
+  c.cx = p.cx();
+  c.cy = p.cy();
+  c.distortion.assign(p.distortion().begin(), p.distortion().end());
+  return c;
+}
+
+void FromCameraModel(const geometry::CameraModel& c, wingman::v1::CameraIntrinsics* p) {
+  p->set_fx(c.fx);
+  p->set_fy(c.fy);
+  p->set_cx(c.cx);
+  p->set_cy(c.cy);
+  p->clear_distortion();
+  for (double d : c.distortion) p->add_distortion(d);
+}
+
+absl::StatusOr<geometry::RigidTransform> ToTransform(const wingman::v1::Transform& p) {
+  auto t = geometry::MakeTransform(p.qw(), p.qx(), p.qy(), p.qz(), p.tx(), p.ty(), p.tz());
+  if (!t.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("camera_to_body: ", t.status().message()));
+  }
+  return t;
+}
+
+absl::StatusOr<cv::Rect2f> ToBox(const wingman::v1::Box& p, cv::Size image) {
+  const std::string text = absl::StrCat("box (", p.x(), ", ", p.y(), ", ", p.w(), ", ", p.h(), ")");
+  if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.w()) ||
+      !std::isfinite(p.h())) {
+    return absl::InvalidArgumentError(absl::StrCat(text, " is not finite"));
+  }
+  if (p.w() < 1.f || p.h() < 1.f) {
+    return absl::InvalidArgumentError(absl::StrCat(text, " has a side < 1 pixel (zero size)"));
+  }
+  if (p.x() < 0.f || p.y() < 0.f || p.x() + p.w() > image.width || p.y() + p.h() > image.height) {
+    return absl::InvalidArgumentError(absl::StrCat(text, " is outside the ", image.width, "x",
+                                                   image.height, " image"));
+  }
+  return cv::Rect2f(p.x(), p.y(), p.w(), p.h());
+}
+
+void FromBox(const cv::Rect2f& b, wingman::v1::Box* p) {
+  p->set_x(b.x);
+  p->set_y(b.y);
+  p->set_w(b.width);
+  p->set_h(b.height);
+}
+
+wingman::v1::TrackStatus FromTrackStatus(TrackStatus status) {
+  switch (status) {
+    case TrackStatus::kTracking:
+      return wingman::v1::TRACK_STATUS_TRACKING;
+    case TrackStatus::kUncertain:
+      return wingman::v1::TRACK_STATUS_UNCERTAIN;
+    case TrackStatus::kLost:
+      return wingman::v1::TRACK_STATUS_LOST;
+  }
+  return wingman::v1::TRACK_STATUS_UNSPECIFIED;
+}
+
+void FromRangeBearing(const geometry::RangeBearing& rb, wingman::v1::RangeBearing* p) {
+  p->set_range_m(rb.range_m);
+  p->set_raw_range_m(rb.raw_range_m);
+  p->set_azimuth_rad(rb.azimuth_rad);
+  p->set_elevation_rad(rb.elevation_rad);
+  auto vec = [](const Eigen::Vector3d& v, wingman::v1::Vector3* out) {
+    out->set_x(v.x());
+    out->set_y(v.y());
+    out->set_z(v.z());
+  };
+  vec(rb.position_camera, p->mutable_position_camera());
+  vec(rb.position_body, p->mutable_position_body());
+  p->set_range_sigma_m(rb.range_sigma_m);
+  p->set_azimuth_sigma_rad(rb.azimuth_sigma_rad);
+  p->set_elevation_sigma_rad(rb.elevation_sigma_rad);
+  p->clear_covariance_camera();
+  p->clear_covariance_body();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      p->add_covariance_camera(rb.covariance_camera(r, c));
+      p->add_covariance_body(rb.covariance_body(r, c));
+    }
+  }
+}
+
+}  // namespace wingman::daemon

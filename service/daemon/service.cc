@@ -1,0 +1,385 @@
+// RPC handlers of wingman.v1.Wingman (service.h).
+#include "service/daemon/service.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "service/daemon/convert.h"
+#include "service/daemon/log.h"
+
+namespace wingman::daemon {
+namespace {
+
+using grpc::ServerContext;
+using grpc::Status;
+namespace v1 = wingman::v1;
+
+bool ValidId(const std::string& id) {
+  if (id.empty() || id.size() > 64) return false;
+  for (char c : id) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '-' || c == '_' || c == '.';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+// Writes a Track stream's responses; the worker calls Write, Close calls Cancel.
+class StreamSink final : public ResultSink {
+ public:
+  StreamSink(ServerContext* ctx, grpc::ServerReaderWriter<v1::TrackResponse, v1::TrackRequest>* s)
+      : ctx_(ctx), stream_(s) {}
+  bool Write(const v1::TrackResponse& response) override { return stream_->Write(response); }
+  void Cancel() override { ctx_->TryCancel(); }
+
+ private:
+  ServerContext* ctx_;
+  grpc::ServerReaderWriter<v1::TrackResponse, v1::TrackRequest>* stream_;
+};
+
+}  // namespace
+
+WingmanService::~WingmanService() { CloseAll(); }
+
+absl::StatusOr<std::shared_ptr<Session>> WingmanService::Find(const std::string& id) const {
+  if (id.empty()) return absl::InvalidArgumentError("session_id is required");
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = sessions_.find(id);
+  if (it == sessions_.end()) {
+    return absl::NotFoundError(absl::StrCat("unknown session '", id, "'"));
+  }
+  return it->second;
+}
+
+absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionRequest& req) const {
+  SessionConfig c;
+  double file_target_size = 0.0;
+  switch (req.calibration_case()) {
+    case v1::OpenSessionRequest::kIntrinsics:
+      c.camera = ToCameraModel(req.intrinsics());
+      break;
+    case v1::OpenSessionRequest::kCalibrationFile: {
+      auto cal = geometry::LoadCalibration(req.calibration_file());
+      if (!cal.ok()) return absl::InvalidArgumentError(std::string(cal.status().message()));
+      c.camera = cal->camera;
+      file_target_size = cal->target_size_m;
+      break;
+    }
+    default:
+      return absl::InvalidArgumentError("intrinsics or calibration_file is required");
+  }
+  if (req.image_width() != 0 || req.image_height() != 0) {
+    const cv::Size size(static_cast<int>(std::min<uint32_t>(req.image_width(), 1u << 30)),
+                        static_cast<int>(std::min<uint32_t>(req.image_height(), 1u << 30)));
+    if (c.camera.image_size.area() > 0 && c.camera.image_size != size) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "image size ", size.width, "x", size.height, " differs from the calibration file's ",
+          c.camera.image_size.width, "x", c.camera.image_size.height));
+    }
+    c.camera.image_size = size;
+  }
+  const cv::Size size = c.camera.image_size;
+  if (size.width < 16 || size.height < 16) {
+    return absl::InvalidArgumentError(absl::StrCat("image size ", size.width, "x", size.height,
+                                                   ": each side must be >= 16 pixels"));
+  }
+  if (static_cast<int64_t>(size.width) * size.height > options_.max_frame_pixels) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "image size ", size.width, "x", size.height, " exceeds --max-frame-pixels ",
+        options_.max_frame_pixels));
+  }
+  if (absl::Status s = c.camera.Validate(); !s.ok()) return s;
+  double target = req.target_size_m();
+  if (target == 0.0) target = file_target_size;
+  if (target == 0.0) {
+    return absl::InvalidArgumentError(
+        "target_size_m is required (> 0, metres) when the calibration does not give it");
+  }
+  auto rb = ToRangeBearingOptions(req.geometry(), target);
+  if (!rb.ok()) return rb.status();
+  c.range_bearing = *rb;
+  if (req.has_camera_to_body()) {
+    auto t = ToTransform(req.camera_to_body());
+    if (!t.ok()) return t.status();
+    c.camera_to_body = *t;
+  }
+  auto follow = ToFollowOptions(req.follow());
+  if (!follow.ok()) return follow.status();
+  c.follow = *follow;
+  auto tracker = ToTrackerOptions(req.tracker());
+  if (!tracker.ok()) return tracker.status();
+  c.tracker = *tracker;
+  switch (req.backend()) {
+    case v1::BACKEND_UNSPECIFIED:
+      c.backend = options_.backend;
+      break;
+    case v1::BACKEND_AUTO:
+      c.backend = "auto";
+      break;
+    case v1::BACKEND_CPU:
+      c.backend = "cpu";
+      break;
+    case v1::BACKEND_VULKAN:
+      c.backend = "vulkan";
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("backend ", static_cast<int>(req.backend()), " unknown"));
+  }
+  c.camera_type = req.camera_type() == v1::CAMERA_TYPE_THERMAL ? v1::CAMERA_TYPE_THERMAL
+                                                                : v1::CAMERA_TYPE_DAY;
+  if (req.has_queue_capacity()) {
+    if (req.queue_capacity() < 1 || req.queue_capacity() > 64) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("queue_capacity = ", req.queue_capacity(), " must be in [1, 64]"));
+    }
+    c.queue_capacity = static_cast<int>(req.queue_capacity());
+  }
+  return c;
+}
+
+Status WingmanService::OpenSession(ServerContext*, const v1::OpenSessionRequest* req,
+                                   v1::SessionInfo* resp) {
+  if (!req->session_id().empty() && !ValidId(req->session_id())) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("session_id '", req->session_id(),
+                     "': use at most 64 letters, digits, '-', '_' or '.'")));
+  }
+  auto config = Resolve(*req);
+  if (!config.ok()) {
+    Log(LogLevel::kInfo, "open_rejected", {{"error", std::string(config.status().message())}});
+    return ToGrpc(config.status());
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  if (draining_) return ToGrpc(absl::UnavailableError("wingmand is shutting down"));
+  if (static_cast<int>(sessions_.size()) >= options_.max_sessions) {
+    return ToGrpc(absl::ResourceExhaustedError(absl::StrCat(
+        "too many sessions: ", sessions_.size(), " open, --max-sessions is ", options_.max_sessions)));
+  }
+  std::string id = req->session_id();
+  if (id.empty()) {
+    do {
+      id = absl::StrCat("s", next_id_++);
+    } while (sessions_.count(id) != 0);
+  } else if (sessions_.count(id) != 0) {
+    return ToGrpc(absl::AlreadyExistsError(absl::StrCat("session '", id, "' already exists")));
+  }
+  config->id = id;
+  auto session = Session::Create(*std::move(config));
+  if (!session.ok()) return ToGrpc(session.status());
+  sessions_[id] = *session;
+  *resp = (*session)->Info();
+  Log(LogLevel::kInfo, "session_open",
+      {{"session", id},
+       {"image", absl::StrCat(resp->image_width(), "x", resp->image_height())},
+       {"backend", resp->backend()},
+       {"target_size_m", absl::StrCat(resp->target_size_m())}});
+  return Status::OK;
+}
+
+Status WingmanService::CloseSession(ServerContext*, const v1::CloseSessionRequest* req,
+                                    v1::CloseSessionResponse*) {
+  std::shared_ptr<Session> session;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = sessions_.find(req->session_id());
+    if (it == sessions_.end()) {
+      return ToGrpc(absl::NotFoundError(absl::StrCat("unknown session '", req->session_id(), "'")));
+    }
+    session = it->second;
+    sessions_.erase(it);
+  }
+  session->Close();
+  Log(LogLevel::kInfo, "session_close", {{"session", req->session_id()}});
+  return Status::OK;
+}
+
+Status WingmanService::ListSessions(ServerContext*, const v1::ListSessionsRequest*,
+                                    v1::ListSessionsResponse* resp) {
+  std::vector<std::shared_ptr<Session>> all;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (auto& [id, s] : sessions_) all.push_back(s);
+  }
+  for (auto& s : all) *resp->add_sessions() = s->Info();
+  return Status::OK;
+}
+
+Status WingmanService::DescribeSession(ServerContext*, const v1::DescribeSessionRequest* req,
+                                       v1::SessionInfo* resp) {
+  auto s = Find(req->session_id());
+  if (!s.ok()) return ToGrpc(s.status());
+  *resp = (*s)->Info();
+  return Status::OK;
+}
+
+Status WingmanService::Track(
+    ServerContext* ctx, grpc::ServerReaderWriter<v1::TrackResponse, v1::TrackRequest>* stream) {
+  v1::TrackRequest req;
+  if (!stream->Read(&req)) return Status::OK;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (draining_) return ToGrpc(absl::UnavailableError("wingmand is shutting down"));
+  }
+  if (req.session_id().empty()) {
+    return ToGrpc(absl::InvalidArgumentError("the first TrackRequest must name session_id"));
+  }
+  auto found = Find(req.session_id());
+  if (!found.ok()) return ToGrpc(found.status());
+  std::shared_ptr<Session> session = *found;
+  const std::string id = session->id();
+  StreamSink sink(ctx, stream);
+  if (absl::Status s = session->Attach(&sink); !s.ok()) return ToGrpc(s);
+  Log(LogLevel::kDebug, "track_start", {{"session", id}, {"peer", ctx->peer()}});
+  const cv::Size size = session->config().camera.image_size;
+  absl::Status result;
+  do {
+    const Clock::time_point received = Clock::now();
+    if (!req.session_id().empty() && req.session_id() != id) {
+      result = absl::InvalidArgumentError(absl::StrCat(
+          "TrackRequest names session '", req.session_id(), "' on a stream of '", id, "'"));
+      break;
+    }
+    if (!req.has_frame()) {
+      result = absl::InvalidArgumentError("TrackRequest without a frame");
+      break;
+    }
+    auto decoded = DecodeFrame(req.mutable_frame(), size);
+    if (!decoded.ok()) {
+      result = decoded.status();
+      break;
+    }
+    if (absl::Status s = session->CheckFrameType(decoded->image); !s.ok()) {
+      result = s;
+      break;
+    }
+    PendingFrame pf;
+    if (req.has_init_box()) {
+      auto box = ToBox(req.init_box(), size);
+      if (!box.ok()) {
+        result = absl::InvalidArgumentError(absl::StrCat("init_box: ", box.status().message()));
+        break;
+      }
+      pf.init_box = *box;
+    }
+    pf.frame = *std::move(decoded);
+    pf.sequence = req.sequence();
+    pf.timestamp_ns = req.frame().timestamp_ns();
+    pf.received = received;
+    session->Push(std::move(pf));
+  } while (!session->closed() && stream->Read(&req));
+
+  if (result.ok() && !ctx->IsCancelled()) session->Drain();
+  session->Detach(&sink);
+  if (session->closed()) return ToGrpc(absl::CancelledError(absl::StrCat("session '", id, "' closed")));
+  if (ctx->IsCancelled()) {
+    Log(LogLevel::kInfo, "track_cancelled", {{"session", id}});
+    return ToGrpc(absl::CancelledError("client cancelled the stream"));
+  }
+  if (!result.ok()) {
+    Log(LogLevel::kInfo, "track_rejected", {{"session", id}, {"error", std::string(result.message())}});
+  }
+  return ToGrpc(result);
+}
+
+Status WingmanService::InitTarget(ServerContext*, const v1::InitTargetRequest* req,
+                                  v1::InitTargetResponse*) {
+  auto s = Find(req->session_id());
+  if (!s.ok()) return ToGrpc(s.status());
+  if (!req->has_box()) return ToGrpc(absl::InvalidArgumentError("box is required"));
+  auto box = ToBox(req->box(), (*s)->config().camera.image_size);
+  if (!box.ok()) return ToGrpc(box.status());
+  (*s)->InitTarget(*box);
+  Log(LogLevel::kInfo, "init_target",
+      {{"session", req->session_id()},
+       {"box", absl::StrCat(box->x, ",", box->y, ",", box->width, ",", box->height)}});
+  return Status::OK;
+}
+
+Status WingmanService::CancelTarget(ServerContext*, const v1::CancelTargetRequest* req,
+                                    v1::CancelTargetResponse*) {
+  auto s = Find(req->session_id());
+  if (!s.ok()) return ToGrpc(s.status());
+  return ToGrpc((*s)->CancelTarget());
+}
+
+Status WingmanService::GetRangeBearing(ServerContext*, const v1::GetRangeBearingRequest* req,
+                                       v1::RangeBearing* resp) {
+  auto s = Find(req->session_id());
+  if (!s.ok()) return ToGrpc(s.status());
+  auto rb = (*s)->GetRangeBearing(req->timestamp_ns());
+  if (!rb.ok()) return ToGrpc(rb.status());
+  *resp = *std::move(rb);
+  return Status::OK;
+}
+
+Status WingmanService::WatchRangeBearing(ServerContext* ctx,
+                                         const v1::WatchRangeBearingRequest* req,
+                                         grpc::ServerWriter<v1::RangeBearing>* writer) {
+  auto s = Find(req->session_id());
+  if (!s.ok()) return ToGrpc(s.status());
+  std::shared_ptr<Session> session = *s;
+  std::shared_ptr<Watcher> watcher = session->Subscribe();
+  while (!ctx->IsCancelled()) {
+    auto rb = watcher->Next(std::chrono::milliseconds(100));
+    if (!rb) {
+      if (watcher->closed()) break;
+      continue;
+    }
+    if (!writer->Write(*rb)) break;
+  }
+  session->Unsubscribe(watcher);
+  if (watcher->closed()) {
+    return ToGrpc(absl::CancelledError(absl::StrCat("session '", session->id(), "' closed")));
+  }
+  return Status::OK;
+}
+
+Status WingmanService::GetFollowWaypoint(ServerContext*, const v1::GetFollowWaypointRequest* req,
+                                         v1::FollowWaypoint* resp) {
+  auto s = Find(req->session_id());
+  if (!s.ok()) return ToGrpc(s.status());
+  auto wp = (*s)->GetFollowWaypoint(*req);
+  if (!wp.ok()) return ToGrpc(wp.status());
+  *resp = *std::move(wp);
+  return Status::OK;
+}
+
+Status WingmanService::GetSessionMetrics(ServerContext*, const v1::GetSessionMetricsRequest* req,
+                                         v1::SessionMetrics* resp) {
+  auto s = Find(req->session_id());
+  if (!s.ok()) return ToGrpc(s.status());
+  *resp = (*s)->Metrics();
+  return Status::OK;
+}
+
+void WingmanService::Drain(std::chrono::milliseconds timeout) {
+  std::vector<std::shared_ptr<Session>> all;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    draining_ = true;
+    for (auto& [id, s] : sessions_) all.push_back(s);
+  }
+  const auto deadline = Clock::now() + timeout;
+  for (auto& s : all) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    s->Drain(std::max(left, std::chrono::milliseconds(0)));
+  }
+}
+
+void WingmanService::CloseAll() {
+  std::map<std::string, std::shared_ptr<Session>> all;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    draining_ = true;
+    all.swap(sessions_);
+  }
+  for (auto& [id, s] : all) s->Close();
+}
+
+int WingmanService::session_count() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return static_cast<int>(sessions_.size());
+}
+
+}  // namespace wingman::daemon

@@ -1,0 +1,177 @@
+// One tracking session of wingmand: a camera, its own wingman::Tracker and backend, a bounded
+// newest-wins frame queue, and a worker thread that processes the session's frames in order.
+// Sessions share nothing, so they run in parallel and one session's errors or slow client never
+// reach another.
+//
+// Threads: the Track handler pushes frames (Push) and owns the stream; the worker pops them,
+// tracks, computes range/bearing (service/geometry) and writes results to the attached sink and
+// to the watchers' queues; query handlers read the latest results under the session's mutex.
+#ifndef WINGMAN_SERVICE_DAEMON_SESSION_H_
+#define WINGMAN_SERVICE_DAEMON_SESSION_H_
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "service/daemon/frame_decode.h"
+#include "service/geometry/camera.h"
+#include "service/geometry/follow.h"
+#include "service/geometry/range_bearing.h"
+#include "service/tracker/tracker.h"
+#include "wingman/v1/wingman.pb.h"
+
+namespace wingman::daemon {
+
+using Clock = std::chrono::steady_clock;
+
+// Everything a session is made from, resolved and validated by the service.
+struct SessionConfig {
+  std::string id;
+  geometry::CameraModel camera;  // with image_size set
+  geometry::RangeBearingOptions range_bearing;
+  geometry::RigidTransform camera_to_body;
+  geometry::FollowOptions follow;
+  TrackerOptions tracker;
+  std::string backend = "auto";  // kernels::BackendOptions::kind
+  wingman::v1::CameraType camera_type = wingman::v1::CAMERA_TYPE_DAY;
+  int queue_capacity = 2;
+};
+
+// Where the worker writes a Track stream's results. Write returns false when the client is gone.
+class ResultSink {
+ public:
+  virtual ~ResultSink() = default;
+  virtual bool Write(const wingman::v1::TrackResponse& response) = 0;
+  // Ends the stream from the daemon's side (the session is closing); must not block.
+  virtual void Cancel() = 0;
+};
+
+// A frame waiting for the worker.
+struct PendingFrame {
+  DecodedFrame frame;
+  uint64_t frame_index = 0;
+  uint64_t sequence = 0;
+  int64_t timestamp_ns = 0;
+  Clock::time_point received;
+  std::optional<cv::Rect2f> init_box;  // initialize on this frame
+  bool dropped = false;                // evicted: answer DROPPED, do not process
+};
+
+// A watcher's queue of pushed RangeBearing messages (newest wins, at most 16).
+class Watcher {
+ public:
+  // Waits up to `timeout` for the next message; nullopt on timeout or when closed.
+  std::optional<wingman::v1::RangeBearing> Next(std::chrono::milliseconds timeout);
+  void Push(const wingman::v1::RangeBearing& rb);
+  void Close();
+  bool closed() const;
+
+ private:
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<wingman::v1::RangeBearing> queue_;
+  bool closed_ = false;
+};
+
+class Session {
+ public:
+  // Creates the tracker (and its backend) and starts the worker. INVALID_ARGUMENT or
+  // UNAVAILABLE (backend) from the tracker.
+  static absl::StatusOr<std::shared_ptr<Session>> Create(SessionConfig config);
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  const SessionConfig& config() const { return config_; }
+  const std::string& id() const { return config_.id; }
+
+  // Attaches a Track stream; FAILED_PRECONDITION if one is attached or the session is closed.
+  absl::Status Attach(ResultSink* sink);
+  // Detaches it: queued frames are discarded, and once this returns the worker no longer
+  // touches the sink.
+  void Detach(ResultSink* sink);
+  // Waits (at most `timeout`) until every queued frame has been processed or the session closed.
+  void Drain(std::chrono::milliseconds timeout = std::chrono::hours(24));
+
+  // Checks a decoded frame against the session: the first frame fixes the pixel type
+  // (INVALID_ARGUMENT for a later frame of another type).
+  absl::Status CheckFrameType(const cv::Mat& image);
+  // Queues a frame (newest wins). Returns its frame index.
+  uint64_t Push(PendingFrame frame);
+
+  // Sets the box to initialize on the next processed frame.
+  void InitTarget(const cv::Rect2f& box);
+  // FAILED_PRECONDITION when no target is set or pending.
+  absl::Status CancelTarget();
+
+  // Latest (timestamp_ns == 0) or nearest processed frame's estimate; FAILED_PRECONDITION before
+  // any frame was processed with a target.
+  absl::StatusOr<wingman::v1::RangeBearing> GetRangeBearing(int64_t timestamp_ns) const;
+  absl::StatusOr<wingman::v1::FollowWaypoint> GetFollowWaypoint(
+      const wingman::v1::GetFollowWaypointRequest& request);
+  wingman::v1::SessionMetrics Metrics() const;
+  wingman::v1::SessionInfo Info() const;
+
+  std::shared_ptr<Watcher> Subscribe();
+  void Unsubscribe(const std::shared_ptr<Watcher>& watcher);
+
+  // Stops the worker and closes every watcher; Push afterwards is ignored.
+  void Close();
+  bool closed() const;
+
+ private:
+  struct Processed {
+    wingman::v1::RangeBearing rb;  // age_s filled at query time
+    Clock::time_point processed;
+  };
+
+  Session(SessionConfig config, std::unique_ptr<Tracker> tracker);
+  void Run();
+  void Process(PendingFrame& item);
+  void Emit(const wingman::v1::TrackResponse& response);
+
+  const SessionConfig config_;
+  const int64_t opened_unix_ns_;
+  std::unique_ptr<Tracker> tracker_;            // worker thread only
+  geometry::RangeBearingEstimator estimator_;   // worker thread only
+
+  mutable std::mutex mu_;
+  std::condition_variable cv_;       // queue changes, worker idle
+  std::deque<PendingFrame> queue_;
+  int queued_live_ = 0;              // queued frames not marked dropped
+  bool busy_ = false;                // the worker holds an item
+  bool closed_ = false;
+  bool attached_ = false;            // a Track stream is attached (under mu_)
+  ResultSink* attached_sink_ = nullptr;  // the same sink, under mu_ (for Close)
+  ResultSink* sink_ = nullptr;       // under sink_mu_
+  std::mutex sink_mu_;               // held by the worker while writing to sink_
+  std::optional<cv::Rect2f> pending_init_;
+  bool target_set_ = false;
+  int frame_type_ = -1;
+  uint64_t frames_received_ = 0;
+  uint64_t frames_processed_ = 0;
+  uint64_t frames_dropped_ = 0;
+  uint64_t status_counts_[7] = {};
+  std::deque<Processed> history_;    // last 256 processed frames
+  std::deque<double> latencies_ms_;  // last 1024
+  std::deque<double> tracker_ms_;    // last 1024
+  std::deque<Clock::time_point> processed_times_;  // last 5 s
+  std::vector<std::shared_ptr<Watcher>> watchers_;
+  geometry::LeaderTrajectory trajectory_;
+  std::thread worker_;
+};
+
+}  // namespace wingman::daemon
+
+#endif  // WINGMAN_SERVICE_DAEMON_SESSION_H_
