@@ -1,0 +1,521 @@
+// The gRPC API against an in-process wingmand server on a loopback port, through
+// wingman::Client: sessions, streaming results, queries, the watch stream, follow waypoints, two
+// sessions at once, a client cancelled mid-stream, every bad input answered with its status
+// while another session keeps tracking, health and reflection.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/dynamic_message.h>
+#include <grpcpp/create_channel.h>
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/impl/codegen/client_unary_call.h>
+#include <grpcpp/impl/codegen/sync_stream.h>
+#include <grpcpp/security/credentials.h>
+#include <grpcpp/support/byte_buffer.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "absl/strings/match.h"
+#include "client/client.h"
+#include "service/daemon/log.h"
+#include "service/daemon/server.h"
+#include "service/sequence/metrics.h"
+#include "tests/service/test_frames.h"
+
+namespace wingman {
+namespace {
+
+namespace v1 = wingman::v1;
+using sequence::SyntheticLook;
+using testing::Frames;
+using testing::SessionRequest;
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    daemon::SetLogLevel(daemon::LogLevel::kWarn);
+    daemon::ServerOptions o;
+    o.service.max_sessions = 4;
+    o.service.max_frame_pixels = 2048 * 2048;
+    o.max_message_bytes = 8 << 20;
+    server_ = std::make_unique<daemon::Server>(o);
+    ASSERT_TRUE(server_->Start("127.0.0.1:0").ok());
+    ClientOptions co;
+    co.address = server_->address();
+    auto c = Client::Connect(co);
+    ASSERT_TRUE(c.ok());
+    client_ = *std::move(c);
+  }
+  void TearDown() override {
+    client_.reset();
+    server_->Shutdown();
+  }
+
+  // Streams frames [0, n) of `look` into `id` in lockstep, initializing on frame 0 from the
+  // ground truth; returns the responses.
+  std::vector<v1::TrackResponse> StreamLockstep(Client& client, const std::string& id,
+                                                SyntheticLook look, int n) {
+    const auto& f = Frames(look);
+    std::vector<v1::TrackResponse> out;
+    auto stream = client.StartTrack(id);
+    EXPECT_TRUE(stream.ok());
+    if (!stream.ok()) return out;
+    for (int i = 0; i < n && i < static_cast<int>(f.images.size()); ++i) {
+      auto frame = MakeRawFrame(f.images[i], 1'000'000'000LL + i * 40'000'000LL);
+      EXPECT_TRUE(frame.ok());
+      std::optional<cv::Rect2f> init;
+      if (i == 0) init = *f.truth[0];
+      EXPECT_TRUE((*stream)->Send(*frame, i, init).ok());
+      auto r = (*stream)->Receive();
+      EXPECT_TRUE(r.ok()) << r.status();
+      if (!r.ok()) break;
+      out.push_back(*r);
+    }
+    EXPECT_TRUE((*stream)->Finish().ok());
+    return out;
+  }
+
+  std::unique_ptr<daemon::Server> server_;
+  std::unique_ptr<Client> client_;
+};
+
+TEST_F(ServerTest, OpenListDescribeClose) {
+  auto info = client_->OpenSession(SessionRequest("cam-a"));
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->session_id(), "cam-a");
+  EXPECT_EQ(info->backend(), "cpu");
+  EXPECT_EQ(info->image_width(), 320u);
+  auto auto_named = client_->OpenSession(SessionRequest(""));
+  ASSERT_TRUE(auto_named.ok());
+  EXPECT_FALSE(auto_named->session_id().empty());
+  auto list = client_->ListSessions();
+  ASSERT_TRUE(list.ok());
+  EXPECT_EQ(list->size(), 2u);
+  auto d = client_->DescribeSession("cam-a");
+  ASSERT_TRUE(d.ok());
+  EXPECT_DOUBLE_EQ(d->intrinsics().fx(), 300.0);
+  EXPECT_DOUBLE_EQ(d->target_size_m(), 0.5);
+  EXPECT_EQ(client_->OpenSession(SessionRequest("cam-a")).status().code(),
+            absl::StatusCode::kAlreadyExists);
+  ASSERT_TRUE(client_->CloseSession("cam-a").ok());
+  EXPECT_EQ(client_->DescribeSession("cam-a").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(client_->CloseSession("cam-a").code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(ServerTest, StreamsOneResultPerFrameAndAnswersQueries) {
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("s")).ok());
+  const auto& f = Frames(SyntheticLook::kDay);
+  ASSERT_EQ(f.images.size(), 40u);
+  auto r = StreamLockstep(*client_, "s", SyntheticLook::kDay, 30);
+  ASSERT_EQ(r.size(), 30u);
+  EXPECT_EQ(r[0].status(), v1::TRACK_STATUS_INITIALIZED);
+  int tracking = 0;
+  for (size_t i = 0; i < r.size(); ++i) {
+    EXPECT_EQ(r[i].frame_index(), i);
+    EXPECT_EQ(r[i].sequence(), i);
+    EXPECT_EQ(r[i].timestamp_ns(), 1'000'000'000LL + static_cast<int64_t>(i) * 40'000'000LL);
+    if (r[i].status() == v1::TRACK_STATUS_TRACKING) ++tracking;
+    EXPECT_GE(r[i].latency_ms(), 0.0);
+  }
+  EXPECT_GE(tracking, 25);
+  const auto& last = r.back();
+  const cv::Rect2f box(last.box().x(), last.box().y(), last.box().w(), last.box().h());
+  EXPECT_GT(eval::IoU(box, *f.truth[29]), 0.5);
+  ASSERT_TRUE(last.range_bearing().valid());
+  EXPECT_GT(last.range_bearing().range_m(), 0.5);
+  EXPECT_LT(last.range_bearing().range_m(), 20.0);
+  EXPECT_EQ(last.range_bearing().covariance_camera_size(), 9);
+
+  auto latest = client_->GetRangeBearing("s");
+  ASSERT_TRUE(latest.ok()) << latest.status();
+  EXPECT_EQ(latest->frame_index(), 29u);
+  EXPECT_TRUE(latest->valid());
+  EXPECT_NEAR(latest->range_m(), last.range_bearing().range_m(), 1e-9);
+  EXPECT_GE(latest->age_s(), 0.0);
+  auto near = client_->GetRangeBearing("s", 1'000'000'000LL + 10 * 40'000'000LL + 5'000'000LL);
+  ASSERT_TRUE(near.ok());
+  EXPECT_EQ(near->frame_index(), 10u);
+
+  auto m = client_->GetSessionMetrics("s");
+  ASSERT_TRUE(m.ok());
+  EXPECT_EQ(m->frames_received(), 30u);
+  EXPECT_EQ(m->frames_processed(), 30u);
+  EXPECT_EQ(m->initialized(), 1u);
+  EXPECT_EQ(m->tracking() + m->uncertain() + m->lost(), 29u);
+  EXPECT_GT(m->latency_p50_ms(), 0.0);
+}
+
+TEST_F(ServerTest, InitTargetAppliesToTheNextFrameAndCancelStops) {
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("s")).ok());
+  const auto& f = Frames(SyntheticLook::kDay);
+  auto stream = client_->StartTrack("s");
+  ASSERT_TRUE(stream.ok());
+  ASSERT_TRUE((*stream)->Send(*MakeRawFrame(f.images[0], 1)).ok());
+  EXPECT_EQ((*stream)->Receive()->status(), v1::TRACK_STATUS_NO_TARGET);
+  ASSERT_TRUE(client_->InitTarget("s", *f.truth[1]).ok());
+  ASSERT_TRUE((*stream)->Send(*MakeRawFrame(f.images[1], 2)).ok());
+  EXPECT_EQ((*stream)->Receive()->status(), v1::TRACK_STATUS_INITIALIZED);
+  ASSERT_TRUE((*stream)->Send(*MakeRawFrame(f.images[2], 3)).ok());
+  EXPECT_EQ((*stream)->Receive()->status(), v1::TRACK_STATUS_TRACKING);
+  ASSERT_TRUE(client_->CancelTarget("s").ok());
+  ASSERT_TRUE((*stream)->Send(*MakeRawFrame(f.images[3], 4)).ok());
+  auto r = (*stream)->Receive();
+  EXPECT_EQ(r->status(), v1::TRACK_STATUS_NO_TARGET);
+  EXPECT_FALSE(r->range_bearing().valid());
+  EXPECT_TRUE((*stream)->Finish().ok());
+  // The latest answer says there is no target; it is not a stale estimate.
+  EXPECT_EQ(client_->GetRangeBearing("s").status().code(), absl::StatusCode::kFailedPrecondition);
+}
+
+TEST_F(ServerTest, WatchStreamPushesOneEstimatePerFrame) {
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("w")).ok());
+  std::vector<v1::RangeBearing> seen;
+  std::atomic<bool> subscribed{false};
+  std::thread watcher([&] {
+    subscribed = true;
+    absl::Status s = client_->WatchRangeBearing(
+        "w",
+        [&](const v1::RangeBearing& rb) {
+          seen.push_back(rb);
+          return seen.size() < 10;
+        },
+        std::chrono::seconds(20));
+    EXPECT_TRUE(s.ok()) << s;
+  });
+  while (!subscribed) std::this_thread::yield();
+  // The watch call must be registered before frames flow: wait until the server has it.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  StreamLockstep(*client_, "w", SyntheticLook::kDay, 12);
+  watcher.join();
+  ASSERT_EQ(seen.size(), 10u);
+  for (size_t i = 1; i < seen.size(); ++i) {
+    EXPECT_GT(seen[i].frame_index(), seen[i - 1].frame_index());
+  }
+  EXPECT_TRUE(seen.back().valid());
+}
+
+TEST_F(ServerTest, TwoSessionsTrackAtOnce) {
+  auto day = SessionRequest("day");
+  auto thermal = SessionRequest("thermal");
+  thermal.set_camera_type(v1::CAMERA_TYPE_THERMAL);
+  ASSERT_TRUE(client_->OpenSession(day).ok());
+  ASSERT_TRUE(client_->OpenSession(thermal).ok());
+  std::vector<v1::TrackResponse> a, b;
+  std::thread ta([&] { a = StreamLockstep(*client_, "day", SyntheticLook::kDay, 25); });
+  std::thread tb([&] { b = StreamLockstep(*client_, "thermal", SyntheticLook::kThermal, 25); });
+  ta.join();
+  tb.join();
+  ASSERT_EQ(a.size(), 25u);
+  ASSERT_EQ(b.size(), 25u);
+  EXPECT_NE(a.back().status(), v1::TRACK_STATUS_LOST);
+  EXPECT_NE(b.back().status(), v1::TRACK_STATUS_LOST);
+  EXPECT_EQ(a.back().session_id(), "day");
+  EXPECT_EQ(b.back().session_id(), "thermal");
+}
+
+TEST_F(ServerTest, ClientCancelledMidStreamFreesTheStream) {
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("c")).ok());
+  const auto& f = Frames(SyntheticLook::kDay);
+  {
+    auto stream = client_->StartTrack("c");
+    ASSERT_TRUE(stream.ok());
+    ASSERT_TRUE((*stream)->Send(*MakeRawFrame(f.images[0], 1), 0, *f.truth[0]).ok());
+    ASSERT_TRUE((*stream)->Receive().ok());
+    for (int i = 1; i < 5; ++i) ASSERT_TRUE((*stream)->Send(*MakeRawFrame(f.images[i], i)).ok());
+    (*stream)->Cancel();
+  }  // the stream is gone without Finish
+  bool freed = false;
+  for (int i = 0; i < 100 && !freed; ++i) {
+    auto d = client_->DescribeSession("c");
+    ASSERT_TRUE(d.ok());
+    freed = !d->streaming();
+    if (!freed) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(freed);
+  // The session takes a new stream and keeps its target.
+  auto stream = client_->StartTrack("c");
+  ASSERT_TRUE(stream.ok());
+  ASSERT_TRUE((*stream)->Send(*MakeRawFrame(f.images[5], 6)).ok());
+  auto r = (*stream)->Receive();
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NE(r->status(), v1::TRACK_STATUS_NO_TARGET);
+  EXPECT_TRUE((*stream)->Finish().ok());
+}
+
+// Sends one frame on a new stream and returns the stream's final status.
+absl::Status SendOne(Client& client, const std::string& id, v1::Frame frame,
+                     std::optional<cv::Rect2f> init = std::nullopt) {
+  auto stream = client.StartTrack(id);
+  if (!stream.ok()) return stream.status();
+  (*stream)->Send(std::move(frame), 0, init).IgnoreError();
+  return (*stream)->Finish();
+}
+
+void ExpectStatus(const absl::Status& s, absl::StatusCode code, const std::string& words) {
+  EXPECT_EQ(s.code(), code) << s;
+  EXPECT_TRUE(absl::StrContains(s.message(), words)) << "'" << s.message() << "' lacks '" << words
+                                                     << "'";
+}
+
+TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("good")).ok());
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("bad")).ok());
+  std::vector<v1::TrackResponse> good;
+  std::thread tracker([&] { good = StreamLockstep(*client_, "good", SyntheticLook::kDay, 40); });
+
+  const cv::Mat& img = Frames(SyntheticLook::kDay).images[0];
+  // Unknown session.
+  ExpectStatus(client_->GetRangeBearing("nope").status(), absl::StatusCode::kNotFound, "nope");
+  ExpectStatus(SendOne(*client_, "nope", *MakeRawFrame(img, 1)), absl::StatusCode::kNotFound,
+               "unknown session");
+  // Wrong order of calls.
+  ExpectStatus(client_->GetRangeBearing("bad").status(), absl::StatusCode::kFailedPrecondition,
+               "no frame");
+  ExpectStatus(client_->CancelTarget("bad"), absl::StatusCode::kFailedPrecondition, "no target");
+  // Bad intrinsics and target sizes.
+  auto req = SessionRequest("x");
+  req.mutable_intrinsics()->set_fx(std::nan(""));
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument, "fx");
+  req = SessionRequest("x");
+  req.mutable_intrinsics()->set_fy(-300.0);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument, "fy");
+  req = SessionRequest("x");
+  req.set_target_size_m(-0.5);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "target_size_m");
+  req.set_target_size_m(std::nan(""));
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "target_size_m");
+  req = SessionRequest("x");
+  req.set_target_size_m(0.0);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "target_size_m");
+  req = SessionRequest("x");
+  req.mutable_intrinsics()->add_distortion(0.1);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "distortion");
+  req = SessionRequest("x");
+  req.set_calibration_file("/nonexistent/calibration.yaml");
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument, "not found");
+  req = SessionRequest("x");
+  req.mutable_tracker()->set_learning_rate(2.f);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "learning_rate");
+  req = SessionRequest("x");
+  req.set_image_width(5000);
+  req.set_image_height(5000);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kResourceExhausted,
+               "max-frame-pixels");
+  // Malformed frames.
+  v1::Frame f = *MakeRawFrame(img, 1);
+  f.mutable_data()->resize(f.data().size() / 2);
+  ExpectStatus(SendOne(*client_, "bad", f), absl::StatusCode::kInvalidArgument, "truncated");
+  f = *MakeRawFrame(img, 1);
+  f.set_width(300);
+  ExpectStatus(SendOne(*client_, "bad", f), absl::StatusCode::kInvalidArgument, "differs");
+  f = *MakeRawFrame(img, 1);
+  f.set_stride_bytes(100);
+  ExpectStatus(SendOne(*client_, "bad", f), absl::StatusCode::kInvalidArgument, "stride");
+  f = *MakeRawFrame(img, 1);
+  f.set_format(v1::PIXEL_FORMAT_UNSPECIFIED);
+  ExpectStatus(SendOne(*client_, "bad", f), absl::StatusCode::kInvalidArgument, "pixel format");
+  f = *MakeEncodedFrame(img, ".jpg", 1);
+  f.mutable_data()->resize(f.data().size() / 2);
+  ExpectStatus(SendOne(*client_, "bad", f), absl::StatusCode::kInvalidArgument, "truncated");
+  f.set_data(std::string(5000, 'x'));
+  ExpectStatus(SendOne(*client_, "bad", f), absl::StatusCode::kInvalidArgument, "not a JPEG");
+  f = *MakeEncodedFrame(img, ".png", 1);
+  f.mutable_data()->resize(f.data().size() - 30);
+  ExpectStatus(SendOne(*client_, "bad", f), absl::StatusCode::kInvalidArgument, "truncated");
+  cv::Mat small;
+  cv::resize(img, small, {160, 120});
+  ExpectStatus(SendOne(*client_, "bad", *MakeEncodedFrame(small, ".png", 1)),
+               absl::StatusCode::kInvalidArgument, "160x120");
+  // Boxes outside the image or of zero size.
+  ExpectStatus(client_->InitTarget("bad", {300.f, 200.f, 50.f, 50.f}),
+               absl::StatusCode::kInvalidArgument, "outside");
+  ExpectStatus(client_->InitTarget("bad", {10.f, 10.f, 0.f, 20.f}),
+               absl::StatusCode::kInvalidArgument, "zero size");
+  ExpectStatus(SendOne(*client_, "bad", *MakeRawFrame(img, 1), cv::Rect2f(-5.f, 0.f, 20.f, 20.f)),
+               absl::StatusCode::kInvalidArgument, "init_box");
+  // An oversized message (the test server allows 8 MB).
+  f = *MakeRawFrame(img, 1);
+  f.mutable_data()->resize(9 << 20);
+  EXPECT_EQ(SendOne(*client_, "bad", f).code(), absl::StatusCode::kResourceExhausted);
+  // A second stream on a session that has one.
+  {
+    auto first = client_->StartTrack("bad");
+    ASSERT_TRUE(first.ok());
+    ASSERT_TRUE((*first)->Send(*MakeRawFrame(img, 1)).ok());
+    ASSERT_TRUE((*first)->Receive().ok());
+    ExpectStatus(SendOne(*client_, "bad", *MakeRawFrame(img, 2)),
+                 absl::StatusCode::kFailedPrecondition, "already has a Track stream");
+    EXPECT_TRUE((*first)->Finish().ok());
+  }
+  // A later frame of another pixel type than the session's first.
+  cv::Mat gray;
+  cv::cvtColor(img, gray, cv::COLOR_BGR2GRAY);
+  ExpectStatus(SendOne(*client_, "bad", *MakeRawFrame(gray, 3)), absl::StatusCode::kInvalidArgument,
+               "differs from the session");
+  // Too many sessions (the test server allows 4: good, bad, and two more).
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("x3")).ok());
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("x4")).ok());
+  ExpectStatus(client_->OpenSession(SessionRequest("x5")).status(),
+               absl::StatusCode::kResourceExhausted, "too many sessions");
+
+  tracker.join();
+  ASSERT_EQ(good.size(), 40u);
+  int tracking = 0;
+  for (const auto& r : good) tracking += r.status() == v1::TRACK_STATUS_TRACKING;
+  EXPECT_GE(tracking, 30);
+  // The session that got the bad inputs still works.
+  auto r = StreamLockstep(*client_, "bad", SyntheticLook::kDay, 3);
+  ASSERT_EQ(r.size(), 3u);
+  EXPECT_EQ(r[0].status(), v1::TRACK_STATUS_INITIALIZED);
+}
+
+TEST_F(ServerTest, EveryFrameIsAnsweredProcessedOrDropped) {
+  auto req = SessionRequest("q");
+  req.set_queue_capacity(1);
+  ASSERT_TRUE(client_->OpenSession(req).ok());
+  const auto& f = Frames(SyntheticLook::kDay);
+  auto stream = client_->StartTrack("q");
+  ASSERT_TRUE(stream.ok());
+  for (int i = 0; i < 30; ++i) {
+    std::optional<cv::Rect2f> init;
+    if (i == 0) init = *f.truth[0];
+    ASSERT_TRUE((*stream)->Send(*MakeRawFrame(f.images[i], i), i, init).ok());
+  }
+  std::vector<v1::TrackResponse> all;
+  ASSERT_TRUE((*stream)->Finish(&all).ok());
+  ASSERT_EQ(all.size(), 30u);
+  uint64_t dropped = 0;
+  for (size_t i = 0; i < all.size(); ++i) {
+    EXPECT_EQ(all[i].frame_index(), i);
+    dropped += all[i].status() == v1::TRACK_STATUS_DROPPED;
+  }
+  auto m = client_->GetSessionMetrics("q");
+  ASSERT_TRUE(m.ok());
+  EXPECT_EQ(m->frames_dropped(), dropped);
+  EXPECT_EQ(m->frames_processed() + m->frames_dropped(), 30u);
+  EXPECT_EQ(all.back().dropped_frames(), dropped);
+}
+
+TEST_F(ServerTest, FollowWaypointFusesVisionAndBroadcast) {
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("f")).ok());
+  auto r = StreamLockstep(*client_, "f", SyntheticLook::kDay, 10);
+  ASSERT_EQ(r.size(), 10u);
+  ASSERT_TRUE(r.back().range_bearing().valid());
+  const auto& p = r.back().range_bearing().position_body();
+  v1::GetFollowWaypointRequest req;
+  req.set_session_id("f");
+  auto* pose = req.mutable_follower_pose();
+  pose->mutable_position()->set_x(10.0);
+  pose->set_timestamp_ns(r.back().timestamp_ns());
+  auto wp = client_->GetFollowWaypoint(req);
+  ASSERT_TRUE(wp.ok()) << wp.status();
+  EXPECT_TRUE(wp->valid());
+  EXPECT_EQ(wp->source(), v1::LEADER_SOURCE_VISION);
+  // Identity orientation: the leader is at the follower's position plus the body-frame vector.
+  EXPECT_NEAR(wp->leader_position().x(), 10.0 + p.x(), 1e-9);
+  EXPECT_NEAR(wp->leader_position().z(), p.z(), 1e-9);
+  EXPECT_EQ(wp->selection(), v1::WAYPOINT_SELECTION_HOLD_FALLBACK);
+
+  // A broadcast 5 m away from vision: the broadcast wins.
+  req.mutable_leader_broadcast()->set_x(10.0 + p.x() + 5.0);
+  req.mutable_leader_broadcast()->set_y(p.y());
+  req.mutable_leader_broadcast()->set_z(p.z());
+  wp = client_->GetFollowWaypoint(req);
+  ASSERT_TRUE(wp.ok());
+  EXPECT_EQ(wp->source(), v1::LEADER_SOURCE_BROADCAST);
+  EXPECT_NEAR(wp->vision_broadcast_difference_m(), 5.0, 1e-9);
+  // Vision too old (pose 2 s after the frame) and no broadcast: no waypoint.
+  req.clear_leader_broadcast();
+  pose->set_timestamp_ns(r.back().timestamp_ns() + 2'000'000'000LL);
+  wp = client_->GetFollowWaypoint(req);
+  ASSERT_TRUE(wp.ok());
+  EXPECT_FALSE(wp->valid());
+  EXPECT_EQ(wp->source(), v1::LEADER_SOURCE_NONE);
+  // Missing pose.
+  req.clear_follower_pose();
+  EXPECT_EQ(client_->GetFollowWaypoint(req).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(ServerTest, HealthServiceAnswers) {
+  auto all = client_->Health("");
+  ASSERT_TRUE(all.ok()) << all.status();
+  EXPECT_TRUE(*all);
+  auto wingman = client_->Health("wingman.v1.Wingman");
+  ASSERT_TRUE(wingman.ok()) << wingman.status();
+  EXPECT_TRUE(*wingman);
+  EXPECT_EQ(client_->Health("no.such.Service").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(ServerTest, ReflectionListsTheServices) {
+  namespace pb = google::protobuf;
+  const pb::DescriptorPool* pool = pb::DescriptorPool::generated_pool();
+  const pb::Descriptor* req_type =
+      pool->FindMessageTypeByName("grpc.reflection.v1alpha.ServerReflectionRequest");
+  const pb::Descriptor* resp_type =
+      pool->FindMessageTypeByName("grpc.reflection.v1alpha.ServerReflectionResponse");
+  ASSERT_NE(req_type, nullptr);
+  ASSERT_NE(resp_type, nullptr);
+  pb::DynamicMessageFactory factory(pool);
+  std::unique_ptr<pb::Message> req(factory.GetPrototype(req_type)->New());
+  req->GetReflection()->SetString(req.get(), req_type->FindFieldByName("list_services"), "*");
+  std::string bytes;
+  ASSERT_TRUE(req->SerializeToString(&bytes));
+
+  auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  const grpc::internal::RpcMethod method(
+      "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
+      grpc::internal::RpcMethod::BIDI_STREAMING);
+  std::unique_ptr<grpc::ClientReaderWriter<grpc::ByteBuffer, grpc::ByteBuffer>> rw(
+      grpc::internal::ClientReaderWriterFactory<grpc::ByteBuffer, grpc::ByteBuffer>::Create(
+          channel.get(), method, &ctx));
+  grpc::Slice slice(bytes);
+  ASSERT_TRUE(rw->Write(grpc::ByteBuffer(&slice, 1)));
+  rw->WritesDone();
+  grpc::ByteBuffer answer;
+  ASSERT_TRUE(rw->Read(&answer));
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(answer.Dump(&slices).ok());
+  std::string out;
+  for (const auto& s : slices) out.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  std::unique_ptr<pb::Message> resp(factory.GetPrototype(resp_type)->New());
+  ASSERT_TRUE(resp->ParseFromString(out));
+  const std::string text = resp->DebugString();
+  EXPECT_TRUE(absl::StrContains(text, "wingman.v1.Wingman")) << text;
+  EXPECT_TRUE(absl::StrContains(text, "grpc.reflection.v1alpha.ServerReflection")) << text;
+  EXPECT_TRUE(rw->Finish().ok());
+}
+
+TEST_F(ServerTest, CloseSessionEndsItsStreams) {
+  ASSERT_TRUE(client_->OpenSession(SessionRequest("z")).ok());
+  absl::Status watch_status;
+  std::thread watcher([&] {
+    watch_status = client_->WatchRangeBearing("z", [](const v1::RangeBearing&) { return true; },
+                                              std::chrono::seconds(20));
+  });
+  auto stream = client_->StartTrack("z");
+  ASSERT_TRUE(stream.ok());
+  ASSERT_TRUE((*stream)->Send(*MakeRawFrame(Frames(SyntheticLook::kDay).images[0], 1)).ok());
+  ASSERT_TRUE((*stream)->Receive().ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_TRUE(client_->CloseSession("z").ok());
+  EXPECT_EQ((*stream)->Finish().code(), absl::StatusCode::kCancelled);
+  watcher.join();
+  EXPECT_EQ(watch_status.code(), absl::StatusCode::kCancelled) << watch_status;
+}
+
+}  // namespace
+}  // namespace wingman
