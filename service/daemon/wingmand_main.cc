@@ -6,7 +6,9 @@
 #include <signal.h>
 
 #include <cstdio>
+#include <algorithm>
 #include <string>
+#include <vector>
 
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
@@ -28,7 +30,20 @@ ABSL_FLAG(int, drain_ms, 2000, "on SIGTERM/SIGINT, how long queued work may fini
 int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
       "wingmand: the wingman perception daemon (gRPC). Usage: wingmand [--listen ADDR] ...");
-  absl::ParseCommandLine(argc, argv);
+  // Flags may be spelled --max-sessions or --max_sessions: hyphens in a flag's name become
+  // underscores (Abseil's spelling) before parsing.
+  std::vector<std::string> spelled(argv, argv + argc);
+  std::vector<char*> args;
+  for (std::string& a : spelled) {
+    if (a.rfind("--", 0) == 0) {
+      const size_t end = std::min(a.find('='), a.size());
+      for (size_t i = 2; i < end; ++i) {
+        if (a[i] == '-') a[i] = '_';
+      }
+    }
+    args.push_back(a.data());
+  }
+  absl::ParseCommandLine(static_cast<int>(args.size()), args.data());
   using wingman::daemon::Log;
   using wingman::daemon::LogLevel;
 
