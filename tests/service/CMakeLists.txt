@@ -4,3 +4,8 @@
 wingman_test(service_geometry_test SOURCES geometry_test.cc LIBS wingman_geometry)
 wingman_test(service_server_test SOURCES server_test.cc
              LIBS wingman_daemon wingman_client wingman_sequence absl::strings)
+wingman_test(service_wingmand_binary_test SOURCES wingmand_binary_test.cc
+             LIBS wingman_client absl::strings)
+add_dependencies(service_wingmand_binary_test wingmand wingman-cli)
+target_compile_definitions(service_wingmand_binary_test PRIVATE
+  WINGMAND_BINARY="$<TARGET_FILE:wingmand>" WINGMAN_CLI_BINARY="$<TARGET_FILE:wingman-cli>")

@@ -1,0 +1,168 @@
+// Runs the real wingmand binary on a loopback port and drives it with the wingman CLI and
+// wingman::Client: health, a tracked synthetic sequence in --json (one object per frame with the
+// required keys), range queries, bad usage, and a clean stop on SIGTERM. WINGMAND_BINARY and
+// WINGMAN_CLI_BINARY are set by tests/service/CMakeLists.txt.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+#include "client/client.h"
+
+namespace {
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;
+};
+
+RunResult RunCli(const std::string& args) {
+  RunResult r;
+  const std::string command = std::string(WINGMAN_CLI_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return r;
+  char buffer[4096];
+  size_t n = 0;
+  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class WingmandTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    log_path_ = (std::filesystem::path(testing::TempDir()) /
+                 ("wingmand_" + std::to_string(getpid()) + ".log"))
+                    .string();
+    int out[2];
+    ASSERT_EQ(pipe(out), 0);
+    pid_ = fork();
+    ASSERT_GE(pid_, 0);
+    if (pid_ == 0) {
+      dup2(out[1], 1);
+      FILE* log = std::fopen(log_path_.c_str(), "w");
+      if (log != nullptr) dup2(fileno(log), 2);
+      close(out[0]);
+      execl(WINGMAND_BINARY, "wingmand", "--listen", "127.0.0.1:0", "--max-sessions", "3",
+            "--log-level", "info", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(out[1]);
+    FILE* in = fdopen(out[0], "r");
+    char line[256] = {};
+    ASSERT_NE(std::fgets(line, sizeof(line), in), nullptr) << "wingmand did not start";
+    std::fclose(in);
+    const std::string text(line);
+    const std::string prefix = "wingmand listening on ";
+    ASSERT_TRUE(absl::StartsWith(text, prefix)) << text;
+    address_ = std::string(absl::StripAsciiWhitespace(text.substr(prefix.size())));
+  }
+
+  void TearDown() override {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+
+  // Sends SIGTERM and returns the exit status (-1 if it does not exit within 10 s).
+  int Stop() {
+    kill(pid_, SIGTERM);
+    for (int i = 0; i < 200; ++i) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return -1;
+  }
+
+  std::string Log() const {
+    std::ifstream f(log_path_);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+  }
+
+  pid_t pid_ = -1;
+  std::string address_;
+  std::string log_path_;
+};
+
+TEST_F(WingmandTest, CliTracksThroughTheDaemonAndItStopsOnSigterm) {
+  RunResult health = RunCli("--server " + address_ + " health");
+  EXPECT_EQ(health.exit_code, 0) << health.output;
+  EXPECT_TRUE(absl::StrContains(health.output, "SERVING")) << health.output;
+
+  RunResult track = RunCli("--server " + address_ +
+                        " track synthetic --frames 12 --json --keep --session flight --target-size 0.4");
+  ASSERT_EQ(track.exit_code, 0) << track.output;
+  int objects = 0;
+  for (absl::string_view line : absl::StrSplit(track.output, '\n')) {
+    if (!absl::StartsWith(line, "{")) continue;
+    ++objects;
+    for (const char* key : {"\"frame\":", "\"status\":", "\"box\":", "\"range_m\":",
+                            "\"azimuth_rad\":", "\"elevation_rad\":"}) {
+      EXPECT_TRUE(absl::StrContains(line, key)) << line << " lacks " << key;
+    }
+  }
+  EXPECT_EQ(objects, 12) << track.output;
+  EXPECT_TRUE(absl::StrContains(track.output, "\"status\":\"tracking\"")) << track.output;
+
+  RunResult range = RunCli("--server " + address_ + " range --session flight --json");
+  EXPECT_EQ(range.exit_code, 0) << range.output;
+  EXPECT_TRUE(absl::StrContains(range.output, "\"frame\":11")) << range.output;
+  RunResult sessions = RunCli("--server " + address_ + " sessions");
+  EXPECT_TRUE(absl::StrContains(sessions.output, "flight")) << sessions.output;
+  RunResult unknown = RunCli("--server " + address_ + " range --session nope");
+  EXPECT_EQ(unknown.exit_code, 1);
+  EXPECT_TRUE(absl::StrContains(unknown.output, "NOT_FOUND")) << unknown.output;
+  RunResult usage = RunCli("--server " + address_ + " track");
+  EXPECT_EQ(usage.exit_code, 2);
+
+  // The C++ client sees the same daemon.
+  wingman::ClientOptions o;
+  o.address = address_;
+  auto client = wingman::Client::Connect(o);
+  ASSERT_TRUE(client.ok());
+  auto list = (*client)->ListSessions();
+  ASSERT_TRUE(list.ok()) << list.status();
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].frames_processed(), 12u);
+
+  EXPECT_EQ(Stop(), 0);
+  const std::string log = Log();
+  EXPECT_TRUE(absl::StrContains(log, "event=session_open session=flight")) << log;
+  EXPECT_TRUE(absl::StrContains(log, "event=shutdown_done")) << log;
+}
+
+TEST_F(WingmandTest, RefusesBadFlags) {
+  const std::string command = std::string(WINGMAND_BINARY) + " --max-sessions 0 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  char buffer[512];
+  std::string out;
+  size_t n = 0;
+  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) out.append(buffer, n);
+  const int status = pclose(pipe);
+  EXPECT_EQ(WEXITSTATUS(status), 2) << out;
+  EXPECT_TRUE(absl::StrContains(out, "max_sessions")) << out;
+}
+
+}  // namespace
