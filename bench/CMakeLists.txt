@@ -25,3 +25,9 @@ find_package(benchmark REQUIRED)
 add_executable(wingman-cpu-bench cpu_bench.cc)
 target_link_libraries(wingman-cpu-bench PRIVATE wingman_tracker wingman_kernels benchmark::benchmark)
 wingman_warnings(wingman-cpu-bench)
+
+# wingman-service-bench: the latency the gRPC service adds over the tracker alone, and the
+# GetRangeBearing latency while sessions stream (in-process server on loopback).
+add_executable(wingman-service-bench service_bench.cc)
+target_link_libraries(wingman-service-bench PRIVATE wingman_daemon wingman_client wingman_sequence)
+wingman_warnings(wingman-service-bench)

@@ -1,0 +1,214 @@
+// wingman-service-bench: what the gRPC service adds over the tracker alone, and how fast a query
+// answers while sessions stream. Runs an in-process wingmand server on loopback and drives it with
+// wingman::Client; frames are the built-in synthetic day sequence (640x480), rendered first.
+//
+// 1. Added latency per frame: the client's round trip (Send -> Receive, lockstep) minus the
+//    tracker's own time for that frame (TrackResponse.tracker_ms), for raw BGR8, raw GRAY8 and
+//    JPEG frames; plus Tracker::Update alone in-process as the baseline. Median and p99.
+// 2. GetRangeBearing latency while N sessions (default 4) stream lockstep: median and p99.
+//
+//   wingman-service-bench [--frames 200] [--queries 2000] [--sessions 4]
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "client/client.h"
+#include "service/daemon/log.h"
+#include "service/daemon/server.h"
+#include "service/sequence/synthetic.h"
+#include "service/tracker/tracker.h"
+
+namespace {
+
+namespace v1 = wingman::v1;
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+struct Stats {
+  double median = 0.0;
+  double p99 = 0.0;
+};
+
+Stats Summarize(std::vector<double> v) {
+  Stats s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  s.median = v[v.size() / 2];
+  s.p99 = v[std::min(v.size() - 1, static_cast<size_t>(0.99 * static_cast<double>(v.size())))];
+  return s;
+}
+
+v1::OpenSessionRequest Request(const std::string& id) {
+  v1::OpenSessionRequest req;
+  req.set_session_id(id);
+  req.set_image_width(640);
+  req.set_image_height(480);
+  auto* k = req.mutable_intrinsics();
+  k->set_fx(600.0);
+  k->set_fy(600.0);
+  k->set_cx(319.5);
+  k->set_cy(239.5);
+  req.set_target_size_m(0.5);
+  req.set_backend(v1::BACKEND_CPU);
+  return req;
+}
+
+// Streams `frames` lockstep through session `id`; returns per-frame (round trip, tracker ms).
+bool StreamOnce(wingman::Client& client, const std::string& id, const std::vector<cv::Mat>& frames,
+                const cv::Rect2f& init, const std::string& encode, std::vector<double>* rtt,
+                std::vector<double>* added, std::vector<double>* tracker,
+                std::vector<double>* in_daemon = nullptr) {
+  auto stream = client.StartTrack(id);
+  if (!stream.ok()) return false;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const auto t0 = Clock::now();
+    auto msg = encode == "raw" ? wingman::MakeRawFrame(frames[i], static_cast<int64_t>(i))
+                               : wingman::MakeEncodedFrame(frames[i], encode, static_cast<int64_t>(i));
+    if (!msg.ok()) return false;
+    const auto t_send = Clock::now();
+    if (!(*stream)->Send(*std::move(msg), i, i == 0 ? std::optional<cv::Rect2f>(init) : std::nullopt).ok()) {
+      return false;
+    }
+    auto r = (*stream)->Receive();
+    const auto t1 = Clock::now();
+    if (!r.ok()) return false;
+    (void)t0;
+    if (i == 0) continue;  // initialization, not an update
+    const double round_trip = Ms(t1 - t_send);
+    if (rtt) rtt->push_back(round_trip);
+    if (added) added->push_back(round_trip - r->tracker_ms());
+    if (tracker) tracker->push_back(r->tracker_ms());
+    if (in_daemon) in_daemon->push_back(r->latency_ms() - r->tracker_ms());
+  }
+  return (*stream)->Finish().ok();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int num_frames = 200, num_queries = 2000, num_sessions = 4;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--frames")) num_frames = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--queries")) num_queries = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--sessions")) num_sessions = std::atoi(argv[i + 1]);
+  }
+  num_frames = std::clamp(num_frames, 10, 90);  // stay before the occlusion of the sequence
+  wingman::daemon::SetLogLevel(wingman::daemon::LogLevel::kWarn);
+
+  auto seq = wingman::sequence::MakeBuiltinSynthetic(wingman::sequence::SyntheticLook::kDay);
+  if (!seq.ok()) return 1;
+  std::vector<cv::Mat> bgr, gray;
+  for (int i = 0; i < num_frames; ++i) {
+    bgr.push_back(*(*seq)->Frame(i));
+    cv::Mat g;
+    cv::cvtColor(bgr.back(), g, cv::COLOR_BGR2GRAY);
+    gray.push_back(g);
+  }
+  const cv::Rect2f init = *(*seq)->GroundTruth(0);
+  std::printf("frames: %d x 640x480 (synthetic day), init %.0f,%.0f,%.0f,%.0f\n", num_frames,
+              init.x, init.y, init.width, init.height);
+
+  // Baseline: the tracker alone.
+  {
+    wingman::kernels::BackendOptions bo;
+    bo.kind = "cpu";
+    auto tracker = wingman::Tracker::Create({}, std::shared_ptr<wingman::kernels::Backend>(
+                                                    std::move(*wingman::kernels::CreateBackend(bo))));
+    std::vector<double> t;
+    for (int rep = 0; rep < 2; ++rep) {  // the first pass warms up
+      t.clear();
+      if (!(*tracker)->Init(bgr[0], init).ok()) return 1;
+      for (int i = 1; i < num_frames; ++i) {
+        const auto t0 = Clock::now();
+        auto r = (*tracker)->Update(bgr[i]);
+        t.push_back(Ms(Clock::now() - t0));
+        if (!r.ok()) return 1;
+      }
+    }
+    const Stats s = Summarize(t);
+    std::printf("tracker alone (BGR8, in-process)         : median %7.3f ms  p99 %7.3f ms\n", s.median,
+                s.p99);
+  }
+
+  wingman::daemon::ServerOptions so;
+  so.service.max_sessions = num_sessions + 2;
+  wingman::daemon::Server server(so);
+  if (!server.Start("127.0.0.1:0").ok()) return 1;
+  wingman::ClientOptions co;
+  co.address = server.address();
+  auto client = wingman::Client::Connect(co);
+  if (!client.ok() || !(*client)->OpenSession(Request("bench")).ok()) return 1;
+
+  struct Case {
+    const char* name;
+    const std::vector<cv::Mat>* frames;
+    std::string encode;
+  };
+  for (const Case& c : {Case{"BGR8 raw (921 KB)", &bgr, "raw"}, Case{"GRAY8 raw (307 KB)", &gray, "raw"},
+                        Case{"BGR8 as JPEG", &bgr, ".jpg"}}) {
+    const std::string id = std::string("bench-") + c.encode + std::to_string(c.frames == &gray);
+    if (!(*client)->OpenSession(Request(id)).ok()) return 1;
+    std::vector<double> rtt, added, tracker, in_daemon;
+    StreamOnce(**client, id, *c.frames, init, c.encode, nullptr, nullptr, nullptr);  // warm-up
+    if (!StreamOnce(**client, id, *c.frames, init, c.encode, &rtt, &added, &tracker, &in_daemon)) {
+      std::fprintf(stderr, "stream failed\n");
+      return 1;
+    }
+    (*client)->CloseSession(id).IgnoreError();
+    const Stats r = Summarize(rtt), a = Summarize(added), t = Summarize(tracker);
+    std::printf("%-20s round trip  : median %7.3f ms  p99 %7.3f ms\n", c.name, r.median, r.p99);
+    std::printf("%-20s tracker     : median %7.3f ms  p99 %7.3f ms\n", c.name, t.median, t.p99);
+    const Stats d = Summarize(in_daemon);
+    std::printf("%-20s in daemon   : median %7.3f ms  p99 %7.3f ms  (received -> sent, minus tracker)\n",
+                c.name, d.median, d.p99);
+    std::printf("%-20s ADDED       : median %7.3f ms  p99 %7.3f ms\n", c.name, a.median, a.p99);
+  }
+
+  // Queries while sessions stream.
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> streams;
+  for (int s = 0; s < num_sessions; ++s) {
+    const std::string id = "stream" + std::to_string(s);
+    if (!(*client)->OpenSession(Request(id)).ok()) return 1;
+    streams.emplace_back([&, id] {
+      while (!stop) StreamOnce(**client, id, bgr, init, "raw", nullptr, nullptr, nullptr);
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::vector<double> q;
+  for (int i = 0; i < num_queries; ++i) {
+    const auto t0 = Clock::now();
+    auto rb = (*client)->GetRangeBearing("stream" + std::to_string(i % num_sessions));
+    q.push_back(Ms(Clock::now() - t0));
+    if (!rb.ok()) {
+      std::fprintf(stderr, "query failed: %s\n", std::string(rb.status().message()).c_str());
+      break;
+    }
+  }
+  stop = true;
+  for (auto& t : streams) t.join();
+  const Stats qs = Summarize(q);
+  std::printf("GetRangeBearing, %d sessions streaming : median %7.3f ms  p99 %7.3f ms  (%zu queries)\n",
+              num_sessions, qs.median, qs.p99, q.size());
+  std::vector<double> idle;
+  for (int i = 0; i < num_queries; ++i) {
+    const auto t0 = Clock::now();
+    (*client)->GetRangeBearing("stream0").IgnoreError();
+    idle.push_back(Ms(Clock::now() - t0));
+  }
+  const Stats is = Summarize(idle);
+  std::printf("GetRangeBearing, idle server           : median %7.3f ms  p99 %7.3f ms\n", is.median,
+              is.p99);
+  std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
+  server.Shutdown();
+  return 0;
+}
