@@ -6,6 +6,7 @@
 //    tracker's own time for that frame (TrackResponse.tracker_ms), for raw BGR8, raw GRAY8 and
 //    JPEG frames; plus Tracker::Update alone in-process as the baseline. Median and p99.
 // 2. GetRangeBearing latency while N sessions (default 4) stream lockstep: median and p99.
+//    WINGMAN_WORKER_NICE=N runs the sessions' tracking threads at nice +N (wingmand --worker-nice).
 //
 //   wingman-service-bench [--frames 200] [--queries 2000] [--sessions 4]
 #include <algorithm>
@@ -141,6 +142,7 @@ int main(int argc, char** argv) {
 
   wingman::daemon::ServerOptions so;
   so.service.max_sessions = num_sessions + 2;
+  if (const char* nice = std::getenv("WINGMAN_WORKER_NICE")) so.service.worker_nice = std::atoi(nice);
   wingman::daemon::Server server(so);
   if (!server.Start("127.0.0.1:0").ok()) return 1;
   wingman::ClientOptions co;

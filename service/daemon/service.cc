@@ -126,6 +126,7 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
       return absl::InvalidArgumentError(
           absl::StrCat("backend ", static_cast<int>(req.backend()), " unknown"));
   }
+  c.worker_nice = options_.worker_nice;
   c.camera_type = req.camera_type() == v1::CAMERA_TYPE_THERMAL ? v1::CAMERA_TYPE_THERMAL
                                                                 : v1::CAMERA_TYPE_DAY;
   if (req.has_queue_capacity()) {

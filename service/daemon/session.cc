@@ -1,6 +1,10 @@
 // A tracking session: queue, worker, results, metrics, follow trajectory (session.h).
 #include "service/daemon/session.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -213,6 +217,12 @@ absl::Status Session::CancelTarget() {
 }
 
 void Session::Run() {
+  if (config_.worker_nice > 0) {
+    const auto tid = static_cast<id_t>(syscall(SYS_gettid));
+    if (setpriority(PRIO_PROCESS, tid, getpriority(PRIO_PROCESS, tid) + config_.worker_nice) != 0) {
+      Log(LogLevel::kWarn, "worker_nice_failed", {{"session", id()}});
+    }
+  }
   for (;;) {
     PendingFrame item;
     {

@@ -46,6 +46,9 @@ struct SessionConfig {
   std::string backend = "auto";  // kernels::BackendOptions::kind
   wingman::v1::CameraType camera_type = wingman::v1::CAMERA_TYPE_DAY;
   int queue_capacity = 2;
+  // Nice value added to the worker thread (0 = as the daemon): > 0 lets query handlers preempt
+  // tracking when the CPU is saturated.
+  int worker_nice = 0;
 };
 
 // Where the worker writes a Track stream's results. Write returns false when the client is gone.

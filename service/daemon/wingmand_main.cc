@@ -25,6 +25,9 @@ ABSL_FLAG(int, max_message_bytes, 64 << 20,
           "largest gRPC message in bytes (a raw 1080p BGR frame is 6.2 MB)");
 ABSL_FLAG(std::string, backend, "auto", "compute backend of sessions that do not choose: auto, cpu, vulkan");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warn, error or off");
+ABSL_FLAG(int, worker_nice, 0,
+          "nice value added to each session's tracking thread (0..19); > 0 lets queries preempt "
+          "tracking on a saturated CPU");
 ABSL_FLAG(int, drain_ms, 2000, "on SIGTERM/SIGINT, how long queued work may finish, milliseconds");
 
 int main(int argc, char** argv) {
@@ -59,11 +62,15 @@ int main(int argc, char** argv) {
   options.service.backend = absl::GetFlag(FLAGS_backend);
   options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   options.drain_timeout = std::chrono::milliseconds(absl::GetFlag(FLAGS_drain_ms));
+  options.service.worker_nice = absl::GetFlag(FLAGS_worker_nice);
   std::string bad;
   if (options.service.max_sessions < 1) bad = "--max_sessions must be >= 1";
   if (options.service.max_frame_pixels < 256) bad = "--max_frame_pixels must be >= 256";
   if (options.max_message_bytes < 1024) bad = "--max_message_bytes must be >= 1024";
   if (options.drain_timeout.count() < 0) bad = "--drain_ms must be >= 0";
+  if (options.service.worker_nice < 0 || options.service.worker_nice > 19) {
+    bad = "--worker_nice must be in [0, 19]";
+  }
   const std::string& b = options.service.backend;
   if (b != "auto" && b != "cpu" && b != "vulkan") bad = "--backend must be auto, cpu or vulkan";
   if (!bad.empty()) {
