@@ -27,3 +27,23 @@ endforeach()
 add_library(wingman_proto STATIC ${WINGMAN_PROTO_SRCS})
 target_include_directories(wingman_proto PUBLIC ${WINGMAN_PROTO_OUT})
 target_link_libraries(wingman_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
+
+# Python stubs for examples/python (python3-grpcio + python3-protobuf), generated with protoc
+# and grpc_python_plugin into <build>/python when the plugin is installed.
+find_program(WINGMAN_GRPC_PYTHON_PLUGIN grpc_python_plugin)
+if(WINGMAN_GRPC_PYTHON_PLUGIN)
+  set(WINGMAN_PYTHON_OUT ${CMAKE_BINARY_DIR}/python)
+  set(py_outs ${WINGMAN_PYTHON_OUT}/wingman/v1/wingman_pb2.py
+              ${WINGMAN_PYTHON_OUT}/wingman/v1/wingman_pb2_grpc.py)
+  add_custom_command(
+    OUTPUT ${py_outs}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${WINGMAN_PYTHON_OUT}
+    COMMAND ${WINGMAN_PROTOC} --proto_path=${CMAKE_CURRENT_SOURCE_DIR}
+            --python_out=${WINGMAN_PYTHON_OUT} --grpc_python_out=${WINGMAN_PYTHON_OUT}
+            --plugin=protoc-gen-grpc_python=${WINGMAN_GRPC_PYTHON_PLUGIN}
+            ${CMAKE_CURRENT_SOURCE_DIR}/wingman/v1/wingman.proto
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/wingman/v1/wingman.proto
+    COMMENT "protoc (python) wingman/v1/wingman.proto"
+    VERBATIM)
+  add_custom_target(wingman_python_stubs ALL DEPENDS ${py_outs})
+endif()

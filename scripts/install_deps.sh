@@ -15,6 +15,8 @@ PACKAGES=(
   vulkan-validationlayers
   # gRPC daemon and client
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
+  # Python example (examples/python)
+  python3-grpcio python3-protobuf
 )
 
 missing=()
