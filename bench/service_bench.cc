@@ -144,7 +144,9 @@ int main(int argc, char** argv) {
   so.service.max_sessions = num_sessions + 2;
   if (const char* nice = std::getenv("WINGMAN_WORKER_NICE")) so.service.worker_nice = std::atoi(nice);
   wingman::daemon::Server server(so);
-  if (!server.Start("127.0.0.1:0").ok()) return 1;
+  const char* listen = std::getenv("WINGMAN_BENCH_LISTEN");  // e.g. unix:/tmp/wingmand.sock
+  if (!server.Start(listen != nullptr ? listen : "127.0.0.1:0").ok()) return 1;
+  std::printf("server: %s\n", server.address().c_str());
   wingman::ClientOptions co;
   co.address = server.address();
   auto client = wingman::Client::Connect(co);

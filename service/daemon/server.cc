@@ -27,12 +27,17 @@ absl::Status Server::Start(const std::string& address) {
   builder.SetMaxSendMessageSize(options_.max_message_bytes);
   builder.RegisterService(&service_);
   server_ = builder.BuildAndStart();
-  if (server_ == nullptr || port_ == 0) {
+  const bool unix_socket = address.rfind("unix:", 0) == 0;
+  if (server_ == nullptr || (port_ == 0 && !unix_socket)) {
     server_.reset();
     return absl::UnavailableError(absl::StrCat("cannot listen on '", address, "'"));
   }
-  const size_t colon = address.rfind(':');
-  address_ = absl::StrCat(address.substr(0, colon), ":", port_);
+  if (unix_socket) {
+    address_ = address;
+  } else {
+    const size_t colon = address.rfind(':');
+    address_ = absl::StrCat(address.substr(0, colon), ":", port_);
+  }
   server_->GetHealthCheckService()->SetServingStatus(kServiceName, true);
   Log(LogLevel::kInfo, "listening",
       {{"address", address_},

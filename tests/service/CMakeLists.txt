@@ -9,3 +9,4 @@ wingman_test(service_wingmand_binary_test SOURCES wingmand_binary_test.cc
 add_dependencies(service_wingmand_binary_test wingmand wingman-cli)
 target_compile_definitions(service_wingmand_binary_test PRIVATE
   WINGMAND_BINARY="$<TARGET_FILE:wingmand>" WINGMAN_CLI_BINARY="$<TARGET_FILE:wingman-cli>")
+wingman_test(service_frame_decode_test SOURCES frame_decode_test.cc LIBS wingman_daemon absl::strings)
