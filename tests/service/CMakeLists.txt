@@ -5,8 +5,13 @@ wingman_test(service_geometry_test SOURCES geometry_test.cc LIBS wingman_geometr
 wingman_test(service_server_test SOURCES server_test.cc
              LIBS wingman_daemon wingman_client wingman_sequence absl::strings)
 wingman_test(service_wingmand_binary_test SOURCES wingmand_binary_test.cc
-             LIBS wingman_client absl::strings)
+             LIBS wingman_client wingman_sequence absl::strings)
 add_dependencies(service_wingmand_binary_test wingmand wingman-cli)
 target_compile_definitions(service_wingmand_binary_test PRIVATE
-  WINGMAND_BINARY="$<TARGET_FILE:wingmand>" WINGMAN_CLI_BINARY="$<TARGET_FILE:wingman-cli>")
+  WINGMAND_BINARY="$<TARGET_FILE:wingmand>" WINGMAN_CLI_BINARY="$<TARGET_FILE:wingman-cli>"
+  WINGMAN_PY_EXAMPLE="${CMAKE_SOURCE_DIR}/examples/python/wingman_example.py"
+  WINGMAN_PY_STUBS="${CMAKE_BINARY_DIR}/python")
+if(TARGET wingman_python_stubs)
+  add_dependencies(service_wingmand_binary_test wingman_python_stubs)
+endif()
 wingman_test(service_frame_decode_test SOURCES frame_decode_test.cc LIBS wingman_daemon absl::strings)

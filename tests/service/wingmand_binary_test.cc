@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +22,9 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "client/client.h"
+#include "tests/service/test_frames.h"
+
+#include <opencv2/imgcodecs.hpp>
 
 namespace {
 
@@ -150,6 +154,58 @@ TEST_F(WingmandTest, CliTracksThroughTheDaemonAndItStopsOnSigterm) {
   const std::string log = Log();
   EXPECT_TRUE(absl::StrContains(log, "event=session_open session=flight")) << log;
   EXPECT_TRUE(absl::StrContains(log, "event=shutdown_done")) << log;
+}
+
+// The Python example (examples/python) against the daemon: skipped where Debian's python3-grpcio
+// or the generated stubs are missing.
+TEST_F(WingmandTest, PythonExampleTracksAndQueries) {
+  const std::string python = "/usr/bin/python3";
+  const std::string env = std::string("WINGMAN_PY_STUBS=") + WINGMAN_PY_STUBS + " ";
+  if (std::system((python + " -c 'import grpc, google.protobuf' >/dev/null 2>&1").c_str()) != 0) {
+    GTEST_SKIP() << "python3-grpcio / python3-protobuf are not installed";
+  }
+  if (!std::filesystem::exists(std::string(WINGMAN_PY_STUBS) + "/wingman/v1/wingman_pb2.py")) {
+    GTEST_SKIP() << "no Python stubs (grpc_python_plugin not installed)";
+  }
+  const auto& frames = wingman::testing::Frames(wingman::sequence::SyntheticLook::kDay);
+  const std::filesystem::path dir = std::filesystem::path(testing::TempDir()) /
+                                    ("wingman_py_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  for (int i = 0; i < 6; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%04d.png", i + 1);
+    ASSERT_TRUE(cv::imwrite((dir / name).string(), frames.images[i]));
+  }
+  const cv::Rect2f b = *frames.truth[0];
+  const std::string script = env + python + " " + WINGMAN_PY_EXAMPLE + " --server " + address_;
+  auto run = [](const std::string& command) {
+    RunResult r;
+    FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+    char buffer[4096];
+    size_t n = 0;
+    while (pipe != nullptr && (n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
+    const int status = pipe != nullptr ? pclose(pipe) : -1;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+  };
+  RunResult track = run(script + " track " + dir.string() + " --keep --init " +
+                        std::to_string(b.x) + "," + std::to_string(b.y) + "," +
+                        std::to_string(b.width) + "," + std::to_string(b.height));
+  ASSERT_EQ(track.exit_code, 0) << track.output;
+  EXPECT_TRUE(absl::StrContains(track.output, "frame    0 initialized")) << track.output;
+  EXPECT_TRUE(absl::StrContains(track.output, "frame    5 ")) << track.output;
+  EXPECT_FALSE(absl::StrContains(track.output, "dropped")) << track.output;
+  RunResult sessions = run(script + " sessions");
+  ASSERT_EQ(sessions.exit_code, 0) << sessions.output;
+  EXPECT_TRUE(absl::StrContains(sessions.output, "320x240")) << sessions.output;
+  const std::string id = sessions.output.substr(0, sessions.output.find(':'));
+  RunResult range = run(script + " range --session " + id);
+  EXPECT_EQ(range.exit_code, 0) << range.output;
+  EXPECT_TRUE(absl::StrContains(range.output, "frame 5 ")) << range.output;
+  RunResult unknown = run(script + " range --session nope");
+  EXPECT_NE(unknown.exit_code, 0);
+  EXPECT_TRUE(absl::StrContains(unknown.output, "NOT_FOUND")) << unknown.output;
+  std::filesystem::remove_all(dir);
 }
 
 TEST_F(WingmandTest, RefusesBadFlags) {
