@@ -121,7 +121,9 @@ absl::StatusOr<cv::Rect2f> ToBox(const wingman::v1::Box& p, cv::Size image) {
   if (p.w() < 1.f || p.h() < 1.f) {
     return absl::InvalidArgumentError(absl::StrCat(text, " has a side < 1 pixel (zero size)"));
   }
-  if (p.x() < 0.f || p.y() < 0.f || p.x() + p.w() > image.width || p.y() + p.h() > image.height) {
+  // A box may reach past the border (a target entering the view); one that does not overlap
+  // the image at all is an error.
+  if (p.x() >= image.width || p.y() >= image.height || p.x() + p.w() <= 0.f || p.y() + p.h() <= 0.f) {
     return absl::InvalidArgumentError(absl::StrCat(text, " is outside the ", image.width, "x",
                                                    image.height, " image"));
   }

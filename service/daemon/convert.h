@@ -35,8 +35,8 @@ void FromCameraModel(const geometry::CameraModel& camera, wingman::v1::CameraInt
 
 absl::StatusOr<geometry::RigidTransform> ToTransform(const wingman::v1::Transform& proto);
 
-// A box of the API, checked: finite, both sides > 0, and overlapping the image. INVALID_ARGUMENT
-// naming the problem.
+// A box of the API, checked: finite, both sides >= 1 pixel, and overlapping the image (it may
+// reach past the border). INVALID_ARGUMENT naming the problem.
 absl::StatusOr<cv::Rect2f> ToBox(const wingman::v1::Box& proto, cv::Size image_size);
 void FromBox(const cv::Rect2f& box, wingman::v1::Box* proto);
 

@@ -339,11 +339,11 @@ TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
   ExpectStatus(SendOne(*client_, "bad", *MakeEncodedFrame(small, ".png", 1)),
                absl::StatusCode::kInvalidArgument, "160x120");
   // Boxes outside the image or of zero size.
-  ExpectStatus(client_->InitTarget("bad", {300.f, 200.f, 50.f, 50.f}),
+  ExpectStatus(client_->InitTarget("bad", {330.f, 200.f, 50.f, 50.f}),
                absl::StatusCode::kInvalidArgument, "outside");
   ExpectStatus(client_->InitTarget("bad", {10.f, 10.f, 0.f, 20.f}),
                absl::StatusCode::kInvalidArgument, "zero size");
-  ExpectStatus(SendOne(*client_, "bad", *MakeRawFrame(img, 1), cv::Rect2f(-5.f, 0.f, 20.f, 20.f)),
+  ExpectStatus(SendOne(*client_, "bad", *MakeRawFrame(img, 1), cv::Rect2f(-25.f, 0.f, 20.f, 20.f)),
                absl::StatusCode::kInvalidArgument, "init_box");
   // An oversized message (the test server allows 8 MB).
   f = *MakeRawFrame(img, 1);

@@ -156,6 +156,32 @@ TEST_F(WingmandTest, CliTracksThroughTheDaemonAndItStopsOnSigterm) {
   EXPECT_TRUE(absl::StrContains(log, "event=shutdown_done")) << log;
 }
 
+TEST_F(WingmandTest, SigtermEndsOpenStreamsAndExitsCleanly) {
+  wingman::ClientOptions o;
+  o.address = address_;
+  auto client = wingman::Client::Connect(o);
+  ASSERT_TRUE(client.ok());
+  ASSERT_TRUE((*client)->OpenSession(wingman::testing::SessionRequest("live")).ok());
+  const auto& frames = wingman::testing::Frames(wingman::sequence::SyntheticLook::kDay);
+  auto stream = (*client)->StartTrack("live");
+  ASSERT_TRUE(stream.ok());
+  ASSERT_TRUE((*stream)->Send(*wingman::MakeRawFrame(frames.images[0], 1), 0, *frames.truth[0]).ok());
+  ASSERT_TRUE((*stream)->Receive().ok());
+  absl::Status watch;
+  std::thread watcher([&] {
+    watch = (*client)->WatchRangeBearing("live", [](const wingman::v1::RangeBearing&) { return true; },
+                                         std::chrono::seconds(20));
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(Stop(), 0);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(8));
+  EXPECT_FALSE((*stream)->Finish().ok());  // the daemon ended the stream
+  watcher.join();
+  EXPECT_FALSE(watch.ok());
+  EXPECT_TRUE(absl::StrContains(Log(), "event=shutdown_done")) << Log();
+}
+
 // The Python example (examples/python) against the daemon: skipped where Debian's python3-grpcio
 // or the generated stubs are missing.
 TEST_F(WingmandTest, PythonExampleTracksAndQueries) {
