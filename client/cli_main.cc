@@ -3,7 +3,7 @@
 //   wingman [--server ADDR] [--json] [--timeout-ms N] COMMAND [ARGS]
 //   wingman track SOURCE [--init x,y,w,h] [--calibration FILE] [--target-size METRES]
 //                 [--save-video FILE] [--session ID] [--keep] [--frames N] [--encode raw|jpg|png]
-//   wingman range --session ID [--watch] [--count N] [--at TIMESTAMP_NS]
+//   wingman range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age S]
 //   wingman follow --session ID --pose x,y,z[,qw,qx,qy,qz] [--time NS] [--broadcast x,y,z]
 //   wingman sessions | health | metrics --session ID | close --session ID
 //
@@ -48,7 +48,7 @@ constexpr char kUsage[] =
     "               [--encode raw|jpg|png]\n"
     "      SOURCE: video file | image folder | OTB sequence folder | camera index |\n"
     "              synthetic[:day|thermal]\n"
-    "  range --session ID [--watch] [--count N] [--at TIMESTAMP_NS]\n"
+    "  range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age SECONDS]\n"
     "  follow --session ID --pose x,y,z[,qw,qx,qy,qz] [--time NS] [--broadcast x,y,z]\n"
     "  sessions\n"
     "  health\n"
@@ -477,7 +477,11 @@ int Range(wingman::Client& client, const Args& a, bool json) {
     if (auto t = a.values.find("at"); t != a.values.end() && !absl::SimpleAtoi(t->second, &at)) {
       return Usage("--at must be a timestamp in nanoseconds");
     }
-    auto rb = client.GetRangeBearing(id, at);
+    double max_age = 0.0;
+    if (auto m = a.values.find("max-age"); m != a.values.end() && !absl::SimpleAtod(m->second, &max_age)) {
+      return Usage("--max-age must be a number of seconds");
+    }
+    auto rb = client.GetRangeBearing(id, at, max_age);
     if (!rb.ok()) return Fail(rb.status());
     std::printf("%s\n", json ? absl::StrCat("{", RangeBearingJson(*rb), "}").c_str()
                              : RangeBearingText(*rb).c_str());

@@ -176,12 +176,13 @@ absl::Status Client::CancelTarget(const std::string& session_id) {
 }
 
 absl::StatusOr<v1::RangeBearing> Client::GetRangeBearing(const std::string& session_id,
-                                                         int64_t timestamp_ns) {
+                                                         int64_t timestamp_ns, double max_age_s) {
   grpc::ClientContext ctx;
   SetDeadline(&ctx);
   v1::GetRangeBearingRequest req;
   req.set_session_id(session_id);
   req.set_timestamp_ns(timestamp_ns);
+  req.set_max_age_s(max_age_s);
   v1::RangeBearing resp;
   if (auto s = FromGrpc("GetRangeBearing", stub_->GetRangeBearing(&ctx, req, &resp)); !s.ok()) {
     return s;

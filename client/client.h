@@ -60,9 +60,11 @@ class Client {
   // Box in frame pixels of the next processed frame.
   absl::Status InitTarget(const std::string& session_id, const cv::Rect2f& box);
   absl::Status CancelTarget(const std::string& session_id);
-  // The latest estimate (timestamp_ns 0) or the one nearest to a capture timestamp.
+  // The latest estimate (timestamp_ns 0) or the one nearest to a capture timestamp; with
+  // max_age_s > 0 an older answer is FAILED_PRECONDITION.
   absl::StatusOr<wingman::v1::RangeBearing> GetRangeBearing(const std::string& session_id,
-                                                            int64_t timestamp_ns = 0);
+                                                            int64_t timestamp_ns = 0,
+                                                            double max_age_s = 0.0);
   // Calls `on_update` for every pushed estimate until it returns false, the stream ends, or
   // `max_duration` (0 = no limit) passes. OK when stopped by the callback or the duration.
   absl::Status WatchRangeBearing(const std::string& session_id,

@@ -308,7 +308,11 @@ Status WingmanService::GetRangeBearing(ServerContext*, const v1::GetRangeBearing
                                        v1::RangeBearing* resp) {
   auto s = Find(req->session_id());
   if (!s.ok()) return ToGrpc(s.status());
-  auto rb = (*s)->GetRangeBearing(req->timestamp_ns());
+  if (!std::isfinite(req->max_age_s()) || req->max_age_s() < 0.0) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("max_age_s = ", req->max_age_s(), " must be finite and >= 0")));
+  }
+  auto rb = (*s)->GetRangeBearing(req->timestamp_ns(), req->max_age_s());
   if (!rb.ok()) return ToGrpc(rb.status());
   *resp = *std::move(rb);
   return Status::OK;

@@ -359,7 +359,8 @@ void Session::Emit(const wingman::v1::TrackResponse& response) {
   if (sink_ != nullptr) sink_->Write(response);
 }
 
-absl::StatusOr<wingman::v1::RangeBearing> Session::GetRangeBearing(int64_t timestamp_ns) const {
+absl::StatusOr<wingman::v1::RangeBearing> Session::GetRangeBearing(int64_t timestamp_ns,
+                                                                   double max_age_s) const {
   std::lock_guard<std::mutex> lock(mu_);
   if (history_.empty()) {
     return absl::FailedPreconditionError(
@@ -382,6 +383,11 @@ absl::StatusOr<wingman::v1::RangeBearing> Session::GetRangeBearing(int64_t times
   }
   wingman::v1::RangeBearing out = best->rb;
   out.set_age_s(std::chrono::duration<double>(Clock::now() - best->processed).count());
+  if (max_age_s > 0.0 && out.age_s() > max_age_s) {
+    return absl::FailedPreconditionError(absl::StrCat("session '", id(), "': the estimate is ",
+                                                      out.age_s(), " s old (max_age_s ", max_age_s,
+                                                      "); no fresher frame was processed"));
+  }
   return out;
 }
 

@@ -120,7 +120,9 @@ class Session {
 
   // Latest (timestamp_ns == 0) or nearest processed frame's estimate; FAILED_PRECONDITION before
   // any frame was processed with a target.
-  absl::StatusOr<wingman::v1::RangeBearing> GetRangeBearing(int64_t timestamp_ns) const;
+  // With max_age_s > 0, an older answer is FAILED_PRECONDITION.
+  absl::StatusOr<wingman::v1::RangeBearing> GetRangeBearing(int64_t timestamp_ns,
+                                                            double max_age_s = 0.0) const;
   absl::StatusOr<wingman::v1::FollowWaypoint> GetFollowWaypoint(
       const wingman::v1::GetFollowWaypointRequest& request);
   wingman::v1::SessionMetrics Metrics() const;

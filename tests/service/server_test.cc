@@ -37,6 +37,12 @@ using sequence::SyntheticLook;
 using testing::Frames;
 using testing::SessionRequest;
 
+void ExpectStatus(const absl::Status& s, absl::StatusCode code, const std::string& words) {
+  EXPECT_EQ(s.code(), code) << s;
+  EXPECT_TRUE(absl::StrContains(s.message(), words)) << "'" << s.message() << "' lacks '" << words
+                                                     << "'";
+}
+
 class ServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -139,6 +145,13 @@ TEST_F(ServerTest, StreamsOneResultPerFrameAndAnswersQueries) {
   EXPECT_TRUE(latest->valid());
   EXPECT_NEAR(latest->range_m(), last.range_bearing().range_m(), 1e-9);
   EXPECT_GE(latest->age_s(), 0.0);
+  // A caller that refuses stale answers: fresh enough now, refused once it has aged.
+  EXPECT_TRUE(client_->GetRangeBearing("s", 0, 30.0).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  ExpectStatus(client_->GetRangeBearing("s", 0, 0.05).status(),
+               absl::StatusCode::kFailedPrecondition, "old");
+  EXPECT_EQ(client_->GetRangeBearing("s", 0, -1.0).status().code(),
+            absl::StatusCode::kInvalidArgument);
   auto near = client_->GetRangeBearing("s", 1'000'000'000LL + 10 * 40'000'000LL + 5'000'000LL);
   ASSERT_TRUE(near.ok());
   EXPECT_EQ(near->frame_index(), 10u);
@@ -258,11 +271,6 @@ absl::Status SendOne(Client& client, const std::string& id, v1::Frame frame,
   return (*stream)->Finish();
 }
 
-void ExpectStatus(const absl::Status& s, absl::StatusCode code, const std::string& words) {
-  EXPECT_EQ(s.code(), code) << s;
-  EXPECT_TRUE(absl::StrContains(s.message(), words)) << "'" << s.message() << "' lacks '" << words
-                                                     << "'";
-}
 
 TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
   ASSERT_TRUE(client_->OpenSession(SessionRequest("good")).ok());
