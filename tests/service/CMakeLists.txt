@@ -1,6 +1,6 @@
 # Tests of the service: geometry (hand-computed range/bearing, transforms, calibration files,
-# follow points, fusion), the daemon's frame decoding, and the gRPC API against an in-process
-# server and the real wingmand binary.
+# follow points, fusion), the daemon's frame decoding, the gRPC API against an in-process
+# server and the real wingmand binary, and end-to-end range/bearing accuracy on a rendered flight.
 wingman_test(service_geometry_test SOURCES geometry_test.cc LIBS wingman_geometry)
 wingman_test(service_server_test SOURCES server_test.cc
              LIBS wingman_daemon wingman_client wingman_sequence absl::strings)
@@ -15,3 +15,4 @@ if(TARGET wingman_python_stubs)
   add_dependencies(service_wingmand_binary_test wingman_python_stubs)
 endif()
 wingman_test(service_frame_decode_test SOURCES frame_decode_test.cc LIBS wingman_daemon absl::strings)
+wingman_test(service_accuracy_test SOURCES accuracy_test.cc LIBS wingman_daemon wingman_client)
