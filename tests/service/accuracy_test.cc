@@ -2,7 +2,9 @@
 // known size (0.5 m x 0.3 m) flies a known 3-D path in front of a pinhole camera with radial
 // distortion; its frames are rendered by projecting its corners (cv::projectPoints) and warping
 // its texture, streamed into an in-process daemon, and the answers are compared with the truth:
-// median relative range error under 10% and bearing errors under 1 degree.
+// median relative range error under 10% and bearing errors under 1 degree. The follower itself
+// flies forward at 2.5 m/s (world frame = body frame at frame 0, camera = body), asks for the
+// follow waypoint every frame, and the answers are checked against the fusion and follow rules.
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -109,6 +111,7 @@ TEST(AccuracyTest, RangeAndBearingOfAKnownTargetThroughTheService) {
   auto stream = (*client)->StartTrack("flight");
   ASSERT_TRUE(stream.ok());
   std::vector<double> range_err, az_err, el_err;
+  int trajectory_answers = 0;
   for (int i = 0; i < 40; ++i) {
     cv::Mat frame;
     const cv::Rect2f box = Render(i, background, texture, &frame);
@@ -122,7 +125,43 @@ TEST(AccuracyTest, RangeAndBearingOfAKnownTargetThroughTheService) {
     range_err.push_back(std::abs(r->range_bearing().range_m() - t.range_m) / t.range_m);
     az_err.push_back(std::abs(r->range_bearing().azimuth_rad() - t.azimuth_rad));
     el_err.push_back(std::abs(r->range_bearing().elevation_rad() - t.elevation_rad));
+
+    // The follow waypoint: follower at (0, 0, 0.1 i), the leader truly at follower + Center(i).
+    const cv::Point3d follower(0.0, 0.0, 0.1 * i);
+    const cv::Point3d leader = follower + Center(i);
+    v1::GetFollowWaypointRequest wreq;
+    wreq.set_session_id("flight");
+    wreq.mutable_follower_pose()->mutable_position()->set_z(follower.z);
+    wreq.mutable_follower_pose()->set_timestamp_ns(i * 40'000'000LL);
+    if (i % 10 == 5) {  // a broadcast 3 m off: the broadcast wins
+      wreq.mutable_leader_broadcast()->set_x(leader.x + 3.0);
+      wreq.mutable_leader_broadcast()->set_y(leader.y);
+      wreq.mutable_leader_broadcast()->set_z(leader.z);
+    } else if (i % 10 == 7) {  // a broadcast that agrees within the tolerance: vision wins
+      wreq.mutable_leader_broadcast()->set_x(leader.x + 0.3);
+      wreq.mutable_leader_broadcast()->set_y(leader.y);
+      wreq.mutable_leader_broadcast()->set_z(leader.z);
+    }
+    auto wp = (*client)->GetFollowWaypoint(wreq);
+    ASSERT_TRUE(wp.ok()) << wp.status();
+    ASSERT_TRUE(wp->valid());
+    EXPECT_EQ(wp->source(), i % 10 == 5 ? v1::LEADER_SOURCE_BROADCAST : v1::LEADER_SOURCE_VISION)
+        << "frame " << i;
+    const cv::Point3d fused(wp->leader_position().x(), wp->leader_position().y(),
+                            wp->leader_position().z());
+    const cv::Point3d goal(wp->waypoint().x(), wp->waypoint().y(), wp->waypoint().z());
+    if (wp->source() == v1::LEADER_SOURCE_VISION) {
+      EXPECT_LT(cv::norm(fused - leader), 0.1 * cv::norm(Center(i))) << "frame " << i;
+    }
+    if (wp->selection() == v1::WAYPOINT_SELECTION_TRAJECTORY) {
+      ++trajectory_answers;
+      EXPECT_GE(cv::norm(goal - fused), 3.0 - 1e-9) << "frame " << i;
+    } else {
+      EXPECT_NEAR(cv::norm(goal - fused), 3.0, 1e-6) << "frame " << i;  // a fallback point
+    }
   }
+  // The leader covers about 6 m in the world: the later waypoints come from its trajectory.
+  EXPECT_GE(trajectory_answers, 10);
   ASSERT_TRUE((*stream)->Finish().ok());
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
