@@ -31,6 +31,26 @@ absl::StatusOr<DecodedFrame> DecodeEncoded(wingman::v1::Frame* frame, cv::Size e
       return absl::InvalidArgumentError(
           absl::StrCat("frame: JPEG data truncated (", data.size(), " bytes, no EOI marker)"));
     }
+    // The frame size from the start-of-frame segment, checked before anything is allocated.
+    auto byte = [&](size_t at) { return static_cast<unsigned char>(data[at]); };
+    size_t at = 2;
+    while (at + 9 < data.size() && byte(at) == 0xFF) {
+      const unsigned marker = byte(at + 1);
+      const size_t length = (static_cast<size_t>(byte(at + 2)) << 8) | byte(at + 3);
+      const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
+                       marker != 0xCC;
+      if (sof) {
+        const int h = (byte(at + 5) << 8) | byte(at + 6);
+        const int w = (byte(at + 7) << 8) | byte(at + 8);
+        if (w != expected.width || h != expected.height) {
+          return absl::InvalidArgumentError(absl::StrCat(
+              "frame: JPEG is ", w, "x", h, ", the session's image size is ",
+              SizeText(expected.width, expected.height)));
+        }
+        break;
+      }
+      at += 2 + length;
+    }
   } else {
     if (!StartsWith(data, "\x89PNG\r\n\x1a\n", 8)) {
       return absl::InvalidArgumentError("frame: data is not a PNG (bad signature)");

@@ -106,6 +106,13 @@ TEST(FrameDecodeTest, RejectionsNameTheProblem) {
   auto d = DecodeFrame(&f, {16, 16});
   EXPECT_EQ(d.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_TRUE(absl::StrContains(d.status().message(), "could not be decoded")) << d.status();
+  // A JPEG of another size is refused from its header, before decoding.
+  cv::Mat other(30, 40, CV_8UC3, cv::Scalar(1, 2, 3));
+  std::vector<uchar> buf;
+  ASSERT_TRUE(cv::imencode(".jpg", other, buf));
+  f.set_data(buf.data(), buf.size());
+  d = DecodeFrame(&f, {16, 16});
+  EXPECT_TRUE(absl::StrContains(d.status().message(), "JPEG is 40x30")) << d.status();
   f.set_format(static_cast<v1::PixelFormat>(42));
   EXPECT_TRUE(absl::StrContains(DecodeFrame(&f, {16, 16}).status().message(), "pixel format"));
 }
