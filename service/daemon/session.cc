@@ -368,9 +368,12 @@ absl::StatusOr<wingman::v1::RangeBearing> Session::GetRangeBearing(int64_t times
   }
   const Processed* best = &history_.back();
   if (timestamp_ns != 0) {
-    int64_t best_gap = INT64_MAX;
+    uint64_t best_gap = UINT64_MAX;
     for (const Processed& p : history_) {
-      const int64_t gap = std::llabs(p.rb.timestamp_ns() - timestamp_ns);
+      // Unsigned difference: no overflow for any pair of client timestamps.
+      const uint64_t a = static_cast<uint64_t>(p.rb.timestamp_ns());
+      const uint64_t b = static_cast<uint64_t>(timestamp_ns);
+      const uint64_t gap = p.rb.timestamp_ns() >= timestamp_ns ? a - b : b - a;
       if (gap < best_gap) {
         best_gap = gap;
         best = &p;
@@ -421,7 +424,8 @@ absl::StatusOr<wingman::v1::FollowWaypoint> Session::GetFollowWaypoint(
     *out.mutable_vision() = rb;
     out.mutable_vision()->set_age_s(
         std::chrono::duration<double>(Clock::now() - history_.back().processed).count());
-    const double gap_s = std::abs(static_cast<double>(pose.timestamp_ns() - rb.timestamp_ns())) * 1e-9;
+    const double gap_s =
+        std::abs(static_cast<double>(pose.timestamp_ns()) - static_cast<double>(rb.timestamp_ns())) * 1e-9;
     if (rb.valid() && gap_s <= config_.follow.max_vision_age_s) {
       const auto& p = rb.position_body();
       vision = world_from_body->Apply(Eigen::Vector3d(p.x(), p.y(), p.z()));

@@ -20,8 +20,9 @@ absl::Status FollowOptions::Validate() const {
   if (!std::isfinite(max_vision_age_s) || max_vision_age_s <= 0.0) {
     return bad("max_vision_age_s", max_vision_age_s, "must be > 0");
   }
-  if (!std::isfinite(trajectory_horizon_s) || trajectory_horizon_s <= 0.0) {
-    return bad("trajectory_horizon_s", trajectory_horizon_s, "must be > 0");
+  if (!std::isfinite(trajectory_horizon_s) || trajectory_horizon_s <= 0.0 ||
+      trajectory_horizon_s > 1e6) {
+    return bad("trajectory_horizon_s", trajectory_horizon_s, "must be in (0, 1e6]");
   }
   if (max_points < 2) return bad("max_points", max_points, "must be >= 2");
   return absl::OkStatus();
@@ -77,8 +78,9 @@ void LeaderTrajectory::Add(std::int64_t t_ns, const Eigen::Vector3d& position) {
   if (!points_.empty() && t_ns < points_.back().t_ns) return;
   if (!position.allFinite()) return;
   points_.push_back({t_ns, position});
-  const auto horizon_ns = static_cast<std::int64_t>(options_.trajectory_horizon_s * 1e9);
-  while (points_.size() > 1 && (t_ns - points_.front().t_ns > horizon_ns ||
+  const double horizon_ns = options_.trajectory_horizon_s * 1e9;
+  while (points_.size() > 1 &&
+         (static_cast<double>(t_ns) - static_cast<double>(points_.front().t_ns) > horizon_ns ||
                                 static_cast<int>(points_.size()) > options_.max_points)) {
     points_.pop_front();
   }
