@@ -34,3 +34,9 @@ if(WINGMAN_VULKAN)
                                                      Eigen3::Eigen absl::strings)
   wingman_warnings(wingman-kernel-bench)
 endif()
+
+# wingman-service-bench: the latency the gRPC service adds over the tracker alone, and the
+# GetRangeBearing latency while sessions stream (in-process server on loopback).
+add_executable(wingman-service-bench service_bench.cc)
+target_link_libraries(wingman-service-bench PRIVATE wingman_daemon wingman_client wingman_sequence)
+wingman_warnings(wingman-service-bench)
