@@ -9,6 +9,7 @@
 //   fft        forward 2-D FFT of 32 channels per patch
 //   correlate  eq. 7 over 32 channels + inverse 2-D FFT of the response
 //   peak       peak, sub-cell shift, PSR and APCE of each response
+//   detect     a block search: translation detection of `batch` windows in one call
 //   scale      the 33-sample scale filter (sampling, fHOG, transform, correlation, reductions)
 //   frame      a tracker frame: translation detection of `batch` windows + scale detection,
 //              through kernels::Backend (what the tracker calls)
@@ -354,6 +355,11 @@ class Bench {
     std::vector<kernels::TranslationDetectResult> tout;
     std::vector<kernels::ScaleDetectResult> sout;
     const double budget = options_.budget_s;
+    // detect: a block search (`batch` windows of one target's model, translation only).
+    std::vector<kernels::TranslationDetectRequest> blocks(batch, treq[0]);
+    for (int i = 0; i < batch; ++i) blocks[i].window = windows[i];
+    Add(kind, "detect", size, batch,
+        Time([&] { return b.DetectTranslation(f, blocks, &tout).ok(); }, budget));
     Add(kind, "scale", size, batch, Time([&] { return b.DetectScale(f, sreq, &sout).ok(); },
                                          budget));
     Add(kind, "frame", size, batch, Time([&] {
