@@ -187,6 +187,20 @@ TranslationFilterCpu::TranslationFilterCpu(const TranslationSpec& spec) : spec_(
   label_spectrum_ = GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
 }
 
+TranslationFilterCpu::TranslationFilterCpu(const TranslationFilterCpu& other) { *this = other; }
+
+TranslationFilterCpu& TranslationFilterCpu::operator=(const TranslationFilterCpu& other) {
+  if (this == &other) return *this;
+  spec_ = other.spec_;
+  window_ = other.window_.clone();
+  label_spectrum_ = other.label_spectrum_.clone();
+  num_.clear();
+  for (const cv::Mat& a : other.num_) num_.push_back(a.clone());
+  den_ = other.den_.clone();
+  trained_ = other.trained_;
+  return *this;
+}
+
 void TranslationFilterCpu::Transform(const FeatureMap& features, std::vector<cv::Mat>* spectra,
                                      bool parallel) const {
   CV_Assert(features.rows == spec_.cells.height && features.cols == spec_.cells.width);
@@ -239,6 +253,22 @@ ScaleFilterCpu::ScaleFilterCpu(const ScaleSpec& spec, int feature_dim)
     : spec_(spec), dim_(feature_dim) {
   window_ = ScaleHannWindow(spec.num_scales);
   label_spectrum_ = GaussianLabelSpectrum1D(spec.num_scales, spec.label_sigma);
+}
+
+ScaleFilterCpu::ScaleFilterCpu(const ScaleFilterCpu& other) : spec_(other.spec_), dim_(other.dim_) {
+  *this = other;
+}
+
+ScaleFilterCpu& ScaleFilterCpu::operator=(const ScaleFilterCpu& other) {
+  if (this == &other) return *this;
+  spec_ = other.spec_;
+  dim_ = other.dim_;
+  window_ = other.window_;
+  label_spectrum_ = other.label_spectrum_.clone();
+  num_ = other.num_.clone();
+  den_ = other.den_.clone();
+  trained_ = other.trained_;
+  return *this;
 }
 
 void ScaleFilterCpu::Transform(const cv::Mat& samples, cv::Mat* spectrum) const {

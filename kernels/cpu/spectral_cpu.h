@@ -55,6 +55,11 @@ ScalePeakStats AnalyzeScaleResponse(const float* response, int n, int exclusion_
 class TranslationFilterCpu {
  public:
   explicit TranslationFilterCpu(const TranslationSpec& spec);
+  // Copies are deep (cv::Mat alone would share the model's buffers): a copy learns on its own.
+  TranslationFilterCpu(const TranslationFilterCpu& other);
+  TranslationFilterCpu& operator=(const TranslationFilterCpu& other);
+  TranslationFilterCpu(TranslationFilterCpu&&) = default;
+  TranslationFilterCpu& operator=(TranslationFilterCpu&&) = default;
 
   const TranslationSpec& spec() const { return spec_; }
   bool trained() const { return trained_; }
@@ -80,6 +85,11 @@ class TranslationFilterCpu {
 class ScaleFilterCpu {
  public:
   ScaleFilterCpu(const ScaleSpec& spec, int feature_dim);
+  // Deep copies, as TranslationFilterCpu's.
+  ScaleFilterCpu(const ScaleFilterCpu& other);
+  ScaleFilterCpu& operator=(const ScaleFilterCpu& other);
+  ScaleFilterCpu(ScaleFilterCpu&&) = default;
+  ScaleFilterCpu& operator=(ScaleFilterCpu&&) = default;
 
   const ScaleSpec& spec() const { return spec_; }
   int feature_dim() const { return dim_; }

@@ -141,6 +141,14 @@ TEST(BackendTest, CopyModelGivesIdenticalResponses) {
   other.cells = {20, 20};
   const ModelId d = b->CreateTranslationModel(other).value();
   EXPECT_EQ(b->CopyModel(a, d).code(), absl::StatusCode::kInvalidArgument);
+  // The copy is a snapshot: the source learning afterwards does not change it.
+  const float copy_psr = out[1].psr;
+  const Frame other_frame{Texture(200, 200, 6), 31};
+  const TranslationUpdateRequest relearn{a, {{100.f, 100.f}, {64.f, 64.f}}, 0.5f};
+  ASSERT_TRUE(b->UpdateTranslation(other_frame, {&relearn, 1}).ok());
+  ASSERT_TRUE(b->DetectTranslation(frame, reqs, &out).ok());
+  EXPECT_NE(out[0].psr, copy_psr);
+  EXPECT_EQ(out[1].psr, copy_psr);
 }
 
 // The scale filter recovers a known rescale: trained on a target of size s, asked with a

@@ -20,32 +20,36 @@ struct TestFrames {
 
 // The first 40 frames of a 300-frame 320x240 sequence (the motion of the built-in sequences,
 // before any occlusion or exit): day (BGR8) or thermal (GRAY16).
-inline const TestFrames& Frames(sequence::SyntheticLook look) {
-  static const TestFrames* day = nullptr;
-  static const TestFrames* thermal = nullptr;
-  const TestFrames*& slot = look == sequence::SyntheticLook::kDay ? day : thermal;
-  if (slot == nullptr) {
-    sequence::SyntheticOptions o;
-    o.look = look;
-    o.num_frames = 300;
-    o.frame_size = {320, 240};
-    o.target_size = {40.f, 26.f};
-    o.occlusion = false;
-    o.exit_and_reentry = false;
-    o.distractors = false;
-    auto seq = sequence::SyntheticSequence::Create(o);
-    auto* f = new TestFrames();
-    if (seq.ok()) {
-      for (int i = 0; i < 40; ++i) {
-        auto img = (*seq)->Frame(i);
-        if (!img.ok()) break;
-        f->images.push_back(*img);
-        f->truth.push_back((*seq)->GroundTruth(i));
-      }
+inline TestFrames MakeFrames(sequence::SyntheticLook look) {
+  sequence::SyntheticOptions o;
+  o.look = look;
+  o.num_frames = 300;
+  o.frame_size = {320, 240};
+  o.target_size = {40.f, 26.f};
+  o.occlusion = false;
+  o.exit_and_reentry = false;
+  o.distractors = false;
+  auto seq = sequence::SyntheticSequence::Create(o);
+  TestFrames f;
+  if (seq.ok()) {
+    for (int i = 0; i < 40; ++i) {
+      auto img = (*seq)->Frame(i);
+      if (!img.ok()) break;
+      f.images.push_back(*img);
+      f.truth.push_back((*seq)->GroundTruth(i));
     }
-    slot = f;
   }
-  return *slot;
+  return f;
+}
+
+// The first 40 frames of a small synthetic flight of `look`, made once per process.
+inline const TestFrames& Frames(sequence::SyntheticLook look) {
+  if (look == sequence::SyntheticLook::kDay) {
+    static const TestFrames day = MakeFrames(look);
+    return day;
+  }
+  static const TestFrames thermal = MakeFrames(look);
+  return thermal;
 }
 
 // A session for the test frames: fx = fy = 300, principal point at the center, 0.5 m target.
