@@ -3,6 +3,7 @@ add_library(wingman_tracker
   tracker/tracker.cc
   tracker/options.cc
   tracker/kalman.cc
+  tracker/longterm.cc
 )
 target_include_directories(wingman_tracker PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(wingman_tracker PUBLIC wingman_kernels Eigen3::Eigen)

@@ -53,7 +53,8 @@ cv::Rect ToIntRect(const cv::Rect2f& box) {
 TrackerOutput Found(const cv::Rect2f& box) { return TrackerOutput{box, 1.f}; }
 TrackerOutput Lost() { return TrackerOutput{std::nullopt, 0.f}; }
 
-// wingman::Tracker: box unless status is kLost; confidence = translation PSR.
+// wingman::Tracker: a box when the result is a measurement (tracking, uncertain), confidence =
+// translation PSR; no box and confidence 0 otherwise (lost, re-detecting, absent).
 class WingmanAdapter : public TrackerAdapter {
  public:
   explicit WingmanAdapter(std::unique_ptr<Tracker> tracker) : tracker_(std::move(tracker)) {}
@@ -67,7 +68,8 @@ class WingmanAdapter : public TrackerAdapter {
   absl::StatusOr<TrackerOutput> Update(const cv::Mat& frame) override {
     absl::StatusOr<TrackResult> result = tracker_->Update(frame);
     if (!result.ok()) return result.status();
-    if (result->status == TrackStatus::kLost) return TrackerOutput{std::nullopt, result->psr};
+    // Only a measurement is a box; a predicted box while lost or absent is not reported.
+    if (!HasMeasurement(result->status)) return TrackerOutput{std::nullopt, 0.f};
     return TrackerOutput{result->box, result->psr};
   }
 

@@ -60,6 +60,9 @@ FrameState StateOf(TrackStatus status) {
     case TrackStatus::kUncertain:
       return FrameState::kUncertain;
     case TrackStatus::kLost:
+    case TrackStatus::kRedetecting:
+    case TrackStatus::kAbsent:
+    case TrackStatus::kSearching:
       return FrameState::kLost;
   }
   return FrameState::kLost;
@@ -195,7 +198,7 @@ int Run(const TrackCommandLine& cl) {
       result = *r;
       state = StateOf(r->status);
       drawn_box = r->box;
-      if (r->status != TrackStatus::kLost) results[i] = r->box;
+      if (HasMeasurement(r->status)) results[i] = r->box;
       update_ms.push_back(r->time_ms);
       if (r->status == TrackStatus::kTracking) {
         ++num_tracking;

@@ -49,6 +49,11 @@ cv::Rect2f BoxKalmanFilter::Correct(const cv::Rect2f& observed) {
   return box();
 }
 
+void BoxKalmanFilter::DampVelocity(double factor) {
+  state_(4) *= factor;
+  state_(5) *= factor;
+}
+
 cv::Rect2f BoxKalmanFilter::box() const {
   const float w = static_cast<float>(state_(2));
   const float h = static_cast<float>(state_(3));

@@ -35,6 +35,10 @@ class BoxKalmanFilter {
   // P = (I - K H) P. Returns the corrected box.
   cv::Rect2f Correct(const cv::Rect2f& box);
 
+  // Multiplies the velocity by `factor` (e.g. < 1 each frame of an occlusion, so that a long
+  // prediction does not run away; 0 stops the prediction where it is).
+  void DampVelocity(double factor);
+
   bool initialized() const { return initialized_; }
   const State& state() const { return state_; }
   const Covariance& covariance() const { return covariance_; }

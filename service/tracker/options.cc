@@ -1,3 +1,4 @@
+// TrackerOptions validation and the status names (service/tracker/tracker.h).
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -68,6 +69,80 @@ absl::Status TrackerOptions::Validate() const {
   if (!(apce_update_ratio >= 0.f && apce_update_ratio <= 1.f)) {
     return Bad("apce_update_ratio", apce_update_ratio, "in [0, 1] (0 disables the gate)");
   }
+  if (!(apce_drift_ratio >= 0.f && apce_drift_ratio <= 1.f)) {
+    return Bad("apce_drift_ratio", apce_drift_ratio, "in [0, 1]");
+  }
+  if (!(ts_quality >= 0.f && ts_quality <= 1.f)) return Bad("ts_quality", ts_quality, "in [0, 1]");
+  if (!(ts_penalty_k >= 0.f) || !finite(ts_penalty_k)) {
+    return Bad("ts_penalty_k", ts_penalty_k, ">= 0");
+  }
+  if (!(ts_window_weight >= 0.f && ts_window_weight <= 1.f)) {
+    return Bad("ts_window_weight", ts_window_weight, "in [0, 1]");
+  }
+  if (!(scr_band > 1.f) || !finite(scr_band)) return Bad("scr_band", scr_band, "> 1");
+  if (uncertain_lost_frames < 0) {
+    return Bad("uncertain_lost_frames", uncertain_lost_frames, ">= 0 (0 disables the rule)");
+  }
+  if (scr_history < 2 || scr_history > 1000) return Bad("scr_history", scr_history, "in [2, 1000]");
+  if (!(kalman_process_noise > 0.0) || !std::isfinite(kalman_process_noise)) {
+    return Bad("kalman_process_noise", static_cast<float>(kalman_process_noise), "> 0");
+  }
+  if (!(kalman_measurement_noise > 0.0) || !std::isfinite(kalman_measurement_noise)) {
+    return Bad("kalman_measurement_noise", static_cast<float>(kalman_measurement_noise), "> 0");
+  }
+  if (!(loss_velocity_decay >= 0.f && loss_velocity_decay <= 1.f)) {
+    return Bad("loss_velocity_decay", loss_velocity_decay, "in [0, 1]");
+  }
+  if (!(redetector_learning_rate > 0.f && redetector_learning_rate <= 1.f)) {
+    return Bad("redetector_learning_rate", redetector_learning_rate, "in (0, 1]");
+  }
+  if (redetector_update_interval < 1) {
+    return Bad("redetector_update_interval", redetector_update_interval, ">= 1");
+  }
+  if (!finite(redetect_candidate_psr)) {
+    return Bad("redetect_candidate_psr", redetect_candidate_psr, "finite");
+  }
+  if (!finite(redetect_confirm_psr) || redetect_confirm_psr <= psr_lost) {
+    return Bad("redetect_confirm_psr", redetect_confirm_psr, "finite and > psr_lost");
+  }
+  if (!(redetect_distance_sigma > 0.f) || !finite(redetect_distance_sigma)) {
+    return Bad("redetect_distance_sigma", redetect_distance_sigma, "> 0");
+  }
+  if (redetect_confirm_candidates < 1 || redetect_confirm_candidates > 16) {
+    return Bad("redetect_confirm_candidates", redetect_confirm_candidates, "in [1, 16]");
+  }
+  if (block_search_after < 1) return Bad("block_search_after", block_search_after, ">= 1");
+  if (block_search_interval < 1) {
+    return Bad("block_search_interval", block_search_interval, ">= 1");
+  }
+  if (!(block_area_factor >= 1.f && block_area_factor <= 10.f)) {
+    return Bad("block_area_factor", block_area_factor, "in [1, 10]");
+  }
+  if (block_grid < 1 || block_grid > 9) return Bad("block_grid", block_grid, "in [1, 9]");
+  if (!(oov_area_factor >= 1.f && oov_area_factor <= 10.f)) {
+    return Bad("oov_area_factor", oov_area_factor, "in [1, 10]");
+  }
+  if (oov_block_grid < 1 || oov_block_grid > 9) {
+    return Bad("oov_block_grid", oov_block_grid, "in [1, 9]");
+  }
+  if (max_blocks_per_frame < 1) return Bad("max_blocks_per_frame", max_blocks_per_frame, ">= 1");
+  if (!(redetect_size_blend >= 0.f && redetect_size_blend <= 1.f)) {
+    return Bad("redetect_size_blend", redetect_size_blend, "in [0, 1]");
+  }
+  if (trajectory_history < 1) return Bad("trajectory_history", trajectory_history, ">= 1");
+  if (template_memory_size < 0 || template_memory_size > 64) {
+    return Bad("template_memory_size", template_memory_size, "in [0, 64]");
+  }
+  if (template_interval < 1) return Bad("template_interval", template_interval, ">= 1");
+  if (template_max_used < 1 || template_max_used > 10) {
+    return Bad("template_max_used", template_max_used, "in [1, 10] (1 disables the memory)");
+  }
+  if (!finite(template_sigmoid_center)) {
+    return Bad("template_sigmoid_center", template_sigmoid_center, "finite");
+  }
+  if (!(template_sigmoid_slope > 0.f) || !finite(template_sigmoid_slope)) {
+    return Bad("template_sigmoid_slope", template_sigmoid_slope, "> 0");
+  }
   if (!(psr_lost < psr_update && psr_update < psr_redetector)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "TrackerOptions: thresholds must satisfy psr_lost (T_m = ", psr_lost,
@@ -84,6 +159,12 @@ const char* TrackStatusName(TrackStatus status) {
       return "uncertain";
     case TrackStatus::kLost:
       return "lost";
+    case TrackStatus::kRedetecting:
+      return "redetecting";
+    case TrackStatus::kAbsent:
+      return "absent";
+    case TrackStatus::kSearching:
+      return "searching";
   }
   return "?";
 }

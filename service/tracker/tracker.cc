@@ -1,4 +1,5 @@
-// DSST tracker (SPEC section 2): geometry and Algorithm 1's control flow. The filters and the
+// DSST tracker (SPEC section 2) with MPBTrack's long-term additions (SPEC section 4): geometry,
+// Algorithm 1's control flow, the status recognizer, re-detection and block search. The filters and the
 // features live in the backend; the equations are implemented in kernels/cpu/spectral_cpu.cc
 // (eqs. 4, 6, 7) and kernels/cpu/fhog_cpu.cc (fHOG).
 #include "service/tracker/tracker.h"
@@ -7,8 +8,11 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "service/tracker/kalman.h"
+#include "service/tracker/longterm.h"
 
 namespace wingman {
 namespace {
@@ -82,7 +86,7 @@ class DsstTracker final : public Tracker {
     // Frame px covered by the window at scale 1 (the grid rounding changes padding a little).
     window_base_ = {cells_.width * cs / resize, cells_.height * cs / resize};
 
-    kernels::TranslationSpec tspec;
+    kernels::TranslationSpec& tspec = tspec_;
     tspec.cells = cells_;
     tspec.cell_size = cs;
     tspec.label_sigma = options_.output_sigma_factor * std::sqrt(base_size_.area()) * resize / cs;
@@ -115,8 +119,23 @@ class DsstTracker final : public Tracker {
     }
 
     const Frame f{frame, NextFrameId()};
-    const kernels::TranslationUpdateRequest treq{translation_model_, TranslationWindow(), 1.f};
-    if (auto s = backend_->UpdateTranslation(f, {&treq, 1}); !s.ok()) return s;
+    std::vector<kernels::TranslationUpdateRequest> treqs{
+        {translation_model_, TranslationWindow(), 1.f}};
+    if (options_.long_term) {
+      // H_rd starts from the first frame, then learns only on frames with PSR > T_d.
+      auto rd = backend_->CreateTranslationModel(tspec);
+      if (!rd.ok()) return rd.status();
+      redetector_model_ = *rd;
+      treqs.push_back({redetector_model_, TranslationWindow(), 1.f});
+    }
+    if (auto s = backend_->UpdateTranslation(f, treqs); !s.ok()) return s;
+    if (options_.long_term) {
+      // The initial template of the memory: a copy of the first frame's filter.
+      auto init_template = backend_->CreateTranslationModel(tspec);
+      if (!init_template.ok()) return init_template.status();
+      templates_.push_back({*init_template, 1.f});
+      if (auto s = backend_->CopyModel(translation_model_, *init_template); !s.ok()) return s;
+    }
     if (scale_model_ >= 0) {
       const kernels::ScaleUpdateRequest sreq{scale_model_, center_, base_size_, 1.f};
       if (auto s = backend_->UpdateScale(f, {&sreq, 1}); !s.ok()) return s;
@@ -124,7 +143,22 @@ class DsstTracker final : public Tracker {
     last_box_ = box;
     apce_mean_ = 0.0;
     psr_mean_ = 0.0;
+    peak_mean_ = 0.0;
+    peak_count_ = 0;
     num_updates_ = 0;
+    kalman_ = BoxKalmanFilter(
+        KalmanOptions{options_.kalman_process_noise, options_.kalman_measurement_noise, 1.0});
+    kalman_.Init(box);
+    lost_ = false;
+    out_of_view_ = false;
+    frames_lost_ = 0;
+    pending_blocks_.clear();
+    sizes_.assign(1, std::sqrt(box.area()));
+    trajectory_.assign(1, center_);
+    prev_apce_ratio_ = 1.f;
+    weak_streak_ = 0;
+    redetector_eligible_ = 0;
+    frames_since_template_ = 0;
     initialized_ = true;
     return absl::OkStatus();
   }
@@ -141,99 +175,391 @@ class DsstTracker final : public Tracker {
     const auto t0 = std::chrono::steady_clock::now();
     const Frame f{frame, NextFrameId()};
     TrackResult result;
-
-    // Translation: correlate at the previous position (eq. 7), move to the sub-cell peak.
-    const kernels::Window search = TranslationWindow();
-    const kernels::TranslationDetectRequest dreq{translation_model_, search, false};
-    std::vector<kernels::TranslationDetectResult> det;
-    if (auto s = backend_->DetectTranslation(f, {&dreq, 1}, &det); !s.ok()) return s;
-    result.psr = det[0].psr;
-    result.apce = det[0].apce;
-
-    const bool lost =
-        det[0].psr <= options_.psr_lost ||
-        det[0].psr < options_.psr_lost_ratio * static_cast<float>(psr_mean_);
-    if (lost) {
-      // Algorithm 1: PSR <= T_m is a tracking failure. Keep the state; the next frame searches
-      // at the last position (the re-detector will take over here).
-      result.status = TrackStatus::kLost;
-    } else {
-      const float px_per_cell_x = search.size.width / cells_.width;
-      const float px_per_cell_y = search.size.height / cells_.height;
-      center_.x += det[0].shift_cells.x * px_per_cell_x;
-      center_.y += det[0].shift_cells.y * px_per_cell_y;
-      ClampCenter(frame.size());
-
-      // Scale: the 1-D filter around the new center; its output is applied only when its own
-      // PSR clears T_o, and it learns only when it clears T_s.
-      float scale_psr = 0.f;
-      if (scale_model_ >= 0) {
-        const kernels::ScaleDetectRequest sreq{scale_model_, center_, base_size_ * scale_};
-        std::vector<kernels::ScaleDetectResult> sdet;
-        if (auto s = backend_->DetectScale(f, {&sreq, 1}, &sdet); !s.ok()) return s;
-        scale_psr = sdet[0].psr;
-        if (scale_psr > options_.scale_apply_psr) {
-          scale_ = std::clamp(scale_ * sdet[0].scale_factor, options_.min_scale, options_.max_scale);
-        }
-      }
-      result.scale_psr = scale_psr;
-
-      const bool confident =
-          det[0].psr > options_.psr_update &&
-          det[0].apce >= options_.apce_update_ratio * static_cast<float>(apce_mean_);
-      result.status = confident ? TrackStatus::kTracking : TrackStatus::kUncertain;
-      if (confident) {
-        // Eq. 6 with rate eta, on a sample taken at the new position and scale.
-        const kernels::TranslationUpdateRequest ureq{translation_model_, TranslationWindow(),
-                                                     options_.learning_rate};
-        if (auto s = backend_->UpdateTranslation(f, {&ureq, 1}); !s.ok()) return s;
-        result.model_updated = true;
-        ++num_updates_;
-        apce_mean_ += (det[0].apce - apce_mean_) / num_updates_;
-        psr_mean_ += (det[0].psr - psr_mean_) / num_updates_;
-        if (scale_model_ >= 0 && scale_psr > options_.scale_update_psr) {
-          const kernels::ScaleUpdateRequest su{scale_model_, center_, base_size_ * scale_,
-                                               options_.scale_learning_rate};
-          if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return s;
-        }
-      }
-      result.redetector_candidate = det[0].psr > options_.psr_redetector;
-      const cv::Size2f size = base_size_ * scale_;
-      last_box_ = {center_.x - 0.5f * size.width, center_.y - 0.5f * size.height, size.width,
-                   size.height};
-    }
-    result.box = last_box_;
-    result.center = {last_box_.x + 0.5f * last_box_.width, last_box_.y + 0.5f * last_box_.height};
+    if (options_.long_term) kalman_.Predict();
+    absl::Status step = lost_ ? LostStep(f, &result) : TrackStep(f, &result);
+    if (!step.ok()) return step;
+    result.center = {result.box.x + 0.5f * result.box.width, result.box.y + 0.5f * result.box.height};
     result.scale = scale_;
+    result.frames_lost = lost_ ? frames_lost_ : 0;
     result.time_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return result;
   }
 
  private:
+  struct Template {
+    ModelId model = -1;
+    float ts = 0.f;  // tracking score of the frame it was taken on (the initial one: 1)
+  };
+
   kernels::Window TranslationWindow() const { return {center_, window_base_ * scale_}; }
+  kernels::Window WindowAt(cv::Point2f c) const { return {c, window_base_ * scale_}; }
+  cv::Size2f TargetSize() const { return base_size_ * scale_; }
+  cv::Rect2f BoxAt(cv::Point2f c) const {
+    const cv::Size2f size = TargetSize();
+    return {c.x - 0.5f * size.width, c.y - 0.5f * size.height, size.width, size.height};
+  }
+  // Frame px per response cell of a window of the current size.
+  cv::Point2f PxPerCell() const {
+    const cv::Size2f w = window_base_ * scale_;
+    return {w.width / cells_.width, w.height / cells_.height};
+  }
+
+  // One frame while the target is held: Algorithm 1 with the status recognizer.
+  absl::Status TrackStep(const Frame& f, TrackResult* result) {
+    const kernels::Window search = TranslationWindow();
+    std::vector<kernels::TranslationDetectRequest> reqs{{translation_model_, search, false}};
+    // Dynamic templates: the previous frame's APCE decides how many memory templates join H_t.
+    if (options_.long_term && options_.template_max_used > 1 && !templates_.empty()) {
+      const int count =
+          longterm::TemplateCount(prev_apce_ratio_, options_.template_max_used,
+                                  options_.template_sigmoid_center, options_.template_sigmoid_slope);
+      if (count > 1) {
+        std::vector<float> scores;
+        for (const Template& t : templates_) scores.push_back(t.ts);
+        for (int i : longterm::SelectTemplates(scores, count - 1)) {
+          reqs.push_back({templates_[i].model, search, false});
+        }
+      }
+    }
+    std::vector<kernels::TranslationDetectResult> det;
+    if (auto s = backend_->DetectTranslation(f, reqs, &det); !s.ok()) return s;
+    size_t best = 0;
+    for (size_t i = 1; i < det.size(); ++i) {
+      if (det[i].psr > det[best].psr) best = i;
+    }
+    const kernels::TranslationDetectResult& d = det[best];
+    result->templates_used = static_cast<int>(reqs.size()) - 1;
+    result->psr = d.psr;
+    result->apce = d.apce;
+    const float apce_ratio = apce_mean_ > 0.0 ? d.apce / static_cast<float>(apce_mean_) : 1.f;
+    prev_apce_ratio_ = apce_ratio;
+
+    const bool lost = d.psr <= options_.psr_lost ||
+                      d.psr < options_.psr_lost_ratio * static_cast<float>(psr_mean_);
+    if (lost) {
+      // Algorithm 1: PSR <= T_m is a tracking failure. Short-term: keep the state and search at
+      // the last position; long-term: the loss machinery takes over from the next frame.
+      if (!options_.long_term) {
+        result->status = TrackStatus::kLost;
+        result->box = last_box_;
+        return absl::OkStatus();
+      }
+      EnterLoss(f.image.size(), result);
+      return absl::OkStatus();
+    }
+
+    const cv::Point2f ppc = PxPerCell();
+    const cv::Point2f displacement(d.shift_cells.x * ppc.x, d.shift_cells.y * ppc.y);
+    const cv::Point2f old_center = center_;
+    const float old_scale = scale_;
+    const cv::Size2f old_size = TargetSize();
+    center_ += displacement;
+    ClampCenter(f.image.size());
+
+    // Scale: the 1-D filter around the new center; its output is applied only when its own
+    // PSR clears T_o, and it learns only when it clears T_s.
+    float scale_psr = 0.f;
+    if (scale_model_ >= 0) {
+      const kernels::ScaleDetectRequest sreq{scale_model_, center_, TargetSize()};
+      std::vector<kernels::ScaleDetectResult> sdet;
+      if (auto s = backend_->DetectScale(f, {&sreq, 1}, &sdet); !s.ok()) return s;
+      scale_psr = sdet[0].psr;
+      if (scale_psr > options_.scale_apply_psr) {
+        scale_ = std::clamp(scale_ * sdet[0].scale_factor, options_.min_scale, options_.max_scale);
+      }
+    }
+    result->scale_psr = scale_psr;
+
+    // Status recognizer (MPBTrack): TS and SCR beside PSR and APCE.
+    const cv::Size2f size = TargetSize();
+    result->ts = longterm::TrackingScore(d.peak, peak_count_ > 0 ? static_cast<float>(peak_mean_) : d.peak,
+                                         size, old_size, displacement, search.size,
+                                         options_.ts_penalty_k, options_.ts_window_weight);
+    result->scr = longterm::SizeChangeRatio(sizes_, std::sqrt(size.area()));
+    const bool confident =
+        d.psr > options_.psr_update &&
+        d.apce >= options_.apce_update_ratio * static_cast<float>(apce_mean_);
+    weak_streak_ = !confident && result->ts < options_.ts_quality ? weak_streak_ + 1 : 0;
+    const bool joint_drift =
+        apce_ratio < options_.apce_drift_ratio && result->ts < options_.ts_quality &&
+        (!options_.drift_needs_scr || longterm::ScrOutsideBand(result->scr, options_.scr_band));
+    const bool weak_too_long =
+        options_.uncertain_lost_frames > 0 && weak_streak_ > options_.uncertain_lost_frames;
+    if (options_.long_term && (joint_drift || weak_too_long)) {
+      // Drift: this frame's box is not the target's; undo the step and handle it as a loss.
+      center_ = old_center;
+      scale_ = old_scale;
+      weak_streak_ = 0;
+      EnterLoss(f.image.size(), result);
+      result->drift = true;
+      return absl::OkStatus();
+    }
+
+    result->status = confident ? TrackStatus::kTracking : TrackStatus::kUncertain;
+    result->redetector_candidate = d.psr > options_.psr_redetector;
+    if (confident) {
+      // Eq. 6 with rate eta, on a sample taken at the new position and scale; the re-detector
+      // (much more conservative) learns from the same sample on some of the frames with PSR > T_d.
+      std::vector<kernels::TranslationUpdateRequest> ureqs{
+          {translation_model_, TranslationWindow(), options_.learning_rate}};
+      if (options_.long_term && result->redetector_candidate &&
+          ++redetector_eligible_ % options_.redetector_update_interval == 0) {
+        ureqs.push_back({redetector_model_, TranslationWindow(), options_.redetector_learning_rate});
+        result->redetector_updated = true;
+      }
+      if (auto s = backend_->UpdateTranslation(f, ureqs); !s.ok()) return s;
+      result->model_updated = true;
+      ++num_updates_;
+      apce_mean_ += (d.apce - apce_mean_) / num_updates_;
+      psr_mean_ += (d.psr - psr_mean_) / num_updates_;
+      ++peak_count_;
+      peak_mean_ += (d.peak - peak_mean_) / peak_count_;
+      if (scale_model_ >= 0 && scale_psr > options_.scale_update_psr) {
+        const kernels::ScaleUpdateRequest su{scale_model_, center_, TargetSize(),
+                                             options_.scale_learning_rate};
+        if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return s;
+      }
+      sizes_.push_back(std::sqrt(size.area()));
+      if (static_cast<int>(sizes_.size()) > options_.scr_history) sizes_.erase(sizes_.begin());
+      if (options_.long_term && result->ts > options_.ts_quality &&
+          ++frames_since_template_ >= options_.template_interval) {
+        if (auto s = StoreTemplate(result->ts); !s.ok()) return s;
+      }
+    }
+    last_box_ = BoxAt(center_);
+    result->box = last_box_;
+    if (options_.long_term) {
+      kalman_.Correct(last_box_);
+      trajectory_.push_back(center_);
+      if (static_cast<int>(trajectory_.size()) > options_.trajectory_history) {
+        trajectory_.erase(trajectory_.begin());
+      }
+    }
+    return absl::OkStatus();
+  }
+
+  // Switches to the loss handling on the current frame (its result: lost, predicted box).
+  void EnterLoss(const cv::Size& frame, TrackResult* result) {
+    lost_ = true;
+    frames_lost_ = 1;
+    pending_blocks_.clear();
+    // The target left the view when its last box touched the border (or its prediction leaves
+    // the frame later, LostStep).
+    const cv::Rect2f image(0.f, 0.f, static_cast<float>(frame.width), static_cast<float>(frame.height));
+    const cv::Rect2f inner(2.f, 2.f, image.width - 4.f, image.height - 4.f);
+    out_of_view_ = (last_box_ & inner).area() < 0.999f * last_box_.area();
+    if (out_of_view_) kalman_.Init(BoxAt(ClampedToFrame(center_, frame)));
+    result->status = out_of_view_ ? TrackStatus::kAbsent : TrackStatus::kLost;
+    result->predicted = true;
+    result->box = BoxAt(ClampedToFrame(PredictedCenter(), frame));
+    result->scale_psr = 0.f;
+  }
+
+  // One frame while the target is lost: local search at the prediction with H_t, H_rd and the
+  // initial template, the blocks of a block search when one is due, and H_t's confirmation of the
+  // best candidate.
+  absl::Status LostStep(const Frame& f, TrackResult* result) {
+    ++frames_lost_;
+    const cv::Size frame = f.image.size();
+    if (!out_of_view_) {
+      kalman_.DampVelocity(options_.loss_velocity_decay);
+      const cv::Rect2f image(0.f, 0.f, static_cast<float>(frame.width), static_cast<float>(frame.height));
+      const cv::Rect2f predicted = kalman_.box();
+      if ((predicted & image).area() < 0.5f * predicted.area()) {
+        // The prediction left the view: stop it at the border (MPBTrack uses no motion model
+        // out of view).
+        out_of_view_ = true;
+        kalman_.Init(BoxAt(ClampedToFrame(PredictedCenter(), frame)));
+      }
+    }
+    const cv::Point2f local = WindowInsideFrame(PredictedCenter(), frame);
+    const kernels::Window window = WindowAt(local);
+    std::vector<kernels::TranslationDetectRequest> reqs{{translation_model_, window, false},
+                                                        {redetector_model_, window, false}};
+    if (!templates_.empty()) reqs.push_back({templates_[0].model, window, false});
+    const size_t local_requests = reqs.size();
+
+    // Block search: due block_search_after frames into the loss, then every interval.
+    const int since = frames_lost_ - options_.block_search_after;
+    if (since >= 0 && since % options_.block_search_interval == 0) {
+      if (out_of_view_) {
+        cv::Point2f mean(0.f, 0.f);
+        for (const cv::Point2f& c : trajectory_) mean += c;
+        if (!trajectory_.empty()) mean *= 1.f / static_cast<float>(trajectory_.size());
+        else mean = local;
+        const cv::Size2f area = window.size * options_.oov_area_factor;
+        pending_blocks_ = longterm::BlockGrid(InsideFrame(mean, area, frame), area,
+                                              options_.oov_block_grid, window.size);
+      } else {
+        pending_blocks_ = longterm::BlockGrid(local, window.size * options_.block_area_factor,
+                                              options_.block_grid, window.size);
+      }
+    }
+    std::vector<longterm::Block> blocks;
+    while (!pending_blocks_.empty() &&
+           static_cast<int>(blocks.size()) < options_.max_blocks_per_frame) {
+      blocks.push_back(pending_blocks_.front());
+      pending_blocks_.erase(pending_blocks_.begin());
+    }
+    for (const longterm::Block& b : blocks) reqs.push_back({redetector_model_, {b.center, b.window}, false});
+    result->blocks_searched = static_cast<int>(blocks.size());
+
+    std::vector<kernels::TranslationDetectResult> det;
+    if (auto s = backend_->DetectTranslation(f, reqs, &det); !s.ok()) return s;
+    result->psr = det[0].psr;
+    result->apce = det[0].apce;
+
+    // Candidates over the local windows and the blocks, ranked by PSR and nearness to the
+    // local search center; the best few are confirmed by H_t in one batch.
+    struct Candidate {
+      cv::Point2f center;
+      float score = 0.f;
+    };
+    std::vector<Candidate> candidates;
+    const float diag = std::sqrt(window.size.area() * 2.f);
+    for (size_t i = 0; i < det.size(); ++i) {
+      if (det[i].psr <= options_.redetect_candidate_psr) continue;
+      const longterm::Block b =
+          i < local_requests ? longterm::Block{local, window.size, 0, 0} : blocks[i - local_requests];
+      const cv::Point2f c = longterm::BlockPeakToFrame(b, cells_, det[i].shift_cells);
+      const float d = static_cast<float>(cv::norm(c - local)) / (options_.redetect_distance_sigma * diag);
+      candidates.push_back({c, det[i].psr * std::exp(-0.5f * d * d)});
+    }
+    std::sort(candidates.begin(), candidates.end(),
+              [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+    if (static_cast<int>(candidates.size()) > options_.redetect_confirm_candidates) {
+      candidates.resize(options_.redetect_confirm_candidates);
+    }
+    if (!candidates.empty()) {
+      // Confirmation by H_t, correlated on windows centred on the candidates, at the blended size.
+      const cv::Size2f predicted_size = kalman_.box().size();
+      const float predicted_scale =
+          std::sqrt(std::max(1e-6f, predicted_size.area()) / base_size_.area());
+      const float previous_scale = scale_;
+      scale_ = std::clamp((1.f - options_.redetect_size_blend) * scale_ +
+                              options_.redetect_size_blend * predicted_scale,
+                          options_.min_scale, options_.max_scale);
+      std::vector<kernels::TranslationDetectRequest> creqs;
+      for (const Candidate& c : candidates) creqs.push_back({translation_model_, WindowAt(c.center), false});
+      std::vector<kernels::TranslationDetectResult> conf;
+      if (auto s = backend_->DetectTranslation(f, creqs, &conf); !s.ok()) return s;
+      int accepted = -1;
+      for (size_t i = 0; i < conf.size() && accepted < 0; ++i) {
+        if (conf[i].psr > options_.redetect_confirm_psr &&
+            conf[i].apce >= options_.apce_update_ratio * static_cast<float>(apce_mean_)) {
+          accepted = static_cast<int>(i);
+        }
+      }
+      if (accepted >= 0) {
+        const kernels::TranslationDetectResult& c = conf[accepted];
+        const cv::Point2f ppc = PxPerCell();
+        center_ = candidates[accepted].center +
+                  cv::Point2f(c.shift_cells.x * ppc.x, c.shift_cells.y * ppc.y);
+        ClampCenter(frame);
+        lost_ = false;
+        out_of_view_ = false;
+        frames_lost_ = 0;
+        pending_blocks_.clear();
+        last_box_ = BoxAt(center_);
+        kalman_.Init(last_box_);
+        trajectory_.push_back(center_);
+        if (static_cast<int>(trajectory_.size()) > options_.trajectory_history) {
+          trajectory_.erase(trajectory_.begin());
+        }
+        prev_apce_ratio_ = 1.f;
+        result->status = TrackStatus::kUncertain;  // reported, nothing learned on this frame
+        result->redetected = true;
+        result->psr = c.psr;
+        result->apce = c.apce;
+        result->scr = longterm::SizeChangeRatio(sizes_, std::sqrt(TargetSize().area()));
+        result->ts = longterm::TrackingScore(
+            c.peak, peak_count_ > 0 ? static_cast<float>(peak_mean_) : c.peak, TargetSize(),
+            TargetSize(), {0.f, 0.f}, window.size, options_.ts_penalty_k,
+            options_.ts_window_weight);
+        result->box = last_box_;
+        return absl::OkStatus();
+      }
+      scale_ = previous_scale;
+    }
+    result->status = !blocks.empty() ? TrackStatus::kRedetecting
+                     : out_of_view_  ? TrackStatus::kAbsent
+                                     : TrackStatus::kLost;
+    result->predicted = true;
+    result->box = BoxAt(local);
+    return absl::OkStatus();
+  }
+
+  // Snapshot of H_t into the template memory (oldest non-initial entry dropped when full).
+  absl::Status StoreTemplate(float ts) {
+    frames_since_template_ = 0;
+    if (options_.template_memory_size <= 0 || options_.template_max_used <= 1) return absl::OkStatus();
+    ModelId slot = -1;
+    if (static_cast<int>(templates_.size()) - 1 >= options_.template_memory_size) {
+      slot = templates_[1].model;  // reuse the oldest stored one
+      templates_.erase(templates_.begin() + 1);
+    } else {
+      auto m = backend_->CreateTranslationModel(tspec_);
+      if (!m.ok()) return m.status();
+      slot = *m;
+    }
+    if (auto s = backend_->CopyModel(translation_model_, slot); !s.ok()) {
+      (void)backend_->ReleaseModel(slot);
+      return s;
+    }
+    templates_.push_back({slot, ts});
+    return absl::OkStatus();
+  }
+
+  cv::Point2f PredictedCenter() const {
+    const cv::Rect2f b = kalman_.box();
+    return {b.x + 0.5f * b.width, b.y + 0.5f * b.height};
+  }
+
+  static cv::Point2f ClampedToFrame(cv::Point2f c, const cv::Size& frame) {
+    return {std::clamp(c.x, 0.f, static_cast<float>(frame.width - 1)),
+            std::clamp(c.y, 0.f, static_cast<float>(frame.height - 1))};
+  }
+
+  // A search center moved so that the current search window lies inside the frame (centred on
+  // the frame along an axis where the window is larger than the frame).
+  cv::Point2f WindowInsideFrame(cv::Point2f c, const cv::Size& frame) const {
+    return InsideFrame(c, window_base_ * scale_, frame);
+  }
+  static cv::Point2f InsideFrame(cv::Point2f c, cv::Size2f w, const cv::Size& frame) {
+    auto axis = [](float v, float half, float extent) {
+      if (2.f * half >= extent) return 0.5f * extent;
+      return std::clamp(v, half, extent - half);
+    };
+    return {axis(c.x, 0.5f * w.width, static_cast<float>(frame.width)),
+            axis(c.y, 0.5f * w.height, static_cast<float>(frame.height))};
+  }
 
   // The center may leave the frame by at most half the target (the box keeps an overlap).
   void ClampCenter(const cv::Size& frame) {
-    const cv::Size2f size = base_size_ * scale_;
+    const cv::Size2f size = TargetSize();
     center_.x = std::clamp(center_.x, -0.5f * size.width + 1.f, frame.width + 0.5f * size.width - 1.f);
     center_.y =
         std::clamp(center_.y, -0.5f * size.height + 1.f, frame.height + 0.5f * size.height - 1.f);
   }
 
   void ReleaseModels() {
-    if (translation_model_ >= 0) (void)backend_->ReleaseModel(translation_model_);
-    if (scale_model_ >= 0) (void)backend_->ReleaseModel(scale_model_);
-    translation_model_ = -1;
-    scale_model_ = -1;
+    for (ModelId* m : {&translation_model_, &scale_model_, &redetector_model_}) {
+      if (*m >= 0) (void)backend_->ReleaseModel(*m);
+      *m = -1;
+    }
+    for (const Template& t : templates_) (void)backend_->ReleaseModel(t.model);
+    templates_.clear();
   }
 
   const TrackerOptions options_;
   std::shared_ptr<Backend> backend_;
   bool initialized_ = false;
   bool color_ = false;      // initialized on a BGR frame (else gray 8- or 16-bit)
-  ModelId translation_model_ = -1;
+  ModelId translation_model_ = -1;  // H_t
   ModelId scale_model_ = -1;
+  ModelId redetector_model_ = -1;   // H_rd
+  kernels::TranslationSpec tspec_;
   cv::Point2f center_;      // target center, frame px
   cv::Size2f base_size_;    // target size at scale 1 (the init box), frame px
   float scale_ = 1.f;       // current size / base size
@@ -242,7 +568,22 @@ class DsstTracker final : public Tracker {
   cv::Rect2f last_box_;
   double apce_mean_ = 0.0;  // running mean APCE of the frames the filter learned from
   double psr_mean_ = 0.0;   // running mean PSR of the same frames
+  double peak_mean_ = 0.0;  // running mean response peak of the same frames (TS)
+  int peak_count_ = 0;
   int num_updates_ = 0;
+  // Long-term state.
+  BoxKalmanFilter kalman_;
+  bool lost_ = false;
+  bool out_of_view_ = false;
+  int frames_lost_ = 0;
+  std::vector<longterm::Block> pending_blocks_;  // blocks of the running search not yet done
+  std::vector<float> sizes_;                     // sqrt(area) of the last good frames (SCR)
+  std::vector<cv::Point2f> trajectory_;          // last measured centers
+  std::vector<Template> templates_;              // [0] = the initial model, then the memory
+  float prev_apce_ratio_ = 1.f;
+  int weak_streak_ = 0;  // consecutive uncertain frames with TS < ts_quality
+  int redetector_eligible_ = 0;
+  int frames_since_template_ = 0;
 };
 
 }  // namespace

@@ -1,7 +1,12 @@
-// wingman's single-target tracker: DSST (Danelljan et al. 2014) with fHOG + intensity features,
-// a 1-D scale filter, PSR/APCE confidence and the thresholded control flow of paper 000's
-// Algorithm 1 (SPEC section 2). The numerical work runs in a kernels::Backend; this class keeps
-// the geometry (center, scale, working resolution) and the control flow.
+// wingman's single-target long-term tracker: DSST (Danelljan et al. 2014) with fHOG + intensity
+// features, a 1-D scale filter, PSR/APCE confidence and the thresholded control flow of paper
+// 000's Algorithm 1 (SPEC section 2), plus MPBTrack's long-term additions (SPEC section 4): a
+// status recognizer (PSR, APCE, SCR, TS), a Kalman motion model that carries the search through
+// occlusions, a re-detector H_rd learned only on high-confidence frames whose candidates H_t
+// confirms, block search over an enlarged area (3x3 blocks; 5x5 around the past trajectory when
+// the target left the view), and a bounded memory of high-quality templates used when the
+// response quality drops. The numerical work runs in a kernels::Backend; this class keeps the
+// geometry (center, scale, working resolution) and the control flow.
 //
 //   auto tracker = wingman::Tracker::Create(wingman::TrackerOptions{});
 //   tracker.value()->Init(first_frame, box);
@@ -73,28 +78,110 @@ struct TrackerOptions {
   // 0 disables the relative gate.
   float apce_update_ratio = 0.45f;
 
+  // --- long-term tracking (SPEC section 4); long_term = false gives the short-term tracker ---
+  bool long_term = true;
+  // Status recognizer (MPBTrack): drift is declared when APCE < apce_drift_ratio x its running
+  // mean, TS < ts_quality and (with drift_needs_scr) SCR is outside [1/scr_band, scr_band], all
+  // at once; a drift is handled as a loss.
+  float apce_drift_ratio = 0.3f;
+  float ts_quality = 0.6f;        // TS above it marks a high-quality frame (template memory)
+  float ts_penalty_k = 0.1f;      // k of TS's scale/aspect change penalty
+  float ts_window_weight = 0.2f;  // weight of the cosine window in TS
+  float scr_band = 2.8f;          // SCR band (MPBTrack's best, their Table 3)
+  int scr_history = 20;           // sizes of good frames kept for SCR
+  bool drift_needs_scr = true;
+  // A run of more than uncertain_lost_frames consecutive uncertain frames whose TS is below
+  // ts_quality is also a drift (the filter has not been able to learn for that long and its
+  // peak is weak: it sits on an occluder or the background). 0 disables.
+  int uncertain_lost_frames = 5;
+  // Motion model (Kalman, state [x, y, w, h, vx, vy]): Q = q I, R = r I. While the target is
+  // lost the local search follows the prediction, whose velocity is multiplied by
+  // loss_velocity_decay each frame (1 keeps it constant).
+  double kalman_process_noise = 0.1;
+  double kalman_measurement_noise = 1.0;
+  float loss_velocity_decay = 0.9f;
+  // Re-detector H_rd: a translation filter of its own, learned with redetector_learning_rate on
+  // every redetector_update_interval-th frame whose PSR > T_d (psr_redetector).
+  float redetector_learning_rate = 0.02f;
+  int redetector_update_interval = 5;
+  // Re-detection: a candidate needs PSR > redetect_candidate_psr (from H_rd, H_t or the
+  // initial template) and is accepted only when H_t, correlated at the candidate, gives PSR >
+  // redetect_confirm_psr and APCE >= apce_update_ratio x its running mean.
+  float redetect_candidate_psr = 6.0f;
+  float redetect_confirm_psr = 8.0f;
+  // Candidates are ranked by PSR x exp(-0.5 (d / (redetect_distance_sigma x D))^2), d their
+  // distance from the local search center, D the search window's diagonal (a look-alike far
+  // away loses against the target near where it was lost); the best redetect_confirm_candidates
+  // are confirmed by H_t in one batch.
+  float redetect_distance_sigma = 1.0f;
+  int redetect_confirm_candidates = 3;
+  // Block search: when the local search has not re-found the target within block_search_after
+  // frames, an area of block_area_factor x the search window split into block_grid x block_grid
+  // blocks around the prediction; when the target left the view, oov_area_factor x the window
+  // in oov_block_grid x oov_block_grid blocks around the mean of the last trajectory_history
+  // centers. Repeated every block_search_interval frames. At most max_blocks_per_frame blocks
+  // go into one frame's batch (the rest into the next frames). The re-found box size is
+  // (1 - redetect_size_blend) x the previous size + redetect_size_blend x the predicted one.
+  int block_search_after = 20;
+  int block_search_interval = 20;
+  float block_area_factor = 2.f;
+  int block_grid = 3;
+  float oov_area_factor = 3.f;
+  int oov_block_grid = 5;
+  int max_blocks_per_frame = 25;
+  float redetect_size_blend = 0.5f;
+  int trajectory_history = 30;
+  // Template memory (MPBTrack's dynamic templates): up to template_memory_size snapshots of the
+  // translation filter, one taken at most every template_interval frames whose TS > ts_quality,
+  // plus the initial one. Templates used per frame: TemplateCount (longterm.h) of the previous
+  // frame's APCE ratio, at most template_max_used (1 disables the memory).
+  int template_memory_size = 8;
+  int template_interval = 10;
+  int template_max_used = 4;
+  float template_sigmoid_center = 0.5f;
+  float template_sigmoid_slope = 12.f;
+
   // Checks ranges and the ordering of thresholds; INVALID_ARGUMENT names the bad field.
   absl::Status Validate() const;
 };
 
 enum class TrackStatus {
-  kTracking,   // PSR > T_t and APCE >= apce_update_ratio x its mean: confident, filter updated
-  kUncertain,  // otherwise, with PSR > T_m: box reported, filter not updated
-  kLost,       // PSR <= T_m: no box; the tracker keeps its last state and searches there
+  kTracking,     // PSR > T_t and APCE >= apce_update_ratio x its mean: confident, filter updated
+  kUncertain,    // otherwise, with PSR > T_m: box reported, filter not updated
+  kLost,         // PSR <= T_m or drift: no measurement; the search follows the prediction
+  kRedetecting,  // lost, and a block search ran on this frame
+  kAbsent,       // the target left the view: waiting for it (local and periodic block search)
+  kSearching,    // not yet found (automatic initialization)
 };
 
 const char* TrackStatusName(TrackStatus status);
 
+// True for the statuses whose box is a measurement of the target (tracking, uncertain).
+inline bool HasMeasurement(TrackStatus status) {
+  return status == TrackStatus::kTracking || status == TrackStatus::kUncertain;
+}
+
 struct TrackResult {
-  cv::Rect2f box;        // frame pixels, 0-based top-left; the last good box when lost
-  cv::Point2f center;    // frame pixels
+  // Frame pixels, 0-based top-left. A measurement when HasMeasurement(status); otherwise the
+  // predicted box where the tracker searches (predicted = true), never a measurement.
+  cv::Rect2f box;
+  cv::Point2f center;    // frame pixels, center of box
   float scale = 1.f;     // target size relative to the initial box
-  float psr = 0.f;       // translation response PSR
+  float psr = 0.f;       // translation response PSR (H_t; while lost, at the prediction)
   float apce = 0.f;      // translation response APCE
+  float scr = 1.f;       // size change ratio (MPBTrack)
+  float ts = 0.f;        // tracking score (MPBTrack), 0 on frames without a measurement
   float scale_psr = 0.f; // scale response PSR (0 when the scale filter did not run)
   TrackStatus status = TrackStatus::kLost;
-  bool model_updated = false;      // translation filter updated on this frame
-  bool redetector_candidate = false;  // PSR > T_d
+  bool predicted = false;          // box is the motion model's prediction, not a measurement
+  bool drift = false;              // the joint APCE/TS/SCR rule declared a drift on this frame
+  bool redetected = false;         // tracking resumed on this frame after a loss
+  bool model_updated = false;      // translation filter H_t updated on this frame
+  bool redetector_candidate = false;  // measured with PSR > T_d
+  bool redetector_updated = false;    // the re-detector H_rd learned on this frame
+  int templates_used = 0;          // memory templates correlated besides H_t on this frame
+  int blocks_searched = 0;         // block-search windows correlated on this frame
+  int frames_lost = 0;             // consecutive frames without a measurement, this one included
   double time_ms = 0.0;  // wall time of this Update
 };
 

@@ -10,3 +10,6 @@ wingman_test(tracker_lost_test SOURCES tracker_lost_test.cc
 wingman_test(tracker_regression_test SOURCES tracker_regression_test.cc
              LIBS wingman_tracker wingman_sequence)
 wingman_test(tracker_kalman_test SOURCES kalman_test.cc LIBS wingman_tracker)
+wingman_test(tracker_longterm_helpers_test SOURCES longterm_test.cc LIBS wingman_tracker)
+wingman_test(tracker_longterm_test SOURCES tracker_longterm_test.cc
+             LIBS wingman_tracker wingman_sequence)

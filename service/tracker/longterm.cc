@@ -1,0 +1,96 @@
+// Block geometry, SCR, TS and the dynamic-template rule (see longterm.h).
+#include "service/tracker/longterm.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace wingman::longterm {
+
+std::vector<Block> BlockGrid(cv::Point2f area_center, cv::Size2f area, int n, cv::Size2f window) {
+  std::vector<Block> blocks;
+  if (n < 1) return blocks;
+  const float left = area_center.x - 0.5f * area.width;
+  const float top = area_center.y - 0.5f * area.height;
+  const float bw = area.width / static_cast<float>(n);
+  const float bh = area.height / static_cast<float>(n);
+  blocks.reserve(static_cast<size_t>(n) * n);
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      blocks.push_back({{left + (c + 0.5f) * bw, top + (r + 0.5f) * bh}, window, r, c});
+    }
+  }
+  return blocks;
+}
+
+cv::Point2f BlockPeakToFrame(const Block& block, cv::Size cells, cv::Point2f shift_cells) {
+  const float px_x = cells.width > 0 ? block.window.width / cells.width : 0.f;
+  const float px_y = cells.height > 0 ? block.window.height / cells.height : 0.f;
+  return {block.center.x + shift_cells.x * px_x, block.center.y + shift_cells.y * px_y};
+}
+
+float SizeChangeRatio(absl::Span<const float> sizes, float current) {
+  if (sizes.size() < 2 || !(current > 0.f)) return 1.f;
+  const size_t half = sizes.size() / 2;
+  double sum = 0.0;
+  for (size_t i = half; i < sizes.size(); ++i) sum += sizes[i];
+  return static_cast<float>(sum / static_cast<double>(sizes.size() - half)) / current;
+}
+
+bool ScrOutsideBand(float scr, float band) { return scr > band || scr < 1.f / band; }
+
+namespace {
+
+float Hann(float d) {
+  if (std::abs(d) > 0.5f) return 0.f;
+  return 0.5f * (1.f + std::cos(2.f * static_cast<float>(CV_PI) * d));
+}
+
+float Ratio(float a, float b) {
+  if (!(a > 0.f) || !(b > 0.f)) return 1.f;
+  return std::max(a / b, b / a);
+}
+
+}  // namespace
+
+float TrackingScore(float peak, float usual_peak, cv::Size2f size, cv::Size2f previous_size,
+                    cv::Point2f displacement, cv::Size2f window, float penalty_k,
+                    float window_weight) {
+  const float rel = usual_peak > 0.f ? std::clamp(peak / usual_peak, 0.f, 1.f) : 0.f;
+  const float r = size.height > 0.f ? size.width / size.height : 1.f;
+  const float rp = previous_size.height > 0.f ? previous_size.width / previous_size.height : 1.f;
+  const float s = std::sqrt(std::max(0.f, size.area()));
+  const float sp = std::sqrt(std::max(0.f, previous_size.area()));
+  const float penalty = std::exp(-penalty_k * (Ratio(r, rp) * Ratio(s, sp) - 1.f));
+  const float dx = window.width > 0.f ? displacement.x / window.width : 0.f;
+  const float dy = window.height > 0.f ? displacement.y / window.height : 0.f;
+  return (1.f - window_weight) * rel * penalty + window_weight * Hann(dx) * Hann(dy);
+}
+
+int TemplateCount(float apce_ratio, int max_used, float center, float slope) {
+  if (max_used <= 1) return 1;
+  const float s = 1.f / (1.f + std::exp(slope * (apce_ratio - center)));
+  return 1 + static_cast<int>(std::lround((max_used - 1) * s));
+}
+
+std::vector<int> SelectTemplates(absl::Span<const float> scores, int count) {
+  std::vector<int> chosen;
+  if (scores.empty() || count < 1) return chosen;
+  chosen.push_back(0);
+  // Candidates: 1 .. size - 2 (the newest is never used: it is closest to the current model).
+  const int first = 1;
+  const int last = static_cast<int>(scores.size()) - 2;
+  const int candidates = last - first + 1;
+  const int segments = std::min(count - 1, std::max(0, candidates));
+  for (int k = 0; k < segments; ++k) {
+    const int begin = first + k * candidates / segments;
+    const int end = first + (k + 1) * candidates / segments;  // exclusive
+    int best = begin;
+    for (int i = begin; i < end; ++i) {
+      if (scores[i] >= scores[best]) best = i;
+    }
+    chosen.push_back(best);
+  }
+  return chosen;
+}
+
+}  // namespace wingman::longterm

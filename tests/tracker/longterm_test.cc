@@ -1,0 +1,149 @@
+// The long-term helpers (service/tracker/longterm.h) against hand-computed cases: block grid
+// centres and the mapping of a block's peak back to frame coordinates, SCR, TS, the number of
+// dynamic templates for an APCE ratio and which templates of a hand-made memory are chosen.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "service/tracker/longterm.h"
+
+namespace wingman::longterm {
+namespace {
+
+TEST(BlockGridTest, ThreeByThreeCentresOfATwiceEnlargedArea) {
+  // Search window 60x40 at (100, 200); the area is 2x: 120x80, top-left (40, 160); blocks are
+  // 40x26.67, centres at x = 60, 100, 140 and y = 173.33, 200, 226.67.
+  const std::vector<Block> blocks = BlockGrid({100.f, 200.f}, {120.f, 80.f}, 3, {60.f, 40.f});
+  ASSERT_EQ(blocks.size(), 9u);
+  const float xs[] = {60.f, 100.f, 140.f};
+  const float ys[] = {160.f + 40.f / 3.f, 200.f, 240.f - 40.f / 3.f};
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      const Block& b = blocks[r * 3 + c];
+      EXPECT_EQ(b.row, r);
+      EXPECT_EQ(b.col, c);
+      EXPECT_NEAR(b.center.x, xs[c], 1e-4);
+      EXPECT_NEAR(b.center.y, ys[r], 1e-4);
+      EXPECT_EQ(b.window, cv::Size2f(60.f, 40.f));  // every block uses the model's window
+    }
+  }
+}
+
+TEST(BlockGridTest, FiveByFiveOutOfViewGrid) {
+  // 3x of a 50x50 window around (300, 100): 150x150, top-left (225, 25), blocks 30 px.
+  const std::vector<Block> blocks = BlockGrid({300.f, 100.f}, {150.f, 150.f}, 5, {50.f, 50.f});
+  ASSERT_EQ(blocks.size(), 25u);
+  EXPECT_NEAR(blocks.front().center.x, 240.f, 1e-4);
+  EXPECT_NEAR(blocks.front().center.y, 40.f, 1e-4);
+  EXPECT_NEAR(blocks[12].center.x, 300.f, 1e-4);  // the middle block is the area's centre
+  EXPECT_NEAR(blocks[12].center.y, 100.f, 1e-4);
+  EXPECT_NEAR(blocks.back().center.x, 360.f, 1e-4);
+  EXPECT_NEAR(blocks.back().center.y, 160.f, 1e-4);
+  EXPECT_EQ(blocks[7].row, 1);  // row-major
+  EXPECT_EQ(blocks[7].col, 2);
+  EXPECT_NEAR(blocks[7].center.x, 300.f, 1e-4);
+  EXPECT_NEAR(blocks[7].center.y, 70.f, 1e-4);
+}
+
+TEST(BlockGridTest, DegenerateGrids) {
+  EXPECT_TRUE(BlockGrid({0.f, 0.f}, {10.f, 10.f}, 0, {5.f, 5.f}).empty());
+  const std::vector<Block> one = BlockGrid({7.f, 9.f}, {10.f, 10.f}, 1, {5.f, 5.f});
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].center, cv::Point2f(7.f, 9.f));
+}
+
+TEST(BlockPeakToFrameTest, ShiftInCellsBecomesFramePixels) {
+  // A 80x40 px window over a 20x10 cell grid: 4 px per cell on both axes.
+  const Block b{{200.f, 100.f}, {80.f, 40.f}, 0, 0};
+  EXPECT_EQ(BlockPeakToFrame(b, {20, 10}, {0.f, 0.f}), cv::Point2f(200.f, 100.f));
+  const cv::Point2f p = BlockPeakToFrame(b, {20, 10}, {2.5f, -1.f});
+  EXPECT_NEAR(p.x, 210.f, 1e-5);
+  EXPECT_NEAR(p.y, 96.f, 1e-5);
+  // Anisotropic: 60 px over 10 cells = 6 px per cell in x, 30 px over 10 = 3 in y.
+  const Block c{{0.f, 0.f}, {60.f, 30.f}, 0, 0};
+  const cv::Point2f q = BlockPeakToFrame(c, {10, 10}, {-1.f, 2.f});
+  EXPECT_NEAR(q.x, -6.f, 1e-5);
+  EXPECT_NEAR(q.y, 6.f, 1e-5);
+}
+
+TEST(SizeChangeRatioTest, LatterHalfMeanOverCurrent) {
+  // Sizes 10, 20, 30, 40: latter half mean 35.
+  const std::vector<float> sizes = {10.f, 20.f, 30.f, 40.f};
+  EXPECT_NEAR(SizeChangeRatio(sizes, 35.f), 1.f, 1e-6);
+  EXPECT_NEAR(SizeChangeRatio(sizes, 10.f), 3.5f, 1e-6);
+  // Odd count: latter half = the last 3 of 5 (half = 2): (30 + 40 + 50) / 3 = 40.
+  const std::vector<float> five = {10.f, 20.f, 30.f, 40.f, 50.f};
+  EXPECT_NEAR(SizeChangeRatio(five, 20.f), 2.f, 1e-6);
+  EXPECT_EQ(SizeChangeRatio(std::vector<float>{5.f}, 1.f), 1.f);  // too few sizes
+  EXPECT_EQ(SizeChangeRatio(sizes, 0.f), 1.f);
+  EXPECT_TRUE(ScrOutsideBand(3.f, 2.8f));
+  EXPECT_TRUE(ScrOutsideBand(0.3f, 2.8f));
+  EXPECT_FALSE(ScrOutsideBand(1.f, 2.8f));
+  EXPECT_FALSE(ScrOutsideBand(2.7f, 2.8f));
+}
+
+TEST(TrackingScoreTest, HandComputedCases) {
+  // No size change, no displacement: (1 - w) rel + w.
+  EXPECT_NEAR(TrackingScore(0.5f, 1.f, {20.f, 10.f}, {20.f, 10.f}, {0.f, 0.f}, {40.f, 20.f},
+                            0.1f, 0.2f),
+              0.8f * 0.5f + 0.2f, 1e-6);
+  // Peak above the usual one is clamped to 1.
+  EXPECT_NEAR(TrackingScore(2.f, 1.f, {20.f, 10.f}, {20.f, 10.f}, {0.f, 0.f}, {40.f, 20.f}, 0.1f,
+                          0.f),
+              1.f, 1e-6);
+  // Size doubled (sqrt area ratio 2), same aspect: p = exp(-k (2 - 1)).
+  EXPECT_NEAR(TrackingScore(1.f, 1.f, {40.f, 20.f}, {20.f, 10.f}, {0.f, 0.f}, {40.f, 20.f}, 0.5f,
+                          0.f),
+              std::exp(-0.5f), 1e-6);
+  // Aspect 2 -> 1 with the same area: ratio 2 on r, 1 on s.
+  EXPECT_NEAR(TrackingScore(1.f, 1.f, {20.f, 20.f}, {20.f * std::sqrt(2.f), 20.f / std::sqrt(2.f)},
+                            {0.f, 0.f}, {40.f, 20.f}, 0.5f, 0.f),
+              std::exp(-0.5f), 1e-5);
+  // Displacement of a quarter window in x: hann(0.25) = 0.5; a half window: 0.
+  EXPECT_NEAR(TrackingScore(0.f, 1.f, {20.f, 10.f}, {20.f, 10.f}, {10.f, 0.f}, {40.f, 20.f}, 0.1f,
+                          1.f),
+              0.5f, 1e-6);
+  EXPECT_NEAR(TrackingScore(0.f, 1.f, {20.f, 10.f}, {20.f, 10.f}, {20.f, 0.f}, {40.f, 20.f}, 0.1f,
+                          1.f),
+              0.f, 1e-6);
+}
+
+TEST(TemplateCountTest, FallsAsApceRises) {
+  // s = 1 / (1 + exp(slope (ratio - center))): at the centre s = 0.5, so 1 + round(3 x 0.5) = 3.
+  EXPECT_EQ(TemplateCount(0.5f, 4, 0.5f, 12.f), 3);
+  EXPECT_EQ(TemplateCount(1.0f, 4, 0.5f, 12.f), 1);   // s = 0.0025: only H_t
+  EXPECT_EQ(TemplateCount(0.0f, 4, 0.5f, 12.f), 4);   // s = 0.9975: all of them
+  EXPECT_EQ(TemplateCount(0.0f, 1, 0.5f, 12.f), 1);   // memory disabled
+  EXPECT_EQ(TemplateCount(0.0f, 10, 0.5f, 12.f), 10);
+  int previous = 100;
+  for (float r = 0.f; r <= 1.5f; r += 0.05f) {
+    const int n = TemplateCount(r, 10, 0.5f, 12.f);
+    EXPECT_LE(n, previous) << "ratio " << r;
+    previous = n;
+  }
+}
+
+TEST(SelectTemplatesTest, InitialPlusTheBestOfEachSegment) {
+  // Memory: [0] initial, then 1..8 stored, 9 the newest (never chosen).
+  const std::vector<float> scores = {1.f, 0.7f, 0.9f, 0.65f, 0.8f, 0.75f, 0.95f, 0.61f, 0.62f,
+                                     0.99f};
+  // 3 templates: candidates 1..8 in 2 segments [1..4] and [5..8]: best 2 (0.9) and 6 (0.95).
+  EXPECT_EQ(SelectTemplates(scores, 3), (std::vector<int>{0, 2, 6}));
+  // 5 templates: segments [1,2] [3,4] [5,6] [7,8]: 2, 4, 6, 8.
+  EXPECT_EQ(SelectTemplates(scores, 5), (std::vector<int>{0, 2, 4, 6, 8}));
+  // 1: the initial one alone.
+  EXPECT_EQ(SelectTemplates(scores, 1), (std::vector<int>{0}));
+  // More templates than candidates: one per candidate, never the newest.
+  const std::vector<float> small = {1.f, 0.7f, 0.8f, 0.9f};
+  EXPECT_EQ(SelectTemplates(small, 10), (std::vector<int>{0, 1, 2}));
+  // Only the initial template and one newest: the initial alone.
+  EXPECT_EQ(SelectTemplates(std::vector<float>{1.f, 0.9f}, 4), (std::vector<int>{0}));
+  EXPECT_TRUE(SelectTemplates(std::vector<float>{}, 3).empty());
+  // Ties go to the newer template.
+  const std::vector<float> ties = {1.f, 0.7f, 0.7f, 0.5f};
+  EXPECT_EQ(SelectTemplates(ties, 2), (std::vector<int>{0, 2}));
+}
+
+}  // namespace
+}  // namespace wingman::longterm

@@ -1,0 +1,304 @@
+// Long-term behaviour of the tracker (SPEC sections 2 and 4; tracker.h): on the built-in
+// synthetic sequences (a full occlusion by a pole and an exit and re-entry) and on the real dev
+// sequence uav123_10fps_car14 (the target leaves the view for frames 274-298), the tracker must
+// report no measurement while the target is absent (no confident box on the background) and must
+// re-acquire it (IoU > 0.5) within a bounded number of frames after it returns. Also: every block
+// search goes to the backend as one batch, H_rd learns only on frames with PSR > T_d, and the
+// statuses and flags of a result agree with each other.
+//
+// Data directory: $WINGMAN_DATA_DIR if set, else WINGMAN_DEFAULT_DATA_DIR (../shared/data/sequences).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kernels/backend.h"
+#include "service/sequence/metrics.h"
+#include "service/sequence/sequence.h"
+#include "service/sequence/synthetic.h"
+#include "service/tracker/tracker.h"
+
+#ifndef WINGMAN_DEFAULT_DATA_DIR
+#define WINGMAN_DEFAULT_DATA_DIR ""
+#endif
+
+namespace wingman {
+namespace {
+
+using sequence::FrameRange;
+using sequence::SequenceSource;
+
+std::string DataDir() {
+  const char* env = std::getenv("WINGMAN_DATA_DIR");
+  if (env != nullptr && env[0] != '\0') return env;
+  return WINGMAN_DEFAULT_DATA_DIR;
+}
+
+// A backend that forwards to the CPU backend and records the batch sizes it is given.
+class RecordingBackend final : public kernels::Backend {
+ public:
+  explicit RecordingBackend(std::unique_ptr<kernels::Backend> inner) : inner_(std::move(inner)) {}
+
+  std::string_view name() const override { return inner_->name(); }
+  absl::StatusOr<kernels::ModelId> CreateTranslationModel(
+      const kernels::TranslationSpec& spec) override {
+    return inner_->CreateTranslationModel(spec);
+  }
+  absl::StatusOr<kernels::ModelId> CreateScaleModel(const kernels::ScaleSpec& spec) override {
+    return inner_->CreateScaleModel(spec);
+  }
+  absl::Status ReleaseModel(kernels::ModelId model) override { return inner_->ReleaseModel(model); }
+  absl::Status CopyModel(kernels::ModelId from, kernels::ModelId to) override {
+    return inner_->CopyModel(from, to);
+  }
+  absl::Status DetectTranslation(const kernels::Frame& frame,
+                                 absl::Span<const kernels::TranslationDetectRequest> requests,
+                                 std::vector<kernels::TranslationDetectResult>* out) override {
+    detect_batches.push_back(static_cast<int>(requests.size()));
+    return inner_->DetectTranslation(frame, requests, out);
+  }
+  absl::Status UpdateTranslation(
+      const kernels::Frame& frame,
+      absl::Span<const kernels::TranslationUpdateRequest> requests) override {
+    translation_updates += static_cast<int>(requests.size());
+    return inner_->UpdateTranslation(frame, requests);
+  }
+  absl::Status DetectScale(const kernels::Frame& frame,
+                           absl::Span<const kernels::ScaleDetectRequest> requests,
+                           std::vector<kernels::ScaleDetectResult>* out) override {
+    return inner_->DetectScale(frame, requests, out);
+  }
+  absl::Status UpdateScale(const kernels::Frame& frame,
+                           absl::Span<const kernels::ScaleUpdateRequest> requests) override {
+    return inner_->UpdateScale(frame, requests);
+  }
+
+  std::vector<int> detect_batches;  // requests per DetectTranslation call
+  int translation_updates = 0;
+
+ private:
+  std::unique_ptr<kernels::Backend> inner_;
+};
+
+// One run over a sequence: per frame the result (index 0: the init box), the detect batches of
+// that frame's Update, and the IoU with the ground truth (-1 where it is absent).
+struct TrackRun {
+  std::vector<TrackResult> results;
+  std::vector<std::vector<int>> batches;
+  std::vector<int> updates;
+  std::vector<double> iou;
+  std::vector<cv::Rect2f> gt;  // empty rect where absent
+};
+
+TrackRun RunSequence(const SequenceSource& seq, const TrackerOptions& options) {
+  TrackRun run;
+  auto backend = std::make_shared<RecordingBackend>(*kernels::CreateBackend({"cpu"}));
+  auto tracker = Tracker::Create(options, backend);
+  EXPECT_TRUE(tracker.ok()) << tracker.status();
+  if (!tracker.ok()) return run;
+  auto first = seq.Frame(0);
+  EXPECT_TRUE(first.ok()) << first.status();
+  const sequence::GroundTruthBox init = seq.GroundTruth(0);
+  EXPECT_TRUE(init.has_value());
+  if (!first.ok() || !init) return run;
+  const absl::Status s = (*tracker)->Init(*first, *init);
+  EXPECT_TRUE(s.ok()) << s;
+  if (!s.ok()) return run;
+  run.results.resize(seq.size());
+  run.batches.resize(seq.size());
+  run.updates.assign(seq.size(), 0);
+  run.iou.assign(seq.size(), -1.0);
+  run.gt.assign(seq.size(), cv::Rect2f());
+  run.results[0].box = *init;
+  run.results[0].status = TrackStatus::kTracking;
+  run.iou[0] = 1.0;
+  for (int i = 1; i < seq.size(); ++i) {
+    auto frame = seq.Frame(i);
+    EXPECT_TRUE(frame.ok()) << "frame " << i << ": " << frame.status();
+    if (!frame.ok()) return run;
+    const size_t b0 = backend->detect_batches.size();
+    const int u0 = backend->translation_updates;
+    auto r = (*tracker)->Update(*frame);
+    EXPECT_TRUE(r.ok()) << "frame " << i << ": " << r.status();
+    if (!r.ok()) return run;
+    run.results[i] = *r;
+    run.batches[i].assign(backend->detect_batches.begin() + static_cast<long>(b0),
+                          backend->detect_batches.end());
+    run.updates[i] = backend->translation_updates - u0;
+    if (const auto gt = seq.GroundTruth(i); gt) {
+      run.gt[i] = *gt;
+      run.iou[i] = HasMeasurement(r->status) ? eval::IoU(r->box, *gt) : 0.0;
+    }
+  }
+  return run;
+}
+
+// The runs of absent frames (ground truth NaN) after frame 0, as half-open ranges.
+std::vector<FrameRange> AbsentRanges(const SequenceSource& seq) {
+  std::vector<FrameRange> ranges;
+  for (int i = 1; i < seq.size(); ++i) {
+    if (seq.GroundTruth(i)) continue;
+    if (!ranges.empty() && ranges.back().end == i) {
+      ranges.back().end = i + 1;
+    } else {
+      ranges.push_back({i, i + 1});
+    }
+  }
+  return ranges;
+}
+
+std::string Trace(const TrackRun& run, int from, int to) {
+  std::string s;
+  for (int i = std::max(1, from); i < std::min<int>(to, static_cast<int>(run.results.size())); ++i) {
+    const TrackResult& r = run.results[i];
+    char line[200];
+    std::snprintf(line, sizeof(line),
+                  "  %d %s psr %.2f apce %.1f ts %.2f iou %.2f blocks %d box %.0f,%.0f %.0fx%.0f gt "
+                  "%.0f,%.0f %.0fx%.0f\n",
+                  i, TrackStatusName(r.status), r.psr, r.apce, r.ts, run.iou[i], r.blocks_searched,
+                  r.box.x, r.box.y, r.box.width, r.box.height, run.gt[i].x, run.gt[i].y,
+                  run.gt[i].width, run.gt[i].height);
+    s += line;
+  }
+  return s;
+}
+
+// The checks of an absence [begin, end): from begin + grace on, no frame of the absence has a
+// measurement; after it ends, the target is re-acquired (IoU > 0.5) within max_delay frames.
+// Returns the re-detection delay (frames from the return until IoU > 0.5), -1 if never.
+int CheckAbsence(const TrackRun& run, const FrameRange& absence, int grace, int max_delay,
+                 const std::string& what) {
+  SCOPED_TRACE(what);
+  for (int i = absence.begin + grace; i < absence.end; ++i) {
+    EXPECT_FALSE(HasMeasurement(run.results[i].status))
+        << "frame " << i << " (target absent) reported a box, "
+        << TrackStatusName(run.results[i].status) << " psr " << run.results[i].psr << "\n"
+        << Trace(run, absence.begin - 3, absence.end + 3);
+    if (!HasMeasurement(run.results[i].status)) {
+      EXPECT_TRUE(run.results[i].predicted) << "frame " << i;
+    }
+  }
+  int delay = -1;
+  for (int i = absence.end; i < static_cast<int>(run.iou.size()) && delay < 0; ++i) {
+    if (run.iou[i] > 0.5) delay = i - absence.end;
+  }
+  std::printf("[ LONGTERM ] %s: absent %d-%d, re-detection delay %d frames\n", what.c_str(),
+              absence.begin, absence.end - 1, delay);
+  EXPECT_GE(delay, 0) << "never re-acquired\n" << Trace(run, absence.end - 3, absence.end + 40);
+  EXPECT_LE(delay, max_delay) << Trace(run, absence.end - 3, absence.end + max_delay + 5);
+  return delay;
+}
+
+// Flags and statuses agree on every frame: a measurement is never a prediction; a lost-type
+// status has its box predicted; H_t learns only when tracking; H_rd only with PSR > T_d; the
+// updates that reached the backend are the ones the result reports.
+void CheckConsistency(const TrackRun& run, const TrackerOptions& o) {
+  for (size_t i = 1; i < run.results.size(); ++i) {
+    const TrackResult& r = run.results[i];
+    SCOPED_TRACE(testing::Message() << "frame " << i);
+    EXPECT_EQ(HasMeasurement(r.status), !r.predicted) << TrackStatusName(r.status);
+    EXPECT_EQ(r.status == TrackStatus::kTracking, r.model_updated);
+    if (r.model_updated) {
+      EXPECT_GT(r.psr, o.psr_update);
+    }
+    if (r.redetector_updated) {
+      EXPECT_TRUE(r.model_updated);
+      EXPECT_GT(r.psr, o.psr_redetector);
+    }
+    EXPECT_EQ(run.updates[i], (r.model_updated ? 1 : 0) + (r.redetector_updated ? 1 : 0));
+    if (r.status == TrackStatus::kRedetecting) {
+      EXPECT_GT(r.blocks_searched, 0);
+    }
+    if (r.blocks_searched > 0) {
+      // The blocks share one DetectTranslation call with the local search.
+      EXPECT_GE(run.batches[i].front(), r.blocks_searched) << "blocks not in one batch";
+    }
+    EXPECT_TRUE(std::isfinite(r.box.x) && std::isfinite(r.box.y) && r.box.width > 0.f &&
+                r.box.height > 0.f);
+  }
+}
+
+class SyntheticLongTermTest : public ::testing::TestWithParam<sequence::SyntheticLook> {};
+
+INSTANTIATE_TEST_SUITE_P(Looks, SyntheticLongTermTest,
+                         ::testing::Values(sequence::SyntheticLook::kDay,
+                                           sequence::SyntheticLook::kThermal),
+                         [](const auto& param_info) {
+                           return std::string(sequence::SyntheticLookName(param_info.param));
+                         });
+
+// The pole (frames 97-111 on the built-in sequences) and the exit (187-225): lost while absent,
+// re-acquired after each; the whole-sequence AUC far above the short-term tracker's 0.33.
+TEST_P(SyntheticLongTermTest, ReportsTheAbsencesAndReacquires) {
+  auto seq = sequence::MakeBuiltinSynthetic(GetParam());
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  const TrackerOptions options;
+  const TrackRun run = RunSequence(**seq, options);
+  ASSERT_EQ(static_cast<int>(run.results.size()), (*seq)->size());
+  CheckConsistency(run, options);
+  const FrameRange occlusion = (*seq)->occlusion();
+  const FrameRange exit = (*seq)->out_of_view();
+  ASSERT_FALSE(occlusion.empty());
+  ASSERT_FALSE(exit.empty());
+  CheckAbsence(run, occlusion, /*grace=*/3, /*max_delay=*/10, "pole occlusion");
+  CheckAbsence(run, exit, /*grace=*/3, /*max_delay=*/25, "exit and re-entry");
+  std::vector<double> ious;
+  for (double v : run.iou) {
+    if (v >= 0.0) ious.push_back(v);
+  }
+  const double auc = eval::Auc(eval::SuccessCurve(ious));
+  std::printf("[ LONGTERM ] %s: AUC %.3f over %zu present frames\n", (*seq)->name().c_str(), auc,
+              ious.size());
+  EXPECT_GT(auc, 0.5);
+}
+
+// The same on a real sequence whose target leaves the view (frames 274-298 absent).
+TEST(DevSetLongTermTest, Car14OutOfViewAndBack) {
+  const std::string dir = DataDir() + "/uav123_10fps_car14";
+  if (!std::filesystem::is_directory(dir)) {
+    GTEST_SKIP() << "dev-set sequence not found: " << dir
+                 << " (set WINGMAN_DATA_DIR to the directory holding the OTB-layout sequences)";
+  }
+  auto seq = sequence::DiskSequence::Open(dir);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  const TrackerOptions options;
+  const TrackRun run = RunSequence(**seq, options);
+  ASSERT_EQ(static_cast<int>(run.results.size()), (*seq)->size());
+  CheckConsistency(run, options);
+  const std::vector<FrameRange> absent = AbsentRanges(**seq);
+  ASSERT_FALSE(absent.empty());
+  const FrameRange longest = *std::max_element(
+      absent.begin(), absent.end(), [](const FrameRange& a, const FrameRange& b) {
+        return a.size() < b.size();
+      });
+  EXPECT_EQ(longest.begin, 273);  // 0-based: frames 274-298 of the 1-based ground truth
+  EXPECT_EQ(longest.end, 298);
+  CheckAbsence(run, longest, /*grace=*/3, /*max_delay=*/15, "car14 out of view");
+}
+
+// Short-term mode (long_term = false) keeps the previous behaviour: no re-detector, no blocks.
+TEST(ShortTermModeTest, NoLongTermMachinery) {
+  auto seq = sequence::MakeBuiltinSynthetic(sequence::SyntheticLook::kDay);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  TrackerOptions options;
+  options.long_term = false;
+  const TrackRun run = RunSequence(**seq, options);
+  for (size_t i = 1; i < run.results.size(); ++i) {
+    EXPECT_EQ(run.results[i].blocks_searched, 0);
+    EXPECT_FALSE(run.results[i].redetector_updated);
+    EXPECT_EQ(run.results[i].templates_used, 0);
+    for (int b : run.batches[i]) EXPECT_EQ(b, 1);
+    EXPECT_TRUE(run.results[i].status == TrackStatus::kTracking ||
+                run.results[i].status == TrackStatus::kUncertain ||
+                run.results[i].status == TrackStatus::kLost);
+  }
+}
+
+}  // namespace
+}  // namespace wingman
