@@ -4,6 +4,7 @@
 # over sequences, and the reports (CSV, markdown, PNG plots, OTB result files).
 add_library(wingman_eval
   eval/cli.cc
+  eval/longterm_metrics.cc
   eval/report.cc
   eval/runner.cc
   eval/trackers.cc
@@ -25,3 +26,9 @@ find_package(benchmark REQUIRED)
 add_executable(wingman-cpu-bench cpu_bench.cc)
 target_link_libraries(wingman-cpu-bench PRIVATE wingman_tracker wingman_kernels benchmark::benchmark)
 wingman_warnings(wingman-cpu-bench)
+
+# wingman-lt-timing: frame times of the long-term machinery (block search on 1280x720 input, the
+# cost of long_term where nothing is lost).
+add_executable(wingman-lt-timing eval/lt_timing_main.cc)
+target_link_libraries(wingman-lt-timing PRIVATE wingman_eval)
+wingman_warnings(wingman-lt-timing)

@@ -206,7 +206,7 @@ std::vector<TrackerSummary> Summarize(absl::Span<const std::string> trackers,
   for (const std::string& tracker : trackers) {
     TrackerSummary summary;
     summary.tracker = tracker;
-    std::vector<double> auc, p20, auc_all, p20_all, fps;
+    std::vector<double> auc, p20, auc_all, p20_all, fps, ltp, ltr, ltf;
     std::vector<std::vector<double>> success, precision;
     for (const SequenceRun& run : runs) {
       if (run.tracker != tracker) continue;
@@ -215,6 +215,9 @@ std::vector<TrackerSummary> Summarize(absl::Span<const std::string> trackers,
       auc_all.push_back(run.score.success_auc_all_frames);
       p20_all.push_back(run.score.precision20_all_frames);
       fps.push_back(run.fps);
+      ltp.push_back(run.long_term.precision);
+      ltr.push_back(run.long_term.recall);
+      ltf.push_back(run.long_term.f);
       success.push_back(run.score.success_curve);
       precision.push_back(run.score.precision_curve);
     }
@@ -224,6 +227,9 @@ std::vector<TrackerSummary> Summarize(absl::Span<const std::string> trackers,
     summary.mean_success_auc_all_frames = Mean(auc_all);
     summary.mean_precision20_all_frames = Mean(p20_all);
     summary.median_fps = Median(fps);
+    summary.mean_lt_precision = Mean(ltp);
+    summary.mean_lt_recall = Mean(ltr);
+    summary.mean_lt_f = Mean(ltf);
     // Curves come from ScoreSequence and so always have the same lengths.
     summary.success_curve = MeanCurve(success).value_or(std::vector<double>());
     summary.precision_curve = MeanCurve(precision).value_or(std::vector<double>());
@@ -235,9 +241,10 @@ std::vector<TrackerSummary> Summarize(absl::Span<const std::string> trackers,
 std::string FormatResultsCsv(absl::Span<const SequenceRun> runs) {
   std::string csv = absl::StrCat(kResultsCsvHeader, "\n");
   for (const SequenceRun& run : runs) {
-    absl::StrAppendFormat(&csv, "%s,%s,%d,%d,%.4f,%.4f,%.1f\n", run.tracker, run.sequence,
-                          run.score.frames, run.score.present_frames, run.score.success_auc,
-                          run.score.precision20, run.fps);
+    absl::StrAppendFormat(&csv, "%s,%s,%d,%d,%.4f,%.4f,%.1f,%.4f,%.4f,%.4f\n", run.tracker,
+                          run.sequence, run.score.frames, run.score.present_frames,
+                          run.score.success_auc, run.score.precision20, run.fps,
+                          run.long_term.precision, run.long_term.recall, run.long_term.f);
   }
   return csv;
 }
@@ -261,13 +268,16 @@ std::string FormatSummaryMarkdown(absl::Span<const std::string> trackers,
   absl::StrAppend(&md, "## Mean over sequences\n\n");
   absl::StrAppend(&md,
                   "| tracker | sequences | mean AUC | mean P@20 | median fps | mean AUC (OTB) | "
-                  "mean P@20 (OTB) |\n|---|---:|---:|---:|---:|---:|---:|\n");
+                  "mean P@20 (OTB) | mean LT precision | mean LT recall | mean LT F |\n"
+                  "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const TrackerSummary& s : Summarize(trackers, runs)) {
     absl::StrAppend(&md, "| ", s.tracker, " | ", s.sequences, " | ",
                     FormatScore(s.mean_success_auc), " | ", FormatScore(s.mean_precision20), " | ",
                     std::isnan(s.median_fps) ? "n/a" : absl::StrFormat("%.1f", s.median_fps), " | ",
                     FormatScore(s.mean_success_auc_all_frames), " | ",
-                    FormatScore(s.mean_precision20_all_frames), " |\n");
+                    FormatScore(s.mean_precision20_all_frames), " | ",
+                    FormatScore(s.mean_lt_precision), " | ", FormatScore(s.mean_lt_recall), " | ",
+                    FormatScore(s.mean_lt_f), " |\n");
   }
 
   absl::StrAppend(&md, "\n## Success AUC per sequence\n\n",
@@ -279,6 +289,50 @@ std::string FormatSummaryMarkdown(absl::Span<const std::string> trackers,
   absl::StrAppend(&md, "\n## fps per sequence\n\n",
                   SequenceTable(trackers, sequences, runs, /*decimals=*/1, /*bold_max=*/false,
                                 [](const SequenceRun& r) { return r.fps; }));
+  absl::StrAppend(
+      &md, "\n## Long-term F-score per sequence\n\n",
+      "VOT long-term style: a frame is predicted present when the tracker reports a box with "
+      "confidence >= a threshold (wingman: the PSR of a measured box; OpenCV trackers: 1 for a "
+      "box); precision = mean IoU over predicted-present frames (0 where the target is absent), "
+      "recall = mean IoU over frames where it is present; F = max over thresholds of "
+      "2 P R / (P + R). Frames after the init frame.\n\n",
+      SequenceTable(trackers, sequences, runs, /*decimals=*/3, /*bold_max=*/true,
+                    [](const SequenceRun& r) { return r.long_term.f; }));
+  absl::StrAppend(&md, "\n## Re-detection delays\n\n",
+                  "Frames from each reappearance of the target (ground truth present after an "
+                  "absence) until the first reported box with IoU > 0.5; \"never\" when not "
+                  "re-acquired before the next absence or the end.\n\n");
+  bool any_reappearance = false;
+  for (const SequenceRun& run : runs) any_reappearance |= !run.long_term.reappearances.empty();
+  if (!any_reappearance) {
+    absl::StrAppend(&md, "No sequence has a reappearance.\n");
+  } else {
+    absl::StrAppend(&md, "| sequence | reappears at frame (1-based) |");
+    for (const std::string& t : trackers) absl::StrAppend(&md, " ", t, " |");
+    absl::StrAppend(&md, "\n|---|---:|");
+    for (size_t i = 0; i < trackers.size(); ++i) absl::StrAppend(&md, "---:|");
+    absl::StrAppend(&md, "\n");
+    for (const std::string& s : sequences) {
+      const SequenceRun* any = nullptr;
+      for (const std::string& t : trackers) {
+        if (const SequenceRun* r = FindRun(runs, t, s); r != nullptr) any = r;
+      }
+      if (any == nullptr) continue;
+      for (size_t k = 0; k < any->long_term.reappearances.size(); ++k) {
+        absl::StrAppend(&md, "| ", s, " | ", any->long_term.reappearances[k] + 1, " |");
+        for (const std::string& t : trackers) {
+          const SequenceRun* r = FindRun(runs, t, s);
+          if (r == nullptr || k >= r->long_term.redetection_delays.size()) {
+            absl::StrAppend(&md, " failed |");
+            continue;
+          }
+          const int d = r->long_term.redetection_delays[k];
+          absl::StrAppend(&md, " ", d < 0 ? std::string("never") : absl::StrCat(d), " |");
+        }
+        absl::StrAppend(&md, "\n");
+      }
+    }
+  }
   return md;
 }
 

@@ -24,7 +24,8 @@ namespace wingman::eval {
 
 // Header line of results.csv (no newline).
 inline constexpr char kResultsCsvHeader[] =
-    "tracker,sequence,frames,present_frames,success_auc,precision20,fps";
+    "tracker,sequence,frames,present_frames,success_auc,precision20,fps,lt_precision,lt_recall,"
+    "lt_f";
 
 // One tracker's results averaged over the sequences it ran on.
 struct TrackerSummary {
@@ -35,6 +36,9 @@ struct TrackerSummary {
   double mean_success_auc_all_frames = 0.0;  // OTB toolkit: absent frames kept as failures
   double mean_precision20_all_frames = 0.0;  // OTB toolkit: absent frames kept as failures
   double median_fps = 0.0;                   // median over sequences of the per-sequence fps
+  double mean_lt_precision = 0.0;            // long-term measures (longterm_metrics.h)
+  double mean_lt_recall = 0.0;
+  double mean_lt_f = 0.0;
   std::vector<double> success_curve;         // mean of the per-sequence success curves
   std::vector<double> precision_curve;       // mean of the per-sequence precision curves
 };
@@ -45,11 +49,11 @@ std::vector<TrackerSummary> Summarize(absl::Span<const std::string> trackers,
                                       absl::Span<const SequenceRun> runs);
 
 // results.csv text: the header, then one row per run in the given order, each line ending in '\n'.
-// success_auc and precision20 with 4 decimals, fps with 1.
+// success_auc, precision20 and the lt_ columns with 4 decimals, fps with 1.
 std::string FormatResultsCsv(absl::Span<const SequenceRun> runs);
 
 // summary.md text: per-sequence tables (rows: `sequences`, columns: `trackers`) of success AUC,
-// precision at 20 px and fps, then the per-tracker means.
+// precision at 20 px, fps and long-term F, the re-detection delays, then the per-tracker means.
 std::string FormatSummaryMarkdown(absl::Span<const std::string> trackers,
                                   absl::Span<const std::string> sequences,
                                   absl::Span<const SequenceRun> runs);

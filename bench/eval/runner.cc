@@ -38,6 +38,7 @@ absl::StatusOr<SequenceRun> RunSequence(TrackerAdapter& tracker,
   run.sequence = sequence.name();
   run.init_frame = static_cast<int>(first_present - ground_truth.begin());
   run.boxes.assign(ground_truth.size(), std::nullopt);
+  run.confidences.assign(ground_truth.size(), 0.f);
 
   const std::string where = absl::StrCat(tracker.name(), " on ", sequence.name(), " frame ");
   {
@@ -46,6 +47,7 @@ absl::StatusOr<SequenceRun> RunSequence(TrackerAdapter& tracker,
     const absl::Status init = tracker.Init(*frame, **first_present);
     if (!init.ok()) return Annotate(init, absl::StrCat(where, run.init_frame, " (init)"));
     run.boxes[run.init_frame] = *first_present;
+    run.confidences[run.init_frame] = 1.f;
   }
 
   Clock::duration tracker_time{0};
@@ -57,6 +59,7 @@ absl::StatusOr<SequenceRun> RunSequence(TrackerAdapter& tracker,
     tracker_time += Clock::now() - start;
     if (!output.ok()) return Annotate(output.status(), absl::StrCat(where, i));
     run.boxes[i] = output->box;
+    run.confidences[i] = output->confidence;
     ++run.updates;
   }
   run.update_seconds = std::chrono::duration<double>(tracker_time).count();
@@ -65,6 +68,10 @@ absl::StatusOr<SequenceRun> RunSequence(TrackerAdapter& tracker,
   absl::StatusOr<SequenceScore> score = ScoreSequence(run.boxes, ground_truth);
   if (!score.ok()) return score.status();
   run.score = *std::move(score);
+  absl::StatusOr<LongTermScore> long_term =
+      ScoreLongTerm(run.boxes, run.confidences, ground_truth, run.init_frame);
+  if (!long_term.ok()) return long_term.status();
+  run.long_term = *std::move(long_term);
   return run;
 }
 
@@ -134,9 +141,9 @@ absl::Status RunEvaluation(const EvalOptions& options, std::ostream& progress) {
         continue;
       }
       progress << absl::StrFormat(
-          "[%*d/%d] %-8s %-26s %5d frames  AUC %.3f  P@20 %.3f  %8.1f fps\n", width, done, total,
-          tracker_name, name, run->score.frames, run->score.success_auc, run->score.precision20,
-          run->fps);
+          "[%*d/%d] %-8s %-26s %5d frames  AUC %.3f  P@20 %.3f  %8.1f fps  LT F %.3f\n", width,
+          done, total, tracker_name, name, run->score.frames, run->score.success_auc,
+          run->score.precision20, run->fps, run->long_term.f);
       progress.flush();
       runs.push_back(*std::move(run));
     }

@@ -9,7 +9,8 @@
 //     the tracker reports the target lost has no result box (scored IoU 0, center error inf).
 //   - fps = number of Update calls / wall time spent in them (Init is not timed: it is a one-off
 //     training step, not per-frame work, and the sequences are short).
-//   - Scoring: metrics.h ScoreSequence (frames with absent ground truth dropped).
+//   - Scoring: metrics.h ScoreSequence (frames with absent ground truth dropped), and the
+//     long-term measures of longterm_metrics.h from the boxes and their confidences.
 #ifndef WINGMAN_BENCH_EVAL_RUNNER_H_
 #define WINGMAN_BENCH_EVAL_RUNNER_H_
 
@@ -20,6 +21,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "service/sequence/metrics.h"
+#include "bench/eval/longterm_metrics.h"
 #include "bench/eval/trackers.h"
 #include "service/sequence/sequence.h"
 
@@ -38,7 +40,9 @@ struct SequenceRun {
   std::string tracker;
   std::string sequence;
   std::vector<OptionalBox> boxes;  // per frame: the result box, nullopt when lost / before init
+  std::vector<float> confidences;  // per frame: the tracker's confidence (0 before init)
   SequenceScore score;
+  LongTermScore long_term;         // longterm_metrics.h
   int init_frame = 0;           // 0-based index of the frame the tracker was initialized on
   int updates = 0;              // Update calls
   double update_seconds = 0.0;  // wall time spent in them

@@ -83,6 +83,7 @@ absl::Status TrackerOptions::Validate() const {
   if (uncertain_lost_frames < 0) {
     return Bad("uncertain_lost_frames", uncertain_lost_frames, ">= 0 (0 disables the rule)");
   }
+  if (!finite(weak_psr)) return Bad("weak_psr", weak_psr, "finite");
   if (scr_history < 2 || scr_history > 1000) return Bad("scr_history", scr_history, "in [2, 1000]");
   if (!(kalman_process_noise > 0.0) || !std::isfinite(kalman_process_noise)) {
     return Bad("kalman_process_noise", static_cast<float>(kalman_process_noise), "> 0");

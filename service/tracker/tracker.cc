@@ -127,15 +127,13 @@ class DsstTracker final : public Tracker {
       if (!rd.ok()) return rd.status();
       redetector_model_ = *rd;
       treqs.push_back({redetector_model_, TranslationWindow(), 1.f});
-    }
-    if (auto s = backend_->UpdateTranslation(f, treqs); !s.ok()) return s;
-    if (options_.long_term) {
-      // The initial template of the memory: a copy of the first frame's filter.
+      // The initial template of the memory: a filter of the first frame's sample, kept as is.
       auto init_template = backend_->CreateTranslationModel(tspec);
       if (!init_template.ok()) return init_template.status();
       templates_.push_back({*init_template, 1.f});
-      if (auto s = backend_->CopyModel(translation_model_, *init_template); !s.ok()) return s;
+      treqs.push_back({*init_template, TranslationWindow(), 1.f});
     }
+    if (auto s = backend_->UpdateTranslation(f, treqs); !s.ok()) return s;
     if (scale_model_ >= 0) {
       const kernels::ScaleUpdateRequest sreq{scale_model_, center_, base_size_, 1.f};
       if (auto s = backend_->UpdateScale(f, {&sreq, 1}); !s.ok()) return s;
@@ -280,7 +278,9 @@ class DsstTracker final : public Tracker {
     const bool confident =
         d.psr > options_.psr_update &&
         d.apce >= options_.apce_update_ratio * static_cast<float>(apce_mean_);
-    weak_streak_ = !confident && result->ts < options_.ts_quality ? weak_streak_ + 1 : 0;
+    const bool weak =
+        !confident && result->ts < options_.ts_quality && d.psr < options_.weak_psr;
+    weak_streak_ = weak ? weak_streak_ + 1 : 0;
     const bool joint_drift =
         apce_ratio < options_.apce_drift_ratio && result->ts < options_.ts_quality &&
         (!options_.drift_needs_scr || longterm::ScrOutsideBand(result->scr, options_.scr_band));
@@ -308,7 +308,22 @@ class DsstTracker final : public Tracker {
         ureqs.push_back({redetector_model_, TranslationWindow(), options_.redetector_learning_rate});
         result->redetector_updated = true;
       }
+      // Template memory: a high-quality frame's sample becomes a template of its own (a filter
+      // trained on that one sample, rate 1), at most every template_interval frames.
+      ModelId new_template = -1;
+      if (options_.long_term && result->ts > options_.ts_quality &&
+          ++frames_since_template_ >= options_.template_interval) {
+        auto slot = TemplateSlot();
+        if (!slot.ok()) return slot.status();
+        frames_since_template_ = 0;
+        new_template = *slot;
+        if (new_template >= 0) ureqs.push_back({new_template, TranslationWindow(), 1.f});
+      }
       if (auto s = backend_->UpdateTranslation(f, ureqs); !s.ok()) return s;
+      if (new_template >= 0) {
+        templates_.push_back({new_template, result->ts});
+        result->template_stored = true;
+      }
       result->model_updated = true;
       ++num_updates_;
       apce_mean_ += (d.apce - apce_mean_) / num_updates_;
@@ -322,10 +337,6 @@ class DsstTracker final : public Tracker {
       }
       sizes_.push_back(std::sqrt(size.area()));
       if (static_cast<int>(sizes_.size()) > options_.scr_history) sizes_.erase(sizes_.begin());
-      if (options_.long_term && result->ts > options_.ts_quality &&
-          ++frames_since_template_ >= options_.template_interval) {
-        if (auto s = StoreTemplate(result->ts); !s.ok()) return s;
-      }
     }
     last_box_ = BoxAt(center_);
     result->box = last_box_;
@@ -447,7 +458,7 @@ class DsstTracker final : public Tracker {
       int accepted = -1;
       for (size_t i = 0; i < conf.size() && accepted < 0; ++i) {
         if (conf[i].psr > options_.redetect_confirm_psr &&
-            conf[i].apce >= options_.apce_update_ratio * static_cast<float>(apce_mean_)) {
+            conf[i].apce >= options_.apce_drift_ratio * static_cast<float>(apce_mean_)) {
           accepted = static_cast<int>(i);
         }
       }
@@ -490,25 +501,16 @@ class DsstTracker final : public Tracker {
     return absl::OkStatus();
   }
 
-  // Snapshot of H_t into the template memory (oldest non-initial entry dropped when full).
-  absl::Status StoreTemplate(float ts) {
-    frames_since_template_ = 0;
-    if (options_.template_memory_size <= 0 || options_.template_max_used <= 1) return absl::OkStatus();
-    ModelId slot = -1;
+  // A slot of the template memory for a new template (the oldest stored one is reused when the
+  // memory is full); -1 when the memory is off.
+  absl::StatusOr<ModelId> TemplateSlot() {
+    if (options_.template_memory_size <= 0 || options_.template_max_used <= 1) return -1;
     if (static_cast<int>(templates_.size()) - 1 >= options_.template_memory_size) {
-      slot = templates_[1].model;  // reuse the oldest stored one
+      const ModelId slot = templates_[1].model;
       templates_.erase(templates_.begin() + 1);
-    } else {
-      auto m = backend_->CreateTranslationModel(tspec_);
-      if (!m.ok()) return m.status();
-      slot = *m;
+      return slot;
     }
-    if (auto s = backend_->CopyModel(translation_model_, slot); !s.ok()) {
-      (void)backend_->ReleaseModel(slot);
-      return s;
-    }
-    templates_.push_back({slot, ts});
-    return absl::OkStatus();
+    return backend_->CreateTranslationModel(tspec_);
   }
 
   cv::Point2f PredictedCenter() const {

@@ -91,9 +91,11 @@ struct TrackerOptions {
   int scr_history = 20;           // sizes of good frames kept for SCR
   bool drift_needs_scr = true;
   // A run of more than uncertain_lost_frames consecutive uncertain frames whose TS is below
-  // ts_quality is also a drift (the filter has not been able to learn for that long and its
-  // peak is weak: it sits on an occluder or the background). 0 disables.
+  // ts_quality and whose PSR is below weak_psr is also a drift (the filter has not been able to
+  // learn for that long and its peak is weak: it sits on an occluder or the background).
+  // 0 disables.
   int uncertain_lost_frames = 5;
+  float weak_psr = 7.5f;
   // Motion model (Kalman, state [x, y, w, h, vx, vy]): Q = q I, R = r I. While the target is
   // lost the local search follows the prediction, whose velocity is multiplied by
   // loss_velocity_decay each frame (1 keeps it constant).
@@ -106,7 +108,7 @@ struct TrackerOptions {
   int redetector_update_interval = 5;
   // Re-detection: a candidate needs PSR > redetect_candidate_psr (from H_rd, H_t or the
   // initial template) and is accepted only when H_t, correlated at the candidate, gives PSR >
-  // redetect_confirm_psr and APCE >= apce_update_ratio x its running mean.
+  // redetect_confirm_psr and APCE >= apce_drift_ratio x its running mean.
   float redetect_candidate_psr = 6.0f;
   float redetect_confirm_psr = 8.0f;
   // Candidates are ranked by PSR x exp(-0.5 (d / (redetect_distance_sigma x D))^2), d their
@@ -131,9 +133,9 @@ struct TrackerOptions {
   int max_blocks_per_frame = 25;
   float redetect_size_blend = 0.5f;
   int trajectory_history = 30;
-  // Template memory (MPBTrack's dynamic templates): up to template_memory_size snapshots of the
-  // translation filter, one taken at most every template_interval frames whose TS > ts_quality,
-  // plus the initial one. Templates used per frame: TemplateCount (longterm.h) of the previous
+  // Template memory (MPBTrack's dynamic templates): up to template_memory_size templates (a
+  // filter trained on one frame's sample), one taken at most every template_interval tracked
+  // frames whose TS > ts_quality, plus the initial one (the first frame's sample). Templates used per frame: TemplateCount (longterm.h) of the previous
   // frame's APCE ratio, at most template_max_used (1 disables the memory).
   int template_memory_size = 8;
   int template_interval = 10;
@@ -179,6 +181,7 @@ struct TrackResult {
   bool model_updated = false;      // translation filter H_t updated on this frame
   bool redetector_candidate = false;  // measured with PSR > T_d
   bool redetector_updated = false;    // the re-detector H_rd learned on this frame
+  bool template_stored = false;       // this frame's sample became a memory template
   int templates_used = 0;          // memory templates correlated besides H_t on this frame
   int blocks_searched = 0;         // block-search windows correlated on this frame
   int frames_lost = 0;             // consecutive frames without a measurement, this one included

@@ -15,3 +15,4 @@ wingman_test(eval_end_to_end_test SOURCES end_to_end_test.cc
 add_dependencies(eval_end_to_end_test wingman-eval)
 target_compile_definitions(eval_end_to_end_test PRIVATE
   WINGMAN_EVAL_BINARY="$<TARGET_FILE:wingman-eval>")
+wingman_test(eval_longterm_metrics_test SOURCES longterm_metrics_test.cc LIBS wingman_eval)

@@ -97,7 +97,7 @@ TEST_F(EndToEndTest, LibraryWritesOneCsvRowPerTrackerAndSequence) {
       {"mosse", "square"}, {"kcf", "square"}, {"mosse", "square_b"}, {"kcf", "square_b"}};
   for (size_t i = 0; i < expected.size(); ++i) {
     const std::vector<std::string> f = absl::StrSplit(lines[i + 1], ',');
-    ASSERT_EQ(f.size(), 7u) << lines[i + 1];
+    ASSERT_EQ(f.size(), 10u) << lines[i + 1];
     EXPECT_EQ(f[0], expected[i].first);
     EXPECT_EQ(f[1], expected[i].second);
     const bool long_seq = expected[i].second == "square";
@@ -107,6 +107,8 @@ TEST_F(EndToEndTest, LibraryWritesOneCsvRowPerTrackerAndSequence) {
     EXPECT_LE(std::stod(f[4]), 1.0) << lines[i + 1];
     EXPECT_GT(std::stod(f[5]), 0.9) << lines[i + 1];  // precision at 20 px
     EXPECT_GT(std::stod(f[6]), 0.0) << lines[i + 1];  // fps
+    EXPECT_GE(std::stod(f[9]), 0.0) << lines[i + 1];  // lt_f
+    EXPECT_LE(std::stod(f[9]), 1.0) << lines[i + 1];
   }
 
   // OTB result files: one line per frame, NaN before init, the 1-based init box on frame 1.

@@ -37,10 +37,13 @@ SequenceRun MakeRun(const std::string& tracker, const std::string& sequence,
 }
 
 TEST(ResultsCsvTest, HeaderIsExactlyTheSpecifiedColumns) {
+  // The original columns first and in order, the long-term ones appended.
   EXPECT_EQ(std::string(kResultsCsvHeader),
-            "tracker,sequence,frames,present_frames,success_auc,precision20,fps");
+            "tracker,sequence,frames,present_frames,success_auc,precision20,fps,lt_precision,"
+            "lt_recall,lt_f");
   EXPECT_EQ(FormatResultsCsv({}),
-            "tracker,sequence,frames,present_frames,success_auc,precision20,fps\n");
+            "tracker,sequence,frames,present_frames,success_auc,precision20,fps,lt_precision,"
+            "lt_recall,lt_f\n");
 }
 
 TEST(ResultsCsvTest, OneRowPerRunWithFixedDecimals) {
@@ -52,12 +55,16 @@ TEST(ResultsCsvTest, OneRowPerRunWithFixedDecimals) {
   run.score.success_auc = 0.51234;
   run.score.precision20 = 0.8;
   run.fps = 123.456;
+  run.long_term.precision = 0.25;
+  run.long_term.recall = 0.5;
+  run.long_term.f = 1.0 / 3.0;
   SequenceRun second = run;
   second.tracker = "mosse";
   EXPECT_EQ(FormatResultsCsv({run, second}),
-            "tracker,sequence,frames,present_frames,success_auc,precision20,fps\n"
-            "kcf,otb_couple,140,139,0.5123,0.8000,123.5\n"
-            "mosse,otb_couple,140,139,0.5123,0.8000,123.5\n");
+            "tracker,sequence,frames,present_frames,success_auc,precision20,fps,lt_precision,"
+            "lt_recall,lt_f\n"
+            "kcf,otb_couple,140,139,0.5123,0.8000,123.5,0.2500,0.5000,0.3333\n"
+            "mosse,otb_couple,140,139,0.5123,0.8000,123.5,0.2500,0.5000,0.3333\n");
 }
 
 TEST(OtbResultFileTest, OneBasedBoxesAndNaNForLostFrames) {

@@ -94,7 +94,7 @@ Evaluation Evaluate(const SequenceSource& seq, int end) {
     tracker_ms += r->time_ms;
     const GroundTruthBox gt = seq.GroundTruth(i);
     if (!gt) continue;
-    const bool lost = r->status == TrackStatus::kLost;
+    const bool lost = !HasMeasurement(r->status);  // no measurement: scored as a failure
     ev.lost += lost;
     ious.push_back(lost ? 0.0 : IoU(r->box, *gt));
   }

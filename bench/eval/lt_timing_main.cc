@@ -1,0 +1,162 @@
+// wingman-lt-timing: frame times of the long-term machinery on the CPU backend.
+//
+//   wingman-lt-timing [--width 1280 --height 720] [--reps 3] [--seq DIR ...]
+//   wingman-lt-timing --trace DIR     (one line per frame of DIR: status, PSR, APCE, TS, IoU)
+//
+// (1) The synthetic day sequence rendered at the given size (target scaled with the frame, pole
+//     occlusion, exit and re-entry): per-frame Update times, median and worst over all frames,
+//     over the frames that ran a block search, and over the other frames without a measurement.
+// (2) The cost of the long-term machinery where nothing is lost: the synthetic frames before the
+//     occlusion (and each --seq sequence, all frames), long_term on and off in alternating runs,
+//     median over frames of the Update time, median over runs; the ratio of the fps.
+// Frames are rendered or decoded outside the timed span (Update's own time_ms is used).
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "service/sequence/metrics.h"
+#include "service/sequence/sequence.h"
+#include "service/sequence/synthetic.h"
+#include "service/tracker/tracker.h"
+
+namespace {
+
+using wingman::TrackerOptions;
+using wingman::TrackResult;
+using wingman::TrackStatus;
+
+struct Times {
+  std::vector<double> all, block, lost;
+};
+
+double Max(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+
+// Runs the tracker over frames [0, end) of `seq` (init on frame 0's ground truth).
+bool Run(const wingman::sequence::SequenceSource& seq, int end, const TrackerOptions& options,
+         Times* times) {
+  auto tracker = wingman::Tracker::Create(options);
+  auto first = seq.Frame(0);
+  const auto box = seq.GroundTruth(0);
+  if (!tracker.ok() || !first.ok() || !box) return false;
+  if (!(*tracker)->Init(*first, *box).ok()) return false;
+  for (int i = 1; i < end; ++i) {
+    auto frame = seq.Frame(i);
+    if (!frame.ok()) return false;
+    auto r = (*tracker)->Update(*frame);
+    if (!r.ok()) {
+      std::fprintf(stderr, "frame %d: %s\n", i, r.status().ToString().c_str());
+      return false;
+    }
+    times->all.push_back(r->time_ms);
+    if (r->blocks_searched > 0) {
+      times->block.push_back(r->time_ms);
+    } else if (!wingman::HasMeasurement(r->status)) {
+      times->lost.push_back(r->time_ms);
+    }
+  }
+  return true;
+}
+
+// Median per-frame ms with long_term on and off, alternating runs; prints the fps ratio.
+void CompareOnOff(const std::string& name, const wingman::sequence::SequenceSource& seq, int end,
+                  int reps) {
+  std::vector<double> on, off;
+  for (int rep = 0; rep < reps; ++rep) {
+    for (bool lt : {true, false}) {
+      TrackerOptions options;
+      options.long_term = lt;
+      Times t;
+      if (!Run(seq, end, options, &t)) {
+        std::fprintf(stderr, "%s: run failed\n", name.c_str());
+        return;
+      }
+      (lt ? on : off).push_back(wingman::eval::Median(t.all));
+    }
+  }
+  const double ms_on = wingman::eval::Median(on), ms_off = wingman::eval::Median(off);
+  std::printf("no-loss %-28s frames %4d  median ms: long_term on %.3f off %.3f  fps on %.1f off "
+              "%.1f  cost %.1f %%\n",
+              name.c_str(), end - 1, ms_on, ms_off, 1000.0 / ms_on, 1000.0 / ms_off,
+              100.0 * (1.0 - ms_off / ms_on));
+}
+
+// One line per frame: the tracker's status and confidence values beside the ground truth.
+int TraceSequence(const std::string& dir) {
+  auto seq = wingman::sequence::DiskSequence::Open(dir);
+  if (!seq.ok()) {
+    std::fprintf(stderr, "%s\n", seq.status().ToString().c_str());
+    return 1;
+  }
+  auto tracker = wingman::Tracker::Create(TrackerOptions{});
+  auto first = (*seq)->Frame(0);
+  const auto box = (*seq)->GroundTruth(0);
+  if (!tracker.ok() || !first.ok() || !box || !(*tracker)->Init(*first, *box).ok()) return 1;
+  for (int i = 1; i < (*seq)->size(); ++i) {
+    auto frame = (*seq)->Frame(i);
+    if (!frame.ok()) return 1;
+    auto r = (*tracker)->Update(*frame);
+    if (!r.ok()) return 1;
+    const auto gt = (*seq)->GroundTruth(i);
+    const double iou = !gt ? -1.0 : wingman::HasMeasurement(r->status) ? wingman::eval::IoU(r->box, *gt) : 0.0;
+    std::printf("%d %s psr %.2f apce %.1f ts %.2f scr %.2f tmpl %d blocks %d iou %.2f%s\n", i,
+                wingman::TrackStatusName(r->status), r->psr, r->apce, r->ts, r->scr,
+                r->templates_used, r->blocks_searched, iou, r->drift ? " drift" : "");
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int width = 1280, height = 720, reps = 3;
+  std::vector<std::string> seqs;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--width" && i + 1 < argc) {
+      width = std::atoi(argv[++i]);
+    } else if (a == "--height" && i + 1 < argc) {
+      height = std::atoi(argv[++i]);
+    } else if (a == "--reps" && i + 1 < argc) {
+      reps = std::max(1, std::atoi(argv[++i]));
+    } else if (a == "--trace" && i + 1 < argc) {
+      return TraceSequence(argv[++i]);
+    } else if (a == "--seq" && i + 1 < argc) {
+      seqs.push_back(argv[++i]);
+    } else {
+      std::fprintf(stderr,
+                   "usage: wingman-lt-timing [--width W] [--height H] [--reps N] [--seq DIR]...\n");
+      return 2;
+    }
+  }
+  wingman::sequence::SyntheticOptions so;
+  so.frame_size = {width, height};
+  const float k = static_cast<float>(height) / 480.f;
+  so.target_size = {56.f * k, 36.f * k};
+  so.name = "synthetic_day_" + std::to_string(width) + "x" + std::to_string(height);
+  auto seq = wingman::sequence::SyntheticSequence::Create(so);
+  if (!seq.ok()) {
+    std::fprintf(stderr, "%s\n", seq.status().ToString().c_str());
+    return 1;
+  }
+  Times t;
+  if (!Run(**seq, (*seq)->size(), TrackerOptions{}, &t)) return 1;
+  std::printf("%s (%d frames): median %.2f ms, worst %.2f ms\n", so.name.c_str(),
+              static_cast<int>(t.all.size()), wingman::eval::Median(t.all), Max(t.all));
+  std::printf("  block-search frames: %zu, median %.2f ms, worst %.2f ms\n", t.block.size(),
+              t.block.empty() ? 0.0 : wingman::eval::Median(t.block), Max(t.block));
+  std::printf("  other frames without a measurement: %zu, median %.2f ms, worst %.2f ms\n",
+              t.lost.size(), t.lost.empty() ? 0.0 : wingman::eval::Median(t.lost), Max(t.lost));
+  CompareOnOff(so.name + " 1-96", **seq, (*seq)->occlusion().begin, reps);
+  for (const std::string& dir : seqs) {
+    auto disk = wingman::sequence::DiskSequence::Open(dir);
+    if (!disk.ok()) {
+      std::fprintf(stderr, "%s\n", disk.status().ToString().c_str());
+      return 1;
+    }
+    CompareOnOff((*disk)->name(), **disk, (*disk)->size(), reps);
+  }
+  return 0;
+}
