@@ -49,6 +49,11 @@ cv::Rect2f BoxKalmanFilter::Correct(const cv::Rect2f& observed) {
   return box();
 }
 
+void BoxKalmanFilter::SetVelocity(cv::Point2f velocity) {
+  state_(4) = velocity.x;
+  state_(5) = velocity.y;
+}
+
 void BoxKalmanFilter::DampVelocity(double factor) {
   state_(4) *= factor;
   state_(5) *= factor;

@@ -35,6 +35,9 @@ class BoxKalmanFilter {
   // P = (I - K H) P. Returns the corrected box.
   cv::Rect2f Correct(const cv::Rect2f& box);
 
+  // Sets the center velocity (pixels per frame), e.g. after a re-initialization.
+  void SetVelocity(cv::Point2f velocity);
+
   // Multiplies the velocity by `factor` (e.g. < 1 each frame of an occlusion, so that a long
   // prediction does not run away; 0 stops the prediction where it is).
   void DampVelocity(double factor);

@@ -154,6 +154,9 @@ class DsstTracker final : public Tracker {
     sizes_.assign(1, std::sqrt(box.area()));
     trajectory_.assign(1, center_);
     prev_apce_ratio_ = 1.f;
+    confident_box_ = box;
+    confident_velocity_ = {0.f, 0.f};
+    frames_since_confident_ = 0;
     weak_streak_ = 0;
     redetector_eligible_ = 0;
     frames_since_template_ = 0;
@@ -342,6 +345,13 @@ class DsstTracker final : public Tracker {
     result->box = last_box_;
     if (options_.long_term) {
       kalman_.Correct(last_box_);
+      if (d.psr >= options_.weak_psr) {
+        confident_box_ = last_box_;
+        confident_velocity_ = kalman_.velocity();
+        frames_since_confident_ = 0;
+      } else {
+        ++frames_since_confident_;
+      }
       trajectory_.push_back(center_);
       if (static_cast<int>(trajectory_.size()) > options_.trajectory_history) {
         trajectory_.erase(trajectory_.begin());
@@ -360,7 +370,19 @@ class DsstTracker final : public Tracker {
     const cv::Rect2f image(0.f, 0.f, static_cast<float>(frame.width), static_cast<float>(frame.height));
     const cv::Rect2f inner(2.f, 2.f, image.width - 4.f, image.height - 4.f);
     out_of_view_ = (last_box_ & inner).area() < 0.999f * last_box_.area();
-    if (out_of_view_) kalman_.Init(BoxAt(ClampedToFrame(center_, frame)));
+    if (out_of_view_) {
+      kalman_.Init(BoxAt(ClampedToFrame(center_, frame)));
+    } else {
+      // The weak frames before the loss may have followed the occluder or the background: the
+      // prediction restarts from the last box measured with PSR >= weak_psr, carried on by the
+      // velocity it had then.
+      const int k = std::min(frames_since_confident_ + 1, options_.block_search_after);
+      cv::Rect2f start = confident_box_;
+      start.x += confident_velocity_.x * static_cast<float>(k);
+      start.y += confident_velocity_.y * static_cast<float>(k);
+      kalman_.Init(start);
+      kalman_.SetVelocity(confident_velocity_);
+    }
     result->status = out_of_view_ ? TrackStatus::kAbsent : TrackStatus::kLost;
     result->predicted = true;
     result->box = BoxAt(ClampedToFrame(PredictedCenter(), frame));
@@ -474,6 +496,9 @@ class DsstTracker final : public Tracker {
         pending_blocks_.clear();
         last_box_ = BoxAt(center_);
         kalman_.Init(last_box_);
+        confident_box_ = last_box_;
+        confident_velocity_ = {0.f, 0.f};
+        frames_since_confident_ = 0;
         trajectory_.push_back(center_);
         if (static_cast<int>(trajectory_.size()) > options_.trajectory_history) {
           trajectory_.erase(trajectory_.begin());
@@ -583,6 +608,9 @@ class DsstTracker final : public Tracker {
   std::vector<cv::Point2f> trajectory_;          // last measured centers
   std::vector<Template> templates_;              // [0] = the initial model, then the memory
   float prev_apce_ratio_ = 1.f;
+  cv::Rect2f confident_box_;        // the last box measured with PSR >= weak_psr
+  cv::Point2f confident_velocity_;  // the motion model's velocity then, px per frame
+  int frames_since_confident_ = 0;
   int weak_streak_ = 0;  // consecutive uncertain frames with TS < ts_quality
   int redetector_eligible_ = 0;
   int frames_since_template_ = 0;

@@ -1,9 +1,9 @@
-// Loss handling (SPEC section 2, Algorithm 1; service/tracker/tracker.h): when the target
-// vanishes (the frame shows the bare background, a uniform gray, or pure noise) the tracker must
-// report kLost within a few frames, and while lost it must not learn (model_updated false, no
-// filter update reaches the backend, the box stays the last good one). Every result's status must
-// agree with the thresholds on its PSR, and a model kept clean during the loss must recognise the
-// target when it comes back.
+// Loss handling (SPEC section 2, Algorithm 1, and section 4; service/tracker/tracker.h): when the
+// target vanishes (the frame shows the bare background, a uniform gray, or pure noise) the
+// tracker must report a loss within a few frames, and while lost it must not learn (model_updated
+// false, no filter update reaches the backend, the box is flagged as a prediction, never a
+// measurement). Every result's status must agree with the thresholds on its PSR, and a model kept
+// clean during the loss must recognise the target when it comes back.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -78,28 +78,35 @@ class CountingBackend final : public kernels::Backend {
 
 // The relation of a result's status to its PSR (tracker.h, TrackStatus and TrackerOptions;
 // tracker.cc, Update):
-//   kLost      <=> psr <= psr_lost;
+//   psr <= psr_lost => no measurement (lost, re-detecting or absent); a measurement below T_m is
+//                  never reported (a re-acquisition needs redetect_confirm_psr > T_m);
 //   kTracking  <=> the translation filter learned (model_updated), which needs psr > psr_update
-//                  (and the APCE gate), so psr <= psr_update (and not lost) gives kUncertain;
-//   redetector_candidate <=> not lost and psr > psr_redetector;
-//   a lost frame runs no scale estimation (scale_psr 0) and keeps the last box.
+//                  (and the APCE gate), so a measurement with psr <= psr_update is kUncertain;
+//   redetector_candidate => a measurement with psr > psr_redetector;
+//   a frame without a measurement runs no scale estimation (scale_psr 0), learns nothing and
+//   its box is a prediction.
 void ExpectConsistent(const TrackResult& r, const TrackerOptions& o, const std::string& where) {
   SCOPED_TRACE(where);
   ASSERT_TRUE(std::isfinite(r.psr) && std::isfinite(r.apce) && std::isfinite(r.scale_psr));
-  EXPECT_EQ(r.status == TrackStatus::kLost, r.psr <= o.psr_lost)
-      << TrackStatusName(r.status) << " psr " << r.psr;
+  if (r.psr <= o.psr_lost) {
+    EXPECT_FALSE(HasMeasurement(r.status)) << TrackStatusName(r.status) << " psr " << r.psr;
+  }
   EXPECT_EQ(r.status == TrackStatus::kTracking, r.model_updated)
       << TrackStatusName(r.status) << " psr " << r.psr;
   if (r.status == TrackStatus::kTracking) {
     EXPECT_GT(r.psr, o.psr_update);
   }
-  if (r.psr > o.psr_lost && r.psr <= o.psr_update) {
+  if (HasMeasurement(r.status) && r.psr <= o.psr_update) {
     EXPECT_EQ(r.status, TrackStatus::kUncertain) << "psr " << r.psr;
   }
-  EXPECT_EQ(r.redetector_candidate, r.status != TrackStatus::kLost && r.psr > o.psr_redetector)
-      << TrackStatusName(r.status) << " psr " << r.psr;
-  if (r.status == TrackStatus::kLost) {
+  if (r.redetector_candidate) {
+    EXPECT_TRUE(HasMeasurement(r.status));
+    EXPECT_GT(r.psr, o.psr_redetector);
+  }
+  EXPECT_EQ(HasMeasurement(r.status), !r.predicted) << TrackStatusName(r.status);
+  if (!HasMeasurement(r.status)) {
     EXPECT_FALSE(r.model_updated);
+    EXPECT_FALSE(r.redetector_updated);
     EXPECT_EQ(r.scale_psr, 0.f);
   }
 }
@@ -173,7 +180,7 @@ struct Scenario {
   std::vector<TrackResult> results;      // index = frame; [0] unused (Init)
   std::vector<int> translation_updates;  // backend translation updates during frame t's Update
   std::vector<int> scale_updates;
-  int first_lost = -1;  // first lost frame in the gap, -1 if none
+  int first_lost = -1;  // first frame without a measurement in the gap, -1 if none
   int lost_in_gap = 0;
 };
 
@@ -206,7 +213,7 @@ const Scenario& RunScenario(const Param& p, std::uint64_t seed) {
     sc.results[t] = *r;
     sc.translation_updates[t] = counting->translation_updates - tu0;
     sc.scale_updates[t] = counting->scale_updates - su0;
-    if (t >= kVisible && t < kVisible + kGone && r->status == TrackStatus::kLost) {
+    if (t >= kVisible && t < kVisible + kGone && !HasMeasurement(r->status)) {
       if (sc.first_lost < 0) sc.first_lost = t;
       ++sc.lost_in_gap;
     }
@@ -217,7 +224,8 @@ const Scenario& RunScenario(const Param& p, std::uint64_t seed) {
 class LostTest : public ::testing::TestWithParam<Param> {};
 
 // While the target is visible the tracker tracks; once it is gone, nothing is learned (no frame
-// of the gap updates a filter, whatever its status), lost frames keep the last good box, every
+// of the gap updates a filter, whatever its status), frames without a measurement report a
+// predicted box that stays near the last good one (the motion model's velocity decays), every
 // status agrees with its PSR, and when the target comes back the clean model finds it again.
 TEST_P(LostTest, DoesNotLearnWhileTheTargetIsGone) {
   const TrackerOptions options;
@@ -225,35 +233,49 @@ TEST_P(LostTest, DoesNotLearnWhileTheTargetIsGone) {
     SCOPED_TRACE(testing::Message() << "seed " << seed);
     const Scenario& sc = RunScenario(GetParam(), seed);
     ASSERT_EQ(static_cast<int>(sc.results.size()), kFrames);
-    cv::Rect2f last_good;
+    cv::Rect2f last_good;  // the last box with status kTracking
     for (int t = 1; t < kFrames; ++t) {
       const TrackResult& r = sc.results[t];
       const std::string where = "frame " + std::to_string(t);
       ExpectConsistent(r, options, where);
-      // model_updated reports exactly what reached the backend; the scale filter learns only
-      // on frames where the translation filter does.
-      EXPECT_EQ(sc.translation_updates[t], r.model_updated ? 1 : 0) << where;
+      // model_updated (H_t), redetector_updated (H_rd) and template_stored report exactly what
+      // reached the backend; the scale filter learns only on frames where H_t does.
+      EXPECT_EQ(sc.translation_updates[t], (r.model_updated ? 1 : 0) +
+                                               (r.redetector_updated ? 1 : 0) +
+                                               (r.template_stored ? 1 : 0))
+          << where;
       if (!r.model_updated) {
         EXPECT_EQ(sc.scale_updates[t], 0) << where;
       }
       if (t < kVisible) {
-        EXPECT_NE(r.status, TrackStatus::kLost) << where << " psr " << r.psr;
+        EXPECT_TRUE(HasMeasurement(r.status)) << where << " psr " << r.psr;
       } else if (t < kVisible + kGone) {
         EXPECT_FALSE(r.model_updated)
             << where << " (target gone) psr " << r.psr << " apce " << r.apce;
       }
-      if (r.status == TrackStatus::kLost) {
-        EXPECT_EQ(r.box, last_good) << where << ": a lost frame keeps the last good box";
-      } else {
+      if (!HasMeasurement(r.status)) {
+        // The prediction: the last reliably measured box (here: the last tracked one, or a later
+        // one with PSR >= weak_psr) moved by a decaying velocity (a few px/frame here).
+        EXPECT_TRUE(r.predicted) << where;
+        EXPECT_LT(cv::norm(r.box.tl() - last_good.tl()), 0.5 * (last_good.width + last_good.height))
+            << where << ": the prediction ran away from the last confident box";
+      } else if (r.status == TrackStatus::kTracking) {
         last_good = r.box;
       }
     }
     // The target is back where it vanished: found again within 3 frames, tracked at the end.
     int found = -1;
     for (int t = kVisible + kGone; t < kFrames && found < 0; ++t) {
-      if (sc.results[t].status != TrackStatus::kLost) found = t;
+      if (HasMeasurement(sc.results[t].status)) found = t;
     }
-    ASSERT_GE(found, 0) << "did not recover when the target came back";
+    std::string after;
+    for (int t = kVisible + kGone; t < kFrames; ++t) {
+      after += " " + std::string(TrackStatusName(sc.results[t].status)) + "/" +
+               std::to_string(sc.results[t].psr).substr(0, 4) + "@" +
+               std::to_string(static_cast<int>(sc.results[t].center.x)) + "," +
+               std::to_string(static_cast<int>(sc.results[t].center.y));
+    }
+    ASSERT_GE(found, 0) << "did not recover when the target came back:" << after;
     EXPECT_LE(found - (kVisible + kGone), 3);
     const TrackResult& last = sc.results.back();
     EXPECT_EQ(last.status, TrackStatus::kTracking) << "psr " << last.psr;
@@ -264,14 +286,17 @@ TEST_P(LostTest, DoesNotLearnWhileTheTargetIsGone) {
   }
 }
 
-// The target vanishes: kLost (PSR <= psr_lost) within kMaxFramesToLost frames.
+// The target vanishes: no measurement (PSR <= psr_lost, or the status recognizer's drift rules)
+// within kMaxFramesToLost frames.
 //
 // Exception: on gray frames, a bare background of the very same texture statistics as the
 // target answers with PSR 5.2-6.1, at the absolute threshold, so PSR alone cannot call it lost
-// (on colour frames the histograms tell the two apart). There the tracker must at least never
-// claim to track confidently nor learn the background; the Long-term milestone's joint status
-// recognizer (PSR, APCE, SCR, TS) is what declares such a drift.
+// (on colour frames the histograms tell the two apart). There the tracker must never claim to
+// track confidently nor learn the background, and the status recognizer's weak-streak rule
+// (more than uncertain_lost_frames uncertain frames with low TS and PSR) must declare the loss
+// within kMaxFramesToLost + uncertain_lost_frames + 1 frames.
 TEST_P(LostTest, ReportsLostWithinAFewFrames) {
+  int max_frames_to_lost = kMaxFramesToLost;
   if (GetParam().vanish == Vanish::kBackground && GetParam().type != CV_8UC3) {
     for (std::uint64_t seed : kSeeds) {
       SCOPED_TRACE(testing::Message() << "seed " << seed);
@@ -281,7 +306,7 @@ TEST_P(LostTest, ReportsLostWithinAFewFrames) {
         EXPECT_FALSE(sc.results[t].model_updated) << "frame " << t;
       }
     }
-    return;
+    max_frames_to_lost += TrackerOptions{}.uncertain_lost_frames + 1;
   }
   for (std::uint64_t seed : kSeeds) {
     SCOPED_TRACE(testing::Message() << "seed " << seed);
@@ -296,7 +321,7 @@ TEST_P(LostTest, ReportsLostWithinAFewFrames) {
                     << TrackerOptions{}.psr_lost << ", PSRs of the gap:" << psrs;
       continue;
     }
-    EXPECT_LE(sc.first_lost - kVisible, kMaxFramesToLost)
+    EXPECT_LE(sc.first_lost - kVisible, max_frames_to_lost)
         << "first lost on the " << sc.first_lost - kVisible + 1
         << "th frame without the target; psr_lost " << TrackerOptions{}.psr_lost
         << ", PSRs of the gap:" << psrs;
