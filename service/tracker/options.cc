@@ -126,7 +126,9 @@ absl::Status TrackerOptions::Validate() const {
   if (oov_block_grid < 1 || oov_block_grid > 9) {
     return Bad("oov_block_grid", oov_block_grid, "in [1, 9]");
   }
-  if (max_blocks_per_frame < 1) return Bad("max_blocks_per_frame", max_blocks_per_frame, ">= 1");
+  if (max_blocks_per_frame < 0) {
+    return Bad("max_blocks_per_frame", max_blocks_per_frame, ">= 0 (0: chosen by backend)");
+  }
   if (!(redetect_size_blend >= 0.f && redetect_size_blend <= 1.f)) {
     return Bad("redetect_size_blend", redetect_size_blend, "in [0, 1]");
   }

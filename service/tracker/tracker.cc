@@ -21,6 +21,13 @@ using kernels::Backend;
 using kernels::Frame;
 using kernels::ModelId;
 
+// Blocks per frame of a block search when TrackerOptions::max_blocks_per_frame is 0: on the CPU
+// backend a frame with 5 blocks costs about as much as a tracked frame with templates (the
+// speed rule: no frame of a block search may exceed a 30 fps frame interval at 1280x720); on a
+// GPU backend the whole search (at most 9 x 9 blocks) is one batch, one submission.
+constexpr int kCpuBlocksPerFrame = 5;
+constexpr int kGpuBlocksPerFrame = 81;
+
 // Frame ids unique across all trackers in the process (a backend may be shared).
 std::uint64_t NextFrameId() {
   static std::atomic<std::uint64_t> next{1};
@@ -417,10 +424,12 @@ class DsstTracker final : public Tracker {
     const int since = frames_lost_ - options_.block_search_after;
     if (since >= 0 && since % options_.block_search_interval == 0) {
       if (out_of_view_) {
-        cv::Point2f mean(0.f, 0.f);
-        for (const cv::Point2f& c : trajectory_) mean += c;
-        if (!trajectory_.empty()) mean *= 1.f / static_cast<float>(trajectory_.size());
-        else mean = local;
+        cv::Point2f mean = local;
+        if (!trajectory_.empty()) {
+          mean = {0.f, 0.f};
+          for (const cv::Point2f& c : trajectory_) mean += c;
+          mean *= 1.f / static_cast<float>(trajectory_.size());
+        }
         const cv::Size2f area = window.size * options_.oov_area_factor;
         pending_blocks_ = longterm::BlockGrid(InsideFrame(mean, area, frame), area,
                                               options_.oov_block_grid, window.size);
@@ -429,9 +438,11 @@ class DsstTracker final : public Tracker {
                                               options_.block_grid, window.size);
       }
     }
+    const int max_blocks = options_.max_blocks_per_frame > 0 ? options_.max_blocks_per_frame
+                           : backend_->name() == "cpu"      ? kCpuBlocksPerFrame
+                                                            : kGpuBlocksPerFrame;
     std::vector<longterm::Block> blocks;
-    while (!pending_blocks_.empty() &&
-           static_cast<int>(blocks.size()) < options_.max_blocks_per_frame) {
+    while (!pending_blocks_.empty() && static_cast<int>(blocks.size()) < max_blocks) {
       blocks.push_back(pending_blocks_.front());
       pending_blocks_.erase(pending_blocks_.begin());
     }
@@ -450,7 +461,7 @@ class DsstTracker final : public Tracker {
       float score = 0.f;
     };
     std::vector<Candidate> candidates;
-    const float diag = std::sqrt(window.size.area() * 2.f);
+    const float diag = std::hypot(window.size.width, window.size.height);
     for (size_t i = 0; i < det.size(); ++i) {
       if (det[i].psr <= options_.redetect_candidate_psr) continue;
       const longterm::Block b =

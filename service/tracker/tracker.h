@@ -122,7 +122,9 @@ struct TrackerOptions {
   // blocks around the prediction; when the target left the view, oov_area_factor x the window
   // in oov_block_grid x oov_block_grid blocks around the mean of the last trajectory_history
   // centers. Repeated every block_search_interval frames. At most max_blocks_per_frame blocks
-  // go into one frame's batch (the rest into the next frames). The re-found box size is
+  // go into one frame's batch (the rest into the next frames); 0 = by backend: the whole search
+  // in one batch (one submission) on a GPU backend, 5 blocks a frame on the CPU backend, which
+  // keeps a block-search frame near the cost of a tracked one (README, "Long-term"). The re-found box size is
   // (1 - redetect_size_blend) x the previous size + redetect_size_blend x the predicted one.
   int block_search_after = 20;
   int block_search_interval = 20;
@@ -130,7 +132,7 @@ struct TrackerOptions {
   int block_grid = 3;
   float oov_area_factor = 3.f;
   int oov_block_grid = 5;
-  int max_blocks_per_frame = 25;
+  int max_blocks_per_frame = 0;
   float redetect_size_blend = 0.5f;
   int trajectory_history = 30;
   // Template memory (MPBTrack's dynamic templates): up to template_memory_size templates (a

@@ -260,6 +260,26 @@ TEST_P(SyntheticLongTermTest, ReportsTheAbsencesAndReacquires) {
   for (double v : run.iou) {
     if (v >= 0.0) ious.push_back(v);
   }
+  // The CPU backend spreads a block search over frames (5 blocks a frame by default): the frames
+  // of one search follow each other and hold 9 (3x3) or 25 (5x5, out of view) blocks in all,
+  // fewer only when the target was found before the search ended. The exit gives a 5x5 search.
+  bool full_oov_search = false;
+  for (size_t i = 1; i < run.results.size();) {
+    if (run.results[i].blocks_searched == 0) {
+      ++i;
+      continue;
+    }
+    int total = 0;
+    size_t j = i;
+    for (; j < run.results.size() && run.results[j].blocks_searched > 0; ++j) {
+      EXPECT_LE(run.results[j].blocks_searched, 5) << "frame " << j;
+      total += run.results[j].blocks_searched;
+    }
+    EXPECT_LE(total, 25) << "search starting at frame " << i;
+    full_oov_search |= total == 25;
+    i = j;
+  }
+  EXPECT_TRUE(full_oov_search) << "no complete 5x5 out-of-view search";
   const double auc = eval::Auc(eval::SuccessCurve(ious));
   std::printf("[ LONGTERM ] %s: AUC %.3f over %zu present frames\n", (*seq)->name().c_str(), auc,
               ious.size());
@@ -305,6 +325,26 @@ TEST(DevSetLongTermTest, Car14OutOfViewAndBack) {
   int hits = 0;
   for (int i = 1; i < longest.begin; ++i) hits += run.iou[i] > 0.5;
   EXPECT_GT(hits, longest.begin / 2);
+}
+
+// With max_blocks_per_frame = 25 (as on a GPU backend) a whole 5x5 search is one
+// DetectTranslation call: the local windows and all 25 blocks in one batch.
+TEST(BlockSearchBatchTest, AWholeSearchInOneBatch) {
+  auto seq = sequence::MakeBuiltinSynthetic(sequence::SyntheticLook::kDay);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  TrackerOptions options;
+  options.max_blocks_per_frame = 25;
+  const TrackRun run = RunSequence(**seq, options);
+  int searches = 0;
+  for (size_t i = 1; i < run.results.size(); ++i) {
+    const TrackResult& r = run.results[i];
+    if (r.blocks_searched == 0) continue;
+    ++searches;
+    EXPECT_TRUE(r.blocks_searched == 9 || r.blocks_searched == 25) << "frame " << i;
+    ASSERT_FALSE(run.batches[i].empty());
+    EXPECT_EQ(run.batches[i].front(), r.blocks_searched + 3) << "frame " << i;  // H_t, H_rd, init
+  }
+  EXPECT_GE(searches, 1);
 }
 
 // Short-term mode (long_term = false) keeps the previous behaviour: no re-detector, no blocks.
