@@ -2,6 +2,8 @@
 //
 //   wingman-lt-timing [--width 1280 --height 720] [--reps 3] [--seq DIR ...]
 //   wingman-lt-timing --trace DIR     (one line per frame of DIR: status, PSR, APCE, TS, IoU)
+//   wingman-lt-timing --write-synthetic DIR   (synthetic day/thermal, seeds 1-3, 640x480, in
+//                                              the OTB layout under DIR, for wingman-eval)
 //
 // (1) The synthetic day sequence rendered at the given size (target scaled with the frame, pole
 //     occlusion, exit and re-entry): per-frame Update times, median and worst over all frames,
@@ -11,10 +13,12 @@
 //     median over frames of the Update time, median over runs; the ratio of the fps.
 // Frames are rendered or decoded outside the timed span (Update's own time_ms is used).
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "service/sequence/metrics.h"
@@ -30,6 +34,7 @@ using wingman::TrackStatus;
 
 struct Times {
   std::vector<double> all, block, lost;
+  std::vector<std::pair<double, std::string>> slowest;  // (ms, "frame N status"), worst first
 };
 
 double Max(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
@@ -51,6 +56,9 @@ bool Run(const wingman::sequence::SequenceSource& seq, int end, const TrackerOpt
       return false;
     }
     times->all.push_back(r->time_ms);
+    times->slowest.emplace_back(r->time_ms, "frame " + std::to_string(i) + " " +
+                                                wingman::TrackStatusName(r->status) +
+                                                (r->redetected ? " (re-detected)" : ""));
     if (r->blocks_searched > 0) {
       times->block.push_back(r->time_ms);
     } else if (!wingman::HasMeasurement(r->status)) {
@@ -108,6 +116,33 @@ int TraceSequence(const std::string& dir) {
   return 0;
 }
 
+// Writes the synthetic sequences with a pole occlusion and an exit and re-entry, day and thermal,
+// seeds 1-3 (seed 1 = the built-in ones), as DIR/synthetic_<look>_s<seed>.
+int WriteSynthetic(const std::string& dir) {
+  for (auto look : {wingman::sequence::SyntheticLook::kDay, wingman::sequence::SyntheticLook::kThermal}) {
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      wingman::sequence::SyntheticOptions so;
+      so.look = look;
+      so.seed = seed;
+      so.name = std::string("synthetic_") + wingman::sequence::SyntheticLookName(look) + "_s" +
+                std::to_string(seed);
+      auto seq = wingman::sequence::SyntheticSequence::Create(so);
+      if (!seq.ok()) {
+        std::fprintf(stderr, "%s\n", seq.status().ToString().c_str());
+        return 1;
+      }
+      if (auto s = wingman::sequence::WriteSequence(**seq, dir + "/" + so.name); !s.ok()) {
+        std::fprintf(stderr, "%s\n", s.ToString().c_str());
+        return 1;
+      }
+      std::printf("wrote %s/%s (occlusion %d-%d, out of view %d-%d)\n", dir.c_str(),
+                  so.name.c_str(), (*seq)->occlusion().begin, (*seq)->occlusion().end - 1,
+                  (*seq)->out_of_view().begin, (*seq)->out_of_view().end - 1);
+    }
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -121,6 +156,8 @@ int main(int argc, char** argv) {
       height = std::atoi(argv[++i]);
     } else if (a == "--reps" && i + 1 < argc) {
       reps = std::max(1, std::atoi(argv[++i]));
+    } else if (a == "--write-synthetic" && i + 1 < argc) {
+      return WriteSynthetic(argv[++i]);
     } else if (a == "--trace" && i + 1 < argc) {
       return TraceSequence(argv[++i]);
     } else if (a == "--seq" && i + 1 < argc) {
@@ -149,6 +186,10 @@ int main(int argc, char** argv) {
               t.block.empty() ? 0.0 : wingman::eval::Median(t.block), Max(t.block));
   std::printf("  other frames without a measurement: %zu, median %.2f ms, worst %.2f ms\n",
               t.lost.size(), t.lost.empty() ? 0.0 : wingman::eval::Median(t.lost), Max(t.lost));
+  std::sort(t.slowest.begin(), t.slowest.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (size_t i = 0; i < t.slowest.size() && i < 5; ++i) {
+    std::printf("  slowest: %.2f ms, %s\n", t.slowest[i].first, t.slowest[i].second.c_str());
+  }
   CompareOnOff(so.name + " 1-96", **seq, (*seq)->occlusion().begin, reps);
   for (const std::string& dir : seqs) {
     auto disk = wingman::sequence::DiskSequence::Open(dir);
