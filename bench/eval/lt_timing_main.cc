@@ -109,9 +109,13 @@ int TraceSequence(const std::string& dir) {
     if (!r.ok()) return 1;
     const auto gt = (*seq)->GroundTruth(i);
     const double iou = !gt ? -1.0 : wingman::HasMeasurement(r->status) ? wingman::eval::IoU(r->box, *gt) : 0.0;
-    std::printf("%d %s psr %.2f apce %.1f ts %.2f scr %.2f tmpl %d blocks %d iou %.2f%s\n", i,
-                wingman::TrackStatusName(r->status), r->psr, r->apce, r->ts, r->scr,
-                r->templates_used, r->blocks_searched, iou, r->drift ? " drift" : "");
+    const cv::Rect2f g = gt ? *gt : cv::Rect2f();
+    std::printf("%d %s psr %.2f apce %.1f ts %.2f scr %.2f tmpl %d blocks %d iou %.2f box "
+                "%.0f,%.0f,%.0f,%.0f gt %.0f,%.0f,%.0f,%.0f conf %.2f%s\n",
+                i, wingman::TrackStatusName(r->status), r->psr, r->apce, r->ts, r->scr,
+                r->templates_used, r->blocks_searched, iou, r->box.x, r->box.y, r->box.width,
+                r->box.height, g.x, g.y, g.width, g.height, r->confirm_psr,
+                r->drift ? " drift" : "");
   }
   return 0;
 }

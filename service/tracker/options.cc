@@ -106,6 +106,9 @@ absl::Status TrackerOptions::Validate() const {
   if (!finite(redetect_confirm_psr) || redetect_confirm_psr <= psr_lost) {
     return Bad("redetect_confirm_psr", redetect_confirm_psr, "finite and > psr_lost");
   }
+  if (!(redetect_confirm_apce_ratio >= 0.f && redetect_confirm_apce_ratio <= 1.f)) {
+    return Bad("redetect_confirm_apce_ratio", redetect_confirm_apce_ratio, "in [0, 1]");
+  }
   if (!(redetect_distance_sigma > 0.f) || !finite(redetect_distance_sigma)) {
     return Bad("redetect_distance_sigma", redetect_distance_sigma, "> 0");
   }

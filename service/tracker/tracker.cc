@@ -289,7 +289,7 @@ class DsstTracker final : public Tracker {
         d.psr > options_.psr_update &&
         d.apce >= options_.apce_update_ratio * static_cast<float>(apce_mean_);
     const bool weak =
-        !confident && result->ts < options_.ts_quality && d.psr < options_.weak_psr;
+        !confident && d.psr < options_.weak_psr;
     weak_streak_ = weak ? weak_streak_ + 1 : 0;
     const bool joint_drift =
         apce_ratio < options_.apce_drift_ratio && result->ts < options_.ts_quality &&
@@ -489,9 +489,10 @@ class DsstTracker final : public Tracker {
       std::vector<kernels::TranslationDetectResult> conf;
       if (auto s = backend_->DetectTranslation(f, creqs, &conf); !s.ok()) return s;
       int accepted = -1;
+      for (const auto& c : conf) result->confirm_psr = std::max(result->confirm_psr, c.psr);
       for (size_t i = 0; i < conf.size() && accepted < 0; ++i) {
         if (conf[i].psr > options_.redetect_confirm_psr &&
-            conf[i].apce >= options_.apce_drift_ratio * static_cast<float>(apce_mean_)) {
+            conf[i].apce >= options_.redetect_confirm_apce_ratio * static_cast<float>(apce_mean_)) {
           accepted = static_cast<int>(i);
         }
       }

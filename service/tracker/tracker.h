@@ -90,10 +90,10 @@ struct TrackerOptions {
   float scr_band = 2.8f;          // SCR band (MPBTrack's best, their Table 3)
   int scr_history = 20;           // sizes of good frames kept for SCR
   bool drift_needs_scr = true;
-  // A run of more than uncertain_lost_frames consecutive uncertain frames whose TS is below
-  // ts_quality and whose PSR is below weak_psr is also a drift (the filter has not been able to
-  // learn for that long and its peak is weak: it sits on an occluder or the background).
-  // 0 disables.
+  // A run of more than uncertain_lost_frames consecutive uncertain frames whose PSR is below
+  // weak_psr is also a drift (the filter has not been able to learn for that long and its peak
+  // is weak: it sits on an occluder or the background; TS does not separate these from a
+  // deforming target on the dev set, so it is not part of this rule). 0 disables.
   int uncertain_lost_frames = 5;
   float weak_psr = 7.5f;
   // Motion model (Kalman, state [x, y, w, h, vx, vy]): Q = q I, R = r I. While the target is
@@ -108,9 +108,10 @@ struct TrackerOptions {
   int redetector_update_interval = 5;
   // Re-detection: a candidate needs PSR > redetect_candidate_psr (from H_rd, H_t or the
   // initial template) and is accepted only when H_t, correlated at the candidate, gives PSR >
-  // redetect_confirm_psr and APCE >= apce_drift_ratio x its running mean.
+  // redetect_confirm_psr and APCE >= redetect_confirm_apce_ratio x its running mean.
   float redetect_candidate_psr = 6.0f;
   float redetect_confirm_psr = 8.0f;
+  float redetect_confirm_apce_ratio = 0.15f;
   // Candidates are ranked by PSR x exp(-0.5 (d / (redetect_distance_sigma x D))^2), d their
   // distance from the local search center, D the search window's diagonal (a look-alike far
   // away loses against the target near where it was lost); the best redetect_confirm_candidates
@@ -186,6 +187,7 @@ struct TrackResult {
   bool template_stored = false;       // this frame's sample became a memory template
   int templates_used = 0;          // memory templates correlated besides H_t on this frame
   int blocks_searched = 0;         // block-search windows correlated on this frame
+  float confirm_psr = 0.f;         // while lost: the best H_t PSR at a re-detection candidate
   int frames_lost = 0;             // consecutive frames without a measurement, this one included
   double time_ms = 0.0;  // wall time of this Update
 };
