@@ -110,7 +110,7 @@ struct TrackerOptions {
   // initial template) and is accepted only when H_t, correlated at the candidate, gives PSR >
   // redetect_confirm_psr and APCE >= redetect_confirm_apce_ratio x its running mean.
   float redetect_candidate_psr = 6.0f;
-  float redetect_confirm_psr = 8.0f;
+  float redetect_confirm_psr = 8.5f;
   float redetect_confirm_apce_ratio = 0.15f;
   // Candidates are ranked by PSR x exp(-0.5 (d / (redetect_distance_sigma x D))^2), d their
   // distance from the local search center, D the search window's diagonal (a look-alike far
@@ -138,11 +138,15 @@ struct TrackerOptions {
   int trajectory_history = 30;
   // Template memory (MPBTrack's dynamic templates): up to template_memory_size templates (a
   // filter trained on one frame's sample), one taken at most every template_interval tracked
-  // frames whose TS > ts_quality, plus the initial one (the first frame's sample). Templates used per frame: TemplateCount (longterm.h) of the previous
-  // frame's APCE ratio, at most template_max_used (1 disables the memory).
+  // frames whose TS > ts_quality, plus the initial one (the first frame's sample). Templates used
+  // per frame: TemplateCount (longterm.h) of the previous frame's APCE ratio, at most
+  // template_max_used. 1 (the default) disables the memory: on the dev set the extra correlations
+  // run on every frame of a long low-APCE stretch (vottir2015_horse: +60 % median frame time),
+  // beyond the 20 % budget of the long-term machinery; the initial template is always kept and
+  // searched while the target is lost.
   int template_memory_size = 8;
   int template_interval = 10;
-  int template_max_used = 4;
+  int template_max_used = 1;
   float template_sigmoid_center = 0.5f;
   float template_sigmoid_slope = 12.f;
 

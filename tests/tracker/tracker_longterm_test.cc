@@ -347,6 +347,32 @@ TEST(BlockSearchBatchTest, AWholeSearchInOneBatch) {
   EXPECT_GE(searches, 1);
 }
 
+// The template memory switched on: templates are stored only on tracked frames with TS above
+// ts_quality, the memory stays bounded, and they are used (in H_t's batch) only when the previous
+// frame's APCE fell, never more than template_max_used - 1 of them.
+TEST(TemplateMemoryTest, StoredOnGoodFramesUsedWhenApceDrops) {
+  auto seq = sequence::MakeBuiltinSynthetic(sequence::SyntheticLook::kDay);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  TrackerOptions options;
+  options.template_max_used = 4;
+  const TrackRun run = RunSequence(**seq, options);
+  CheckConsistency(run, options);
+  int stored = 0, used = 0;
+  for (size_t i = 1; i < run.results.size(); ++i) {
+    const TrackResult& r = run.results[i];
+    stored += r.template_stored;
+    if (r.templates_used > 0) {
+      ++used;
+      EXPECT_LE(r.templates_used, options.template_max_used - 1) << "frame " << i;
+      ASSERT_FALSE(run.batches[i].empty());
+      EXPECT_EQ(run.batches[i].front(), 1 + r.templates_used) << "frame " << i;
+    }
+  }
+  EXPECT_GE(stored, 2);
+  EXPECT_GE(used, 1);
+  EXPECT_LT(used, static_cast<int>(run.results.size()) - 1);  // not on every frame
+}
+
 // Short-term mode (long_term = false) keeps the previous behaviour: no re-detector, no blocks.
 TEST(ShortTermModeTest, NoLongTermMachinery) {
   auto seq = sequence::MakeBuiltinSynthetic(sequence::SyntheticLook::kDay);
