@@ -1,9 +1,10 @@
 // wingman-lt-timing: frame times of the long-term machinery on the CPU backend.
 //
 //   wingman-lt-timing [--width 1280 --height 720] [--reps 3] [--seq DIR ...]
-//   wingman-lt-timing --trace DIR     (one line per frame of DIR: status, PSR, APCE, TS, IoU)
-//   wingman-lt-timing --write-synthetic DIR   (synthetic day/thermal, seeds 1-3, 640x480, in
-//                                              the OTB layout under DIR, for wingman-eval)
+//   wingman-lt-timing --trace DIR     (one line per frame of DIR: status, PSR, APCE, TS, IoU;
+//                                      --trace-short-term DIR: the same with long_term off)
+//   wingman-lt-timing [--width W --height H] --write-synthetic DIR   (synthetic day/thermal,
+//       seeds 1-3, at --width x --height, in the OTB layout under DIR, for wingman-eval)
 //
 // (1) The synthetic day sequence rendered at the given size (target scaled with the frame, pole
 //     occlusion, exit and re-entry): per-frame Update times, median and worst over all frames,
@@ -35,6 +36,8 @@ using wingman::TrackStatus;
 struct Times {
   std::vector<double> all, block, lost;
   std::vector<std::pair<double, std::string>> slowest;  // (ms, "frame N status"), worst first
+  std::vector<std::pair<int, std::string>> changes;     // (frame, status) where the status changed
+  std::vector<double> ious;                              // per present frame (0 without a box)
 };
 
 double Max(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
@@ -56,6 +59,13 @@ bool Run(const wingman::sequence::SequenceSource& seq, int end, const TrackerOpt
       return false;
     }
     times->all.push_back(r->time_ms);
+    const std::string name = wingman::TrackStatusName(r->status);
+    if (times->changes.empty() || times->changes.back().second != name) {
+      times->changes.emplace_back(i, name);
+    }
+    if (const auto gt = seq.GroundTruth(i); gt) {
+      times->ious.push_back(wingman::HasMeasurement(r->status) ? wingman::eval::IoU(r->box, *gt) : 0.0);
+    }
     times->slowest.emplace_back(r->time_ms, "frame " + std::to_string(i) + " " +
                                                 wingman::TrackStatusName(r->status) +
                                                 (r->redetected ? " (re-detected)" : ""));
@@ -92,13 +102,15 @@ void CompareOnOff(const std::string& name, const wingman::sequence::SequenceSour
 }
 
 // One line per frame: the tracker's status and confidence values beside the ground truth.
-int TraceSequence(const std::string& dir) {
+int TraceSequence(const std::string& dir, bool long_term) {
   auto seq = wingman::sequence::DiskSequence::Open(dir);
   if (!seq.ok()) {
     std::fprintf(stderr, "%s\n", seq.status().ToString().c_str());
     return 1;
   }
-  auto tracker = wingman::Tracker::Create(TrackerOptions{});
+  TrackerOptions options;
+  options.long_term = long_term;
+  auto tracker = wingman::Tracker::Create(options);
   auto first = (*seq)->Frame(0);
   const auto box = (*seq)->GroundTruth(0);
   if (!tracker.ok() || !first.ok() || !box || !(*tracker)->Init(*first, *box).ok()) return 1;
@@ -111,25 +123,28 @@ int TraceSequence(const std::string& dir) {
     const double iou = !gt ? -1.0 : wingman::HasMeasurement(r->status) ? wingman::eval::IoU(r->box, *gt) : 0.0;
     const cv::Rect2f g = gt ? *gt : cv::Rect2f();
     std::printf("%d %s psr %.2f apce %.1f ts %.2f scr %.2f tmpl %d blocks %d iou %.2f box "
-                "%.0f,%.0f,%.0f,%.0f gt %.0f,%.0f,%.0f,%.0f conf %.2f%s\n",
+                "%.0f,%.0f,%.0f,%.0f gt %.0f,%.0f,%.0f,%.0f conf %.2f ms %.3f%s\n",
                 i, wingman::TrackStatusName(r->status), r->psr, r->apce, r->ts, r->scr,
                 r->templates_used, r->blocks_searched, iou, r->box.x, r->box.y, r->box.width,
                 r->box.height, g.x, g.y, g.width, g.height, r->confirm_psr,
-                r->drift ? " drift" : "");
+                r->time_ms, r->drift ? " drift" : "");
   }
   return 0;
 }
 
 // Writes the synthetic sequences with a pole occlusion and an exit and re-entry, day and thermal,
 // seeds 1-3 (seed 1 = the built-in ones), as DIR/synthetic_<look>_s<seed>.
-int WriteSynthetic(const std::string& dir) {
+int WriteSynthetic(const std::string& dir, int width, int height) {
   for (auto look : {wingman::sequence::SyntheticLook::kDay, wingman::sequence::SyntheticLook::kThermal}) {
     for (std::uint64_t seed = 1; seed <= 3; ++seed) {
       wingman::sequence::SyntheticOptions so;
       so.look = look;
       so.seed = seed;
+      so.frame_size = {width, height};
+      const float k = static_cast<float>(height) / 480.f;
+      so.target_size = {56.f * k, 36.f * k};
       so.name = std::string("synthetic_") + wingman::sequence::SyntheticLookName(look) + "_s" +
-                std::to_string(seed);
+                std::to_string(seed) + (height != 480 ? "_" + std::to_string(height) + "p" : "");
       auto seq = wingman::sequence::SyntheticSequence::Create(so);
       if (!seq.ok()) {
         std::fprintf(stderr, "%s\n", seq.status().ToString().c_str());
@@ -161,9 +176,11 @@ int main(int argc, char** argv) {
     } else if (a == "--reps" && i + 1 < argc) {
       reps = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--write-synthetic" && i + 1 < argc) {
-      return WriteSynthetic(argv[++i]);
+      return WriteSynthetic(argv[++i], width, height);
     } else if (a == "--trace" && i + 1 < argc) {
-      return TraceSequence(argv[++i]);
+      return TraceSequence(argv[++i], true);
+    } else if (a == "--trace-short-term" && i + 1 < argc) {
+      return TraceSequence(argv[++i], false);
     } else if (a == "--seq" && i + 1 < argc) {
       seqs.push_back(argv[++i]);
     } else {
@@ -190,6 +207,11 @@ int main(int argc, char** argv) {
               t.block.empty() ? 0.0 : wingman::eval::Median(t.block), Max(t.block));
   std::printf("  other frames without a measurement: %zu, median %.2f ms, worst %.2f ms\n",
               t.lost.size(), t.lost.empty() ? 0.0 : wingman::eval::Median(t.lost), Max(t.lost));
+  double mean_iou = 0.0;
+  for (double v : t.ious) mean_iou += v / static_cast<double>(t.ious.size());
+  std::printf("  AUC %.3f, mean IoU %.3f; status changes:", wingman::eval::Auc(wingman::eval::SuccessCurve(t.ious)), mean_iou);
+  for (const auto& [frame, status] : t.changes) std::printf(" %d:%s", frame, status.c_str());
+  std::printf("\n");
   std::sort(t.slowest.begin(), t.slowest.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   for (size_t i = 0; i < t.slowest.size() && i < 5; ++i) {
     std::printf("  slowest: %.2f ms, %s\n", t.slowest[i].first, t.slowest[i].second.c_str());

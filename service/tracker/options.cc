@@ -109,6 +109,9 @@ absl::Status TrackerOptions::Validate() const {
   if (!(redetect_confirm_apce_ratio >= 0.f && redetect_confirm_apce_ratio <= 1.f)) {
     return Bad("redetect_confirm_apce_ratio", redetect_confirm_apce_ratio, "in [0, 1]");
   }
+  if (redetect_probation < 0 || redetect_probation > 100) {
+    return Bad("redetect_probation", redetect_probation, "in [0, 100]");
+  }
   if (!(redetect_distance_sigma > 0.f) || !finite(redetect_distance_sigma)) {
     return Bad("redetect_distance_sigma", redetect_distance_sigma, "> 0");
   }
@@ -143,6 +146,7 @@ absl::Status TrackerOptions::Validate() const {
   if (template_max_used < 1 || template_max_used > 10) {
     return Bad("template_max_used", template_max_used, "in [1, 10] (1 disables the memory)");
   }
+  if (template_stride < 1) return Bad("template_stride", template_stride, ">= 1");
   if (!finite(template_sigmoid_center)) {
     return Bad("template_sigmoid_center", template_sigmoid_center, "finite");
   }

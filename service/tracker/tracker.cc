@@ -165,6 +165,8 @@ class DsstTracker final : public Tracker {
     confident_velocity_ = {0.f, 0.f};
     frames_since_confident_ = 0;
     weak_streak_ = 0;
+    frames_since_templates_ = 0;
+    probation_ = 0;
     redetector_eligible_ = 0;
     frames_since_template_ = 0;
     initialized_ = true;
@@ -218,7 +220,9 @@ class DsstTracker final : public Tracker {
     const kernels::Window search = TranslationWindow();
     std::vector<kernels::TranslationDetectRequest> reqs{{translation_model_, search, false}};
     // Dynamic templates: the previous frame's APCE decides how many memory templates join H_t.
-    if (options_.long_term && options_.template_max_used > 1 && !templates_.empty()) {
+    ++frames_since_templates_;
+    if (options_.long_term && options_.template_max_used > 1 && !templates_.empty() &&
+        frames_since_templates_ >= options_.template_stride) {
       const int count =
           longterm::TemplateCount(prev_apce_ratio_, options_.template_max_used,
                                   options_.template_sigmoid_center, options_.template_sigmoid_slope);
@@ -228,6 +232,7 @@ class DsstTracker final : public Tracker {
         for (int i : longterm::SelectTemplates(scores, count - 1)) {
           reqs.push_back({templates_[i].model, search, false});
         }
+        frames_since_templates_ = 0;
       }
     }
     std::vector<kernels::TranslationDetectResult> det;
@@ -296,13 +301,28 @@ class DsstTracker final : public Tracker {
         (!options_.drift_needs_scr || longterm::ScrOutsideBand(result->scr, options_.scr_band));
     const bool weak_too_long =
         options_.uncertain_lost_frames > 0 && weak_streak_ > options_.uncertain_lost_frames;
-    if (options_.long_term && (joint_drift || weak_too_long)) {
+    const bool failed_probation = probation_ > 0 && d.psr < options_.weak_psr;
+    if (options_.long_term && (joint_drift || weak_too_long || failed_probation)) {
       // Drift: this frame's box is not the target's; undo the step and handle it as a loss.
       center_ = old_center;
       scale_ = old_scale;
       weak_streak_ = 0;
+      probation_ = 0;
       EnterLoss(f.image.size(), result);
       result->drift = true;
+      return absl::OkStatus();
+    }
+    if (probation_ > 0) {
+      // A re-found target on probation: followed, not yet reported nor learned from; its scale is
+      // kept (the scale filter's output is not applied).
+      --probation_;
+      scale_ = old_scale;
+      result->scale_psr = 0.f;
+      last_box_ = BoxAt(center_);
+      kalman_.Correct(last_box_);
+      result->status = TrackStatus::kRedetecting;
+      result->predicted = true;
+      result->box = last_box_;
       return absl::OkStatus();
     }
 
@@ -516,7 +536,12 @@ class DsstTracker final : public Tracker {
           trajectory_.erase(trajectory_.begin());
         }
         prev_apce_ratio_ = 1.f;
-        result->status = TrackStatus::kUncertain;  // reported, nothing learned on this frame
+        // On probation from here (redetect_probation frames without a measurement); with no
+        // probation the box is reported at once, nothing learned on this frame.
+        probation_ = options_.redetect_probation;
+        result->status =
+            probation_ > 0 ? TrackStatus::kRedetecting : TrackStatus::kUncertain;
+        result->predicted = probation_ > 0;
         result->redetected = true;
         result->psr = c.psr;
         result->apce = c.apce;
@@ -623,7 +648,9 @@ class DsstTracker final : public Tracker {
   cv::Rect2f confident_box_;        // the last box measured with PSR >= weak_psr
   cv::Point2f confident_velocity_;  // the motion model's velocity then, px per frame
   int frames_since_confident_ = 0;
-  int weak_streak_ = 0;  // consecutive uncertain frames with TS < ts_quality
+  int weak_streak_ = 0;  // consecutive uncertain frames with PSR < weak_psr
+  int frames_since_templates_ = 0;  // frames since the memory templates were last correlated
+  int probation_ = 0;               // frames of probation left after a re-detection
   int redetector_eligible_ = 0;
   int frames_since_template_ = 0;
 };

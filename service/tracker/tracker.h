@@ -112,6 +112,10 @@ struct TrackerOptions {
   float redetect_candidate_psr = 6.0f;
   float redetect_confirm_psr = 8.5f;
   float redetect_confirm_apce_ratio = 0.15f;
+  // After a re-detection the target is on probation for redetect_probation frames: reported
+  // `redetecting` (no measurement, nothing learned); a frame with PSR < weak_psr on probation is a
+  // loss again. Tracking resumes (with a measurement) after the probation.
+  int redetect_probation = 2;
   // Candidates are ranked by PSR x exp(-0.5 (d / (redetect_distance_sigma x D))^2), d their
   // distance from the local search center, D the search window's diagonal (a look-alike far
   // away loses against the target near where it was lost); the best redetect_confirm_candidates
@@ -140,13 +144,14 @@ struct TrackerOptions {
   // filter trained on one frame's sample), one taken at most every template_interval tracked
   // frames whose TS > ts_quality, plus the initial one (the first frame's sample). Templates used
   // per frame: TemplateCount (longterm.h) of the previous frame's APCE ratio, at most
-  // template_max_used. 1 (the default) disables the memory: on the dev set the extra correlations
-  // run on every frame of a long low-APCE stretch (vottir2015_horse: +60 % median frame time),
-  // beyond the 20 % budget of the long-term machinery; the initial template is always kept and
-  // searched while the target is lost.
+  // template_max_used (1 disables the memory), and on at most one frame in template_stride (a
+  // long low-APCE stretch would otherwise add the extra correlations to every frame:
+  // vottir2015_horse, +60 % median frame time with stride 1). The initial template is also
+  // searched on every frame while the target is lost.
   int template_memory_size = 8;
   int template_interval = 10;
-  int template_max_used = 1;
+  int template_max_used = 4;
+  int template_stride = 3;
   float template_sigmoid_center = 0.5f;
   float template_sigmoid_slope = 12.f;
 
@@ -158,7 +163,7 @@ enum class TrackStatus {
   kTracking,     // PSR > T_t and APCE >= apce_update_ratio x its mean: confident, filter updated
   kUncertain,    // otherwise, with PSR > T_m: box reported, filter not updated
   kLost,         // PSR <= T_m or drift: no measurement; the search follows the prediction
-  kRedetecting,  // lost, and a block search ran on this frame
+  kRedetecting,  // lost, and a block search ran on this frame, or a re-found target on probation
   kAbsent,       // the target left the view: waiting for it (local and periodic block search)
   kSearching,    // not yet found (automatic initialization)
 };

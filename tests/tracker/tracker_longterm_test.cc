@@ -220,8 +220,12 @@ void CheckConsistency(const TrackRun& run, const TrackerOptions& o) {
       EXPECT_TRUE(r.model_updated);
       EXPECT_GT(r.ts, o.ts_quality);
     }
-    if (r.status == TrackStatus::kRedetecting) {
-      EXPECT_GT(r.blocks_searched, 0);
+    if (r.blocks_searched > 0) {
+      EXPECT_TRUE(r.status == TrackStatus::kRedetecting || r.redetected);
+    }
+    if (r.redetected) {  // a re-found target goes on probation first
+      EXPECT_EQ(r.status, o.redetect_probation > 0 ? TrackStatus::kRedetecting
+                                                   : TrackStatus::kUncertain);
     }
     if (r.blocks_searched > 0) {
       // The blocks share one DetectTranslation call with the local search.
