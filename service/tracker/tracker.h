@@ -115,7 +115,7 @@ struct TrackerOptions {
   // After a re-detection the target is on probation for redetect_probation frames: reported
   // `redetecting` (no measurement, nothing learned); a frame with PSR < weak_psr on probation is a
   // loss again. Tracking resumes (with a measurement) after the probation.
-  int redetect_probation = 2;
+  int redetect_probation = 1;
   // Candidates are ranked by PSR x exp(-0.5 (d / (redetect_distance_sigma x D))^2), d their
   // distance from the local search center, D the search window's diagonal (a look-alike far
   // away loses against the target near where it was lost); the best redetect_confirm_candidates
