@@ -298,7 +298,10 @@ void Annotate(cv::Mat* canvas, const v1::TrackResponse& r) {
                    r.status() != v1::TRACK_STATUS_DROPPED;
   cv::Scalar color(0, 200, 0);
   if (r.status() == v1::TRACK_STATUS_UNCERTAIN) color = cv::Scalar(0, 200, 255);
-  if (r.status() == v1::TRACK_STATUS_LOST) color = cv::Scalar(0, 0, 255);
+  const bool predicted = r.status() == v1::TRACK_STATUS_LOST ||
+                         r.status() == v1::TRACK_STATUS_REDETECTING ||
+                         r.status() == v1::TRACK_STATUS_ABSENT;
+  if (predicted) color = cv::Scalar(0, 0, 255);
   if (box) {
     cv::rectangle(*canvas, cv::Rect2f(r.box().x(), r.box().y(), r.box().w(), r.box().h()), color, 2);
   }
@@ -410,7 +413,8 @@ int Track(wingman::Client& client, const Args& a, bool json) {
     auto r = (*stream)->Receive();
     if (!r.ok()) break;
     tracking += r->status() == v1::TRACK_STATUS_TRACKING;
-    lost += r->status() == v1::TRACK_STATUS_LOST;
+    lost += r->status() == v1::TRACK_STATUS_LOST || r->status() == v1::TRACK_STATUS_REDETECTING ||
+            r->status() == v1::TRACK_STATUS_ABSENT;
     latencies.push_back(r->latency_ms());
     const v1::RangeBearing& rb = r->range_bearing();
     if (json) {

@@ -88,6 +88,12 @@ std::string TrackStatusText(v1::TrackStatus status) {
       return "initialized";
     case v1::TRACK_STATUS_DROPPED:
       return "dropped";
+    case v1::TRACK_STATUS_REDETECTING:
+      return "redetecting";
+    case v1::TRACK_STATUS_ABSENT:
+      return "absent";
+    case v1::TRACK_STATUS_SEARCHING:
+      return "searching";
     default:
       return "unspecified";
   }

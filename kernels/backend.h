@@ -132,6 +132,12 @@ class Backend {
   // Short identifier, e.g. "cpu".
   virtual std::string_view name() const = 0;
 
+  // How many translation windows a caller that can spread optional work over frames (the blocks
+  // of a re-detection search) should put into one call to stay within a 30 fps frame budget on
+  // 1280x720 input; 0 = no limit (one batch is the cheapest way). A property of the backend, so
+  // callers never need to ask which backend they run on.
+  virtual int preferred_windows_per_call() const { return 0; }
+
   // Models live in the backend until released. A new model is untrained: Update with learning
   // rate 1 before Detect, or Detect fails with FAILED_PRECONDITION.
   virtual absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) = 0;

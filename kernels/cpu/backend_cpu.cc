@@ -66,6 +66,9 @@ class CpuBackend final : public Backend {
   explicit CpuBackend(bool parallel) : parallel_(parallel) {}
 
   std::string_view name() const override { return "cpu"; }
+  // Measured (README, "Long-term"): a 5x5 block search in one frame took 60-80 ms on 2 cores;
+  // 5 windows a frame keep every frame under 33 ms.
+  int preferred_windows_per_call() const override { return 5; }
 
   absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
     if (spec.cell_size < 1 || spec.cells.width < 4 || spec.cells.height < 4) {

@@ -145,6 +145,12 @@ wingman::v1::TrackStatus FromTrackStatus(TrackStatus status) {
       return wingman::v1::TRACK_STATUS_UNCERTAIN;
     case TrackStatus::kLost:
       return wingman::v1::TRACK_STATUS_LOST;
+    case TrackStatus::kRedetecting:
+      return wingman::v1::TRACK_STATUS_REDETECTING;
+    case TrackStatus::kAbsent:
+      return wingman::v1::TRACK_STATUS_ABSENT;
+    case TrackStatus::kSearching:
+      return wingman::v1::TRACK_STATUS_SEARCHING;
   }
   return wingman::v1::TRACK_STATUS_UNSPECIFIED;
 }

@@ -310,7 +310,9 @@ void Session::Process(PendingFrame& item) {
       resp.set_apce(r->apce);
       resp.set_scale(r->scale);
       resp.set_tracker_ms(r->time_ms);
-      if (r->status != TrackStatus::kLost) {
+      // Only measured boxes become range/bearing answers; a predicted box (lost, re-detecting,
+      // absent) is reported as such in the frame result but never as a fresh position.
+      if (HasMeasurement(r->status)) {
         box = r->box;
         uncertain = r->status == TrackStatus::kUncertain;
       }

@@ -21,12 +21,11 @@ using kernels::Backend;
 using kernels::Frame;
 using kernels::ModelId;
 
-// Blocks per frame of a block search when TrackerOptions::max_blocks_per_frame is 0: on the CPU
-// backend a frame with 5 blocks costs about as much as a tracked frame with templates (the
-// speed rule: no frame of a block search may exceed a 30 fps frame interval at 1280x720); on a
-// GPU backend the whole search (at most 9 x 9 blocks) is one batch, one submission.
-constexpr int kCpuBlocksPerFrame = 5;
-constexpr int kGpuBlocksPerFrame = 81;
+// Blocks per frame of a block search when TrackerOptions::max_blocks_per_frame is 0: what the
+// backend prefers per call (Backend::preferred_windows_per_call: 5 on the CPU backend, whose
+// frames must stay within a 30 fps frame interval at 1280x720), else the whole search (at most
+// 9 x 9 blocks) as one batch, one submission.
+constexpr int kWholeSearch = 81;
 
 // Frame ids unique across all trackers in the process (a backend may be shared).
 std::uint64_t NextFrameId() {
@@ -458,9 +457,10 @@ class DsstTracker final : public Tracker {
                                               options_.block_grid, window.size);
       }
     }
+    const int preferred = backend_->preferred_windows_per_call();
     const int max_blocks = options_.max_blocks_per_frame > 0 ? options_.max_blocks_per_frame
-                           : backend_->name() == "cpu"      ? kCpuBlocksPerFrame
-                                                            : kGpuBlocksPerFrame;
+                           : preferred > 0                   ? preferred
+                                                             : kWholeSearch;
     std::vector<longterm::Block> blocks;
     while (!pending_blocks_.empty() && static_cast<int>(blocks.size()) < max_blocks) {
       blocks.push_back(pending_blocks_.front());

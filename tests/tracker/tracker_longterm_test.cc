@@ -46,6 +46,7 @@ class RecordingBackend final : public kernels::Backend {
   explicit RecordingBackend(std::unique_ptr<kernels::Backend> inner) : inner_(std::move(inner)) {}
 
   std::string_view name() const override { return inner_->name(); }
+  int preferred_windows_per_call() const override { return inner_->preferred_windows_per_call(); }
   absl::StatusOr<kernels::ModelId> CreateTranslationModel(
       const kernels::TranslationSpec& spec) override {
     return inner_->CreateTranslationModel(spec);
