@@ -1,5 +1,6 @@
 #include "kernels/backend.h"
 
+#include <cmath>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -94,6 +95,47 @@ absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& opt
   LogOnce("wingman: backend auto: using the CPU backend (built without Vulkan)");
   return CreateCpuBackend(options.threads);
 #endif
+}
+
+absl::Status CheckFrame(const Frame& frame) {
+  if (frame.image.empty()) return absl::InvalidArgumentError("frame is empty");
+  const int t = frame.image.type();
+  if (t != CV_8UC1 && t != CV_8UC3 && t != CV_16UC1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame type ", t, " unsupported: use CV_8UC1, CV_8UC3 (BGR) or CV_16UC1"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckWindow(const Window& w) {
+  if (!std::isfinite(w.center.x) || !std::isfinite(w.center.y) || !std::isfinite(w.size.width) ||
+      !std::isfinite(w.size.height) || w.size.width <= 0.f || w.size.height <= 0.f) {
+    return absl::InvalidArgumentError("sampling window must have a finite center and size > 0");
+  }
+  // A window of more than 2^15 px per side cannot come from a real frame.
+  if (w.size.width > 32768.f || w.size.height > 32768.f) {
+    return absl::InvalidArgumentError("sampling window larger than 32768 px");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckLearningRate(float rate) {
+  if (!(rate > 0.f && rate <= 1.f)) {
+    return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
+  }
+  return absl::OkStatus();
+}
+
+cv::Mat CenterZeroShift(const cv::Mat& response) {
+  cv::Mat out(response.size(), response.type());
+  const int cy = response.rows / 2;
+  const int cx = response.cols / 2;
+  for (int y = 0; y < response.rows; ++y) {
+    for (int x = 0; x < response.cols; ++x) {
+      out.at<float>((y + cy) % response.rows, (x + cx) % response.cols) = response.at<float>(y, x);
+    }
+  }
+  return out;
 }
 
 bool IsFftFriendly(int n) {

@@ -180,6 +180,15 @@ struct BackendOptions {
 
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options);
 
+// Request checks shared by the backends (INVALID_ARGUMENT naming the problem): a frame of a
+// supported type, a finite window with sides in (0, 32768] px, a learning rate in (0, 1].
+absl::Status CheckFrame(const Frame& frame);
+absl::Status CheckWindow(const Window& window);
+absl::Status CheckLearningRate(float rate);
+// A response map with zero shift at index (0, 0) rearranged so that zero shift is at the
+// center (TranslationDetectResult::response).
+cv::Mat CenterZeroShift(const cv::Mat& response);
+
 // True if n's only prime factors are 2, 3 and 5 (FFT-friendly sizes).
 bool IsFftFriendly(int n);
 // The smallest 2,3,5-smooth integer >= n (n >= 1).

@@ -24,28 +24,6 @@ using cpu::ScaleFilterCpu;
 using cpu::SourceRegion;
 using cpu::TranslationFilterCpu;
 
-absl::Status CheckFrame(const Frame& frame) {
-  if (frame.image.empty()) return absl::InvalidArgumentError("frame is empty");
-  const int t = frame.image.type();
-  if (t != CV_8UC1 && t != CV_8UC3 && t != CV_16UC1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("frame type ", t, " unsupported: use CV_8UC1, CV_8UC3 (BGR) or CV_16UC1"));
-  }
-  return absl::OkStatus();
-}
-
-absl::Status CheckWindow(const Window& w) {
-  if (!std::isfinite(w.center.x) || !std::isfinite(w.center.y) || !std::isfinite(w.size.width) ||
-      !std::isfinite(w.size.height) || w.size.width <= 0.f || w.size.height <= 0.f) {
-    return absl::InvalidArgumentError("sampling window must have a finite center and size > 0");
-  }
-  // A window of more than 2^15 px per side cannot come from a real frame.
-  if (w.size.width > 32768.f || w.size.height > 32768.f) {
-    return absl::InvalidArgumentError("sampling window larger than 32768 px");
-  }
-  return absl::OkStatus();
-}
-
 // A translation model: the correlation filter and, when enabled, its histogram model.
 struct TranslationModel {
   TranslationFilterCpu filter;
@@ -228,9 +206,7 @@ class CpuBackend final : public Backend {
         return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
-      if (!(req.learning_rate > 0.f && req.learning_rate <= 1.f)) {
-        return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
-      }
+      if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
       TranslationModel& model = it->second;
       const std::shared_ptr<const SourceRegion> region =
           TranslationRegion(frame, model, req.window);
@@ -287,9 +263,7 @@ class CpuBackend final : public Backend {
       auto it = scale_.find(req.model);
       if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
-      if (!(req.learning_rate > 0.f && req.learning_rate <= 1.f)) {
-        return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
-      }
+      if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
       cv::Mat spectrum;
       ScaleSpectrum(frame, it->second, req.center, req.base_size, &spectrum);
       it->second.Update(spectrum, req.learning_rate);
@@ -379,18 +353,7 @@ class CpuBackend final : public Backend {
     filter.Transform(samples_, spectrum);
   }
 
-  // Moves zero shift from index (0, 0) to the map's center (for display).
-  static cv::Mat CenterZeroShift(const cv::Mat& response) {
-    cv::Mat out(response.size(), response.type());
-    const int cy = response.rows / 2;
-    const int cx = response.cols / 2;
-    for (int y = 0; y < response.rows; ++y) {
-      for (int x = 0; x < response.cols; ++x) {
-        out.at<float>((y + cy) % response.rows, (x + cx) % response.cols) = response.at<float>(y, x);
-      }
-    }
-    return out;
-  }
+
 
   const bool parallel_;  // spread independent work over OpenCV's worker threads
   ModelId next_id_ = 1;

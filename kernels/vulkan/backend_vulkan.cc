@@ -38,48 +38,7 @@ std::string& UnhealthyReason() {
   return reason;
 }
 
-absl::Status CheckFrame(const Frame& frame) {
-  if (frame.image.empty()) return absl::InvalidArgumentError("frame is empty");
-  const int t = frame.image.type();
-  if (t != CV_8UC1 && t != CV_8UC3 && t != CV_16UC1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("frame type ", t, " unsupported: use CV_8UC1, CV_8UC3 (BGR) or CV_16UC1"));
-  }
-  return absl::OkStatus();
-}
-
-absl::Status CheckWindow(const Window& w) {
-  if (!std::isfinite(w.center.x) || !std::isfinite(w.center.y) || !std::isfinite(w.size.width) ||
-      !std::isfinite(w.size.height) || w.size.width <= 0.f || w.size.height <= 0.f) {
-    return absl::InvalidArgumentError("sampling window must have a finite center and size > 0");
-  }
-  if (w.size.width > 32768.f || w.size.height > 32768.f) {
-    return absl::InvalidArgumentError("sampling window larger than 32768 px");
-  }
-  return absl::OkStatus();
-}
-
-absl::Status CheckRate(float rate) {
-  if (!(rate > 0.f && rate <= 1.f)) {
-    return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
-  }
-  return absl::OkStatus();
-}
-
 std::string ColourName(int num_bins) { return num_bins > 64 ? "colour" : "gray"; }
-
-// Moves zero shift from index (0, 0) to the map's center (for display), as the CPU backend.
-cv::Mat CenterZeroShift(const cv::Mat& response) {
-  cv::Mat out(response.size(), response.type());
-  const int cy = response.rows / 2;
-  const int cx = response.cols / 2;
-  for (int y = 0; y < response.rows; ++y) {
-    for (int x = 0; x < response.cols; ++x) {
-      out.at<float>((y + cy) % response.rows, (x + cx) % response.cols) = response.at<float>(y, x);
-    }
-  }
-  return out;
-}
 
 // Models of one geometry share device buffers, one slot per model, so that one dispatch can
 // serve requests on many models (the correlate and update kernels index models by slot).
@@ -395,7 +354,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
-      if (auto s = CheckRate(req.learning_rate); !s.ok()) return s;
+      if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
       models.push_back(&it->second);
     }
     std::vector<Window> windows;
@@ -545,7 +504,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       auto it = scale_.find(req.model);
       if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
-      if (auto s = CheckRate(req.learning_rate); !s.ok()) return s;
+      if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
       models.push_back(&it->second);
       sets.push_back({req.center, req.base_size});
     }
