@@ -3,6 +3,7 @@
 //   wingman [--server ADDR] [--json] [--timeout-ms N] COMMAND [ARGS]
 //   wingman track SOURCE [--init x,y,w,h] [--calibration FILE] [--target-size METRES]
 //                 [--save-video FILE] [--session ID] [--keep] [--frames N] [--encode raw|jpg|png]
+//                 [--fps F] [--realtime]
 //   wingman range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age S]
 //   wingman follow --session ID --pose x,y,z[,qw,qx,qy,qz] [--time NS] [--broadcast x,y,z]
 //   wingman sessions | health | metrics --session ID | close --session ID
@@ -10,9 +11,13 @@
 // SOURCE: a video file, a folder of images (or an OTB-layout sequence folder with img/ and
 // groundtruth.txt, whose first box is the default --init and whose calibration.yaml the default
 // --calibration), a camera index (0, 1, ...), or `synthetic[:day|thermal]` (the built-in
-// synthetic sequence). The calibration file is read here and sent inline. Output: one line per
+// synthetic sequence). The calibration file is read here and sent inline (intrinsics, target
+// size, camera_to_body and fps when it gives them). Frame n carries the capture timestamp
+// n / fps (--fps, else the calibration's or the video's, else 25); --realtime sends it at that
+// time, as a camera would, instead of as fast as the daemon answers. Output: one line per
 // frame, human-readable, or with --json one JSON object per line. Exit status: 0 ok, 1 runtime
 // error (the daemon's status is printed), 2 bad usage.
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -21,6 +26,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -32,6 +38,7 @@
 #include "absl/strings/str_split.h"
 #include "client/client.h"
 #include "service/geometry/camera.h"
+#include "service/geometry/range_bearing.h"
 #include "service/sequence/sequence.h"
 #include "service/sequence/synthetic.h"
 
@@ -45,7 +52,7 @@ constexpr char kUsage[] =
     "commands:\n"
     "  track SOURCE [--init x,y,w,h] [--calibration FILE] [--target-size METRES]\n"
     "               [--save-video FILE] [--session ID] [--keep] [--frames N]\n"
-    "               [--encode raw|jpg|png]\n"
+    "               [--encode raw|jpg|png] [--fps F] [--realtime]\n"
     "      SOURCE: video file | image folder | OTB sequence folder | camera index |\n"
     "              synthetic[:day|thermal]\n"
     "  range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age SECONDS]\n"
@@ -65,7 +72,7 @@ struct Args {
   std::map<std::string, bool> switches;       // --json, --watch, --keep
 };
 
-const char* const kSwitches[] = {"json", "watch", "keep", "help"};
+const char* const kSwitches[] = {"json", "watch", "keep", "realtime", "help"};
 
 absl::StatusOr<Args> ParseArgs(int argc, char** argv) {
   Args a;
@@ -331,6 +338,7 @@ int Track(wingman::Client& client, const Args& a, bool json) {
   std::string calibration = (*source)->calibration();
   if (auto it = a.values.find("calibration"); it != a.values.end()) calibration = it->second;
   double target_size = 0.0;
+  double fps = (*source)->fps();
   if (!calibration.empty()) {
     auto cal = wingman::geometry::LoadCalibration(calibration);
     if (!cal.ok()) return Fail(cal.status());
@@ -340,7 +348,20 @@ int Track(wingman::Client& client, const Args& a, bool json) {
     k->set_cx(cal->camera.cx);
     k->set_cy(cal->camera.cy);
     for (double d : cal->camera.distortion) k->add_distortion(d);
-    target_size = cal->target_size_m;
+    // The session keeps the default size reference (the box's larger side).
+    target_size = wingman::geometry::CalibrationTargetSize(*cal, wingman::geometry::SizeReference::kLargerSide);
+    if (cal->has_camera_to_body) {
+      const auto& t = cal->camera_to_body;
+      auto* pose = req.mutable_camera_to_body();
+      pose->set_qw(t.rotation.w());
+      pose->set_qx(t.rotation.x());
+      pose->set_qy(t.rotation.y());
+      pose->set_qz(t.rotation.z());
+      pose->set_tx(t.translation.x());
+      pose->set_ty(t.translation.y());
+      pose->set_tz(t.translation.z());
+    }
+    if (cal->fps > 0.0) fps = cal->fps;
   } else {
     // No calibration: a pinhole with f = image width (about 53 degrees horizontal field of view).
     auto* k = req.mutable_intrinsics();
@@ -373,6 +394,12 @@ int Track(wingman::Client& client, const Args& a, bool json) {
   if (auto it = a.values.find("frames"); it != a.values.end() && !absl::SimpleAtoi(it->second, &max_frames)) {
     return Usage("--frames must be an integer");
   }
+  if (auto it = a.values.find("fps"); it != a.values.end()) {
+    if (!absl::SimpleAtod(it->second, &fps) || !(fps > 0.0 && fps <= 10000.0)) {
+      return Usage("--fps must be a frame rate in (0, 10000]");
+    }
+  }
+  const bool realtime = a.switches.count("realtime") && a.switches.at("realtime");
   std::string encode = "raw";
   if (auto it = a.values.find("encode"); it != a.values.end()) encode = it->second;
   if (encode != "raw" && encode != "jpg" && encode != "png") return Usage("--encode raw|jpg|png");
@@ -386,7 +413,7 @@ int Track(wingman::Client& client, const Args& a, bool json) {
   }
   cv::VideoWriter video;
   if (auto it = a.values.find("save-video"); it != a.values.end()) {
-    video.open(it->second, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), (*source)->fps(),
+    video.open(it->second, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps,
                first->size());
     if (!video.isOpened()) {
       client.CloseSession(id).IgnoreError();
@@ -396,13 +423,16 @@ int Track(wingman::Client& client, const Args& a, bool json) {
   auto stream = client.StartTrack(id);
   if (!stream.ok()) return Fail(stream.status());
   std::signal(SIGINT, OnSignal);
-  const double period_ns = 1e9 / (*source)->fps();
+  const double period_ns = 1e9 / fps;
+  const auto start = std::chrono::steady_clock::now();
   cv::Mat frame = *first;
   int n = 0, tracking = 0, lost = 0;
   std::vector<double> latencies;
   absl::Status failure;
   while (!frame.empty() && (max_frames < 0 || n < max_frames) && !g_stop) {
     const int64_t t = static_cast<int64_t>(n * period_ns);
+    // --realtime: frame n leaves at start + n / fps, as from a camera.
+    if (realtime) std::this_thread::sleep_until(start + std::chrono::nanoseconds(t));
     auto msg = encode == "raw" ? wingman::MakeRawFrame(frame, t)
                                : wingman::MakeEncodedFrame(frame, "." + encode, t);
     if (!msg.ok()) {

@@ -2,6 +2,8 @@
 #include "service/daemon/service.h"
 
 #include <cmath>
+#include <optional>
+#include <string>
 
 #include "absl/strings/str_cat.h"
 #include "service/daemon/convert.h"
@@ -53,7 +55,7 @@ absl::StatusOr<std::shared_ptr<Session>> WingmanService::Find(const std::string&
 
 absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionRequest& req) const {
   SessionConfig c;
-  double file_target_size = 0.0;
+  std::optional<geometry::Calibration> file;
   switch (req.calibration_case()) {
     case v1::OpenSessionRequest::kIntrinsics:
       c.camera = ToCameraModel(req.intrinsics());
@@ -62,7 +64,7 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
       auto cal = geometry::LoadCalibration(req.calibration_file());
       if (!cal.ok()) return absl::InvalidArgumentError(std::string(cal.status().message()));
       c.camera = cal->camera;
-      file_target_size = cal->target_size_m;
+      file = *std::move(cal);
       break;
     }
     default:
@@ -90,7 +92,12 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
   }
   if (absl::Status s = c.camera.Validate(); !s.ok()) return s;
   double target = req.target_size_m();
-  if (target == 0.0) target = file_target_size;
+  if (target == 0.0 && file) {
+    // The file's width or height, whichever the session measures (geometry.size_reference).
+    auto reference = ToRangeBearingOptions(req.geometry(), 1.0);
+    if (!reference.ok()) return reference.status();
+    target = geometry::CalibrationTargetSize(*file, reference->size_reference);
+  }
   if (target == 0.0) {
     return absl::InvalidArgumentError(
         "target_size_m is required (> 0, metres) when the calibration does not give it");
@@ -102,6 +109,8 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
     auto t = ToTransform(req.camera_to_body());
     if (!t.ok()) return t.status();
     c.camera_to_body = *t;
+  } else if (file && file->has_camera_to_body) {
+    c.camera_to_body = file->camera_to_body;
   }
   auto follow = ToFollowOptions(req.follow());
   if (!follow.ok()) return follow.status();

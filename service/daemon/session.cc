@@ -501,6 +501,10 @@ wingman::v1::SessionMetrics Session::Metrics() const {
   m.set_lost(status_counts_[wingman::v1::TRACK_STATUS_LOST]);
   m.set_no_target(status_counts_[wingman::v1::TRACK_STATUS_NO_TARGET]);
   m.set_initialized(status_counts_[wingman::v1::TRACK_STATUS_INITIALIZED]);
+  m.set_redetecting(status_counts_[wingman::v1::TRACK_STATUS_REDETECTING]);
+  m.set_absent(status_counts_[wingman::v1::TRACK_STATUS_ABSENT]);
+  m.set_searching(status_counts_[wingman::v1::TRACK_STATUS_SEARCHING]);
+  m.set_dropped(status_counts_[wingman::v1::TRACK_STATUS_DROPPED]);
   return m;
 }
 

@@ -167,7 +167,7 @@ class Session {
   uint64_t frames_received_ = 0;
   uint64_t frames_processed_ = 0;
   uint64_t frames_dropped_ = 0;
-  uint64_t status_counts_[7] = {};
+  uint64_t status_counts_[wingman::v1::TrackStatus_ARRAYSIZE] = {};
   std::deque<Processed> history_;    // last 256 processed frames
   std::deque<double> latencies_ms_;  // last 1024
   std::deque<double> tracker_ms_;    // last 1024

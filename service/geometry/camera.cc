@@ -1,6 +1,7 @@
 // Camera model, transforms and calibration files (camera.h).
 #include "service/geometry/camera.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -168,13 +169,52 @@ absl::StatusOr<Calibration> LoadCalibration(const std::string& path) {
     if (!fs["image_height"].empty()) {
       out.camera.image_size.height = static_cast<int>(fs["image_height"]);
     }
-    if (!fs["target_size_m"].empty()) out.target_size_m = static_cast<double>(fs["target_size_m"]);
+    const cv::FileNode size = fs["target_size_m"];
+    if (size.isSeq()) {
+      if (size.size() != 2) {
+        return bad(absl::StrCat("target_size_m has ", size.size(),
+                                " values; expected one size or [width, height]"));
+      }
+      out.target_width_m = static_cast<double>(size[0]);
+      out.target_height_m = static_cast<double>(size[1]);
+    } else if (!size.empty() && !size.isNone()) {
+      out.target_size_m = static_cast<double>(size);
+    }
+    if (!fs["target_width_m"].empty()) out.target_width_m = static_cast<double>(fs["target_width_m"]);
+    if (!fs["target_height_m"].empty()) {
+      out.target_height_m = static_cast<double>(fs["target_height_m"]);
+    }
+    if (!fs["fps"].empty()) out.fps = static_cast<double>(fs["fps"]);
   } catch (const cv::Exception& e) {
     return bad(absl::StrCat("bad scalar entry (", e.what(), ")"));
   }
   if (absl::Status s = out.camera.Validate(); !s.ok()) return bad(std::string(s.message()));
-  if (!Finite(out.target_size_m) || out.target_size_m < 0.0) {
-    return bad(absl::StrCat("target_size_m = ", out.target_size_m, " must be > 0"));
+  for (const auto& [name, value] : {std::pair<const char*, double>{"target_size_m", out.target_size_m},
+                                    {"target_width_m", out.target_width_m},
+                                    {"target_height_m", out.target_height_m},
+                                    {"fps", out.fps}}) {
+    if (!Finite(value) || value < 0.0) return bad(absl::StrCat(name, " = ", value, " must be > 0"));
+  }
+  if (out.target_size_m == 0.0) out.target_size_m = std::max(out.target_width_m, out.target_height_m);
+  const cv::FileNode pose = fs["camera_to_body"];
+  if (!pose.empty() && !pose.isNone()) {
+    auto m = ReadMatrixValues(pose, "camera_to_body");
+    if (!m.ok()) return bad(std::string(m.status().message()));
+    if (m->size() != 16) {
+      return bad(absl::StrCat("camera_to_body has ", m->size(), " values, expected 16 (4x4)"));
+    }
+    Eigen::Matrix3d r;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) r(i, j) = (*m)[4 * i + j];
+    }
+    const bool finite = std::all_of(m->begin(), m->end(), [](double v) { return Finite(v); });
+    if (!finite || !r.isUnitary(1e-6) || r.determinant() < 0.0 || (*m)[12] != 0.0 ||
+        (*m)[13] != 0.0 || (*m)[14] != 0.0 || (*m)[15] != 1.0) {
+      return bad("camera_to_body is not a rigid transform [R t; 0 0 0 1] with R a rotation");
+    }
+    out.has_camera_to_body = true;
+    out.camera_to_body.rotation = Eigen::Quaterniond(r).normalized();
+    out.camera_to_body.translation = Eigen::Vector3d((*m)[3], (*m)[7], (*m)[11]);
   }
   return out;
 }

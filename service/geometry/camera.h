@@ -59,12 +59,23 @@ absl::StatusOr<RigidTransform> MakeTransform(double qw, double qx, double qy, do
 
 // What a calibration file holds.
 struct Calibration {
-  CameraModel camera;          // intrinsics, distortion, and the image size when given
-  double target_size_m = 0.0;  // the target's size when the file gives it (target_size_m), else 0
+  CameraModel camera;  // intrinsics, distortion, and the image size when given
+  // The target's size when the file gives it, else 0. `target_size_m: L` gives one size L (used
+  // with whichever image dimension the session measures); `target_size_m: [W, H]` (what
+  // wingman-sim writes) or `target_width_m` / `target_height_m` give the width and height, and
+  // then target_size_m is the larger of the two (the default size reference, the larger side).
+  double target_size_m = 0.0;
+  double target_width_m = 0.0;
+  double target_height_m = 0.0;
+  // `camera_to_body` (a 4x4 homogeneous matrix, camera frame -> body frame) when given.
+  bool has_camera_to_body = false;
+  RigidTransform camera_to_body;
+  double fps = 0.0;  // the camera's frame rate (`fps`) when given, else 0
 };
 
 // Loads a calibration file: OpenCV FileStorage YAML/XML with camera_matrix (3x3) and
-// distortion_coefficients (optionally image_width, image_height, target_size_m), or a ROS
+// distortion_coefficients (optionally image_width, image_height, target_size_m, target_width_m,
+// target_height_m, camera_to_body, fps), or a ROS
 // camera_info YAML (camera_matrix.data, distortion_coefficients.data, image_width,
 // image_height). NOT_FOUND if the file does not exist; INVALID_ARGUMENT naming the file and the
 // missing or bad entry otherwise.

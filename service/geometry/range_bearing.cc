@@ -48,6 +48,22 @@ NormalizedSize MeasureSize(const CameraModel& camera, SizeReference ref, const c
 
 }  // namespace
 
+double CalibrationTargetSize(const Calibration& calibration, SizeReference reference) {
+  const double w = calibration.target_width_m, h = calibration.target_height_m;
+  switch (reference) {
+    case SizeReference::kWidth:
+      if (w > 0.0) return w;
+      break;
+    case SizeReference::kHeight:
+      if (h > 0.0) return h;
+      break;
+    case SizeReference::kLargerSide:
+      if (w > 0.0 || h > 0.0) return std::max(w, h);
+      break;
+  }
+  return calibration.target_size_m;
+}
+
 absl::Status RangeBearingOptions::Validate() const {
   if (!std::isfinite(target_size_m) || target_size_m <= 0.0) {
     return absl::InvalidArgumentError(

@@ -42,6 +42,10 @@ enum class SizeReference {
   kHeight,      // the height
 };
 
+// The target size L a calibration file gives for a size reference: its width or height when the
+// file gives them (the larger for kLargerSide), else its single target_size_m; 0 if none.
+double CalibrationTargetSize(const Calibration& calibration, SizeReference reference);
+
 struct RangeBearingOptions {
   double target_size_m = 0.0;  // L, metres (> 0)
   SizeReference size_reference = SizeReference::kLargerSide;

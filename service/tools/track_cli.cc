@@ -136,6 +136,15 @@ const std::vector<TrackerFlag>& TrackerFlags() {
       {"--psr-update", &O::psr_update, "T_t: PSR > T_t updates the filter"},
       {"--psr-redetector", &O::psr_redetector, "T_d: PSR > T_d marks a re-detector candidate"},
       {"--apce-update-ratio", &O::apce_update_ratio, "APCE gate vs running mean; 0 = off"},
+      {"--apce-mean-frames", &O::apce_mean_frames, "running means over ~N learned frames; 0 = all"},
+      {"--weak-psr", &O::weak_psr, "PSR below it on an uncertain frame counts towards a drift"},
+      {"--uncertain-lost-frames", &O::uncertain_lost_frames, "weak uncertain frames before a drift; 0 = off"},
+      {"--redetect-candidate-psr", &O::redetect_candidate_psr, "re-detection candidate PSR"},
+      {"--redetect-confirm-psr", &O::redetect_confirm_psr, "H_t PSR confirming a candidate"},
+      {"--block-search-after", &O::block_search_after, "lost frames before the block search"},
+      {"--block-search-interval", &O::block_search_interval, "frames between block searches"},
+      {"--block-area-factor", &O::block_area_factor, "block search area / search window"},
+      {"--block-grid", &O::block_grid, "block search grid (N x N blocks)"},
   };
   return *kFlags;
 }

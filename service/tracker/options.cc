@@ -66,6 +66,9 @@ absl::Status TrackerOptions::Validate() const {
   if (!(psr_lost_ratio >= 0.f && psr_lost_ratio < 1.f)) {
     return Bad("psr_lost_ratio", psr_lost_ratio, "in [0, 1) (0 disables the relative rule)");
   }
+  if (apce_mean_frames < 0 || apce_mean_frames > 100000) {
+    return Bad("apce_mean_frames", apce_mean_frames, "in [0, 100000] (0 = all learned frames)");
+  }
   if (!(apce_update_ratio >= 0.f && apce_update_ratio <= 1.f)) {
     return Bad("apce_update_ratio", apce_update_ratio, "in [0, 1] (0 disables the gate)");
   }

@@ -355,8 +355,11 @@ class DsstTracker final : public Tracker {
       }
       result->model_updated = true;
       ++num_updates_;
-      apce_mean_ += (d.apce - apce_mean_) / num_updates_;
-      psr_mean_ += (d.psr - psr_mean_) / num_updates_;
+      const int mean_frames = options_.apce_mean_frames > 0
+                                  ? std::min(num_updates_, options_.apce_mean_frames)
+                                  : num_updates_;
+      apce_mean_ += (d.apce - apce_mean_) / mean_frames;
+      psr_mean_ += (d.psr - psr_mean_) / mean_frames;
       ++peak_count_;
       peak_mean_ += (d.peak - peak_mean_) / peak_count_;
       if (scale_model_ >= 0 && scale_psr > options_.scale_update_psr) {

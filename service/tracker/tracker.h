@@ -77,6 +77,11 @@ struct TrackerOptions {
   // so a sudden drop of response quality (occlusion, a distractor crossing) is not learned.
   // 0 disables the relative gate.
   float apce_update_ratio = 0.45f;
+  // The running means of APCE and PSR average the last ~apce_mean_frames learned frames
+  // (exponentially, weight 1 / apce_mean_frames once that many were learned); 0 averages all of
+  // them since the initialization, which lets the near-perfect responses of the first frames
+  // hold the gate high for the rest of the flight.
+  int apce_mean_frames = 0;
 
   // --- long-term tracking (SPEC section 4); long_term = false gives the short-term tracker ---
   bool long_term = true;
