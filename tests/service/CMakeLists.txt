@@ -16,3 +16,5 @@ if(TARGET wingman_python_stubs)
 endif()
 wingman_test(service_frame_decode_test SOURCES frame_decode_test.cc LIBS wingman_daemon absl::strings)
 wingman_test(service_accuracy_test SOURCES accuracy_test.cc LIBS wingman_daemon wingman_client)
+wingman_test(service_sim_flight_test SOURCES sim_flight_test.cc
+             LIBS wingman_daemon wingman_client wingman_sim Eigen3::Eigen)
