@@ -5,10 +5,13 @@
 // 1. Added latency per frame: the client's round trip (Send -> Receive, lockstep) minus the
 //    tracker's own time for that frame (TrackResponse.tracker_ms), for raw BGR8, raw GRAY8 and
 //    JPEG frames; plus Tracker::Update alone in-process as the baseline. Median and p99.
-// 2. GetRangeBearing latency while N sessions (default 4) stream lockstep: median and p99.
-//    WINGMAN_WORKER_NICE=N runs the sessions' tracking threads at nice +N (wingmand --worker-nice).
+// 2. GetRangeBearing latency while N sessions (default 4) stream: median and p99, twice: each
+//    session sending its frames at a camera's rate (--fps, default 30: what a follower's cameras
+//    do), and each sending as fast as the daemon answers (lockstep: the daemon saturated, every
+//    core busy tracking). WINGMAN_WORKER_NICE=N runs the sessions' tracking threads at nice +N
+//    (wingmand --worker-nice).
 //
-//   wingman-service-bench [--frames 200] [--queries 2000] [--sessions 4]
+//   wingman-service-bench [--frames 90] [--queries 2000] [--sessions 4] [--fps 30]
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -63,14 +66,20 @@ v1::OpenSessionRequest Request(const std::string& id) {
   return req;
 }
 
-// Streams `frames` lockstep through session `id`; returns per-frame (round trip, tracker ms).
+// Streams `frames` through session `id`, lockstep, frame i sent no earlier than i / fps after
+// the first (fps 0: at once); returns per-frame (round trip, tracker ms).
 bool StreamOnce(wingman::Client& client, const std::string& id, const std::vector<cv::Mat>& frames,
                 const cv::Rect2f& init, const std::string& encode, std::vector<double>* rtt,
                 std::vector<double>* added, std::vector<double>* tracker,
-                std::vector<double>* in_daemon = nullptr) {
+                std::vector<double>* in_daemon = nullptr, double fps = 0.0) {
   auto stream = client.StartTrack(id);
   if (!stream.ok()) return false;
+  const auto start = Clock::now();
   for (size_t i = 0; i < frames.size(); ++i) {
+    if (fps > 0.0) {
+      std::this_thread::sleep_until(start + std::chrono::microseconds(
+                                                static_cast<int64_t>(1e6 * static_cast<double>(i) / fps)));
+    }
     const auto t0 = Clock::now();
     auto msg = encode == "raw" ? wingman::MakeRawFrame(frames[i], static_cast<int64_t>(i))
                                : wingman::MakeEncodedFrame(frames[i], encode, static_cast<int64_t>(i));
@@ -97,7 +106,9 @@ bool StreamOnce(wingman::Client& client, const std::string& id, const std::vecto
 
 int main(int argc, char** argv) {
   int num_frames = 200, num_queries = 2000, num_sessions = 4;
+  double fps = 30.0;
   for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--fps")) fps = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--frames")) num_frames = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--queries")) num_queries = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--sessions")) num_sessions = std::atoi(argv[i + 1]);
@@ -141,7 +152,7 @@ int main(int argc, char** argv) {
   }
 
   wingman::daemon::ServerOptions so;
-  so.service.max_sessions = num_sessions + 2;
+  so.service.max_sessions = 2 * num_sessions + 2;  // the paced and the lockstep ones
   if (const char* nice = std::getenv("WINGMAN_WORKER_NICE")) so.service.worker_nice = std::atoi(nice);
   wingman::daemon::Server server(so);
   const char* listen = std::getenv("WINGMAN_BENCH_LISTEN");  // e.g. unix:/tmp/wingmand.sock
@@ -177,40 +188,56 @@ int main(int argc, char** argv) {
     std::printf("%-20s ADDED       : median %7.3f ms  p99 %7.3f ms\n", c.name, a.median, a.p99);
   }
 
-  // Queries while sessions stream.
-  std::atomic<bool> stop{false};
-  std::vector<std::thread> streams;
-  for (int s = 0; s < num_sessions; ++s) {
-    const std::string id = "stream" + std::to_string(s);
-    if (!(*client)->OpenSession(Request(id)).ok()) return 1;
-    streams.emplace_back([&, id] {
-      while (!stop) StreamOnce(**client, id, bgr, init, "raw", nullptr, nullptr, nullptr);
-    });
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  std::vector<double> q;
-  for (int i = 0; i < num_queries; ++i) {
-    const auto t0 = Clock::now();
-    auto rb = (*client)->GetRangeBearing("stream" + std::to_string(i % num_sessions));
-    q.push_back(Ms(Clock::now() - t0));
-    if (!rb.ok()) {
-      std::fprintf(stderr, "query failed: %s\n", std::string(rb.status().message()).c_str());
-      break;
+  // Queries while sessions stream, at a camera's rate and then as fast as they can.
+  for (const double rate : {fps, 0.0}) {
+    std::atomic<bool> stop{false};
+    std::vector<std::string> ids;
+    for (int s = 0; s < num_sessions; ++s) {
+      ids.push_back("stream" + std::to_string(s) + (rate > 0.0 ? "paced" : ""));
+      if (auto info = (*client)->OpenSession(Request(ids.back())); !info.ok()) {
+        std::fprintf(stderr, "%s\n", std::string(info.status().message()).c_str());
+        return 1;
+      }
     }
+    std::vector<std::thread> streams;
+    for (const std::string& id : ids) {
+      streams.emplace_back([&, id, rate] {
+        while (!stop) StreamOnce(**client, id, bgr, init, "raw", nullptr, nullptr, nullptr, nullptr, rate);
+      });
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    std::vector<double> q;
+    for (int i = 0; i < num_queries; ++i) {
+      const auto t0 = Clock::now();
+      auto rb = (*client)->GetRangeBearing("stream" + std::to_string(i % num_sessions) +
+                                           (rate > 0.0 ? "paced" : ""));
+      q.push_back(Ms(Clock::now() - t0));
+      if (!rb.ok()) {
+        std::fprintf(stderr, "query failed: %s\n", std::string(rb.status().message()).c_str());
+        break;
+      }
+      // A planner asks at 10-50 Hz, not in a busy loop: 2 ms between queries.
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    stop = true;
+    for (auto& t : streams) t.join();
+    // The paced sessions stay open for the idle queries below.
+    if (rate == 0.0) {
+      for (const std::string& id : ids) (*client)->CloseSession(id).IgnoreError();
+    }
+    const Stats qs = Summarize(q);
+    std::printf("GetRangeBearing, %d sessions streaming %-11s: median %7.3f ms  p99 %7.3f ms  (%zu queries)\n",
+                num_sessions, rate > 0.0 ? (std::to_string(static_cast<int>(rate)) + " fps").c_str() : "lockstep",
+                qs.median, qs.p99, q.size());
   }
-  stop = true;
-  for (auto& t : streams) t.join();
-  const Stats qs = Summarize(q);
-  std::printf("GetRangeBearing, %d sessions streaming : median %7.3f ms  p99 %7.3f ms  (%zu queries)\n",
-              num_sessions, qs.median, qs.p99, q.size());
   std::vector<double> idle;
   for (int i = 0; i < num_queries; ++i) {
     const auto t0 = Clock::now();
-    (*client)->GetRangeBearing("stream0").IgnoreError();
+    (*client)->GetRangeBearing("stream0paced").IgnoreError();
     idle.push_back(Ms(Clock::now() - t0));
   }
   const Stats is = Summarize(idle);
-  std::printf("GetRangeBearing, idle server           : median %7.3f ms  p99 %7.3f ms\n", is.median,
+  std::printf("GetRangeBearing, idle server                        : median %7.3f ms  p99 %7.3f ms\n", is.median,
               is.p99);
   std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
   server.Shutdown();

@@ -94,6 +94,8 @@ std::string TrackStatusText(v1::TrackStatus status) {
       return "absent";
     case v1::TRACK_STATUS_SEARCHING:
       return "searching";
+    case v1::TRACK_STATUS_STANDBY:
+      return "standby";
     default:
       return "unspecified";
   }

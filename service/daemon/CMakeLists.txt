@@ -2,6 +2,7 @@
 # the wingman.v1 handlers, health and reflection. wingman_daemon is a library so that tests can
 # run the server in-process.
 add_library(wingman_daemon STATIC
+  camera_select.cc
   convert.cc
   frame_decode.cc
   log.cc

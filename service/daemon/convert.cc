@@ -104,6 +104,16 @@ void FromCameraModel(const geometry::CameraModel& c, wingman::v1::CameraIntrinsi
   for (double d : c.distortion) p->add_distortion(d);
 }
 
+void FromTransform(const geometry::RigidTransform& transform, wingman::v1::Transform* proto) {
+  proto->set_qw(transform.rotation.w());
+  proto->set_qx(transform.rotation.x());
+  proto->set_qy(transform.rotation.y());
+  proto->set_qz(transform.rotation.z());
+  proto->set_tx(transform.translation.x());
+  proto->set_ty(transform.translation.y());
+  proto->set_tz(transform.translation.z());
+}
+
 absl::StatusOr<geometry::RigidTransform> ToTransform(const wingman::v1::Transform& p) {
   auto t = geometry::MakeTransform(p.qw(), p.qx(), p.qy(), p.qz(), p.tx(), p.ty(), p.tz());
   if (!t.ok()) {

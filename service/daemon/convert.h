@@ -34,6 +34,7 @@ geometry::CameraModel ToCameraModel(const wingman::v1::CameraIntrinsics& proto);
 void FromCameraModel(const geometry::CameraModel& camera, wingman::v1::CameraIntrinsics* proto);
 
 absl::StatusOr<geometry::RigidTransform> ToTransform(const wingman::v1::Transform& proto);
+void FromTransform(const geometry::RigidTransform& transform, wingman::v1::Transform* proto);
 
 // A box of the API, checked: finite, both sides >= 1 pixel, and overlapping the image (it may
 // reach past the border). INVALID_ARGUMENT naming the problem.

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "service/daemon/camera_select.h"
 #include "service/daemon/convert.h"
 #include "service/daemon/log.h"
 
@@ -53,6 +54,67 @@ absl::StatusOr<std::shared_ptr<Session>> WingmanService::Find(const std::string&
   return it->second;
 }
 
+absl::Status WingmanService::CheckImageSize(cv::Size size) const {
+  if (size.width < 16 || size.height < 16) {
+    return absl::InvalidArgumentError(absl::StrCat("image size ", size.width, "x", size.height,
+                                                   ": each side must be >= 16 pixels"));
+  }
+  if (static_cast<int64_t>(size.width) * size.height > options_.max_frame_pixels) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "image size ", size.width, "x", size.height, " exceeds --max-frame-pixels ",
+        options_.max_frame_pixels));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<CameraSetup> WingmanService::ResolveSecondCamera(const v1::SecondCamera& req,
+                                                                v1::CameraType primary) const {
+  auto bad = [](const absl::Status& s) {
+    return absl::Status(s.code(), absl::StrCat("second_camera: ", s.message()));
+  };
+  CameraSetup c;
+  if (req.camera_type() != v1::CAMERA_TYPE_DAY && req.camera_type() != v1::CAMERA_TYPE_THERMAL) {
+    return bad(absl::InvalidArgumentError("camera_type must be DAY or THERMAL"));
+  }
+  if (req.camera_type() == primary) {
+    return bad(absl::InvalidArgumentError(
+        "camera_type must differ from the session's camera_type (one day, one thermal camera)"));
+  }
+  c.type = req.camera_type();
+  switch (req.calibration_case()) {
+    case v1::SecondCamera::kIntrinsics:
+      c.camera = ToCameraModel(req.intrinsics());
+      break;
+    case v1::SecondCamera::kCalibrationFile: {
+      auto cal = geometry::LoadCalibration(req.calibration_file());
+      if (!cal.ok()) return bad(absl::InvalidArgumentError(std::string(cal.status().message())));
+      c.camera = cal->camera;
+      if (cal->has_camera_to_body) c.camera_to_body = cal->camera_to_body;
+      break;
+    }
+    default:
+      return bad(absl::InvalidArgumentError("intrinsics or calibration_file is required"));
+  }
+  if (req.image_width() != 0 || req.image_height() != 0) {
+    const cv::Size size(static_cast<int>(std::min<uint32_t>(req.image_width(), 1u << 30)),
+                        static_cast<int>(std::min<uint32_t>(req.image_height(), 1u << 30)));
+    if (c.camera.image_size.area() > 0 && c.camera.image_size != size) {
+      return bad(absl::InvalidArgumentError(absl::StrCat(
+          "image size ", size.width, "x", size.height, " differs from the calibration file's ",
+          c.camera.image_size.width, "x", c.camera.image_size.height)));
+    }
+    c.camera.image_size = size;
+  }
+  if (absl::Status s = CheckImageSize(c.camera.image_size); !s.ok()) return bad(s);
+  if (absl::Status s = c.camera.Validate(); !s.ok()) return bad(s);
+  if (req.has_camera_to_body()) {
+    auto t = ToTransform(req.camera_to_body());
+    if (!t.ok()) return bad(t.status());
+    c.camera_to_body = *t;
+  }
+  return c;
+}
+
 absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionRequest& req) const {
   SessionConfig c;
   std::optional<geometry::Calibration> file;
@@ -80,16 +142,7 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
     }
     c.camera.image_size = size;
   }
-  const cv::Size size = c.camera.image_size;
-  if (size.width < 16 || size.height < 16) {
-    return absl::InvalidArgumentError(absl::StrCat("image size ", size.width, "x", size.height,
-                                                   ": each side must be >= 16 pixels"));
-  }
-  if (static_cast<int64_t>(size.width) * size.height > options_.max_frame_pixels) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "image size ", size.width, "x", size.height, " exceeds --max-frame-pixels ",
-        options_.max_frame_pixels));
-  }
+  if (absl::Status s = CheckImageSize(c.camera.image_size); !s.ok()) return s;
   if (absl::Status s = c.camera.Validate(); !s.ok()) return s;
   double target = req.target_size_m();
   if (target == 0.0 && file) {
@@ -138,6 +191,20 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
   c.worker_nice = options_.worker_nice;
   c.camera_type = req.camera_type() == v1::CAMERA_TYPE_THERMAL ? v1::CAMERA_TYPE_THERMAL
                                                                 : v1::CAMERA_TYPE_DAY;
+  if (req.has_second_camera()) {
+    auto second = ResolveSecondCamera(req.second_camera(), c.camera_type);
+    if (!second.ok()) return second.status();
+    c.second_camera = *std::move(second);
+    const v1::CameraSelection& sel = req.camera_selection();
+    if (sel.has_dark_threshold()) c.selection.dark_threshold = sel.dark_threshold();
+    if (sel.has_bright_threshold()) c.selection.bright_threshold = sel.bright_threshold();
+    if (sel.has_hold_frames()) {
+      c.selection.hold_frames = static_cast<int>(std::min<uint32_t>(sel.hold_frames(), 1u << 30));
+    }
+    if (absl::Status s = c.selection.Validate(); !s.ok()) return s;
+  } else if (req.has_camera_selection()) {
+    return absl::InvalidArgumentError("camera_selection needs a second_camera");
+  }
   if (req.has_queue_capacity()) {
     if (req.queue_capacity() < 1 || req.queue_capacity() > 64) {
       return absl::InvalidArgumentError(
@@ -241,7 +308,6 @@ Status WingmanService::Track(
   StreamSink sink(ctx, stream);
   if (absl::Status s = session->Attach(&sink); !s.ok()) return ToGrpc(s);
   Log(LogLevel::kDebug, "track_start", {{"session", id}, {"peer", ctx->peer()}});
-  const cv::Size size = session->config().camera.image_size;
   absl::Status result;
   do {
     const Clock::time_point received = Clock::now();
@@ -254,16 +320,23 @@ Status WingmanService::Track(
       result = absl::InvalidArgumentError("TrackRequest without a frame");
       break;
     }
+    auto camera = session->CameraIndex(req.frame().camera());
+    if (!camera.ok()) {
+      result = camera.status();
+      break;
+    }
+    const cv::Size size = session->camera_model(*camera).image_size;
     auto decoded = DecodeFrame(req.mutable_frame(), size);
     if (!decoded.ok()) {
       result = decoded.status();
       break;
     }
-    if (absl::Status s = session->CheckFrameType(decoded->image); !s.ok()) {
+    if (absl::Status s = session->CheckFrameType(decoded->image, *camera); !s.ok()) {
       result = s;
       break;
     }
     PendingFrame pf;
+    pf.camera = *camera;
     if (req.has_init_box()) {
       auto box = ToBox(req.init_box(), size);
       if (!box.ok()) {
@@ -297,7 +370,7 @@ Status WingmanService::InitTarget(ServerContext*, const v1::InitTargetRequest* r
   auto s = Find(req->session_id());
   if (!s.ok()) return ToGrpc(s.status());
   if (!req->has_box()) return ToGrpc(absl::InvalidArgumentError("box is required"));
-  auto box = ToBox(req->box(), (*s)->config().camera.image_size);
+  auto box = ToBox(req->box(), (*s)->camera_model((*s)->active_camera()).image_size);
   if (!box.ok()) return ToGrpc(box.status());
   (*s)->InitTarget(*box);
   Log(LogLevel::kInfo, "init_target",

@@ -69,6 +69,10 @@ class WingmanService final : public wingman::v1::Wingman::Service {
  private:
   absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& id) const;
   absl::StatusOr<SessionConfig> Resolve(const wingman::v1::OpenSessionRequest& req) const;
+  absl::StatusOr<CameraSetup> ResolveSecondCamera(const wingman::v1::SecondCamera& req,
+                                                  wingman::v1::CameraType primary) const;
+  // INVALID_ARGUMENT / RESOURCE_EXHAUSTED for an image size the daemon does not take.
+  absl::Status CheckImageSize(cv::Size size) const;
 
   const ServiceOptions options_;
   mutable std::mutex mu_;

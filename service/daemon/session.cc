@@ -84,18 +84,33 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Create(SessionConfig config) {
     return absl::Status(backend.status().code(),
                         absl::StrCat("backend: ", backend.status().message()));
   }
-  auto tracker =
-      Tracker::Create(config.tracker, std::shared_ptr<kernels::Backend>(std::move(*backend)));
-  if (!tracker.ok()) return tracker.status();
-  return std::shared_ptr<Session>(new Session(std::move(config), std::move(*tracker)));
+  // The cameras' trackers share the session's backend (one device context per session).
+  std::shared_ptr<kernels::Backend> shared(std::move(*backend));
+  std::vector<std::unique_ptr<Tracker>> trackers;
+  for (int c = 0; c < (config.second_camera ? 2 : 1); ++c) {
+    auto tracker = Tracker::Create(config.tracker, shared);
+    if (!tracker.ok()) return tracker.status();
+    trackers.push_back(*std::move(tracker));
+  }
+  return std::shared_ptr<Session>(new Session(std::move(config), std::move(trackers)));
 }
 
-Session::Session(SessionConfig config, std::unique_ptr<Tracker> tracker)
-    : config_(std::move(config)),
-      opened_unix_ns_(UnixNs()),
-      tracker_(std::move(tracker)),
-      estimator_(config_.camera, config_.range_bearing, config_.camera_to_body),
-      trajectory_(config_.follow) {
+Session::Session(SessionConfig config, std::vector<std::unique_ptr<Tracker>> trackers)
+    : config_(std::move(config)), opened_unix_ns_(UnixNs()), trajectory_(config_.follow) {
+  for (size_t c = 0; c < trackers.size(); ++c) {
+    const bool primary = c == 0;
+    cameras_.push_back(CameraState{
+        std::move(trackers[c]),
+        geometry::RangeBearingEstimator(
+            primary ? config_.camera : config_.second_camera->camera, config_.range_bearing,
+            primary ? config_.camera_to_body : config_.second_camera->camera_to_body),
+        false, std::nullopt, 0.0, 0});
+  }
+  if (config_.second_camera) {
+    selector_.emplace(config_.selection);
+    // The day camera is active first (the selector starts on day).
+    active_ = config_.camera_type == wingman::v1::CAMERA_TYPE_DAY ? 0 : 1;
+  }
   worker_ = std::thread([this] { Run(); });
 }
 
@@ -155,19 +170,36 @@ void Session::Drain(std::chrono::milliseconds timeout) {
   cv_.wait_for(lock, timeout, [&] { return closed_ || (queue_.empty() && !busy_); });
 }
 
-absl::Status Session::CheckFrameType(const cv::Mat& image) {
+absl::StatusOr<int> Session::CameraIndex(wingman::v1::CameraType camera) const {
+  if (camera == wingman::v1::CAMERA_TYPE_UNSPECIFIED || camera == config_.camera_type) return 0;
+  if (config_.second_camera && camera == config_.second_camera->type) return 1;
+  return absl::InvalidArgumentError(absl::StrCat(
+      "frame.camera = ", wingman::v1::CameraType_Name(camera), ": session '", id(),
+      "' has no such camera (its camera_type is ", wingman::v1::CameraType_Name(config_.camera_type),
+      config_.second_camera ? absl::StrCat(", second_camera ",
+                                           wingman::v1::CameraType_Name(config_.second_camera->type))
+                            : std::string(), ")"));
+}
+
+int Session::active_camera() const {
   std::lock_guard<std::mutex> lock(mu_);
-  if (frame_type_ < 0) {
-    frame_type_ = image.type();
+  return active_;
+}
+
+absl::Status Session::CheckFrameType(const cv::Mat& image, int camera) {
+  std::lock_guard<std::mutex> lock(mu_);
+  int& type = frame_type_[camera];
+  if (type < 0) {
+    type = image.type();
     return absl::OkStatus();
   }
-  if (image.type() != frame_type_) {
+  if (image.type() != type) {
     auto name = [](int t) {
       return t == CV_8UC1 ? "8-bit gray" : t == CV_8UC3 ? "8-bit BGR" : t == CV_16UC1 ? "16-bit gray" : "?";
     };
-    return absl::InvalidArgumentError(absl::StrCat("frame: ", name(image.type()),
-                                                   " differs from the session's ",
-                                                   name(frame_type_), " frames"));
+    return absl::InvalidArgumentError(absl::StrCat("frame: ", name(image.type()), " differs from ",
+                                                   num_cameras() > 1 ? "this camera's " : "the session's ",
+                                                   name(type), " frames"));
   }
   return absl::OkStatus();
 }
@@ -258,47 +290,126 @@ void Session::Run() {
   }
 }
 
+double Session::SelectCamera(const PendingFrame& item) {
+  const int cam = item.camera;
+  if (camera_type(cam) != wingman::v1::CAMERA_TYPE_DAY) return -1.0;
+  const double illumination = Illumination(item.frame.image);
+  if (!selector_ || !selector_->ObserveDay(illumination)) return illumination;
+  int from = 0;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    from = active_;
+    active_ = 1 - active_;
+    ++camera_switches_;
+  }
+  const int to = 1 - from;
+  // Hand the target over through the 3-D estimate of the camera that was active, if it measured
+  // the target within the last second.
+  CameraState& old = cameras_[from];
+  handover_init_.reset();
+  std::string handover = "none (no recent measurement)";
+  const int64_t gap_ns = item.timestamp_ns - old.last_timestamp_ns;
+  if (old.tracking && old.last_box && gap_ns >= -1'000'000'000 && gap_ns <= 1'000'000'000) {
+    auto box = geometry::HandOverBox(camera_model(from), cameras_[from].estimator.camera_to_body(),
+                                     camera_model(to), cameras_[to].estimator.camera_to_body(),
+                                     *old.last_box, old.last_depth_m);
+    const cv::Size size = camera_model(to).image_size;
+    if (box.ok()) {
+      const cv::Rect2d inside = *box & cv::Rect2d(0, 0, size.width, size.height);
+      if (inside.width >= 4 && inside.height >= 4) {
+        handover_init_ = cv::Rect2f(inside);
+        handover = "projected";
+      } else {
+        handover = "none (the target is at the other camera's border)";
+      }
+    } else {
+      handover = absl::StrCat("none (", box.status().message(), ")");
+    }
+  }
+  old.tracking = false;  // the now inactive camera's tracker is stale
+  Log(LogLevel::kInfo, "camera_switch",
+      {{"session", id()},
+       {"from", wingman::v1::CameraType_Name(camera_type(from))},
+       {"to", wingman::v1::CameraType_Name(camera_type(to))},
+       {"illumination", absl::StrCat(illumination)},
+       {"handover", handover}});
+  return illumination;
+}
+
 void Session::Process(PendingFrame& item) {
   wingman::v1::TrackResponse resp;
   resp.set_session_id(id());
   resp.set_frame_index(item.frame_index);
   resp.set_sequence(item.sequence);
   resp.set_timestamp_ns(item.timestamp_ns);
+  const int cam = item.camera;
+  const double illumination = SelectCamera(item);
   std::optional<cv::Rect2f> init;
-  bool target = false;
+  bool target = false, from_handover = false;
+  int active = 0;
   {
     std::lock_guard<std::mutex> lock(mu_);
+    active = active_;
     if (item.init_box) {
       init = item.init_box;
-      pending_init_.reset();
-    } else if (pending_init_) {
+      if (cam == active) pending_init_.reset();
+    } else if (cam == active && pending_init_) {
       init = pending_init_;
       pending_init_.reset();
     }
     target = target_set_;
   }
+  if (cam == active && handover_init_) {
+    if (!init && target) {
+      init = handover_init_;
+      from_handover = true;
+    }
+    handover_init_.reset();
+  }
+  resp.set_camera(camera_type(cam));
+  resp.set_active_camera(camera_type(active));
+  resp.set_illumination(static_cast<float>(illumination));
+  if (cam != active && !init) {
+    // The inactive camera's frame: measured for the selection above, not tracked, not an answer.
+    resp.set_status(wingman::v1::TRACK_STATUS_STANDBY);
+    resp.set_latency_ms(Ms(Clock::now() - item.received));
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      ++frames_processed_;
+      ++status_counts_[wingman::v1::TRACK_STATUS_STANDBY];
+      resp.set_dropped_frames(frames_dropped_);
+    }
+    Emit(resp);
+    return;
+  }
+  CameraState& state = cameras_[cam];
   const cv::Mat& image = item.frame.image;
   wingman::v1::RangeBearing* rb = resp.mutable_range_bearing();
   std::optional<cv::Rect2f> box;
   bool uncertain = false;
   if (init) {
-    absl::Status s = tracker_->Init(image, *init);
+    absl::Status s = state.tracker->Init(image, *init);
     if (s.ok()) {
       resp.set_status(wingman::v1::TRACK_STATUS_INITIALIZED);
+      state.tracking = true;
       box = *init;
-      estimator_.Reset();
+      state.estimator.Reset();
       FromBox(*init, resp.mutable_box());
       resp.set_scale(1.f);
     } else {
-      Log(LogLevel::kWarn, "init_failed", {{"session", id()}, {"error", std::string(s.message())}});
-      std::lock_guard<std::mutex> lock(mu_);
-      target_set_ = false;
+      Log(LogLevel::kWarn, from_handover ? "handover_init_failed" : "init_failed",
+          {{"session", id()}, {"error", std::string(s.message())}});
+      state.tracking = false;
+      if (!from_handover) {
+        std::lock_guard<std::mutex> lock(mu_);
+        target_set_ = false;
+      }
       resp.set_status(wingman::v1::TRACK_STATUS_NO_TARGET);
     }
-  } else if (!target) {
+  } else if (!target || !state.tracking) {
     resp.set_status(wingman::v1::TRACK_STATUS_NO_TARGET);
   } else {
-    absl::StatusOr<TrackResult> r = tracker_->Update(image);
+    absl::StatusOr<TrackResult> r = state.tracker->Update(image);
     if (!r.ok()) {
       Log(LogLevel::kWarn, "update_failed",
           {{"session", id()}, {"error", std::string(r.status().message())}});
@@ -322,12 +433,17 @@ void Session::Process(PendingFrame& item) {
   rb->set_status(resp.status());
   rb->set_frame_index(item.frame_index);
   rb->set_timestamp_ns(item.timestamp_ns);
+  rb->set_camera(camera_type(cam));
   if (resp.has_box()) *rb->mutable_box() = resp.box();
   if (box) {
-    auto est = estimator_.Update(cv::Rect2d(box->x, box->y, box->width, box->height), uncertain);
+    const cv::Rect2d b(box->x, box->y, box->width, box->height);
+    auto est = state.estimator.Update(b, uncertain);
     if (est.ok()) {
       rb->set_valid(true);
       FromRangeBearing(*est, rb);
+      state.last_box = b;
+      state.last_depth_m = est->depth_m;
+      state.last_timestamp_ns = item.timestamp_ns;
     }
   }
   const Clock::time_point done = Clock::now();
@@ -505,6 +621,8 @@ wingman::v1::SessionMetrics Session::Metrics() const {
   m.set_absent(status_counts_[wingman::v1::TRACK_STATUS_ABSENT]);
   m.set_searching(status_counts_[wingman::v1::TRACK_STATUS_SEARCHING]);
   m.set_dropped(status_counts_[wingman::v1::TRACK_STATUS_DROPPED]);
+  m.set_standby(status_counts_[wingman::v1::TRACK_STATUS_STANDBY]);
+  m.set_camera_switches(camera_switches_);
   return m;
 }
 
@@ -516,23 +634,24 @@ wingman::v1::SessionInfo Session::Info() const {
   info.set_camera_type(config_.camera_type);
   FromCameraModel(config_.camera, info.mutable_intrinsics());
   info.set_target_size_m(config_.range_bearing.target_size_m);
-  const auto& q = config_.camera_to_body.rotation;
-  const auto& t = config_.camera_to_body.translation;
-  auto* tf = info.mutable_camera_to_body();
-  tf->set_qw(q.w());
-  tf->set_qx(q.x());
-  tf->set_qy(q.y());
-  tf->set_qz(q.z());
-  tf->set_tx(t.x());
-  tf->set_ty(t.y());
-  tf->set_tz(t.z());
-  info.set_backend(std::string(tracker_->backend_name()));
+  FromTransform(config_.camera_to_body, info.mutable_camera_to_body());
+  info.set_backend(std::string(cameras_[0].tracker->backend_name()));
+  if (config_.second_camera) {
+    const CameraSetup& second = *config_.second_camera;
+    auto* sc = info.mutable_second_camera();
+    sc->set_camera_type(second.type);
+    sc->set_image_width(second.camera.image_size.width);
+    sc->set_image_height(second.camera.image_size.height);
+    FromCameraModel(second.camera, sc->mutable_intrinsics());
+    FromTransform(second.camera_to_body, sc->mutable_camera_to_body());
+  }
   info.set_queue_capacity(config_.queue_capacity);
   info.set_opened_unix_ns(opened_unix_ns_);
   std::lock_guard<std::mutex> lock(mu_);
   info.set_target_set(target_set_);
   info.set_streaming(attached_);
   info.set_frames_processed(frames_processed_);
+  info.set_active_camera(camera_type(active_));
   return info;
 }
 

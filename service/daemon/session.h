@@ -24,6 +24,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "service/daemon/camera_select.h"
 #include "service/daemon/frame_decode.h"
 #include "service/geometry/camera.h"
 #include "service/geometry/follow.h"
@@ -35,6 +36,13 @@ namespace wingman::daemon {
 
 using Clock = std::chrono::steady_clock;
 
+// A session's second camera (day + thermal sessions).
+struct CameraSetup {
+  geometry::CameraModel camera;  // with image_size set
+  geometry::RigidTransform camera_to_body;
+  wingman::v1::CameraType type = wingman::v1::CAMERA_TYPE_THERMAL;
+};
+
 // Everything a session is made from, resolved and validated by the service.
 struct SessionConfig {
   std::string id;
@@ -45,6 +53,9 @@ struct SessionConfig {
   TrackerOptions tracker;
   std::string backend = "auto";  // kernels::BackendOptions::kind
   wingman::v1::CameraType camera_type = wingman::v1::CAMERA_TYPE_DAY;
+  // The other camera of a day + thermal session, and how the active one is chosen.
+  std::optional<CameraSetup> second_camera;
+  CameraSelectionOptions selection;
   int queue_capacity = 2;
   // Nice value added to the worker thread (0 = as the daemon): > 0 lets query handlers preempt
   // tracking when the CPU is saturated.
@@ -68,6 +79,7 @@ struct PendingFrame {
   int64_t timestamp_ns = 0;
   Clock::time_point received;
   std::optional<cv::Rect2f> init_box;  // initialize on this frame
+  int camera = 0;                      // 0 = the primary camera, 1 = the second camera
   bool dropped = false;                // evicted: answer DROPPED, do not process
 };
 
@@ -107,9 +119,22 @@ class Session {
   // Waits (at most `timeout`) until every queued frame has been processed or the session closed.
   void Drain(std::chrono::milliseconds timeout = std::chrono::hours(24));
 
-  // Checks a decoded frame against the session: the first frame fixes the pixel type
-  // (INVALID_ARGUMENT for a later frame of another type).
-  absl::Status CheckFrameType(const cv::Mat& image);
+  // The camera index (0 primary, 1 second) of a Frame.camera value; INVALID_ARGUMENT when the
+  // session has no such camera.
+  absl::StatusOr<int> CameraIndex(wingman::v1::CameraType camera) const;
+  int num_cameras() const { return config_.second_camera ? 2 : 1; }
+  const geometry::CameraModel& camera_model(int camera) const {
+    return camera == 0 ? config_.camera : config_.second_camera->camera;
+  }
+  wingman::v1::CameraType camera_type(int camera) const {
+    return camera == 0 ? config_.camera_type : config_.second_camera->type;
+  }
+  // The camera whose frames are tracked now.
+  int active_camera() const;
+
+  // Checks a decoded frame against the session: the first frame of each camera fixes its pixel
+  // type (INVALID_ARGUMENT for a later frame of another type).
+  absl::Status CheckFrameType(const cv::Mat& image, int camera = 0);
   // Queues a frame (newest wins). Returns its frame index.
   uint64_t Push(PendingFrame frame);
 
@@ -141,15 +166,30 @@ class Session {
     Clock::time_point processed;
   };
 
-  Session(SessionConfig config, std::unique_ptr<Tracker> tracker);
+  // Per camera, worker thread only: its tracker, range estimator and last measurement.
+  struct CameraState {
+    std::unique_ptr<Tracker> tracker;
+    geometry::RangeBearingEstimator estimator;
+    bool tracking = false;  // its tracker holds a target
+    // The last measured box and depth, and the frame's timestamp (for the hand-over).
+    std::optional<cv::Rect2d> last_box;
+    double last_depth_m = 0.0;
+    int64_t last_timestamp_ns = 0;
+  };
+
+  Session(SessionConfig config, std::vector<std::unique_ptr<Tracker>> trackers);
   void Run();
   void Process(PendingFrame& item);
+  // Day + thermal: measures a day frame's light; on a switch, hands the target over to the newly
+  // active camera (its next frame initializes on the projected box). Returns the illumination.
+  double SelectCamera(const PendingFrame& item);
   void Emit(const wingman::v1::TrackResponse& response);
 
   const SessionConfig config_;
   const int64_t opened_unix_ns_;
-  std::unique_ptr<Tracker> tracker_;            // worker thread only
-  geometry::RangeBearingEstimator estimator_;   // worker thread only
+  std::vector<CameraState> cameras_;            // worker thread only
+  std::optional<CameraSelector> selector_;      // worker thread only
+  std::optional<cv::Rect2f> handover_init_;     // worker thread only: init of the active camera
 
   mutable std::mutex mu_;
   std::condition_variable cv_;       // queue changes, worker idle
@@ -163,7 +203,9 @@ class Session {
   std::mutex sink_mu_;               // held by the worker while writing to sink_
   std::optional<cv::Rect2f> pending_init_;
   bool target_set_ = false;
-  int frame_type_ = -1;
+  int frame_type_[2] = {-1, -1};
+  int active_ = 0;                   // the active camera (under mu_; written by the worker)
+  uint64_t camera_switches_ = 0;
   uint64_t frames_received_ = 0;
   uint64_t frames_processed_ = 0;
   uint64_t frames_dropped_ = 0;

@@ -91,6 +91,17 @@ cv::Matx33d CameraModel::CameraMatrix() const {
   return cv::Matx33d(fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0);
 }
 
+cv::Point2d CameraModel::Project(const Eigen::Vector3d& point_camera) const {
+  if (distortion.empty() || AllZero(distortion)) {
+    return {fx * point_camera.x() / point_camera.z() + cx, fy * point_camera.y() / point_camera.z() + cy};
+  }
+  const std::vector<cv::Point3d> in{{point_camera.x(), point_camera.y(), point_camera.z()}};
+  std::vector<cv::Point2d> out;
+  cv::projectPoints(in, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cv::Mat(CameraMatrix()),
+                    cv::Mat(distortion), out);
+  return out[0];
+}
+
 cv::Point2d CameraModel::Normalize(const cv::Point2d& pixel) const {
   if (distortion.empty() || AllZero(distortion)) {
     return {(pixel.x - cx) / fx, (pixel.y - cy) / fy};

@@ -38,6 +38,8 @@ struct CameraModel {
   // Undistorted normalized image coordinates (x_n, y_n) of a pixel: the point (x_n, y_n, 1) of
   // the camera frame projects to it (cv::undistortPoints).
   cv::Point2d Normalize(const cv::Point2d& pixel) const;
+  // The pixel a camera-frame point (z > 0) projects to, with distortion (cv::projectPoints).
+  cv::Point2d Project(const Eigen::Vector3d& point_camera) const;
 };
 
 // A rigid transform p_to = rotation * p_from + translation, metres.

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -62,6 +63,43 @@ double CalibrationTargetSize(const Calibration& calibration, SizeReference refer
       break;
   }
   return calibration.target_size_m;
+}
+
+absl::StatusOr<cv::Rect2d> HandOverBox(const CameraModel& from, const RigidTransform& from_to_body,
+                                       const CameraModel& to, const RigidTransform& to_to_body,
+                                       const cv::Rect2d& box, double depth_m) {
+  if (!BoxOk(box)) return BadBox(box);
+  if (!(depth_m > 0.0) || !std::isfinite(depth_m)) {
+    return absl::InvalidArgumentError(absl::StrCat("depth ", depth_m, " must be > 0"));
+  }
+  const cv::Point2d c = from.Normalize({box.x + box.width / 2.0, box.y + box.height / 2.0});
+  const cv::Point2d left = from.Normalize({box.x, box.y + box.height / 2.0});
+  const cv::Point2d right = from.Normalize({box.x + box.width, box.y + box.height / 2.0});
+  const cv::Point2d top = from.Normalize({box.x + box.width / 2.0, box.y});
+  const cv::Point2d bottom = from.Normalize({box.x + box.width / 2.0, box.y + box.height});
+  const double width_m = (right.x - left.x) * depth_m, height_m = (bottom.y - top.y) * depth_m;
+  // camera `from` -> body -> camera `to`.
+  const Eigen::Vector3d body = from_to_body.Apply(Eigen::Vector3d(c.x * depth_m, c.y * depth_m, depth_m));
+  const Eigen::Vector3d p = to_to_body.rotation.inverse() * (body - to_to_body.translation);
+  if (!(p.z() > 0.05)) {
+    return absl::FailedPreconditionError("the target is behind the other camera");
+  }
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (const double sx : {-0.5, 0.5}) {
+    for (const double sy : {-0.5, 0.5}) {
+      const cv::Point2d q = to.Project(p + Eigen::Vector3d(sx * width_m, sy * height_m, 0.0));
+      x0 = std::min(x0, q.x);
+      x1 = std::max(x1, q.x);
+      y0 = std::min(y0, q.y);
+      y1 = std::max(y1, q.y);
+    }
+  }
+  const cv::Rect2d out(x0, y0, x1 - x0, y1 - y0);
+  const cv::Rect2d image(0, 0, to.image_size.width, to.image_size.height);
+  if (!BoxOk(out) || (to.image_size.area() > 0 && (out & image).area() <= 0.0)) {
+    return absl::FailedPreconditionError("the target's box is outside the other camera's image");
+  }
+  return out;
 }
 
 absl::Status RangeBearingOptions::Validate() const {

@@ -88,6 +88,16 @@ absl::StatusOr<RangeBearing> ComputeRangeBearing(const CameraModel& camera,
                                                  double raw_depth_m, bool uncertain);
 
 // Per-session estimator: keeps the last N raw depths and smooths with their median.
+// Hands a target over from one camera to another of the same body (day <-> thermal): the box
+// `box` seen by camera `from` at depth `depth_m` (its range/bearing estimate) is a planar target
+// of width box.width / fx * depth and height box.height / fy * depth (undistorted) at the
+// estimated 3-D position; that rectangle, facing the other camera, is projected into camera `to`
+// (with its distortion) and the box of its projected corners is returned. FAILED_PRECONDITION
+// when the target is behind the other camera or its box does not overlap that camera's image.
+absl::StatusOr<cv::Rect2d> HandOverBox(const CameraModel& from, const RigidTransform& from_to_body,
+                                       const CameraModel& to, const RigidTransform& to_to_body,
+                                       const cv::Rect2d& box, double depth_m);
+
 class RangeBearingEstimator {
  public:
   // `camera` and `options` must be valid (Validate()).

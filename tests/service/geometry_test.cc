@@ -228,6 +228,110 @@ TEST_F(CalibrationTest, ReadsRosCameraInfo) {
   EXPECT_EQ(c->target_size_m, 0.0);
 }
 
+TEST_F(CalibrationTest, ReadsWidthHeightPoseAndRateAsWingmanSimWritesThem) {
+  const std::string path = Path("sim_calib.yaml");
+  {
+    cv::FileStorage fs(path, cv::FileStorage::WRITE);
+    fs << "camera_matrix" << cv::Mat(cv::Matx33d(500, 0, 319.5, 0, 500, 239.5, 0, 0, 1));
+    fs << "distortion_coefficients" << cv::Mat(cv::Matx<double, 1, 5>(0, 0, 0, 0, 0));
+    fs << "target_size_m" << std::vector<double>{0.6, 0.25} << "fps" << 30.0;
+    // Camera z forward -> body x, camera x right -> body -y, camera y down -> body -z; 10 cm ahead.
+    fs << "camera_to_body" << cv::Mat(cv::Matx44d(0, 0, 1, 0.1, -1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 0, 1));
+  }
+  auto c = LoadCalibration(path);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_DOUBLE_EQ(c->target_width_m, 0.6);
+  EXPECT_DOUBLE_EQ(c->target_height_m, 0.25);
+  EXPECT_DOUBLE_EQ(c->target_size_m, 0.6);  // the larger side
+  EXPECT_DOUBLE_EQ(CalibrationTargetSize(*c, SizeReference::kWidth), 0.6);
+  EXPECT_DOUBLE_EQ(CalibrationTargetSize(*c, SizeReference::kHeight), 0.25);
+  EXPECT_DOUBLE_EQ(CalibrationTargetSize(*c, SizeReference::kLargerSide), 0.6);
+  EXPECT_DOUBLE_EQ(c->fps, 30.0);
+  ASSERT_TRUE(c->has_camera_to_body);
+  const Eigen::Vector3d forward = c->camera_to_body.Apply(Eigen::Vector3d(0, 0, 2));
+  EXPECT_NEAR((forward - Eigen::Vector3d(2.1, 0, 0)).norm(), 0.0, 1e-12);
+  const Eigen::Vector3d right = c->camera_to_body.Apply(Eigen::Vector3d(1, 0, 0));
+  EXPECT_NEAR((right - Eigen::Vector3d(0.1, -1, 0)).norm(), 0.0, 1e-12);
+
+  const std::string bad = Path("bad_pose.yaml");
+  {
+    cv::FileStorage fs(bad, cv::FileStorage::WRITE);
+    fs << "camera_matrix" << cv::Mat(cv::Matx33d(500, 0, 320, 0, 500, 240, 0, 0, 1));
+    fs << "camera_to_body" << cv::Mat(cv::Matx44d(2, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1));
+  }
+  auto b = LoadCalibration(bad);
+  EXPECT_EQ(b.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(b.status().message().find("camera_to_body"), std::string::npos) << b.status();
+  const std::string three = Path("three_sizes.yaml");
+  {
+    cv::FileStorage fs(three, cv::FileStorage::WRITE);
+    fs << "camera_matrix" << cv::Mat(cv::Matx33d(500, 0, 320, 0, 500, 240, 0, 0, 1));
+    fs << "target_size_m" << std::vector<double>{0.6, 0.25, 0.1};
+  }
+  EXPECT_EQ(LoadCalibration(three).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(CameraModelTest, ProjectInvertsNormalize) {
+  CameraModel cam;
+  cam.fx = 500;
+  cam.fy = 520;
+  cam.cx = 320;
+  cam.cy = 240;
+  const cv::Point2d p = cam.Project(Eigen::Vector3d(0.5, -0.2, 5.0));
+  EXPECT_NEAR(p.x, 320 + 500 * 0.1, 1e-9);
+  EXPECT_NEAR(p.y, 240 - 520 * 0.04, 1e-9);
+  cam.distortion = {-0.2, 0.05, 0.001, -0.001, 0};
+  const cv::Point2d q = cam.Project(Eigen::Vector3d(1.0, 0.6, 4.0));
+  const cv::Point2d n = cam.Normalize(q);
+  EXPECT_NEAR(n.x, 0.25, 1e-6);
+  EXPECT_NEAR(n.y, 0.15, 1e-6);
+}
+
+TEST(HandOverTest, ProjectsTheBoxThroughTheThreeDEstimate) {
+  CameraModel day;
+  day.fx = day.fy = 500;
+  day.cx = 320;
+  day.cy = 240;
+  day.image_size = {640, 480};
+  // A box centered at (370, 240), 50 x 20 px at depth 5 m: the target is 0.5 x 0.2 m, 0.5 m right.
+  const cv::Rect2d box(345, 230, 50, 20);
+  const RigidTransform identity;
+  auto same = HandOverBox(day, identity, day, identity, box, 5.0);
+  ASSERT_TRUE(same.ok()) << same.status();
+  EXPECT_NEAR(same->x, box.x, 1e-9);
+  EXPECT_NEAR(same->y, box.y, 1e-9);
+  EXPECT_NEAR(same->width, box.width, 1e-9);
+  EXPECT_NEAR(same->height, box.height, 1e-9);
+
+  // A thermal camera with half the focal length, mounted 0.5 m to the right of the day camera
+  // (its own center at (160, 120)): the target is straight ahead of it at 5 m.
+  CameraModel thermal;
+  thermal.fx = thermal.fy = 250;
+  thermal.cx = 160;
+  thermal.cy = 120;
+  thermal.image_size = {320, 240};
+  RigidTransform right_of_day;
+  right_of_day.translation = Eigen::Vector3d(0.5, 0, 0);
+  auto t = HandOverBox(day, identity, thermal, right_of_day, box, 5.0);
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_NEAR(t->x + t->width / 2, 160.0, 1e-9);
+  EXPECT_NEAR(t->y + t->height / 2, 120.0, 1e-9);
+  EXPECT_NEAR(t->width, 25.0, 1e-9);   // 250 * 0.5 / 5
+  EXPECT_NEAR(t->height, 10.0, 1e-9);  // 250 * 0.2 / 5
+
+  // Behind the other camera, or outside its image: FAILED_PRECONDITION.
+  RigidTransform ahead;
+  ahead.translation = Eigen::Vector3d(0, 0, 6.0);
+  EXPECT_EQ(HandOverBox(day, identity, thermal, ahead, box, 5.0).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  RigidTransform far_left;
+  far_left.translation = Eigen::Vector3d(-10.0, 0, 0);
+  EXPECT_EQ(HandOverBox(day, identity, thermal, far_left, box, 5.0).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(HandOverBox(day, identity, thermal, identity, box, -1.0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 TEST_F(CalibrationTest, MissingFileAndMissingEntries) {
   EXPECT_EQ(LoadCalibration("/nonexistent/calib.yaml").status().code(),
             absl::StatusCode::kNotFound);
