@@ -52,7 +52,7 @@ constexpr char kUsage[] =
     "commands:\n"
     "  track SOURCE [--init x,y,w,h] [--calibration FILE] [--target-size METRES]\n"
     "               [--save-video FILE] [--session ID] [--keep] [--frames N]\n"
-    "               [--encode raw|jpg|png] [--fps F] [--realtime]\n"
+    "               [--encode raw|jpg|png] [--fps F] [--realtime] [--source-on-daemon]\n"
     "      SOURCE: video file | image folder | OTB sequence folder | camera index |\n"
     "              synthetic[:day|thermal]\n"
     "  range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age SECONDS]\n"
@@ -72,7 +72,7 @@ struct Args {
   std::map<std::string, bool> switches;       // --json, --watch, --keep
 };
 
-const char* const kSwitches[] = {"json", "watch", "keep", "realtime", "help"};
+const char* const kSwitches[] = {"json", "watch", "keep", "realtime", "source-on-daemon", "help"};
 
 absl::StatusOr<Args> ParseArgs(int argc, char** argv) {
   Args a;
@@ -126,6 +126,13 @@ absl::StatusOr<std::vector<double>> ParseList(const std::string& text, const std
 std::string Num(double v) {
   if (!std::isfinite(v)) return "null";
   return absl::StrFormat("%.6g", v);
+}
+
+void FromBoxProto(const cv::Rect2f& b, v1::Box* p) {
+  p->set_x(b.x);
+  p->set_y(b.y);
+  p->set_w(b.width);
+  p->set_h(b.height);
 }
 
 std::string BoxJson(const v1::Box& b) {
@@ -322,8 +329,170 @@ void Annotate(cv::Mat* canvas, const v1::TrackResponse& r) {
   cv::putText(*canvas, text, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1);
 }
 
+// Fills the session request's camera: intrinsics, target size, camera_to_body and the frame
+// rate from --calibration (else `default_calibration`), else a pinhole guess for `size`;
+// --target-size overrides. Returns the frame rate (the calibration's, else `fps`).
+absl::StatusOr<double> FillCamera(const Args& a, const std::string& default_calibration,
+                                  cv::Size size, double fps, v1::OpenSessionRequest* req) {
+  std::string calibration = default_calibration;
+  if (auto it = a.values.find("calibration"); it != a.values.end()) calibration = it->second;
+  double target_size = 0.0;
+  if (!calibration.empty()) {
+    auto cal = wingman::geometry::LoadCalibration(calibration);
+    if (!cal.ok()) return cal.status();
+    auto* k = req->mutable_intrinsics();
+    k->set_fx(cal->camera.fx);
+    k->set_fy(cal->camera.fy);
+    k->set_cx(cal->camera.cx);
+    k->set_cy(cal->camera.cy);
+    for (double d : cal->camera.distortion) k->add_distortion(d);
+    if (cal->camera.image_size.area() > 0) {
+      req->set_image_width(cal->camera.image_size.width);
+      req->set_image_height(cal->camera.image_size.height);
+    }
+    // The session keeps the default size reference (the box's larger side).
+    target_size = wingman::geometry::CalibrationTargetSize(*cal, wingman::geometry::SizeReference::kLargerSide);
+    if (cal->has_camera_to_body) {
+      const auto& t = cal->camera_to_body;
+      auto* pose = req->mutable_camera_to_body();
+      pose->set_qw(t.rotation.w());
+      pose->set_qx(t.rotation.x());
+      pose->set_qy(t.rotation.y());
+      pose->set_qz(t.rotation.z());
+      pose->set_tx(t.translation.x());
+      pose->set_ty(t.translation.y());
+      pose->set_tz(t.translation.z());
+    }
+    if (cal->fps > 0.0) fps = cal->fps;
+  } else if (size.area() > 0) {
+    // No calibration: a pinhole with f = image width (about 53 degrees horizontal field of view).
+    auto* k = req->mutable_intrinsics();
+    k->set_fx(size.width);
+    k->set_fy(size.width);
+    k->set_cx((size.width - 1) / 2.0);
+    k->set_cy((size.height - 1) / 2.0);
+    std::fprintf(stderr, "wingman: no --calibration: assuming fx = fy = %d px, center principal point\n",
+                 size.width);
+  } else {
+    return absl::InvalidArgumentError(
+        "--calibration FILE is needed: the source cannot be read here to guess the camera");
+  }
+  if (auto it = a.values.find("target-size"); it != a.values.end()) {
+    if (!absl::SimpleAtod(it->second, &target_size) || !(target_size > 0.0)) {
+      return absl::InvalidArgumentError("--target-size must be a positive number of metres");
+    }
+  }
+  if (target_size == 0.0) {
+    target_size = 0.5;
+    std::fprintf(stderr, "wingman: no --target-size: assuming 0.5 m\n");
+  }
+  req->set_target_size_m(target_size);
+  if (auto it = a.values.find("fps"); it != a.values.end()) {
+    if (!absl::SimpleAtod(it->second, &fps) || !(fps > 0.0 && fps <= 1000.0)) {
+      return absl::InvalidArgumentError("--fps must be a frame rate in (0, 1000]");
+    }
+  }
+  return fps;
+}
+
+absl::StatusOr<std::optional<cv::Rect2f>> InitFlag(const Args& a) {
+  auto it = a.values.find("init");
+  if (it == a.values.end()) return std::optional<cv::Rect2f>();
+  auto v = ParseList(it->second, "init", 4, 4);
+  if (!v.ok()) return v.status();
+  return std::optional<cv::Rect2f>(cv::Rect2f((*v)[0], (*v)[1], (*v)[2], (*v)[3]));
+}
+
+void PrintResult(const v1::TrackStatus status, uint64_t frame, const v1::Box* box, float psr,
+                 float apce, const v1::RangeBearing& rb, double latency_ms, int64_t timestamp_ns,
+                 uint64_t dropped, bool json) {
+  if (json) {
+    std::printf("{\"frame\":%d,\"status\":\"%s\",\"box\":%s,\"psr\":%s,\"apce\":%s,\"range_m\":%s,"
+                "\"azimuth_rad\":%s,\"elevation_rad\":%s,\"latency_ms\":%s,\"timestamp_ns\":%lld,"
+                "\"dropped_frames\":%llu}\n",
+                static_cast<int>(frame), wingman::TrackStatusText(status).c_str(),
+                box ? BoxJson(*box).c_str() : "null", Num(psr).c_str(), Num(apce).c_str(),
+                rb.valid() ? Num(rb.range_m()).c_str() : "null",
+                rb.valid() ? Num(rb.azimuth_rad()).c_str() : "null",
+                rb.valid() ? Num(rb.elevation_rad()).c_str() : "null", Num(latency_ms).c_str(),
+                static_cast<long long>(timestamp_ns), static_cast<unsigned long long>(dropped));
+  } else {
+    std::string line = absl::StrFormat("frame %4d %-11s", frame, wingman::TrackStatusText(status));
+    if (box) {
+      absl::StrAppend(&line, absl::StrFormat(" box %.1f,%.1f,%.1f,%.1f", box->x(), box->y(),
+                                             box->w(), box->h()));
+    }
+    if (psr > 0.f) absl::StrAppend(&line, absl::StrFormat("  psr %5.2f", psr));
+    if (rb.valid()) {
+      absl::StrAppend(&line, absl::StrFormat("  range %6.2f m  az %+6.2f  el %+6.2f deg",
+                                             rb.range_m(), rb.azimuth_rad() * 180.0 / M_PI,
+                                             rb.elevation_rad() * 180.0 / M_PI));
+    }
+    if (latency_ms > 0.0) absl::StrAppend(&line, absl::StrFormat("  %.2f ms", latency_ms));
+    std::printf("%s\n", line.c_str());
+  }
+  std::fflush(stdout);
+}
+
+// `track SOURCE --source-on-daemon`: the daemon opens SOURCE itself (a path on its machine, a
+// camera index or a GStreamer pipeline); this client only watches the results.
+int TrackOnDaemon(wingman::Client& client, const Args& a, bool json) {
+  const std::string spec = a.positional[1];
+  v1::OpenSessionRequest req;
+  if (auto it = a.values.find("session"); it != a.values.end()) req.set_session_id(it->second);
+  req.set_source(spec);
+  // Where this machine can read the source too, it gives the image size, the first box and the
+  // calibration.yaml of a sequence folder; otherwise --calibration and --init are needed.
+  cv::Size size;
+  std::string calibration;
+  std::optional<cv::Rect2f> first_box;
+  if (auto local = OpenSource(spec); local.ok()) {
+    if (auto first = (*local)->Next(); first.ok() && !first->empty()) {
+      size = first->size();
+      req.set_camera_type(first->type() == CV_16UC1 ? v1::CAMERA_TYPE_THERMAL : v1::CAMERA_TYPE_DAY);
+    }
+    calibration = (*local)->calibration();
+    first_box = (*local)->first_box();
+  }
+  auto fps = FillCamera(a, calibration, size, 0.0, &req);
+  if (!fps.ok()) return Usage(std::string(fps.status().message()));
+  if (*fps > 0.0) req.set_source_fps(*fps);
+  auto init = InitFlag(a);
+  if (!init.ok()) return Fail(init.status());
+  if (*init) first_box = **init;
+  if (!first_box) return Usage("track needs --init x,y,w,h for this source");
+  FromBoxProto(*first_box, req.mutable_source_init_box());
+  auto info = client.OpenSession(req);
+  if (!info.ok()) return Fail(info.status());
+  const std::string id = info->session_id();
+  if (!json) {
+    std::printf("session %s: the daemon reads '%s' (%ux%u), backend %s\n", id.c_str(), spec.c_str(),
+                info->image_width(), info->image_height(), info->backend().c_str());
+  }
+  std::signal(SIGINT, OnSignal);
+  int n = 0, tracking = 0;
+  absl::Status s = client.WatchRangeBearing(id, [&](const v1::RangeBearing& rb) {
+    PrintResult(rb.status(), rb.frame_index(), rb.has_box() ? &rb.box() : nullptr, 0.f, 0.f, rb,
+                0.0, rb.timestamp_ns(), 0, json);
+    ++n;
+    tracking += rb.status() == v1::TRACK_STATUS_TRACKING;
+    return !g_stop;
+  });
+  auto end = client.DescribeSession(id);
+  if (!a.switches.count("keep") || !a.switches.at("keep")) client.CloseSession(id).IgnoreError();
+  if (!s.ok()) return Fail(s);
+  if (!json) {
+    std::printf("summary: frames=%d tracking=%d source_state=%s session=%s\n", n, tracking,
+                end.ok() ? end->source_state().c_str() : "?", id.c_str());
+  }
+  return 0;
+}
+
 int Track(wingman::Client& client, const Args& a, bool json) {
   if (a.positional.size() < 2) return Usage("track needs a SOURCE");
+  if (a.switches.count("source-on-daemon") && a.switches.at("source-on-daemon")) {
+    return TrackOnDaemon(client, a, json);
+  }
   auto source = OpenSource(a.positional[1]);
   if (!source.ok()) return Fail(source.status());
   auto first = (*source)->Next();
@@ -335,71 +504,21 @@ int Track(wingman::Client& client, const Args& a, bool json) {
   req.set_image_width(first->cols);
   req.set_image_height(first->rows);
   req.set_camera_type(first->type() == CV_16UC1 ? v1::CAMERA_TYPE_THERMAL : v1::CAMERA_TYPE_DAY);
-  std::string calibration = (*source)->calibration();
-  if (auto it = a.values.find("calibration"); it != a.values.end()) calibration = it->second;
-  double target_size = 0.0;
-  double fps = (*source)->fps();
-  if (!calibration.empty()) {
-    auto cal = wingman::geometry::LoadCalibration(calibration);
-    if (!cal.ok()) return Fail(cal.status());
-    auto* k = req.mutable_intrinsics();
-    k->set_fx(cal->camera.fx);
-    k->set_fy(cal->camera.fy);
-    k->set_cx(cal->camera.cx);
-    k->set_cy(cal->camera.cy);
-    for (double d : cal->camera.distortion) k->add_distortion(d);
-    // The session keeps the default size reference (the box's larger side).
-    target_size = wingman::geometry::CalibrationTargetSize(*cal, wingman::geometry::SizeReference::kLargerSide);
-    if (cal->has_camera_to_body) {
-      const auto& t = cal->camera_to_body;
-      auto* pose = req.mutable_camera_to_body();
-      pose->set_qw(t.rotation.w());
-      pose->set_qx(t.rotation.x());
-      pose->set_qy(t.rotation.y());
-      pose->set_qz(t.rotation.z());
-      pose->set_tx(t.translation.x());
-      pose->set_ty(t.translation.y());
-      pose->set_tz(t.translation.z());
-    }
-    if (cal->fps > 0.0) fps = cal->fps;
-  } else {
-    // No calibration: a pinhole with f = image width (about 53 degrees horizontal field of view).
-    auto* k = req.mutable_intrinsics();
-    k->set_fx(first->cols);
-    k->set_fy(first->cols);
-    k->set_cx((first->cols - 1) / 2.0);
-    k->set_cy((first->rows - 1) / 2.0);
-    std::fprintf(stderr, "wingman: no --calibration: assuming fx = fy = %d px, center principal point\n",
-                 first->cols);
-  }
-  if (auto it = a.values.find("target-size"); it != a.values.end()) {
-    if (!absl::SimpleAtod(it->second, &target_size) || !(target_size > 0.0)) {
-      return Usage("--target-size must be a positive number of metres");
-    }
-  }
-  if (target_size == 0.0) {
-    target_size = 0.5;
-    std::fprintf(stderr, "wingman: no --target-size: assuming 0.5 m\n");
-  }
-  req.set_target_size_m(target_size);
+  auto filled = FillCamera(a, (*source)->calibration(), first->size(), (*source)->fps(), &req);
+  if (!filled.ok()) return Usage(std::string(filled.status().message()));
+  const double fps = *filled;
+  const double target_size = req.target_size_m();
+  const bool realtime = a.switches.count("realtime") && a.switches.at("realtime");
 
   std::optional<cv::Rect2f> init = (*source)->first_box();
-  if (auto it = a.values.find("init"); it != a.values.end()) {
-    auto v = ParseList(it->second, "init", 4, 4);
-    if (!v.ok()) return Fail(v.status());
-    init = cv::Rect2f((*v)[0], (*v)[1], (*v)[2], (*v)[3]);
-  }
+  auto init_flag = InitFlag(a);
+  if (!init_flag.ok()) return Fail(init_flag.status());
+  if (*init_flag) init = *init_flag;
   if (!init) return Usage("track needs --init x,y,w,h for this source");
   int max_frames = -1;
   if (auto it = a.values.find("frames"); it != a.values.end() && !absl::SimpleAtoi(it->second, &max_frames)) {
     return Usage("--frames must be an integer");
   }
-  if (auto it = a.values.find("fps"); it != a.values.end()) {
-    if (!absl::SimpleAtod(it->second, &fps) || !(fps > 0.0 && fps <= 10000.0)) {
-      return Usage("--fps must be a frame rate in (0, 10000]");
-    }
-  }
-  const bool realtime = a.switches.count("realtime") && a.switches.at("realtime");
   std::string encode = "raw";
   if (auto it = a.values.find("encode"); it != a.values.end()) encode = it->second;
   if (encode != "raw" && encode != "jpg" && encode != "png") return Usage("--encode raw|jpg|png");
@@ -446,34 +565,9 @@ int Track(wingman::Client& client, const Args& a, bool json) {
     lost += r->status() == v1::TRACK_STATUS_LOST || r->status() == v1::TRACK_STATUS_REDETECTING ||
             r->status() == v1::TRACK_STATUS_ABSENT;
     latencies.push_back(r->latency_ms());
-    const v1::RangeBearing& rb = r->range_bearing();
-    if (json) {
-      std::printf("{\"frame\":%d,\"status\":\"%s\",\"box\":%s,\"psr\":%s,\"apce\":%s,\"range_m\":%s,"
-                  "\"azimuth_rad\":%s,\"elevation_rad\":%s,\"latency_ms\":%s,\"timestamp_ns\":%lld,"
-                  "\"dropped_frames\":%llu}\n",
-                  static_cast<int>(r->frame_index()), wingman::TrackStatusText(r->status()).c_str(),
-                  r->has_box() ? BoxJson(r->box()).c_str() : "null", Num(r->psr()).c_str(),
-                  Num(r->apce()).c_str(), rb.valid() ? Num(rb.range_m()).c_str() : "null",
-                  rb.valid() ? Num(rb.azimuth_rad()).c_str() : "null",
-                  rb.valid() ? Num(rb.elevation_rad()).c_str() : "null",
-                  Num(r->latency_ms()).c_str(), static_cast<long long>(r->timestamp_ns()),
-                  static_cast<unsigned long long>(r->dropped_frames()));
-    } else {
-      std::string line = absl::StrFormat("frame %4d %-11s", r->frame_index(),
-                                         wingman::TrackStatusText(r->status()));
-      if (r->has_box()) {
-        absl::StrAppend(&line, absl::StrFormat(" box %.1f,%.1f,%.1f,%.1f  psr %5.2f", r->box().x(),
-                                               r->box().y(), r->box().w(), r->box().h(), r->psr()));
-      }
-      if (rb.valid()) {
-        absl::StrAppend(&line, absl::StrFormat("  range %6.2f m  az %+6.2f  el %+6.2f deg",
-                                               rb.range_m(), rb.azimuth_rad() * 180.0 / M_PI,
-                                               rb.elevation_rad() * 180.0 / M_PI));
-      }
-      absl::StrAppend(&line, absl::StrFormat("  %.2f ms", r->latency_ms()));
-      std::printf("%s\n", line.c_str());
-    }
-    std::fflush(stdout);
+    PrintResult(r->status(), r->frame_index(), r->has_box() ? &r->box() : nullptr, r->psr(),
+                r->apce(), r->range_bearing(), r->latency_ms(), r->timestamp_ns(),
+                r->dropped_frames(), json);
     if (video.isOpened()) {
       cv::Mat canvas = ForDisplay(frame);
       Annotate(&canvas, *r);

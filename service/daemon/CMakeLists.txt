@@ -5,6 +5,7 @@ add_library(wingman_daemon STATIC
   camera_select.cc
   convert.cc
   frame_decode.cc
+  frame_source.cc
   log.cc
   server.cc
   service.cc
@@ -12,7 +13,7 @@ add_library(wingman_daemon STATIC
 )
 target_include_directories(wingman_daemon PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(wingman_daemon
-  PUBLIC wingman_proto wingman_tracker wingman_geometry gRPC::grpc++ ${OpenCV_LIBS}
+  PUBLIC wingman_proto wingman_tracker wingman_geometry wingman_sequence gRPC::grpc++ ${OpenCV_LIBS}
          absl::status absl::statusor absl::strings absl::time Threads::Threads
   PRIVATE gRPC::grpc++_reflection)
 wingman_warnings(wingman_daemon)

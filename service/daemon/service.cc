@@ -142,8 +142,40 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
     }
     c.camera.image_size = size;
   }
+  if (!req.source().empty()) {
+    if (req.has_second_camera()) {
+      return absl::InvalidArgumentError("a session with a source has one camera (no second_camera)");
+    }
+    auto source = FrameSource::Open(req.source());
+    if (!source.ok()) return source.status();
+    c.source = std::shared_ptr<FrameSource>(*std::move(source));
+    if (c.camera.image_size.area() == 0) {
+      c.camera.image_size = c.source->size();
+    } else if (c.camera.image_size != c.source->size()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "source '", req.source(), "' has ", c.source->size().width, "x", c.source->size().height,
+          " frames; the session's image size is ", c.camera.image_size.width, "x",
+          c.camera.image_size.height));
+    }
+    if (req.has_source_fps()) {
+      if (!(req.source_fps() > 0.0 && req.source_fps() <= 1000.0)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("source_fps = ", req.source_fps(), " must be in (0, 1000]"));
+      }
+      c.source_fps = req.source_fps();
+    }
+  } else if (req.has_source_fps() || req.has_source_init_box()) {
+    return absl::InvalidArgumentError("source_fps and source_init_box need a source");
+  }
   if (absl::Status s = CheckImageSize(c.camera.image_size); !s.ok()) return s;
   if (absl::Status s = c.camera.Validate(); !s.ok()) return s;
+  if (req.has_source_init_box()) {
+    auto box = ToBox(req.source_init_box(), c.camera.image_size);
+    if (!box.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("source_init_box: ", box.status().message()));
+    }
+    c.source_init = *box;
+  }
   double target = req.target_size_m();
   if (target == 0.0 && file) {
     // The file's width or height, whichever the session measures (geometry.size_reference).
@@ -416,7 +448,8 @@ Status WingmanService::WatchRangeBearing(ServerContext* ctx,
     if (!writer->Write(*rb)) break;
   }
   session->Unsubscribe(watcher);
-  if (watcher->closed()) {
+  // A closed watcher of an open session: its source ended (OK); of a closed session: CANCELLED.
+  if (watcher->closed() && session->closed()) {
     return ToGrpc(absl::CancelledError(absl::StrCat("session '", session->id(), "' closed")));
   }
   return Status::OK;

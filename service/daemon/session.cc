@@ -111,7 +111,9 @@ Session::Session(SessionConfig config, std::vector<std::unique_ptr<Tracker>> tra
     // The day camera is active first (the selector starts on day).
     active_ = config_.camera_type == wingman::v1::CAMERA_TYPE_DAY ? 0 : 1;
   }
+  if (config_.source) source_state_ = "reading";
   worker_ = std::thread([this] { Run(); });
+  if (config_.source) source_thread_ = std::thread([this] { ReadSource(); });
 }
 
 Session::~Session() { Close(); }
@@ -129,6 +131,61 @@ void Session::Close() {
   cv_.notify_all();
   for (auto& w : watchers) w->Close();
   if (worker_.joinable() && worker_.get_id() != std::this_thread::get_id()) worker_.join();
+  if (source_thread_.joinable() && source_thread_.get_id() != std::this_thread::get_id()) {
+    source_thread_.join();
+  }
+}
+
+void Session::ReadSource() {
+  FrameSource& source = *config_.source;
+  const double fps = config_.source_fps > 0.0 ? config_.source_fps : source.native_fps();
+  const Clock::time_point start = Clock::now();
+  std::string state = "ended";
+  for (uint64_t n = 0;; ++n) {
+    {
+      // Files play at `fps`; live sources deliver at their own rate. Close() wakes the wait.
+      std::unique_lock<std::mutex> lock(mu_);
+      const auto due = start + std::chrono::nanoseconds(
+                                   static_cast<int64_t>(1e9 * static_cast<double>(n) / fps));
+      if (!source.live() && cv_.wait_until(lock, due, [&] { return closed_; })) return;
+      if (closed_) return;
+    }
+    absl::StatusOr<cv::Mat> image = source.Next();
+    if (!image.ok()) {
+      state = absl::StrCat("failed: ", image.status().message());
+      break;
+    }
+    if (image->empty()) break;
+    if (image->size() != config_.camera.image_size) {
+      state = absl::StrCat("failed: frame ", n, " is ", image->cols, "x", image->rows,
+                           ", the session's frames are ", config_.camera.image_size.width, "x",
+                           config_.camera.image_size.height);
+      break;
+    }
+    if (absl::Status s = CheckFrameType(*image); !s.ok()) {
+      state = absl::StrCat("failed: frame ", n, ": ", s.message());
+      break;
+    }
+    PendingFrame pf;
+    pf.frame.image = *std::move(image);
+    pf.timestamp_ns = UnixNs();
+    pf.received = Clock::now();
+    if (n == 0 && config_.source_init) pf.init_box = config_.source_init;
+    Push(std::move(pf));
+  }
+  Drain();
+  std::vector<std::shared_ptr<Watcher>> watchers;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (closed_) return;
+    source_state_ = state;
+    source_ended_ = true;
+    watchers = watchers_;
+  }
+  // The watch streams end (with OK: the session is still open for queries).
+  for (auto& w : watchers) w->Close();
+  Log(state == "ended" ? LogLevel::kInfo : LogLevel::kWarn, "source_end",
+      {{"session", id()}, {"source", source.spec()}, {"state", state}});
 }
 
 bool Session::closed() const {
@@ -139,6 +196,11 @@ bool Session::closed() const {
 absl::Status Session::Attach(ResultSink* sink) {
   std::lock_guard<std::mutex> lock(mu_);
   if (closed_) return absl::FailedPreconditionError(absl::StrCat("session '", id(), "' is closed"));
+  if (config_.source) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "session '", id(), "' reads its own source '", config_.source->spec(),
+        "'; watch it with WatchRangeBearing instead of sending frames"));
+  }
   if (attached_) {
     return absl::FailedPreconditionError(
         absl::StrCat("session '", id(), "' already has a Track stream"));
@@ -652,13 +714,17 @@ wingman::v1::SessionInfo Session::Info() const {
   info.set_streaming(attached_);
   info.set_frames_processed(frames_processed_);
   info.set_active_camera(camera_type(active_));
+  if (config_.source) {
+    info.set_source(config_.source->spec());
+    info.set_source_state(source_state_);
+  }
   return info;
 }
 
 std::shared_ptr<Watcher> Session::Subscribe() {
   auto w = std::make_shared<Watcher>();
   std::lock_guard<std::mutex> lock(mu_);
-  if (closed_) {
+  if (closed_ || source_ended_) {
     w->Close();
   } else {
     watchers_.push_back(w);

@@ -26,6 +26,7 @@
 #include "absl/status/statusor.h"
 #include "service/daemon/camera_select.h"
 #include "service/daemon/frame_decode.h"
+#include "service/daemon/frame_source.h"
 #include "service/geometry/camera.h"
 #include "service/geometry/follow.h"
 #include "service/geometry/range_bearing.h"
@@ -56,6 +57,11 @@ struct SessionConfig {
   // The other camera of a day + thermal session, and how the active one is chosen.
   std::optional<CameraSetup> second_camera;
   CameraSelectionOptions selection;
+  // Frames the session reads itself (OpenSessionRequest.source), opened by the service; null
+  // when frames come through Track.
+  std::shared_ptr<FrameSource> source;
+  double source_fps = 0.0;  // 0 = the source's native rate
+  std::optional<cv::Rect2f> source_init;
   int queue_capacity = 2;
   // Nice value added to the worker thread (0 = as the daemon): > 0 lets query handlers preempt
   // tracking when the CPU is saturated.
@@ -183,6 +189,9 @@ class Session {
   // Day + thermal: measures a day frame's light; on a switch, hands the target over to the newly
   // active camera (its next frame initializes on the projected box). Returns the illumination.
   double SelectCamera(const PendingFrame& item);
+  // The source thread: reads, paces and queues the source's frames; at its end, waits for the
+  // queue to drain and ends the watch streams.
+  void ReadSource();
   void Emit(const wingman::v1::TrackResponse& response);
 
   const SessionConfig config_;
@@ -216,7 +225,10 @@ class Session {
   std::deque<Clock::time_point> processed_times_;  // last 5 s
   std::vector<std::shared_ptr<Watcher>> watchers_;
   geometry::LeaderTrajectory trajectory_;
+  std::string source_state_;         // under mu_
+  bool source_ended_ = false;        // under mu_
   std::thread worker_;
+  std::thread source_thread_;
 };
 
 }  // namespace wingman::daemon

@@ -21,3 +21,5 @@ wingman_test(service_sim_flight_test SOURCES sim_flight_test.cc
 wingman_test(service_camera_select_test SOURCES camera_select_test.cc LIBS wingman_daemon)
 wingman_test(service_dual_camera_test SOURCES dual_camera_test.cc
              LIBS wingman_daemon wingman_client wingman_sim wingman_sequence)
+wingman_test(service_source_test SOURCES source_test.cc
+             LIBS wingman_daemon wingman_client wingman_sequence absl::str_format)
