@@ -1,7 +1,7 @@
 // wingmand: the wingman perception daemon. Serves wingman.v1.Wingman (proto/wingman/v1), the
 // grpc.health.v1 health service and server reflection on --listen (default 127.0.0.1:50151),
 // and stops cleanly on SIGTERM/SIGINT (queued frames are processed, streams end, sessions
-// close). Exit status: 0 after a clean stop, 1 when it cannot listen, 2 for bad flags.
+// close). With --source it also opens a session that reads a camera or file itself. Exit status: 0 after a clean stop, 1 when it cannot listen, 2 for bad flags.
 #include <pthread.h>
 #include <signal.h>
 
@@ -13,7 +13,10 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "service/daemon/frame_source.h"
 #include "service/daemon/log.h"
 #include "service/daemon/server.h"
 
@@ -29,6 +32,63 @@ ABSL_FLAG(int, worker_nice, 0,
           "nice value added to each session's tracking thread (0..19); > 0 lets queries preempt "
           "tracking on a saturated CPU");
 ABSL_FLAG(int, drain_ms, 2000, "on SIGTERM/SIGINT, how long queued work may finish, milliseconds");
+ABSL_FLAG(std::string, source, "",
+          "open a session at start that reads this source itself: a video file, an image folder "
+          "or pattern (dir/%06d.png), a V4L2 device index, or a GStreamer pipeline ending in an "
+          "appsink");
+ABSL_FLAG(std::string, source_session, "camera", "the --source session's id");
+ABSL_FLAG(std::string, source_calibration, "",
+          "calibration file of the --source camera (OpenCV FileStorage or ROS camera_info); "
+          "without it fx = fy = the image width and the principal point at the center");
+ABSL_FLAG(double, source_target_size, 0.0,
+          "the target's size in metres (0: the calibration file's target_size_m)");
+ABSL_FLAG(std::string, source_init, "", "x,y,w,h: the target's box on the source's first frame");
+ABSL_FLAG(double, source_fps, 0.0, "rate a file source plays at (0: the video's, else 30)");
+ABSL_FLAG(std::string, source_camera_type, "day", "day or thermal");
+
+namespace {
+
+// The OpenSessionRequest of --source and its flags.
+absl::StatusOr<wingman::v1::OpenSessionRequest> SourceSessionRequest() {
+  wingman::v1::OpenSessionRequest req;
+  req.set_session_id(absl::GetFlag(FLAGS_source_session));
+  req.set_source(absl::GetFlag(FLAGS_source));
+  const std::string type = absl::GetFlag(FLAGS_source_camera_type);
+  if (type != "day" && type != "thermal") {
+    return absl::InvalidArgumentError("--source_camera_type must be day or thermal");
+  }
+  req.set_camera_type(type == "day" ? wingman::v1::CAMERA_TYPE_DAY : wingman::v1::CAMERA_TYPE_THERMAL);
+  if (!absl::GetFlag(FLAGS_source_calibration).empty()) {
+    req.set_calibration_file(absl::GetFlag(FLAGS_source_calibration));
+  } else {
+    // The guess needs the image size: the source's first frame.
+    auto source = wingman::daemon::FrameSource::Open(absl::GetFlag(FLAGS_source));
+    if (!source.ok()) return source.status();
+    const cv::Size size = (*source)->size();
+    auto* k = req.mutable_intrinsics();
+    k->set_fx(size.width);
+    k->set_fy(size.width);
+    k->set_cx((size.width - 1) / 2.0);
+    k->set_cy((size.height - 1) / 2.0);
+  }
+  req.set_target_size_m(absl::GetFlag(FLAGS_source_target_size));
+  if (absl::GetFlag(FLAGS_source_fps) > 0.0) req.set_source_fps(absl::GetFlag(FLAGS_source_fps));
+  if (const std::string init = absl::GetFlag(FLAGS_source_init); !init.empty()) {
+    std::vector<std::string> parts = absl::StrSplit(init, ',');
+    float v[4];
+    bool ok = parts.size() == 4;
+    for (int i = 0; ok && i < 4; ++i) ok = absl::SimpleAtof(parts[i], &v[i]);
+    if (!ok) return absl::InvalidArgumentError("--source_init must be x,y,w,h");
+    auto* b = req.mutable_source_init_box();
+    b->set_x(v[0]);
+    b->set_y(v[1]);
+    b->set_w(v[2]);
+    b->set_h(v[3]);
+  }
+  return req;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
@@ -92,6 +152,21 @@ int main(int argc, char** argv) {
   }
   std::printf("wingmand listening on %s\n", server.address().c_str());
   std::fflush(stdout);
+  if (!absl::GetFlag(FLAGS_source).empty()) {
+    auto req = SourceSessionRequest();
+    wingman::v1::SessionInfo info;
+    grpc::Status st = req.ok() ? server.service().OpenSession(nullptr, &*req, &info)
+                               : grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                                              std::string(req.status().message()));
+    if (!st.ok()) {
+      std::fprintf(stderr, "wingmand: --source: %s\n", st.error_message().c_str());
+      server.Shutdown();
+      return 2;
+    }
+    std::printf("session %s reads %s (%ux%u)\n", info.session_id().c_str(), info.source().c_str(),
+                info.image_width(), info.image_height());
+    std::fflush(stdout);
+  }
   int sig = 0;
   sigwait(&signals, &sig);
   Log(LogLevel::kInfo, "signal", {{"signal", sig == SIGTERM ? "SIGTERM" : "SIGINT"}});

@@ -234,6 +234,48 @@ TEST_F(WingmandTest, PythonExampleTracksAndQueries) {
   std::filesystem::remove_all(dir);
 }
 
+TEST_F(WingmandTest, TheDaemonReadsASourceItselfAndTheCliWatchesIt) {
+  // An OTB-layout folder: img/ and groundtruth.txt (the CLI takes the first box from it).
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) /
+                                    ("wingman_source_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir / "img");
+  const wingman::testing::TestFrames frames =
+      wingman::testing::MakeFrames(wingman::sequence::SyntheticLook::kDay);
+  std::ofstream gt(dir / "groundtruth.txt");
+  for (size_t i = 0; i < 20; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06zu.jpg", i);
+    ASSERT_TRUE(cv::imwrite((dir / "img" / name).string(), frames.images[i]));
+    const auto& b = *frames.truth[i];
+    gt << b.x << "," << b.y << "," << b.width << "," << b.height << "\n";
+  }
+  gt.close();
+  RunResult track = RunCli("--server " + address_ + " --json track " + dir.string() +
+                           " --source-on-daemon --fps 100 --target-size 0.4");
+  ASSERT_EQ(track.exit_code, 0) << track.output;
+  int objects = 0, measured = 0;
+  for (absl::string_view line : absl::StrSplit(track.output, '\n')) {
+    if (!absl::StartsWith(line, "{")) continue;
+    ++objects;
+    measured += absl::StrContains(line, "\"status\":\"tracking\"");
+  }
+  EXPECT_GE(objects, 10) << track.output;  // the watch may start a few frames late
+  EXPECT_GE(measured, objects - 2) << track.output;
+  std::filesystem::remove_all(dir);
+
+  // wingmand --source with a missing file: exit status 2 and the source named.
+  const std::string command = std::string(WINGMAND_BINARY) +
+                              " --listen 127.0.0.1:0 --source /nonexistent/video.mp4 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  char buffer[512];
+  std::string out;
+  size_t n = 0;
+  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) out.append(buffer, n);
+  EXPECT_EQ(WEXITSTATUS(pclose(pipe)), 2) << out;
+  EXPECT_TRUE(absl::StrContains(out, "/nonexistent/video.mp4")) << out;
+}
+
 TEST_F(WingmandTest, RefusesBadFlags) {
   const std::string command = std::string(WINGMAND_BINARY) + " --max-sessions 0 2>&1";
   FILE* pipe = popen(command.c_str(), "r");
