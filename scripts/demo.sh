@@ -16,6 +16,10 @@
 # `build/release/bin/wingman-sim --help`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# ccache: paths relative to the checkout and no working directory in the hash, so that the
+# configurations share every object compiled with the same flags (the CPU-only build reuses the
+# default build's), and a second clone reuses the first's.
+export CCACHE_BASEDIR="${PWD}" CCACHE_NOHASHDIR=1
 bash scripts/install_deps.sh
 cmake --preset release >/dev/null
 cmake --build --preset release --target wingmand wingman-cli wingman-sim wingman-planner-example
