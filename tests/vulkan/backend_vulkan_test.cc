@@ -1,8 +1,9 @@
 // The Vulkan backend against the CPU backend (the reference), through the kernels::Backend
 // interface the tracker uses: translation and scale detection/update on generated and real
 // frames, batching (one submission per call whatever the batch), model pools, errors, the
-// device-failure path, CreateBackend's choice, and whole-tracker parity on a synthetic and a real
-// sequence (per-frame boxes IoU > 0.95 for at least 100 frames).
+// device-failure path, CreateBackend's choice, and whole-tracker parity on a synthetic sequence
+// (per-frame boxes IoU > 0.95; the real sequences are in tracker_parity_test.cc, so that this
+// binary needs no image codecs and travels light in bench/gpu_bundle.sh).
 //
 // Tolerances (float32 on both sides, different FFT algorithms and summation orders): response
 // maps within 2e-3 of a peak of about 1 (absolute), sub-cell shifts within 0.02 cells, PSR and
@@ -11,7 +12,6 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -22,22 +22,12 @@
 #include "kernels/backend.h"
 #include "kernels/cpu/backend_cpu.h"
 #include "kernels/vulkan/backend_vulkan.h"
-#include "service/sequence/sequence.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/tracker.h"
-
-#ifndef WINGMAN_DEFAULT_DATA_DIR
-#define WINGMAN_DEFAULT_DATA_DIR ""
-#endif
+#include "tests/vulkan/tracker_parity.h"
 
 namespace wingman::kernels {
 namespace {
-
-std::string DataDir() {
-  const char* env = std::getenv("WINGMAN_DATA_DIR");
-  if (env != nullptr && env[0] != '\0') return env;
-  return WINGMAN_DEFAULT_DATA_DIR;
-}
 
 // A textured frame with a distinct blob, deterministic.
 cv::Mat TexturedFrame(int type, std::uint64_t seed, cv::Size size = {640, 480}) {
@@ -318,53 +308,6 @@ TEST(CreateBackendTest, KindsOnThisMachine) {
 
 // ------------------------------------------------------------------ whole-tracker parity
 
-double IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
-  const float inter = (a & b).area();
-  const float uni = a.area() + b.area() - inter;
-  return uni > 0.f ? inter / uni : 0.0;
-}
-
-// Tracks `frames` frames of `seq` with both backends; returns how many leading frames agree
-// (both report a box with IoU > 0.95, or both report lost).
-int AgreeingFrames(const sequence::SequenceSource& seq, int frames) {
-  auto vk = CreateBackend({"vulkan"});
-  if (!vk.ok()) return -1;
-  auto tv = Tracker::Create(TrackerOptions{}, std::shared_ptr<Backend>(*std::move(vk)));
-  auto tc = Tracker::Create(TrackerOptions{}, std::shared_ptr<Backend>(CreateCpuBackend(1)));
-  EXPECT_TRUE(tv.ok() && tc.ok());
-  auto first = seq.Frame(0);
-  EXPECT_TRUE(first.ok());
-  const auto box = seq.GroundTruth(0);
-  EXPECT_TRUE(box.has_value());
-  EXPECT_TRUE((*tv)->Init(*first, *box).ok());
-  EXPECT_TRUE((*tc)->Init(*first, *box).ok());
-  for (int i = 1; i < std::min(frames, seq.size()); ++i) {
-    auto frame = seq.Frame(i);
-    EXPECT_TRUE(frame.ok());
-    auto rv = (*tv)->Update(*frame);
-    auto rc = (*tc)->Update(*frame);
-    EXPECT_TRUE(rv.ok()) << rv.status();
-    EXPECT_TRUE(rc.ok()) << rc.status();
-    if (!rv.ok() || !rc.ok()) return i - 1;
-    const bool both_lost =
-        rv->status == TrackStatus::kLost && rc->status == TrackStatus::kLost;
-    const double iou = IoU(rv->box, rc->box);
-    if (std::getenv("WINGMAN_PARITY_VERBOSE") != nullptr) {
-      std::printf("%3d iou %.4f  vk (%.5f,%.5f %.5fx%.5f) psr %.5f apce %.2f s %.6f  cpu (%.5f,%.5f "
-                  "%.5fx%.5f) psr %.5f apce %.2f s %.6f\n",
-                  i, iou, rv->box.x, rv->box.y, rv->box.width, rv->box.height, rv->psr, rv->apce,
-                  rv->scale_psr, rc->box.x, rc->box.y, rc->box.width, rc->box.height, rc->psr,
-                  rc->apce, rc->scale_psr);
-    }
-    if (!both_lost && iou <= 0.95) {
-      std::printf("%s: frame %d differs: IoU %.3f, psr %.2f vs %.2f\n", seq.name().c_str(), i, iou,
-                  rv->psr, rc->psr);
-      return i - 1;
-    }
-  }
-  return std::min(frames, seq.size()) - 1;
-}
-
 // The synthetic thermal flight without the pole and the exit (the occlusion is where two
 // trackers that differ by float rounding may legitimately part; see RealDevSequences). The day
 // look agrees for 32-48 frames only: its 32^3-bin colour histograms are sampled nearest-
@@ -381,30 +324,6 @@ TEST(VulkanTrackerParityTest, SyntheticThermalSequence) {
   const int agree = AgreeingFrames(**seq, 160);
   std::printf("[ PARITY   ] %s: %d frames agree\n", (*seq)->name().c_str(), agree);
   EXPECT_GE(agree, 159);
-}
-
-// Real dev sequences (thermal and day). The tracker amplifies tiny differences where its scale
-// response is flat or the target is occluded: the CPU backend against itself with the initial box
-// moved by 0.001 px parts (IoU <= 0.95) after 6 frames on otb_jogging1 and 7 on
-// dtb70_mountainbike6, so parity is asserted where the tracker is well conditioned, and the
-// kernel-level tests above bound the backends' difference at every step.
-TEST(VulkanTrackerParityTest, RealDevSequences) {
-  if (!CreateBackend({"vulkan"}).ok()) GTEST_SKIP() << "no Vulkan device";
-  int run = 0;
-  for (const char* name : {"tir_airplane", "uav123_10fps_car14"}) {
-    const std::string dir = DataDir() + "/" + name;
-    if (!std::filesystem::exists(dir)) {
-      std::printf("data absent, skipped: %s\n", dir.c_str());
-      continue;
-    }
-    ++run;
-    auto seq = sequence::DiskSequence::Open(dir);
-    ASSERT_TRUE(seq.ok()) << seq.status();
-    const int agree = AgreeingFrames(**seq, 150);
-    std::printf("[ PARITY   ] %s: %d frames agree\n", (*seq)->name().c_str(), agree);
-    EXPECT_GE(agree, 149) << name;
-  }
-  if (run == 0) GTEST_SKIP() << "dev sequences absent under " << DataDir();
 }
 
 }  // namespace
