@@ -53,6 +53,7 @@ constexpr char kUsage[] =
     "  track SOURCE [--init x,y,w,h] [--calibration FILE] [--target-size METRES]\n"
     "               [--save-video FILE] [--session ID] [--keep] [--frames N]\n"
     "               [--encode raw|jpg|png] [--fps F] [--realtime] [--source-on-daemon]\n"
+    "               [--second SOURCE [--second-calibration FILE]]\n"
     "      SOURCE: video file | image folder | OTB sequence folder | camera index |\n"
     "              synthetic[:day|thermal]\n"
     "  range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age SECONDS]\n"
@@ -403,14 +404,23 @@ absl::StatusOr<std::optional<cv::Rect2f>> InitFlag(const Args& a) {
   return std::optional<cv::Rect2f>(cv::Rect2f((*v)[0], (*v)[1], (*v)[2], (*v)[3]));
 }
 
+// The name of a camera type ("day", "thermal").
+std::string CameraName(v1::CameraType t) { return t == v1::CAMERA_TYPE_THERMAL ? "thermal" : "day"; }
+
+// One result line. `camera` / `active` name the frame's and the active camera of a two-camera
+// session (empty otherwise).
 void PrintResult(const v1::TrackStatus status, uint64_t frame, const v1::Box* box, float psr,
                  float apce, const v1::RangeBearing& rb, double latency_ms, int64_t timestamp_ns,
-                 uint64_t dropped, bool json) {
+                 uint64_t dropped, bool json, const std::string& camera = "",
+                 const std::string& active = "") {
   if (json) {
-    std::printf("{\"frame\":%d,\"status\":\"%s\",\"box\":%s,\"psr\":%s,\"apce\":%s,\"range_m\":%s,"
+    const std::string cams =
+        camera.empty() ? std::string()
+                       : absl::StrCat("\"camera\":\"", camera, "\",\"active_camera\":\"", active, "\",");
+    std::printf("{\"frame\":%d,%s\"status\":\"%s\",\"box\":%s,\"psr\":%s,\"apce\":%s,\"range_m\":%s,"
                 "\"azimuth_rad\":%s,\"elevation_rad\":%s,\"latency_ms\":%s,\"timestamp_ns\":%lld,"
                 "\"dropped_frames\":%llu}\n",
-                static_cast<int>(frame), wingman::TrackStatusText(status).c_str(),
+                static_cast<int>(frame), cams.c_str(), wingman::TrackStatusText(status).c_str(),
                 box ? BoxJson(*box).c_str() : "null", Num(psr).c_str(), Num(apce).c_str(),
                 rb.valid() ? Num(rb.range_m()).c_str() : "null",
                 rb.valid() ? Num(rb.azimuth_rad()).c_str() : "null",
@@ -418,6 +428,10 @@ void PrintResult(const v1::TrackStatus status, uint64_t frame, const v1::Box* bo
                 static_cast<long long>(timestamp_ns), static_cast<unsigned long long>(dropped));
   } else {
     std::string line = absl::StrFormat("frame %4d %-11s", frame, wingman::TrackStatusText(status));
+    if (!camera.empty()) {
+      line = absl::StrFormat("frame %4d %-7s %-11s", frame, camera + (camera == active ? "*" : ""),
+                             wingman::TrackStatusText(status));
+    }
     if (box) {
       absl::StrAppend(&line, absl::StrFormat(" box %.1f,%.1f,%.1f,%.1f", box->x(), box->y(),
                                              box->w(), box->h()));
@@ -509,6 +523,35 @@ int Track(wingman::Client& client, const Args& a, bool json) {
   const double fps = *filled;
   const double target_size = req.target_size_m();
   const bool realtime = a.switches.count("realtime") && a.switches.at("realtime");
+  // --second SOURCE: the session's other camera (day + thermal), its frames interleaved with the
+  // first source's, frame i of both with the same timestamp.
+  std::unique_ptr<FrameSource> second;
+  cv::Mat second_frame;
+  v1::CameraType second_type = v1::CAMERA_TYPE_UNSPECIFIED;
+  if (auto it = a.values.find("second"); it != a.values.end()) {
+    auto s2 = OpenSource(it->second);
+    if (!s2.ok()) return Fail(s2.status());
+    second = *std::move(s2);
+    auto f2 = second->Next();
+    if (!f2.ok()) return Fail(f2.status());
+    if (f2->empty()) return Fail(absl::InvalidArgumentError("--second: the source has no frames"));
+    second_frame = *f2;
+    second_type = req.camera_type() == v1::CAMERA_TYPE_DAY ? v1::CAMERA_TYPE_THERMAL : v1::CAMERA_TYPE_DAY;
+    v1::OpenSessionRequest tmp;
+    Args a2 = a;  // the second camera's calibration: --second-calibration, else its folder's
+    a2.values.erase("calibration");
+    a2.values.erase("target-size");
+    a2.values.erase("fps");
+    if (auto c = a.values.find("second-calibration"); c != a.values.end()) a2.values["calibration"] = c->second;
+    auto f = FillCamera(a2, second->calibration(), second_frame.size(), fps, &tmp);
+    if (!f.ok()) return Usage(absl::StrCat("--second: ", f.status().message()));
+    auto* sc = req.mutable_second_camera();
+    sc->set_camera_type(second_type);
+    sc->set_image_width(second_frame.cols);
+    sc->set_image_height(second_frame.rows);
+    *sc->mutable_intrinsics() = tmp.intrinsics();
+    if (tmp.has_camera_to_body()) *sc->mutable_camera_to_body() = tmp.camera_to_body();
+  }
 
   std::optional<cv::Rect2f> init = (*source)->first_box();
   auto init_flag = InitFlag(a);
@@ -558,16 +601,46 @@ int Track(wingman::Client& client, const Args& a, bool json) {
       failure = msg.status();
       break;
     }
+    if (second) msg->set_camera(req.camera_type());
     if (auto s = (*stream)->Send(*std::move(msg), n, n == 0 ? init : std::nullopt); !s.ok()) break;
     auto r = (*stream)->Receive();
     if (!r.ok()) break;
-    tracking += r->status() == v1::TRACK_STATUS_TRACKING;
-    lost += r->status() == v1::TRACK_STATUS_LOST || r->status() == v1::TRACK_STATUS_REDETECTING ||
-            r->status() == v1::TRACK_STATUS_ABSENT;
-    latencies.push_back(r->latency_ms());
-    PrintResult(r->status(), r->frame_index(), r->has_box() ? &r->box() : nullptr, r->psr(),
-                r->apce(), r->range_bearing(), r->latency_ms(), r->timestamp_ns(),
-                r->dropped_frames(), json);
+    std::optional<v1::TrackResponse> r2;
+    if (second) {
+      if (second_frame.empty()) break;  // the shorter source ends the run
+      auto m2 = encode == "raw" ? wingman::MakeRawFrame(second_frame, t)
+                                : wingman::MakeEncodedFrame(second_frame, "." + encode, t);
+      if (!m2.ok()) {
+        failure = m2.status();
+        break;
+      }
+      m2->set_camera(second_type);
+      if (auto s = (*stream)->Send(*std::move(m2), n); !s.ok()) break;
+      auto rr = (*stream)->Receive();
+      if (!rr.ok()) break;
+      r2 = *rr;
+      auto next2 = second->Next();
+      if (!next2.ok()) {
+        failure = next2.status();
+        break;
+      }
+      second_frame = *next2;
+    }
+    // The result of the camera that tracked (the active one) counts.
+    const v1::TrackResponse& counted =
+        r2 && r2->status() != v1::TRACK_STATUS_STANDBY ? *r2 : *r;
+    tracking += counted.status() == v1::TRACK_STATUS_TRACKING;
+    lost += counted.status() == v1::TRACK_STATUS_LOST ||
+            counted.status() == v1::TRACK_STATUS_REDETECTING ||
+            counted.status() == v1::TRACK_STATUS_ABSENT;
+    latencies.push_back(counted.latency_ms());
+    for (const v1::TrackResponse* x : {&*r, r2 ? &*r2 : nullptr}) {
+      if (x == nullptr) continue;
+      PrintResult(x->status(), x->frame_index(), x->has_box() ? &x->box() : nullptr, x->psr(),
+                  x->apce(), x->range_bearing(), x->latency_ms(), x->timestamp_ns(),
+                  x->dropped_frames(), json, second ? CameraName(x->camera()) : "",
+                  second ? CameraName(x->active_camera()) : "");
+    }
     if (video.isOpened()) {
       cv::Mat canvas = ForDisplay(frame);
       Annotate(&canvas, *r);
