@@ -75,7 +75,7 @@ class SourceTest : public ::testing::Test {
     k->set_cy(239.5);
     req.set_target_size_m(0.5);
     req.set_backend(v1::BACKEND_CPU);
-    req.set_source_fps(200);
+    req.set_source_fps(60);
     auto* b = req.mutable_source_init_box();
     b->set_x(init_->x);
     b->set_y(init_->y);
@@ -84,9 +84,12 @@ class SourceTest : public ::testing::Test {
     return req;
   }
 
-  // Opens a source session and watches it to the end: the statuses in order.
+  // Opens a source session and watches it to the end: the statuses in order. The file plays from
+  // OpenSession on, so the watch may join a few frames late; from then on it sees every processed
+  // frame, up to the last one.
   std::vector<v1::TrackStatus> WatchToTheEnd(const std::string& source) {
     std::vector<v1::TrackStatus> out;
+    uint64_t last = 0;
     auto info = client_->OpenSession(Request("src", source));
     EXPECT_TRUE(info.ok()) << info.status();
     if (!info.ok()) return out;
@@ -95,10 +98,19 @@ class SourceTest : public ::testing::Test {
     const absl::Status s = client_->WatchRangeBearing(
         "src", [&](const v1::RangeBearing& rb) {
           out.push_back(rb.status());
+          last = rb.frame_index();
           return true;
         },
         std::chrono::seconds(60));
     EXPECT_TRUE(s.ok()) << s;  // the end of the file ends the watch with OK
+    EXPECT_EQ(last, kFrames - 1u);
+    auto m = client_->GetSessionMetrics("src");
+    EXPECT_TRUE(m.ok());
+    // Newest wins: a slow build (sanitizers) may drop some of the frames, never lose one.
+    if (m.ok()) {
+      EXPECT_EQ(m->frames_received(), static_cast<uint64_t>(kFrames));
+      EXPECT_EQ(m->frames_processed() + m->frames_dropped(), static_cast<uint64_t>(kFrames));
+    }
     return out;
   }
 
@@ -120,16 +132,11 @@ int Tracked(const std::vector<v1::TrackStatus>& s) {
 TEST_F(SourceTest, AFolderIsPlayedTrackedAndWatchedToItsEnd) {
   const std::vector<v1::TrackStatus> s = WatchToTheEnd(dir_->string());
   // The watch may subscribe after the first frames; every frame after that arrives, in order.
-  ASSERT_GE(s.size(), kFrames - 10u);
+  ASSERT_GE(s.size(), 5u);
   EXPECT_GE(Tracked(s), static_cast<int>(s.size()) - 2);
   auto info = client_->DescribeSession("src");
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(info->source_state(), "ended");
-  auto m = client_->GetSessionMetrics("src");
-  ASSERT_TRUE(m.ok());
-  // Newest wins: a slow build (sanitizers) may drop some of the 200 fps frames, never lose one.
-  EXPECT_EQ(m->frames_received(), static_cast<uint64_t>(kFrames));
-  EXPECT_EQ(m->frames_processed() + m->frames_dropped(), static_cast<uint64_t>(kFrames));
   auto rb = client_->GetRangeBearing("src");
   ASSERT_TRUE(rb.ok()) << rb.status();
   EXPECT_EQ(rb->frame_index(), kFrames - 1u);
@@ -150,11 +157,11 @@ TEST_F(SourceTest, AFolderIsPlayedTrackedAndWatchedToItsEnd) {
 
 TEST_F(SourceTest, AnImagePatternAndAVideoFile) {
   const std::vector<v1::TrackStatus> pattern = WatchToTheEnd((*dir_ / "img" / "%06d.png").string());
-  EXPECT_GE(pattern.size(), kFrames - 10u);
+  EXPECT_GE(pattern.size(), 5u);
   EXPECT_GE(Tracked(pattern), static_cast<int>(pattern.size()) - 2);
   ASSERT_TRUE(client_->CloseSession("src").ok());
   const std::vector<v1::TrackStatus> video = WatchToTheEnd((*dir_ / "flight.avi").string());
-  EXPECT_GE(video.size(), kFrames - 10u);
+  EXPECT_GE(video.size(), 5u);
   EXPECT_GE(Tracked(video), static_cast<int>(video.size()) - 2);
 }
 
