@@ -30,7 +30,7 @@ wingman_test(vulkan_backend_test SOURCES backend_vulkan_test.cc
 target_link_options(vulkan_backend_test PRIVATE -Wl,--as-needed)
 wingman_test(vulkan_tracker_parity_test SOURCES tracker_parity_test.cc
              LIBS wingman_kernels wingman_kernels_vulkan wingman_tracker wingman_sequence
-             ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+             ENVIRONMENT WINGMAN_VK_VALIDATION=1 LABELS long)
 
 # No driver: context creation must fail with UNAVAILABLE, not crash. A plain add_test (not
 # discovered) so that the loader sees the variables from the start.
@@ -49,13 +49,15 @@ if(TARGET wingman-kernel-bench)
            COMMAND ${CMAKE_COMMAND} -DBENCH=$<TARGET_FILE:wingman-kernel-bench>
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/kernel_bench_smoke.csv
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/kernel_bench_smoke.cmake)
-  set_tests_properties(kernel_bench_smoke PROPERTIES TIMEOUT 300
+  set_tests_properties(kernel_bench_smoke PROPERTIES TIMEOUT 300 LABELS long
                        ENVIRONMENT WINGMAN_VK_VALIDATION=0)
 endif()
 
-# bench/gpu_bundle.sh --check: the GPU-machine bundle (benchmark + parity tests + the libraries
-# they load beyond glibc, libstdc++ and the Vulkan loader) is self-contained and runs.
-add_test(NAME gpu_bundle
-         COMMAND bash ${CMAKE_SOURCE_DIR}/bench/gpu_bundle.sh --check ${CMAKE_BINARY_DIR}
-                 ${CMAKE_BINARY_DIR}/gpu-bundle-check)
-set_tests_properties(gpu_bundle PROPERTIES TIMEOUT 300)
+if(TARGET wingman-kernel-bench)
+  # bench/gpu_bundle.sh --check: the GPU-machine bundle (benchmark + parity tests + the libraries
+  # they load beyond glibc, libstdc++ and the Vulkan loader) is self-contained and runs.
+  add_test(NAME gpu_bundle
+           COMMAND bash ${CMAKE_SOURCE_DIR}/bench/gpu_bundle.sh --check ${CMAKE_BINARY_DIR}
+                   ${CMAKE_BINARY_DIR}/gpu-bundle-check)
+  set_tests_properties(gpu_bundle PROPERTIES TIMEOUT 300 LABELS long)
+endif()
