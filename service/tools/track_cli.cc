@@ -145,6 +145,13 @@ const std::vector<TrackerFlag>& TrackerFlags() {
       {"--block-search-interval", &O::block_search_interval, "frames between block searches"},
       {"--block-area-factor", &O::block_area_factor, "block search area / search window"},
       {"--block-grid", &O::block_grid, "block search grid (N x N blocks)"},
+      {"--max-blocks-per-frame", &O::max_blocks_per_frame, "blocks per frame; 0 = by backend"},
+      {"--loss-velocity-decay", &O::loss_velocity_decay, "prediction velocity factor per lost frame"},
+      {"--redetect-confirm-apce-ratio", &O::redetect_confirm_apce_ratio,
+       "H_t APCE confirming a candidate, vs running mean"},
+      {"--redetect-probation", &O::redetect_probation, "frames on probation after a re-detection"},
+      {"--redetect-distance-sigma", &O::redetect_distance_sigma,
+       "candidate distance weight, in search window diagonals"},
   };
   return *kFlags;
 }

@@ -70,12 +70,15 @@ FrameState StateOf(TrackStatus status) {
 
 // The column header of the per-frame lines, and one line.
 constexpr char kFrameHeader[] =
-    "frame status           x        y       w       h     psr     apce  scale     ms  iou";
+    "frame status             x        y       w       h     psr     apce  scale     ms  iou";
 
 std::string FrameLine(int index, FrameState state, const std::optional<cv::Rect2f>& box,
                       const std::optional<TrackResult>& result,
                       const std::optional<double>& iou) {
-  std::string line = absl::StrFormat("%5d %-9s", index, FrameStateName(state));
+  // The tracker's own status where there is one: lost, redetecting and absent are one state of
+  // the drawing but tell apart why the tracker has no measurement.
+  const char* name = result.has_value() ? TrackStatusName(result->status) : FrameStateName(state);
+  std::string line = absl::StrFormat("%5d %-11s", index, name);
   if (box.has_value()) {
     absl::StrAppendFormat(&line, " %8.1f %8.1f %7.1f %7.1f", box->x, box->y, box->width,
                           box->height);

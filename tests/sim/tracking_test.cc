@@ -1,9 +1,12 @@
 // Informative check that the simulated look is trackable: wingman::Tracker, initialized on the
 // first true box, follows a few seconds of a simulated tandem flight (day and thermal). Prints
 // the mean IoU (and the rendering rate) and asserts a loose floor, so that a look the tracker
-// cannot hold is noticed.
+// cannot hold is noticed. On a flight with an occluder: no measurement while the leader is hidden
+// (after a short grace at the start of the occlusion, while it is still partly seen) and the
+// leader re-acquired within a bounded number of frames once it is visible again.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -14,25 +17,34 @@
 namespace wingman::sim {
 namespace {
 
-// Tracks `frames` frames of a flight; returns the mean IoU over the frames with a true box after
-// the first (a lost frame counts 0).
-double TrackFlight(const SimOptions& options, const char* label) {
+// What one tracked flight gave.
+struct FlightRun {
+  double mean_iou = 0;     // over the frames with a true box after the first; no measurement: 0
+  int hidden_measured = 0; // hidden frames (no true box) past the grace reported with a measurement
+  int hidden = 0;          // hidden frames past the grace
+  int longest_gap = 0;     // most consecutive visible frames without a measurement of IoU > 0.3
+};
+
+// Tracks a flight. A hidden frame counts towards hidden_measured when it lies more than
+// `grace` frames into its run of hidden frames.
+FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 3) {
+  FlightRun run;
   absl::StatusOr<std::unique_ptr<FlightSimulator>> sim = FlightSimulator::Create(options);
   EXPECT_TRUE(sim.ok()) << sim.status();
-  if (!sim.ok()) return 0;
+  if (!sim.ok()) return run;
   TrackerOptions to;
   absl::StatusOr<std::unique_ptr<Tracker>> tracker = Tracker::Create(to);
   EXPECT_TRUE(tracker.ok()) << tracker.status();
-  if (!tracker.ok()) return 0;
+  if (!tracker.ok()) return run;
   double sum = 0, render_s = 0;
-  int n = 0, lost = 0;
+  int n = 0, lost = 0, hidden_run = 0, gap = 0;
   bool started = false;
   for (int i = 0; i < (*sim)->size(); ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     absl::StatusOr<SimFrame> frame = (*sim)->Render(i);
     render_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_TRUE(frame.ok()) << frame.status();
-    if (!frame.ok()) return 0;
+    if (!frame.ok()) return run;
     const sequence::GroundTruthBox& truth = frame->truth.box;
     if (!started) {
       if (!truth) continue;
@@ -42,25 +54,37 @@ double TrackFlight(const SimOptions& options, const char* label) {
     }
     absl::StatusOr<TrackResult> r = (*tracker)->Update(frame->image);
     EXPECT_TRUE(r.ok()) << r.status();
-    if (!r.ok() || !truth) continue;
-    ++n;
-    if (r->status == TrackStatus::kLost) {
-      ++lost;
+    if (!r.ok()) continue;
+    if (!truth) {
+      if (++hidden_run > grace) {
+        ++run.hidden;
+        if (HasMeasurement(r->status)) ++run.hidden_measured;
+      }
       continue;
     }
-    sum += eval::IoU(r->box, *truth);
+    hidden_run = 0;
+    ++n;
+    // Lost, redetecting and absent boxes are where the tracker searches, not measurements.
+    const double iou = HasMeasurement(r->status) ? eval::IoU(r->box, *truth) : 0.0;
+    if (!HasMeasurement(r->status)) ++lost;
+    sum += iou;
+    gap = iou > 0.3 ? 0 : gap + 1;
+    run.longest_gap = std::max(run.longest_gap, gap);
   }
-  const double mean = n > 0 ? sum / n : 0;
-  std::printf("[%s] frames=%d scored=%d lost=%d mean_iou=%.3f render_fps=%.1f\n", label,
-              (*sim)->size(), n, lost, mean, (*sim)->size() / std::max(1e-9, render_s));
-  return mean;
+  run.mean_iou = n > 0 ? sum / n : 0;
+  std::printf(
+      "[%s] frames=%d scored=%d unmeasured=%d mean_iou=%.3f hidden=%d hidden_measured=%d "
+      "longest_gap=%d render_fps=%.1f\n",
+      label, (*sim)->size(), n, lost, run.mean_iou, run.hidden, run.hidden_measured,
+      run.longest_gap, (*sim)->size() / std::max(1e-9, render_s));
+  return run;
 }
 
 TEST(SimTrackingTest, TrackerFollowsADayTandemFlight) {
   SimOptions o;
   o.num_frames = 120;  // 4 s at 30 fps
   o.seed = 1;
-  EXPECT_GT(TrackFlight(o, "day tandem"), 0.5);
+  EXPECT_GT(TrackFlight(o, "day tandem").mean_iou, 0.5);
 }
 
 TEST(SimTrackingTest, TrackerFollowsAThermalZigzagFlight) {
@@ -69,7 +93,22 @@ TEST(SimTrackingTest, TrackerFollowsAThermalZigzagFlight) {
   o.seed = 3;
   o.look = Look::kThermal;
   o.path = FlightPath::kZigzag;
-  EXPECT_GT(TrackFlight(o, "thermal zigzag"), 0.5);
+  EXPECT_GT(TrackFlight(o, "thermal zigzag").mean_iou, 0.5);
+}
+
+// A day orbit with a pillar crossing the line of sight (hidden for 11 frames): nothing is
+// measured on the pillar or the background while the leader is behind it, and the leader is
+// measured again (IoU > 0.3) within a few frames of reappearing.
+TEST(SimTrackingTest, NoBoxWhileBehindAPillarAndReacquired) {
+  SimOptions o;
+  o.seed = 12;
+  o.path = FlightPath::kOrbit;
+  o.num_occluders = 1;
+  const FlightRun run = TrackFlight(o, "day orbit, one occluder");
+  ASSERT_GT(run.hidden, 0) << "the pillar never hides the leader: the test checks nothing";
+  EXPECT_EQ(run.hidden_measured, 0);
+  EXPECT_LE(run.longest_gap, 5);
+  EXPECT_GT(run.mean_iou, 0.7);
 }
 
 }  // namespace
