@@ -145,6 +145,13 @@ const std::vector<TrackerFlag>& TrackerFlags() {
       {"--block-search-interval", &O::block_search_interval, "frames between block searches"},
       {"--block-area-factor", &O::block_area_factor, "block search area / search window"},
       {"--block-grid", &O::block_grid, "block search grid (N x N blocks)"},
+      {"--max-blocks-per-frame", &O::max_blocks_per_frame, "blocks per frame; 0 = by backend"},
+      {"--loss-velocity-decay", &O::loss_velocity_decay, "prediction velocity factor per lost frame"},
+      {"--redetect-confirm-apce-ratio", &O::redetect_confirm_apce_ratio,
+       "H_t APCE confirming a candidate, vs running mean"},
+      {"--redetect-probation", &O::redetect_probation, "frames on probation after a re-detection"},
+      {"--redetect-distance-sigma", &O::redetect_distance_sigma,
+       "candidate distance weight, in search window diagonals"},
   };
   return *kFlags;
 }
@@ -239,8 +246,9 @@ std::string TrackUsage() {
       "strip.png (contact sheet of 12 evenly spaced annotated frames) and boxes.txt (OTB format,\n"
       "1-based x,y,w,h per frame, NaN where lost or before init).\n"
       "\n"
-      "Per-frame lines: frame, status, box x,y,w,h (0-based; on lost frames the last box,\n"
-      "where the tracker searches), PSR, APCE, scale, Update ms, IoU with ground truth.\n"
+      "Per-frame lines: frame, status (tracking, uncertain, lost, redetecting, absent), box\n"
+      "x,y,w,h (0-based; without a measurement the predicted box, where the tracker searches),\n"
+      "PSR, APCE, scale, Update ms, IoU with ground truth.\n"
       "\n"
       "Scoring: frames with absent ground truth are not scored; lost frames count as IoU 0 and\n"
       "infinite center error; success AUC = mean over IoU thresholds 0, 0.05, ..., 1 of the\n"
