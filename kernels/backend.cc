@@ -126,6 +126,13 @@ absl::Status CheckLearningRate(float rate) {
   return absl::OkStatus();
 }
 
+absl::Status CheckRateScale(float scale) {
+  if (!(scale >= 0.f && scale <= 1.f)) {
+    return absl::InvalidArgumentError("histogram_rate_scale must be in [0, 1]");
+  }
+  return absl::OkStatus();
+}
+
 cv::Mat CenterZeroShift(const cv::Mat& response) {
   cv::Mat out(response.size(), response.type());
   const int cy = response.rows / 2;

@@ -101,6 +101,10 @@ struct TranslationUpdateRequest {
   ModelId model = -1;
   Window window;
   float learning_rate = 1.f;
+  // The model's colour/intensity histograms learn at their own rate (TranslationSpec::
+  // histogram_learning_rate) x this, in [0, 1]: a tracker that lowers learning_rate on a doubtful
+  // frame lowers this by the same factor, so that neither part of the model learns the occluder.
+  float histogram_rate_scale = 1.f;
 };
 
 // Scale detection: S windows of base_size * a^k around center, one feature column each.
@@ -181,10 +185,12 @@ struct BackendOptions {
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options);
 
 // Request checks shared by the backends (INVALID_ARGUMENT naming the problem): a frame of a
-// supported type, a finite window with sides in (0, 32768] px, a learning rate in (0, 1].
+// supported type, a finite window with sides in (0, 32768] px, a learning rate in (0, 1], a
+// histogram rate scale in [0, 1].
 absl::Status CheckFrame(const Frame& frame);
 absl::Status CheckWindow(const Window& window);
 absl::Status CheckLearningRate(float rate);
+absl::Status CheckRateScale(float scale);
 // A response map with zero shift at index (0, 0) rearranged so that zero shift is at the
 // center (TranslationDetectResult::response).
 cv::Mat CenterZeroShift(const cv::Mat& response);

@@ -207,6 +207,7 @@ class CpuBackend final : public Backend {
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
+      if (auto s = CheckRateScale(req.histogram_rate_scale); !s.ok()) return s;
       TranslationModel& model = it->second;
       const std::shared_ptr<const SourceRegion> region =
           TranslationRegion(frame, model, req.window);
@@ -220,7 +221,7 @@ class CpuBackend final : public Backend {
             bins_.num_bins > 64 ? "colour" : "gray"));
       }
       model.filter.Update(scratch_.spectra, req.learning_rate);
-      if (model.histogram) model.histogram->Update(bins_);
+      if (model.histogram) model.histogram->Update(bins_, req.histogram_rate_scale);
     }
     return absl::OkStatus();
   }

@@ -38,7 +38,7 @@ HistogramModelCpu::HistogramModelCpu(const cv::Size& cells, int cell_size,
       target_cells_(target_cells),
       learning_rate_(learning_rate) {}
 
-void HistogramModelCpu::Update(const BinMap& sample) {
+void HistogramModelCpu::Update(const BinMap& sample, float rate_scale) {
   const cv::Size grid = sample.bins.size();
   const float ppc_x = static_cast<float>(grid.width) / cells_.width;   // sample px per cell
   const float ppc_y = static_cast<float>(grid.height) / cells_.height;
@@ -65,7 +65,7 @@ void HistogramModelCpu::Update(const BinMap& sample) {
       }
     }
   }
-  const float eta = trained_ ? learning_rate_ : 1.f;
+  const float eta = trained_ ? learning_rate_ * rate_scale : 1.f;
   if (!trained_) {
     fg_.assign(sample.num_bins, 0.f);
     bg_.assign(sample.num_bins, 0.f);

@@ -37,10 +37,10 @@ class HistogramModelCpu {
   // Number of bins learned (0 before the first Update).
   int num_bins() const { return static_cast<int>(fg_.size()); }
 
-  // Learns from a window sample centred on the target (rate 1 on the first call): foreground =
-  // the target box shrunk by 20% per side pair, background = the box of (w + h) / 2 padding
-  // around the target minus the target box itself.
-  void Update(const BinMap& sample);
+  // Learns from a window sample centred on the target at the model's rate x `rate_scale` (rate
+  // 1 on the first call): foreground = the target box shrunk by 20% per side pair, background =
+  // the box of (w + h) / 2 padding around the target minus the target box itself.
+  void Update(const BinMap& sample, float rate_scale = 1.f);
 
   // Per-pixel likelihood P = h_fg / (h_fg + h_bg) averaged over every target-sized box of the
   // window, one value per cell shift, with zero shift at index (0, 0) and circular wrap (the

@@ -355,6 +355,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
+      if (auto s = CheckRateScale(req.histogram_rate_scale); !s.ok()) return s;
       models.push_back(&it->second);
     }
     std::vector<Window> windows;
@@ -407,7 +408,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     // Histograms learn on the host, in request order.
     for (size_t i = 0; i < requests.size(); ++i) {
       TranslationModel& model = translation_.at(requests[i].model);
-      if (model.histogram) model.histogram->Update(samples[i].bins);
+      if (model.histogram) model.histogram->Update(samples[i].bins, requests[i].histogram_rate_scale);
     }
     return absl::OkStatus();
   }

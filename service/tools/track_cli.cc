@@ -137,6 +137,8 @@ const std::vector<TrackerFlag>& TrackerFlags() {
       {"--psr-redetector", &O::psr_redetector, "T_d: PSR > T_d marks a re-detector candidate"},
       {"--apce-update-ratio", &O::apce_update_ratio, "APCE gate vs running mean; 0 = off"},
       {"--apce-mean-frames", &O::apce_mean_frames, "running means over ~N learned frames; 0 = all"},
+      {"--gated-learning-factor", &O::gated_learning_factor, "learning on APCE-gated frames, x rates; 0 = none"},
+      {"--gated-learning-psr", &O::gated_learning_psr, "... only when PSR is above this too"},
       {"--weak-psr", &O::weak_psr, "PSR below it on an uncertain frame counts towards a drift"},
       {"--uncertain-lost-frames", &O::uncertain_lost_frames, "weak uncertain frames before a drift; 0 = off"},
       {"--redetect-candidate-psr", &O::redetect_candidate_psr, "re-detection candidate PSR"},

@@ -66,6 +66,9 @@ absl::Status TrackerOptions::Validate() const {
   if (!(psr_lost_ratio >= 0.f && psr_lost_ratio < 1.f)) {
     return Bad("psr_lost_ratio", psr_lost_ratio, "in [0, 1) (0 disables the relative rule)");
   }
+  if (!(gated_learning_factor >= 0.f && gated_learning_factor <= 1.f)) {
+    return Bad("gated_learning_factor", gated_learning_factor, "in [0, 1] (0: no learning)");
+  }
   if (apce_mean_frames < 0 || apce_mean_frames > 100000) {
     return Bad("apce_mean_frames", apce_mean_frames, "in [0, 100000] (0 = all learned frames)");
   }

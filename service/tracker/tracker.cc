@@ -369,6 +369,21 @@ class DsstTracker final : public Tracker {
       }
       sizes_.push_back(std::sqrt(size.area()));
       if (static_cast<int>(sizes_.size()) > options_.scr_history) sizes_.erase(sizes_.begin());
+    } else if (options_.gated_learning_factor > 0.f && d.psr > options_.psr_update &&
+               d.psr > options_.gated_learning_psr) {
+      // Only the APCE gate failed: the appearance may be changing (a turn, the light) or an
+      // occluder may be arriving. Learn, but slowly, the filter and its histograms alike: a
+      // slow change is followed, an occluder is barely learned before the loss is declared.
+      const float k = options_.gated_learning_factor;
+      const kernels::TranslationUpdateRequest u{translation_model_, TranslationWindow(),
+                                                options_.learning_rate * k, k};
+      if (auto s = backend_->UpdateTranslation(f, {&u, 1}); !s.ok()) return s;
+      if (scale_model_ >= 0 && scale_psr > options_.scale_update_psr) {
+        const kernels::ScaleUpdateRequest su{scale_model_, center_, TargetSize(),
+                                             options_.scale_learning_rate * k};
+        if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return s;
+      }
+      result->model_updated = true;
     }
     last_box_ = BoxAt(center_);
     result->box = last_box_;

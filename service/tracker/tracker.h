@@ -82,6 +82,11 @@ struct TrackerOptions {
   // them since the initialization, which lets the near-perfect responses of the first frames
   // hold the gate high for the rest of the flight.
   int apce_mean_frames = 0;
+  // A frame with PSR > T_t that fails only the APCE gate learns at gated_learning_factor x the
+  // learning rates (translation filter, its histograms, the scale filter); 0 = it does not learn
+  // (LMCF's rule).
+  float gated_learning_factor = 0.f;
+  float gated_learning_psr = 0.f;  // ... and only with PSR above this as well
 
   // --- long-term tracking (SPEC section 4); long_term = false gives the short-term tracker ---
   bool long_term = true;

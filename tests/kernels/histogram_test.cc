@@ -56,5 +56,18 @@ TEST(HistogramModelTest, LearningRateBlends) {
   EXPECT_FLOAT_EQ(model.foreground()[3], 0.5f);
 }
 
+TEST(HistogramModelTest, RateScaleScalesTheLearningRate) {
+  HistogramModelCpu model({16, 16}, 4, {4.f, 4.f}, 0.5f);
+  model.Update(BoxSample({16, 16}, 8));
+  BinMap other = BoxSample({16, 16}, 8);
+  other.bins.setTo(2);
+  other.bins(cv::Rect(12, 12, 8, 8)).setTo(3);
+  model.Update(other, 0.2f);  // rate 0.5 x 0.2 = 0.1
+  EXPECT_FLOAT_EQ(model.foreground()[1], 0.9f);
+  EXPECT_FLOAT_EQ(model.foreground()[3], 0.1f);
+  model.Update(other, 0.f);  // a zero scale learns nothing
+  EXPECT_FLOAT_EQ(model.foreground()[1], 0.9f);
+}
+
 }  // namespace
 }  // namespace wingman::kernels::cpu

@@ -317,6 +317,14 @@ TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
                "learning_rate");
   req = SessionRequest("x");
+  req.mutable_tracker()->set_block_grid(0);  // the long-term options are in the API too
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "block_grid");
+  req = SessionRequest("x");
+  req.mutable_tracker()->set_gated_learning_factor(1.5f);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "gated_learning_factor");
+  req = SessionRequest("x");
   req.set_image_width(5000);
   req.set_image_height(5000);
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kResourceExhausted,

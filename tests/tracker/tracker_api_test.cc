@@ -379,6 +379,34 @@ TEST_F(TrackerApiTest, FirstUpdateOnTheInitFrameIsConfident) {
   EXPECT_NEAR(r->scale, 1.f, 0.02f);
 }
 
+// gated_learning_factor: a frame that passes PSR > T_t but fails the APCE gate learns (slowly)
+// only when the factor is > 0. A gate ratio of 1 makes about every other frame of a moving
+// target fail it.
+TEST_F(TrackerApiTest, GatedFramesLearnOnlyWithAGatedLearningFactor) {
+  for (const float factor : {0.f, 0.2f}) {
+    TrackerOptions o;
+    o.apce_update_ratio = 1.f;
+    o.gated_learning_factor = factor;
+    o.long_term = false;
+    auto t = Tracker::Create(o);
+    ASSERT_TRUE(t.ok()) << t.status();
+    ASSERT_TRUE((*t)->Init(Frame({40, 30}), cv::Rect2f(40, 30, 24, 20)).ok());
+    int gated = 0, gated_learned = 0;
+    for (int i = 1; i <= 30; ++i) {
+      const auto r = (*t)->Update(Frame({40 + i, 30 + (i % 3)}));
+      ASSERT_TRUE(r.ok()) << r.status();
+      if (r->status != TrackStatus::kUncertain || r->psr <= o.psr_update) continue;
+      ++gated;
+      gated_learned += r->model_updated;
+    }
+    ASSERT_GT(gated, 0) << "no frame failed only the APCE gate";
+    EXPECT_EQ(gated_learned, factor > 0.f ? gated : 0) << "factor " << factor;
+  }
+  TrackerOptions bad;
+  bad.gated_learning_factor = -0.1f;
+  EXPECT_EQ(Tracker::Create(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST_F(TrackerApiTest, ReinitMovesToTheNewBox) {
   ASSERT_TRUE(tracker_->Init(Frame({40, 30}), {40, 30, 24, 20}).ok());
   for (int i = 1; i <= 5; ++i) ASSERT_TRUE(tracker_->Update(Frame({40 + i, 30})).ok());
