@@ -1,5 +1,6 @@
 #include "kernels/backend.h"
 
+#include <atomic>
 #include <cmath>
 #include <iostream>
 #include <map>
@@ -26,6 +27,11 @@ void LogOnce(const std::string& line) {
 }
 
 }  // namespace
+
+std::uint64_t NewFrameId() {
+  static std::atomic<std::uint64_t> next{1};
+  return next.fetch_add(1);
+}
 
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options) {
   // The one place that decides the backend; nothing else asks again.
@@ -122,6 +128,31 @@ absl::Status CheckWindow(const Window& w) {
 absl::Status CheckLearningRate(float rate) {
   if (!(rate > 0.f && rate <= 1.f)) {
     return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckFilterState(const TranslationSpec& spec, const TranslationFilterState& state) {
+  if (spec.histogram_weight > 0.f) {
+    return absl::InvalidArgumentError(
+        "a filter state cannot be written into a model with a histogram model");
+  }
+  if (static_cast<int>(state.numerators.size()) != kFeatureChannels) {
+    return absl::InvalidArgumentError(absl::StrCat("filter state has ", state.numerators.size(),
+                                                   " numerators, expected ", kFeatureChannels));
+  }
+  for (const cv::Mat& a : state.numerators) {
+    if (a.type() != CV_32FC2 || a.size() != spec.cells || !a.isContinuous()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("filter state numerators must be continuous CV_32FC2 maps of ",
+                       spec.cells.width, "x", spec.cells.height, " cells"));
+    }
+  }
+  const cv::Mat& b = state.denominator;
+  if (b.type() != CV_32FC1 || b.size() != spec.cells || !b.isContinuous()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("filter state denominator must be a continuous CV_32FC1 map of ",
+                     spec.cells.width, "x", spec.cells.height, " cells"));
   }
   return absl::OkStatus();
 }

@@ -36,6 +36,9 @@ struct Frame {
   std::uint64_t id = 0;
 };
 
+// A frame id unique in the process (callers that share a backend never collide).
+std::uint64_t NewFrameId();
+
 // An axis-aligned sampling window in frame pixels (sub-pixel center and size). It is resampled
 // bilinearly to a model's patch size; pixels outside the frame replicate the border.
 struct Window {
@@ -125,6 +128,16 @@ struct ScaleUpdateRequest {
   float learning_rate = 1.f;
 };
 
+// The learned filter of a translation model (SPEC eq. 4, blended by eq. 6): one numerator A^l
+// per feature channel and the shared denominator B, as full complex spectra in cv::dft's layout
+// (row-major, zero frequency at (0, 0)). The same on every backend, so a filter trained on one
+// (an offline detector, service/tracker/detector.h) can be stored and loaded into another.
+// The histogram model of a spec with histogram_weight > 0 is not part of it.
+struct TranslationFilterState {
+  std::vector<cv::Mat> numerators;  // kFeatureChannels maps, spec.cells-sized, CV_32FC2
+  cv::Mat denominator;              // spec.cells-sized, CV_32FC1
+};
+
 class Backend {
  public:
   virtual ~Backend() = default;
@@ -145,6 +158,15 @@ class Backend {
   virtual absl::Status ReleaseModel(ModelId model) = 0;
   // Copies a trained model's state into another model of the same spec (a re-detector snapshot).
   virtual absl::Status CopyModel(ModelId from, ModelId to) = 0;
+
+  // The filter of a trained translation model. NOT_FOUND for an unknown model,
+  // FAILED_PRECONDITION for an untrained one.
+  virtual absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) = 0;
+  // Replaces a translation model's filter with `state`; the model is then trained. NOT_FOUND for
+  // an unknown model; INVALID_ARGUMENT when the state's channels, sizes or types do not match
+  // the model's spec, or the model has a histogram model (it would stay untrained).
+  virtual absl::Status WriteTranslationFilter(ModelId model,
+                                              const TranslationFilterState& state) = 0;
 
   // Batched steps. `out` is resized to the number of requests, in request order.
   virtual absl::Status DetectTranslation(const Frame& frame,
@@ -185,6 +207,8 @@ absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& opt
 absl::Status CheckFrame(const Frame& frame);
 absl::Status CheckWindow(const Window& window);
 absl::Status CheckLearningRate(float rate);
+// A filter state that fits a model of `spec` (WriteTranslationFilter's INVALID_ARGUMENT cases).
+absl::Status CheckFilterState(const TranslationSpec& spec, const TranslationFilterState& state);
 // A response map with zero shift at index (0, 0) rearranged so that zero shift is at the
 // center (TranslationDetectResult::response).
 cv::Mat CenterZeroShift(const cv::Mat& response);

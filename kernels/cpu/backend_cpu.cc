@@ -125,6 +125,29 @@ class CpuBackend final : public Backend {
     return absl::NotFoundError(absl::StrCat("CopyModel: no pair of models ", from, ", ", to));
   }
 
+  absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
+    auto it = translation_.find(model);
+    if (it == translation_.end()) {
+      return absl::NotFoundError(absl::StrCat("no translation model ", model));
+    }
+    if (!it->second.filter.trained()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("translation model ", model, " is untrained"));
+    }
+    *state = it->second.filter.State();
+    return absl::OkStatus();
+  }
+
+  absl::Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) override {
+    auto it = translation_.find(model);
+    if (it == translation_.end()) {
+      return absl::NotFoundError(absl::StrCat("no translation model ", model));
+    }
+    if (auto s = CheckFilterState(it->second.spec(), state); !s.ok()) return s;
+    it->second.filter.SetState(state);
+    return absl::OkStatus();
+  }
+
   absl::Status DetectTranslation(const Frame& frame,
                                  absl::Span<const TranslationDetectRequest> requests,
                                  std::vector<TranslationDetectResult>* out) override {

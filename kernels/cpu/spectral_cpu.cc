@@ -247,6 +247,21 @@ void TranslationFilterCpu::Respond(const std::vector<cv::Mat>& spectra, cv::Mat*
   cv::dft(acc, *response, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
 }
 
+TranslationFilterState TranslationFilterCpu::State() const {
+  CV_Assert(trained_);
+  TranslationFilterState state;
+  for (const cv::Mat& a : num_) state.numerators.push_back(a.clone());
+  state.denominator = den_.clone();
+  return state;
+}
+
+void TranslationFilterCpu::SetState(const TranslationFilterState& state) {
+  num_.clear();
+  for (const cv::Mat& a : state.numerators) num_.push_back(a.clone());
+  den_ = state.denominator.clone();
+  trained_ = true;
+}
+
 // ---------------------------------------------------------------- scale filter
 
 ScaleFilterCpu::ScaleFilterCpu(const ScaleSpec& spec, int feature_dim)

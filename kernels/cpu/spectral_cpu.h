@@ -72,6 +72,11 @@ class TranslationFilterCpu {
   // Eq. 7: gamma = IDFT(sum_l conj(A^l) Z^l / (B + lambda)); real CV_32FC1, zero shift at (0, 0).
   void Respond(const std::vector<cv::Mat>& spectra, cv::Mat* response) const;
 
+  // The learned A^l and B (deep copies in), and their replacement (deep copies out); SetState
+  // makes the filter trained. The sizes are the caller's to check (kernels::CheckFilterState).
+  TranslationFilterState State() const;
+  void SetState(const TranslationFilterState& state);
+
  private:
   TranslationSpec spec_;
   cv::Mat window_;             // cos window, CV_32FC1, cells-sized

@@ -277,6 +277,54 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return absl::NotFoundError(absl::StrCat("CopyModel: no pair of models ", from, ", ", to));
   }
 
+  // The models' buffers are host-visible and every call waits for its submission, so a model's
+  // slot is read and written in place, as CopySlot does (same layout as the CPU's cv::dft maps:
+  // a slot holds the channels' spectra one after the other, each row-major).
+  absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
+    if (!broken_.ok()) return broken_;
+    auto it = translation_.find(model);
+    if (it == translation_.end()) {
+      return absl::NotFoundError(absl::StrCat("no translation model ", model));
+    }
+    if (!it->second.trained) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("translation model ", model, " is untrained"));
+    }
+    const ModelPool& pool = pools_[it->second.pool];
+    const cv::Size cells = it->second.spec.cells;
+    const std::size_t n = static_cast<std::size_t>(pool.n);
+    const float* a = pool.num.as<float>().data() +
+                     2 * static_cast<std::size_t>(pool.slot_floats_num) * it->second.slot;
+    state->numerators.clear();
+    for (int c = 0; c < kChannels; ++c) {
+      state->numerators.push_back(
+          cv::Mat(cells, CV_32FC2, const_cast<float*>(a + 2 * n * c)).clone());
+    }
+    const float* b = pool.den.as<float>().data() + n * it->second.slot;
+    state->denominator = cv::Mat(cells, CV_32FC1, const_cast<float*>(b)).clone();
+    return absl::OkStatus();
+  }
+
+  absl::Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) override {
+    if (!broken_.ok()) return broken_;
+    auto it = translation_.find(model);
+    if (it == translation_.end()) {
+      return absl::NotFoundError(absl::StrCat("no translation model ", model));
+    }
+    if (auto s = CheckFilterState(it->second.spec, state); !s.ok()) return s;
+    ModelPool& pool = pools_[it->second.pool];
+    const std::size_t n = static_cast<std::size_t>(pool.n);
+    float* a = pool.num.as<float>().data() +
+               2 * static_cast<std::size_t>(pool.slot_floats_num) * it->second.slot;
+    for (int c = 0; c < kChannels; ++c) {
+      std::memcpy(a + 2 * n * c, state.numerators[c].ptr<float>(), sizeof(float) * 2 * n);
+    }
+    std::memcpy(pool.den.as<float>().data() + n * it->second.slot, state.denominator.ptr<float>(),
+                sizeof(float) * n);
+    it->second.trained = true;
+    return absl::OkStatus();
+  }
+
   absl::Status DetectTranslation(const Frame& frame,
                                  absl::Span<const TranslationDetectRequest> requests,
                                  std::vector<TranslationDetectResult>* out) override {

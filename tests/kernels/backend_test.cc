@@ -151,6 +151,74 @@ TEST(BackendTest, CopyModelGivesIdenticalResponses) {
   EXPECT_EQ(out[1].psr, copy_psr);
 }
 
+// A filter read from one model and written into another answers exactly as the original; the
+// state is the mean of the samples when they were learned with rates 1, 1/2, 1/3 (how the
+// detector trains); bad states are clear errors.
+TEST(BackendTest, FilterStateRoundTripsAndAveragesSamples) {
+  auto b = Cpu();
+  const Frame f1{Texture(200, 200, 7), 40};
+  const Frame f2{Texture(200, 200, 8), 41};
+  const Frame f3{Texture(200, 200, 9), 42};
+  const Window w{{100.f, 100.f}, {64.f, 64.f}};
+  const ModelId mean = b->CreateTranslationModel(Spec16()).value();
+  const Frame* frames[] = {&f1, &f2, &f3};
+  std::vector<TranslationFilterState> singles;
+  for (int i = 0; i < 3; ++i) {
+    const TranslationUpdateRequest add{mean, w, 1.f / (i + 1)};
+    ASSERT_TRUE(b->UpdateTranslation(*frames[i], {&add, 1}).ok());
+    const ModelId one = b->CreateTranslationModel(Spec16()).value();
+    const TranslationUpdateRequest only{one, w, 1.f};
+    ASSERT_TRUE(b->UpdateTranslation(*frames[i], {&only, 1}).ok());
+    singles.emplace_back();
+    ASSERT_TRUE(b->ReadTranslationFilter(one, &singles.back()).ok());
+  }
+  TranslationFilterState state;
+  ASSERT_TRUE(b->ReadTranslationFilter(mean, &state).ok());
+  ASSERT_EQ(static_cast<int>(state.numerators.size()), kFeatureChannels);
+  for (int c = 0; c < kFeatureChannels; ++c) {
+    const cv::Mat expected =
+        (singles[0].numerators[c] + singles[1].numerators[c] + singles[2].numerators[c]) / 3.f;
+    EXPECT_LT(cv::norm(state.numerators[c], expected, cv::NORM_INF),
+              1e-4 * (1.0 + cv::norm(expected, cv::NORM_INF)))
+        << "channel " << c;
+  }
+  const cv::Mat expected_b =
+      (singles[0].denominator + singles[1].denominator + singles[2].denominator) / 3.f;
+  EXPECT_LT(cv::norm(state.denominator, expected_b, cv::NORM_INF),
+            1e-4 * (1.0 + cv::norm(expected_b, cv::NORM_INF)));
+
+  const ModelId loaded = b->CreateTranslationModel(Spec16()).value();
+  ASSERT_TRUE(b->WriteTranslationFilter(loaded, state).ok());
+  const TranslationDetectRequest reqs[] = {{mean, {{103.f, 99.f}, {64.f, 64.f}}, true},
+                                           {loaded, {{103.f, 99.f}, {64.f, 64.f}}, true}};
+  std::vector<TranslationDetectResult> out;
+  ASSERT_TRUE(b->DetectTranslation(f2, reqs, &out).ok());
+  EXPECT_EQ(out[0].shift_cells, out[1].shift_cells);
+  EXPECT_EQ(out[0].psr, out[1].psr);
+  EXPECT_EQ(cv::norm(out[0].response, out[1].response, cv::NORM_INF), 0.0);
+
+  const ModelId untrained = b->CreateTranslationModel(Spec16()).value();
+  TranslationFilterState none;
+  EXPECT_EQ(b->ReadTranslationFilter(untrained, &none).code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(b->ReadTranslationFilter(9999, &none).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(b->WriteTranslationFilter(9999, state).code(), absl::StatusCode::kNotFound);
+  TranslationSpec other = Spec16();
+  other.cells = {20, 20};
+  EXPECT_EQ(b->WriteTranslationFilter(b->CreateTranslationModel(other).value(), state).code(),
+            absl::StatusCode::kInvalidArgument);
+  TranslationSpec with_histogram = Spec16();
+  with_histogram.histogram_weight = 0.3f;
+  with_histogram.target_cells = {6.f, 6.f};
+  EXPECT_EQ(
+      b->WriteTranslationFilter(b->CreateTranslationModel(with_histogram).value(), state).code(),
+      absl::StatusCode::kInvalidArgument);
+  TranslationFilterState short_state = state;
+  short_state.numerators.pop_back();
+  EXPECT_EQ(b->WriteTranslationFilter(untrained, short_state).code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 // The scale filter recovers a known rescale: trained on a target of size s, asked with a
 // current size 1.08 s, it answers a factor of about 1 / 1.08.
 TEST(BackendTest, ScaleFilterRecoversKnownRescale) {

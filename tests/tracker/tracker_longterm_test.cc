@@ -58,6 +58,14 @@ class RecordingBackend final : public kernels::Backend {
   absl::Status CopyModel(kernels::ModelId from, kernels::ModelId to) override {
     return inner_->CopyModel(from, to);
   }
+  absl::Status ReadTranslationFilter(kernels::ModelId model,
+                                     kernels::TranslationFilterState* state) override {
+    return inner_->ReadTranslationFilter(model, state);
+  }
+  absl::Status WriteTranslationFilter(kernels::ModelId model,
+                                      const kernels::TranslationFilterState& state) override {
+    return inner_->WriteTranslationFilter(model, state);
+  }
   absl::Status DetectTranslation(const kernels::Frame& frame,
                                  absl::Span<const kernels::TranslationDetectRequest> requests,
                                  std::vector<kernels::TranslationDetectResult>* out) override {

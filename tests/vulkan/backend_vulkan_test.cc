@@ -256,6 +256,53 @@ TEST_F(VulkanBackendTest, ScaleMatchesCpu) {
   }
 }
 
+// A filter trained on one backend and loaded into the other answers the same (a detector is
+// trained on the CPU and runs on the GPU), and each backend reads back what was written.
+TEST_F(VulkanBackendTest, FilterStateMovesBetweenBackends) {
+  const TranslationSpec spec = Spec({36, 30}, 0.f);
+  auto [mc, mv] = Both(spec);
+  const Frame f0{TexturedFrame(CV_8UC1, 3), 301};
+  const Window w0{{320.f, 215.f}, {150.f, 125.f}};
+  ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{mc, w0, 1.f}}).ok());
+  TranslationFilterState state;
+  ASSERT_TRUE(cpu_->ReadTranslationFilter(mc, &state).ok());
+  ASSERT_TRUE(vulkan_->WriteTranslationFilter(mv, state).ok());
+  TranslationFilterState back;
+  ASSERT_TRUE(vulkan_->ReadTranslationFilter(mv, &back).ok());
+  ASSERT_EQ(back.numerators.size(), state.numerators.size());
+  for (size_t c = 0; c < state.numerators.size(); ++c) {
+    EXPECT_EQ(cv::norm(back.numerators[c], state.numerators[c], cv::NORM_INF), 0.0) << c;
+  }
+  EXPECT_EQ(cv::norm(back.denominator, state.denominator, cv::NORM_INF), 0.0);
+
+  cv::Mat shifted;
+  const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, -4.5, 0, 1, 2.75);
+  cv::warpAffine(f0.image, shifted, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  const Frame f1{shifted, 302};
+  const TranslationDetectRequest rc{mc, w0, true};
+  const TranslationDetectRequest rv{mv, w0, true};
+  std::vector<TranslationDetectResult> oc, ov;
+  ASSERT_TRUE(cpu_->DetectTranslation(f1, {&rc, 1}, &oc).ok());
+  ASSERT_TRUE(vulkan_->DetectTranslation(f1, {&rv, 1}, &ov).ok());
+  ExpectSameDetection(oc[0], ov[0], "loaded filter");
+
+  // Vulkan's own training reads back as the CPU's, within float tolerance.
+  const ModelId trained_v = vulkan_->CreateTranslationModel(spec).value();
+  ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{trained_v, w0, 1.f}}).ok());
+  ASSERT_TRUE(vulkan_->ReadTranslationFilter(trained_v, &back).ok());
+  for (size_t c = 0; c < state.numerators.size(); ++c) {
+    EXPECT_LT(cv::norm(back.numerators[c], state.numerators[c], cv::NORM_INF),
+              1e-3 * (1.0 + cv::norm(state.numerators[c], cv::NORM_INF)))
+        << c;
+  }
+  const ModelId untrained = vulkan_->CreateTranslationModel(spec).value();
+  EXPECT_EQ(vulkan_->ReadTranslationFilter(untrained, &back).code(),
+            absl::StatusCode::kFailedPrecondition);
+  state.numerators.pop_back();
+  EXPECT_EQ(vulkan_->WriteTranslationFilter(untrained, state).code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 TEST_F(VulkanBackendTest, BadRequestsAreClearErrors) {
   const Frame f{TexturedFrame(CV_8UC1, 9), 501};
   auto m = vulkan_->CreateTranslationModel(Spec({32, 32}, 0.f));
