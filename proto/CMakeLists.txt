@@ -28,6 +28,22 @@ add_library(wingman_proto STATIC ${WINGMAN_PROTO_SRCS})
 target_include_directories(wingman_proto PUBLIC ${WINGMAN_PROTO_OUT})
 target_link_libraries(wingman_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
 
+# The detector model file format (wingman.v1.DetectorModel, service/tracker/detector.h): plain
+# protobuf messages without a service, in a library of their own so that the tracker links
+# libprotobuf only, not gRPC.
+set(WINGMAN_DETECTOR_PROTO ${CMAKE_CURRENT_SOURCE_DIR}/wingman/v1/detector.proto)
+set(WINGMAN_DETECTOR_PROTO_SRCS ${WINGMAN_PROTO_OUT}/wingman/v1/detector.pb.cc)
+add_custom_command(
+  OUTPUT ${WINGMAN_DETECTOR_PROTO_SRCS} ${WINGMAN_PROTO_OUT}/wingman/v1/detector.pb.h
+  COMMAND ${WINGMAN_PROTOC} --proto_path=${CMAKE_CURRENT_SOURCE_DIR}
+          --cpp_out=${WINGMAN_PROTO_OUT} ${WINGMAN_DETECTOR_PROTO}
+  DEPENDS ${WINGMAN_DETECTOR_PROTO}
+  COMMENT "protoc wingman/v1/detector.proto"
+  VERBATIM)
+add_library(wingman_detector_proto STATIC ${WINGMAN_DETECTOR_PROTO_SRCS})
+target_include_directories(wingman_detector_proto PUBLIC ${WINGMAN_PROTO_OUT})
+target_link_libraries(wingman_detector_proto PUBLIC protobuf::libprotobuf)
+
 # Python stubs for examples/python (python3-grpcio + python3-protobuf), generated with protoc
 # and grpc_python_plugin into <build>/python when the plugin is installed.
 find_program(WINGMAN_GRPC_PYTHON_PLUGIN grpc_python_plugin)

@@ -247,6 +247,18 @@ DiskSequence::DiskSequence(std::string dir, std::string name, std::vector<std::s
       frame_files_(std::move(frame_files)),
       ground_truth_(std::move(ground_truth)) {}
 
+namespace {
+
+// The last non-empty component of a path ("a/b/" -> "b").
+std::string BaseName(const std::string& path) {
+  const fs::path normalized = fs::path(path).lexically_normal();
+  std::string name = normalized.filename().string();
+  if (name.empty()) name = normalized.parent_path().filename().string();
+  return name;
+}
+
+}  // namespace
+
 absl::StatusOr<std::unique_ptr<DiskSequence>> DiskSequence::Open(const std::string& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
@@ -266,12 +278,30 @@ absl::StatusOr<std::unique_ptr<DiskSequence>> DiskSequence::Open(const std::stri
         absl::StrFormat("sequence %s: %d frames in img/ but %d lines in %s", dir, frames->size(),
                         gt->size(), kGroundTruthFile));
   }
-  // The name is the last non-empty path component ("a/b/" -> "b").
-  fs::path normalized = root.lexically_normal();
-  std::string name = normalized.filename().string();
-  if (name.empty()) name = normalized.parent_path().filename().string();
   return std::unique_ptr<DiskSequence>(
-      new DiskSequence(dir, std::move(name), *std::move(frames), *std::move(gt)));
+      new DiskSequence(dir, BaseName(dir), *std::move(frames), *std::move(gt)));
+}
+
+absl::StatusOr<std::unique_ptr<DiskSequence>> DiskSequence::OpenImages(
+    const std::string& img_dir, const std::string& boxes_file) {
+  std::error_code ec;
+  if (!fs::is_directory(img_dir, ec)) {
+    return absl::NotFoundError(absl::StrCat("image directory ", img_dir, " does not exist"));
+  }
+  if (!fs::is_regular_file(boxes_file, ec)) {
+    return absl::NotFoundError(absl::StrCat("box file ", boxes_file, " does not exist"));
+  }
+  absl::StatusOr<std::vector<std::string>> frames = ListFrameFiles(img_dir);
+  if (!frames.ok()) return frames.status();
+  absl::StatusOr<std::vector<GroundTruthBox>> boxes = ReadGroundTruthFile(boxes_file);
+  if (!boxes.ok()) return boxes.status();
+  if (boxes->size() != frames->size()) {
+    return absl::InvalidArgumentError(absl::StrFormat("%d image files in %s but %d lines in %s",
+                                                      frames->size(), img_dir, boxes->size(),
+                                                      boxes_file));
+  }
+  return std::unique_ptr<DiskSequence>(
+      new DiskSequence(img_dir, BaseName(img_dir), *std::move(frames), *std::move(boxes)));
 }
 
 absl::StatusOr<cv::Mat> DiskSequence::Frame(int index) const {

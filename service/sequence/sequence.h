@@ -102,12 +102,20 @@ class DiskSequence : public SequenceSource {
   // a mismatch usually means the wrong file, and scores over a prefix would silently mislead).
   static absl::StatusOr<std::unique_ptr<DiskSequence>> Open(const std::string& dir);
 
+  // Opens a folder of frame files (.jpg, .jpeg, .png in any case, in file-name order) whose
+  // boxes are in a separate file of the groundtruth.txt format, one line per frame file (e.g. a
+  // detector's training images that are not a sequence directory); name() is the folder's base
+  // name, dir() the folder. NOT_FOUND if the folder or the box file is missing or the folder has
+  // no frames; INVALID_ARGUMENT for a bad box line or when the counts differ.
+  static absl::StatusOr<std::unique_ptr<DiskSequence>> OpenImages(const std::string& img_dir,
+                                                                  const std::string& boxes_file);
+
   const std::string& name() const override { return name_; }
   int size() const override { return static_cast<int>(frame_files_.size()); }
   absl::StatusOr<cv::Mat> Frame(int index) const override;
   GroundTruthBox GroundTruth(int index) const override;
 
-  // Directory the sequence was opened from.
+  // Directory the sequence was opened from (OpenImages: the image folder).
   const std::string& dir() const { return dir_; }
   // Full path of frame `index`'s file (0 <= index < size()).
   const std::string& frame_file(int index) const { return frame_files_.at(index); }

@@ -153,6 +153,23 @@ absl::Status TrackerOptions::Validate() const {
   if (!(template_sigmoid_slope > 0.f) || !finite(template_sigmoid_slope)) {
     return Bad("template_sigmoid_slope", template_sigmoid_slope, "> 0");
   }
+  if (detector_interval < 1) return Bad("detector_interval", detector_interval, ">= 1");
+  if (!finite(detector_psr)) return Bad("detector_psr", detector_psr, "finite");
+  if (detector_num_scales < 1 || detector_num_scales > 15 || detector_num_scales % 2 == 0) {
+    return Bad("detector_num_scales", detector_num_scales, "odd, in [1, 15]");
+  }
+  if (!(detector_scale_step > 1.f && detector_scale_step <= 4.f)) {
+    return Bad("detector_scale_step", detector_scale_step, "in (1, 4]");
+  }
+  if (!(detector_stride >= 0.1f && detector_stride <= 1.f)) {
+    return Bad("detector_stride", detector_stride, "in [0.1, 1]");
+  }
+  if (detector_candidates < 1 || detector_candidates > 16) {
+    return Bad("detector_candidates", detector_candidates, "in [1, 16]");
+  }
+  if (!(detector_peak_ratio >= 0.f && detector_peak_ratio <= 2.f)) {
+    return Bad("detector_peak_ratio", detector_peak_ratio, "in [0, 2] (0 disables the rule)");
+  }
   if (!(psr_lost < psr_update && psr_update < psr_redetector)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "TrackerOptions: thresholds must satisfy psr_lost (T_m = ", psr_lost,

@@ -1,16 +1,18 @@
 // DSST tracker (SPEC section 2) with MPBTrack's long-term additions (SPEC section 4): geometry,
-// Algorithm 1's control flow, the status recognizer, re-detection and block search. The filters and the
+// Algorithm 1's control flow, the status recognizer, re-detection and block search, and the search
+// with a trained detector H_d before the target is found (detector.h). The filters and the
 // features live in the backend; the equations are implemented in kernels/cpu/spectral_cpu.cc
 // (eqs. 4, 6, 7) and kernels/cpu/fhog_cpu.cc (fHOG).
 #include "service/tracker/tracker.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "service/tracker/detector.h"
 #include "service/tracker/kalman.h"
 #include "service/tracker/longterm.h"
 
@@ -26,12 +28,6 @@ using kernels::ModelId;
 // frames must stay within a 30 fps frame interval at 1280x720), else the whole search (at most
 // 9 x 9 blocks) as one batch, one submission.
 constexpr int kWholeSearch = 81;
-
-// Frame ids unique across all trackers in the process (a backend may be shared).
-std::uint64_t NextFrameId() {
-  static std::atomic<std::uint64_t> next{1};
-  return next.fetch_add(1);
-}
 
 absl::Status CheckFrame(const cv::Mat& frame) {
   if (frame.empty()) return absl::InvalidArgumentError("frame is empty");
@@ -124,7 +120,7 @@ class DsstTracker final : public Tracker {
       scale_model_ = *smodel;
     }
 
-    const Frame f{frame, NextFrameId()};
+    const Frame f{frame, kernels::NewFrameId()};
     std::vector<kernels::TranslationUpdateRequest> treqs{
         {translation_model_, TranslationWindow(), 1.f}};
     if (options_.long_term) {
@@ -168,13 +164,62 @@ class DsstTracker final : public Tracker {
     probation_ = 0;
     redetector_eligible_ = 0;
     frames_since_template_ = 0;
+    searching_ = false;
+    search_frames_ = 0;
+    search_candidates_.clear();
     initialized_ = true;
     return absl::OkStatus();
   }
 
+  absl::Status SetDetector(std::shared_ptr<const DetectorModel> model) override {
+    search_candidates_.clear();
+    if (model == nullptr) {
+      detector_.reset();
+      searching_ = false;
+      return absl::OkStatus();
+    }
+    absl::StatusOr<std::unique_ptr<Detector>> detector =
+        Detector::Create(std::move(model), backend_);
+    if (!detector.ok()) return detector.status();
+    detector_ = *std::move(detector);
+    if (!initialized_) {
+      searching_ = true;
+      search_frames_ = 0;
+    }
+    return absl::OkStatus();
+  }
+
+  absl::Status StartSearching() override {
+    if (detector_ == nullptr) {
+      return absl::FailedPreconditionError("StartSearching needs a detector (SetDetector)");
+    }
+    ReleaseModels();
+    initialized_ = false;
+    searching_ = true;
+    search_frames_ = 0;
+    search_candidates_.clear();
+    return absl::OkStatus();
+  }
+
+  bool searching() const override { return searching_; }
+
   absl::StatusOr<TrackResult> Update(const cv::Mat& frame) override {
-    if (!initialized_) return absl::FailedPreconditionError("Update before a successful Init");
+    if (!initialized_ && !searching_) {
+      return absl::FailedPreconditionError(
+          "Update before a successful Init (or SetDetector, which searches for the target)");
+    }
     if (auto s = CheckFrame(frame); !s.ok()) return s;
+    if (searching_) {
+      const auto t0 = std::chrono::steady_clock::now();
+      TrackResult result;
+      if (auto s = SearchStep(frame, &result); !s.ok()) return s;
+      result.center = {result.box.x + 0.5f * result.box.width,
+                       result.box.y + 0.5f * result.box.height};
+      result.scale = scale_;
+      result.time_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      return result;
+    }
     if ((frame.type() == CV_8UC3) != color_) {
       // The histograms (and the features' meaning) were learned on the other kind of image.
       return absl::InvalidArgumentError(absl::StrCat(
@@ -182,7 +227,7 @@ class DsstTracker final : public Tracker {
           color_ ? "BGR colour" : "gray", " frame; call Reinit to switch cameras"));
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const Frame f{frame, NextFrameId()};
+    const Frame f{frame, kernels::NewFrameId()};
     TrackResult result;
     if (options_.long_term) kalman_.Predict();
     absl::Status step = lost_ ? LostStep(f, &result) : TrackStep(f, &result);
@@ -212,6 +257,66 @@ class DsstTracker final : public Tracker {
   cv::Point2f PxPerCell() const {
     const cv::Size2f w = window_base_ * scale_;
     return {w.width / cells_.width, w.height / cells_.height};
+  }
+
+  // One frame without a target, searching with H_d: first the second look at the previous
+  // full-frame search's candidates (windows centred on them at three sizes), whose best one that
+  // passes detector_psr and detector_peak_ratio initializes the tracker; otherwise, on every
+  // detector_interval-th frame, a full-frame search for new candidates.
+  absl::Status SearchStep(const cv::Mat& image, TrackResult* result) {
+    const Frame f{image, kernels::NewFrameId()};
+    result->status = TrackStatus::kSearching;
+    if (!search_candidates_.empty()) {
+      const float half_step = std::sqrt(options_.detector_scale_step);
+      std::vector<DetectorWindow> windows;
+      for (const Detection& c : search_candidates_) {
+        const cv::Point2f center(c.box.x + 0.5f * c.box.width, c.box.y + 0.5f * c.box.height);
+        for (float k : {1.f / half_step, 1.f, half_step}) {
+          windows.push_back({center, c.box.size() * k});
+        }
+      }
+      search_candidates_.clear();
+      std::vector<Detection> looks;
+      if (auto s = detector_->Detect(f, windows, &looks); !s.ok()) return s;
+      result->blocks_searched += static_cast<int>(windows.size());
+      const float min_peak = options_.detector_peak_ratio * detector_->model().stats.mean_peak;
+      int best = -1;
+      for (size_t i = 0; i < looks.size(); ++i) {
+        if (looks[i].psr > options_.detector_psr && looks[i].peak >= min_peak &&
+            (best < 0 || looks[i].psr > looks[best].psr)) {
+          best = static_cast<int>(i);
+        }
+      }
+      if (best >= 0) {
+        const Detection d = looks[best];
+        if (auto s = Init(image, d.box); !s.ok()) return s;
+        result->status = TrackStatus::kTracking;
+        result->detected = true;
+        result->model_updated = true;
+        result->box = d.box;
+        result->psr = d.psr;
+        result->apce = d.apce;
+        return absl::OkStatus();
+      }
+    }
+    if (search_frames_++ % options_.detector_interval == 0) {
+      DetectorSearchOptions search;
+      search.num_scales = options_.detector_num_scales;
+      search.scale_step = options_.detector_scale_step;
+      search.stride = options_.detector_stride;
+      search.min_psr = -std::numeric_limits<float>::infinity();  // the second look decides
+      search.max_detections = options_.detector_candidates;
+      int windows = 0;
+      absl::StatusOr<std::vector<Detection>> found = detector_->Search(f, search, &windows);
+      if (!found.ok()) return found.status();
+      result->blocks_searched += windows;
+      search_candidates_ = *std::move(found);
+      if (!search_candidates_.empty()) {
+        result->psr = search_candidates_.front().psr;
+        result->apce = search_candidates_.front().apce;
+      }
+    }
+    return absl::OkStatus();
   }
 
   // One frame while the target is held: Algorithm 1 with the status recognizer.
@@ -457,6 +562,7 @@ class DsstTracker final : public Tracker {
                                               options_.block_grid, window.size);
       }
     }
+    const bool with_detector = detector_ != nullptr && options_.detector_redetect;
     const int preferred = backend_->preferred_windows_per_call();
     const int max_blocks = options_.max_blocks_per_frame > 0 ? options_.max_blocks_per_frame
                            : preferred > 0                   ? preferred
@@ -467,6 +573,16 @@ class DsstTracker final : public Tracker {
       pending_blocks_.erase(pending_blocks_.begin());
     }
     for (const longterm::Block& b : blocks) reqs.push_back({redetector_model_, {b.center, b.window}, false});
+    // H_d in the same batch: a window of its own geometry for the current target size at every
+    // block's center.
+    const size_t detector_requests = reqs.size();
+    std::vector<DetectorWindow> detector_windows;
+    if (with_detector) {
+      for (const longterm::Block& b : blocks) {
+        detector_windows.push_back({b.center, TargetSize()});
+        reqs.push_back(detector_->Request(detector_windows.back()));
+      }
+    }
     result->blocks_searched = static_cast<int>(blocks.size());
 
     std::vector<kernels::TranslationDetectResult> det;
@@ -484,9 +600,20 @@ class DsstTracker final : public Tracker {
     const float diag = std::hypot(window.size.width, window.size.height);
     for (size_t i = 0; i < det.size(); ++i) {
       if (det[i].psr <= options_.redetect_candidate_psr) continue;
-      const longterm::Block b =
-          i < local_requests ? longterm::Block{local, window.size, 0, 0} : blocks[i - local_requests];
-      const cv::Point2f c = longterm::BlockPeakToFrame(b, cells_, det[i].shift_cells);
+      cv::Point2f c;
+      if (i >= detector_requests) {
+        // H_d's peaks must pass its own acceptance (its PSR scale is not H_rd's).
+        if (det[i].psr <= options_.detector_psr ||
+            det[i].peak < options_.detector_peak_ratio * detector_->model().stats.mean_peak) {
+          continue;
+        }
+        const Detection d = detector_->ToDetection(detector_windows[i - detector_requests], det[i]);
+        c = {d.box.x + 0.5f * d.box.width, d.box.y + 0.5f * d.box.height};
+      } else {
+        const longterm::Block b = i < local_requests ? longterm::Block{local, window.size, 0, 0}
+                                                     : blocks[i - local_requests];
+        c = longterm::BlockPeakToFrame(b, cells_, det[i].shift_cells);
+      }
       const float d = static_cast<float>(cv::norm(c - local)) / (options_.redetect_distance_sigma * diag);
       candidates.push_back({c, det[i].psr * std::exp(-0.5f * d * d)});
     }
@@ -653,6 +780,11 @@ class DsstTracker final : public Tracker {
   int probation_ = 0;               // frames of probation left after a re-detection
   int redetector_eligible_ = 0;
   int frames_since_template_ = 0;
+  // Detector H_d (SetDetector) and the search without a target.
+  std::unique_ptr<Detector> detector_;
+  bool searching_ = false;
+  int search_frames_ = 0;                     // frames searched since the search began
+  std::vector<Detection> search_candidates_;  // last full search's, confirmed on the next frame
 };
 
 }  // namespace

@@ -155,6 +155,38 @@ struct TrackerOptions {
   float template_sigmoid_center = 0.5f;
   float template_sigmoid_slope = 12.f;
 
+  // --- trained detector H_d (automatic initialization; Tracker::SetDetector, detector.h) ---
+  // While searching, a full-frame search runs on the first Update and then on every
+  // detector_interval-th frame: detector_num_scales box sizes (the model's mean box x
+  // detector_scale_step^k, k centred on 0), each tiling the frame with H_d's template windows
+  // spaced at most detector_stride x the window apart, all correlated in one batched backend
+  // call. Its best detector_candidates peaks (non-maximum suppressed) are correlated again on the
+  // next frame, each with windows centred on it at its size x sqrt(step)^{-1, 0, 1}; the best
+  // one with PSR > detector_psr and a peak >= detector_peak_ratio x the model's training mean
+  // peak (DetectorTrainingStats::mean_peak; the rule is off for a model without one)
+  // initializes the tracker there. Two consecutive frames must agree: the full-frame search
+  // only proposes, the second look on the next frame decides. The thresholds were set on the
+  // synthetic generator's scenes without the look-alike drone (day and thermal, 640x480 with
+  // detectors trained on 30 frames, 320x240 with 15 frames, seeds 1-3; 15,000 second-look
+  // windows on background, 1,600 on the target): the background reached PSR 17.5 and a peak
+  // ratio 0.58, never both PSR > 14 and ratio >= 0.5; the target passed both in 78-98 % of its
+  // windows.
+  int detector_interval = 5;
+  int detector_num_scales = 5;
+  float detector_scale_step = 1.25f;
+  float detector_stride = 0.5f;
+  int detector_candidates = 5;
+  float detector_psr = 14.f;
+  float detector_peak_ratio = 0.5f;
+  // While the target is lost, H_d is also correlated on every block of a block search (a window
+  // of H_d's geometry for the current target size, centred on the block, in the same batch);
+  // its peaks that pass detector_psr and detector_peak_ratio join the candidates that H_t
+  // confirms. A block then costs two windows. On the generator's day and thermal sequences
+  // (with and without the look-alike) re-acquisition after the pole and the exit was the same
+  // with and without H_d: H_rd and H_t find the target first there. With H_d's candidates held
+  // only to redetect_candidate_psr, the look-alike won and the drone was never re-acquired.
+  bool detector_redetect = true;
+
   // Checks ranges and the ordering of thresholds; INVALID_ARGUMENT names the bad field.
   absl::Status Validate() const;
 };
@@ -181,7 +213,9 @@ struct TrackResult {
   cv::Rect2f box;
   cv::Point2f center;    // frame pixels, center of box
   float scale = 1.f;     // target size relative to the initial box
-  float psr = 0.f;       // translation response PSR (H_t; while lost, at the prediction)
+  // Translation response PSR (H_t; while lost, at the prediction; while searching, the best
+  // detection of this frame's full-frame search, 0 on frames without one).
+  float psr = 0.f;
   float apce = 0.f;      // translation response APCE
   float scr = 1.f;       // size change ratio (MPBTrack)
   float ts = 0.f;        // tracking score (MPBTrack), 0 on frames without a measurement
@@ -195,11 +229,18 @@ struct TrackResult {
   bool redetector_updated = false;    // the re-detector H_rd learned on this frame
   bool template_stored = false;       // this frame's sample became a memory template
   int templates_used = 0;          // memory templates correlated besides H_t on this frame
-  int blocks_searched = 0;         // block-search windows correlated on this frame
+  // Block-search windows correlated on this frame; while searching (kSearching), H_d's windows
+  // (the full-frame search and the confirmation of its candidates).
+  int blocks_searched = 0;
   float confirm_psr = 0.f;         // while lost: the best H_t PSR at a re-detection candidate
   int frames_lost = 0;             // consecutive frames without a measurement, this one included
+  // The detector H_d found the target (confirmed on two consecutive frames) and the tracker
+  // initialized on it on this frame: status kTracking, box = the detection, psr and apce H_d's.
+  bool detected = false;
   double time_ms = 0.0;  // wall time of this Update
 };
+
+struct DetectorModel;  // service/tracker/detector.h
 
 class Tracker {
  public:
@@ -215,8 +256,24 @@ class Tracker {
   // side < 1 px, or does not overlap the frame. Calling Init again re-initializes.
   virtual absl::Status Init(const cv::Mat& frame, const cv::Rect2f& box) = 0;
 
-  // Tracks into the next frame. FAILED_PRECONDITION before Init; INVALID_ARGUMENT for a bad frame.
+  // Tracks into the next frame; while searching (see SetDetector), searches it with the
+  // detector: status kSearching, no box, until the detector finds the target and the tracker
+  // initializes on it (TrackResult::detected). FAILED_PRECONDITION before Init when not
+  // searching; INVALID_ARGUMENT for a bad frame.
   virtual absl::StatusOr<TrackResult> Update(const cv::Mat& frame) = 0;
+
+  // Loads a trained detector H_d into the tracker's backend (nullptr removes it). A tracker
+  // without a target (never initialized) starts searching with it: Update then needs no Init.
+  // A tracking tracker keeps its target and uses H_d in its block search while the target is
+  // lost (TrackerOptions::detector_redetect). Removing the detector stops a search (Update then
+  // needs Init again). INVALID_ARGUMENT for a model that fails DetectorModel::Validate or that the
+  // backend cannot hold.
+  virtual absl::Status SetDetector(std::shared_ptr<const DetectorModel> model) = 0;
+  // Drops the target (if any) and searches for it with the detector from the next Update.
+  // FAILED_PRECONDITION without a detector.
+  virtual absl::Status StartSearching() = 0;
+  // True while the tracker searches with its detector for a target it does not hold yet.
+  virtual bool searching() const = 0;
 
   // Re-initializes on a new box (e.g. from a detector), keeping options and backend.
   absl::Status Reinit(const cv::Mat& frame, const cv::Rect2f& box) { return Init(frame, box); }

@@ -315,6 +315,39 @@ TEST(DiskSequenceTest, NameIsTheLastPathComponentEvenWithATrailingSlash) {
   EXPECT_EQ((*seq)->name(), "otb_couple");
 }
 
+// A folder of images with a separate box file (a detector's training set): the boxes go with
+// the files in name order; the folder's name is the source's name.
+TEST(DiskSequenceTest, OpenImagesPairsFilesWithBoxLines) {
+  TempDir root("open_images");
+  const fs::path images = root.path() / "leader_shots";
+  fs::create_directories(images);
+  const std::vector<cv::Mat> frames = RandomFrames(3, CV_8UC3);
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(cv::imwrite((images / ("shot_" + std::to_string(i) + ".png")).string(), frames[i]));
+  }
+  const fs::path boxes = root.path() / "boxes.txt";
+  WriteText(boxes, "1,1,4,4\nNaN,NaN,NaN,NaN\n3,2,5,6\n");
+  auto seq = DiskSequence::OpenImages(images.string(), boxes.string());
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  EXPECT_EQ((*seq)->name(), "leader_shots");
+  EXPECT_EQ((*seq)->size(), 3);
+  ExpectSameImage(*(*seq)->Frame(2), frames[2]);
+  ExpectSameBox((*seq)->GroundTruth(2), cv::Rect2f(2, 1, 5, 6));
+  EXPECT_FALSE((*seq)->GroundTruth(1).has_value());
+
+  EXPECT_EQ(
+      DiskSequence::OpenImages((root.path() / "none").string(), boxes.string()).status().code(),
+      absl::StatusCode::kNotFound);
+  EXPECT_EQ(DiskSequence::OpenImages(images.string(), (root.path() / "none.txt").string())
+                .status()
+                .code(),
+            absl::StatusCode::kNotFound);
+  WriteText(boxes, "1,1,4,4\n");
+  auto mismatch = DiskSequence::OpenImages(images.string(), boxes.string());
+  ASSERT_EQ(mismatch.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(mismatch.status().message()), HasSubstr("boxes.txt"));
+}
+
 TEST(ListSequencesTest, ListsOnlyDirectoriesWithImgAndGroundTruth) {
   TempDir root("list");
   FakeSource source(RandomFrames(1, CV_8UC3), {cv::Rect2f(0, 0, 2, 2)});

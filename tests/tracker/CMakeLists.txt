@@ -13,3 +13,5 @@ wingman_test(tracker_kalman_test SOURCES kalman_test.cc LIBS wingman_tracker)
 wingman_test(tracker_longterm_helpers_test SOURCES longterm_test.cc LIBS wingman_tracker)
 wingman_test(tracker_longterm_test SOURCES tracker_longterm_test.cc
              LIBS wingman_tracker wingman_sequence)
+wingman_test(tracker_detector_test SOURCES detector_test.cc
+             LIBS wingman_tracker wingman_sequence wingman_detector_proto)
