@@ -48,6 +48,8 @@ const char* FrameStateName(FrameState state) {
       return "uncertain";
     case FrameState::kLost:
       return "lost";
+    case FrameState::kSearching:
+      return "searching";
   }
   return "?";
 }
@@ -63,6 +65,7 @@ cv::Scalar StateColor(FrameState state) {
     case FrameState::kLost:
       return cv::Scalar(0, 0, 255);
     case FrameState::kBeforeInit:
+    case FrameState::kSearching:
       break;
   }
   return cv::Scalar(200, 200, 200);

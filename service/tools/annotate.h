@@ -17,13 +17,15 @@ enum class FrameState {
   kInit,        // the init frame: the init box
   kTracking,
   kUncertain,
-  kLost,  // the box is the last good one, where the tracker keeps searching
+  kLost,       // the box is the last good one, where the tracker keeps searching
+  kSearching,  // the detector searches the frame for a target not found yet: no box
 };
 
-// Short name of a state: "skip", "init", "tracking", "uncertain", "lost".
+// Short name of a state: "skip", "init", "tracking", "uncertain", "lost", "searching".
 const char* FrameStateName(FrameState state);
 
-// Box colour of a state (BGR): init blue, tracking green, uncertain amber, lost red.
+// Box colour of a state (BGR): init blue, tracking green, uncertain amber, lost red; grey for
+// the states without a box.
 cv::Scalar StateColor(FrameState state);
 
 // Colour of the ground-truth box (BGR magenta).

@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <string>
+#include <string_view>
+#include <variant>
 #include <vector>
 
 #include "absl/strings/match.h"
@@ -16,8 +18,8 @@ namespace {
 // Flags that take no value.
 constexpr const char* kSwitches[] = {"--quiet", "--no-video"};
 // Flags of the tool itself that take a value (the tracker flags are in TrackerFlags()).
-constexpr const char* kValueFlags[] = {"--synthetic", "--seq",     "--init",  "--frames",
-                                       "--out",       "--backend", "--device"};
+constexpr const char* kValueFlags[] = {"--synthetic", "--seq", "--init",    "--detector",
+                                       "--frames",    "--out", "--backend", "--device"};
 
 template <typename List>
 bool Contains(const List& list, const std::string& flag) {
@@ -53,6 +55,20 @@ absl::StatusOr<int> ParseInt(const std::string& flag, const std::string& value) 
   return v;
 }
 
+absl::StatusOr<double> ParseDouble(const std::string& flag, const std::string& value) {
+  double v = 0.0;
+  if (!absl::SimpleAtod(value, &v) || !std::isfinite(v)) {
+    return BadValue(flag, value, "a finite number");
+  }
+  return v;
+}
+
+absl::StatusOr<bool> ParseOnOff(const std::string& flag, const std::string& value) {
+  if (value == "on") return true;
+  if (value == "off") return false;
+  return BadValue(flag, value, "on or off");
+}
+
 // "x,y,w,h": four finite numbers, w and h > 0.
 absl::StatusOr<cv::Rect2f> ParseBox(const std::string& flag, const std::string& value) {
   const std::vector<std::string> fields = absl::StrSplit(value, ',');
@@ -78,6 +94,8 @@ absl::Status ApplyValueFlag(const std::string& flag, const std::string& value,
     synthetic_given = true;
   } else if (flag == "--seq") {
     cl.seq_dir = value;
+  } else if (flag == "--detector") {
+    cl.detector = value;
   } else if (flag == "--init") {
     absl::StatusOr<cv::Rect2f> box = ParseBox(flag, value);
     if (!box.ok()) return box.status();
@@ -104,10 +122,18 @@ absl::Status ApplyValueFlag(const std::string& flag, const std::string& value,
       absl::StatusOr<float> v = ParseFloat(flag, value);
       if (!v.ok()) return v.status();
       cl.tracker.*(*f) = *v;
-    } else {
+    } else if (auto* i = std::get_if<int TrackerOptions::*>(&tf->field)) {
       absl::StatusOr<int> v = ParseInt(flag, value);
       if (!v.ok()) return v.status();
-      cl.tracker.*std::get<int TrackerOptions::*>(tf->field) = *v;
+      cl.tracker.*(*i) = *v;
+    } else if (auto* d = std::get_if<double TrackerOptions::*>(&tf->field)) {
+      absl::StatusOr<double> v = ParseDouble(flag, value);
+      if (!v.ok()) return v.status();
+      cl.tracker.*(*d) = *v;
+    } else {
+      absl::StatusOr<bool> v = ParseOnOff(flag, value);
+      if (!v.ok()) return v.status();
+      cl.tracker.*std::get<bool TrackerOptions::*>(tf->field) = *v;
     }
   } else {
     return absl::InternalError(absl::StrCat("unhandled flag ", flag));
@@ -119,25 +145,143 @@ absl::Status ApplyValueFlag(const std::string& flag, const std::string& value,
 
 const std::vector<TrackerFlag>& TrackerFlags() {
   using O = TrackerOptions;
+  constexpr const char* kFilter = "translation filter (SPEC eqs. 4, 6, 7)";
+  constexpr const char* kHistogram = "colour/intensity histograms (Staple)";
+  constexpr const char* kScale = "scale filter";
+  constexpr const char* kControl = "control flow (Algorithm 1), PSR thresholds T_m < T_t < T_d";
+  constexpr const char* kStatus = "long-term: status recognizer (MPBTrack)";
+  constexpr const char* kMotion = "long-term: motion model (Kalman)";
+  constexpr const char* kRedetect = "long-term: re-detector H_rd and re-detection";
+  constexpr const char* kBlocks = "long-term: block search";
+  constexpr const char* kTemplates = "long-term: template memory";
+  constexpr const char* kDetector = "trained detector H_d (with --detector)";
   static const std::vector<TrackerFlag>* const kFlags = new std::vector<TrackerFlag>{
-      {"--padding", &O::padding, "search window = target + padding x (w + h) / 2 per axis"},
-      {"--cell-size", &O::cell_size, "fHOG cell size, working pixels"},
-      {"--min-window-px", &O::min_window_px, "smallest sqrt(search window area), working px"},
-      {"--max-window-px", &O::max_window_px, "largest sqrt(search window area), working px"},
-      {"--learning-rate", &O::learning_rate, "translation filter learning rate (eta)"},
-      {"--lambda", &O::lambda, "translation filter regularizer"},
-      {"--histogram-weight", &O::histogram_weight, "Staple histogram merge weight; 0 = off"},
-      {"--histogram-learning-rate", &O::histogram_learning_rate, "histogram learning rate"},
-      {"--histogram-bins", &O::histogram_bins, "histogram bins per channel"},
-      {"--num-scales", &O::num_scales, "scale samples S (odd); 1 = no scale estimation"},
-      {"--scale-step", &O::scale_step, "scale step a between samples"},
-      {"--scale-learning-rate", &O::scale_learning_rate, "scale filter learning rate"},
-      {"--psr-lost", &O::psr_lost, "T_m: PSR <= T_m reports the target lost"},
-      {"--psr-update", &O::psr_update, "T_t: PSR > T_t updates the filter"},
-      {"--psr-redetector", &O::psr_redetector, "T_d: PSR > T_d marks a re-detector candidate"},
-      {"--apce-update-ratio", &O::apce_update_ratio, "APCE gate vs running mean; 0 = off"},
+      {"--padding", &O::padding, "search window = target + padding x (w + h) / 2 per axis",
+       kFilter},
+      {"--cell-size", &O::cell_size, "fHOG cell size, working pixels", kFilter},
+      {"--min-window-px", &O::min_window_px, "smallest sqrt(search window area), working px",
+       kFilter},
+      {"--max-window-px", &O::max_window_px, "largest sqrt(search window area), working px",
+       kFilter},
+      {"--output-sigma-factor", &O::output_sigma_factor, "label sigma = factor x sqrt(target area)",
+       kFilter},
+      {"--learning-rate", &O::learning_rate, "translation filter learning rate (eta)", kFilter},
+      {"--lambda", &O::lambda, "translation filter regularizer", kFilter},
+      {"--psr-exclusion-cells", &O::psr_exclusion_cells,
+       "PSR sidelobe excludes (2r+1)^2 cells around the peak", kFilter},
+      {"--histogram-weight", &O::histogram_weight, "Staple histogram merge weight; 0 = off",
+       kHistogram},
+      {"--histogram-learning-rate", &O::histogram_learning_rate, "histogram learning rate",
+       kHistogram},
+      {"--histogram-bins", &O::histogram_bins, "histogram bins per channel", kHistogram},
+      {"--num-scales", &O::num_scales, "scale samples S (odd); 1 = no scale estimation", kScale},
+      {"--scale-step", &O::scale_step, "scale step a between samples", kScale},
+      {"--scale-sigma-factor", &O::scale_sigma_factor, "scale label sigma = factor x sqrt(S)",
+       kScale},
+      {"--scale-learning-rate", &O::scale_learning_rate, "scale filter learning rate", kScale},
+      {"--scale-lambda", &O::scale_lambda, "scale filter regularizer", kScale},
+      {"--scale-model-max-area", &O::scale_model_max_area,
+       "scale samples resampled to at most this many px", kScale},
+      {"--scale-update-psr", &O::scale_update_psr, "T_s: scale filter learns when psr_s > T_s",
+       kScale},
+      {"--scale-apply-psr", &O::scale_apply_psr, "T_o: scale output applied when psr_s > T_o",
+       kScale},
+      {"--min-scale", &O::min_scale, "smallest scale relative to the initial box", kScale},
+      {"--max-scale", &O::max_scale, "largest scale relative to the initial box", kScale},
+      {"--psr-lost", &O::psr_lost, "T_m: PSR <= T_m reports the target lost", kControl},
+      {"--psr-lost-ratio", &O::psr_lost_ratio, "also lost when PSR < ratio x mean PSR; 0 = off",
+       kControl},
+      {"--psr-update", &O::psr_update, "T_t: PSR > T_t updates the filter", kControl},
+      {"--psr-redetector", &O::psr_redetector, "T_d: PSR > T_d marks a re-detector candidate",
+       kControl},
+      {"--apce-update-ratio", &O::apce_update_ratio, "APCE gate vs running mean; 0 = off",
+       kControl},
+      {"--long-term", &O::long_term, "the long-term machinery below; off = short-term tracker",
+       kStatus},
+      {"--apce-drift-ratio", &O::apce_drift_ratio, "drift rule: APCE < ratio x its mean", kStatus},
+      {"--ts-quality", &O::ts_quality, "TS above it marks a high-quality frame", kStatus},
+      {"--ts-penalty-k", &O::ts_penalty_k, "k of TS's scale/aspect change penalty", kStatus},
+      {"--ts-window-weight", &O::ts_window_weight, "cosine window weight in TS", kStatus},
+      {"--scr-band", &O::scr_band, "SCR outside [1/band, band] is a sudden size change", kStatus},
+      {"--scr-history", &O::scr_history, "sizes of good frames kept for SCR", kStatus},
+      {"--drift-needs-scr", &O::drift_needs_scr, "the joint drift rule includes SCR", kStatus},
+      {"--uncertain-lost-frames", &O::uncertain_lost_frames,
+       "more weak uncertain frames in a row: a loss; 0 = off", kStatus},
+      {"--weak-psr", &O::weak_psr, "PSR below it makes an uncertain frame weak", kStatus},
+      {"--kalman-process-noise", &O::kalman_process_noise, "Q = q I of the box Kalman filter",
+       kMotion},
+      {"--kalman-measurement-noise", &O::kalman_measurement_noise,
+       "R = r I of the box Kalman filter", kMotion},
+      {"--loss-velocity-decay", &O::loss_velocity_decay,
+       "prediction velocity factor per lost frame", kMotion},
+      {"--redetector-learning-rate", &O::redetector_learning_rate, "H_rd learning rate", kRedetect},
+      {"--redetector-update-interval", &O::redetector_update_interval,
+       "H_rd learns on every n-th frame with PSR > T_d", kRedetect},
+      {"--redetect-candidate-psr", &O::redetect_candidate_psr,
+       "a re-detection candidate needs PSR above it", kRedetect},
+      {"--redetect-confirm-psr", &O::redetect_confirm_psr,
+       "H_t confirms a candidate with PSR above it", kRedetect},
+      {"--redetect-confirm-apce-ratio", &O::redetect_confirm_apce_ratio,
+       "and APCE >= ratio x its mean", kRedetect},
+      {"--redetect-probation", &O::redetect_probation,
+       "frames a re-found target stays 'redetecting'", kRedetect},
+      {"--redetect-distance-sigma", &O::redetect_distance_sigma,
+       "candidate distance weight sigma, search diagonals", kRedetect},
+      {"--redetect-confirm-candidates", &O::redetect_confirm_candidates,
+       "best candidates H_t confirms per frame", kRedetect},
+      {"--block-search-after", &O::block_search_after, "first block search, frames into a loss",
+       kBlocks},
+      {"--block-search-interval", &O::block_search_interval, "frames between block searches",
+       kBlocks},
+      {"--block-area-factor", &O::block_area_factor, "block search area / search window", kBlocks},
+      {"--block-grid", &O::block_grid, "n x n blocks", kBlocks},
+      {"--oov-area-factor", &O::oov_area_factor, "out of view: area / search window", kBlocks},
+      {"--oov-block-grid", &O::oov_block_grid, "out of view: n x n blocks", kBlocks},
+      {"--max-blocks-per-frame", &O::max_blocks_per_frame,
+       "blocks per frame; 0 = by backend (5 CPU, all GPU)", kBlocks},
+      {"--redetect-size-blend", &O::redetect_size_blend,
+       "re-found size = (1-b) previous + b predicted", kBlocks},
+      {"--trajectory-history", &O::trajectory_history,
+       "centers kept for the out-of-view search center", kBlocks},
+      {"--template-memory-size", &O::template_memory_size, "memory templates besides the initial",
+       kTemplates},
+      {"--template-interval", &O::template_interval, "frames between stored templates", kTemplates},
+      {"--template-max-used", &O::template_max_used, "templates used per frame; 1 = off",
+       kTemplates},
+      {"--template-stride", &O::template_stride, "memory used on at most 1 frame in n", kTemplates},
+      {"--template-sigmoid-center", &O::template_sigmoid_center,
+       "APCE ratio at the sigmoid's midpoint", kTemplates},
+      {"--template-sigmoid-slope", &O::template_sigmoid_slope, "the sigmoid's slope", kTemplates},
+      {"--detector-interval", &O::detector_interval,
+       "full-frame search every n-th frame while searching", kDetector},
+      {"--detector-num-scales", &O::detector_num_scales, "box sizes searched (odd)", kDetector},
+      {"--detector-scale-step", &O::detector_scale_step, "ratio between searched box sizes",
+       kDetector},
+      {"--detector-stride", &O::detector_stride, "window spacing, fraction of the window",
+       kDetector},
+      {"--detector-candidates", &O::detector_candidates,
+       "best peaks looked at again on the next frame", kDetector},
+      {"--detector-psr", &O::detector_psr, "second look accepted with PSR above it", kDetector},
+      {"--detector-peak-ratio", &O::detector_peak_ratio,
+       "and a peak >= ratio x the training mean peak", kDetector},
+      {"--detector-redetect", &O::detector_redetect, "H_d also searches the lost target's blocks",
+       kDetector},
   };
   return *kFlags;
+}
+
+std::string TrackerFlagDefault(const TrackerFlag& flag) {
+  const TrackerOptions defaults;
+  if (auto* f = std::get_if<float TrackerOptions::*>(&flag.field)) {
+    return absl::StrFormat("%g", defaults.*(*f));
+  }
+  if (auto* i = std::get_if<int TrackerOptions::*>(&flag.field)) {
+    return absl::StrCat(defaults.*(*i));
+  }
+  if (auto* d = std::get_if<double TrackerOptions::*>(&flag.field)) {
+    return absl::StrFormat("%g", defaults.*(*d));
+  }
+  return defaults.*std::get<bool TrackerOptions::*>(flag.field) ? "on" : "off";
 }
 
 absl::StatusOr<TrackCommandLine> ParseTrackCommandLine(absl::Span<const std::string> args) {
@@ -190,7 +334,7 @@ absl::StatusOr<TrackCommandLine> ParseTrackCommandLine(absl::Span<const std::str
 std::string TrackUsage() {
   std::string usage = absl::StrCat(
       "usage: wingman-track [--synthetic day|thermal | --seq DIR] [--init x,y,w,h]\n"
-      "                     [--frames N] [--out DIR] [--quiet] [--no-video]\n"
+      "                     [--detector FILE] [--frames N] [--out DIR] [--quiet] [--no-video]\n"
       "                     [--backend auto|vulkan|cpu] [--device N] [tracker flags]\n"
       "\n"
       "Runs the wingman tracker over one sequence, prints a line per frame and a summary,\n"
@@ -200,6 +344,10 @@ std::string TrackUsage() {
       "  --seq DIR          an OTB-layout sequence (DIR/img/*.jpg|png, DIR/groundtruth.txt)\n"
       "  --init x,y,w,h     initial box on frame 0 (0-based pixels); default: the first\n"
       "                     frame with ground truth, with its box\n"
+      "  --detector FILE    a trained detector (wingman-train): without --init the tracker\n"
+      "                     searches the frames with it from frame 0 ('searching') and starts\n"
+      "                     by itself when it finds the target; with --init it also serves\n"
+      "                     the re-detection of a lost target (--detector-* flags below)\n"
       "  --frames N         process at most the first N frames\n"
       "  --out DIR          output directory (created if needed); default: ",
       kDefaultOutDir,
@@ -211,16 +359,18 @@ std::string TrackUsage() {
       "  --device N         Vulkan device index (vulkaninfo order); default: the best GPU\n"
       "  --help             this text\n"
       "\n"
-      "Tracker flags (TrackerOptions fields; default in brackets):\n");
-  const TrackerOptions defaults;
+      "Tracker flags (TrackerOptions fields, see its comments; default in brackets; V is a\n"
+      "number, on|off for a switch):\n");
+  const char* group = nullptr;
   for (const TrackerFlag& f : TrackerFlags()) {
-    std::string def;
-    if (auto* fp = std::get_if<float TrackerOptions::*>(&f.field)) {
-      def = absl::StrFormat("%g", defaults.*(*fp));
-    } else {
-      def = absl::StrCat(defaults.*std::get<int TrackerOptions::*>(f.field));
+    if (group == nullptr || std::string_view(group) != f.group) {
+      group = f.group;
+      absl::StrAppend(&usage, " ", group, ":\n");
     }
-    absl::StrAppendFormat(&usage, "  %-28s %s [%s]\n", absl::StrCat(f.name, " V"), f.help, def);
+    const bool is_switch = std::holds_alternative<bool TrackerOptions::*>(f.field);
+    absl::StrAppendFormat(&usage, "  %-32s %s [%s]\n",
+                          absl::StrCat(f.name, is_switch ? " on|off" : " V"), f.help,
+                          TrackerFlagDefault(f));
   }
   absl::StrAppend(
       &usage,
@@ -228,17 +378,21 @@ std::string TrackUsage() {
       "Outputs in --out: track.avi (MJPG, every frame annotated: tracker box green = tracking,\n"
       "amber = uncertain, red = lost (last box), blue = init; ground truth thin magenta),\n"
       "strip.png (contact sheet of 12 evenly spaced annotated frames) and boxes.txt (OTB format,\n"
-      "1-based x,y,w,h per frame, NaN where lost or before init).\n"
+      "1-based x,y,w,h per frame, NaN where lost, searching or before init).\n"
       "\n"
       "Per-frame lines: frame, status, box x,y,w,h (0-based; on lost frames the last box,\n"
-      "where the tracker searches), PSR, APCE, scale, Update ms, IoU with ground truth.\n"
+      "where the tracker searches; none while searching), PSR, APCE, scale, Update ms, IoU\n"
+      "with ground truth. With --detector the frame the tracker started on is marked\n"
+      "'detected' at the end of its line.\n"
       "\n"
       "Scoring: frames with absent ground truth are not scored; lost frames count as IoU 0 and\n"
       "infinite center error; success AUC = mean over IoU thresholds 0, 0.05, ..., 1 of the\n"
-      "share of frames with IoU > threshold; fps counts tracker Update time only. The last\n"
-      "line is 'summary: key=value ...'.\n"
+      "share of frames with IoU > threshold; searching frames count as lost; fps counts\n"
+      "tracker Update time only. The last line is 'summary: key=value ...' (detected_frame:\n"
+      "the frame the detector started the tracker on, -1 if none).\n"
       "\n"
-      "Exit status: 0 ok, 1 runtime error, 2 bad usage or invalid tracker options.\n");
+      "Exit status: 0 ok, 1 runtime error (an unreadable frame or a corrupt --detector\n"
+      "file included), 2 bad usage, invalid tracker options, no such --seq or --detector.\n");
   return usage;
 }
 

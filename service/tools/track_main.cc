@@ -4,20 +4,21 @@
 //
 // Protocol (as wingman-eval's runner): the tracker is initialized on the first frame with ground
 // truth (or frame 0 with --init); that frame's result is the init box. Later frames go through
-// Tracker::Update; a lost frame has no result box (IoU 0, NaN in boxes.txt).
+// Tracker::Update; a lost frame has no result box (IoU 0, NaN in boxes.txt). With --detector and
+// no --init nothing is initialized: every frame goes through Update, searching until the
+// detector finds the target (searching frames have no box either).
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <optional>
-#include <string>
-#include <vector>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -28,6 +29,7 @@
 #include "service/tools/annotate.h"
 #include "service/tools/track_cli.h"
 #include "service/tools/track_stats.h"
+#include "service/tracker/detector.h"
 #include "service/tracker/tracker.h"
 
 namespace wingman::tools {
@@ -62,8 +64,9 @@ FrameState StateOf(TrackStatus status) {
     case TrackStatus::kLost:
     case TrackStatus::kRedetecting:
     case TrackStatus::kAbsent:
-    case TrackStatus::kSearching:
       return FrameState::kLost;
+    case TrackStatus::kSearching:
+      return FrameState::kSearching;
   }
   return FrameState::kLost;
 }
@@ -132,13 +135,27 @@ int Run(const TrackCommandLine& cl) {
                                            : source->size();
   if (num_frames < 1) return Fail(kExitFailure, "the sequence has no frames");
 
-  // The init frame and box.
+  // The detector: a missing file is a usage error, a broken one a runtime error.
+  std::shared_ptr<const DetectorModel> detector;
+  if (!cl.detector.empty()) {
+    absl::StatusOr<DetectorModel> model = ReadDetectorModel(cl.detector);
+    if (!model.ok()) {
+      const bool usage = model.status().code() == absl::StatusCode::kNotFound;
+      return Fail(usage ? kExitUsage : kExitFailure,
+                  absl::StrCat("--detector: ", model.status().message()));
+    }
+    detector = std::make_shared<const DetectorModel>(*std::move(model));
+  }
+
+  // The init frame and box (none when the detector starts the tracker: init_frame -1).
   std::vector<sequence::GroundTruthBox> ground_truth(num_frames);
   for (int i = 0; i < num_frames; ++i) ground_truth[i] = source->GroundTruth(i);
   int init_frame = 0;
   cv::Rect2f init_box;
   if (cl.init.has_value()) {
     init_box = *cl.init;
+  } else if (detector != nullptr) {
+    init_frame = -1;
   } else {
     while (init_frame < num_frames && !ground_truth[init_frame].has_value()) ++init_frame;
     if (init_frame == num_frames) {
@@ -157,6 +174,11 @@ int Run(const TrackCommandLine& cl) {
   absl::StatusOr<std::unique_ptr<Tracker>> tracker =
       Tracker::Create(cl.tracker, std::shared_ptr<kernels::Backend>(*std::move(backend)));
   if (!tracker.ok()) return Fail(kExitFailure, tracker.status().ToString());
+  if (detector != nullptr) {
+    if (absl::Status s = (*tracker)->SetDetector(detector); !s.ok()) {
+      return Fail(kExitFailure, absl::StrCat("--detector: ", s.ToString()));
+    }
+  }
 
   std::error_code ec;
   fs::create_directories(cl.out_dir, ec);
@@ -175,7 +197,8 @@ int Run(const TrackCommandLine& cl) {
   std::vector<cv::Mat> tiles;
   std::vector<std::optional<cv::Rect2f>> results(num_frames);
   std::vector<double> update_ms;
-  int num_tracking = 0, num_uncertain = 0, num_lost = 0;
+  int num_tracking = 0, num_uncertain = 0, num_lost = 0, num_searching = 0;
+  int detected_frame = -1;  // the frame the detector started the tracker on
   cv::Size frame_size;
 
   if (!cl.quiet) std::cout << kFrameHeader << "\n";
@@ -204,13 +227,19 @@ int Run(const TrackCommandLine& cl) {
       }
       result = *r;
       state = StateOf(r->status);
-      drawn_box = r->box;
+      if (r->status != TrackStatus::kSearching) drawn_box = r->box;  // searching: no box
       if (HasMeasurement(r->status)) results[i] = r->box;
       update_ms.push_back(r->time_ms);
+      if (r->detected && detected_frame < 0) {
+        detected_frame = i;
+        init_box = r->box;
+      }
       if (r->status == TrackStatus::kTracking) {
         ++num_tracking;
       } else if (r->status == TrackStatus::kUncertain) {
         ++num_uncertain;
+      } else if (r->status == TrackStatus::kSearching) {
+        ++num_searching;
       } else {
         ++num_lost;
       }
@@ -220,7 +249,10 @@ int Run(const TrackCommandLine& cl) {
     if (ground_truth[i].has_value()) {
       iou = results[i].has_value() ? eval::IoU(*results[i], *ground_truth[i]) : 0.0;
     }
-    if (!cl.quiet) std::cout << FrameLine(i, state, drawn_box, result, iou) << "\n";
+    if (!cl.quiet) {
+      std::cout << FrameLine(i, state, drawn_box, result, iou)
+                << (result.has_value() && result->detected ? "  detected" : "") << "\n";
+    }
 
     // Annotated frame, when the video or the contact sheet needs it.
     const bool sheet_frame =
@@ -229,6 +261,7 @@ int Run(const TrackCommandLine& cl) {
     cv::Mat display = ToDisplayBgr(*frame);
     std::string text = absl::StrCat("frame ", i, "  ", FrameStateName(state));
     if (result.has_value()) absl::StrAppend(&text, absl::StrFormat("  PSR %.2f", result->psr));
+    if (result.has_value() && result->detected) absl::StrAppend(&text, " (detected)");
     if (state == FrameState::kBeforeInit) absl::StrAppend(&text, " (before init)");
     if (!ground_truth[i].has_value()) absl::StrAppend(&text, "  (gt absent)");
     AnnotateFrame(display, drawn_box, state, ground_truth[i], text);
@@ -293,26 +326,35 @@ int Run(const TrackCommandLine& cl) {
   if (update_ms.empty()) {
     std::cout << "note: no Update ran (the init frame is the last frame)\n";
   }
-  std::cout << absl::StrFormat("sequence: %s, %d of %d frames, %dx%d; init frame %d box %s\n",
-                               source->name(), num_frames, source->size(), frame_size.width,
-                               frame_size.height, init_frame, FormatBox(init_box));
+  std::string start;
+  if (init_frame >= 0) {
+    start = absl::StrFormat("init frame %d box %s", init_frame, FormatBox(init_box));
+  } else if (detected_frame >= 0) {
+    start = absl::StrFormat("detected on frame %d, box %s", detected_frame, FormatBox(init_box));
+  } else {
+    start = "the detector did not find the target";
+  }
+  std::cout << absl::StrFormat("sequence: %s, %d of %d frames, %dx%d; %s\n", source->name(),
+                               num_frames, source->size(), frame_size.width, frame_size.height,
+                               start);
   std::cout << "backend: " << (*tracker)->backend_name() << "\n";
   std::cout << absl::StrFormat(
       "frames: %d (ground truth present in %d)\n"
       "mean IoU: %.3f   success AUC: %.3f   precision@20px: %.3f\n"
-      "status: init 1, tracking %d, uncertain %d, lost %d\n"
+      "status: init %d, tracking %d, uncertain %d, lost %d, searching %d\n"
       "update: median %.2f ms, p90 %.2f ms, %.1f fps (tracker time only); wall %.2f s\n",
       score.frames, score.present_frames, score.mean_iou, score.success_auc, score.precision20,
-      num_tracking, num_uncertain, num_lost, update_ms.empty() ? 0.0 : median_ms,
-      update_ms.empty() ? 0.0 : p90_ms, fps, wall_s);
+      init_frame >= 0 ? 1 : 0, num_tracking, num_uncertain, num_lost, num_searching,
+      update_ms.empty() ? 0.0 : median_ms, update_ms.empty() ? 0.0 : p90_ms, fps, wall_s);
   std::cout << "outputs:" << (wrote_video ? " " + video_path : "")
             << (tiles.empty() ? "" : " " + strip_path) << " " << boxes_path << "\n";
   std::cout << absl::StrFormat(
       "summary: frames=%d present=%d mean_iou=%.3f auc=%.3f precision20=%.3f tracking=%d "
-      "uncertain=%d lost=%d median_ms=%.2f p90_ms=%.2f fps=%.1f wall_s=%.2f\n",
+      "uncertain=%d lost=%d searching=%d detected_frame=%d median_ms=%.2f p90_ms=%.2f fps=%.1f "
+      "wall_s=%.2f\n",
       score.frames, score.present_frames, score.mean_iou, score.success_auc, score.precision20,
-      num_tracking, num_uncertain, num_lost, update_ms.empty() ? 0.0 : median_ms,
-      update_ms.empty() ? 0.0 : p90_ms, fps, wall_s);
+      num_tracking, num_uncertain, num_lost, num_searching, detected_frame,
+      update_ms.empty() ? 0.0 : median_ms, update_ms.empty() ? 0.0 : p90_ms, fps, wall_s);
   return kExitOk;
 }
 

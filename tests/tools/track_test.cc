@@ -3,11 +3,11 @@
 
 #include <cmath>
 #include <limits>
+#include <opencv2/core.hpp>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "absl/strings/str_format.h"
 #include "service/tools/annotate.h"
@@ -74,20 +74,60 @@ TEST(ParseTrackCommandLineTest, TrackerFlagsSetTheirFields) {
   EXPECT_EQ(cl->tracker.cell_size, 2);
 }
 
-// Every tracker flag is listed in --help and accepts its field's default value.
+// Every tracker flag is listed in --help with its default and accepts its field's default.
 TEST(ParseTrackCommandLineTest, EveryTrackerFlagAcceptsItsDefault) {
   const TrackerOptions defaults;
   const std::string usage = TrackUsage();
   for (const TrackerFlag& f : TrackerFlags()) {
     EXPECT_NE(usage.find(f.name), std::string::npos) << f.name;
+    EXPECT_NE(usage.find("[" + TrackerFlagDefault(f) + "]"), std::string::npos) << f.name;
     std::string value;
     if (auto* fp = std::get_if<float TrackerOptions::*>(&f.field)) {
       value = absl::StrFormat("%.9g", defaults.*(*fp));
+    } else if (auto* ip = std::get_if<int TrackerOptions::*>(&f.field)) {
+      value = std::to_string(defaults.*(*ip));
+    } else if (auto* dp = std::get_if<double TrackerOptions::*>(&f.field)) {
+      value = absl::StrFormat("%.17g", defaults.*(*dp));
     } else {
-      value = std::to_string(defaults.*std::get<int TrackerOptions::*>(f.field));
+      value = defaults.*std::get<bool TrackerOptions::*>(f.field) ? "on" : "off";
     }
     absl::StatusOr<TrackCommandLine> cl = ParseTrackCommandLine(Args{f.name, value});
     ASSERT_TRUE(cl.ok()) << f.name << " " << value << ": " << cl.status();
+  }
+}
+
+// The long-term and detector options are flags too; switches take on|off.
+TEST(ParseTrackCommandLineTest, LongTermAndDetectorFlagsSetTheirFields) {
+  absl::StatusOr<TrackCommandLine> cl = ParseTrackCommandLine(
+      Args{"--long-term", "off", "--block-search-interval", "15", "--kalman-process-noise=0.5",
+           "--template-max-used", "1", "--drift-needs-scr=off", "--detector", "/m.pb",
+           "--detector-interval", "3", "--detector-psr", "12.5", "--detector-redetect", "off"});
+  ASSERT_TRUE(cl.ok()) << cl.status();
+  EXPECT_FALSE(cl->tracker.long_term);
+  EXPECT_EQ(cl->tracker.block_search_interval, 15);
+  EXPECT_DOUBLE_EQ(cl->tracker.kalman_process_noise, 0.5);
+  EXPECT_EQ(cl->tracker.template_max_used, 1);
+  EXPECT_FALSE(cl->tracker.drift_needs_scr);
+  EXPECT_EQ(cl->detector, "/m.pb");
+  EXPECT_EQ(cl->tracker.detector_interval, 3);
+  EXPECT_FLOAT_EQ(cl->tracker.detector_psr, 12.5f);
+  EXPECT_FALSE(cl->tracker.detector_redetect);
+  cl = ParseTrackCommandLine(Args{"--long-term=on"});
+  ASSERT_TRUE(cl.ok()) << cl.status();
+  EXPECT_TRUE(cl->tracker.long_term);
+}
+
+// Flags have distinct names and fields, a help line and a --help section each.
+TEST(ParseTrackCommandLineTest, FlagsAreDistinctAndDocumented) {
+  const std::vector<TrackerFlag>& flags = TrackerFlags();
+  std::set<std::string> names;
+  for (size_t i = 0; i < flags.size(); ++i) {
+    EXPECT_TRUE(names.insert(flags[i].name).second) << "duplicate " << flags[i].name;
+    EXPECT_TRUE(flags[i].help != nullptr && flags[i].help[0] != '\0') << flags[i].name;
+    EXPECT_TRUE(flags[i].group != nullptr && flags[i].group[0] != '\0') << flags[i].name;
+    for (size_t j = 0; j < i; ++j) {
+      EXPECT_FALSE(flags[i].field == flags[j].field) << flags[i].name << " " << flags[j].name;
+    }
   }
 }
 
@@ -123,6 +163,16 @@ TEST(ParseTrackCommandLineTest, RejectsBadCommandLines) {
       {"--psr-lost", "50"},                   // Validate(): T_m >= T_t
       {"--backend", "cuda"},                  // unknown backend
       {"--device", "-2"},                     // negative device index
+      {"--long-term", "maybe"},               // a switch takes on|off
+      {"--long-term", "1"},                   // ... not a number
+      {"--kalman-process-noise", "0"},        // Validate(): > 0
+      {"--kalman-process-noise", "nan"},      // not finite
+      {"--block-search-interval", "0"},       // Validate(): >= 1
+      {"--template-max-used", "11"},          // Validate(): in [1, 10]
+      {"--detector-interval", "0"},           // Validate(): >= 1
+      {"--detector-num-scales", "2"},         // Validate(): odd
+      {"--detector"},                         // missing value
+      {"--detector="},                        // empty value
   };
   for (const Args& args : bad) {
     EXPECT_EQ(ParseTrackCommandLine(args).status().code(), absl::StatusCode::kInvalidArgument)
