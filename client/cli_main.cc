@@ -22,9 +22,11 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -53,7 +55,7 @@ constexpr char kUsage[] =
     "  track SOURCE [--init x,y,w,h] [--calibration FILE] [--target-size METRES]\n"
     "               [--save-video FILE] [--session ID] [--keep] [--frames N]\n"
     "               [--encode raw|jpg|png] [--fps F] [--realtime] [--source-on-daemon]\n"
-    "               [--second SOURCE [--second-calibration FILE]]\n"
+    "               [--second SOURCE [--second-calibration FILE]] [--detector MODEL]\n"
     "      SOURCE: video file | image folder | OTB sequence folder | camera index |\n"
     "              synthetic[:day|thermal]\n"
     "  range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age SECONDS]\n"
@@ -553,11 +555,26 @@ int Track(wingman::Client& client, const Args& a, bool json) {
     if (tmp.has_camera_to_body()) *sc->mutable_camera_to_body() = tmp.camera_to_body();
   }
 
-  std::optional<cv::Rect2f> init = (*source)->first_box();
+  // --detector FILE: a trained detector (wingman-train) finds the target; no box needed.
+  const auto detector_flag = a.values.find("detector");
+  if (detector_flag != a.values.end()) {
+    std::ifstream in(detector_flag->second, std::ios::binary);
+    if (!in) {
+      return Fail(absl::NotFoundError(absl::StrCat("detector model '", detector_flag->second,
+                                                   "' cannot be read")));
+    }
+    std::stringstream bytes;
+    bytes << in.rdbuf();
+    req.set_detector_model(bytes.str());
+  }
+  std::optional<cv::Rect2f> init;
+  if (detector_flag == a.values.end()) init = (*source)->first_box();
   auto init_flag = InitFlag(a);
   if (!init_flag.ok()) return Fail(init_flag.status());
   if (*init_flag) init = *init_flag;
-  if (!init) return Usage("track needs --init x,y,w,h for this source");
+  if (!init && detector_flag == a.values.end()) {
+    return Usage("track needs --init x,y,w,h (or --detector FILE) for this source");
+  }
   int max_frames = -1;
   if (auto it = a.values.find("frames"); it != a.values.end() && !absl::SimpleAtoi(it->second, &max_frames)) {
     return Usage("--frames must be an integer");

@@ -81,6 +81,14 @@ absl::StatusOr<TrackerOptions> ToTrackerOptions(const wingman::v1::TrackerOption
   WINGMAN_TAKE(template_stride)
   WINGMAN_TAKE(template_sigmoid_center)
   WINGMAN_TAKE(template_sigmoid_slope)
+  WINGMAN_TAKE(detector_interval)
+  WINGMAN_TAKE(detector_num_scales)
+  WINGMAN_TAKE(detector_scale_step)
+  WINGMAN_TAKE(detector_stride)
+  WINGMAN_TAKE(detector_candidates)
+  WINGMAN_TAKE(detector_psr)
+  WINGMAN_TAKE(detector_peak_ratio)
+  WINGMAN_TAKE(detector_redetect)
 #undef WINGMAN_TAKE
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   return o;

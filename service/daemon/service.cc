@@ -167,6 +167,16 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
   } else if (req.has_source_fps() || req.has_source_init_box()) {
     return absl::InvalidArgumentError("source_fps and source_init_box need a source");
   }
+  if (!req.detector_model_file().empty() && !req.detector_model().empty()) {
+    return absl::InvalidArgumentError("give detector_model_file or detector_model, not both");
+  }
+  if (!req.detector_model_file().empty() || !req.detector_model().empty()) {
+    auto model = req.detector_model_file().empty()
+                     ? ParseDetectorModel(req.detector_model(), "detector_model")
+                     : ReadDetectorModel(req.detector_model_file());
+    if (!model.ok()) return model.status();
+    c.detector = std::make_shared<const DetectorModel>(*std::move(model));
+  }
   if (absl::Status s = CheckImageSize(c.camera.image_size); !s.ok()) return s;
   if (absl::Status s = c.camera.Validate(); !s.ok()) return s;
   if (req.has_source_init_box()) {

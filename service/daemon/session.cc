@@ -90,6 +90,11 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Create(SessionConfig config) {
   for (int c = 0; c < (config.second_camera ? 2 : 1); ++c) {
     auto tracker = Tracker::Create(config.tracker, shared);
     if (!tracker.ok()) return tracker.status();
+    if (config.detector) {
+      if (absl::Status s = (*tracker)->SetDetector(config.detector); !s.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("detector model: ", s.message()));
+      }
+    }
     trackers.push_back(*std::move(tracker));
   }
   return std::shared_ptr<Session>(new Session(std::move(config), std::move(trackers)));
@@ -112,6 +117,11 @@ Session::Session(SessionConfig config, std::vector<std::unique_ptr<Tracker>> tra
     active_ = config_.camera_type == wingman::v1::CAMERA_TYPE_DAY ? 0 : 1;
   }
   if (config_.source) source_state_ = "reading";
+  if (config_.detector) {
+    // The trackers search for the target themselves (status SEARCHING until found).
+    target_set_ = true;
+    for (CameraState& c : cameras_) c.tracking = true;
+  }
   worker_ = std::thread([this] { Run(); });
   if (config_.source) source_thread_ = std::thread([this] { ReadSource(); });
 }
@@ -305,8 +315,12 @@ absl::Status Session::CancelTarget() {
     return absl::FailedPreconditionError(
         absl::StrCat("session '", id(), "' has no target to cancel (call InitTarget first)"));
   }
-  target_set_ = false;
   pending_init_.reset();
+  if (config_.detector) {
+    restart_search_ = true;  // the worker drops the target and searches again
+  } else {
+    target_set_ = false;
+  }
   return absl::OkStatus();
 }
 
@@ -420,6 +434,11 @@ void Session::Process(PendingFrame& item) {
       pending_init_.reset();
     }
     target = target_set_;
+    if (restart_search_) {
+      restart_search_ = false;
+      for (CameraState& c : cameras_) c.tracker->StartSearching().IgnoreError();
+      handover_init_.reset();
+    }
   }
   if (cam == active && handover_init_) {
     if (!init && target) {
@@ -478,7 +497,7 @@ void Session::Process(PendingFrame& item) {
       resp.set_status(wingman::v1::TRACK_STATUS_LOST);
     } else {
       resp.set_status(FromTrackStatus(r->status));
-      FromBox(r->box, resp.mutable_box());
+      if (r->status != TrackStatus::kSearching) FromBox(r->box, resp.mutable_box());
       resp.set_psr(r->psr);
       resp.set_apce(r->apce);
       resp.set_scale(r->scale);

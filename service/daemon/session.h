@@ -30,6 +30,7 @@
 #include "service/geometry/camera.h"
 #include "service/geometry/follow.h"
 #include "service/geometry/range_bearing.h"
+#include "service/tracker/detector.h"
 #include "service/tracker/tracker.h"
 #include "wingman/v1/wingman.pb.h"
 
@@ -62,6 +63,8 @@ struct SessionConfig {
   std::shared_ptr<FrameSource> source;
   double source_fps = 0.0;  // 0 = the source's native rate
   std::optional<cv::Rect2f> source_init;
+  // The trained detector for automatic initialization (null: the target is given by a box).
+  std::shared_ptr<const DetectorModel> detector;
   int queue_capacity = 2;
   // Nice value added to the worker thread (0 = as the daemon): > 0 lets query handlers preempt
   // tracking when the CPU is saturated.
@@ -211,6 +214,7 @@ class Session {
   ResultSink* sink_ = nullptr;       // under sink_mu_
   std::mutex sink_mu_;               // held by the worker while writing to sink_
   std::optional<cv::Rect2f> pending_init_;
+  bool restart_search_ = false;      // CancelTarget on a detector session (under mu_)
   bool target_set_ = false;
   int frame_type_[2] = {-1, -1};
   int active_ = 0;                   // the active camera (under mu_; written by the worker)

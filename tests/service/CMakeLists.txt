@@ -23,3 +23,5 @@ wingman_test(service_dual_camera_test SOURCES dual_camera_test.cc
              LIBS wingman_daemon wingman_client wingman_sim wingman_sequence)
 wingman_test(service_source_test SOURCES source_test.cc
              LIBS wingman_daemon wingman_client wingman_sequence absl::str_format)
+wingman_test(service_detector_session_test SOURCES detector_session_test.cc
+             LIBS wingman_daemon wingman_client wingman_sequence wingman_kernels)
