@@ -56,6 +56,7 @@ constexpr char kUsage[] =
     "               [--save-video FILE] [--session ID] [--keep] [--frames N]\n"
     "               [--encode raw|jpg|png] [--fps F] [--realtime] [--source-on-daemon]\n"
     "               [--second SOURCE [--second-calibration FILE]] [--detector MODEL]\n"
+    "               [--size-reference larger|width|height|area]\n"
     "      SOURCE: video file | image folder | OTB sequence folder | camera index |\n"
     "              synthetic[:day|thermal]\n"
     "  range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age SECONDS]\n"
@@ -339,6 +340,22 @@ absl::StatusOr<double> FillCamera(const Args& a, const std::string& default_cali
                                   cv::Size size, double fps, v1::OpenSessionRequest* req) {
   std::string calibration = default_calibration;
   if (auto it = a.values.find("calibration"); it != a.values.end()) calibration = it->second;
+  // --size-reference: which box dimension l is in d = f L / l (the session's default: larger).
+  using wingman::geometry::SizeReference;
+  SizeReference reference = SizeReference::kLargerSide;
+  if (auto it = a.values.find("size-reference"); it != a.values.end()) {
+    const std::map<std::string, std::pair<SizeReference, v1::SizeReference>> kinds = {
+        {"larger", {SizeReference::kLargerSide, v1::SIZE_REFERENCE_LARGER_SIDE}},
+        {"width", {SizeReference::kWidth, v1::SIZE_REFERENCE_WIDTH}},
+        {"height", {SizeReference::kHeight, v1::SIZE_REFERENCE_HEIGHT}},
+        {"area", {SizeReference::kArea, v1::SIZE_REFERENCE_AREA}}};
+    auto k = kinds.find(it->second);
+    if (k == kinds.end()) {
+      return absl::InvalidArgumentError("--size-reference must be larger, width, height or area");
+    }
+    reference = k->second.first;
+    req->mutable_geometry()->set_size_reference(k->second.second);
+  }
   double target_size = 0.0;
   if (!calibration.empty()) {
     auto cal = wingman::geometry::LoadCalibration(calibration);
@@ -353,8 +370,7 @@ absl::StatusOr<double> FillCamera(const Args& a, const std::string& default_cali
       req->set_image_width(cal->camera.image_size.width);
       req->set_image_height(cal->camera.image_size.height);
     }
-    // The session keeps the default size reference (the box's larger side).
-    target_size = wingman::geometry::CalibrationTargetSize(*cal, wingman::geometry::SizeReference::kLargerSide);
+    target_size = wingman::geometry::CalibrationTargetSize(*cal, reference);
     if (cal->has_camera_to_body) {
       const auto& t = cal->camera_to_body;
       auto* pose = req->mutable_camera_to_body();

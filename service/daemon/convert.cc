@@ -106,6 +106,9 @@ absl::StatusOr<geometry::RangeBearingOptions> ToRangeBearingOptions(
       case wingman::v1::SIZE_REFERENCE_HEIGHT:
         o.size_reference = geometry::SizeReference::kHeight;
         break;
+      case wingman::v1::SIZE_REFERENCE_AREA:
+        o.size_reference = geometry::SizeReference::kArea;
+        break;
       case wingman::v1::SIZE_REFERENCE_UNSPECIFIED:
       case wingman::v1::SIZE_REFERENCE_LARGER_SIDE:
         o.size_reference = geometry::SizeReference::kLargerSide;

@@ -41,6 +41,8 @@ NormalizedSize MeasureSize(const CameraModel& camera, SizeReference ref, const c
       return w;
     case SizeReference::kHeight:
       return h;
+    case SizeReference::kArea:
+      return {std::sqrt(w.l_n * h.l_n), std::sqrt(w.f * h.f)};
     case SizeReference::kLargerSide:
       break;
   }
@@ -60,6 +62,9 @@ double CalibrationTargetSize(const Calibration& calibration, SizeReference refer
       break;
     case SizeReference::kLargerSide:
       if (w > 0.0 || h > 0.0) return std::max(w, h);
+      break;
+    case SizeReference::kArea:
+      if (w > 0.0 && h > 0.0) return std::sqrt(w * h);
       break;
   }
   return calibration.target_size_m;

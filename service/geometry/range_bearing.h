@@ -40,10 +40,14 @@ enum class SizeReference {
   kLargerSide,  // the larger of the undistorted normalized width and height
   kWidth,       // the width
   kHeight,      // the height
+  // sqrt(width x height) against L = sqrt(W x H): the box's area scale, which a tracker with one
+  // scale factor estimates even when the target's aspect changes (a turning leader)
+  kArea,
 };
 
 // The target size L a calibration file gives for a size reference: its width or height when the
-// file gives them (the larger for kLargerSide), else its single target_size_m; 0 if none.
+// file gives them (the larger for kLargerSide, sqrt(W H) for kArea when it gives both), else its
+// single target_size_m; 0 if none.
 double CalibrationTargetSize(const Calibration& calibration, SizeReference reference);
 
 struct RangeBearingOptions {

@@ -81,6 +81,9 @@ TEST(RangeBearingTest, SizeReferenceChoosesTheDimension) {
   EXPECT_NEAR(*RawDepth(c, o, box), 10.0, 1e-9);
   o.size_reference = SizeReference::kLargerSide;
   EXPECT_NEAR(*RawDepth(c, o, box), 10.0, 1e-9);
+  // Area: l_n = sqrt(0.08 x 0.1); with L = 1 the depth is 1 / sqrt(0.008).
+  o.size_reference = SizeReference::kArea;
+  EXPECT_NEAR(*RawDepth(c, o, box), 1.0 / std::sqrt(0.008), 1e-9);
 }
 
 TEST(RangeBearingTest, BearingIsTakenAfterUndistortion) {
@@ -246,6 +249,7 @@ TEST_F(CalibrationTest, ReadsWidthHeightPoseAndRateAsWingmanSimWritesThem) {
   EXPECT_DOUBLE_EQ(CalibrationTargetSize(*c, SizeReference::kWidth), 0.6);
   EXPECT_DOUBLE_EQ(CalibrationTargetSize(*c, SizeReference::kHeight), 0.25);
   EXPECT_DOUBLE_EQ(CalibrationTargetSize(*c, SizeReference::kLargerSide), 0.6);
+  EXPECT_DOUBLE_EQ(CalibrationTargetSize(*c, SizeReference::kArea), std::sqrt(0.6 * 0.25));
   EXPECT_DOUBLE_EQ(c->fps, 30.0);
   ASSERT_TRUE(c->has_camera_to_body);
   const Eigen::Vector3d forward = c->camera_to_body.Apply(Eigen::Vector3d(0, 0, 2));
