@@ -67,8 +67,10 @@ absl::StatusOr<std::unique_ptr<FrameSource>> FrameSource::Open(const std::string
     if (!fs::exists(spec, ec)) {
       return absl::NotFoundError(absl::StrCat("source '", spec, "': no such file or folder"));
     }
-    s->capture_ = std::make_unique<cv::VideoCapture>(spec);
-    if (!s->capture_->isOpened()) return cannot("OpenCV cannot open it as a video");
+    // FFmpeg reads video files; probing every backend (CAP_ANY) would also wake camera
+    // libraries (libdc1394 / libusb) that leak.
+    s->capture_ = std::make_unique<cv::VideoCapture>(spec, cv::CAP_FFMPEG);
+    if (!s->capture_->isOpened()) return cannot("FFmpeg cannot open it as a video");
     const double fps = s->capture_->get(cv::CAP_PROP_FPS);
     if (fps > 0.0 && fps < 1000.0) s->native_fps_ = fps;
   }

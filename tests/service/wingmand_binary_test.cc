@@ -251,16 +251,21 @@ TEST_F(WingmandTest, TheDaemonReadsASourceItselfAndTheCliWatchesIt) {
   }
   gt.close();
   RunResult track = RunCli("--server " + address_ + " --json track " + dir.string() +
-                           " --source-on-daemon --fps 100 --target-size 0.4");
+                           " --source-on-daemon --fps 25 --target-size 0.4");
   ASSERT_EQ(track.exit_code, 0) << track.output;
   int objects = 0, measured = 0;
+  std::string last;
   for (absl::string_view line : absl::StrSplit(track.output, '\n')) {
     if (!absl::StartsWith(line, "{")) continue;
     ++objects;
     measured += absl::StrContains(line, "\"status\":\"tracking\"");
+    last = std::string(line);
   }
-  EXPECT_GE(objects, 10) << track.output;  // the watch may start a few frames late
+  // The watch may start a few frames late, and a slow (sanitizer) build drops frames (newest
+  // wins); the last frame always arrives.
+  EXPECT_GE(objects, 3) << track.output;
   EXPECT_GE(measured, objects - 2) << track.output;
+  EXPECT_TRUE(absl::StartsWith(last, "{\"frame\":19,")) << track.output;
   std::filesystem::remove_all(dir);
 
   // wingmand --source with a missing file: exit status 2 and the source named.
