@@ -2,7 +2,8 @@
 # Command two of the README (and what CI runs): installs the packages, builds and runs the whole
 # test suite three times: the default configuration (with the Vulkan tests on lavapipe and the
 # validation layers), the CPU-only mode (-DWINGMAN_VULKAN=OFF), then under AddressSanitizer +
-# UndefinedBehaviorSanitizer. Tests that need ../shared/data skip with a message when it is
+# UndefinedBehaviorSanitizer (these two without the benchmarks, which the default one tests; the
+# sanitizers skip the tests labelled `long`). Tests that need ../shared/data skip with a message when it is
 # absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
