@@ -11,9 +11,8 @@
 #include <gtest/gtest.h>
 
 #include "client/client.h"
+#include "tests/service/in_process_server.h"
 #include "kernels/cpu/backend_cpu.h"
-#include "service/daemon/log.h"
-#include "service/daemon/server.h"
 #include "service/sequence/metrics.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/detector.h"
@@ -37,7 +36,7 @@ class Range : public sequence::SequenceSource {
   int begin_, end_;
 };
 
-class DetectorSessionTest : public ::testing::Test {
+class DetectorSessionTest : public testing::InProcessServerTest {
  protected:
   static void SetUpTestSuite() {
     sequence::SyntheticOptions o;
@@ -60,18 +59,6 @@ class DetectorSessionTest : public ::testing::Test {
     delete model_;
   }
 
-  void SetUp() override {
-    daemon::SetLogLevel(daemon::LogLevel::kWarn);
-    server_ = std::make_unique<daemon::Server>(daemon::ServerOptions{});
-    ASSERT_TRUE(server_->Start("127.0.0.1:0").ok());
-    ClientOptions co;
-    co.address = server_->address();
-    auto c = Client::Connect(co);
-    ASSERT_TRUE(c.ok());
-    client_ = *std::move(c);
-  }
-  void TearDown() override { server_->Shutdown(); }
-
   static v1::OpenSessionRequest Request() {
     v1::OpenSessionRequest req;
     req.set_session_id("auto");
@@ -90,8 +77,6 @@ class DetectorSessionTest : public ::testing::Test {
 
   static sequence::SyntheticSequence* seq_;
   static std::string* model_;
-  std::unique_ptr<daemon::Server> server_;
-  std::unique_ptr<Client> client_;
 };
 
 sequence::SyntheticSequence* DetectorSessionTest::seq_ = nullptr;

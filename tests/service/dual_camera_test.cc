@@ -14,8 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "client/client.h"
-#include "service/daemon/log.h"
-#include "service/daemon/server.h"
+#include "tests/service/in_process_server.h"
 #include "service/sequence/metrics.h"
 #include "service/sim/simulator.h"
 
@@ -32,20 +31,8 @@ void SetIntrinsics(const sim::CameraModel& c, v1::CameraIntrinsics* k) {
   for (double d : c.distortion) k->add_distortion(d);
 }
 
-class DualCameraTest : public ::testing::Test {
+class DualCameraTest : public testing::InProcessServerTest {
  protected:
-  void SetUp() override {
-    daemon::SetLogLevel(daemon::LogLevel::kWarn);
-    server_ = std::make_unique<daemon::Server>(daemon::ServerOptions{});
-    ASSERT_TRUE(server_->Start("127.0.0.1:0").ok());
-    ClientOptions co;
-    co.address = server_->address();
-    auto c = Client::Connect(co);
-    ASSERT_TRUE(c.ok());
-    client_ = *std::move(c);
-  }
-  void TearDown() override { server_->Shutdown(); }
-
   v1::OpenSessionRequest DualRequest(const sim::SimOptions& day, const sim::SimOptions& thermal) {
     v1::OpenSessionRequest req;
     req.set_session_id("dual");
@@ -64,8 +51,6 @@ class DualCameraTest : public ::testing::Test {
     return req;
   }
 
-  std::unique_ptr<daemon::Server> server_;
-  std::unique_ptr<Client> client_;
 };
 
 TEST_F(DualCameraTest, SwitchesToThermalAtDuskAndBackWithTheTargetHandedOver) {

@@ -15,8 +15,7 @@
 
 #include "absl/strings/str_format.h"
 #include "client/client.h"
-#include "service/daemon/log.h"
-#include "service/daemon/server.h"
+#include "tests/service/in_process_server.h"
 #include "service/sequence/synthetic.h"
 
 namespace wingman {
@@ -27,7 +26,7 @@ namespace v1 = wingman::v1;
 
 constexpr int kFrames = 40;
 
-class SourceTest : public ::testing::Test {
+class SourceTest : public testing::InProcessServerTest {
  protected:
   static void SetUpTestSuite() {
     dir_ = new fs::path(fs::temp_directory_path() /
@@ -51,18 +50,6 @@ class SourceTest : public ::testing::Test {
     delete dir_;
     delete init_;
   }
-
-  void SetUp() override {
-    daemon::SetLogLevel(daemon::LogLevel::kWarn);
-    server_ = std::make_unique<daemon::Server>(daemon::ServerOptions{});
-    ASSERT_TRUE(server_->Start("127.0.0.1:0").ok());
-    ClientOptions co;
-    co.address = server_->address();
-    auto c = Client::Connect(co);
-    ASSERT_TRUE(c.ok());
-    client_ = *std::move(c);
-  }
-  void TearDown() override { server_->Shutdown(); }
 
   static v1::OpenSessionRequest Request(const std::string& id, const std::string& source) {
     v1::OpenSessionRequest req;
@@ -116,8 +103,6 @@ class SourceTest : public ::testing::Test {
 
   static fs::path* dir_;
   static cv::Rect2f* init_;
-  std::unique_ptr<daemon::Server> server_;
-  std::unique_ptr<Client> client_;
 };
 
 fs::path* SourceTest::dir_ = nullptr;
