@@ -8,10 +8,18 @@
 // 2. GetRangeBearing latency while N sessions (default 4) stream: median and p99, twice: each
 //    session sending its frames at a camera's rate (--fps, default 30: what a follower's cameras
 //    do), and each sending as fast as the daemon answers (lockstep: the daemon saturated, every
-//    core busy tracking). WINGMAN_WORKER_NICE=N runs the sessions' tracking threads at nice +N
-//    (wingmand --worker-nice).
+//    core busy tracking). Each session's frames come from its own camera process (this binary,
+//    started again with --camera-client) over its own connection; the planner's queries come
+//    from this process over another, 2 ms apart.
 //
 //   wingman-service-bench [--frames 90] [--queries 2000] [--sessions 4] [--fps 30]
+//       [--stream bgr|gray] [--track 1|0] [--camera-nice N] [--worker-nice N] [--server ADDR]
+//       [--dump PREFIX]
+//   --stream: the streaming sessions' pixel format (raw BGR8, 921 KB, or GRAY8, 307 KB, a frame);
+//   --track 0: the sessions get no target (the transport alone, no tracking); --camera-nice: the
+//   camera processes' nice; --worker-nice: the in-process daemon's wingmand --worker_nice;
+//   --server: measure an external wingmand instead of the in-process one; --dump: write every
+//   query latency (ms) to PREFIX.paced and PREFIX.lockstep.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -21,6 +29,12 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <signal.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <opencv2/imgproc.hpp>
 
@@ -85,7 +99,7 @@ bool StreamOnce(wingman::Client& client, const std::string& id, const std::vecto
                                : wingman::MakeEncodedFrame(frames[i], encode, static_cast<int64_t>(i));
     if (!msg.ok()) return false;
     const auto t_send = Clock::now();
-    if (!(*stream)->Send(*std::move(msg), i, i == 0 ? std::optional<cv::Rect2f>(init) : std::nullopt).ok()) {
+    if (!(*stream)->Send(*std::move(msg), i, i == 0 && init.width > 0 ? std::optional<cv::Rect2f>(init) : std::nullopt).ok()) {
       return false;
     }
     auto r = (*stream)->Receive();
@@ -102,30 +116,80 @@ bool StreamOnce(wingman::Client& client, const std::string& id, const std::vecto
   return (*stream)->Finish().ok();
 }
 
+struct BenchOptions {
+  std::string stream_format = "bgr";
+  bool track = true;
+  int camera_nice = 0;
+  int worker_nice = 0;
+  std::string server;
+  std::string dump;
+};
+
+std::vector<cv::Mat> RenderFrames(int n, bool gray_frames, cv::Rect2f* init) {
+  std::vector<cv::Mat> frames;
+  auto seq = wingman::sequence::MakeBuiltinSynthetic(wingman::sequence::SyntheticLook::kDay);
+  if (!seq.ok()) return frames;
+  for (int i = 0; i < n; ++i) {
+    cv::Mat f = *(*seq)->Frame(i);
+    if (gray_frames) cv::cvtColor(f, f, cv::COLOR_BGR2GRAY);
+    frames.push_back(f);
+  }
+  if (init != nullptr) *init = *(*seq)->GroundTruth(0);
+  return frames;
+}
+
+// A camera process: streams session `id` until SIGTERM.
+int CameraClient(char** args) {
+  const std::string address = args[0], id = args[1];
+  const double rate = std::atof(args[2]);
+  const bool gray_frames = std::string(args[3]) == "gray", track = std::string(args[4]) == "1";
+  const int nice_inc = std::atoi(args[5]), num_frames = std::atoi(args[6]);
+  if (nice_inc > 0 && setpriority(PRIO_PROCESS, 0, nice_inc) != 0) std::perror("setpriority");
+  cv::Rect2f init;
+  const std::vector<cv::Mat> frames = RenderFrames(num_frames, gray_frames, &init);
+  if (!track) init = cv::Rect2f();
+  wingman::ClientOptions co;
+  co.address = address;
+  auto camera = wingman::Client::Connect(co);
+  if (!camera.ok()) return 1;
+  for (;;) StreamOnce(**camera, id, frames, init, "raw", nullptr, nullptr, nullptr, nullptr, rate);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 9 && !std::strcmp(argv[1], "--camera-client")) return CameraClient(argv + 2);
   int num_frames = 200, num_queries = 2000, num_sessions = 4;
   double fps = 30.0;
+  BenchOptions opt;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--fps")) fps = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--frames")) num_frames = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--queries")) num_queries = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--sessions")) num_sessions = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--stream")) opt.stream_format = argv[i + 1];
+    if (!std::strcmp(argv[i], "--track")) opt.track = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--camera-nice")) opt.camera_nice = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--worker-nice")) opt.worker_nice = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--server")) opt.server = argv[i + 1];
+    if (!std::strcmp(argv[i], "--dump")) opt.dump = argv[i + 1];
+  }
+  if (opt.stream_format != "bgr" && opt.stream_format != "gray") {
+    std::fprintf(stderr, "--stream must be bgr or gray\n");
+    return 2;
   }
   num_frames = std::clamp(num_frames, 10, 90);  // stay before the occlusion of the sequence
   wingman::daemon::SetLogLevel(wingman::daemon::LogLevel::kWarn);
 
-  auto seq = wingman::sequence::MakeBuiltinSynthetic(wingman::sequence::SyntheticLook::kDay);
-  if (!seq.ok()) return 1;
-  std::vector<cv::Mat> bgr, gray;
-  for (int i = 0; i < num_frames; ++i) {
-    bgr.push_back(*(*seq)->Frame(i));
+  cv::Rect2f init;
+  const std::vector<cv::Mat> bgr = RenderFrames(num_frames, false, &init);
+  if (bgr.empty()) return 1;
+  std::vector<cv::Mat> gray;
+  for (const cv::Mat& f : bgr) {
     cv::Mat g;
-    cv::cvtColor(bgr.back(), g, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(f, g, cv::COLOR_BGR2GRAY);
     gray.push_back(g);
   }
-  const cv::Rect2f init = *(*seq)->GroundTruth(0);
   std::printf("frames: %d x 640x480 (synthetic day), init %.0f,%.0f,%.0f,%.0f\n", num_frames,
               init.x, init.y, init.width, init.height);
 
@@ -153,13 +217,19 @@ int main(int argc, char** argv) {
 
   wingman::daemon::ServerOptions so;
   so.service.max_sessions = 2 * num_sessions + 2;  // the paced and the lockstep ones
-  if (const char* nice = std::getenv("WINGMAN_WORKER_NICE")) so.service.worker_nice = std::atoi(nice);
+  so.service.worker_nice = opt.worker_nice;
   wingman::daemon::Server server(so);
-  const char* listen = std::getenv("WINGMAN_BENCH_LISTEN");  // e.g. unix:/tmp/wingmand.sock
-  if (!server.Start(listen != nullptr ? listen : "127.0.0.1:0").ok()) return 1;
-  std::printf("server: %s\n", server.address().c_str());
+  std::string server_address = opt.server;
+  if (server_address.empty()) {
+    const char* listen = std::getenv("WINGMAN_BENCH_LISTEN");  // e.g. unix:/tmp/wingmand.sock
+    if (!server.Start(listen != nullptr ? listen : "127.0.0.1:0").ok()) return 1;
+    server_address = server.address();
+    std::printf("server: %s (in-process, worker nice +%d)\n", server_address.c_str(), opt.worker_nice);
+  } else {
+    std::printf("server: %s (external)\n", server_address.c_str());
+  }
   wingman::ClientOptions co;
-  co.address = server.address();
+  co.address = server_address;
   auto client = wingman::Client::Connect(co);
   if (!client.ok() || !(*client)->OpenSession(Request("bench")).ok()) return 1;
 
@@ -188,9 +258,14 @@ int main(int argc, char** argv) {
     std::printf("%-20s ADDED       : median %7.3f ms  p99 %7.3f ms\n", c.name, a.median, a.p99);
   }
 
-  // Queries while sessions stream, at a camera's rate and then as fast as they can.
+  // Queries while sessions stream, at a camera's rate and then as fast as they can. Each
+  // session's frames come from its own camera process over its own connection, the queries from
+  // this process's planner client, as in the deployment.
+  std::printf("streams: %d camera processes, %s frames, %s, nice +%d\n", num_sessions,
+              opt.stream_format == "gray" ? "GRAY8" : "BGR8", opt.track ? "tracking" : "no target",
+              opt.camera_nice);
+  bool failed = false;
   for (const double rate : {fps, 0.0}) {
-    std::atomic<bool> stop{false};
     std::vector<std::string> ids;
     for (int s = 0; s < num_sessions; ++s) {
       ids.push_back("stream" + std::to_string(s) + (rate > 0.0 ? "paced" : ""));
@@ -199,31 +274,57 @@ int main(int argc, char** argv) {
         return 1;
       }
     }
-    std::vector<std::thread> streams;
+    std::vector<pid_t> cameras;
+    const std::string rate_s = std::to_string(rate), nice_s = std::to_string(opt.camera_nice),
+                      frames_s = std::to_string(num_frames);
     for (const std::string& id : ids) {
-      streams.emplace_back([&, id, rate] {
-        while (!stop) StreamOnce(**client, id, bgr, init, "raw", nullptr, nullptr, nullptr, nullptr, rate);
-      });
+      std::vector<const char*> child = {argv[0],        "--camera-client", server_address.c_str(),
+                                        id.c_str(),     rate_s.c_str(),    opt.stream_format.c_str(),
+                                        opt.track ? "1" : "0", nice_s.c_str(), frames_s.c_str(),
+                                        nullptr};
+      pid_t pid = 0;
+      if (posix_spawn(&pid, "/proc/self/exe", nullptr, nullptr,
+                      const_cast<char* const*>(child.data()), environ) != 0) {
+        std::fprintf(stderr, "cannot start a camera process\n");
+        return 1;
+      }
+      cameras.push_back(pid);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    auto planner = wingman::Client::Connect(co);
+    if (!planner.ok()) return 1;
+    // Wait until every session has processed frames (each camera process renders its own first).
+    for (const std::string& id : ids) {
+      for (int tries = 0; tries < 300; ++tries) {
+        auto info = (*planner)->DescribeSession(id);
+        if (info.ok() && info->frames_processed() > 2) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    }
     std::vector<double> q;
     for (int i = 0; i < num_queries; ++i) {
       const auto t0 = Clock::now();
-      auto rb = (*client)->GetRangeBearing("stream" + std::to_string(i % num_sessions) +
-                                           (rate > 0.0 ? "paced" : ""));
+      auto rb = (*planner)->GetRangeBearing(ids[i % num_sessions]);
       q.push_back(Ms(Clock::now() - t0));
-      if (!rb.ok()) {
+      // Without a target the answer is FAILED_PRECONDITION, still a full round trip.
+      if (!rb.ok() && !(!opt.track && absl::IsFailedPrecondition(rb.status()))) {
         std::fprintf(stderr, "query failed: %s\n", std::string(rb.status().message()).c_str());
+        failed = true;
         break;
       }
       // A planner asks at 10-50 Hz, not in a busy loop: 2 ms between queries.
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
-    stop = true;
-    for (auto& t : streams) t.join();
+    for (pid_t pid : cameras) kill(pid, SIGTERM);
+    for (pid_t pid : cameras) waitpid(pid, nullptr, 0);
     // The paced sessions stay open for the idle queries below.
     if (rate == 0.0) {
       for (const std::string& id : ids) (*client)->CloseSession(id).IgnoreError();
+    }
+    if (!opt.dump.empty()) {
+      if (FILE* f = std::fopen((opt.dump + (rate > 0.0 ? ".paced" : ".lockstep")).c_str(), "w")) {
+        for (double v : q) std::fprintf(f, "%.4f\n", v);
+        std::fclose(f);
+      }
     }
     const Stats qs = Summarize(q);
     std::printf("GetRangeBearing, %d sessions streaming %-11s: median %7.3f ms  p99 %7.3f ms  (%zu queries)\n",
@@ -241,5 +342,5 @@ int main(int argc, char** argv) {
               is.p99);
   std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
   server.Shutdown();
-  return 0;
+  return failed ? 1 : 0;
 }

@@ -106,6 +106,10 @@ absl::StatusOr<std::unique_ptr<Client>> Client::Connect(const ClientOptions& opt
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(options.max_message_bytes);
   args.SetMaxSendMessageSize(options.max_message_bytes);
+  // Every Client gets its own connection. gRPC otherwise shares one TCP connection among all
+  // channels of a process to the same address, and a planner's small queries would then queue
+  // behind a camera's megabyte frames on it (head-of-line blocking: 15-20 ms p99 measured).
+  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
   auto channel =
       grpc::CreateCustomChannel(options.address, grpc::InsecureChannelCredentials(), args);
   if (channel == nullptr) {

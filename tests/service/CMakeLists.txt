@@ -25,3 +25,10 @@ wingman_test(service_source_test SOURCES source_test.cc
              LIBS wingman_daemon wingman_client wingman_sequence absl::str_format)
 wingman_test(service_detector_session_test SOURCES detector_session_test.cc
              LIBS wingman_daemon wingman_client wingman_sequence wingman_kernels)
+
+# The service benchmark runs end to end (camera processes, queries) on a short budget.
+if(TARGET wingman-service-bench)
+  add_test(NAME service_bench_smoke
+           COMMAND wingman-service-bench --frames 10 --queries 40 --sessions 2)
+  set_tests_properties(service_bench_smoke PROPERTIES TIMEOUT 300 LABELS long)
+endif()
