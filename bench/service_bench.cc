@@ -13,11 +13,13 @@
 //    from this process over another, 2 ms apart.
 //
 //   wingman-service-bench [--frames 90] [--queries 2000] [--sessions 4] [--fps 30]
-//       [--stream bgr|gray] [--track 1|0] [--camera-nice N] [--worker-nice N] [--server ADDR]
+//       [--stream bgr|gray] [--track 1|0] [--camera-nice N] [--worker-nice N] [--worker-idle 1]
+//       [--server ADDR]
 //       [--dump PREFIX]
 //   --stream: the streaming sessions' pixel format (raw BGR8, 921 KB, or GRAY8, 307 KB, a frame);
 //   --track 0: the sessions get no target (the transport alone, no tracking); --camera-nice: the
-//   camera processes' nice; --worker-nice: the in-process daemon's wingmand --worker_nice;
+//   camera processes' nice; --worker-nice, --worker-idle: the in-process daemon's wingmand
+//   --worker_nice and --worker_idle;
 //   --server: measure an external wingmand instead of the in-process one; --dump: write every
 //   query latency (ms) to PREFIX.paced and PREFIX.lockstep.
 #include <algorithm>
@@ -121,6 +123,7 @@ struct BenchOptions {
   bool track = true;
   int camera_nice = 0;
   int worker_nice = 0;
+  bool worker_idle = false;
   std::string server;
   std::string dump;
 };
@@ -171,6 +174,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--track")) opt.track = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--camera-nice")) opt.camera_nice = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--worker-nice")) opt.worker_nice = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--worker-idle")) opt.worker_idle = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--server")) opt.server = argv[i + 1];
     if (!std::strcmp(argv[i], "--dump")) opt.dump = argv[i + 1];
   }
@@ -218,13 +222,15 @@ int main(int argc, char** argv) {
   wingman::daemon::ServerOptions so;
   so.service.max_sessions = 2 * num_sessions + 2;  // the paced and the lockstep ones
   so.service.worker_nice = opt.worker_nice;
+  so.service.worker_idle = opt.worker_idle;
   wingman::daemon::Server server(so);
   std::string server_address = opt.server;
   if (server_address.empty()) {
     const char* listen = std::getenv("WINGMAN_BENCH_LISTEN");  // e.g. unix:/tmp/wingmand.sock
     if (!server.Start(listen != nullptr ? listen : "127.0.0.1:0").ok()) return 1;
     server_address = server.address();
-    std::printf("server: %s (in-process, worker nice +%d)\n", server_address.c_str(), opt.worker_nice);
+    std::printf("server: %s (in-process, worker nice +%d%s)\n", server_address.c_str(), opt.worker_nice,
+                opt.worker_idle ? ", SCHED_IDLE" : "");
   } else {
     std::printf("server: %s (external)\n", server_address.c_str());
   }

@@ -231,6 +231,7 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
           absl::StrCat("backend ", static_cast<int>(req.backend()), " unknown"));
   }
   c.worker_nice = options_.worker_nice;
+  c.worker_idle = options_.worker_idle;
   c.camera_type = req.camera_type() == v1::CAMERA_TYPE_THERMAL ? v1::CAMERA_TYPE_THERMAL
                                                                 : v1::CAMERA_TYPE_DAY;
   if (req.has_second_camera()) {

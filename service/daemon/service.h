@@ -21,6 +21,7 @@ struct ServiceOptions {
   int64_t max_frame_pixels = 4096LL * 4096LL;   // width x height of a session's frames
   std::string backend = "auto";                 // used when a session does not choose
   int worker_nice = 0;  // SessionConfig::worker_nice of every session
+  bool worker_idle = false;  // SessionConfig::worker_idle of every session
 };
 
 class WingmanService final : public wingman::v1::Wingman::Service {

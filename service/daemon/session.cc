@@ -1,6 +1,7 @@
 // A tracking session: queue, worker, results, metrics, follow trajectory (session.h).
 #include "service/daemon/session.h"
 
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -325,6 +326,12 @@ absl::Status Session::CancelTarget() {
 }
 
 void Session::Run() {
+  if (config_.worker_idle) {
+    sched_param param{};
+    if (sched_setscheduler(0, SCHED_IDLE, &param) != 0) {
+      Log(LogLevel::kWarn, "worker_idle_failed", {{"session", id()}});
+    }
+  }
   if (config_.worker_nice > 0) {
     const auto tid = static_cast<id_t>(syscall(SYS_gettid));
     if (setpriority(PRIO_PROCESS, tid, getpriority(PRIO_PROCESS, tid) + config_.worker_nice) != 0) {

@@ -69,6 +69,10 @@ struct SessionConfig {
   // Nice value added to the worker thread (0 = as the daemon): > 0 lets query handlers preempt
   // tracking when the CPU is saturated.
   int worker_nice = 0;
+  // Runs the tracking thread under SCHED_IDLE: any other thread that wants the CPU (a query, a
+  // frame being received) preempts it at once. Only for a computer whose other work is light:
+  // a busy process of normal priority starves the tracking.
+  bool worker_idle = false;
 };
 
 // Where the worker writes a Track stream's results. Write returns false when the client is gone.

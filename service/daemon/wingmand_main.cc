@@ -31,6 +31,10 @@ ABSL_FLAG(std::string, log_level, "info", "debug, info, warn, error or off");
 ABSL_FLAG(int, worker_nice, 0,
           "nice value added to each session's tracking thread (0..19); > 0 lets queries preempt "
           "tracking on a saturated CPU");
+ABSL_FLAG(bool, worker_idle, false,
+          "run each session's tracking thread under SCHED_IDLE, so that queries and frame reception "
+          "preempt it at once (only where nothing else busy runs at normal priority: it would "
+          "starve the tracking)");
 ABSL_FLAG(int, drain_ms, 2000, "on SIGTERM/SIGINT, how long queued work may finish, milliseconds");
 ABSL_FLAG(std::string, source, "",
           "open a session at start that reads this source itself: a video file, an image folder "
@@ -123,6 +127,7 @@ int main(int argc, char** argv) {
   options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   options.drain_timeout = std::chrono::milliseconds(absl::GetFlag(FLAGS_drain_ms));
   options.service.worker_nice = absl::GetFlag(FLAGS_worker_nice);
+  options.service.worker_idle = absl::GetFlag(FLAGS_worker_idle);
   std::string bad;
   if (options.service.max_sessions < 1) bad = "--max_sessions must be >= 1";
   if (options.service.max_frame_pixels < 256) bad = "--max_frame_pixels must be >= 256";

@@ -5,6 +5,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <thread>
@@ -534,4 +538,50 @@ TEST_F(ServerTest, CloseSessionEndsItsStreams) {
 }
 
 }  // namespace
+// The scheduling of the tracking threads (wingmand --worker_nice, --worker_idle) as the kernel
+// sees it: some thread of this process runs at the nice and under SCHED_IDLE once a session
+// tracks.
+TEST(ServerWorkerSchedulingTest, WorkerThreadsRunNicedUnderSchedIdle) {
+  daemon::SetLogLevel(daemon::LogLevel::kWarn);
+  const auto niced_idle_threads = [] {
+    int n = 0;
+    for (const auto& entry : std::filesystem::directory_iterator("/proc/self/task")) {
+      std::ifstream in(entry.path() / "stat");
+      std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      const size_t close = stat.rfind(')');
+      if (close == std::string::npos) continue;
+      std::istringstream fields(stat.substr(close + 2));  // from field 3 (state) on
+      std::vector<std::string> f((std::istream_iterator<std::string>(fields)),
+                                 std::istream_iterator<std::string>());
+      // Field 19 is the nice value, field 41 the policy (5 = SCHED_IDLE).
+      if (f.size() > 38 && std::stoi(f[16]) >= 3 && std::stoi(f[38]) == 5) ++n;
+    }
+    return n;
+  };
+  const int before = niced_idle_threads();
+  daemon::ServerOptions o;
+  o.service.worker_nice = 3;
+  o.service.worker_idle = true;
+  daemon::Server server(o);
+  ASSERT_TRUE(server.Start("127.0.0.1:0").ok());
+  ClientOptions co;
+  co.address = server.address();
+  auto client = Client::Connect(co);
+  ASSERT_TRUE(client.ok());
+  ASSERT_TRUE((*client)->OpenSession(SessionRequest("s")).ok());
+  const auto& f = Frames(SyntheticLook::kDay);
+  auto stream = (*client)->StartTrack("s");
+  ASSERT_TRUE(stream.ok());
+  for (int i = 0; i < 3; ++i) {
+    auto frame = MakeRawFrame(f.images[i], i);
+    ASSERT_TRUE(frame.ok());
+    ASSERT_TRUE((*stream)->Send(*frame, i, i == 0 ? std::optional<cv::Rect2f>(*f.truth[0]) : std::nullopt).ok());
+    auto r = (*stream)->Receive();
+    ASSERT_TRUE(r.ok()) << r.status();
+  }
+  EXPECT_EQ(niced_idle_threads(), before + 1);
+  EXPECT_TRUE((*stream)->Finish().ok());
+  server.Shutdown();
+}
+
 }  // namespace wingman
