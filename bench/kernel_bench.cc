@@ -9,7 +9,8 @@
 //   fft        forward 2-D FFT of 32 channels per patch
 //   correlate  eq. 7 over 32 channels + inverse 2-D FFT of the response
 //   peak       peak, sub-cell shift, PSR and APCE of each response
-//   detect     a block search: translation detection of `batch` windows in one call
+//   detect     a block search: translation detection of `batch` blocks (n x n on a grid of
+//              whole cells, as the tracker places them) in one call
 //   scale      the 33-sample scale filter (sampling, fHOG, transform, correlation, reductions)
 //   frame      a tracker frame: translation detection of `batch` windows + scale detection,
 //              through kernels::Backend (what the tracker calls)
@@ -355,9 +356,23 @@ class Bench {
     std::vector<kernels::TranslationDetectResult> tout;
     std::vector<kernels::ScaleDetectResult> sout;
     const double budget = options_.budget_s;
-    // detect: a block search (`batch` windows of one target's model, translation only).
+    // detect: a block search, translation only: n x n blocks (batch = n^2, else a row of
+    // `batch`) of one target's model over an area of (n + 1) / 2 windows a side (the tracker's
+    // 3x3 over 2x and 5x5 over 3x), spaced by whole cells as the tracker places them, so the
+    // backend computes their features once from one union patch.
     std::vector<kernels::TranslationDetectRequest> blocks(batch, treq[0]);
-    for (int i = 0; i < batch; ++i) blocks[i].window = windows[i];
+    const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(batch))));
+    const int cols = n * n == batch ? n : batch;
+    const int rows = n * n == batch ? n : 1;
+    const float cell_px = windows[0].size.width / static_cast<float>(size);
+    const float spacing =
+        std::max(1.f, std::round(0.5f * static_cast<float>(cols + 1) / cols * size)) * cell_px;
+    const cv::Point2f mid(0.5f * frame.cols, 0.5f * frame.rows);
+    for (int i = 0; i < batch; ++i) {
+      blocks[i].window = {{mid.x + (static_cast<float>(i % cols) - 0.5f * (cols - 1)) * spacing,
+                           mid.y + (static_cast<float>(i / cols) - 0.5f * (rows - 1)) * spacing},
+                          windows[0].size};
+    }
     Add(kind, "detect", size, batch,
         Time([&] { return b.DetectTranslation(f, blocks, &tout).ok(); }, budget));
     Add(kind, "scale", size, batch, Time([&] { return b.DetectScale(f, sreq, &sout).ok(); },

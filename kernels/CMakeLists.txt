@@ -6,6 +6,7 @@ add_library(wingman_kernels
   cpu/histogram_cpu.cc
   cpu/patch_cpu.cc
   cpu/spectral_cpu.cc
+  window_groups.cc
 )
 target_include_directories(wingman_kernels PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(wingman_kernels PUBLIC ${OpenCV_LIBS} absl::status absl::statusor absl::span

@@ -6,6 +6,7 @@ file(MAKE_DIRECTORY ${WINGMAN_SHADER_DIR})
 
 set(WINGMAN_SHADERS
   correlate
+  crop_cells
   fft
   fhog_features
   fhog_histogram

@@ -13,6 +13,7 @@
 #include "kernels/cpu/parallel_cpu.h"
 #include "kernels/cpu/patch_cpu.h"
 #include "kernels/cpu/spectral_cpu.h"
+#include "kernels/window_groups.h"
 
 namespace wingman::kernels {
 namespace {
@@ -44,9 +45,10 @@ class CpuBackend final : public Backend {
   explicit CpuBackend(bool parallel) : parallel_(parallel) {}
 
   std::string_view name() const override { return "cpu"; }
-  // Measured (README, "Long-term"): a 5x5 block search in one frame took 60-80 ms on 2 cores;
-  // 5 windows a frame keep every frame under 33 ms.
-  int preferred_windows_per_call() const override { return 5; }
+  // Measured (README, "Long-term"): the blocks of a 5x5 block search share their features
+  // (kernels/window_groups.h), and the whole search in one call fits a 30 fps frame at 1280x720
+  // on 2 cores (median 15.7 ms, worst 21.4 ms; one window at a time it took 60-80 ms).
+  int preferred_windows_per_call() const override { return 25; }
 
   absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
     if (spec.cell_size < 1 || spec.cells.width < 4 || spec.cells.height < 4) {
@@ -168,7 +170,35 @@ class CpuBackend final : public Backend {
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
       models[i] = &it->second;
-      regions[i] = TranslationRegion(frame, *models[i], req.window);
+    }
+    // Windows of one model on a common grid of cells (a block search) share one feature map
+    // (kernels/window_groups.h): its union patch is sampled and its fHOG computed once, here,
+    // with the pool inside; each window then cuts its cells from it.
+    std::map<ModelId, std::vector<int>> by_model;
+    for (size_t i = 0; i < requests.size(); ++i) by_model[requests[i].model].push_back(static_cast<int>(i));
+    std::vector<const FeatureMap*> shared(requests.size(), nullptr);
+    std::vector<cv::Point> first_cell(requests.size());
+    std::vector<FeatureMap> union_features;
+    union_features.reserve(requests.size());
+    for (const auto& [id, indices] : by_model) {
+      const TranslationModel& model = *models[indices[0]];
+      std::vector<Window> windows;
+      for (int i : indices) windows.push_back(requests[i].window);
+      for (const WindowGroup& g : GroupAlignedWindows(windows, model.spec().cells)) {
+        const Window& first = windows[g.members[0]];
+        const std::shared_ptr<const SourceRegion> region =
+            TranslationRegion(frame, model, g.union_window, g.union_cells,
+                              DecimationOf(model, first));
+        for (int m : g.members) regions[indices[m]] = region;
+        if (g.members.size() < 2) continue;
+        union_features.emplace_back();
+        SampleFeatures(*region, model, g.union_window, g.union_cells, parallel_, &scratch_.patch,
+                       &union_features.back());
+        for (size_t m = 0; m < g.members.size(); ++m) {
+          shared[indices[g.members[m]]] = &union_features.back();
+          first_cell[indices[g.members[m]]] = g.first_cell[m];
+        }
+      }
     }
     // The requests of a batch (the blocks of a block search, several targets) are independent:
     // spread over the worker pool, each chunk with its own scratch. One request alone uses the
@@ -179,6 +209,12 @@ class CpuBackend final : public Backend {
       Scratch local;
       Scratch& scratch = across ? local : scratch_;
       for (int i = begin; i < end; ++i) {
+        if (shared[i] != nullptr) {
+          CropCells(*shared[i], first_cell[i], models[i]->spec().cells, &scratch.features);
+        } else {
+          SampleFeatures(*regions[i], *models[i], requests[i].window, models[i]->spec().cells,
+                         !across, &scratch.patch, &scratch.features);
+        }
         status[i] = DetectOne(*models[i], requests[i], *regions[i], !across, &scratch, &(*out)[i]);
       }
     });
@@ -188,11 +224,11 @@ class CpuBackend final : public Backend {
     return absl::OkStatus();
   }
 
-  // One translation detection from its prepared region.
+  // One translation detection from its region and its features (in scratch->features).
   absl::Status DetectOne(const TranslationModel& model, const TranslationDetectRequest& req,
                          const SourceRegion& region, bool inner_parallel, Scratch* scratch,
                          TranslationDetectResult* r) const {
-    TranslationSpectra(region, model, req.window, inner_parallel, scratch);
+    Spectra(region, model, req.window, inner_parallel, scratch);
     cv::Mat response;
     model.filter.Respond(scratch->spectra, &response);
     const cpu::PeakStats stats = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
@@ -234,7 +270,9 @@ class CpuBackend final : public Backend {
       TranslationModel& model = it->second;
       const std::shared_ptr<const SourceRegion> region =
           TranslationRegion(frame, model, req.window);
-      TranslationSpectra(*region, model, req.window, parallel_, &scratch_);
+      SampleFeatures(*region, model, req.window, model.spec().cells, parallel_, &scratch_.patch,
+                     &scratch_.features);
+      Spectra(*region, model, req.window, parallel_, &scratch_);
       const BinMap& bins_ = scratch_.bins;
       if (model.histogram && model.histogram->trained() &&
           model.histogram->num_bins() != bins_.num_bins) {
@@ -302,34 +340,64 @@ class CpuBackend final : public Backend {
   }
 
   // The source region a translation window (plus one cell of normalization margin) samples.
+  // The decimation a model's window is sampled at.
+  static int DecimationOf(const TranslationModel& model, const Window& window) {
+    const TranslationSpec& spec = model.spec();
+    return cpu::DecimationFor(window.size, spec.cells * spec.cell_size);
+  }
+
+  // The source region a window (plus one cell of normalization margin) of `model` samples; the
+  // window maps to a grid of `cells` (0x0: the model's), sampled at decimation k (0: the window's
+  // own, DecimationOf).
   std::shared_ptr<const SourceRegion> TranslationRegion(const Frame& frame,
                                                         const TranslationModel& model,
-                                                        const Window& window) {
-    const TranslationSpec& spec = model.spec();
-    const cv::Size window_px(spec.cells.width * spec.cell_size, spec.cells.height * spec.cell_size);
-    const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
-    const int k = cpu::DecimationFor(window.size, window_px);
+                                                        const Window& window,
+                                                        cv::Size cells = {}, int k = 0) {
+    if (cells.empty()) cells = model.spec().cells;
+    if (k == 0) k = DecimationOf(model, window);
     const Window extended{window.center,
-                          {window.size.width * patch_px.width / window_px.width,
-                           window.size.height * patch_px.height / window_px.height}};
+                          {window.size.width * (cells.width + 2) / cells.width,
+                           window.size.height * (cells.height + 2) / cells.height}};
     return Region(frame, cpu::WindowFootprint(extended, k), k, model.histogram.has_value());
   }
 
-  // Samples the window (plus one cell of normalization margin) from its region, computes its
-  // features and their per-channel spectra into scratch->spectra, and with a histogram model
-  // the bins into scratch->bins. `parallel`: the steps may use the worker pool.
-  void TranslationSpectra(const SourceRegion& region, const TranslationModel& model,
-                          const Window& window, bool parallel, Scratch* scratch) const {
-    const TranslationSpec& spec = model.spec();
-    const cv::Size window_px(spec.cells.width * spec.cell_size, spec.cells.height * spec.cell_size);
-    const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
-    cpu::SampleBilinear(region, window, window_px, patch_px, &scratch->patch);
+  // Samples `window`, which maps to a grid of `cells` of the model's cell size, plus one cell of
+  // normalization margin, from its region into `patch`, and computes its features.
+  // `parallel`: fHOG may use the worker pool.
+  static void SampleFeatures(const SourceRegion& region, const TranslationModel& model,
+                             const Window& window, cv::Size cells, bool parallel, cv::Mat* patch,
+                             FeatureMap* features) {
+    const int cell = model.spec().cell_size;
+    const cv::Size window_px(cells.width * cell, cells.height * cell);
+    const cv::Size patch_px = window_px + cv::Size(2 * cell, 2 * cell);
+    cpu::SampleBilinear(region, window, window_px, patch_px, patch);
     if (parallel) {
-      cpu::ComputeFhogBands(scratch->patch, spec.cell_size, cv::getNumThreads(),
-                            &scratch->features);
+      cpu::ComputeFhogBands(*patch, cell, cv::getNumThreads(), features);
     } else {
-      cpu::ComputeFhog(scratch->patch, spec.cell_size, &scratch->features);
+      cpu::ComputeFhog(*patch, cell, features);
     }
+  }
+
+  // The `cells` grid of `from` whose top-left cell is `first`, into `out`.
+  static void CropCells(const FeatureMap& from, cv::Point first, cv::Size cells, FeatureMap* out) {
+    out->rows = cells.height;
+    out->cols = cells.width;
+    out->channels = from.channels;
+    out->data.resize(static_cast<size_t>(out->channels) * cells.area());
+    for (int c = 0; c < from.channels; ++c) {
+      for (int y = 0; y < cells.height; ++y) {
+        const float* src = from.channel(c) + static_cast<size_t>(first.y + y) * from.cols + first.x;
+        std::copy(src, src + cells.width, out->channel(c) + static_cast<size_t>(y) * cells.width);
+      }
+    }
+  }
+
+  // From the window's features (scratch->features): their per-channel spectra into
+  // scratch->spectra, and with a histogram model the bins into scratch->bins.
+  // `parallel`: the steps may use the worker pool.
+  void Spectra(const SourceRegion& region, const TranslationModel& model, const Window& window,
+               bool parallel, Scratch* scratch) const {
+    const TranslationSpec& spec = model.spec();
     model.filter.Transform(scratch->features, &scratch->spectra, parallel);
     if (model.histogram) {
       // Two histogram samples per cell and axis: fine enough for the box sums, 4x cheaper than

@@ -20,6 +20,7 @@
 #include "kernels/vulkan/response_vulkan.h"
 #include "kernels/vulkan/spectral_vulkan.h"
 #include "kernels/vulkan/vulkan_context.h"
+#include "kernels/window_groups.h"
 
 namespace wingman::kernels {
 namespace {
@@ -70,7 +71,18 @@ struct ScaleModel {
 };
 
 // Scratch buffers of one group of requests recorded into a submission.
+// The buffers of one shared-feature union (kernels/window_groups.h): its sampling parameters,
+// its patch, fHOG scratch and real 32-channel map, and its members' crop parameters.
+struct UnionBuffers {
+  Buffer sample_params;
+  Buffer patch;
+  Buffer scratch;
+  Buffer features;
+  Buffer crop_params;
+};
+
 struct Workspace {
+  std::vector<UnionBuffers> unions;
   Buffer sample_params;
   Buffer patches;
   Buffer fhog_scratch;
@@ -346,16 +358,23 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     std::vector<Window> windows;
     for (const auto& req : requests) windows.push_back(req.window);
+    std::vector<SharedUnion> unions = FindSharedUnions(models, windows);
     std::vector<TranslationSample> samples;
     if (auto s = PrepareTranslation(frame, models, windows, /*want_histogram_response=*/true,
-                                    &samples);
+                                    &samples, &unions);
         !s.ok()) {
       return s;
     }
     std::vector<Group> groups = GroupByPool(models, /*distinct_models=*/false);
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
-      if (auto s = RecordTranslationFeatures(groups[g], models, samples, &workspaces_[g]); !s.ok()) {
+      // Windows on their own first, then each union's members together (results map back
+      // through group.requests).
+      std::stable_sort(groups[g].requests.begin(), groups[g].requests.end(), [&](int a, int b) {
+        return samples[a].shared < samples[b].shared;
+      });
+      if (auto s = RecordTranslationFeatures(groups[g], models, samples, unions, &workspaces_[g]);
+          !s.ok()) {
         return s;
       }
       if (auto s = RecordDetect(groups[g], models, samples, &workspaces_[g]); !s.ok()) return s;
@@ -422,7 +441,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     for (size_t g = 0; g < groups.size(); ++g) {
       Workspace& ws = workspaces_[g];
       const Group& group = groups[g];
-      if (auto s = RecordTranslationFeatures(group, models, samples, &ws); !s.ok()) return s;
+      if (auto s = RecordTranslationFeatures(group, models, samples, {}, &ws); !s.ok()) return s;
       ModelPool& pool = pools_[group.pool];
       if (auto s = Ensure(&ws.request_params, sizeof(vulkan::UpdateRequest) * group.requests.size());
           !s.ok()) {
@@ -599,7 +618,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
  private:
   // One translation request's host-side preparation.
   struct TranslationSample {
-    vulkan::SampleParams params;
+    vulkan::SampleParams params;  // where its own patch is sampled (a window on its own)
+    int shared = -1;              // else: its union (index into the call's SharedUnion list)
+    cv::Point first_cell;         // and its top-left cell there
     cpu::BinMap bins;            // histogram bins (models with a histogram)
     cv::Mat histogram_response;  // detect: the histogram response (CV_32F, cells), merged later
     std::uint32_t histogram_offset = 0;
@@ -607,6 +628,16 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   struct ScaleWindowSet {
     cv::Point2f center;
     cv::Size2f base_size;
+  };
+  // Windows of one model on a common grid of cells (a block search), as on the CPU backend:
+  // the union patch is sampled and its fHOG computed once; each member crops its cells.
+  struct SharedUnion {
+    const TranslationModel* model = nullptr;
+    Window window;                // frame px
+    cv::Size cells;               // the union's cells
+    vulkan::SampleParams params;  // the union patch's sampling (PrepareTranslation)
+    std::vector<int> members;     // request indices, ascending
+    std::vector<cv::Point> first_cell;  // per member: its top-left cell in the union
   };
   // Requests recorded together: same pool, in request order.
   struct Group {
@@ -803,11 +834,28 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   absl::Status PrepareTranslation(const Frame& frame,
                                   const std::vector<const TranslationModel*>& models,
                                   const std::vector<Window>& windows, bool want_histogram_response,
-                                  std::vector<TranslationSample>* samples) {
+                                  std::vector<TranslationSample>* samples,
+                                  std::vector<SharedUnion>* unions = nullptr) {
     staged_.clear();
     region_data_.clear();
     histogram_data_.clear();
     samples->assign(models.size(), TranslationSample{});
+    // A union's region serves its members too (their histogram bins are sampled from it).
+    std::vector<std::shared_ptr<const cpu::SourceRegion>> union_regions;
+    if (unions != nullptr) {
+      for (size_t u = 0; u < unions->size(); ++u) {
+        SharedUnion& shared = (*unions)[u];
+        const TranslationSpec& spec = shared.model->spec;
+        const int k = cpu::DecimationFor(windows[shared.members[0]].size,
+                                         spec.cells * spec.cell_size);
+        union_regions.push_back(
+            TranslationRegion(frame, *shared.model, shared.window, shared.cells, k));
+        const cv::Size window_px = shared.cells * spec.cell_size;
+        shared.params = MapWindow(*union_regions.back(), shared.window, window_px,
+                                  window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size),
+                                  StageRegion(*union_regions.back()));
+      }
+    }
     for (size_t i = 0; i < models.size(); ++i) {
       const TranslationModel& model = *models[i];
       const TranslationSpec& spec = model.spec;
@@ -815,15 +863,24 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const cv::Size window_px(spec.cells.width * spec.cell_size,
                                spec.cells.height * spec.cell_size);
       const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
-      const int k = cpu::DecimationFor(windows[i].size, window_px);
-      const Window extended{windows[i].center,
-                            {windows[i].size.width * patch_px.width / window_px.width,
-                             windows[i].size.height * patch_px.height / window_px.height}};
-      const std::shared_ptr<const cpu::SourceRegion> region_ptr =
-          regions_.Get(frame, cpu::WindowFootprint(extended, k), k, hist);
-      const cpu::SourceRegion& region = *region_ptr;
       TranslationSample& s = (*samples)[i];
-      s.params = MapWindow(region, windows[i], window_px, patch_px, StageRegion(region));
+      std::shared_ptr<const cpu::SourceRegion> region_ptr;
+      if (unions != nullptr) {
+        for (size_t u = 0; u < unions->size() && s.shared < 0; ++u) {
+          const std::vector<int>& members = (*unions)[u].members;
+          const auto it = std::find(members.begin(), members.end(), static_cast<int>(i));
+          if (it == members.end()) continue;
+          s.shared = static_cast<int>(u);
+          s.first_cell = (*unions)[u].first_cell[static_cast<size_t>(it - members.begin())];
+          region_ptr = union_regions[u];
+        }
+      }
+      if (region_ptr == nullptr) {
+        region_ptr = TranslationRegion(frame, model, windows[i], spec.cells,
+                                       cpu::DecimationFor(windows[i].size, window_px));
+        s.params = MapWindow(*region_ptr, windows[i], window_px, patch_px, StageRegion(*region_ptr));
+      }
+      const cpu::SourceRegion& region = *region_ptr;
       if (hist) {
         const int per_cell = std::max(1, spec.cell_size / 2);
         cpu::SampleBins(region, windows[i], spec.cells * per_cell, spec.histogram_bins,
@@ -847,12 +904,50 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return UploadStaged();
   }
 
+  // The source region of a window of `model` that maps to `cells` (plus one cell of margin), at
+  // decimation k: the CPU backend's TranslationRegion.
+  std::shared_ptr<const cpu::SourceRegion> TranslationRegion(const Frame& frame,
+                                                             const TranslationModel& model,
+                                                             const Window& window, cv::Size cells,
+                                                             int k) {
+    const Window extended{window.center,
+                          {window.size.width * (cells.width + 2) / cells.width,
+                           window.size.height * (cells.height + 2) / cells.height}};
+    return regions_.Get(frame, cpu::WindowFootprint(extended, k), k, model.histogram.has_value());
+  }
+
+  // The shared-feature unions of a detection call: per model, GroupAlignedWindows' groups of two
+  // or more windows (the CPU backend's rule).
+  std::vector<SharedUnion> FindSharedUnions(const std::vector<const TranslationModel*>& models,
+                                            const std::vector<Window>& windows) {
+    std::vector<SharedUnion> unions;
+    std::map<const TranslationModel*, std::vector<int>> by_model;
+    for (size_t i = 0; i < models.size(); ++i) by_model[models[i]].push_back(static_cast<int>(i));
+    for (const auto& [model, indices] : by_model) {
+      std::vector<Window> mine;
+      for (int i : indices) mine.push_back(windows[i]);
+      for (const WindowGroup& g : GroupAlignedWindows(mine, model->spec.cells)) {
+        if (g.members.size() < 2) continue;
+        SharedUnion u;
+        u.model = model;
+        u.window = g.union_window;
+        u.cells = g.union_cells;
+        for (int m : g.members) u.members.push_back(indices[m]);
+        u.first_cell = g.first_cell;
+        unions.push_back(std::move(u));
+      }
+    }
+    return unions;
+  }
+
   // Records sampling + fHOG (windowed, complex) + forward FFT of a translation group into
-  // ws.features (P x 32 x n complex).
+  // ws.features (P x 32 x n complex). The group lists its windows on their own first (sampled
+  // and fHOG'd as a batch), then each union's members together: the union patch is sampled and
+  // fHOG'd once (real, unwindowed) and its members cropped from it (crop_cells).
   absl::Status RecordTranslationFeatures(const Group& group,
                                          const std::vector<const TranslationModel*>& models,
                                          const std::vector<TranslationSample>& samples,
-                                         Workspace* ws) {
+                                         const std::vector<SharedUnion>& unions, Workspace* ws) {
     const TranslationSpec& spec = models[group.requests[0]]->spec;
     const std::uint32_t p = static_cast<std::uint32_t>(group.requests.size());
     const std::uint32_t rows = static_cast<std::uint32_t>(spec.cells.height);
@@ -860,36 +955,103 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const std::uint32_t cell = static_cast<std::uint32_t>(spec.cell_size);
     const std::uint32_t out_w = (cols + 2) * cell;
     const std::uint32_t out_h = (rows + 2) * cell;
-    if (auto s = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * p); !s.ok()) return s;
-    if (auto s = Ensure(&ws->patches, sizeof(float) * out_w * out_h * p); !s.ok()) return s;
-    if (auto s = Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, p));
-        !s.ok()) {
-      return s;
-    }
+    std::uint32_t alone = 0;
+    while (alone < p && samples[group.requests[alone]].shared < 0) ++alone;
     if (auto s = Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p); !s.ok()) {
       return s;
     }
-    auto params = ws->sample_params.as<vulkan::SampleParams>();
-    for (std::uint32_t j = 0; j < p; ++j) params[j] = samples[group.requests[j]].params;
-    vulkan::SampleArgs sa;
-    sa.out_width = out_w;
-    sa.out_height = out_h;
-    sa.patches = p;
-    sa.regions = &regions_buffer_;
-    sa.params = &ws->sample_params;
-    sa.patches_out = &ws->patches;
-    if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
-    vulkan::FhogArgs fa;
-    fa.rows = rows;
-    fa.cols = cols;
-    fa.cell_size = cell;
-    fa.patches = p;
-    fa.patches_in = &ws->patches;
-    fa.window = &pools_[group.pool].window;
-    fa.complex_output = true;
-    fa.out = &ws->features;
-    fa.scratch = &ws->fhog_scratch;
-    if (auto s = features_->RecordFhog(recorder_.get(), fa); !s.ok()) return s;
+    if (alone > 0) {
+      if (auto s = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * alone); !s.ok()) {
+        return s;
+      }
+      if (auto s = Ensure(&ws->patches, sizeof(float) * out_w * out_h * alone); !s.ok()) return s;
+      if (auto s = Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, alone));
+          !s.ok()) {
+        return s;
+      }
+      auto params = ws->sample_params.as<vulkan::SampleParams>();
+      for (std::uint32_t j = 0; j < alone; ++j) params[j] = samples[group.requests[j]].params;
+      vulkan::SampleArgs sa;
+      sa.out_width = out_w;
+      sa.out_height = out_h;
+      sa.patches = alone;
+      sa.regions = &regions_buffer_;
+      sa.params = &ws->sample_params;
+      sa.patches_out = &ws->patches;
+      if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
+      vulkan::FhogArgs fa;
+      fa.rows = rows;
+      fa.cols = cols;
+      fa.cell_size = cell;
+      fa.patches = alone;
+      fa.patches_in = &ws->patches;
+      fa.window = &pools_[group.pool].window;
+      fa.complex_output = true;
+      fa.out = &ws->features;
+      fa.scratch = &ws->fhog_scratch;
+      if (auto s = features_->RecordFhog(recorder_.get(), fa); !s.ok()) return s;
+    }
+    // The unions, each a run of members.
+    size_t used = 0;
+    for (std::uint32_t j = alone; j < p;) {
+      const int u = samples[group.requests[j]].shared;
+      std::uint32_t end = j;
+      while (end < p && samples[group.requests[end]].shared == u) ++end;
+      if (ws->unions.size() <= used) ws->unions.emplace_back();
+      UnionBuffers& ub = ws->unions[used++];
+      const SharedUnion& shared = unions[static_cast<size_t>(u)];
+      const std::uint32_t urows = static_cast<std::uint32_t>(shared.cells.height);
+      const std::uint32_t ucols = static_cast<std::uint32_t>(shared.cells.width);
+      for (absl::Status s :
+           {Ensure(&ub.sample_params, sizeof(vulkan::SampleParams)),
+            Ensure(&ub.patch, sizeof(float) * (ucols + 2) * cell * (urows + 2) * cell),
+            Ensure(&ub.scratch, vulkan::FeatureKernels::ScratchBytes(urows, ucols, 1)),
+            Ensure(&ub.features, sizeof(float) * kChannels * urows * ucols),
+            Ensure(&ub.crop_params, sizeof(vulkan::CropMember) * (end - j))}) {
+        if (!s.ok()) return s;
+      }
+      ub.sample_params.as<vulkan::SampleParams>()[0] = shared.params;
+      vulkan::SampleArgs sa;
+      sa.out_width = (ucols + 2) * cell;
+      sa.out_height = (urows + 2) * cell;
+      sa.patches = 1;
+      sa.regions = &regions_buffer_;
+      sa.params = &ub.sample_params;
+      sa.patches_out = &ub.patch;
+      if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
+      vulkan::FhogArgs fa;
+      fa.rows = urows;
+      fa.cols = ucols;
+      fa.cell_size = cell;
+      fa.patches = 1;
+      fa.patches_in = &ub.patch;
+      fa.window = nullptr;
+      fa.complex_output = false;
+      fa.out = &ub.features;
+      fa.scratch = &ub.scratch;
+      if (auto s = features_->RecordFhog(recorder_.get(), fa); !s.ok()) return s;
+      auto crop = ub.crop_params.as<vulkan::CropMember>();
+      for (std::uint32_t m = j; m < end; ++m) {
+        const cv::Point first = samples[group.requests[m]].first_cell;
+        vulkan::CropMember& c = crop[m - j];
+        c = vulkan::CropMember{};
+        c.union_rows = urows;
+        c.union_cols = ucols;
+        c.first_x = static_cast<std::uint32_t>(first.x);
+        c.first_y = static_cast<std::uint32_t>(first.y);
+      }
+      vulkan::CropArgs ca;
+      ca.rows = rows;
+      ca.cols = cols;
+      ca.members = end - j;
+      ca.first_output = j;
+      ca.unions = &ub.features;
+      ca.params = &ub.crop_params;
+      ca.window = &pools_[group.pool].window;
+      ca.out = &ws->features;
+      if (auto s = features_->RecordCropCells(recorder_.get(), ca); !s.ok()) return s;
+      j = end;
+    }
     return fft_->Record2D(recorder_.get(), ws->features, rows, cols, p * kChannels,
                           /*inverse=*/false);
   }

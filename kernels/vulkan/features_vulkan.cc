@@ -11,6 +11,7 @@ namespace wingman::kernels::vulkan {
 namespace {
 
 // The SPIR-V compiled from shaders/*.comp at build time.
+#include "shaders/crop_cells.h"
 #include "shaders/fhog_features.h"
 #include "shaders/fhog_histogram.h"
 #include "shaders/sample.h"
@@ -34,6 +35,9 @@ struct HistogramPush {
   float v[kOrientations];
 };
 static_assert(sizeof(HistogramPush) == 92);
+struct CropPush {
+  std::uint32_t rows, cols, members, first;
+};
 struct FeaturesPush {
   std::uint32_t rows, cols, cell_size, patches, use_window, complex_out;
   float inv_area;
@@ -98,6 +102,11 @@ absl::StatusOr<std::unique_ptr<FeatureKernels>> FeatureKernels::Create(
       {Access::kRead, Access::kRead, Access::kRead, Access::kWrite}, sizeof(FeaturesPush));
   if (!features.ok()) return features.status();
   k->fhog_features_ = *std::move(features);
+  auto crop = ComputePipeline::Create(
+      context, "crop_cells", crop_cells_spv,
+      {Access::kRead, Access::kRead, Access::kRead, Access::kWrite}, sizeof(CropPush));
+  if (!crop.ok()) return crop.status();
+  k->crop_cells_ = *std::move(crop);
   return k;
 }
 
@@ -205,6 +214,50 @@ absl::Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) c
   const Buffer* feature_buffers[] = {a.patches_in, a.scratch, window, a.out};
   return recorder->Dispatch(*fhog_features_, feature_buffers, Recorder::AsBytes(features),
                             Groups(a.cols), Groups(a.rows), a.patches, "fhog_features");
+}
+
+absl::Status FeatureKernels::RecordCropCells(Recorder* recorder, const CropArgs& a) const {
+  if (recorder == nullptr) return absl::InvalidArgumentError("crop_cells: no recorder");
+  if (a.rows == 0 || a.cols == 0 || a.rows > kMaxSide || a.cols > kMaxSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("crop_cells: ", a.rows, "x", a.cols, " cells must be positive and at most ",
+                     kMaxSide, " a side"));
+  }
+  if (a.members == 0) return absl::OkStatus();
+  const std::size_t plane = std::size_t{a.rows} * a.cols;
+  for (absl::Status s :
+       {CheckBuffer("crop_cells", "union", a.unions, sizeof(float)),
+        CheckBuffer("crop_cells", "parameter", a.params, a.members * sizeof(CropMember)),
+        CheckBuffer("crop_cells", "window", a.window, plane * sizeof(float)),
+        CheckBuffer("crop_cells", "output", a.out,
+                    2 * kChannels * plane * (std::size_t{a.first_output} + a.members) *
+                        sizeof(float))}) {
+    if (!s.ok()) return s;
+  }
+  for (absl::Status s : {CheckDistinct("crop_cells", "output", a.out, "union", a.unions),
+                         CheckDistinct("crop_cells", "output", a.out, "parameter", a.params),
+                         CheckDistinct("crop_cells", "output", a.out, "window", a.window)}) {
+    if (!s.ok()) return s;
+  }
+  // Every member's cells must lie inside its union, and every union inside the buffer.
+  const auto params = a.params->as<CropMember>();
+  const std::size_t union_floats = a.unions->size() / sizeof(float);
+  for (std::uint32_t m = 0; m < a.members; ++m) {
+    const CropMember& p = params[m];
+    if (std::size_t{p.first_x} + a.cols > p.union_cols ||
+        std::size_t{p.first_y} + a.rows > p.union_rows ||
+        std::size_t{p.union_offset} + kChannels * std::size_t{p.union_rows} * p.union_cols >
+            union_floats) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "crop_cells: member ", m, " (", a.rows, "x", a.cols, " cells at ", p.first_x, ",",
+          p.first_y, ") does not lie inside its ", p.union_rows, "x", p.union_cols,
+          " union at float ", p.union_offset, " of ", union_floats));
+    }
+  }
+  const CropPush push{a.rows, a.cols, a.members, a.first_output};
+  const Buffer* buffers[] = {a.unions, a.params, a.window, a.out};
+  return recorder->Dispatch(*crop_cells_, buffers, Recorder::AsBytes(push), Groups(a.cols),
+                            Groups(a.rows), a.members, "crop_cells");
 }
 
 }  // namespace wingman::kernels::vulkan

@@ -83,6 +83,32 @@ struct FhogArgs {
   const Buffer* scratch = nullptr;
 };
 
+// Shared block-search features (kernels/window_groups.h): where member m of a group takes its
+// cells in the real, unwindowed fHOG map of its union patch (std430 layout of crop_cells.comp's
+// Member).
+struct CropMember {
+  std::uint32_t union_offset = 0;  // first float of the union's map in the unions buffer
+  std::uint32_t union_rows = 0;    // cells of the union map
+  std::uint32_t union_cols = 0;
+  std::uint32_t first_x = 0;       // the member's top-left cell in the union
+  std::uint32_t first_y = 0;
+  std::uint32_t pad[3] = {0, 0, 0};
+};
+static_assert(sizeof(CropMember) == 32);
+
+// Crops `members` windows of rows x cols cells out of their unions' 32-channel maps, multiplies
+// them by the window and writes them as complex (value, 0) pairs: out[first_output + m][c][y][x].
+struct CropArgs {
+  std::uint32_t rows = 0;
+  std::uint32_t cols = 0;
+  std::uint32_t members = 0;
+  std::uint32_t first_output = 0;   // member m is written as output patch first_output + m
+  const Buffer* unions = nullptr;   // union maps, each 32 x union_rows x union_cols floats
+  const Buffer* params = nullptr;   // members x CropMember (host-visible: checked on recording)
+  const Buffer* window = nullptr;   // rows x cols
+  const Buffer* out = nullptr;      // (first_output + members) x 32 x rows x cols complex
+};
+
 class FeatureKernels {
  public:
   static absl::StatusOr<std::unique_ptr<FeatureKernels>> Create(const VulkanContext& context);
@@ -92,6 +118,7 @@ class FeatureKernels {
   absl::Status RecordSample(Recorder* recorder, const SampleArgs& args) const;
   // Records the fHOG dispatches (a few, with barriers between dependent ones).
   absl::Status RecordFhog(Recorder* recorder, const FhogArgs& args) const;
+  absl::Status RecordCropCells(Recorder* recorder, const CropArgs& args) const;
 
  private:
   FeatureKernels() = default;
@@ -99,6 +126,7 @@ class FeatureKernels {
   // fHOG stages; the implementation decides how many dispatches it needs.
   std::unique_ptr<ComputePipeline> fhog_histogram_;
   std::unique_ptr<ComputePipeline> fhog_features_;
+  std::unique_ptr<ComputePipeline> crop_cells_;
 };
 
 }  // namespace wingman::kernels::vulkan

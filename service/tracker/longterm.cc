@@ -6,17 +6,27 @@
 
 namespace wingman::longterm {
 
-std::vector<Block> BlockGrid(cv::Point2f area_center, cv::Size2f area, int n, cv::Size2f window) {
+std::vector<Block> BlockGrid(cv::Point2f area_center, cv::Size2f area, int n, cv::Size2f window,
+                             cv::Size cells) {
   std::vector<Block> blocks;
   if (n < 1) return blocks;
-  const float left = area_center.x - 0.5f * area.width;
-  const float top = area_center.y - 0.5f * area.height;
-  const float bw = area.width / static_cast<float>(n);
-  const float bh = area.height / static_cast<float>(n);
+  float bw = area.width / static_cast<float>(n);
+  float bh = area.height / static_cast<float>(n);
+  if (cells.width > 0 && cells.height > 0) {
+    const float cell_x = window.width / static_cast<float>(cells.width);
+    const float cell_y = window.height / static_cast<float>(cells.height);
+    bw = std::max(1.f, std::round(bw / cell_x)) * cell_x;
+    bh = std::max(1.f, std::round(bh / cell_y)) * cell_y;
+  }
+  // Block (r, c) at area_center + (c - (n - 1) / 2, r - (n - 1) / 2) * spacing: without rounding
+  // this is area top-left + (c + 0.5) * a / n.
+  const float mid = 0.5f * static_cast<float>(n - 1);
   blocks.reserve(static_cast<size_t>(n) * n);
   for (int r = 0; r < n; ++r) {
     for (int c = 0; c < n; ++c) {
-      blocks.push_back({{left + (c + 0.5f) * bw, top + (r + 0.5f) * bh}, window, r, c});
+      blocks.push_back({{area_center.x + (static_cast<float>(c) - mid) * bw,
+                         area_center.y + (static_cast<float>(r) - mid) * bh},
+                        window, r, c});
     }
   }
   return blocks;

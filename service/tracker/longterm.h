@@ -30,7 +30,12 @@ struct Block {
 // The n x n blocks of a search area of size `area` centred on `area_center` (frame px), in
 // row-major order: block (r, c) is centred at area top-left + ((c + 0.5) a_w / n,
 // (r + 0.5) a_h / n), each searched with a window of size `window`. Empty for n < 1.
-std::vector<Block> BlockGrid(cv::Point2f area_center, cv::Size2f area, int n, cv::Size2f window);
+// With `cells` (the model's grid over the window), the block spacing a / n is rounded to whole
+// cells of the window (window / cells), keeping the middle of the grid on area_center: the
+// blocks then lie on one cell grid and the backend computes their features once, from one patch
+// covering them all (kernels/window_groups.h). The spacing moves by at most half a cell.
+std::vector<Block> BlockGrid(cv::Point2f area_center, cv::Size2f area, int n, cv::Size2f window,
+                             cv::Size cells = {});
 
 // Where a response peak found in a block lies in the frame: the block center plus the peak's
 // shift (in cells of a `cells` grid covering the block's window), converted to frame px.

@@ -24,9 +24,9 @@ using kernels::Frame;
 using kernels::ModelId;
 
 // Blocks per frame of a block search when TrackerOptions::max_blocks_per_frame is 0: what the
-// backend prefers per call (Backend::preferred_windows_per_call: 5 on the CPU backend, whose
-// frames must stay within a 30 fps frame interval at 1280x720), else the whole search (at most
-// 9 x 9 blocks) as one batch, one submission.
+// backend prefers per call (Backend::preferred_windows_per_call: 25 on the CPU backend, a 5x5
+// search within a 30 fps frame interval at 1280x720), else the whole search (at most 9 x 9
+// blocks) as one batch, one submission.
 constexpr int kWholeSearch = 81;
 
 absl::Status CheckFrame(const cv::Mat& frame) {
@@ -574,10 +574,10 @@ class DsstTracker final : public Tracker {
         }
         const cv::Size2f area = window.size * options_.oov_area_factor;
         pending_blocks_ = longterm::BlockGrid(InsideFrame(mean, area, frame), area,
-                                              options_.oov_block_grid, window.size);
+                                              options_.oov_block_grid, window.size, cells_);
       } else {
         pending_blocks_ = longterm::BlockGrid(local, window.size * options_.block_area_factor,
-                                              options_.block_grid, window.size);
+                                              options_.block_grid, window.size, cells_);
       }
     }
     const bool with_detector = detector_ != nullptr && options_.detector_redetect;

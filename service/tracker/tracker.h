@@ -138,8 +138,9 @@ struct TrackerOptions {
   // in oov_block_grid x oov_block_grid blocks around the mean of the last trajectory_history
   // centers. Repeated every block_search_interval frames. At most max_blocks_per_frame blocks
   // go into one frame's batch (the rest into the next frames); 0 = by backend: the whole search
-  // in one batch (one submission) on a GPU backend, 5 blocks a frame on the CPU backend, which
-  // keeps a block-search frame near the cost of a tracked one (README, "Long-term"). The re-found box size is
+  // in one batch (one submission) on a GPU backend, up to 25 blocks a frame on the CPU backend
+  // (a 5x5 search, whose blocks share their features, fits a 30 fps frame: README, "Long-term").
+  // The re-found box size is
   // (1 - redetect_size_blend) x the previous size + redetect_size_blend x the predicted one.
   int block_search_after = 20;
   int block_search_interval = 20;

@@ -5,3 +5,4 @@ wingman_test(kernels_spectral_test SOURCES spectral_test.cc LIBS wingman_kernels
 wingman_test(kernels_patch_test SOURCES patch_test.cc LIBS wingman_kernels)
 wingman_test(kernels_backend_test SOURCES backend_test.cc LIBS wingman_kernels)
 wingman_test(kernels_histogram_test SOURCES histogram_test.cc LIBS wingman_kernels)
+wingman_test(kernels_window_groups_test SOURCES window_groups_test.cc LIBS wingman_kernels)

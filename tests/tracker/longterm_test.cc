@@ -46,6 +46,24 @@ TEST(BlockGridTest, FiveByFiveOutOfViewGrid) {
   EXPECT_NEAR(blocks[7].center.y, 70.f, 1e-4);
 }
 
+TEST(BlockGridTest, SpacingRoundedToWholeCells) {
+  // Window 64x48 over 16x12 cells: 4 px a cell. 3x3 blocks of a 2x area (128x96): spacing
+  // 42.67 px = 10.67 cells -> 11 cells = 44 px; 96 / 3 = 32 px = 8 cells stays 32.
+  const std::vector<Block> blocks = BlockGrid({100.f, 200.f}, {128.f, 96.f}, 3, {64.f, 48.f}, {16, 12});
+  ASSERT_EQ(blocks.size(), 9u);
+  EXPECT_NEAR(blocks[0].center.x, 56.f, 1e-4);
+  EXPECT_NEAR(blocks[0].center.y, 168.f, 1e-4);
+  EXPECT_NEAR(blocks[4].center.x, 100.f, 1e-4);  // the middle block stays on the area's centre
+  EXPECT_NEAR(blocks[4].center.y, 200.f, 1e-4);
+  EXPECT_NEAR(blocks[8].center.x, 144.f, 1e-4);
+  EXPECT_NEAR(blocks[8].center.y, 232.f, 1e-4);
+  // An even grid: 4x4 over 128 px, spacing 32 px = 8 cells; centres at +-16 and +-48.
+  const std::vector<Block> even = BlockGrid({0.f, 0.f}, {128.f, 128.f}, 4, {64.f, 64.f}, {16, 16});
+  EXPECT_NEAR(even[0].center.x, -48.f, 1e-4);
+  EXPECT_NEAR(even[1].center.x, -16.f, 1e-4);
+  EXPECT_NEAR(even[15].center.y, 48.f, 1e-4);
+}
+
 TEST(BlockGridTest, DegenerateGrids) {
   EXPECT_TRUE(BlockGrid({0.f, 0.f}, {10.f, 10.f}, 0, {5.f, 5.f}).empty());
   const std::vector<Block> one = BlockGrid({7.f, 9.f}, {10.f, 10.f}, 1, {5.f, 5.f});

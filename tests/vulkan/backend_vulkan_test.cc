@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -172,6 +173,75 @@ TEST_F(VulkanBackendTest, BlockSearchBatchIsOneSubmissionAndMatchesSingleCalls) 
   ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&rq_v[3], 1}, &single).ok());
   EXPECT_EQ(info_->last_dispatch_count(), batch_dispatches);
   ExpectSameDetection(rv[3], single[0], "single vs batched");
+}
+
+// Overlapping blocks on one cell grid (the tracker's block search) share their features on both
+// backends (kernels/window_groups.h): the union patch is sampled and fHOG'd once and every block
+// cropped from it. Mixed with windows on their own and another model's windows in the same
+// call, so that the results must come back in request order.
+TEST_F(VulkanBackendTest, SharedFeatureBlocksMatchCpuInAMixedBatch) {
+  for (float hist : {0.f, 0.3f}) {
+    const std::string what = "hist " + std::to_string(hist);
+    const TranslationSpec spec = Spec({32, 32}, hist);
+    auto [mc, mv] = Both(spec);
+    auto [oc, ov] = Both(Spec({24, 20}, 0.f));
+    const Frame f0{TexturedFrame(CV_8UC3, 11, {1280, 720}), hist > 0.f ? 302u : 301u};
+    const Window w0{{320.f, 215.f}, {140.f, 140.f}};
+    const Window o0{{700.f, 400.f}, {96.f, 80.f}};
+    for (auto [b, m, o] : {std::tuple{cpu_.get(), mc, oc}, std::tuple{vulkan_.get(), mv, ov}}) {
+      ASSERT_TRUE(b->UpdateTranslation(f0, {{m, w0, 1.f}}).ok());
+      ASSERT_TRUE(b->UpdateTranslation(f0, {{o, o0, 1.f}}).ok());
+    }
+    // 5x5 blocks 19 cells apart (4.375 px a cell) around (330, 220), an unaligned window of the
+    // same model, and two windows of the other model on one grid.
+    const float step = 19.f * 140.f / 32.f;
+    std::vector<std::pair<int, Window>> order;  // (model 0 = spec, 1 = other), window
+    order.push_back({1, {{690.f, 410.f}, {96.f, 80.f}}});
+    for (int by = -2; by <= 2; ++by) {
+      for (int bx = -2; bx <= 2; ++bx) {
+        order.push_back({0, {{330.f + bx * step, 220.f + by * step}, {140.f, 140.f}}});
+        if (by == 0 && bx == 0) order.push_back({0, {{333.3f, 217.1f}, {140.f, 140.f}}});
+      }
+    }
+    order.push_back({1, {{690.f + 4 * 4.f, 410.f}, {96.f, 80.f}}});
+    std::vector<TranslationDetectRequest> rq_c, rq_v;
+    for (const auto& [which, w] : order) {
+      rq_c.push_back({which == 0 ? mc : oc, w, false});
+      rq_v.push_back({which == 0 ? mv : ov, w, false});
+    }
+    std::vector<TranslationDetectResult> rc, rv;
+    ASSERT_TRUE(cpu_->DetectTranslation(f0, rq_c, &rc).ok());
+    const absl::Status sv = vulkan_->DetectTranslation(f0, rq_v, &rv);
+    ASSERT_TRUE(sv.ok()) << sv;
+    ASSERT_EQ(rv.size(), order.size());
+    for (size_t i = 0; i < order.size(); ++i) {
+      ExpectSameDetection(rc[i], rv[i], what + " request " + std::to_string(i));
+    }
+    // The middle block (request 13) and the unaligned window next to it (14) see the target.
+    EXPECT_NEAR(rv[13].shift_cells.x, -10.f * 32.f / 140.f, 0.3) << what;
+    EXPECT_NEAR(rv[13].shift_cells.y, -5.f * 32.f / 140.f, 0.3) << what;
+    EXPECT_NEAR(rv[14].shift_cells.x, -13.3f * 32.f / 140.f, 0.3) << what;
+    // The 25 blocks alone are one union: the dispatches of one window (sample, fHOG, FFT,
+    // correlation, inverse FFT, peak) plus the crop, whatever the number of blocks.
+    std::vector<TranslationDetectRequest> blocks;
+    for (size_t i = 0; i < order.size(); ++i) {
+      if (order[i].first == 0 && i != 14) blocks.push_back(rq_v[i]);
+    }
+    ASSERT_EQ(blocks.size(), 25u);
+    ASSERT_TRUE(vulkan_->DetectTranslation(f0, blocks, &rv).ok());
+    const int union_dispatches = info_->last_dispatch_count();
+    ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&blocks[0], 1}, &rv).ok());
+    EXPECT_EQ(union_dispatches, info_->last_dispatch_count() + 1) << what;
+    // Each block, alone, gives what it gave in the shared batch, to the tolerance of fHOG's edge
+    // cells (see kernels/window_groups.h).
+    ASSERT_TRUE(vulkan_->DetectTranslation(f0, rq_v, &rv).ok());
+    for (size_t i : {size_t{1}, size_t{13}, size_t{25}}) {
+      std::vector<TranslationDetectResult> one;
+      ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&rq_v[i], 1}, &one).ok());
+      EXPECT_NEAR(one[0].shift_cells.x, rv[i].shift_cells.x, 0.02) << what << " " << i;
+      EXPECT_NEAR(one[0].psr, rv[i].psr, 0.02 * std::abs(rv[i].psr)) << what << " " << i;
+    }
+  }
 }
 
 TEST_F(VulkanBackendTest, ManyModelsOfSeveralSizesInOneCall) {
