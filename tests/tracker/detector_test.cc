@@ -31,6 +31,7 @@
 #include "service/sequence/sequence.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/tracker.h"
+#include "tests/tracker/recording_backend.h"
 #include "wingman/v1/detector.pb.h"
 
 namespace wingman {
@@ -116,7 +117,7 @@ const DetectorModel& TrainedModel(SyntheticLook look) {
 }
 
 std::string TempFile(const std::string& name) {
-  return (fs::path(testing::TempDir()) / ("wingman_detector_" + name)).string();
+  return (fs::path(::testing::TempDir()) / ("wingman_detector_" + name)).string();
 }
 
 std::string ReadBytes(const std::string& path) {
@@ -254,7 +255,7 @@ TEST(DetectorModelFileTest, MissingFileIsNotFoundNamingIt) {
   EXPECT_EQ(read.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(read.status().message().find(path), absl::string_view::npos) << read.status();
   // A directory is not a model file either.
-  EXPECT_EQ(ReadDetectorModel(testing::TempDir()).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(ReadDetectorModel(::testing::TempDir()).status().code(), absl::StatusCode::kNotFound);
 }
 
 TEST(DetectorModelTest, ValidateAndSerializeRejectInconsistentModels) {
@@ -568,58 +569,6 @@ TEST(TrackerDetectorApiTest, DetectorOptionsAreValidated) {
 
 // ------------------------------------------------------------------------- re-detection
 
-// A backend that forwards to the CPU backend and records the batch sizes it is given.
-class BatchRecordingBackend final : public kernels::Backend {
- public:
-  BatchRecordingBackend() : inner_(*kernels::CreateBackend({"cpu"})) {}
-  std::string_view name() const override { return inner_->name(); }
-  int preferred_windows_per_call() const override { return inner_->preferred_windows_per_call(); }
-  absl::StatusOr<kernels::ModelId> CreateTranslationModel(
-      const kernels::TranslationSpec& spec) override {
-    return inner_->CreateTranslationModel(spec);
-  }
-  absl::StatusOr<kernels::ModelId> CreateScaleModel(const kernels::ScaleSpec& spec) override {
-    return inner_->CreateScaleModel(spec);
-  }
-  absl::Status ReleaseModel(kernels::ModelId model) override { return inner_->ReleaseModel(model); }
-  absl::Status CopyModel(kernels::ModelId from, kernels::ModelId to) override {
-    return inner_->CopyModel(from, to);
-  }
-  absl::Status ReadTranslationFilter(kernels::ModelId model,
-                                     kernels::TranslationFilterState* state) override {
-    return inner_->ReadTranslationFilter(model, state);
-  }
-  absl::Status WriteTranslationFilter(kernels::ModelId model,
-                                      const kernels::TranslationFilterState& state) override {
-    return inner_->WriteTranslationFilter(model, state);
-  }
-  absl::Status DetectTranslation(const kernels::Frame& frame,
-                                 absl::Span<const kernels::TranslationDetectRequest> requests,
-                                 std::vector<kernels::TranslationDetectResult>* out) override {
-    batches.push_back(static_cast<int>(requests.size()));
-    return inner_->DetectTranslation(frame, requests, out);
-  }
-  absl::Status UpdateTranslation(
-      const kernels::Frame& frame,
-      absl::Span<const kernels::TranslationUpdateRequest> requests) override {
-    return inner_->UpdateTranslation(frame, requests);
-  }
-  absl::Status DetectScale(const kernels::Frame& frame,
-                           absl::Span<const kernels::ScaleDetectRequest> requests,
-                           std::vector<kernels::ScaleDetectResult>* out) override {
-    return inner_->DetectScale(frame, requests, out);
-  }
-  absl::Status UpdateScale(const kernels::Frame& frame,
-                           absl::Span<const kernels::ScaleUpdateRequest> requests) override {
-    return inner_->UpdateScale(frame, requests);
-  }
-
-  std::vector<int> batches;  // requests per DetectTranslation call
-
- private:
-  std::unique_ptr<kernels::Backend> inner_;
-};
-
 // Tracks the day scene from 30 frames before the drone's exit to 40 after its return, with or
 // without H_d; returns the frames from the return to the first measurement with IoU > 0.5 (-1:
 // never). With H_d, checks that every block-search frame correlates H_rd and H_d on each block in
@@ -627,7 +576,7 @@ class BatchRecordingBackend final : public kernels::Backend {
 int ReacquisitionDelay(bool with_detector) {
   const Scenes scenes = MakeScenes(SyntheticLook::kDay);
   const sequence::FrameRange away = scenes.with_target->out_of_view();
-  auto backend = std::make_shared<BatchRecordingBackend>();
+  auto backend = std::make_shared<testing::RecordingBackend>();
   auto tracker = Tracker::Create(TrackerOptions{}, backend);
   EXPECT_TRUE(tracker.ok());
   const int begin = away.begin - 30;
@@ -642,15 +591,15 @@ int ReacquisitionDelay(bool with_detector) {
   }
   int block_frames = 0;
   for (int i = begin + 1; i < away.end + 40; ++i) {
-    backend->batches.clear();
+    backend->detect_batches.clear();
     absl::StatusOr<TrackResult> r = (*tracker)->Update(*scenes.with_target->Frame(i));
     EXPECT_TRUE(r.ok()) << r.status();
     if (!r.ok()) return -1;
     if (r->blocks_searched > 0) {
       ++block_frames;
-      EXPECT_FALSE(backend->batches.empty());
-      if (with_detector && !backend->batches.empty()) {
-        EXPECT_EQ(backend->batches.front(), 3 + 2 * r->blocks_searched) << "frame " << i;
+      EXPECT_FALSE(backend->detect_batches.empty());
+      if (with_detector && !backend->detect_batches.empty()) {
+        EXPECT_EQ(backend->detect_batches.front(), 3 + 2 * r->blocks_searched) << "frame " << i;
       }
     }
     const sequence::GroundTruthBox gt = scenes.with_target->GroundTruth(i);

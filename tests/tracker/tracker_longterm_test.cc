@@ -23,6 +23,7 @@
 #include "service/sequence/sequence.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/tracker.h"
+#include "tests/tracker/recording_backend.h"
 
 #ifndef WINGMAN_DEFAULT_DATA_DIR
 #define WINGMAN_DEFAULT_DATA_DIR ""
@@ -40,61 +41,6 @@ std::string DataDir() {
   return WINGMAN_DEFAULT_DATA_DIR;
 }
 
-// A backend that forwards to the CPU backend and records the batch sizes it is given.
-class RecordingBackend final : public kernels::Backend {
- public:
-  explicit RecordingBackend(std::unique_ptr<kernels::Backend> inner) : inner_(std::move(inner)) {}
-
-  std::string_view name() const override { return inner_->name(); }
-  int preferred_windows_per_call() const override { return inner_->preferred_windows_per_call(); }
-  absl::StatusOr<kernels::ModelId> CreateTranslationModel(
-      const kernels::TranslationSpec& spec) override {
-    return inner_->CreateTranslationModel(spec);
-  }
-  absl::StatusOr<kernels::ModelId> CreateScaleModel(const kernels::ScaleSpec& spec) override {
-    return inner_->CreateScaleModel(spec);
-  }
-  absl::Status ReleaseModel(kernels::ModelId model) override { return inner_->ReleaseModel(model); }
-  absl::Status CopyModel(kernels::ModelId from, kernels::ModelId to) override {
-    return inner_->CopyModel(from, to);
-  }
-  absl::Status ReadTranslationFilter(kernels::ModelId model,
-                                     kernels::TranslationFilterState* state) override {
-    return inner_->ReadTranslationFilter(model, state);
-  }
-  absl::Status WriteTranslationFilter(kernels::ModelId model,
-                                      const kernels::TranslationFilterState& state) override {
-    return inner_->WriteTranslationFilter(model, state);
-  }
-  absl::Status DetectTranslation(const kernels::Frame& frame,
-                                 absl::Span<const kernels::TranslationDetectRequest> requests,
-                                 std::vector<kernels::TranslationDetectResult>* out) override {
-    detect_batches.push_back(static_cast<int>(requests.size()));
-    return inner_->DetectTranslation(frame, requests, out);
-  }
-  absl::Status UpdateTranslation(
-      const kernels::Frame& frame,
-      absl::Span<const kernels::TranslationUpdateRequest> requests) override {
-    translation_updates += static_cast<int>(requests.size());
-    return inner_->UpdateTranslation(frame, requests);
-  }
-  absl::Status DetectScale(const kernels::Frame& frame,
-                           absl::Span<const kernels::ScaleDetectRequest> requests,
-                           std::vector<kernels::ScaleDetectResult>* out) override {
-    return inner_->DetectScale(frame, requests, out);
-  }
-  absl::Status UpdateScale(const kernels::Frame& frame,
-                           absl::Span<const kernels::ScaleUpdateRequest> requests) override {
-    return inner_->UpdateScale(frame, requests);
-  }
-
-  std::vector<int> detect_batches;  // requests per DetectTranslation call
-  int translation_updates = 0;
-
- private:
-  std::unique_ptr<kernels::Backend> inner_;
-};
-
 // One run over a sequence: per frame the result (index 0: the init box), the detect batches of
 // that frame's Update, and the IoU with the ground truth (-1 where it is absent).
 struct TrackRun {
@@ -107,7 +53,7 @@ struct TrackRun {
 
 TrackRun RunSequence(const SequenceSource& seq, const TrackerOptions& options) {
   TrackRun run;
-  auto backend = std::make_shared<RecordingBackend>(*kernels::CreateBackend({"cpu"}));
+  auto backend = std::make_shared<testing::RecordingBackend>(*kernels::CreateBackend({"cpu"}));
   auto tracker = Tracker::Create(options, backend);
   EXPECT_TRUE(tracker.ok()) << tracker.status();
   if (!tracker.ok()) return run;
@@ -213,7 +159,7 @@ int CheckAbsence(const TrackRun& run, const FrameRange& absence, int grace, int 
 void CheckConsistency(const TrackRun& run, const TrackerOptions& o) {
   for (size_t i = 1; i < run.results.size(); ++i) {
     const TrackResult& r = run.results[i];
-    SCOPED_TRACE(testing::Message() << "frame " << i);
+    SCOPED_TRACE(::testing::Message() << "frame " << i);
     EXPECT_EQ(HasMeasurement(r.status), !r.predicted) << TrackStatusName(r.status);
     EXPECT_EQ(r.status == TrackStatus::kTracking, r.model_updated);
     if (r.model_updated) {
@@ -273,24 +219,18 @@ TEST_P(SyntheticLongTermTest, ReportsTheAbsencesAndReacquires) {
   for (double v : run.iou) {
     if (v >= 0.0) ious.push_back(v);
   }
-  // The CPU backend spreads a block search over frames (5 blocks a frame by default): the frames
-  // of one search follow each other and hold 9 (3x3) or 25 (5x5, out of view) blocks in all,
-  // fewer only when the target was found before the search ended. The exit gives a 5x5 search.
+  // A block search is one batch: its 9 (3x3) or 25 (5x5, out of view) blocks go into one
+  // DetectTranslation call of one frame (the CPU backend takes up to 25 windows a call: the
+  // blocks share their features). The exit gives a 5x5 search.
   bool full_oov_search = false;
-  for (size_t i = 1; i < run.results.size();) {
-    if (run.results[i].blocks_searched == 0) {
-      ++i;
-      continue;
-    }
-    int total = 0;
-    size_t j = i;
-    for (; j < run.results.size() && run.results[j].blocks_searched > 0; ++j) {
-      EXPECT_LE(run.results[j].blocks_searched, 5) << "frame " << j;
-      total += run.results[j].blocks_searched;
-    }
-    EXPECT_LE(total, 25) << "search starting at frame " << i;
-    full_oov_search |= total == 25;
-    i = j;
+  for (size_t i = 1; i < run.results.size(); ++i) {
+    const int blocks = run.results[i].blocks_searched;
+    if (blocks == 0) continue;
+    EXPECT_TRUE(blocks == 9 || blocks == 25) << "frame " << i << ": " << blocks << " blocks";
+    const std::vector<int>& calls = run.batches[i];
+    EXPECT_TRUE(std::any_of(calls.begin(), calls.end(), [&](int n) { return n >= blocks; }))
+        << "frame " << i << ": no call holds its " << blocks << " blocks";
+    full_oov_search |= blocks == 25;
   }
   EXPECT_TRUE(full_oov_search) << "no complete 5x5 out-of-view search";
   const double auc = eval::Auc(eval::SuccessCurve(ious));

@@ -21,6 +21,7 @@
 
 #include "kernels/backend.h"
 #include "service/tracker/tracker.h"
+#include "tests/tracker/recording_backend.h"
 #include "tests/tracker/scene.h"
 
 namespace wingman {
@@ -29,60 +30,6 @@ namespace {
 using test_scene::Scene;
 using test_scene::SmoothTexture;
 using test_scene::TargetState;
-
-// A backend that forwards to the CPU backend and counts the model updates it is asked for.
-class CountingBackend final : public kernels::Backend {
- public:
-  explicit CountingBackend(std::unique_ptr<kernels::Backend> inner) : inner_(std::move(inner)) {}
-
-  std::string_view name() const override { return inner_->name(); }
-  absl::StatusOr<kernels::ModelId> CreateTranslationModel(
-      const kernels::TranslationSpec& spec) override {
-    return inner_->CreateTranslationModel(spec);
-  }
-  absl::StatusOr<kernels::ModelId> CreateScaleModel(const kernels::ScaleSpec& spec) override {
-    return inner_->CreateScaleModel(spec);
-  }
-  absl::Status ReleaseModel(kernels::ModelId model) override { return inner_->ReleaseModel(model); }
-  absl::Status CopyModel(kernels::ModelId from, kernels::ModelId to) override {
-    return inner_->CopyModel(from, to);
-  }
-  absl::Status ReadTranslationFilter(kernels::ModelId model,
-                                     kernels::TranslationFilterState* state) override {
-    return inner_->ReadTranslationFilter(model, state);
-  }
-  absl::Status WriteTranslationFilter(kernels::ModelId model,
-                                      const kernels::TranslationFilterState& state) override {
-    return inner_->WriteTranslationFilter(model, state);
-  }
-  absl::Status DetectTranslation(const kernels::Frame& frame,
-                                 absl::Span<const kernels::TranslationDetectRequest> requests,
-                                 std::vector<kernels::TranslationDetectResult>* out) override {
-    return inner_->DetectTranslation(frame, requests, out);
-  }
-  absl::Status UpdateTranslation(
-      const kernels::Frame& frame,
-      absl::Span<const kernels::TranslationUpdateRequest> requests) override {
-    translation_updates += static_cast<int>(requests.size());
-    return inner_->UpdateTranslation(frame, requests);
-  }
-  absl::Status DetectScale(const kernels::Frame& frame,
-                           absl::Span<const kernels::ScaleDetectRequest> requests,
-                           std::vector<kernels::ScaleDetectResult>* out) override {
-    return inner_->DetectScale(frame, requests, out);
-  }
-  absl::Status UpdateScale(const kernels::Frame& frame,
-                           absl::Span<const kernels::ScaleUpdateRequest> requests) override {
-    scale_updates += static_cast<int>(requests.size());
-    return inner_->UpdateScale(frame, requests);
-  }
-
-  int translation_updates = 0;
-  int scale_updates = 0;
-
- private:
-  std::unique_ptr<kernels::Backend> inner_;
-};
 
 // The relation of a result's status to its PSR (tracker.h, TrackStatus and TrackerOptions;
 // tracker.cc, Update):
@@ -199,7 +146,7 @@ const Scenario& RunScenario(const Param& p, std::uint64_t seed) {
   if (auto it = cache.find(key); it != cache.end()) return it->second;
   Scenario& sc = cache[key];
   const Scene scene({320, 240}, {40.f, 32.f}, p.type, seed);
-  auto counting = std::make_shared<CountingBackend>(*kernels::CreateBackend({"cpu"}));
+  auto counting = std::make_shared<testing::RecordingBackend>(*kernels::CreateBackend({"cpu"}));
   auto tracker = Tracker::Create(TrackerOptions{}, counting);
   EXPECT_TRUE(tracker.ok()) << tracker.status();
   if (!tracker.ok()) return sc;
@@ -238,7 +185,7 @@ class LostTest : public ::testing::TestWithParam<Param> {};
 TEST_P(LostTest, DoesNotLearnWhileTheTargetIsGone) {
   const TrackerOptions options;
   for (std::uint64_t seed : kSeeds) {
-    SCOPED_TRACE(testing::Message() << "seed " << seed);
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
     const Scenario& sc = RunScenario(GetParam(), seed);
     ASSERT_EQ(static_cast<int>(sc.results.size()), kFrames);
     cv::Rect2f last_good;  // the last box with status kTracking
@@ -307,7 +254,7 @@ TEST_P(LostTest, ReportsLostWithinAFewFrames) {
   int max_frames_to_lost = kMaxFramesToLost;
   if (GetParam().vanish == Vanish::kBackground && GetParam().type != CV_8UC3) {
     for (std::uint64_t seed : kSeeds) {
-      SCOPED_TRACE(testing::Message() << "seed " << seed);
+      SCOPED_TRACE(::testing::Message() << "seed " << seed);
       const Scenario& sc = RunScenario(GetParam(), seed);
       for (int t = kVisible; t < kVisible + kGone; ++t) {
         EXPECT_NE(sc.results[t].status, TrackStatus::kTracking) << "frame " << t;
@@ -317,7 +264,7 @@ TEST_P(LostTest, ReportsLostWithinAFewFrames) {
     max_frames_to_lost += TrackerOptions{}.uncertain_lost_frames + 1;
   }
   for (std::uint64_t seed : kSeeds) {
-    SCOPED_TRACE(testing::Message() << "seed " << seed);
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
     const Scenario& sc = RunScenario(GetParam(), seed);
     ASSERT_EQ(static_cast<int>(sc.results.size()), kFrames);
     std::string psrs;

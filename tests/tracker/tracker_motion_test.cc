@@ -182,7 +182,7 @@ INSTANTIATE_TEST_SUITE_P(FrameTypes, EdgeCaseTest, ::testing::Values(CV_8UC1, CV
 TEST_P(EdgeCaseTest, TinyBoxes) {
   for (const cv::Size2f size :
        {cv::Size2f(3.f, 3.f), cv::Size2f(6.f, 4.f), cv::Size2f(1.f, 1.f), cv::Size2f(2.5f, 7.f)}) {
-    SCOPED_TRACE(testing::Message() << "box " << size);
+    SCOPED_TRACE(::testing::Message() << "box " << size);
     const Scene scene({160, 120}, size, GetParam(), 6);
     auto path = [](int t) { return TargetState{{80.3f + 0.6f * t, 60.2f + 0.3f * t}, 1.f}; };
     const RunStats st = Track(scene, path, 20);
@@ -223,7 +223,7 @@ TEST_P(EdgeCaseTest, BoxAtEveryBorder) {
       {0.5f, 0.5f}, {199.f, 149.f},                                // corners
   };
   for (const auto& c : centers) {
-    SCOPED_TRACE(testing::Message() << "center " << c);
+    SCOPED_TRACE(::testing::Message() << "center " << c);
     const Scene scene(frame, {20.f, 16.f}, GetParam(), 8);
     auto path = [c](int t) { return TargetState{{c.x + 0.1f * t, c.y}, 1.f}; };
     const RunStats st = Track(scene, path, 10);
@@ -247,7 +247,7 @@ TEST_P(EdgeCaseTest, TargetRunsIntoTheCorner) {
 TEST_P(EdgeCaseTest, VeryLargeBoxFillingTheFrame) {
   // The box is the whole frame, and then a bit larger than it.
   for (const cv::Size2f size : {cv::Size2f(640.f, 480.f), cv::Size2f(700.f, 520.f)}) {
-    SCOPED_TRACE(testing::Message() << "box " << size);
+    SCOPED_TRACE(::testing::Message() << "box " << size);
     const Scene scene({640, 480}, size, GetParam(), 10);
     auto path = [](int t) { return TargetState{{320.f + 0.5f * t, 240.f}, 1.f}; };
     const RunStats st = Track(scene, path, 6);
