@@ -11,7 +11,8 @@
 //     over the frames that ran a block search, and over the other frames without a measurement.
 // (2) The cost of the long-term machinery where nothing is lost: the synthetic frames before the
 //     occlusion (and each --seq sequence, all frames), long_term on and off in alternating runs,
-//     median over frames of the Update time, median over runs; the ratio of the fps.
+//     the mean and the median over frames of the Update time, median over runs; the cost is the
+//     ratio of the means (the throughput), the median's shown beside it.
 // Frames are rendered or decoded outside the timed span (Update's own time_ms is used).
 #include <algorithm>
 #include <cstdint>
@@ -78,10 +79,14 @@ bool Run(const wingman::sequence::SequenceSource& seq, int end, const TrackerOpt
   return true;
 }
 
-// Median per-frame ms with long_term on and off, alternating runs; prints the fps ratio.
+// Per-frame ms with long_term on and off, alternating runs: the median frame and the mean frame
+// (total time / frames: what the machinery costs in throughput), each the median over runs. The
+// cost is that of the mean: where a sequence's frames fall into two clusters (tracked frames,
+// which learn, and uncertain ones, which do not: vottir2015_horse), the median frame jumps
+// between the clusters when a few frames change status and says little about the work done.
 void CompareOnOff(const std::string& name, const wingman::sequence::SequenceSource& seq, int end,
                   int reps) {
-  std::vector<double> on, off;
+  std::vector<double> median_on, median_off, mean_on, mean_off;
   for (int rep = 0; rep < reps; ++rep) {
     for (bool lt : {true, false}) {
       TrackerOptions options;
@@ -91,14 +96,18 @@ void CompareOnOff(const std::string& name, const wingman::sequence::SequenceSour
         std::fprintf(stderr, "%s: run failed\n", name.c_str());
         return;
       }
-      (lt ? on : off).push_back(wingman::eval::Median(t.all));
+      double sum = 0.0;
+      for (double v : t.all) sum += v;
+      (lt ? median_on : median_off).push_back(wingman::eval::Median(t.all));
+      (lt ? mean_on : mean_off).push_back(t.all.empty() ? 0.0 : sum / static_cast<double>(t.all.size()));
     }
   }
-  const double ms_on = wingman::eval::Median(on), ms_off = wingman::eval::Median(off);
-  std::printf("no-loss %-28s frames %4d  median ms: long_term on %.3f off %.3f  fps on %.1f off "
-              "%.1f  cost %.1f %%\n",
-              name.c_str(), end - 1, ms_on, ms_off, 1000.0 / ms_on, 1000.0 / ms_off,
-              100.0 * (1.0 - ms_off / ms_on));
+  const double med_on = wingman::eval::Median(median_on), med_off = wingman::eval::Median(median_off);
+  const double avg_on = wingman::eval::Median(mean_on), avg_off = wingman::eval::Median(mean_off);
+  std::printf("no-loss %-28s frames %4d  mean ms: long_term on %.3f off %.3f (fps %.1f vs %.1f)  "
+              "median ms: on %.3f off %.3f  cost %.1f %% (mean), %.1f %% (median)\n",
+              name.c_str(), end - 1, avg_on, avg_off, 1000.0 / avg_on, 1000.0 / avg_off, med_on,
+              med_off, 100.0 * (avg_on / avg_off - 1.0), 100.0 * (med_on / med_off - 1.0));
 }
 
 // One line per frame: the tracker's status and confidence values beside the ground truth.

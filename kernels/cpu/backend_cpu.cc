@@ -200,22 +200,49 @@ class CpuBackend final : public Backend {
         }
       }
     }
+    // Requests whose window and feature geometry equal an earlier one's (the memory templates
+    // and H_rd beside H_t) take its spectra: only their correlation and peak are their own.
+    const int n = static_cast<int>(requests.size());
+    std::vector<int> source(n, -1);  // the earlier request whose spectra it takes
+    std::map<int, Scratch> kept;      // the spectra of requests that others take
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < i && shared[i] == nullptr; ++j) {
+        if (source[j] < 0 && shared[j] == nullptr &&
+            SameSpectra(*models[i], requests[i].window, *models[j], requests[j].window)) {
+          source[i] = j;
+          kept[j];
+          break;
+        }
+      }
+    }
+    const auto prepare = [&](int i, bool inner_parallel, Scratch* scratch) {
+      if (shared[i] != nullptr) {
+        CropCells(*shared[i], first_cell[i], models[i]->spec().cells, &scratch->features);
+      } else {
+        SampleFeatures(*regions[i], *models[i], requests[i].window, models[i]->spec().cells,
+                       inner_parallel, &scratch->patch, &scratch->features);
+      }
+      Spectra(*regions[i], *models[i], requests[i].window, inner_parallel, scratch);
+    };
+    for (auto& [i, scratch] : kept) prepare(i, parallel_, &scratch);
     // The requests of a batch (the blocks of a block search, several targets) are independent:
     // spread over the worker pool, each chunk with its own scratch. One request alone uses the
     // pool inside its steps instead.
     const bool across = parallel_ && requests.size() > 1;
     std::vector<absl::Status> status(requests.size());
-    cpu::ParallelFor(static_cast<int>(requests.size()), across, [&](int begin, int end) {
+    cpu::ParallelFor(n, across, [&](int begin, int end) {
       Scratch local;
       Scratch& scratch = across ? local : scratch_;
       for (int i = begin; i < end; ++i) {
-        if (shared[i] != nullptr) {
-          CropCells(*shared[i], first_cell[i], models[i]->spec().cells, &scratch.features);
+        const Scratch* from = &scratch;
+        if (source[i] >= 0) {
+          from = &kept.at(source[i]);
+        } else if (auto it = kept.find(i); it != kept.end()) {
+          from = &it->second;
         } else {
-          SampleFeatures(*regions[i], *models[i], requests[i].window, models[i]->spec().cells,
-                         !across, &scratch.patch, &scratch.features);
+          prepare(i, !across, &scratch);
         }
-        status[i] = DetectOne(*models[i], requests[i], *regions[i], !across, &scratch, &(*out)[i]);
+        status[i] = DetectOne(*models[i], requests[i], *from, &(*out)[i]);
       }
     });
     for (const absl::Status& s : status) {
@@ -224,11 +251,21 @@ class CpuBackend final : public Backend {
     return absl::OkStatus();
   }
 
-  // One translation detection from its region and its features (in scratch->features).
+  // Whether two requests see the same spectra and histogram bins: the same window, cells and
+  // cell size (hence the same cosine window), and the same histogram sampling.
+  static bool SameSpectra(const TranslationModel& a, const Window& wa, const TranslationModel& b,
+                          const Window& wb) {
+    const TranslationSpec& sa = a.spec();
+    const TranslationSpec& sb = b.spec();
+    return wa.center == wb.center && wa.size == wb.size && sa.cells == sb.cells &&
+           sa.cell_size == sb.cell_size && a.histogram.has_value() == b.histogram.has_value() &&
+           (!a.histogram || sa.histogram_bins == sb.histogram_bins);
+  }
+
+  // One translation detection from the window's spectra (and bins) in `scratch`.
   absl::Status DetectOne(const TranslationModel& model, const TranslationDetectRequest& req,
-                         const SourceRegion& region, bool inner_parallel, Scratch* scratch,
-                         TranslationDetectResult* r) const {
-    Spectra(region, model, req.window, inner_parallel, scratch);
+                         const Scratch& in, TranslationDetectResult* r) const {
+    const Scratch* scratch = &in;
     cv::Mat response;
     model.filter.Respond(scratch->spectra, &response);
     const cpu::PeakStats stats = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
@@ -259,6 +296,9 @@ class CpuBackend final : public Backend {
   absl::Status UpdateTranslation(const Frame& frame,
                                  absl::Span<const TranslationUpdateRequest> requests) override {
     if (auto s = CheckFrame(frame); !s.ok()) return s;
+    // A request on the window of the one before (H_rd learning beside H_t) reuses its spectra.
+    const TranslationModel* last = nullptr;
+    Window last_window;
     for (const auto& req : requests) {
       auto it = translation_.find(req.model);
       if (it == translation_.end()) {
@@ -268,11 +308,15 @@ class CpuBackend final : public Backend {
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
       if (auto s = CheckRateScale(req.histogram_rate_scale); !s.ok()) return s;
       TranslationModel& model = it->second;
-      const std::shared_ptr<const SourceRegion> region =
-          TranslationRegion(frame, model, req.window);
-      SampleFeatures(*region, model, req.window, model.spec().cells, parallel_, &scratch_.patch,
-                     &scratch_.features);
-      Spectra(*region, model, req.window, parallel_, &scratch_);
+      if (last == nullptr || !SameSpectra(model, req.window, *last, last_window)) {
+        const std::shared_ptr<const SourceRegion> region =
+            TranslationRegion(frame, model, req.window);
+        SampleFeatures(*region, model, req.window, model.spec().cells, parallel_, &scratch_.patch,
+                       &scratch_.features);
+        Spectra(*region, model, req.window, parallel_, &scratch_);
+        last = &model;
+        last_window = req.window;
+      }
       const BinMap& bins_ = scratch_.bins;
       if (model.histogram && model.histogram->trained() &&
           model.histogram->num_bins() != bins_.num_bins) {

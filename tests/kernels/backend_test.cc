@@ -123,6 +123,63 @@ TEST(BackendTest, BatchEqualsSingleCalls) {
   }
 }
 
+// Models correlated on one window in one call (H_t with its memory templates, H_rd) share that
+// window's spectra; each result is still exactly what the model gives alone, and a model with
+// histograms beside one without keeps its own.
+TEST(BackendTest, ModelsOnOneWindowGiveWhatTheyGiveAlone) {
+  auto b = Cpu();
+  const Frame frame{Texture(256, 256, 5), 21};
+  std::vector<ModelId> ids;
+  for (int k = 0; k < 4; ++k) {
+    TranslationSpec spec = Spec16();
+    if (k == 3) {
+      spec.histogram_weight = 0.3f;
+      spec.target_cells = {6.f, 6.f};
+    }
+    ids.push_back(b->CreateTranslationModel(spec).value());
+    // Each model learns a different place.
+    const TranslationUpdateRequest train{ids.back(), {{90.f + 20.f * k, 100.f}, {48.f, 48.f}}, 1.f};
+    ASSERT_TRUE(b->UpdateTranslation(frame, {&train, 1}).ok());
+  }
+  const Window w{{105.f, 103.f}, {48.f, 48.f}};
+  std::vector<TranslationDetectRequest> reqs;
+  for (ModelId id : ids) reqs.push_back({id, w, false});
+  reqs.push_back({ids[0], {{150.f, 130.f}, {48.f, 48.f}}, false});  // another window between
+  reqs.push_back({ids[1], w, false});
+  std::vector<TranslationDetectResult> batch;
+  ASSERT_TRUE(b->DetectTranslation(frame, reqs, &batch).ok());
+  for (size_t i = 0; i < reqs.size(); ++i) {
+    std::vector<TranslationDetectResult> one;
+    ASSERT_TRUE(b->DetectTranslation(frame, {&reqs[i], 1}, &one).ok());
+    EXPECT_EQ(batch[i].shift_cells, one[0].shift_cells) << i;
+    EXPECT_EQ(batch[i].psr, one[0].psr) << i;
+    EXPECT_EQ(batch[i].apce, one[0].apce) << i;
+  }
+  EXPECT_NE(batch[0].shift_cells, batch[1].shift_cells);  // different models, different answers
+  // Updates on one window: the same models as updating one at a time.
+  auto c = Cpu();
+  std::vector<ModelId> a_ids, c_ids;
+  for (int k = 0; k < 2; ++k) {
+    a_ids.push_back(b->CreateTranslationModel(Spec16()).value());
+    c_ids.push_back(c->CreateTranslationModel(Spec16()).value());
+  }
+  const std::vector<TranslationUpdateRequest> both = {{a_ids[0], w, 1.f}, {a_ids[1], w, 1.f}};
+  ASSERT_TRUE(b->UpdateTranslation(frame, both).ok());
+  for (int k = 0; k < 2; ++k) {
+    const TranslationUpdateRequest alone{c_ids[k], w, 1.f};
+    ASSERT_TRUE(c->UpdateTranslation(frame, {&alone, 1}).ok());
+  }
+  for (int k = 0; k < 2; ++k) {
+    TranslationFilterState sa, sc;
+    ASSERT_TRUE(b->ReadTranslationFilter(a_ids[k], &sa).ok());
+    ASSERT_TRUE(c->ReadTranslationFilter(c_ids[k], &sc).ok());
+    ASSERT_EQ(sa.numerators.size(), sc.numerators.size());
+    for (size_t ch = 0; ch < sa.numerators.size(); ++ch) {
+      EXPECT_EQ(cv::norm(sa.numerators[ch], sc.numerators[ch], cv::NORM_INF), 0.0) << k << " " << ch;
+    }
+  }
+}
+
 TEST(BackendTest, CopyModelGivesIdenticalResponses) {
   auto b = Cpu();
   const Frame frame{Texture(200, 200, 5), 30};
