@@ -940,6 +940,34 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return unions;
   }
 
+  // Records the sampling of `patches` patches of (cols + 2) x (rows + 2) cells of `cell` px (their
+  // SampleParams in `params`) into `patch_buffer`, and their fHOG into `out` (times `window`
+  // when given; complex or real), with `scratch` for fHOG's first stage.
+  absl::Status RecordSampleAndFhog(std::uint32_t rows, std::uint32_t cols, std::uint32_t cell,
+                                   std::uint32_t patches, const Buffer& params,
+                                   const Buffer& patch_buffer, const Buffer& scratch,
+                                   const Buffer* window, bool complex_output, const Buffer& out) {
+    vulkan::SampleArgs sa;
+    sa.out_width = (cols + 2) * cell;
+    sa.out_height = (rows + 2) * cell;
+    sa.patches = patches;
+    sa.regions = &regions_buffer_;
+    sa.params = &params;
+    sa.patches_out = &patch_buffer;
+    if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
+    vulkan::FhogArgs fa;
+    fa.rows = rows;
+    fa.cols = cols;
+    fa.cell_size = cell;
+    fa.patches = patches;
+    fa.patches_in = &patch_buffer;
+    fa.window = window;
+    fa.complex_output = complex_output;
+    fa.out = &out;
+    fa.scratch = &scratch;
+    return features_->RecordFhog(recorder_.get(), fa);
+  }
+
   // Records sampling + fHOG (windowed, complex) + forward FFT of a translation group into
   // ws.features (P x 32 x n complex). The group lists its windows on their own first (sampled
   // and fHOG'd as a batch), then each union's members together: the union patch is sampled and
@@ -971,25 +999,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
       auto params = ws->sample_params.as<vulkan::SampleParams>();
       for (std::uint32_t j = 0; j < alone; ++j) params[j] = samples[group.requests[j]].params;
-      vulkan::SampleArgs sa;
-      sa.out_width = out_w;
-      sa.out_height = out_h;
-      sa.patches = alone;
-      sa.regions = &regions_buffer_;
-      sa.params = &ws->sample_params;
-      sa.patches_out = &ws->patches;
-      if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
-      vulkan::FhogArgs fa;
-      fa.rows = rows;
-      fa.cols = cols;
-      fa.cell_size = cell;
-      fa.patches = alone;
-      fa.patches_in = &ws->patches;
-      fa.window = &pools_[group.pool].window;
-      fa.complex_output = true;
-      fa.out = &ws->features;
-      fa.scratch = &ws->fhog_scratch;
-      if (auto s = features_->RecordFhog(recorder_.get(), fa); !s.ok()) return s;
+      if (auto s = RecordSampleAndFhog(rows, cols, cell, alone, ws->sample_params, ws->patches,
+                                       ws->fhog_scratch, &pools_[group.pool].window,
+                                       /*complex_output=*/true, ws->features);
+          !s.ok()) {
+        return s;
+      }
     }
     // The unions, each a run of members.
     size_t used = 0;
@@ -1011,25 +1026,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         if (!s.ok()) return s;
       }
       ub.sample_params.as<vulkan::SampleParams>()[0] = shared.params;
-      vulkan::SampleArgs sa;
-      sa.out_width = (ucols + 2) * cell;
-      sa.out_height = (urows + 2) * cell;
-      sa.patches = 1;
-      sa.regions = &regions_buffer_;
-      sa.params = &ub.sample_params;
-      sa.patches_out = &ub.patch;
-      if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
-      vulkan::FhogArgs fa;
-      fa.rows = urows;
-      fa.cols = ucols;
-      fa.cell_size = cell;
-      fa.patches = 1;
-      fa.patches_in = &ub.patch;
-      fa.window = nullptr;
-      fa.complex_output = false;
-      fa.out = &ub.features;
-      fa.scratch = &ub.scratch;
-      if (auto s = features_->RecordFhog(recorder_.get(), fa); !s.ok()) return s;
+      if (auto s = RecordSampleAndFhog(urows, ucols, cell, 1, ub.sample_params, ub.patch,
+                                       ub.scratch, /*window=*/nullptr, /*complex_output=*/false,
+                                       ub.features);
+          !s.ok()) {
+        return s;
+      }
       auto crop = ub.crop_params.as<vulkan::CropMember>();
       for (std::uint32_t m = j; m < end; ++m) {
         const cv::Point first = samples[group.requests[m]].first_cell;
@@ -1175,25 +1177,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         params[j * s + n] = scale_params_[scale_param_offset_[i] + n];
       }
     }
-    vulkan::SampleArgs sa;
-    sa.out_width = out_w;
-    sa.out_height = out_h;
-    sa.patches = p;
-    sa.regions = &regions_buffer_;
-    sa.params = &ws->sample_params;
-    sa.patches_out = &ws->patches;
-    if (auto st = features_->RecordSample(recorder_.get(), sa); !st.ok()) return st;
-    vulkan::FhogArgs fa;
-    fa.rows = rows;
-    fa.cols = cols;
-    fa.cell_size = cell;
-    fa.patches = p;
-    fa.patches_in = &ws->patches;
-    fa.window = nullptr;
-    fa.complex_output = false;
-    fa.out = &ws->features;
-    fa.scratch = &ws->fhog_scratch;
-    if (auto st = features_->RecordFhog(recorder_.get(), fa); !st.ok()) return st;
+    if (auto st = RecordSampleAndFhog(rows, cols, cell, p, ws->sample_params, ws->patches,
+                                      ws->fhog_scratch, /*window=*/nullptr,
+                                      /*complex_output=*/false, ws->features);
+        !st.ok()) {
+      return st;
+    }
     vulkan::ScaleTransformArgs ta;
     ta.num_scales = s;
     ta.dim = dim;
