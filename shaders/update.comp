@@ -12,7 +12,7 @@ struct RequestParams {
   uint model;  // index of the model (A, B) to update; distinct across one dispatch
   uint label;  // index of the label spectrum Y
   float eta;   // learning rate
-  uint pad;
+  uint sample_index;  // the sample F_s it learns from: 0xFFFFFFFF = its own (s = r)
 };
 
 layout(std430, set = 0, binding = 0) readonly buffer Samples { vec2 f[]; };      // R x L x N
@@ -40,7 +40,8 @@ void main() {
   const bool replace = eta == 1.0;
   const vec2 yv = y[params.label * pc.n + k];
   const uint a_base = params.model * pc.channels * pc.n + k;
-  const uint f_base = r * pc.channels * pc.n + k;
+  const uint s = params.sample_index == 0xFFFFFFFFu ? r : params.sample_index;
+  const uint f_base = s * pc.channels * pc.n + k;
   float energy = 0.0;
   for (uint l = 0; l < pc.channels; ++l) {
     const vec2 fv = f[f_base + l * pc.n];

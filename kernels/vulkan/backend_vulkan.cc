@@ -131,6 +131,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
   int validation_error_count() const override { return context_->validation_error_count(); }
   int last_dispatch_count() const override { return recorder_->last_dispatch_count(); }
+  int last_translation_samples() const override { return last_translation_samples_; }
   std::string last_timings() const override {
     std::string out;
     for (const auto& t : recorder_->timings()) {
@@ -368,11 +369,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::vector<Group> groups = GroupByPool(models, /*distinct_models=*/false);
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
-      // Windows on their own first, then each union's members together (results map back
-      // through group.requests).
-      std::stable_sort(groups[g].requests.begin(), groups[g].requests.end(), [&](int a, int b) {
-        return samples[a].shared < samples[b].shared;
-      });
+      OrderGroup(models, windows, &groups[g], &samples);
       if (auto s = RecordTranslationFeatures(groups[g], models, samples, unions, &workspaces_[g]);
           !s.ok()) {
         return s;
@@ -440,6 +437,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::vector<bool> trained_before(models.size());
     for (size_t g = 0; g < groups.size(); ++g) {
       Workspace& ws = workspaces_[g];
+      OrderGroup(models, windows, &groups[g], &samples);
       const Group& group = groups[g];
       if (auto s = RecordTranslationFeatures(group, models, samples, {}, &ws); !s.ok()) return s;
       ModelPool& pool = pools_[group.pool];
@@ -455,7 +453,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         params[j].label = static_cast<std::uint32_t>(model.slot);
         // An untrained model is replaced (rate 1), as on the CPU.
         params[j].learning_rate = model.trained ? requests[i].learning_rate : 1.f;
-        params[j].pad = 0;
+        params[j].sample = SampleOf(group, samples, j);
         model.trained = true;
       }
       vulkan::UpdateArgs args;
@@ -520,6 +518,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         const ScaleModel& m = *models[group.requests[j]];
         params[j].model = static_cast<std::uint32_t>(m.slot);
         params[j].lambda = m.spec.lambda;
+        params[j].sample = vulkan::kOwnSample;
       }
       vulkan::CorrelateArgs c;
       c.n = s;
@@ -596,7 +595,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         params[j].model = static_cast<std::uint32_t>(model.slot);
         params[j].label = static_cast<std::uint32_t>(model.slot);
         params[j].learning_rate = model.trained ? requests[i].learning_rate : 1.f;
-        params[j].pad = 0;
+        params[j].sample = vulkan::kOwnSample;
         model.trained = true;
       }
       vulkan::UpdateArgs args;
@@ -621,6 +620,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     vulkan::SampleParams params;  // where its own patch is sampled (a window on its own)
     int shared = -1;              // else: its union (index into the call's SharedUnion list)
     cv::Point first_cell;         // and its top-left cell there
+    int follows = -1;             // or: the request on the same window whose spectra it takes
     cpu::BinMap bins;            // histogram bins (models with a histogram)
     cv::Mat histogram_response;  // detect: the histogram response (CV_32F, cells), merged later
     std::uint32_t histogram_offset = 0;
@@ -839,6 +839,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     staged_.clear();
     region_data_.clear();
     histogram_data_.clear();
+    last_translation_samples_ = 0;
     samples->assign(models.size(), TranslationSample{});
     // A union's region serves its members too (their histogram bins are sampled from it).
     std::vector<std::shared_ptr<const cpu::SourceRegion>> union_regions;
@@ -983,8 +984,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const std::uint32_t cell = static_cast<std::uint32_t>(spec.cell_size);
     const std::uint32_t out_w = (cols + 2) * cell;
     const std::uint32_t out_h = (rows + 2) * cell;
+    // Requests that take another's spectra come last and need no sample of their own.
+    std::uint32_t own = p;
+    while (own > 0 && samples[group.requests[own - 1]].follows >= 0) --own;
     std::uint32_t alone = 0;
-    while (alone < p && samples[group.requests[alone]].shared < 0) ++alone;
+    while (alone < own && samples[group.requests[alone]].shared < 0) ++alone;
     if (auto s = Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p); !s.ok()) {
       return s;
     }
@@ -1008,10 +1012,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     // The unions, each a run of members.
     size_t used = 0;
-    for (std::uint32_t j = alone; j < p;) {
+    for (std::uint32_t j = alone; j < own;) {
       const int u = samples[group.requests[j]].shared;
       std::uint32_t end = j;
-      while (end < p && samples[group.requests[end]].shared == u) ++end;
+      while (end < own && samples[group.requests[end]].shared == u) ++end;
       if (ws->unions.size() <= used) ws->unions.emplace_back();
       UnionBuffers& ub = ws->unions[used++];
       const SharedUnion& shared = unions[static_cast<size_t>(u)];
@@ -1054,8 +1058,47 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (auto s = features_->RecordCropCells(recorder_.get(), ca); !s.ok()) return s;
       j = end;
     }
-    return fft_->Record2D(recorder_.get(), ws->features, rows, cols, p * kChannels,
+    last_translation_samples_ += static_cast<int>(own);
+    return fft_->Record2D(recorder_.get(), ws->features, rows, cols, own * kChannels,
                           /*inverse=*/false);
+  }
+
+  // Orders a translation group for recording: windows on their own first, then each union's
+  // members together, then the requests that take the spectra of an earlier one on the same
+  // window with the same cells (H_t's memory templates, H_rd learning beside H_t: marked in
+  // samples[].follows). Results map back through group.requests.
+  static void OrderGroup(const std::vector<const TranslationModel*>& models,
+                         const std::vector<Window>& windows, Group* group,
+                         std::vector<TranslationSample>* samples) {
+    std::vector<TranslationSample>& s = *samples;
+    for (size_t a = 0; a < group->requests.size(); ++a) {
+      const int i = group->requests[a];
+      s[i].follows = -1;
+      if (s[i].shared >= 0) continue;
+      for (size_t b = 0; b < a; ++b) {
+        const int j = group->requests[b];
+        if (s[j].shared >= 0 || s[j].follows >= 0) continue;
+        if (windows[i].center == windows[j].center && windows[i].size == windows[j].size &&
+            models[i]->spec.cells == models[j]->spec.cells &&
+            models[i]->spec.cell_size == models[j]->spec.cell_size) {
+          s[i].follows = j;
+          break;
+        }
+      }
+    }
+    const auto rank = [&](int i) { return s[i].follows >= 0 ? 2 : s[i].shared >= 0 ? 1 : 0; };
+    std::stable_sort(group->requests.begin(), group->requests.end(), [&](int a, int b) {
+      return std::make_pair(rank(a), s[a].shared) < std::make_pair(rank(b), s[b].shared);
+    });
+  }
+
+  // The sample index of position j of an ordered group: its own, or its leader's position.
+  static std::uint32_t SampleOf(const Group& group, const std::vector<TranslationSample>& samples,
+                                size_t j) {
+    const int leader = samples[group.requests[j]].follows;
+    if (leader < 0) return vulkan::kOwnSample;
+    const auto it = std::find(group.requests.begin(), group.requests.end(), leader);
+    return static_cast<std::uint32_t>(it - group.requests.begin());
   }
 
   // Records correlation, inverse FFT and the peak reductions of a detection group.
@@ -1077,6 +1120,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const TranslationModel& m = *models[i];
       cparams[j].model = static_cast<std::uint32_t>(m.slot);
       cparams[j].lambda = m.spec.lambda;
+      cparams[j].sample = SampleOf(group, samples, j);
       pparams[j].exclusion = static_cast<std::uint32_t>(m.spec.psr_exclusion);
       const bool merge = !samples[i].histogram_response.empty();
       pparams[j].histogram_weight = merge ? m.spec.histogram_weight : 0.f;
@@ -1220,6 +1264,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   cpu::RegionCache regions_;
   std::vector<StagedRegion> staged_;
+  int last_translation_samples_ = 0;  // VulkanBackendInfo::last_translation_samples
   std::vector<float> region_data_;
   std::vector<float> histogram_data_;
   std::vector<vulkan::SampleParams> scale_params_;  // S per scale request, request-major

@@ -44,6 +44,9 @@ class VulkanBackendInfo {
   // Dispatches, barriers and per-dispatch timings ("label ms; ...") of the last submission.
   virtual int last_dispatch_count() const = 0;
   virtual std::string last_timings() const = 0;
+  // Translation windows of the last Detect/UpdateTranslation call whose spectra were computed
+  // (requests on a window that an earlier request of the call shares are not counted).
+  virtual int last_translation_samples() const = 0;
   // Makes the next submission fail as if the device were lost (tests of the error path).
   virtual void InjectDeviceLossForTesting() = 0;
 };

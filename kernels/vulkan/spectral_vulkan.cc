@@ -72,6 +72,13 @@ absl::Status SpectralKernels::RecordCorrelate(Recorder* recorder, const Correlat
         CheckBuffer("correlate", "response", a.responses, p * n * complex)}) {
     if (!s.ok()) return s;
   }
+  const auto params = a.patch_params->as<CorrelatePatch>();
+  for (std::size_t i = 0; i < p; ++i) {
+    if (params[i].sample != kOwnSample && params[i].sample >= p) {
+      return absl::InvalidArgumentError(absl::StrCat("correlate: patch ", i, " reads sample ",
+                                                     params[i].sample, " of ", p));
+    }
+  }
   const CorrelatePush push{a.n, a.channels, a.patches, a.models};
   const Buffer* buffers[] = {a.numerators, a.denominators, a.samples, a.patch_params, a.responses};
   return recorder->Dispatch(*correlate_, buffers, Recorder::AsBytes(push), GroupsFor(a.n),
@@ -92,6 +99,13 @@ absl::Status SpectralKernels::RecordUpdate(Recorder* recorder, const UpdateArgs&
         CheckBuffer("update", "numerator", a.numerators, m * l * n * complex),
         CheckBuffer("update", "denominator", a.denominators, m * n * sizeof(float))}) {
     if (!s.ok()) return s;
+  }
+  const auto params = a.request_params->as<UpdateRequest>();
+  for (std::size_t i = 0; i < r; ++i) {
+    if (params[i].sample != kOwnSample && params[i].sample >= r) {
+      return absl::InvalidArgumentError(absl::StrCat("update: request ", i, " reads sample ",
+                                                     params[i].sample, " of ", r));
+    }
   }
   const UpdatePush push{a.n, a.channels, a.requests, a.models, a.labels};
   const Buffer* buffers[] = {a.samples, a.label_spectra, a.request_params, a.numerators,

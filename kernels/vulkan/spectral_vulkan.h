@@ -16,14 +16,22 @@
 
 namespace wingman::kernels::vulkan {
 
+// A patch or request that reads its own sample: Z_p (F_r) for patch p (request r).
+inline constexpr std::uint32_t kOwnSample = 0xFFFFFFFFu;
+
 // Per-patch parameters of a correlation (std430 layout of correlate.comp's PatchParams).
 struct CorrelatePatch {
   std::uint32_t model = 0;  // which model (A_m, B_m) the patch is correlated with
   float lambda = 1e-2f;     // regularizer of eq. 7
+  // Which sample the patch correlates: kOwnSample (its own, Z_p), or the index of another
+  // patch's sample (several models on one window share its spectra); below `patches`.
+  std::uint32_t sample = kOwnSample;
+  std::uint32_t pad = 0;
 };
-static_assert(sizeof(CorrelatePatch) == 8);
+static_assert(sizeof(CorrelatePatch) == 16);
 
-// G_p[k] = sum_l conj(A_{m,l}[k]) Z_{p,l}[k] / (B_m[k] + lambda_p), m = patches[p].model.
+// G_p[k] = sum_l conj(A_{m,l}[k]) Z_{s,l}[k] / (B_m[k] + lambda_p), m = patches[p].model,
+// s = patches[p].sample (p for kOwnSample).
 struct CorrelateArgs {
   std::uint32_t n = 0;                   // frequencies per channel (the FFT grid's area)
   std::uint32_t channels = 0;            // L
@@ -41,7 +49,9 @@ struct UpdateRequest {
   std::uint32_t model = 0;    // which model to update; distinct across one dispatch
   std::uint32_t label = 0;    // which label spectrum Y
   float learning_rate = 1.f;  // eta; 1 replaces the model (its old contents are not read)
-  std::uint32_t pad = 0;
+  // Which sample the request learns from: kOwnSample (its own, F_r) or another request's
+  // index (several models learning from one window); below `requests`.
+  std::uint32_t sample = kOwnSample;
 };
 static_assert(sizeof(UpdateRequest) == 16);
 

@@ -244,6 +244,51 @@ TEST_F(VulkanBackendTest, SharedFeatureBlocksMatchCpuInAMixedBatch) {
   }
 }
 
+// Models correlated on one window (H_t with its memory templates, H_rd) share its spectra on the
+// device too: only the first computes sample, fHOG and FFT; each result still matches the CPU,
+// and learning two models from one window matches learning them one at a time.
+TEST_F(VulkanBackendTest, ModelsOnOneWindowShareItsSpectra) {
+  const Frame f0{TexturedFrame(CV_8UC3, 13), 401};
+  const Window w0{{320.f, 215.f}, {150.f, 120.f}};
+  std::vector<std::pair<ModelId, ModelId>> ids;
+  for (int k = 0; k < 3; ++k) {
+    ids.push_back(Both(Spec({40, 32}, k == 2 ? 0.3f : 0.f)));
+    // Each model learns a different place.
+    const Window wk{{300.f + 15.f * k, 205.f + 5.f * k}, w0.size};
+    ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{ids.back().first, wk, 1.f}}).ok());
+    ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{ids.back().second, wk, 1.f}}).ok());
+  }
+  std::vector<TranslationDetectRequest> rc, rv;
+  for (const auto& [c, v] : ids) {
+    rc.push_back({c, w0, false});
+    rv.push_back({v, w0, false});
+  }
+  std::vector<TranslationDetectResult> oc, ov;
+  ASSERT_TRUE(cpu_->DetectTranslation(f0, rc, &oc).ok());
+  ASSERT_TRUE(vulkan_->DetectTranslation(f0, rv, &ov).ok());
+  const int shared_dispatches = info_->last_dispatch_count();
+  for (size_t i = 0; i < ids.size(); ++i) ExpectSameDetection(oc[i], ov[i], "model " + std::to_string(i));
+  EXPECT_NE(ov[0].shift_cells, ov[1].shift_cells);  // different models, different answers
+  EXPECT_EQ(info_->last_translation_samples(), 1);  // one window's spectra for three models
+  // Three models on one window: the dispatches of one.
+  ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&rv[0], 1}, &ov).ok());
+  EXPECT_EQ(shared_dispatches, info_->last_dispatch_count());
+  // Two fresh models learn from one window in one call, as the CPU does one at a time.
+  auto [a, av] = Both(Spec({40, 32}, 0.f));
+  auto [b, bv] = Both(Spec({40, 32}, 0.f));
+  ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{av, w0, 1.f}, {bv, w0, 1.f}}).ok());
+  EXPECT_EQ(info_->last_translation_samples(), 1);
+  ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{a, w0, 1.f}}).ok());
+  ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{b, w0, 1.f}}).ok());
+  const Frame f1{TexturedFrame(CV_8UC3, 14), 402};
+  for (auto [c, v] : {std::pair{a, av}, std::pair{b, bv}}) {
+    const TranslationDetectRequest qc{c, w0, true}, qv{v, w0, true};
+    ASSERT_TRUE(cpu_->DetectTranslation(f1, {&qc, 1}, &oc).ok());
+    ASSERT_TRUE(vulkan_->DetectTranslation(f1, {&qv, 1}, &ov).ok());
+    ExpectSameDetection(oc[0], ov[0], "learned together");
+  }
+}
+
 TEST_F(VulkanBackendTest, ManyModelsOfSeveralSizesInOneCall) {
   // Ten models (the pool grows past its first capacity), two grid sizes, one call.
   const Frame f0{TexturedFrame(CV_8UC1, 3), 301};

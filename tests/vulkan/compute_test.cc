@@ -95,7 +95,7 @@ class RecorderTest : public VulkanTest {
       y_.as<float>()[2 * i + 1] = 0.f;
     }
     patch_.as<CorrelatePatch>()[0] = {0, 0.f};
-    request_.as<UpdateRequest>()[0] = {0, 0, 1.f, 0};
+    request_.as<UpdateRequest>()[0] = {0, 0, 1.f, kOwnSample};
   }
 
   CorrelateArgs Correlate(const Buffer* out) {

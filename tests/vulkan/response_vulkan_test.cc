@@ -674,8 +674,8 @@ TEST_F(VulkanResponseTest, ScaleChainMatchesScaleFilterCpu) {
   const cv::Mat label = cpu::GaussianLabelSpectrum1D(s, spec.label_sigma);
   std::memcpy(yb.data(), label.ptr<float>(), s * 8);
   // Requests in reverse model order: request q updates model r - 1 - q, patch q reads it.
-  Upload(std::vector<UpdateRequest>{{1, 0, 1.f, 0}, {0, 0, 1.f, 0}}, &u1);
-  Upload(std::vector<UpdateRequest>{{1, 0, 0.025f, 0}, {0, 0, 0.025f, 0}}, &u2);
+  Upload(std::vector<UpdateRequest>{{1, 0, 1.f, kOwnSample}, {0, 0, 1.f, kOwnSample}}, &u1);
+  Upload(std::vector<UpdateRequest>{{1, 0, 0.025f, kOwnSample}, {0, 0, 0.025f, kOwnSample}}, &u2);
   Upload(std::vector<CorrelatePatch>{{1, spec.lambda}, {0, spec.lambda}}, &cp);
 
   ScaleTransformArgs transform;

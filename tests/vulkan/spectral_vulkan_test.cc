@@ -285,8 +285,8 @@ TEST_F(VulkanTest, MatchesTranslationFilterCpu) {
   pack(zs, &z);
   const cv::Mat label = cpu::GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
   std::memcpy(y.data(), label.ptr<float>(), n * 8);
-  Upload(std::vector<UpdateRequest>{{0, 0, 1.f, 0}}, &r1);
-  Upload(std::vector<UpdateRequest>{{0, 0, 0.02f, 0}}, &r2);
+  Upload(std::vector<UpdateRequest>{{0, 0, 1.f, kOwnSample}}, &r1);
+  Upload(std::vector<UpdateRequest>{{0, 0, 0.02f, kOwnSample}}, &r2);
   Upload(std::vector<CorrelatePatch>{{0, spec.lambda}}, &pp);
 
   auto kernels = SpectralKernels::Create(*context_);
