@@ -155,7 +155,12 @@ int CameraClient(char** args) {
   co.address = address;
   auto camera = wingman::Client::Connect(co);
   if (!camera.ok()) return 1;
-  for (;;) StreamOnce(**camera, id, frames, init, "raw", nullptr, nullptr, nullptr, nullptr, rate);
+  for (;;) {
+    if (!StreamOnce(**camera, id, frames, init, "raw", nullptr, nullptr, nullptr, nullptr, rate)) {
+      std::fprintf(stderr, "camera process for %s: stream failed\n", id.c_str());
+      return 1;
+    }
+  }
 }
 
 }  // namespace

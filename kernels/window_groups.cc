@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 namespace wingman::kernels {
 namespace {
@@ -94,6 +95,31 @@ std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows,
   std::sort(out.begin(), out.end(),
             [](const WindowGroup& a, const WindowGroup& b) { return a.members[0] < b.members[0]; });
   return out;
+}
+
+std::vector<WindowGroup> GroupAlignedWindowsPerModel(const std::vector<Window>& windows,
+                                                     const std::vector<int>& keys,
+                                                     const std::vector<cv::Size>& cells) {
+  std::map<int, std::vector<int>> by_key;
+  for (int i = 0; i < static_cast<int>(windows.size()); ++i) by_key[keys[i]].push_back(i);
+  std::vector<WindowGroup> out;
+  for (const auto& [key, indices] : by_key) {
+    std::vector<Window> mine;
+    for (int i : indices) mine.push_back(windows[i]);
+    for (WindowGroup& g : GroupAlignedWindows(mine, cells[indices[0]])) {
+      for (int& m : g.members) m = indices[m];
+      out.push_back(std::move(g));
+    }
+  }
+  std::sort(out.begin(), out.end(),
+            [](const WindowGroup& a, const WindowGroup& b) { return a.members[0] < b.members[0]; });
+  return out;
+}
+
+bool SameSample(const Window& a, cv::Size cells_a, int cell_size_a, const Window& b,
+                cv::Size cells_b, int cell_size_b) {
+  return a.center == b.center && a.size == b.size && cells_a == cells_b &&
+         cell_size_a == cell_size_b;
 }
 
 }  // namespace wingman::kernels

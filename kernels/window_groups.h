@@ -35,6 +35,17 @@ std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows,
                                              int max_union_cells = 512,
                                              float tolerance_cells = 1e-3f);
 
+// GroupAlignedWindows for each model of a batch: `keys[i]` names window i's model and `cells[i]`
+// its grid. Members and the groups' order refer to the whole batch (indices into `windows`).
+std::vector<WindowGroup> GroupAlignedWindowsPerModel(const std::vector<Window>& windows,
+                                                     const std::vector<int>& keys,
+                                                     const std::vector<cv::Size>& cells);
+
+// Whether two windows give the same sample, features and spectra: the same window mapped to the
+// same grid of cells of the same size (hence the same cosine window too).
+bool SameSample(const Window& a, cv::Size cells_a, int cell_size_a, const Window& b,
+                cv::Size cells_b, int cell_size_b);
+
 }  // namespace wingman::kernels
 
 #endif  // WINGMAN_KERNELS_WINDOW_GROUPS_H_

@@ -174,30 +174,31 @@ class CpuBackend final : public Backend {
     // Windows of one model on a common grid of cells (a block search) share one feature map
     // (kernels/window_groups.h): its union patch is sampled and its fHOG computed once, here,
     // with the pool inside; each window then cuts its cells from it.
-    std::map<ModelId, std::vector<int>> by_model;
-    for (size_t i = 0; i < requests.size(); ++i) by_model[requests[i].model].push_back(static_cast<int>(i));
+    std::vector<Window> windows;
+    std::vector<int> keys;
+    std::vector<cv::Size> cells;
+    for (size_t i = 0; i < requests.size(); ++i) {
+      windows.push_back(requests[i].window);
+      keys.push_back(requests[i].model);
+      cells.push_back(models[i]->spec().cells);
+    }
     std::vector<const FeatureMap*> shared(requests.size(), nullptr);
     std::vector<cv::Point> first_cell(requests.size());
     std::vector<FeatureMap> union_features;
     union_features.reserve(requests.size());
-    for (const auto& [id, indices] : by_model) {
-      const TranslationModel& model = *models[indices[0]];
-      std::vector<Window> windows;
-      for (int i : indices) windows.push_back(requests[i].window);
-      for (const WindowGroup& g : GroupAlignedWindows(windows, model.spec().cells)) {
-        const Window& first = windows[g.members[0]];
-        const std::shared_ptr<const SourceRegion> region =
-            TranslationRegion(frame, model, g.union_window, g.union_cells,
-                              DecimationOf(model, first));
-        for (int m : g.members) regions[indices[m]] = region;
-        if (g.members.size() < 2) continue;
-        union_features.emplace_back();
-        SampleFeatures(*region, model, g.union_window, g.union_cells, parallel_, &scratch_.patch,
-                       &union_features.back());
-        for (size_t m = 0; m < g.members.size(); ++m) {
-          shared[indices[g.members[m]]] = &union_features.back();
-          first_cell[indices[g.members[m]]] = g.first_cell[m];
-        }
+    for (const WindowGroup& g : GroupAlignedWindowsPerModel(windows, keys, cells)) {
+      const TranslationModel& model = *models[g.members[0]];
+      const std::shared_ptr<const SourceRegion> region =
+          TranslationRegion(frame, model, g.union_window, g.union_cells,
+                            DecimationOf(model, windows[g.members[0]]));
+      for (int m : g.members) regions[m] = region;
+      if (g.members.size() < 2) continue;
+      union_features.emplace_back();
+      SampleFeatures(*region, model, g.union_window, g.union_cells, parallel_, &scratch_.patch,
+                     &union_features.back());
+      for (size_t m = 0; m < g.members.size(); ++m) {
+        shared[g.members[m]] = &union_features.back();
+        first_cell[g.members[m]] = g.first_cell[m];
       }
     }
     // Requests whose window and feature geometry equal an earlier one's (the memory templates
@@ -257,32 +258,31 @@ class CpuBackend final : public Backend {
                           const Window& wb) {
     const TranslationSpec& sa = a.spec();
     const TranslationSpec& sb = b.spec();
-    return wa.center == wb.center && wa.size == wb.size && sa.cells == sb.cells &&
-           sa.cell_size == sb.cell_size && a.histogram.has_value() == b.histogram.has_value() &&
+    return SameSample(wa, sa.cells, sa.cell_size, wb, sb.cells, sb.cell_size) &&
+           a.histogram.has_value() == b.histogram.has_value() &&
            (!a.histogram || sa.histogram_bins == sb.histogram_bins);
   }
 
   // One translation detection from the window's spectra (and bins) in `scratch`.
   absl::Status DetectOne(const TranslationModel& model, const TranslationDetectRequest& req,
-                         const Scratch& in, TranslationDetectResult* r) const {
-    const Scratch* scratch = &in;
+                         const Scratch& scratch, TranslationDetectResult* r) const {
     cv::Mat response;
-    model.filter.Respond(scratch->spectra, &response);
+    model.filter.Respond(scratch.spectra, &response);
     const cpu::PeakStats stats = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
     r->shift_cells = stats.shift;
     r->peak = stats.value;
     r->psr = stats.psr;
     r->apce = stats.apce;
     if (model.histogram) {
-      if (model.histogram->num_bins() != scratch->bins.num_bins) {
+      if (model.histogram->num_bins() != scratch.bins.num_bins) {
         return absl::InvalidArgumentError(absl::StrCat(
             "translation model ", req.model, " learned its histograms on ",
             model.histogram->num_bins() > 64 ? "colour" : "gray", " frames; this frame is ",
-            scratch->bins.num_bins > 64 ? "colour" : "gray"));
+            scratch.bins.num_bins > 64 ? "colour" : "gray"));
       }
       // Staple's merge: the peak of (1 - w) cf + w hist; confidence stays the filter's.
       cv::Mat hist_response;
-      model.histogram->Respond(scratch->bins, &hist_response);
+      model.histogram->Respond(scratch.bins, &hist_response);
       const float w = model.spec().histogram_weight;
       cv::addWeighted(response, 1.f - w, hist_response, w, 0.0, response);
       const cpu::PeakStats merged = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
@@ -383,7 +383,6 @@ class CpuBackend final : public Backend {
     return regions_.Get(frame, need, k, with_color);
   }
 
-  // The source region a translation window (plus one cell of normalization margin) samples.
   // The decimation a model's window is sampled at.
   static int DecimationOf(const TranslationModel& model, const Window& window) {
     const TranslationSpec& spec = model.spec();
@@ -399,10 +398,8 @@ class CpuBackend final : public Backend {
                                                         cv::Size cells = {}, int k = 0) {
     if (cells.empty()) cells = model.spec().cells;
     if (k == 0) k = DecimationOf(model, window);
-    const Window extended{window.center,
-                          {window.size.width * (cells.width + 2) / cells.width,
-                           window.size.height * (cells.height + 2) / cells.height}};
-    return Region(frame, cpu::WindowFootprint(extended, k), k, model.histogram.has_value());
+    return Region(frame, cpu::CellMarginFootprint(window, cells, k), k,
+                  model.histogram.has_value());
   }
 
   // Samples `window`, which maps to a grid of `cells` of the model's cell size, plus one cell of

@@ -116,6 +116,13 @@ cv::Rect WindowFootprint(const Window& window, int k) {
   return {x0, y0, x1 - x0, y1 - y0};
 }
 
+cv::Rect CellMarginFootprint(const Window& window, cv::Size cells, int k) {
+  const Window extended{window.center,
+                        {window.size.width * (cells.width + 2) / cells.width,
+                         window.size.height * (cells.height + 2) / cells.height}};
+  return WindowFootprint(extended, k);
+}
+
 void SampleBilinear(const SourceRegion& region, const Window& window, const cv::Size& window_px,
                     const cv::Size& out_size, cv::Mat* out) {
   out->create(out_size, CV_32FC1);

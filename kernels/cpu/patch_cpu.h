@@ -42,6 +42,10 @@ int DecimationFor(const cv::Size2f& window, const cv::Size& out);
 // The frame rectangle a window needs (with one pixel of interpolation margin and `k` rounding).
 cv::Rect WindowFootprint(const Window& window, int k);
 
+// The footprint of a window that maps to a grid of `cells` plus one cell of normalization margin
+// on every side (what fHOG of the window needs, kernels/cpu/fhog_cpu.h), at decimation k.
+cv::Rect CellMarginFootprint(const Window& window, cv::Size cells, int k);
+
 // Resamples `window` from the region to `out_size` pixels (bilinear; region border replicated).
 // Output pixel (u, v) samples the frame at window.center + ((u, v) + 0.5 - out_size / 2) * step,
 // step = window.size / window_out_size, where window_out_size is the size the window maps to

@@ -911,32 +911,26 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                                                              const TranslationModel& model,
                                                              const Window& window, cv::Size cells,
                                                              int k) {
-    const Window extended{window.center,
-                          {window.size.width * (cells.width + 2) / cells.width,
-                           window.size.height * (cells.height + 2) / cells.height}};
-    return regions_.Get(frame, cpu::WindowFootprint(extended, k), k, model.histogram.has_value());
+    return regions_.Get(frame, cpu::CellMarginFootprint(window, cells, k), k,
+                        model.histogram.has_value());
   }
 
   // The shared-feature unions of a detection call: per model, GroupAlignedWindows' groups of two
   // or more windows (the CPU backend's rule).
-  std::vector<SharedUnion> FindSharedUnions(const std::vector<const TranslationModel*>& models,
-                                            const std::vector<Window>& windows) {
+  static std::vector<SharedUnion> FindSharedUnions(
+      const std::vector<const TranslationModel*>& models, const std::vector<Window>& windows) {
+    std::map<const TranslationModel*, int> key_of;  // slots repeat across pools: key by model
+    std::vector<int> keys;
+    std::vector<cv::Size> cells;
+    for (const TranslationModel* m : models) {
+      keys.push_back(key_of.emplace(m, static_cast<int>(key_of.size())).first->second);
+      cells.push_back(m->spec.cells);
+    }
     std::vector<SharedUnion> unions;
-    std::map<const TranslationModel*, std::vector<int>> by_model;
-    for (size_t i = 0; i < models.size(); ++i) by_model[models[i]].push_back(static_cast<int>(i));
-    for (const auto& [model, indices] : by_model) {
-      std::vector<Window> mine;
-      for (int i : indices) mine.push_back(windows[i]);
-      for (const WindowGroup& g : GroupAlignedWindows(mine, model->spec.cells)) {
-        if (g.members.size() < 2) continue;
-        SharedUnion u;
-        u.model = model;
-        u.window = g.union_window;
-        u.cells = g.union_cells;
-        for (int m : g.members) u.members.push_back(indices[m]);
-        u.first_cell = g.first_cell;
-        unions.push_back(std::move(u));
-      }
+    for (const WindowGroup& g : GroupAlignedWindowsPerModel(windows, keys, cells)) {
+      if (g.members.size() < 2) continue;
+      unions.push_back({models[g.members[0]], g.union_window, g.union_cells, {}, g.members,
+                        g.first_cell});
     }
     return unions;
   }
@@ -1078,9 +1072,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       for (size_t b = 0; b < a; ++b) {
         const int j = group->requests[b];
         if (s[j].shared >= 0 || s[j].follows >= 0) continue;
-        if (windows[i].center == windows[j].center && windows[i].size == windows[j].size &&
-            models[i]->spec.cells == models[j]->spec.cells &&
-            models[i]->spec.cell_size == models[j]->spec.cell_size) {
+        if (SameSample(windows[i], models[i]->spec.cells, models[i]->spec.cell_size, windows[j],
+                       models[j]->spec.cells, models[j]->spec.cell_size)) {
           s[i].follows = j;
           break;
         }

@@ -1,6 +1,7 @@
 // The CPU backend's contract: model lifecycle and errors, batching, sub-cell translation and
 // scale recovery on rendered frames.
 #include "kernels/backend.h"
+#include "tests/kernels/texture.h"
 
 #include <cmath>
 
@@ -11,17 +12,7 @@
 namespace wingman::kernels {
 namespace {
 
-// A smooth random texture, 8-bit gray.
-cv::Mat Texture(int w, int h, std::uint64_t seed) {
-  cv::Mat f(h, w, CV_32FC1);
-  cv::RNG rng(seed);
-  rng.fill(f, cv::RNG::NORMAL, 128.0, 60.0);
-  cv::GaussianBlur(f, f, {0, 0}, 2.0);
-  cv::normalize(f, f, 0, 255, cv::NORM_MINMAX);
-  cv::Mat out;
-  f.convertTo(out, CV_8UC1);
-  return out;
-}
+using testing::Texture;
 
 TranslationSpec Spec16() {
   TranslationSpec spec;

@@ -1,6 +1,7 @@
 // Grouping of windows that share features (kernels/window_groups.h) against hand-computed
 // cases, and the CPU backend's shared-feature path against one window at a time.
 #include "kernels/window_groups.h"
+#include "tests/kernels/texture.h"
 
 #include <cmath>
 
@@ -64,17 +65,7 @@ TEST(WindowGroupsTest, UnionsAreBoundedPerSide) {
   EXPECT_EQ(groups[0].union_cells, cv::Size(16, 16));
 }
 
-// A smooth random texture, 8-bit, gray or BGR.
-cv::Mat Texture(int w, int h, std::uint64_t seed, int type) {
-  cv::Mat f(h, w, CV_32FC(CV_MAT_CN(type)));
-  cv::RNG rng(seed);
-  rng.fill(f, cv::RNG::NORMAL, 128.0, 60.0);
-  cv::GaussianBlur(f, f, {0, 0}, 2.0);
-  cv::normalize(f, f, 0, 255, cv::NORM_MINMAX);
-  cv::Mat out;
-  f.convertTo(out, type);
-  return out;
-}
+using testing::Texture;
 
 // A 5x5 block search in one call gives what the 25 windows give one at a time, with and without
 // Staple's histograms, gray and colour, decimated or not. The cells cut from the union map equal
@@ -88,7 +79,7 @@ TEST(SharedFeaturesTest, BlockSearchBatchEqualsOneWindowAtATime) {
     float window_px;  // 64: no decimation (16 cells x 4 px); 160: decimation 2
   };
   for (const Case& c : {Case{CV_8UC1, 0.f, 64.f}, Case{CV_8UC3, 0.3f, 64.f}, Case{CV_8UC1, 0.f, 160.f}}) {
-    SCOPED_TRACE(testing::Message() << "type " << c.type << " hist " << c.histogram_weight
+    SCOPED_TRACE(::testing::Message() << "type " << c.type << " hist " << c.histogram_weight
                                     << " window " << c.window_px);
     auto backend = CreateBackend({"cpu"});
     ASSERT_TRUE(backend.ok());

@@ -1,5 +1,5 @@
-// A test fixture with an in-process wingmand server on a free loopback port and a client of it
-// (the service tests that need no special server options).
+// A test fixture with an in-process wingmand server on a free loopback port and a client of it;
+// a fixture that needs other server options overrides Options().
 #ifndef WINGMAN_TESTS_SERVICE_IN_PROCESS_SERVER_H_
 #define WINGMAN_TESTS_SERVICE_IN_PROCESS_SERVER_H_
 
@@ -15,9 +15,11 @@ namespace wingman::testing {
 
 class InProcessServerTest : public ::testing::Test {
  protected:
+  virtual daemon::ServerOptions Options() const { return {}; }
+
   void SetUp() override {
     daemon::SetLogLevel(daemon::LogLevel::kWarn);
-    server_ = std::make_unique<daemon::Server>(daemon::ServerOptions{});
+    server_ = std::make_unique<daemon::Server>(Options());
     ASSERT_TRUE(server_->Start("127.0.0.1:0").ok());
     ClientOptions co;
     co.address = server_->address();
@@ -25,7 +27,10 @@ class InProcessServerTest : public ::testing::Test {
     ASSERT_TRUE(c.ok());
     client_ = *std::move(c);
   }
-  void TearDown() override { server_->Shutdown(); }
+  void TearDown() override {
+    client_.reset();
+    server_->Shutdown();
+  }
 
   std::unique_ptr<daemon::Server> server_;
   std::unique_ptr<Client> client_;

@@ -31,6 +31,7 @@
 #include "service/daemon/log.h"
 #include "service/daemon/server.h"
 #include "service/sequence/metrics.h"
+#include "tests/service/in_process_server.h"
 #include "tests/service/test_frames.h"
 
 namespace wingman {
@@ -47,25 +48,14 @@ void ExpectStatus(const absl::Status& s, absl::StatusCode code, const std::strin
                                                      << "'";
 }
 
-class ServerTest : public ::testing::Test {
+class ServerTest : public testing::InProcessServerTest {
  protected:
-  void SetUp() override {
-    daemon::SetLogLevel(daemon::LogLevel::kWarn);
+  daemon::ServerOptions Options() const override {
     daemon::ServerOptions o;
     o.service.max_sessions = 4;
     o.service.max_frame_pixels = 2048 * 2048;
     o.max_message_bytes = 8 << 20;
-    server_ = std::make_unique<daemon::Server>(o);
-    ASSERT_TRUE(server_->Start("127.0.0.1:0").ok());
-    ClientOptions co;
-    co.address = server_->address();
-    auto c = Client::Connect(co);
-    ASSERT_TRUE(c.ok());
-    client_ = *std::move(c);
-  }
-  void TearDown() override {
-    client_.reset();
-    server_->Shutdown();
+    return o;
   }
 
   // Streams frames [0, n) of `look` into `id` in lockstep, initializing on frame 0 from the
@@ -91,9 +81,6 @@ class ServerTest : public ::testing::Test {
     EXPECT_TRUE((*stream)->Finish().ok());
     return out;
   }
-
-  std::unique_ptr<daemon::Server> server_;
-  std::unique_ptr<Client> client_;
 };
 
 TEST_F(ServerTest, OpenListDescribeClose) {
