@@ -38,6 +38,56 @@ cv::Point2f BlockPeakToFrame(const Block& block, cv::Size cells, cv::Point2f shi
   return {block.center.x + shift_cells.x * px_x, block.center.y + shift_cells.y * px_y};
 }
 
+std::vector<float> ScaleFactors(int n, float step) {
+  if (n < 2 || !(step > 1.f)) return {1.f};
+  std::vector<float> factors;
+  factors.reserve(static_cast<size_t>(n));
+  const float mid = 0.5f * static_cast<float>(n - 1);
+  for (int k = 0; k < n; ++k) factors.push_back(std::pow(step, static_cast<float>(k) - mid));
+  return factors;
+}
+
+int GridForScale(int n, float factor, int max_n) {
+  if (n < 1 || !(factor > 0.f)) return std::max(0, std::min(n, max_n));
+  // A tolerance keeps n / factor that is a whole number up to rounding on that number.
+  const int g = static_cast<int>(std::ceil(static_cast<float>(n) / factor - 1e-3f));
+  return std::clamp(g, 1, std::max(1, max_n));
+}
+
+cv::Point2f InsideFrame(cv::Point2f c, cv::Size2f w, cv::Size frame) {
+  auto axis = [](float v, float half, float extent) {
+    if (2.f * half >= extent) return 0.5f * extent;
+    return std::clamp(v, half, extent - half);
+  };
+  return {axis(c.x, 0.5f * w.width, static_cast<float>(frame.width)),
+          axis(c.y, 0.5f * w.height, static_cast<float>(frame.height))};
+}
+
+std::vector<Block> BlockSearch(const BlockSearchSpec& spec, int repetition, cv::Size frame) {
+  const float g = std::pow(std::max(1.f, spec.growth), static_cast<float>(std::max(0, repetition)));
+  auto grow = [&](float a, int extent) {
+    return std::max(a, std::min(a * g, static_cast<float>(extent)));
+  };
+  const cv::Size2f area(grow(spec.area.width, frame.width), grow(spec.area.height, frame.height));
+  const float ratio = std::max(area.width / std::max(1e-6f, spec.area.width),
+                               area.height / std::max(1e-6f, spec.area.height));
+  const int max_grid = std::max(spec.grid, spec.max_grid);
+  const int grid =
+      std::min(max_grid, static_cast<int>(std::ceil(static_cast<float>(spec.grid) * ratio - 1e-3f)));
+  const cv::Point2f center = InsideFrame(spec.center, area, frame);
+  std::vector<float> order{1.f};
+  for (float k : spec.factors) {
+    if (k != 1.f) order.push_back(k);
+  }
+  std::vector<Block> blocks;
+  for (float k : order) {
+    const std::vector<Block> b =
+        BlockGrid(center, area, GridForScale(grid, k, max_grid), spec.window * k, spec.cells);
+    blocks.insert(blocks.end(), b.begin(), b.end());
+  }
+  return blocks;
+}
+
 float SizeChangeRatio(absl::Span<const float> sizes, float current) {
   if (sizes.size() < 2 || !(current > 0.f)) return 1.f;
   const size_t half = sizes.size() / 2;

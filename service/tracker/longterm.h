@@ -41,6 +41,38 @@ std::vector<Block> BlockGrid(cv::Point2f area_center, cv::Size2f area, int n, cv
 // shift (in cells of a `cells` grid covering the block's window), converted to frame px.
 cv::Point2f BlockPeakToFrame(const Block& block, cv::Size cells, cv::Point2f shift_cells);
 
+// The n scale factors of a multi-scale re-detection search, smallest first: step^(k - (n - 1) / 2)
+// for k = 0..n-1 (1 is among them for odd n). {1} for n < 2 or step <= 1.
+std::vector<float> ScaleFactors(int n, float step);
+
+// Blocks per side of an n x n grid searched at `factor` x the window size: ceil(n / factor) for
+// factor < 1 (smaller windows, more of them over the same area: the same coverage), otherwise
+// max(1, ceil(n / factor)) (larger windows, fewer), capped at `max_n`.
+int GridForScale(int n, float factor, int max_n);
+
+// A center moved so that a window of size `w` centred on it lies inside the frame (centred on
+// the frame along an axis where the window is larger than the frame).
+cv::Point2f InsideFrame(cv::Point2f c, cv::Size2f w, cv::Size frame);
+
+// One block search of a loss (TrackerOptions, "Block search"; SPEC section 2).
+struct BlockSearchSpec {
+  cv::Point2f center;          // the area's center, frame px (moved inside the frame)
+  cv::Size2f area;             // the first search's area, frame px
+  int grid = 3;                // the first search's blocks a side
+  float growth = 1.f;          // area growth per repetition
+  int max_grid = 8;            // the grown grid's largest side (a larger `grid` stays)
+  cv::Size2f window;           // the search window at the current size, frame px
+  cv::Size cells;              // the model's cells over the window (spacing in whole cells)
+  std::vector<float> factors{1.f};  // re-detection sizes (ScaleFactors)
+};
+
+// The blocks of the `repetition`-th (0-based) search: the area grown by growth^repetition on
+// each axis, each axis capped at the frame (never below the first area), the grid side grown by
+// the larger axis ratio (rounded up) up to max(grid, max_grid); then, at every factor, the
+// current size first, a BlockGrid of GridForScale(grid, factor, max(grid, max_grid)) blocks a
+// side with windows of factor x `window`, over the same area centred at InsideFrame(center).
+std::vector<Block> BlockSearch(const BlockSearchSpec& spec, int repetition, cv::Size frame);
+
 // Size change ratio (MPBTrack): the mean of the latter half of `sizes` (the stored sizes of good
 // frames, oldest first, e.g. sqrt of the box area) divided by `current`. 1 when fewer than two
 // sizes are stored or current <= 0.

@@ -144,6 +144,21 @@ absl::Status TrackerOptions::Validate() const {
   if (!(redetect_size_blend >= 0.f && redetect_size_blend <= 1.f)) {
     return Bad("redetect_size_blend", redetect_size_blend, "in [0, 1]");
   }
+  if (!(block_search_growth >= 1.f && block_search_growth <= 4.f)) {
+    return Bad("block_search_growth", block_search_growth, "in [1, 4]");
+  }
+  if (block_search_max_grid < 1 || block_search_max_grid > 16) {
+    return Bad("block_search_max_grid", block_search_max_grid, "in [1, 16]");
+  }
+  if (redetect_num_scales < 1 || redetect_num_scales > 7) {
+    return Bad("redetect_num_scales", redetect_num_scales, "in [1, 7]");
+  }
+  if (!(redetect_scale_step >= 1.f && redetect_scale_step <= 4.f)) {
+    return Bad("redetect_scale_step", redetect_scale_step, "in [1, 4]");
+  }
+  if (!(redetect_size_psr_penalty >= 0.f && redetect_size_psr_penalty <= 100.f)) {
+    return Bad("redetect_size_psr_penalty", redetect_size_psr_penalty, "in [0, 100]");
+  }
   if (trajectory_history < 1) return Bad("trajectory_history", trajectory_history, ">= 1");
   if (template_memory_size < 0 || template_memory_size > 64) {
     return Bad("template_memory_size", template_memory_size, "in [0, 64]");

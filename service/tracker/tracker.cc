@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -25,9 +26,9 @@ using kernels::ModelId;
 
 // Blocks per frame of a block search when TrackerOptions::max_blocks_per_frame is 0: what the
 // backend prefers per call (Backend::preferred_windows_per_call: 25 on the CPU backend, a 5x5
-// search within a 30 fps frame interval at 1280x720), else the whole search (at most 9 x 9
-// blocks) as one batch, one submission.
-constexpr int kWholeSearch = 81;
+// search within a 30 fps frame interval at 1280x720), else the whole search (every size's
+// grid) as one batch, one submission.
+constexpr int kWholeSearch = 1024;
 
 absl::Status CheckFrame(const cv::Mat& frame) {
   if (frame.empty()) return absl::InvalidArgumentError("frame is empty");
@@ -362,6 +363,13 @@ class DsstTracker final : public Tracker {
         result->box = last_box_;
         return absl::OkStatus();
       }
+      if (probation_ > 0 && loss_before_redetect_.has_value()) {
+        // A re-found target lost on its probation: the re-detection was false (see below).
+        const int since_redetection = options_.redetect_probation - probation_ + 1;
+        probation_ = 0;
+        ResumeLoss(f.image.size(), since_redetection, result);
+        return absl::OkStatus();
+      }
       EnterLoss(f.image.size(), result);
       return absl::OkStatus();
     }
@@ -397,8 +405,7 @@ class DsstTracker final : public Tracker {
     const bool confident =
         d.psr > options_.psr_update &&
         d.apce >= options_.apce_update_ratio * static_cast<float>(apce_mean_);
-    const bool weak =
-        !confident && d.psr < options_.weak_psr;
+    const bool weak = !confident && d.psr < options_.weak_psr;
     weak_streak_ = weak ? weak_streak_ + 1 : 0;
     const bool joint_drift =
         apce_ratio < options_.apce_drift_ratio && result->ts < options_.ts_quality &&
@@ -411,8 +418,16 @@ class DsstTracker final : public Tracker {
       center_ = old_center;
       scale_ = old_scale;
       weak_streak_ = 0;
+      const bool resume = failed_probation && loss_before_redetect_.has_value();
+      const int since_redetection = options_.redetect_probation - probation_ + 1;
       probation_ = 0;
-      EnterLoss(f.image.size(), result);
+      if (resume) {
+        // The re-found target failed its probation: a false re-detection. The loss goes on
+        // where it was (its prediction, search schedule and grown area), not from the false box.
+        ResumeLoss(f.image.size(), since_redetection, result);
+      } else {
+        EnterLoss(f.image.size(), result);
+      }
       result->drift = true;
       return absl::OkStatus();
     }
@@ -509,10 +524,54 @@ class DsstTracker final : public Tracker {
     return absl::OkStatus();
   }
 
+  // What a loss was when a re-detection ended it; restored when the re-found target fails its
+  // probation.
+  struct LossState {
+    BoxKalmanFilter kalman;
+    bool out_of_view = false;
+    int frames_lost = 0;
+    int block_searches = 0;
+    float scale = 1.f;
+    std::vector<cv::Point2f> trajectory;
+    cv::Rect2f confident_box;
+    cv::Point2f confident_velocity;
+    int frames_since_confident = 0;
+  };
+
+  LossState CurrentLoss(float scale) const {
+    return {kalman_,        out_of_view_,  frames_lost_,          block_searches_,
+            scale,          trajectory_,   confident_box_,        confident_velocity_,
+            frames_since_confident_};
+  }
+
+  // Back to the loss a re-detection ended (its result: lost or absent, the predicted box).
+  void ResumeLoss(const cv::Size& frame, int frames_since, TrackResult* result) {
+    const LossState& l = *loss_before_redetect_;
+    kalman_ = l.kalman;
+    out_of_view_ = l.out_of_view;
+    frames_lost_ = l.frames_lost + frames_since;
+    block_searches_ = l.block_searches;
+    scale_ = l.scale;
+    trajectory_ = l.trajectory;
+    confident_box_ = l.confident_box;
+    confident_velocity_ = l.confident_velocity;
+    frames_since_confident_ = l.frames_since_confident;
+    loss_before_redetect_.reset();
+    lost_ = true;
+    pending_blocks_.clear();
+    for (int i = 0; i < frames_since; ++i) kalman_.Predict();
+    result->status = out_of_view_ ? TrackStatus::kAbsent : TrackStatus::kLost;
+    result->predicted = true;
+    result->box = BoxAt(ClampedToFrame(PredictedCenter(), frame));
+    result->scale_psr = 0.f;
+  }
+
   // Switches to the loss handling on the current frame (its result: lost, predicted box).
   void EnterLoss(const cv::Size& frame, TrackResult* result) {
+    loss_before_redetect_.reset();
     lost_ = true;
     frames_lost_ = 1;
+    block_searches_ = 0;
     pending_blocks_.clear();
     // The target left the view when its last box touched the border (or its prediction leaves
     // the frame later, LostStep).
@@ -557,28 +616,43 @@ class DsstTracker final : public Tracker {
     }
     const cv::Point2f local = WindowInsideFrame(PredictedCenter(), frame);
     const kernels::Window window = WindowAt(local);
-    std::vector<kernels::TranslationDetectRequest> reqs{{translation_model_, window, false},
-                                                        {redetector_model_, window, false}};
+    // H_t and the initial template at the current size; H_rd at every re-detection size.
+    const std::vector<float> factors =
+        longterm::ScaleFactors(options_.redetect_num_scales, options_.redetect_scale_step);
+    std::vector<kernels::TranslationDetectRequest> reqs{{translation_model_, window, false}};
+    for (float k : factors) {
+      reqs.push_back({redetector_model_, {longterm::InsideFrame(local, window.size * k, frame), window.size * k},
+                      false});
+    }
     if (!templates_.empty()) reqs.push_back({templates_[0].model, window, false});
     const size_t local_requests = reqs.size();
 
-    // Block search: due block_search_after frames into the loss, then every interval.
+    // Block search: due block_search_after frames into the loss, then every interval, growing
+    // (longterm::BlockSearch).
     const int since = frames_lost_ - options_.block_search_after;
     if (since >= 0 && since % options_.block_search_interval == 0) {
+      cv::Point2f area_center = local;
+      cv::Size2f area = window.size * options_.block_area_factor;
+      int grid = options_.block_grid;
       if (out_of_view_) {
-        cv::Point2f mean = local;
         if (!trajectory_.empty()) {
-          mean = {0.f, 0.f};
-          for (const cv::Point2f& c : trajectory_) mean += c;
-          mean *= 1.f / static_cast<float>(trajectory_.size());
+          area_center = {0.f, 0.f};
+          for (const cv::Point2f& c : trajectory_) area_center += c;
+          area_center *= 1.f / static_cast<float>(trajectory_.size());
         }
-        const cv::Size2f area = window.size * options_.oov_area_factor;
-        pending_blocks_ = longterm::BlockGrid(InsideFrame(mean, area, frame), area,
-                                              options_.oov_block_grid, window.size, cells_);
-      } else {
-        pending_blocks_ = longterm::BlockGrid(local, window.size * options_.block_area_factor,
-                                              options_.block_grid, window.size, cells_);
+        area = window.size * options_.oov_area_factor;
+        grid = options_.oov_block_grid;
       }
+      longterm::BlockSearchSpec spec;
+      spec.center = area_center;
+      spec.area = area;
+      spec.grid = grid;
+      spec.growth = options_.block_search_growth;
+      spec.max_grid = options_.block_search_max_grid;
+      spec.window = window.size;
+      spec.cells = cells_;
+      spec.factors = factors;
+      pending_blocks_ = longterm::BlockSearch(spec, block_searches_++, frame);
     }
     const bool with_detector = detector_ != nullptr && options_.detector_redetect;
     const int preferred = backend_->preferred_windows_per_call();
@@ -591,13 +665,13 @@ class DsstTracker final : public Tracker {
       pending_blocks_.erase(pending_blocks_.begin());
     }
     for (const longterm::Block& b : blocks) reqs.push_back({redetector_model_, {b.center, b.window}, false});
-    // H_d in the same batch: a window of its own geometry for the current target size at every
-    // block's center.
+    // H_d in the same batch: a window of its own geometry for the block's target size (the
+    // current one x the block's re-detection size) at every block's center.
     const size_t detector_requests = reqs.size();
     std::vector<DetectorWindow> detector_windows;
     if (with_detector) {
       for (const longterm::Block& b : blocks) {
-        detector_windows.push_back({b.center, TargetSize()});
+        detector_windows.push_back({b.center, TargetSize() * (b.window.width / window.size.width)});
         reqs.push_back(detector_->Request(detector_windows.back()));
       }
     }
@@ -612,6 +686,7 @@ class DsstTracker final : public Tracker {
     // local search center; the best few are confirmed by H_t in one batch.
     struct Candidate {
       cv::Point2f center;
+      float scale = 1.f;  // the size it was found at, relative to the current one
       float score = 0.f;
     };
     std::vector<Candidate> candidates;
@@ -619,6 +694,7 @@ class DsstTracker final : public Tracker {
     for (size_t i = 0; i < det.size(); ++i) {
       if (det[i].psr <= options_.redetect_candidate_psr) continue;
       cv::Point2f c;
+      float k = 1.f;
       if (i >= detector_requests) {
         // H_d's peaks must pass its own acceptance (its PSR scale is not H_rd's).
         if (det[i].psr <= options_.detector_psr ||
@@ -627,13 +703,16 @@ class DsstTracker final : public Tracker {
         }
         const Detection d = detector_->ToDetection(detector_windows[i - detector_requests], det[i]);
         c = {d.box.x + 0.5f * d.box.width, d.box.y + 0.5f * d.box.height};
+        k = std::sqrt(d.box.area() / std::max(1e-6f, TargetSize().area()));
       } else {
-        const longterm::Block b = i < local_requests ? longterm::Block{local, window.size, 0, 0}
-                                                     : blocks[i - local_requests];
+        const longterm::Block b = i < local_requests
+                                      ? longterm::Block{reqs[i].window.center, reqs[i].window.size, 0, 0}
+                                      : blocks[i - local_requests];
         c = longterm::BlockPeakToFrame(b, cells_, det[i].shift_cells);
+        k = b.window.width / window.size.width;
       }
       const float d = static_cast<float>(cv::norm(c - local)) / (options_.redetect_distance_sigma * diag);
-      candidates.push_back({c, det[i].psr * std::exp(-0.5f * d * d)});
+      candidates.push_back({c, k, det[i].psr * std::exp(-0.5f * d * d)});
     }
     std::sort(candidates.begin(), candidates.end(),
               [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
@@ -649,20 +728,34 @@ class DsstTracker final : public Tracker {
       scale_ = std::clamp((1.f - options_.redetect_size_blend) * scale_ +
                               options_.redetect_size_blend * predicted_scale,
                           options_.min_scale, options_.max_scale);
+      // Each candidate at its own size (relative to the blended one), within the scale limits.
+      const float blended_scale = scale_;
+      auto candidate_scale = [&](const Candidate& c) {
+        return std::clamp(blended_scale * c.scale, options_.min_scale, options_.max_scale);
+      };
       std::vector<kernels::TranslationDetectRequest> creqs;
-      for (const Candidate& c : candidates) creqs.push_back({translation_model_, WindowAt(c.center), false});
+      for (const Candidate& c : candidates) {
+        creqs.push_back({translation_model_, {c.center, window_base_ * candidate_scale(c)}, false});
+      }
       std::vector<kernels::TranslationDetectResult> conf;
       if (auto s = backend_->DetectTranslation(f, creqs, &conf); !s.ok()) return s;
       int accepted = -1;
       for (const auto& c : conf) result->confirm_psr = std::max(result->confirm_psr, c.psr);
       for (size_t i = 0; i < conf.size() && accepted < 0; ++i) {
-        if (conf[i].psr > options_.redetect_confirm_psr &&
+        // A candidate found at another size needs a stronger confirmation: smaller windows
+        // especially match patches of background (less context).
+        const float need = options_.redetect_confirm_psr *
+                           (1.f + options_.redetect_size_psr_penalty *
+                                      std::abs(std::log(std::max(1e-3f, candidates[i].scale))));
+        if (conf[i].psr > need &&
             conf[i].apce >= options_.redetect_confirm_apce_ratio * static_cast<float>(apce_mean_)) {
           accepted = static_cast<int>(i);
         }
       }
       if (accepted >= 0) {
         const kernels::TranslationDetectResult& c = conf[accepted];
+        loss_before_redetect_ = CurrentLoss(previous_scale);
+        scale_ = candidate_scale(candidates[accepted]);
         const cv::Point2f ppc = PxPerCell();
         center_ = candidates[accepted].center +
                   cv::Point2f(c.shift_cells.x * ppc.x, c.shift_cells.y * ppc.y);
@@ -733,15 +826,7 @@ class DsstTracker final : public Tracker {
   // A search center moved so that the current search window lies inside the frame (centred on
   // the frame along an axis where the window is larger than the frame).
   cv::Point2f WindowInsideFrame(cv::Point2f c, const cv::Size& frame) const {
-    return InsideFrame(c, window_base_ * scale_, frame);
-  }
-  static cv::Point2f InsideFrame(cv::Point2f c, cv::Size2f w, const cv::Size& frame) {
-    auto axis = [](float v, float half, float extent) {
-      if (2.f * half >= extent) return 0.5f * extent;
-      return std::clamp(v, half, extent - half);
-    };
-    return {axis(c.x, 0.5f * w.width, static_cast<float>(frame.width)),
-            axis(c.y, 0.5f * w.height, static_cast<float>(frame.height))};
+    return longterm::InsideFrame(c, window_base_ * scale_, frame);
   }
 
   // The center may leave the frame by at most half the target (the box keeps an overlap).
@@ -780,8 +865,10 @@ class DsstTracker final : public Tracker {
   double peak_mean_ = 0.0;  // running mean response peak of the same frames (TS)
   int peak_count_ = 0;
   int num_updates_ = 0;
+  int block_searches_ = 0;          // block searches so far in this loss
   // Long-term state.
   BoxKalmanFilter kalman_;
+  std::optional<LossState> loss_before_redetect_;  // while a re-found target is on probation
   bool lost_ = false;
   bool out_of_view_ = false;
   int frames_lost_ = 0;

@@ -149,7 +149,26 @@ struct TrackerOptions {
   float oov_area_factor = 3.f;
   int oov_block_grid = 5;
   int max_blocks_per_frame = 0;
+  // The k-th repetition (k = 0, 1, ...) of the block search in one loss covers
+  // block_search_growth^k x the area above, up to the frame, with the grid grown alike up to
+  // block_search_max_grid blocks a side (a grid of the options above that is larger stays):
+  // a target lost for long can be anywhere, and a small target's 2x area is a small part of the
+  // frame. 1 = the area above every time.
+  float block_search_growth = 1.5f;
+  int block_search_max_grid = 8;
   float redetect_size_blend = 0.5f;
+  // Multi-scale re-detection: H_rd searches the local window and every block at
+  // redetect_num_scales sizes, redetect_scale_step^k x the current one (k centred on 0), since a
+  // target that comes back (after a turn, a look away, an occlusion) is often nearer or farther
+  // than when it was lost; a candidate is confirmed by H_t at its own size, which becomes the
+  // tracker's. The block grid at a smaller size has proportionally more blocks (the same area
+  // covered: longterm::GridForScale). 1 = the current size only.
+  // A candidate found at k x the current size is confirmed only with H_t's PSR above
+  // redetect_confirm_psr x (1 + redetect_size_psr_penalty x |ln k|) (at k = 0.59: 1.53 x):
+  // smaller windows see less context and match patches of background more easily.
+  int redetect_num_scales = 5;
+  float redetect_scale_step = 1.3f;
+  float redetect_size_psr_penalty = 1.f;
   int trajectory_history = 30;
   // Template memory (MPBTrack's dynamic templates): up to template_memory_size templates (a
   // filter trained on one frame's sample), one taken at most every template_interval tracked

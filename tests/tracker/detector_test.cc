@@ -599,7 +599,12 @@ int ReacquisitionDelay(bool with_detector) {
       ++block_frames;
       EXPECT_FALSE(backend->detect_batches.empty());
       if (with_detector && !backend->detect_batches.empty()) {
-        EXPECT_EQ(backend->detect_batches.front(), 3 + 2 * r->blocks_searched) << "frame " << i;
+        // The local search (H_t, H_rd at every re-detection size, the initial template), then
+        // H_rd and H_d at every block.
+        const TrackerOptions defaults;
+        EXPECT_EQ(backend->detect_batches.front(),
+                  2 + defaults.redetect_num_scales + 2 * r->blocks_searched)
+            << "frame " << i;
       }
     }
     const sequence::GroundTruthBox gt = scenes.with_target->GroundTruth(i);

@@ -71,6 +71,101 @@ TEST(BlockGridTest, DegenerateGrids) {
   EXPECT_EQ(one[0].center, cv::Point2f(7.f, 9.f));
 }
 
+TEST(ScaleFactorsTest, PowersOfTheStepCentredOnOne) {
+  const std::vector<float> three = ScaleFactors(3, 1.6f);
+  ASSERT_EQ(three.size(), 3u);
+  EXPECT_NEAR(three[0], 0.625f, 1e-6);  // 1 / 1.6
+  EXPECT_EQ(three[1], 1.f);
+  EXPECT_NEAR(three[2], 1.6f, 1e-6);
+  // An even count straddles 1: 2^-0.5, 2^0.5.
+  const std::vector<float> two = ScaleFactors(2, 2.f);
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_NEAR(two[0], 0.70710678f, 1e-6);
+  EXPECT_NEAR(two[1], 1.41421356f, 1e-6);
+  const std::vector<float> five = ScaleFactors(5, 1.5f);
+  ASSERT_EQ(five.size(), 5u);
+  EXPECT_NEAR(five[0], 1.f / 2.25f, 1e-6);
+  EXPECT_NEAR(five[4], 2.25f, 1e-6);
+  // One size, or no step: the current size only.
+  EXPECT_EQ(ScaleFactors(1, 1.6f), std::vector<float>{1.f});
+  EXPECT_EQ(ScaleFactors(3, 1.f), std::vector<float>{1.f});
+  EXPECT_EQ(ScaleFactors(0, 2.f), std::vector<float>{1.f});
+}
+
+TEST(GridForScaleTest, SmallerWindowsGetMoreBlocksOverTheSameArea) {
+  EXPECT_EQ(GridForScale(3, 1.f, 8), 3);
+  EXPECT_EQ(GridForScale(3, 0.625f, 8), 5);   // ceil(4.8)
+  EXPECT_EQ(GridForScale(3, 0.5f, 8), 6);     // exactly 6, no rounding up to 7
+  EXPECT_EQ(GridForScale(3, 1.6f, 8), 2);     // ceil(1.875)
+  EXPECT_EQ(GridForScale(3, 4.f, 8), 1);      // never below one block
+  EXPECT_EQ(GridForScale(5, 0.625f, 6), 6);   // capped: 8 -> 6
+  EXPECT_EQ(GridForScale(5, 0.625f, 16), 8);
+}
+
+// A 76x68 px window over 19x17 cells (4 px a cell) in a 640x480 frame; the first search is 3x3
+// blocks over 152x136 px, at the sizes 0.625, 1 and 1.6.
+BlockSearchSpec ThreeSizeSpec(float growth) {
+  BlockSearchSpec spec;
+  spec.center = {100.f, 100.f};
+  spec.area = {152.f, 136.f};
+  spec.grid = 3;
+  spec.growth = growth;
+  spec.max_grid = 8;
+  spec.window = {76.f, 68.f};
+  spec.cells = {19, 17};
+  spec.factors = ScaleFactors(3, 1.6f);
+  return spec;
+}
+
+TEST(BlockSearchTest, FirstSearchHasAGridPerSizeCurrentSizeFirst) {
+  const std::vector<Block> b = BlockSearch(ThreeSizeSpec(1.5f), 0, {640, 480});
+  ASSERT_EQ(b.size(), 9u + 25u + 4u);
+  // Size 1: spacing 152 / 3 = 50.67 px = 12.67 cells -> 13 cells = 52 px; 136 / 3 = 45.33 px
+  // = 11.33 cells -> 11 = 44 px. The area lies inside the frame: centred on (100, 100).
+  EXPECT_EQ(b[0].window, cv::Size2f(76.f, 68.f));
+  EXPECT_NEAR(b[0].center.x, 48.f, 1e-4);
+  EXPECT_NEAR(b[0].center.y, 56.f, 1e-4);
+  EXPECT_NEAR(b[4].center.x, 100.f, 1e-4);
+  // Size 0.625: 47.5x42.5 px windows (2.5 px a cell), ceil(3 / 0.625) = 5 a side; spacing
+  // 30.4 px = 12.16 cells -> 12 = 30 px, 27.2 px = 10.88 cells -> 11 = 27.5 px.
+  EXPECT_EQ(b[9].window, cv::Size2f(47.5f, 42.5f));
+  EXPECT_NEAR(b[9].center.x, 40.f, 1e-4);
+  EXPECT_NEAR(b[9].center.y, 45.f, 1e-4);
+  // Size 1.6: 121.6x108.8 px windows (6.4 px a cell), ceil(3 / 1.6) = 2 a side; spacing 76 px
+  // = 11.875 cells -> 12 = 76.8 px, 68 px = 10.625 cells -> 11 = 70.4 px; centres at +-half.
+  EXPECT_NEAR(b[34].window.width, 121.6f, 1e-4);
+  EXPECT_NEAR(b[34].center.x, 61.6f, 1e-4);
+  EXPECT_NEAR(b[34].center.y, 64.8f, 1e-4);
+}
+
+TEST(BlockSearchTest, RepetitionsGrowTheAreaAndTheGridUpToTheFrame) {
+  const BlockSearchSpec spec = ThreeSizeSpec(1.5f);
+  // Second search: 228x204 px, 5x5 blocks; its centre moved inside the frame to (114, 102).
+  const std::vector<Block> second = BlockSearch(spec, 1, {640, 480});
+  ASSERT_EQ(second.size(), 25u + 64u + 16u);  // 5, ceil(5 / 0.625) = 8, ceil(5 / 1.6) = 4
+  EXPECT_NEAR(second[12].center.x, 114.f, 1e-4);
+  EXPECT_NEAR(second[12].center.y, 102.f, 1e-4);
+  // Fifth: 1.5^4 = 5.06 x the area, capped at the frame (640x480, centred on it); the grid
+  // ceil(3 x 640 / 152) = 13 capped at 8 (and 8 at size 0.625), ceil(8 / 1.6) = 5 at size 1.6.
+  const std::vector<Block> fifth = BlockSearch(spec, 4, {640, 480});
+  ASSERT_EQ(fifth.size(), 64u + 64u + 25u);
+  const cv::Point2f mid = 0.5f * (fifth[27].center + fifth[36].center);  // rows 3 and 4, col 3 & 4
+  EXPECT_NEAR(0.5f * (fifth[27].center.x + fifth[28].center.x), 320.f, 1e-3);
+  EXPECT_NEAR(mid.y, 240.f, 1e-3);
+  // No growth: every repetition is the first search.
+  EXPECT_EQ(BlockSearch(ThreeSizeSpec(1.f), 5, {640, 480}).size(), 38u);
+  // One size: the paper's 3x3 search.
+  BlockSearchSpec one = ThreeSizeSpec(1.f);
+  one.factors = {1.f};
+  EXPECT_EQ(BlockSearch(one, 0, {640, 480}).size(), 9u);
+}
+
+TEST(InsideFrameTest, MovesAWindowIntoTheFrameOrCentresIt) {
+  EXPECT_EQ(InsideFrame({10.f, 200.f}, {100.f, 50.f}, {640, 480}), cv::Point2f(50.f, 200.f));
+  EXPECT_EQ(InsideFrame({630.f, 470.f}, {100.f, 50.f}, {640, 480}), cv::Point2f(590.f, 455.f));
+  EXPECT_EQ(InsideFrame({10.f, 10.f}, {700.f, 50.f}, {640, 480}), cv::Point2f(320.f, 25.f));
+}
+
 TEST(BlockPeakToFrameTest, ShiftInCellsBecomesFramePixels) {
   // A 80x40 px window over a 20x10 cell grid: 4 px per cell on both axes.
   const Block b{{200.f, 100.f}, {80.f, 40.f}, 0, 0};

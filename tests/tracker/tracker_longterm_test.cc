@@ -219,14 +219,17 @@ TEST_P(SyntheticLongTermTest, ReportsTheAbsencesAndReacquires) {
   for (double v : run.iou) {
     if (v >= 0.0) ious.push_back(v);
   }
-  // A block search is one batch: its 9 (3x3) or 25 (5x5, out of view) blocks go into one
-  // DetectTranslation call of one frame (the CPU backend takes up to 25 windows a call: the
-  // blocks share their features). The exit gives a 5x5 search.
+  // A frame's share of a block search is one batch: the CPU backend takes up to 25 windows a
+  // call (the blocks of one size share their features), so a search goes 25 blocks a frame,
+  // its grid at the current size first; all of a frame's blocks are in one DetectTranslation
+  // call. The exit gives a 5x5 search at the current size: the 25 blocks of one frame.
+  const int per_call = kernels::CreateBackend({"cpu"}).value()->preferred_windows_per_call();
+  ASSERT_EQ(per_call, 25);
   bool full_oov_search = false;
   for (size_t i = 1; i < run.results.size(); ++i) {
     const int blocks = run.results[i].blocks_searched;
     if (blocks == 0) continue;
-    EXPECT_TRUE(blocks == 9 || blocks == 25) << "frame " << i << ": " << blocks << " blocks";
+    EXPECT_LE(blocks, per_call) << "frame " << i;
     const std::vector<int>& calls = run.batches[i];
     EXPECT_TRUE(std::any_of(calls.begin(), calls.end(), [&](int n) { return n >= blocks; }))
         << "frame " << i << ": no call holds its " << blocks << " blocks";
@@ -280,22 +283,26 @@ TEST(DevSetLongTermTest, Car14OutOfViewAndBack) {
   EXPECT_GT(hits, longest.begin / 2);
 }
 
-// With max_blocks_per_frame = 25 (as on a GPU backend) a whole 5x5 search is one
-// DetectTranslation call: the local windows and all 25 blocks in one batch.
+// With no limit on the blocks per frame (as on a GPU backend) a whole search, every size's
+// grid, is one DetectTranslation call: the local windows (H_t, H_rd at every size, the initial
+// template) and all the blocks in one batch (longterm::BlockSearch: at least a 3x3 grid at the
+// current size and a block at every other size).
 TEST(BlockSearchBatchTest, AWholeSearchInOneBatch) {
   auto seq = sequence::MakeBuiltinSynthetic(sequence::SyntheticLook::kDay);
   ASSERT_TRUE(seq.ok()) << seq.status();
   TrackerOptions options;
-  options.max_blocks_per_frame = 25;
+  options.max_blocks_per_frame = 1024;
   const TrackRun run = RunSequence(**seq, options);
   int searches = 0;
   for (size_t i = 1; i < run.results.size(); ++i) {
     const TrackResult& r = run.results[i];
     if (r.blocks_searched == 0) continue;
     ++searches;
-    EXPECT_TRUE(r.blocks_searched == 9 || r.blocks_searched == 25) << "frame " << i;
+    // At least the current size's grid and one block at each other size, all in one call.
+    EXPECT_GE(r.blocks_searched, 9 + options.redetect_num_scales - 1) << "frame " << i;
     ASSERT_FALSE(run.batches[i].empty());
-    EXPECT_EQ(run.batches[i].front(), r.blocks_searched + 3) << "frame " << i;  // H_t, H_rd, init
+    EXPECT_EQ(run.batches[i].front(), r.blocks_searched + 2 + options.redetect_num_scales)
+        << "frame " << i;
   }
   EXPECT_GE(searches, 1);
 }

@@ -1,0 +1,212 @@
+// Re-detection after a loss (service/tracker/tracker.h, "Multi-scale re-detection" and the
+// growing block search): a target that comes back at another size (nearer or farther than when
+// it was lost) or far from where it was lost must be found again, at its new size, and the
+// same scenes with the paper's fixed search (one size, the same area every time) show what the
+// extensions add. A false re-detection that fails its probation must not move the search.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "kernels/backend.h"
+#include "service/tracker/tracker.h"
+#include "tests/tracker/scene.h"
+
+namespace wingman {
+namespace {
+
+using test_scene::Scene;
+using test_scene::TargetState;
+
+float IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
+  const float inter = (a & b).area();
+  const float uni = a.area() + b.area() - inter;
+  return uni > 0.f ? inter / uni : 0.f;
+}
+
+// The scene: visible for kVisible frames (drifting slowly), gone behind a pillar for kGone
+// frames, then back (the pillar gone), still, at `back`, for kBack frames.
+constexpr int kVisible = 30;
+constexpr int kGone = 30;
+constexpr int kBack = 90;
+
+struct Reacquisition {
+  int delay = -1;          // frames after the return until IoU > 0.5 with a measurement; -1 never
+  float size_ratio = 0.f;  // sqrt(box area / true area) on that frame
+  bool false_measurement = false;  // a measurement while the target was gone
+};
+
+Reacquisition RunScene(const Scene& scene, TargetState back, const TrackerOptions& options,
+                       int flash = -1, std::vector<TrackResult>* results = nullptr) {
+  Reacquisition out;
+  auto backend = kernels::CreateBackend({"cpu"});
+  EXPECT_TRUE(backend.ok());
+  auto tracker = Tracker::Create(options, std::shared_ptr<kernels::Backend>(std::move(*backend)));
+  EXPECT_TRUE(tracker.ok()) << tracker.status();
+  if (!tracker.ok()) return out;
+  auto state = [&](int t) {
+    if (t >= kVisible + kGone) return back;
+    const int tt = std::min(t, kVisible - 1);
+    return TargetState{{200.f + 1.2f * tt, 180.f + 0.6f * tt}, 1.f};
+  };
+  EXPECT_TRUE((*tracker)->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
+  for (int t = 1; t < kVisible + kGone + kBack; ++t) {
+    const bool gone = t >= kVisible && t < kVisible + kGone;
+    cv::Mat frame = scene.Render(state(t), t, /*draw_target=*/!gone);
+    if (gone) {
+      // A pillar in front of where the target vanished (a flat column 110 px wide).
+      const cv::Point2f c = state(kVisible - 1).center;
+      cv::rectangle(frame, cv::Rect(static_cast<int>(c.x) - 55, 0, 110, frame.rows),
+                    cv::Scalar::all(90), cv::FILLED);
+      if (t == flash) {
+        // For this one frame the target shows in front of the pillar where it vanished.
+        const cv::Rect box = cv::Rect(scene.Box(state(kVisible - 1))) & cv::Rect(0, 0, frame.cols, frame.rows);
+        scene.Render(state(kVisible - 1), t)(box).copyTo(frame(box));
+      }
+    }
+    const auto r = (*tracker)->Update(frame);
+    if (results != nullptr && r.ok()) results->push_back(*r);
+    EXPECT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
+    if (!r.ok()) return out;
+    if (gone && t >= kVisible + 5 && HasMeasurement(r->status)) out.false_measurement = true;
+    if (std::getenv("WINGMAN_TEST_VERBOSE") != nullptr) {
+      std::printf("%3d %-12s %7.1f %7.1f %6.1f %6.1f psr %6.2f\n", t, TrackStatusName(r->status),
+                  r->box.x, r->box.y, r->box.width, r->box.height, r->psr);
+    }
+    if (t >= kVisible + kGone && HasMeasurement(r->status)) {
+      const cv::Rect2f truth = scene.Box(state(t));
+      if (IoU(r->box, truth) > 0.5f) {
+        out.delay = t - (kVisible + kGone);
+        out.size_ratio = std::sqrt(r->box.area() / truth.area());
+        return out;
+      }
+    }
+  }
+  return out;
+}
+
+TrackerOptions PaperSearch() {
+  TrackerOptions o;
+  o.redetect_num_scales = 1;
+  o.block_search_growth = 1.f;
+  return o;
+}
+
+struct SizeCase {
+  float scale;
+  std::uint64_t seed;
+};
+
+class RedetectSizeTest : public ::testing::TestWithParam<SizeCase> {};
+
+INSTANTIATE_TEST_SUITE_P(Sizes, RedetectSizeTest,
+                         ::testing::Values(SizeCase{0.6f, 1}, SizeCase{0.6f, 2}, SizeCase{1.6f, 1},
+                                           SizeCase{1.6f, 2}),
+                         [](const auto& param_info) {
+                           return (param_info.param.scale < 1.f ? std::string("farther")
+                                                          : std::string("nearer")) +
+                                  "_seed" + std::to_string(param_info.param.seed);
+                         });
+
+// Back 20 px from where it vanished at 0.6 or 1.6 x its size: found again within the first two
+// block searches (block_search_after + block_search_interval frames), with a box of about its
+// new size; the one-size search does not find it (or not at its size) in the whole return.
+TEST_P(RedetectSizeTest, FindsTheTargetBackAtAnotherSize) {
+  const SizeCase c = GetParam();
+  const Scene scene({480, 360}, {44.f, 32.f}, CV_8UC1, c.seed);
+  const TargetState back{{200.f + 1.2f * (kVisible - 1) + 20.f, 180.f + 0.6f * (kVisible - 1) + 10.f},
+                         c.scale};
+  const TrackerOptions defaults;
+  const Reacquisition multi = RunScene(scene, back, defaults);
+  EXPECT_FALSE(multi.false_measurement);
+  ASSERT_GE(multi.delay, 0) << "never re-acquired";
+  EXPECT_LE(multi.delay, defaults.block_search_after + defaults.block_search_interval);
+  EXPECT_NEAR(multi.size_ratio, 1.f, 0.2f);
+  std::printf("[ REDETECT ] scale %.1f seed %d: re-acquired after %d frames, size ratio %.2f\n",
+              c.scale, static_cast<int>(c.seed), multi.delay, multi.size_ratio);
+  const Reacquisition single = RunScene(scene, back, PaperSearch());
+  std::printf("[ REDETECT ]   one size: delay %d\n", single.delay);
+  EXPECT_TRUE(single.delay < 0 || single.delay > multi.delay)
+      << "the one-size search found it as fast: the scene does not test the sizes";
+}
+
+// Back 190 px from where it vanished, at its size: outside the first search areas (2x the
+// 88x76 px window around the prediction), found by a grown search; the fixed area never gets
+// there. Nothing is reported while the target is gone.
+TEST(RedetectAreaTest, GrownSearchFindsATargetFarFromWhereItWasLost) {
+  for (std::uint64_t seed : {1u, 2u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const Scene scene({640, 480}, {44.f, 32.f}, CV_8UC1, seed);
+    const TargetState back{{420.f, 330.f}, 1.f};
+    const TrackerOptions defaults;
+    const Reacquisition grown = RunScene(scene, back, defaults);
+    EXPECT_FALSE(grown.false_measurement);
+    ASSERT_GE(grown.delay, 0) << "never re-acquired";
+    EXPECT_LE(grown.delay, kBack - defaults.block_search_interval);
+    EXPECT_NEAR(grown.size_ratio, 1.f, 0.2f);
+    const Reacquisition fixed = RunScene(scene, back, PaperSearch());
+    std::printf("[ REDETECT ] seed %d: grown search after %d frames, fixed area: %d\n",
+                static_cast<int>(seed), grown.delay, fixed.delay);
+    EXPECT_LT(fixed.delay, 0) << "the fixed area reached it: the scene does not test the growth";
+  }
+}
+
+// A re-detection that fails its probation (the target flashes for one frame in front of the
+// pillar, then is gone again) resumes the loss where it was: the block searches keep their
+// schedule, as without the flash, instead of starting over 20 frames after it; nothing is
+// reported as a measurement.
+TEST(RedetectProbationTest, FailedProbationResumesTheLoss) {
+  const Scene scene({480, 360}, {44.f, 32.f}, CV_8UC1, 1);
+  const TargetState back{{400.f, 300.f}, 1.f};
+  const TrackerOptions defaults;
+  auto first_search = [](const std::vector<TrackResult>& results, int from) {
+    for (size_t i = static_cast<size_t>(from); i < results.size(); ++i) {
+      if (results[i].blocks_searched > 0) return static_cast<int>(i) + 1;  // frame index
+    }
+    return -1;
+  };
+  std::vector<TrackResult> plain;
+  RunScene(scene, back, defaults, -1, &plain);
+  const int flash = kVisible + 8;
+  std::vector<TrackResult> flashed;
+  const Reacquisition r = RunScene(scene, back, defaults, flash, &flashed);
+  ASSERT_GT(flashed.size(), static_cast<size_t>(flash + 1));
+  // results[i] is frame i + 1's.
+  EXPECT_TRUE(flashed[flash - 1].redetected) << TrackStatusName(flashed[flash - 1].status);
+  EXPECT_EQ(flashed[flash - 1].status, TrackStatus::kRedetecting);  // on probation: no measurement
+  EXPECT_EQ(flashed[flash].status, TrackStatus::kLost) << TrackStatusName(flashed[flash].status);
+  EXPECT_FALSE(r.false_measurement);
+  const int plain_search = first_search(plain, kVisible);
+  ASSERT_GT(plain_search, flash);
+  EXPECT_EQ(first_search(flashed, flash), plain_search);
+}
+
+TEST(RedetectOptionsTest, ScalesAndGrowthAreValidated) {
+  TrackerOptions o;
+  o.redetect_num_scales = 0;
+  EXPECT_NE(o.Validate().message().find("redetect_num_scales"), std::string::npos);
+  o = {};
+  o.redetect_scale_step = 0.9f;
+  EXPECT_NE(o.Validate().message().find("redetect_scale_step"), std::string::npos);
+  o = {};
+  o.redetect_size_psr_penalty = -1.f;
+  EXPECT_NE(o.Validate().message().find("redetect_size_psr_penalty"), std::string::npos);
+  o = {};
+  o.block_search_growth = std::nanf("");
+  EXPECT_NE(o.Validate().message().find("block_search_growth"), std::string::npos);
+  o = {};
+  o.block_search_max_grid = 17;
+  EXPECT_NE(o.Validate().message().find("block_search_max_grid"), std::string::npos);
+  EXPECT_TRUE(TrackerOptions{}.Validate().ok());
+}
+
+}  // namespace
+}  // namespace wingman
