@@ -25,6 +25,13 @@ inline cv::Mat SmoothTexture(cv::Size size, int channels, std::uint64_t seed, do
   return m;
 }
 
+// Intersection over union of two boxes (0 for two empty boxes).
+inline float IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
+  const float inter = (a & b).area();
+  const float uni = a.area() + b.area() - inter;
+  return uni > 0.f ? inter / uni : 0.f;
+}
+
 // The target's exact state in one frame.
 struct TargetState {
   cv::Point2f center;  // frame px, box convention: center = top-left + size / 2

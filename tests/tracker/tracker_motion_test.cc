@@ -20,15 +20,10 @@
 namespace wingman {
 namespace {
 
+using test_scene::IoU;
 using test_scene::Scene;
 using test_scene::SmoothTexture;
 using test_scene::TargetState;
-
-double IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
-  const float inter = (a & b).area();
-  const float uni = a.area() + b.area() - inter;
-  return uni > 0.f ? inter / uni : 0.0;
-}
 
 double CenterError(const cv::Rect2f& a, const cv::Rect2f& b) {
   const cv::Point2f ca(a.x + 0.5f * a.width, a.y + 0.5f * a.height);

@@ -23,14 +23,9 @@
 namespace wingman {
 namespace {
 
+using test_scene::IoU;
 using test_scene::Scene;
 using test_scene::TargetState;
-
-float IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
-  const float inter = (a & b).area();
-  const float uni = a.area() + b.area() - inter;
-  return uni > 0.f ? inter / uni : 0.f;
-}
 
 // The scene: visible for kVisible frames (drifting slowly), gone behind a pillar for kGone
 // frames, then back (the pillar gone), still, at `back`, for kBack frames.
