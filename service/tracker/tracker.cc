@@ -363,14 +363,8 @@ class DsstTracker final : public Tracker {
         result->box = last_box_;
         return absl::OkStatus();
       }
-      if (probation_ > 0 && loss_before_redetect_.has_value()) {
-        // A re-found target lost on its probation: the re-detection was false (see below).
-        const int since_redetection = options_.redetect_probation - probation_ + 1;
-        probation_ = 0;
-        ResumeLoss(f.image.size(), since_redetection, result);
-        return absl::OkStatus();
-      }
-      EnterLoss(f.image.size(), result);
+      // A re-found target lost on its probation: the re-detection was false.
+      if (!ResumeLossAfterFalseRedetection(f.image.size(), result)) EnterLoss(f.image.size(), result);
       return absl::OkStatus();
     }
 
@@ -418,14 +412,9 @@ class DsstTracker final : public Tracker {
       center_ = old_center;
       scale_ = old_scale;
       weak_streak_ = 0;
-      const bool resume = failed_probation && loss_before_redetect_.has_value();
-      const int since_redetection = options_.redetect_probation - probation_ + 1;
-      probation_ = 0;
-      if (resume) {
-        // The re-found target failed its probation: a false re-detection. The loss goes on
-        // where it was (its prediction, search schedule and grown area), not from the false box.
-        ResumeLoss(f.image.size(), since_redetection, result);
-      } else {
+      // A re-found target that failed its probation was a false re-detection.
+      if (!(failed_probation && ResumeLossAfterFalseRedetection(f.image.size(), result))) {
+        probation_ = 0;
         EnterLoss(f.image.size(), result);
       }
       result->drift = true;
@@ -544,8 +533,13 @@ class DsstTracker final : public Tracker {
             frames_since_confident_};
   }
 
-  // Back to the loss a re-detection ended (its result: lost or absent, the predicted box).
-  void ResumeLoss(const cv::Size& frame, int frames_since, TrackResult* result) {
+  // On probation after a re-detection: back to the loss the re-detection ended (its prediction,
+  // search schedule and grown area, not a new loss at the false box; the result: lost or absent,
+  // the predicted box) and true; otherwise false, nothing changed.
+  bool ResumeLossAfterFalseRedetection(const cv::Size& frame, TrackResult* result) {
+    if (probation_ <= 0 || !loss_before_redetect_.has_value()) return false;
+    const int frames_since = options_.redetect_probation - probation_ + 1;
+    probation_ = 0;
     const LossState& l = *loss_before_redetect_;
     kalman_ = l.kalman;
     out_of_view_ = l.out_of_view;
@@ -564,6 +558,7 @@ class DsstTracker final : public Tracker {
     result->predicted = true;
     result->box = BoxAt(ClampedToFrame(PredictedCenter(), frame));
     result->scale_psr = 0.f;
+    return true;
   }
 
   // Switches to the loss handling on the current frame (its result: lost, predicted box).
