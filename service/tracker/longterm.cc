@@ -75,10 +75,12 @@ std::vector<Block> BlockSearch(const BlockSearchSpec& spec, int repetition, cv::
   const int grid =
       std::min(max_grid, static_cast<int>(std::ceil(static_cast<float>(spec.grid) * ratio - 1e-3f)));
   const cv::Point2f center = InsideFrame(spec.center, area, frame);
-  std::vector<float> order{1.f};
-  for (float k : spec.factors) {
-    if (k != 1.f) order.push_back(k);
-  }
+  // The size nearest the current one first (1 itself for an odd count), the others in order.
+  std::vector<float> order = spec.factors.empty() ? std::vector<float>{1.f} : spec.factors;
+  const auto nearest = std::min_element(order.begin(), order.end(), [](float a, float b) {
+    return std::abs(std::log(a)) < std::abs(std::log(b));
+  });
+  std::rotate(order.begin(), nearest, nearest + 1);
   std::vector<Block> blocks;
   for (float k : order) {
     const std::vector<Block> b =

@@ -68,8 +68,8 @@ struct BlockSearchSpec {
 
 // The blocks of the `repetition`-th (0-based) search: the area grown by growth^repetition on
 // each axis, each axis capped at the frame (never below the first area), the grid side grown by
-// the larger axis ratio (rounded up) up to max(grid, max_grid); then, at every factor, the
-// current size first, a BlockGrid of GridForScale(grid, factor, max(grid, max_grid)) blocks a
+// the larger axis ratio (rounded up) up to max(grid, max_grid); then, at every factor (the one
+// nearest 1 first, the others in order), a BlockGrid of GridForScale(grid, factor, max(grid, max_grid)) blocks a
 // side with windows of factor x `window`, over the same area centred at InsideFrame(center).
 std::vector<Block> BlockSearch(const BlockSearchSpec& spec, int repetition, cv::Size frame);
 

@@ -154,6 +154,16 @@ TEST(BlockSearchTest, RepetitionsGrowTheAreaAndTheGridUpToTheFrame) {
   EXPECT_NEAR(mid.y, 240.f, 1e-3);
   // No growth: every repetition is the first search.
   EXPECT_EQ(BlockSearch(ThreeSizeSpec(1.f), 5, {640, 480}).size(), 38u);
+  // An even count of sizes (2^-0.5, 2^0.5): grids at those two only, none at the current size.
+  BlockSearchSpec even = ThreeSizeSpec(1.f);
+  even.factors = ScaleFactors(2, 2.f);
+  const std::vector<Block> two = BlockSearch(even, 0, {640, 480});
+  ASSERT_EQ(two.size(), 25u + 9u);  // ceil(3 / 0.707) = 5 and ceil(3 / 1.414) = 3 a side
+  for (const Block& b : two) {
+    EXPECT_TRUE(std::abs(b.window.width - 76.f * 0.70710678f) < 1e-3f ||
+                std::abs(b.window.width - 76.f * 1.41421356f) < 1e-3f)
+        << b.window.width;
+  }
   // One size: the paper's 3x3 search.
   BlockSearchSpec one = ThreeSizeSpec(1.f);
   one.factors = {1.f};
