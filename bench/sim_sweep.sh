@@ -61,7 +61,7 @@ for f in "${flights[@]}"; do
     # shellcheck disable=SC2086
     "${bin}/wingman-sim" --out "${dir}" --frames 300 --quiet ${args}
   fi
-  "${bin}/wingman" --server "127.0.0.1:${port}" --json track "${dir}" --size-reference area \
+  "${bin}/wingman" --server "127.0.0.1:${port}" --json track "${dir}" \
       --session "${name}" >"${dir}/answers.jsonl" 2>"${dir}/track.err"
 done
 

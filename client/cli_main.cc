@@ -59,6 +59,8 @@ constexpr char kUsage[] =
     "               [--size-reference larger|width|height|area]\n"
     "      SOURCE: video file | image folder | OTB sequence folder | camera index |\n"
     "              synthetic[:day|thermal]\n"
+    "      --size-reference: which box size is l in range = f L / l; default area when the\n"
+    "              calibration gives the target's width and height, else larger\n"
     "  range --session ID [--watch] [--count N] [--at TIMESTAMP_NS] [--max-age SECONDS]\n"
     "  follow --session ID --pose x,y,z[,qw,qx,qy,qz] [--time NS] [--broadcast x,y,z]\n"
     "  sessions\n"
@@ -340,9 +342,12 @@ absl::StatusOr<double> FillCamera(const Args& a, const std::string& default_cali
                                   cv::Size size, double fps, v1::OpenSessionRequest* req) {
   std::string calibration = default_calibration;
   if (auto it = a.values.find("calibration"); it != a.values.end()) calibration = it->second;
-  // --size-reference: which box dimension l is in d = f L / l (the session's default: larger).
+  // --size-reference: which box dimension l is in d = f L / l. Without it, the daemon's rule
+  // (geometry::DefaultSizeReference): the area scale when the calibration gives the target's
+  // width and height and --target-size does not override them, else the larger side.
   using wingman::geometry::SizeReference;
   SizeReference reference = SizeReference::kLargerSide;
+  const bool reference_given = a.values.count("size-reference") > 0;
   if (auto it = a.values.find("size-reference"); it != a.values.end()) {
     const std::map<std::string, std::pair<SizeReference, v1::SizeReference>> kinds = {
         {"larger", {SizeReference::kLargerSide, v1::SIZE_REFERENCE_LARGER_SIDE}},
@@ -369,6 +374,12 @@ absl::StatusOr<double> FillCamera(const Args& a, const std::string& default_cali
     if (cal->camera.image_size.area() > 0) {
       req->set_image_width(cal->camera.image_size.width);
       req->set_image_height(cal->camera.image_size.height);
+    }
+    if (!reference_given && a.values.count("target-size") == 0) {
+      reference = wingman::geometry::DefaultSizeReference(*cal);
+      if (reference == SizeReference::kArea) {
+        req->mutable_geometry()->set_size_reference(v1::SIZE_REFERENCE_AREA);
+      }
     }
     target_size = wingman::geometry::CalibrationTargetSize(*cal, reference);
     if (cal->has_camera_to_body) {
@@ -423,6 +434,20 @@ absl::StatusOr<std::optional<cv::Rect2f>> InitFlag(const Args& a) {
 }
 
 // The name of a camera type ("day", "thermal").
+// How the human output names a size reference: "larger side", "width", "height", "area".
+const char* SizeReferenceWord(v1::SizeReference r) {
+  switch (r) {
+    case v1::SIZE_REFERENCE_WIDTH:
+      return "width";
+    case v1::SIZE_REFERENCE_HEIGHT:
+      return "height";
+    case v1::SIZE_REFERENCE_AREA:
+      return "area";
+    default:
+      return "larger side";
+  }
+}
+
 std::string CameraName(v1::CameraType t) { return t == v1::CAMERA_TYPE_THERMAL ? "thermal" : "day"; }
 
 // One result line. `camera` / `active` name the frame's and the active camera of a two-camera
@@ -603,8 +628,9 @@ int Track(wingman::Client& client, const Args& a, bool json) {
   if (!info.ok()) return Fail(info.status());
   const std::string id = info->session_id();
   if (!json) {
-    std::printf("session %s: %dx%d, backend %s, target %.3g m\n", id.c_str(), first->cols,
-                first->rows, info->backend().c_str(), target_size);
+    std::printf("session %s: %dx%d, backend %s, target %.3g m (%s)\n", id.c_str(), first->cols,
+                first->rows, info->backend().c_str(), target_size,
+                SizeReferenceWord(info->size_reference()));
   }
   cv::VideoWriter video;
   if (auto it = a.values.find("save-video"); it != a.values.end()) {

@@ -46,10 +46,11 @@ done
 "${bin}/wingman" --server "${server}" health
 
 echo "=== 3/4 camera process (wingman track, real time) + navigation process (wingman-planner-example)"
-# Range from the box's area scale (sqrt(w h) against sqrt(W H)): the tracker estimates one scale
-# factor, and a turning leader changes its aspect (README, "End to end").
+# The flight's calibration gives the leader's width and height, so the range comes from the box's
+# area scale (sqrt(w h) against sqrt(W H)): the tracker estimates one scale factor, and a turning
+# leader changes its aspect (README, "End to end").
 "${bin}/wingman" --server "${server}" track "${out}/flight" --session leader --realtime \
-    --size-reference area --save-video "${out}/track.avi" >"${out}/track.txt" &
+    --save-video "${out}/track.avi" >"${out}/track.txt" &
 track_pid=$!
 "${bin}/wingman-planner-example" --server "${server}" --session leader --flight "${out}/flight" \
     --plot "${out}/range_bearing.png" | tee "${out}/planner.txt"

@@ -99,30 +99,48 @@ absl::StatusOr<TrackerOptions> ToTrackerOptions(const wingman::v1::TrackerOption
   return o;
 }
 
+absl::StatusOr<geometry::SizeReference> ToSizeReference(const wingman::v1::GeometryOptions& p,
+                                                        geometry::SizeReference unset) {
+  if (!p.has_size_reference()) return unset;
+  switch (p.size_reference()) {
+    case wingman::v1::SIZE_REFERENCE_UNSPECIFIED:
+      return unset;
+    case wingman::v1::SIZE_REFERENCE_LARGER_SIDE:
+      return geometry::SizeReference::kLargerSide;
+    case wingman::v1::SIZE_REFERENCE_WIDTH:
+      return geometry::SizeReference::kWidth;
+    case wingman::v1::SIZE_REFERENCE_HEIGHT:
+      return geometry::SizeReference::kHeight;
+    case wingman::v1::SIZE_REFERENCE_AREA:
+      return geometry::SizeReference::kArea;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "geometry.size_reference = ", static_cast<int>(p.size_reference()), " unknown"));
+  }
+}
+
+wingman::v1::SizeReference FromSizeReference(geometry::SizeReference reference) {
+  switch (reference) {
+    case geometry::SizeReference::kWidth:
+      return wingman::v1::SIZE_REFERENCE_WIDTH;
+    case geometry::SizeReference::kHeight:
+      return wingman::v1::SIZE_REFERENCE_HEIGHT;
+    case geometry::SizeReference::kArea:
+      return wingman::v1::SIZE_REFERENCE_AREA;
+    case geometry::SizeReference::kLargerSide:
+      break;
+  }
+  return wingman::v1::SIZE_REFERENCE_LARGER_SIDE;
+}
+
 absl::StatusOr<geometry::RangeBearingOptions> ToRangeBearingOptions(
-    const wingman::v1::GeometryOptions& p, double target_size_m) {
+    const wingman::v1::GeometryOptions& p, double target_size_m,
+    geometry::SizeReference unset_reference) {
   geometry::RangeBearingOptions o;
   o.target_size_m = target_size_m;
-  if (p.has_size_reference()) {
-    switch (p.size_reference()) {
-      case wingman::v1::SIZE_REFERENCE_WIDTH:
-        o.size_reference = geometry::SizeReference::kWidth;
-        break;
-      case wingman::v1::SIZE_REFERENCE_HEIGHT:
-        o.size_reference = geometry::SizeReference::kHeight;
-        break;
-      case wingman::v1::SIZE_REFERENCE_AREA:
-        o.size_reference = geometry::SizeReference::kArea;
-        break;
-      case wingman::v1::SIZE_REFERENCE_UNSPECIFIED:
-      case wingman::v1::SIZE_REFERENCE_LARGER_SIDE:
-        o.size_reference = geometry::SizeReference::kLargerSide;
-        break;
-      default:
-        return absl::InvalidArgumentError(absl::StrCat(
-            "geometry.size_reference = ", static_cast<int>(p.size_reference()), " unknown"));
-    }
-  }
+  auto reference = ToSizeReference(p, unset_reference);
+  if (!reference.ok()) return reference.status();
+  o.size_reference = *reference;
   if (p.has_smoothing_frames()) o.smoothing_frames = p.smoothing_frames();
   if (p.has_center_sigma_px()) o.center_sigma_px = p.center_sigma_px();
   if (p.has_size_sigma_px()) o.size_sigma_px = p.size_sigma_px();

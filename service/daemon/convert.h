@@ -23,9 +23,17 @@ grpc::Status ToGrpc(const absl::Status& status);
 // Every set field of the proto over the defaults of wingman::TrackerOptions, then Validate().
 absl::StatusOr<TrackerOptions> ToTrackerOptions(const wingman::v1::TrackerOptions& proto);
 
-// Geometry options for a target of `target_size_m`, validated.
+// geometry.size_reference, or `unset` where the field is not set (or UNSPECIFIED);
+// INVALID_ARGUMENT for an unknown value.
+absl::StatusOr<geometry::SizeReference> ToSizeReference(const wingman::v1::GeometryOptions& proto,
+                                                        geometry::SizeReference unset);
+wingman::v1::SizeReference FromSizeReference(geometry::SizeReference reference);
+
+// Geometry options for a target of `target_size_m`, validated; `unset_reference` is the size
+// reference where the proto names none.
 absl::StatusOr<geometry::RangeBearingOptions> ToRangeBearingOptions(
-    const wingman::v1::GeometryOptions& proto, double target_size_m);
+    const wingman::v1::GeometryOptions& proto, double target_size_m,
+    geometry::SizeReference unset_reference);
 
 absl::StatusOr<geometry::FollowOptions> ToFollowOptions(const wingman::v1::FollowOptions& proto);
 

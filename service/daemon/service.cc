@@ -186,18 +186,21 @@ absl::StatusOr<SessionConfig> WingmanService::Resolve(const v1::OpenSessionReque
     }
     c.source_init = *box;
   }
-  double target = req.target_size_m();
-  if (target == 0.0 && file) {
-    // The file's width or height, whichever the session measures (geometry.size_reference).
-    auto reference = ToRangeBearingOptions(req.geometry(), 1.0);
-    if (!reference.ok()) return reference.status();
-    target = geometry::CalibrationTargetSize(*file, reference->size_reference);
-  }
+  // The target size from the calibration file when the request gives none; the size reference
+  // then defaults to the area scale if the file gives the target's width and height
+  // (geometry::DefaultSizeReference), else (and for an inline size) to the larger side.
+  const bool size_from_file = req.target_size_m() == 0.0 && file;
+  auto reference = ToSizeReference(req.geometry(), size_from_file
+                                                       ? geometry::DefaultSizeReference(*file)
+                                                       : geometry::SizeReference::kLargerSide);
+  if (!reference.ok()) return reference.status();
+  const double target = size_from_file ? geometry::CalibrationTargetSize(*file, *reference)
+                                       : req.target_size_m();
   if (target == 0.0) {
     return absl::InvalidArgumentError(
         "target_size_m is required (> 0, metres) when the calibration does not give it");
   }
-  auto rb = ToRangeBearingOptions(req.geometry(), target);
+  auto rb = ToRangeBearingOptions(req.geometry(), target, *reference);
   if (!rb.ok()) return rb.status();
   c.range_bearing = *rb;
   if (req.has_camera_to_body()) {
@@ -293,7 +296,8 @@ Status WingmanService::OpenSession(ServerContext*, const v1::OpenSessionRequest*
       {{"session", id},
        {"image", absl::StrCat(resp->image_width(), "x", resp->image_height())},
        {"backend", resp->backend()},
-       {"target_size_m", absl::StrCat(resp->target_size_m())}});
+       {"target_size_m", absl::StrCat(resp->target_size_m())},
+       {"size_reference", wingman::v1::SizeReference_Name(resp->size_reference())}});
   return Status::OK;
 }
 

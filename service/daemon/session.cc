@@ -722,6 +722,7 @@ wingman::v1::SessionInfo Session::Info() const {
   info.set_camera_type(config_.camera_type);
   FromCameraModel(config_.camera, info.mutable_intrinsics());
   info.set_target_size_m(config_.range_bearing.target_size_m);
+  info.set_size_reference(FromSizeReference(config_.range_bearing.size_reference));
   FromTransform(config_.camera_to_body, info.mutable_camera_to_body());
   info.set_backend(std::string(cameras_[0].tracker->backend_name()));
   if (config_.second_camera) {

@@ -70,6 +70,12 @@ double CalibrationTargetSize(const Calibration& calibration, SizeReference refer
   return calibration.target_size_m;
 }
 
+SizeReference DefaultSizeReference(const Calibration& calibration) {
+  return calibration.target_width_m > 0.0 && calibration.target_height_m > 0.0
+             ? SizeReference::kArea
+             : SizeReference::kLargerSide;
+}
+
 absl::StatusOr<cv::Rect2d> HandOverBox(const CameraModel& from, const RigidTransform& from_to_body,
                                        const CameraModel& to, const RigidTransform& to_to_body,
                                        const cv::Rect2d& box, double depth_m) {

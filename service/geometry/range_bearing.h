@@ -50,6 +50,12 @@ enum class SizeReference {
 // single target_size_m; 0 if none.
 double CalibrationTargetSize(const Calibration& calibration, SizeReference reference);
 
+// The size reference a session uses when the caller names none and the target size comes from a
+// calibration file: kArea when the file gives the target's width and height (the tracker
+// estimates one scale factor, so its box keeps its initial aspect while a turning leader's
+// changes; the area scale is what it measures), else kLargerSide.
+SizeReference DefaultSizeReference(const Calibration& calibration);
+
 struct RangeBearingOptions {
   double target_size_m = 0.0;  // L, metres (> 0)
   SizeReference size_reference = SizeReference::kLargerSide;

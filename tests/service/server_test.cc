@@ -106,6 +106,72 @@ TEST_F(ServerTest, OpenListDescribeClose) {
   EXPECT_EQ(client_->CloseSession("cam-a").code(), absl::StatusCode::kNotFound);
 }
 
+// Writes an OpenCV calibration file for SessionRequest's 320x240 camera; `target` is written as
+// target_size_m (one number, or [W, H]).
+std::string WriteCalibration(const std::string& name, const std::vector<double>& target) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("wingman_server_test_" + name + ".yaml")).string();
+  cv::FileStorage fs(path, cv::FileStorage::WRITE);
+  fs << "camera_matrix" << (cv::Mat_<double>(3, 3) << 300, 0, 159.5, 0, 300, 119.5, 0, 0, 1);
+  fs << "distortion_coefficients" << cv::Mat::zeros(1, 5, CV_64F);
+  fs << "image_width" << 320 << "image_height" << 240;
+  if (target.size() == 1) {
+    fs << "target_size_m" << target[0];
+  } else {
+    fs << "target_size_m" << target;
+  }
+  return path;
+}
+
+TEST_F(ServerTest, SizeReferenceDefaultsToAreaWhenTheCalibrationGivesWidthAndHeight) {
+  const std::string both = WriteCalibration("both", {0.6, 0.25});
+  const std::string one = WriteCalibration("one", {0.45});
+  auto from_file = [&](const std::string& id, const std::string& file) {
+    v1::OpenSessionRequest req = SessionRequest(id);
+    req.set_calibration_file(file);
+    req.set_target_size_m(0.0);
+    return req;
+  };
+  // Opens the session and closes it again (the fixture allows 4 at once), returning its info.
+  auto opened = [&](const v1::OpenSessionRequest& req) {
+    auto info = client_->OpenSession(req);
+    if (info.ok()) {
+      EXPECT_TRUE(client_->CloseSession(info->session_id()).ok());
+    }
+    return info;
+  };
+  // [W, H] in the file and nothing asked: the area scale, L = sqrt(W H).
+  auto area = opened(from_file("area", both));
+  ASSERT_TRUE(area.ok()) << area.status();
+  EXPECT_EQ(area->size_reference(), v1::SIZE_REFERENCE_AREA);
+  EXPECT_NEAR(area->target_size_m(), std::sqrt(0.6 * 0.25), 1e-9);
+  // Asked for the larger side: L = max(W, H).
+  v1::OpenSessionRequest larger = from_file("larger", both);
+  larger.mutable_geometry()->set_size_reference(v1::SIZE_REFERENCE_LARGER_SIDE);
+  auto l = opened(larger);
+  ASSERT_TRUE(l.ok()) << l.status();
+  EXPECT_EQ(l->size_reference(), v1::SIZE_REFERENCE_LARGER_SIDE);
+  EXPECT_NEAR(l->target_size_m(), 0.6, 1e-9);
+  // An inline size overrides the file's and is one number: the larger side.
+  v1::OpenSessionRequest inline_size = from_file("inline", both);
+  inline_size.set_target_size_m(0.5);
+  auto i = opened(inline_size);
+  ASSERT_TRUE(i.ok()) << i.status();
+  EXPECT_EQ(i->size_reference(), v1::SIZE_REFERENCE_LARGER_SIDE);
+  EXPECT_NEAR(i->target_size_m(), 0.5, 1e-9);
+  // A file with one size: the larger side.
+  auto single = opened(from_file("single", one));
+  ASSERT_TRUE(single.ok()) << single.status();
+  EXPECT_EQ(single->size_reference(), v1::SIZE_REFERENCE_LARGER_SIDE);
+  EXPECT_NEAR(single->target_size_m(), 0.45, 1e-9);
+  // An unknown value is named.
+  v1::OpenSessionRequest bad = from_file("bad", both);
+  bad.mutable_geometry()->set_size_reference(static_cast<v1::SizeReference>(9));
+  ExpectStatus(opened(bad).status(), absl::StatusCode::kInvalidArgument, "geometry.size_reference");
+  std::filesystem::remove(both);
+  std::filesystem::remove(one);
+}
+
 TEST_F(ServerTest, StreamsOneResultPerFrameAndAnswersQueries) {
   ASSERT_TRUE(client_->OpenSession(SessionRequest("s")).ok());
   const auto& f = Frames(SyntheticLook::kDay);

@@ -250,8 +250,17 @@ TEST_F(WingmandTest, TheDaemonReadsASourceItselfAndTheCliWatchesIt) {
     gt << b.x << "," << b.y << "," << b.width << "," << b.height << "\n";
   }
   gt.close();
+  // Its calibration.yaml, the CLI's default --calibration, gives the target's width and height:
+  // the range then comes from the box's area scale.
+  {
+    cv::FileStorage fs((dir / "calibration.yaml").string(), cv::FileStorage::WRITE);
+    fs << "camera_matrix" << (cv::Mat_<double>(3, 3) << 300, 0, 159.5, 0, 300, 119.5, 0, 0, 1);
+    fs << "distortion_coefficients" << cv::Mat::zeros(1, 5, CV_64F);
+    fs << "image_width" << 320 << "image_height" << 240;
+    fs << "target_size_m" << std::vector<double>{0.6, 0.25};
+  }
   RunResult track = RunCli("--server " + address_ + " --json track " + dir.string() +
-                           " --source-on-daemon --fps 25 --target-size 0.4");
+                           " --source-on-daemon --fps 25");
   ASSERT_EQ(track.exit_code, 0) << track.output;
   int objects = 0, measured = 0;
   std::string last;
@@ -267,6 +276,7 @@ TEST_F(WingmandTest, TheDaemonReadsASourceItselfAndTheCliWatchesIt) {
   EXPECT_GE(measured, objects - 2) << track.output;
   EXPECT_TRUE(absl::StartsWith(last, "{\"frame\":19,")) << track.output;
   std::filesystem::remove_all(dir);
+  EXPECT_TRUE(absl::StrContains(Log(), "size_reference=SIZE_REFERENCE_AREA")) << Log();
 
   // wingmand --source with a missing file: exit status 2 and the source named.
   const std::string command = std::string(WINGMAND_BINARY) +
