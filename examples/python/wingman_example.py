@@ -73,8 +73,11 @@ def track(stub, args):
     if size is None and not args.size:
         sys.exit("wingman_example: cannot read the first frame's size: give --size WxH")
     width, height = size if size else map(int, args.size.split("x"))
+    # Without --target-size the daemon takes the target size from the calibration file (and,
+    # when the file gives its width and height, measures range by the box's area scale).
+    target_size = args.target_size or (0.0 if args.calibration else 0.5)
     req = pb.OpenSessionRequest(image_width=width, image_height=height,
-                                target_size_m=args.target_size)
+                                target_size_m=target_size)
     if args.calibration:
         req.calibration_file = os.path.abspath(args.calibration)
     else:
@@ -130,7 +133,8 @@ def main():
     t = sub.add_parser("track")
     t.add_argument("source")
     t.add_argument("--init", required=True)
-    t.add_argument("--target-size", type=float, default=0.5)
+    t.add_argument("--target-size", type=float,
+                   help="metres; default: the calibration's, else 0.5")
     t.add_argument("--calibration")
     t.add_argument("--size")
     t.add_argument("--frames", type=int, default=0)
