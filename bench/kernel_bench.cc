@@ -42,6 +42,7 @@
 #include "kernels/vulkan/fft_vulkan.h"
 #include "kernels/vulkan/response_vulkan.h"
 #include "kernels/vulkan/spectral_vulkan.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::bench {
@@ -148,8 +149,8 @@ class Bench {
     auto features = kernels::vulkan::FeatureKernels::Create(*context_);
     auto spectral = kernels::vulkan::SpectralKernels::Create(*context_);
     auto response = kernels::vulkan::ResponseKernels::Create(*context_);
-    for (const absl::Status& s : {recorder.status(), fft.status(), features.status(),
-                                  spectral.status(), response.status()}) {
+    for (const kernels::vulkan::Status& s : {recorder.status(), fft.status(), features.status(),
+                                             spectral.status(), response.status()}) {
       if (!s.ok()) {
         std::cerr << "wingman-kernel-bench: Vulkan setup failed: " << s << "\n";
         return false;
@@ -180,7 +181,7 @@ class Bench {
                  kernel.c_str(), size, size, batch, r.median_us);
   }
 
-  absl::StatusOr<Buffer> Make(std::size_t bytes) { return context_->CreateBuffer(bytes); }
+  kernels::vulkan::Result<Buffer> Make(std::size_t bytes) { return context_->CreateBuffer(bytes); }
 
   // Measures every kernel of one (size, batch) on both backends.
   void MeasureKernels(int size, int batch) {
@@ -490,7 +491,7 @@ class Bench {
   }
 
   bool Submit() {
-    const absl::Status s = recorder_->Submit();
+    const kernels::vulkan::Status s = recorder_->Submit();
     if (!s.ok()) std::cerr << "submit: " << s << "\n";
     return s.ok();
   }

@@ -28,9 +28,9 @@ if(WINGMAN_VULKAN)
     vulkan/vulkan_context.cc
   )
   target_include_directories(wingman_kernels_vulkan PUBLIC ${CMAKE_SOURCE_DIR})
-  target_link_libraries(wingman_kernels_vulkan
-    PUBLIC Vulkan::Vulkan absl::status absl::statusor absl::span
-    PRIVATE wingman_shaders absl::strings)
+  # Nothing beyond the Vulkan loader (tests/vulkan: vulkan_layer_links_only_vulkan): errors,
+  # spans and messages are the layer's own (vulkan/status.h).
+  target_link_libraries(wingman_kernels_vulkan PUBLIC Vulkan::Vulkan PRIVATE wingman_shaders)
   wingman_warnings(wingman_kernels_vulkan)
 endif()
 

@@ -19,6 +19,7 @@
 #include "kernels/vulkan/fft_vulkan.h"
 #include "kernels/vulkan/response_vulkan.h"
 #include "kernels/vulkan/spectral_vulkan.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 #include "kernels/window_groups.h"
 
@@ -40,6 +41,34 @@ std::string& UnhealthyReason() {
 }
 
 std::string ColourName(int num_bins) { return num_bins > 64 ? "colour" : "gray"; }
+
+// The compute layer's Status as the Backend interface's: the same code (callers rely on
+// UNAVAILABLE for a missing device) and the same message. A device failure during a call goes
+// through VulkanBackend::Fail instead, which makes it UNAVAILABLE and ends the backend.
+absl::Status ToAbsl(const vulkan::Status& status) {
+  absl::StatusCode code = absl::StatusCode::kUnknown;
+  switch (status.code()) {
+    case vulkan::StatusCode::kOk:
+      code = absl::StatusCode::kOk;
+      break;
+    case vulkan::StatusCode::kInvalidArgument:
+      code = absl::StatusCode::kInvalidArgument;
+      break;
+    case vulkan::StatusCode::kDeadlineExceeded:
+      code = absl::StatusCode::kDeadlineExceeded;
+      break;
+    case vulkan::StatusCode::kFailedPrecondition:
+      code = absl::StatusCode::kFailedPrecondition;
+      break;
+    case vulkan::StatusCode::kInternal:
+      code = absl::StatusCode::kInternal;
+      break;
+    case vulkan::StatusCode::kUnavailable:
+      code = absl::StatusCode::kUnavailable;
+      break;
+  }
+  return absl::Status(code, status.message());
+}
 
 // Models of one geometry share device buffers, one slot per model, so that one dispatch can
 // serve requests on many models (the correlate and update kernels index models by slot).
@@ -103,9 +132,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     copts.device_index = options.device_index;
     copts.validation = options.validation;
     auto context = VulkanContext::Create(copts);
-    if (!context.ok()) return context.status();
+    if (!context.ok()) return ToAbsl(context.status());
     std::unique_ptr<VulkanBackend> b(new VulkanBackend(*std::move(context)));
-    if (auto s = b->Init(options); !s.ok()) return s;
+    if (auto s = b->Init(options); !s.ok()) return ToAbsl(s);
     return b;
   }
 
@@ -467,7 +496,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       args.request_params = &ws.request_params;
       args.numerators = &pool.num;
       args.denominators = &pool.den;
-      if (auto s = spectral_->RecordUpdate(recorder_.get(), args); !s.ok()) return s;
+      if (auto s = ToAbsl(spectral_->RecordUpdate(recorder_.get(), args)); !s.ok()) return s;
     }
     if (auto s = Submit(); !s.ok()) return s;
     // Histograms learn on the host, in request order.
@@ -530,7 +559,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       c.samples = &ws.spectra;
       c.patch_params = &ws.request_params;
       c.responses = &ws.responses;
-      if (auto st = spectral_->RecordCorrelate(recorder_.get(), c); !st.ok()) return st;
+      if (auto st = ToAbsl(spectral_->RecordCorrelate(recorder_.get(), c)); !st.ok()) return st;
       vulkan::ScalePeakArgs p;
       p.num_scales = s;
       p.requests = r;
@@ -538,7 +567,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       p.spectra = &ws.responses;
       p.responses = &ws.scale_responses;
       p.results = &ws.results;
-      if (auto st = response_->RecordScalePeak(recorder_.get(), p); !st.ok()) return st;
+      if (auto st = ToAbsl(response_->RecordScalePeak(recorder_.get(), p)); !st.ok()) return st;
     }
     if (auto s = Submit(); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
@@ -609,7 +638,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       args.request_params = &ws.request_params;
       args.numerators = &pool.num;
       args.denominators = &pool.den;
-      if (auto s = spectral_->RecordUpdate(recorder_.get(), args); !s.ok()) return s;
+      if (auto s = ToAbsl(spectral_->RecordUpdate(recorder_.get(), args)); !s.ok()) return s;
     }
     return Submit();
   }
@@ -647,7 +676,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   explicit VulkanBackend(std::unique_ptr<VulkanContext> context) : context_(std::move(context)) {}
 
-  absl::Status Init(const VulkanBackendOptions& options) {
+  vulkan::Status Init(const VulkanBackendOptions& options) {
     vulkan::RecorderOptions ropts;
     ropts.timestamps = options.timestamps;
     auto recorder = vulkan::Recorder::Create(*context_, ropts);
@@ -668,17 +697,16 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     auto dummy = context_->CreateBuffer(256);
     if (!dummy.ok()) return dummy.status();
     dummy_ = *std::move(dummy);
-    return absl::OkStatus();
+    return vulkan::OkStatus();
   }
 
   // A device failure ends this backend: the call and every later one fail with UNAVAILABLE,
   // and CreateBackend("auto") chooses the CPU for new backends.
-  absl::Status Fail(const absl::Status& cause) {
-    broken_ = absl::UnavailableError(
-        absl::StrCat("Vulkan backend on '", context_->device_name(), "' failed: ",
-                     std::string(cause.message()),
-                     "; this backend cannot continue (new sessions with backend auto use the CPU)"));
-    MarkVulkanUnhealthy(std::string(cause.message()));
+  absl::Status Fail(const vulkan::Status& cause) {
+    broken_ = absl::UnavailableError(absl::StrCat(
+        "Vulkan backend on '", context_->device_name(), "' failed: ", cause.message(),
+        "; this backend cannot continue (new sessions with backend auto use the CPU)"));
+    MarkVulkanUnhealthy(cause.message());
     return broken_;
   }
 
@@ -687,9 +715,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       inject_loss_ = false;
       // Discard the recording the way a failed submission does.
       (void)recorder_->Submit();
-      return Fail(absl::InternalError("vkQueueSubmit failed: VK_ERROR_DEVICE_LOST (injected)"));
+      return Fail(vulkan::InternalError("vkQueueSubmit failed: VK_ERROR_DEVICE_LOST (injected)"));
     }
-    absl::Status s = recorder_->Submit();
+    vulkan::Status s = recorder_->Submit();
     if (!s.ok()) return Fail(s);
     return absl::OkStatus();
   }
@@ -949,7 +977,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     sa.regions = &regions_buffer_;
     sa.params = &params;
     sa.patches_out = &patch_buffer;
-    if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
+    if (auto s = ToAbsl(features_->RecordSample(recorder_.get(), sa)); !s.ok()) return s;
     vulkan::FhogArgs fa;
     fa.rows = rows;
     fa.cols = cols;
@@ -960,7 +988,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     fa.complex_output = complex_output;
     fa.out = &out;
     fa.scratch = &scratch;
-    return features_->RecordFhog(recorder_.get(), fa);
+    return ToAbsl(features_->RecordFhog(recorder_.get(), fa));
   }
 
   // Records sampling + fHOG (windowed, complex) + forward FFT of a translation group into
@@ -1049,12 +1077,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       ca.params = &ub.crop_params;
       ca.window = &pools_[group.pool].window;
       ca.out = &ws->features;
-      if (auto s = features_->RecordCropCells(recorder_.get(), ca); !s.ok()) return s;
+      if (auto s = ToAbsl(features_->RecordCropCells(recorder_.get(), ca)); !s.ok()) return s;
       j = end;
     }
     last_translation_samples_ += static_cast<int>(own);
-    return fft_->Record2D(recorder_.get(), ws->features, rows, cols, own * kChannels,
-                          /*inverse=*/false);
+    return ToAbsl(fft_->Record2D(recorder_.get(), ws->features, rows, cols, own * kChannels,
+                                 /*inverse=*/false));
   }
 
   // Orders a translation group for recording: windows on their own first, then each union's
@@ -1131,10 +1159,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     c.samples = &ws->features;
     c.patch_params = &ws->request_params;
     c.responses = &ws->responses;
-    if (auto s = spectral_->RecordCorrelate(recorder_.get(), c); !s.ok()) return s;
+    if (auto s = ToAbsl(spectral_->RecordCorrelate(recorder_.get(), c)); !s.ok()) return s;
     const std::uint32_t rows = static_cast<std::uint32_t>(spec.cells.height);
     const std::uint32_t cols = static_cast<std::uint32_t>(spec.cells.width);
-    if (auto s = fft_->Record2D(recorder_.get(), ws->responses, rows, cols, p, /*inverse=*/true);
+    if (auto s = ToAbsl(fft_->Record2D(recorder_.get(), ws->responses, rows, cols, p,
+                                       /*inverse=*/true));
         !s.ok()) {
       return s;
     }
@@ -1146,7 +1175,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     pa.histograms = any_histogram ? &histograms_buffer_ : nullptr;
     pa.params = &ws->peak_params;
     pa.results = &ws->results;
-    return response_->RecordPeak(recorder_.get(), pa);
+    return ToAbsl(response_->RecordPeak(recorder_.get(), pa));
   }
 
   // Host side of scale requests: one region per request covering its S windows, S sampling
@@ -1227,7 +1256,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     ta.samples = &ws->features;
     ta.window = &scale_pools_[group.pool].window;
     ta.spectra = &ws->spectra;
-    return response_->RecordScaleTransform(recorder_.get(), ta);
+    return ToAbsl(response_->RecordScaleTransform(recorder_.get(), ta));
   }
 
   struct StagedRegion {

@@ -4,8 +4,6 @@
 #include <cstring>
 #include <utility>
 
-#include "absl/strings/str_cat.h"
-
 namespace wingman::kernels::vulkan {
 namespace {
 
@@ -28,17 +26,17 @@ ComputePipeline::~ComputePipeline() {
   if (set_layout_ != VK_NULL_HANDLE) vkDestroyDescriptorSetLayout(device_, set_layout_, nullptr);
 }
 
-absl::StatusOr<std::unique_ptr<ComputePipeline>> ComputePipeline::Create(
-    const VulkanContext& context, std::string name, absl::Span<const std::uint32_t> spirv,
+Result<std::unique_ptr<ComputePipeline>> ComputePipeline::Create(
+    const VulkanContext& context, std::string name, Span<const std::uint32_t> spirv,
     std::vector<Access> bindings, std::uint32_t push_constant_bytes) {
-  if (spirv.empty()) return absl::InvalidArgumentError(absl::StrCat(name, ": empty SPIR-V"));
+  if (spirv.empty()) return InvalidArgumentError(Concat(name, ": empty SPIR-V"));
   if (bindings.size() > 16) {
-    return absl::InvalidArgumentError(absl::StrCat(name, ": more than 16 buffer bindings"));
+    return InvalidArgumentError(Concat(name, ": more than 16 buffer bindings"));
   }
   if (push_constant_bytes % 4 != 0 || push_constant_bytes > context.limits().maxPushConstantsSize) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        name, ": push-constant block of ", push_constant_bytes, " bytes (multiple of 4, at most ",
-        context.limits().maxPushConstantsSize, ")"));
+    return InvalidArgumentError(Concat(name, ": push-constant block of ", push_constant_bytes,
+                                       " bytes (multiple of 4, at most ",
+                                       context.limits().maxPushConstantsSize, ")"));
   }
   const VkDevice device = context.device();
   std::unique_ptr<ComputePipeline> p(
@@ -89,8 +87,8 @@ absl::StatusOr<std::unique_ptr<ComputePipeline>> ComputePipeline::Create(
   vkDestroyShaderModule(device, module, nullptr);
   if (result != VK_SUCCESS) {
     p->pipeline_ = VK_NULL_HANDLE;
-    return absl::InternalError(
-        absl::StrCat("vkCreateComputePipelines failed for ", p->name_, ": ", VkResultName(result)));
+    return InternalError(
+        Concat("vkCreateComputePipelines failed for ", p->name_, ": ", VkResultName(result)));
   }
   return p;
 }
@@ -108,15 +106,15 @@ Recorder::~Recorder() {
   if (command_pool_ != VK_NULL_HANDLE) vkDestroyCommandPool(device, command_pool_, nullptr);
 }
 
-absl::StatusOr<std::unique_ptr<Recorder>> Recorder::Create(const VulkanContext& context,
-                                                           const RecorderOptions& options) {
+Result<std::unique_ptr<Recorder>> Recorder::Create(const VulkanContext& context,
+                                                   const RecorderOptions& options) {
   std::unique_ptr<Recorder> recorder(new Recorder(context, options));
-  absl::Status status = recorder->Init();
+  Status status = recorder->Init();
   if (!status.ok()) return status;
   return recorder;
 }
 
-absl::Status Recorder::Init() {
+Status Recorder::Init() {
   const VkDevice device = context_.device();
   VkCommandPoolCreateInfo pool_info{};
   pool_info.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
@@ -144,10 +142,10 @@ absl::Status Recorder::Init() {
     query_info.queryCount = 2 * static_cast<std::uint32_t>(options_.max_timed_dispatches);
     WINGMAN_VK_RETURN_IF_ERROR(vkCreateQueryPool(device, &query_info, nullptr, &query_pool_));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status Recorder::Begin() {
+Status Recorder::Begin() {
   VkCommandBufferBeginInfo begin{};
   begin.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
@@ -157,10 +155,10 @@ absl::Status Recorder::Begin() {
     vkCmdResetQueryPool(command_buffer_, query_pool_, 0,
                         2 * static_cast<std::uint32_t>(options_.max_timed_dispatches));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::StatusOr<VkDescriptorSet> Recorder::AllocateSet(const ComputePipeline& pipeline) {
+Result<VkDescriptorSet> Recorder::AllocateSet(const ComputePipeline& pipeline) {
   const VkDevice device = context_.device();
   if (pools_in_use_ == 0 || sets_in_last_pool_ == kSetsPerPool) {
     if (pools_in_use_ == descriptor_pools_.size()) {
@@ -191,42 +189,38 @@ absl::StatusOr<VkDescriptorSet> Recorder::AllocateSet(const ComputePipeline& pip
   return set;
 }
 
-absl::Status Recorder::Dispatch(const ComputePipeline& pipeline,
-                                absl::Span<const Buffer* const> buffers,
-                                absl::Span<const std::uint8_t> push_constants,
-                                std::uint32_t groups_x, std::uint32_t groups_y,
-                                std::uint32_t groups_z, std::string label) {
+Status Recorder::Dispatch(const ComputePipeline& pipeline, Span<const Buffer* const> buffers,
+                          Span<const std::uint8_t> push_constants, std::uint32_t groups_x,
+                          std::uint32_t groups_y, std::uint32_t groups_z, std::string label) {
   // Validate everything before recording anything.
   if (buffers.size() != pipeline.bindings().size()) {
-    return absl::InvalidArgumentError(absl::StrCat(pipeline.name(), ": ", buffers.size(),
-                                                   " buffers for ", pipeline.bindings().size(),
-                                                   " bindings"));
+    return InvalidArgumentError(Concat(pipeline.name(), ": ", buffers.size(), " buffers for ",
+                                       pipeline.bindings().size(), " bindings"));
   }
   for (std::size_t i = 0; i < buffers.size(); ++i) {
     if (buffers[i] == nullptr || buffers[i]->handle() == VK_NULL_HANDLE) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(pipeline.name(), ": binding ", i, " has no buffer"));
+      return InvalidArgumentError(Concat(pipeline.name(), ": binding ", i, " has no buffer"));
     }
   }
   if (push_constants.size() != pipeline.push_constant_bytes()) {
-    return absl::InvalidArgumentError(absl::StrCat(pipeline.name(), ": ", push_constants.size(),
-                                                   " push-constant bytes, the pipeline takes ",
-                                                   pipeline.push_constant_bytes()));
+    return InvalidArgumentError(Concat(pipeline.name(), ": ", push_constants.size(),
+                                       " push-constant bytes, the pipeline takes ",
+                                       pipeline.push_constant_bytes()));
   }
   const std::uint32_t* max_groups = context_.limits().maxComputeWorkGroupCount;
   if (groups_x > max_groups[0] || groups_y > max_groups[1] || groups_z > max_groups[2]) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(pipeline.name(), ": ", groups_x, "x", groups_y, "x", groups_z,
-                     " workgroups exceed the device's maxComputeWorkGroupCount ", max_groups[0],
-                     "x", max_groups[1], "x", max_groups[2]));
+    return InvalidArgumentError(Concat(pipeline.name(), ": ", groups_x, "x", groups_y, "x",
+                                       groups_z,
+                                       " workgroups exceed the device's maxComputeWorkGroupCount ",
+                                       max_groups[0], "x", max_groups[1], "x", max_groups[2]));
   }
-  if (groups_x == 0 || groups_y == 0 || groups_z == 0) return absl::OkStatus();  // nothing to do
+  if (groups_x == 0 || groups_y == 0 || groups_z == 0) return OkStatus();  // nothing to do
 
   if (!recording_) {
-    absl::Status status = Begin();
+    Status status = Begin();
     if (!status.ok()) return status;
   }
-  absl::StatusOr<VkDescriptorSet> set = AllocateSet(pipeline);
+  Result<VkDescriptorSet> set = AllocateSet(pipeline);
   if (!set.ok()) return set.status();
 
   std::vector<VkDescriptorBufferInfo> infos(buffers.size());
@@ -290,7 +284,7 @@ absl::Status Recorder::Dispatch(const ComputePipeline& pipeline,
   }
   labels_.push_back(label.empty() ? pipeline.name() : std::move(label));
   ++dispatches_;
-  return absl::OkStatus();
+  return OkStatus();
 }
 
 void Recorder::ResetRecording() {
@@ -311,11 +305,11 @@ void Recorder::ResetRecording() {
   read_since_barrier_.clear();
 }
 
-absl::Status Recorder::Submit() {
+Status Recorder::Submit() {
   timings_.clear();
   if (!recording_) {
     ResetRecording();
-    return absl::OkStatus();
+    return OkStatus();
   }
   // Make the shaders' writes visible to the host once the fence signals.
   VkMemoryBarrier to_host{};
@@ -326,7 +320,7 @@ absl::Status Recorder::Submit() {
                        VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
 
   const VkDevice device = context_.device();
-  absl::Status status = VkCallStatus(vkEndCommandBuffer(command_buffer_), "vkEndCommandBuffer");
+  Status status = VkCallStatus(vkEndCommandBuffer(command_buffer_), "vkEndCommandBuffer");
   if (status.ok()) {
     VkSubmitInfo submit{};
     submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
@@ -338,7 +332,7 @@ absl::Status Recorder::Submit() {
       if (wait == VK_TIMEOUT) {
         // The work may still be running: wait for the queue before reusing its resources.
         vkQueueWaitIdle(context_.queue());
-        status = absl::DeadlineExceededError("vkWaitForFences timed out after 60 s");
+        status = DeadlineExceededError("vkWaitForFences timed out after 60 s");
       } else {
         status = VkCallStatus(wait, "vkWaitForFences");
       }

@@ -15,9 +15,7 @@
 
 #include <vulkan/vulkan.h>
 
-#include "absl/status/status.h"
-#include "absl/status/statusor.h"
-#include "absl/types/span.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::kernels::vulkan {
@@ -29,9 +27,11 @@ class ComputePipeline {
  public:
   // `spirv`: the module's words (entry point "main"); `bindings[i]`: the use of binding i;
   // `push_constant_bytes`: size of the push-constant block (0 for none, at most 128).
-  static absl::StatusOr<std::unique_ptr<ComputePipeline>> Create(
-      const VulkanContext& context, std::string name, absl::Span<const std::uint32_t> spirv,
-      std::vector<Access> bindings, std::uint32_t push_constant_bytes);
+  static Result<std::unique_ptr<ComputePipeline>> Create(const VulkanContext& context,
+                                                         std::string name,
+                                                         Span<const std::uint32_t> spirv,
+                                                         std::vector<Access> bindings,
+                                                         std::uint32_t push_constant_bytes);
 
   ComputePipeline(const ComputePipeline&) = delete;
   ComputePipeline& operator=(const ComputePipeline&) = delete;
@@ -76,8 +76,8 @@ struct DispatchTiming {
 // independent dispatches run without one.
 class Recorder {
  public:
-  static absl::StatusOr<std::unique_ptr<Recorder>> Create(const VulkanContext& context,
-                                                          const RecorderOptions& options = {});
+  static Result<std::unique_ptr<Recorder>> Create(const VulkanContext& context,
+                                                  const RecorderOptions& options = {});
 
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
@@ -85,20 +85,19 @@ class Recorder {
 
   // Records pipeline(buffers[0..n-1]) over groups_x * groups_y * groups_z workgroups.
   // `push_constants` must be exactly pipeline.push_constant_bytes() long.
-  absl::Status Dispatch(const ComputePipeline& pipeline, absl::Span<const Buffer* const> buffers,
-                        absl::Span<const std::uint8_t> push_constants, std::uint32_t groups_x,
-                        std::uint32_t groups_y = 1, std::uint32_t groups_z = 1,
-                        std::string label = "");
+  Status Dispatch(const ComputePipeline& pipeline, Span<const Buffer* const> buffers,
+                  Span<const std::uint8_t> push_constants, std::uint32_t groups_x,
+                  std::uint32_t groups_y = 1, std::uint32_t groups_z = 1, std::string label = "");
 
   // Typed push constants: Dispatch(pipeline, buffers, AsBytes(params), ...).
   template <typename T>
-  static absl::Span<const std::uint8_t> AsBytes(const T& value) {
-    return absl::Span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(&value), sizeof(T));
+  static Span<const std::uint8_t> AsBytes(const T& value) {
+    return Span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(&value), sizeof(T));
   }
 
   // Ends, submits and waits; afterwards device writes are visible to the host. A submission
   // with no dispatch is a no-op. On error the recorded work is discarded.
-  absl::Status Submit();
+  Status Submit();
 
   // Of the last submission: per-dispatch GPU times (empty unless timestamps are on and
   // supported), and how many dispatches and barriers it had.
@@ -108,9 +107,9 @@ class Recorder {
 
  private:
   Recorder(const VulkanContext& context, const RecorderOptions& options);
-  absl::Status Init();
-  absl::Status Begin();
-  absl::StatusOr<VkDescriptorSet> AllocateSet(const ComputePipeline& pipeline);
+  Status Init();
+  Status Begin();
+  Result<VkDescriptorSet> AllocateSet(const ComputePipeline& pipeline);
   void ResetRecording();
 
   static constexpr std::uint32_t kSetsPerPool = 64;

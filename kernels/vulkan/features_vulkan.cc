@@ -5,8 +5,6 @@
 #include <cstdint>
 #include <string>
 
-#include "absl/strings/str_cat.h"
-
 namespace wingman::kernels::vulkan {
 namespace {
 
@@ -43,26 +41,26 @@ struct FeaturesPush {
   float inv_area;
 };
 
-absl::Status CheckBuffer(const char* kernel, const char* what, const Buffer* buffer,
-                         std::size_t needed_bytes) {
+Status CheckBuffer(const char* kernel, const char* what, const Buffer* buffer,
+                   std::size_t needed_bytes) {
   if (buffer == nullptr || buffer->handle() == VK_NULL_HANDLE) {
-    return absl::InvalidArgumentError(absl::StrCat(kernel, ": no ", what, " buffer"));
+    return InvalidArgumentError(Concat(kernel, ": no ", what, " buffer"));
   }
   if (buffer->size() < needed_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat(kernel, ": ", what, " buffer has ",
-                                                   buffer->size(), " bytes, needs ", needed_bytes));
+    return InvalidArgumentError(
+        Concat(kernel, ": ", what, " buffer has ", buffer->size(), " bytes, needs ", needed_bytes));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
 // The written buffer must not alias one the same dispatch chain reads.
-absl::Status CheckDistinct(const char* kernel, const char* what, const Buffer* written,
-                           const char* other_name, const Buffer* other) {
+Status CheckDistinct(const char* kernel, const char* what, const Buffer* written,
+                     const char* other_name, const Buffer* other) {
   if (other != nullptr && written->handle() == other->handle()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(kernel, ": the ", what, " buffer is also the ", other_name, " buffer"));
+    return InvalidArgumentError(
+        Concat(kernel, ": the ", what, " buffer is also the ", other_name, " buffer"));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
 std::uint32_t Groups(std::uint32_t n) { return (n + kTile - 1) / kTile; }
@@ -85,8 +83,7 @@ SampleParams MakeSampleParams(const SampleGeometry& g, std::uint32_t region_offs
   return p;
 }
 
-absl::StatusOr<std::unique_ptr<FeatureKernels>> FeatureKernels::Create(
-    const VulkanContext& context) {
+Result<std::unique_ptr<FeatureKernels>> FeatureKernels::Create(const VulkanContext& context) {
   std::unique_ptr<FeatureKernels> k(new FeatureKernels());
   auto sample = ComputePipeline::Create(context, "sample", sample_spv,
                                         {Access::kRead, Access::kRead, Access::kWrite},
@@ -117,27 +114,26 @@ std::size_t FeatureKernels::ScratchBytes(std::uint32_t rows, std::uint32_t cols,
          (kBins + 1) * sizeof(float);
 }
 
-absl::Status FeatureKernels::RecordSample(Recorder* recorder, const SampleArgs& a) const {
-  if (recorder == nullptr) return absl::InvalidArgumentError("sample: no recorder");
+Status FeatureKernels::RecordSample(Recorder* recorder, const SampleArgs& a) const {
+  if (recorder == nullptr) return InvalidArgumentError("sample: no recorder");
   if (a.out_width == 0 || a.out_height == 0) {
-    return absl::InvalidArgumentError(absl::StrCat("sample: output size ", a.out_width, "x",
-                                                   a.out_height, " must be positive"));
+    return InvalidArgumentError(
+        Concat("sample: output size ", a.out_width, "x", a.out_height, " must be positive"));
   }
   if (a.out_width > kMaxSide || a.out_height > kMaxSide) {
-    return absl::InvalidArgumentError(absl::StrCat("sample: output size ", a.out_width, "x",
-                                                   a.out_height, " exceeds ", kMaxSide,
-                                                   " pixels per side"));
+    return InvalidArgumentError(Concat("sample: output size ", a.out_width, "x", a.out_height,
+                                       " exceeds ", kMaxSide, " pixels per side"));
   }
-  if (a.patches == 0) return absl::OkStatus();
+  if (a.patches == 0) return OkStatus();
   const std::size_t pixels = std::size_t{a.out_width} * a.out_height;
-  for (absl::Status s :
+  for (Status s :
        {CheckBuffer("sample", "region", a.regions, sizeof(float)),
         CheckBuffer("sample", "parameter", a.params, a.patches * sizeof(SampleParams)),
         CheckBuffer("sample", "patch", a.patches_out, a.patches * pixels * sizeof(float))}) {
     if (!s.ok()) return s;
   }
-  for (absl::Status s : {CheckDistinct("sample", "patch", a.patches_out, "region", a.regions),
-                         CheckDistinct("sample", "patch", a.patches_out, "parameter", a.params)}) {
+  for (Status s : {CheckDistinct("sample", "patch", a.patches_out, "region", a.regions),
+                   CheckDistinct("sample", "patch", a.patches_out, "parameter", a.params)}) {
     if (!s.ok()) return s;
   }
   const SamplePush push{a.out_width, a.out_height, a.patches};
@@ -146,40 +142,39 @@ absl::Status FeatureKernels::RecordSample(Recorder* recorder, const SampleArgs& 
                             Groups(a.out_height), a.patches, "sample");
 }
 
-absl::Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
-  if (recorder == nullptr) return absl::InvalidArgumentError("fhog: no recorder");
+Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
+  if (recorder == nullptr) return InvalidArgumentError("fhog: no recorder");
   if (a.rows == 0 || a.cols == 0 || a.cell_size == 0) {
-    return absl::InvalidArgumentError(absl::StrCat("fhog: rows ", a.rows, ", cols ", a.cols,
-                                                   " and cell_size ", a.cell_size,
-                                                   " must be positive"));
+    return InvalidArgumentError(Concat("fhog: rows ", a.rows, ", cols ", a.cols, " and cell_size ",
+                                       a.cell_size, " must be positive"));
   }
   if (a.cell_size > kMaxCellSize || (std::size_t{a.rows} + 2) * a.cell_size > kMaxSide ||
       (std::size_t{a.cols} + 2) * a.cell_size > kMaxSide) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "fhog: ", a.rows, "x", a.cols, " cells of ", a.cell_size, " px exceed ", kMaxSide,
-        " px per patch side or ", kMaxCellSize, " px per cell"));
+    return InvalidArgumentError(Concat("fhog: ", a.rows, "x", a.cols, " cells of ", a.cell_size,
+                                       " px exceed ", kMaxSide, " px per patch side or ",
+                                       kMaxCellSize, " px per cell"));
   }
-  if (a.patches == 0) return absl::OkStatus();
+  if (a.patches == 0) return OkStatus();
   const std::uint32_t hb = a.rows + 2, wb = a.cols + 2;
   const std::size_t patch_floats = std::size_t{hb} * a.cell_size * wb * a.cell_size;
   const std::size_t out_floats =
       std::size_t{a.patches} * kChannels * a.rows * a.cols * (a.complex_output ? 2 : 1);
-  for (absl::Status s :
+  for (Status s :
        {CheckBuffer("fhog", "patch", a.patches_in, a.patches * patch_floats * sizeof(float)),
         CheckBuffer("fhog", "output", a.out, out_floats * sizeof(float)),
         CheckBuffer("fhog", "scratch", a.scratch, ScratchBytes(a.rows, a.cols, a.patches))}) {
     if (!s.ok()) return s;
   }
   if (a.window != nullptr) {
-    absl::Status s = CheckBuffer("fhog", "window", a.window,
-                                 std::size_t{a.rows} * a.cols * sizeof(float));
+    Status s =
+        CheckBuffer("fhog", "window", a.window, std::size_t{a.rows} * a.cols * sizeof(float));
     if (!s.ok()) return s;
   }
-  for (absl::Status s : {CheckDistinct("fhog", "output", a.out, "patch", a.patches_in),
-                         CheckDistinct("fhog", "output", a.out, "scratch", a.scratch),
-                         CheckDistinct("fhog", "output", a.out, "window", a.window),
-                         CheckDistinct("fhog", "scratch", a.scratch, "patch", a.patches_in),
-                         CheckDistinct("fhog", "scratch", a.scratch, "window", a.window)}) {
+  for (Status s : {CheckDistinct("fhog", "output", a.out, "patch", a.patches_in),
+                   CheckDistinct("fhog", "output", a.out, "scratch", a.scratch),
+                   CheckDistinct("fhog", "output", a.out, "window", a.window),
+                   CheckDistinct("fhog", "scratch", a.scratch, "patch", a.patches_in),
+                   CheckDistinct("fhog", "scratch", a.scratch, "window", a.window)}) {
     if (!s.ok()) return s;
   }
 
@@ -206,8 +201,8 @@ absl::Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) c
 
   // Stage 1 writes the scratch; stage 2 reads it (the Recorder puts the barrier between).
   const Buffer* hist_buffers[] = {a.patches_in, a.scratch};
-  absl::Status s = recorder->Dispatch(*fhog_histogram_, hist_buffers, Recorder::AsBytes(hist),
-                                      Groups(wb), Groups(hb), a.patches, "fhog_histogram");
+  Status s = recorder->Dispatch(*fhog_histogram_, hist_buffers, Recorder::AsBytes(hist), Groups(wb),
+                                Groups(hb), a.patches, "fhog_histogram");
   if (!s.ok()) return s;
   // Without a window, binding 2 gets a buffer the shader never reads.
   const Buffer* window = a.window != nullptr ? a.window : a.patches_in;
@@ -216,27 +211,26 @@ absl::Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) c
                             Groups(a.cols), Groups(a.rows), a.patches, "fhog_features");
 }
 
-absl::Status FeatureKernels::RecordCropCells(Recorder* recorder, const CropArgs& a) const {
-  if (recorder == nullptr) return absl::InvalidArgumentError("crop_cells: no recorder");
+Status FeatureKernels::RecordCropCells(Recorder* recorder, const CropArgs& a) const {
+  if (recorder == nullptr) return InvalidArgumentError("crop_cells: no recorder");
   if (a.rows == 0 || a.cols == 0 || a.rows > kMaxSide || a.cols > kMaxSide) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("crop_cells: ", a.rows, "x", a.cols, " cells must be positive and at most ",
-                     kMaxSide, " a side"));
+    return InvalidArgumentError(Concat("crop_cells: ", a.rows, "x", a.cols,
+                                       " cells must be positive and at most ", kMaxSide,
+                                       " a side"));
   }
-  if (a.members == 0) return absl::OkStatus();
+  if (a.members == 0) return OkStatus();
   const std::size_t plane = std::size_t{a.rows} * a.cols;
-  for (absl::Status s :
-       {CheckBuffer("crop_cells", "union", a.unions, sizeof(float)),
-        CheckBuffer("crop_cells", "parameter", a.params, a.members * sizeof(CropMember)),
-        CheckBuffer("crop_cells", "window", a.window, plane * sizeof(float)),
-        CheckBuffer("crop_cells", "output", a.out,
-                    2 * kChannels * plane * (std::size_t{a.first_output} + a.members) *
-                        sizeof(float))}) {
+  for (Status s : {CheckBuffer("crop_cells", "union", a.unions, sizeof(float)),
+                   CheckBuffer("crop_cells", "parameter", a.params, a.members * sizeof(CropMember)),
+                   CheckBuffer("crop_cells", "window", a.window, plane * sizeof(float)),
+                   CheckBuffer("crop_cells", "output", a.out,
+                               2 * kChannels * plane * (std::size_t{a.first_output} + a.members) *
+                                   sizeof(float))}) {
     if (!s.ok()) return s;
   }
-  for (absl::Status s : {CheckDistinct("crop_cells", "output", a.out, "union", a.unions),
-                         CheckDistinct("crop_cells", "output", a.out, "parameter", a.params),
-                         CheckDistinct("crop_cells", "output", a.out, "window", a.window)}) {
+  for (Status s : {CheckDistinct("crop_cells", "output", a.out, "union", a.unions),
+                   CheckDistinct("crop_cells", "output", a.out, "parameter", a.params),
+                   CheckDistinct("crop_cells", "output", a.out, "window", a.window)}) {
     if (!s.ok()) return s;
   }
   // Every member's cells must lie inside its union, and every union inside the buffer.
@@ -248,10 +242,10 @@ absl::Status FeatureKernels::RecordCropCells(Recorder* recorder, const CropArgs&
         std::size_t{p.first_y} + a.rows > p.union_rows ||
         std::size_t{p.union_offset} + kChannels * std::size_t{p.union_rows} * p.union_cols >
             union_floats) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "crop_cells: member ", m, " (", a.rows, "x", a.cols, " cells at ", p.first_x, ",",
-          p.first_y, ") does not lie inside its ", p.union_rows, "x", p.union_cols,
-          " union at float ", p.union_offset, " of ", union_floats));
+      return InvalidArgumentError(
+          Concat("crop_cells: member ", m, " (", a.rows, "x", a.cols, " cells at ", p.first_x, ",",
+                 p.first_y, ") does not lie inside its ", p.union_rows, "x", p.union_cols,
+                 " union at float ", p.union_offset, " of ", union_floats));
     }
   }
   const CropPush push{a.rows, a.cols, a.members, a.first_output};

@@ -14,9 +14,8 @@
 #include <cstdint>
 #include <memory>
 
-#include "absl/status/status.h"
-#include "absl/status/statusor.h"
 #include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::kernels::vulkan {
@@ -111,14 +110,14 @@ struct CropArgs {
 
 class FeatureKernels {
  public:
-  static absl::StatusOr<std::unique_ptr<FeatureKernels>> Create(const VulkanContext& context);
+  static Result<std::unique_ptr<FeatureKernels>> Create(const VulkanContext& context);
 
   static std::size_t ScratchBytes(std::uint32_t rows, std::uint32_t cols, std::uint32_t patches);
 
-  absl::Status RecordSample(Recorder* recorder, const SampleArgs& args) const;
+  Status RecordSample(Recorder* recorder, const SampleArgs& args) const;
   // Records the fHOG dispatches (a few, with barriers between dependent ones).
-  absl::Status RecordFhog(Recorder* recorder, const FhogArgs& args) const;
-  absl::Status RecordCropCells(Recorder* recorder, const CropArgs& args) const;
+  Status RecordFhog(Recorder* recorder, const FhogArgs& args) const;
+  Status RecordCropCells(Recorder* recorder, const CropArgs& args) const;
 
  private:
   FeatureKernels() = default;

@@ -8,8 +8,6 @@
 #include <utility>
 #include <vector>
 
-#include "absl/strings/str_cat.h"
-
 namespace wingman::kernels::vulkan {
 namespace {
 
@@ -81,11 +79,11 @@ struct FftKernels::Pass {
   float scale = 1.f;
 };
 
-absl::StatusOr<std::unique_ptr<FftKernels>> FftKernels::Create(const VulkanContext& context) {
+Result<std::unique_ptr<FftKernels>> FftKernels::Create(const VulkanContext& context) {
   const VkPhysicalDeviceLimits& limits = context.limits();
   if (limits.maxComputeSharedMemorySize < kSharedBytes ||
       limits.maxComputeWorkGroupInvocations < kWorkgroupSize) {
-    return absl::FailedPreconditionError(absl::StrCat(
+    return FailedPreconditionError(Concat(
         "fft: the device offers ", limits.maxComputeSharedMemorySize,
         " bytes of shared memory and ", limits.maxComputeWorkGroupInvocations,
         " invocations per workgroup; fft.comp needs ", kSharedBytes, " and ", kWorkgroupSize));
@@ -129,25 +127,25 @@ bool FftKernels::Supports(std::uint32_t n) const {
   return n >= 1 && n <= max_length_ && IsSmooth(n);
 }
 
-absl::Status FftKernels::CheckPass(const Pass& pass) const {
+Status FftKernels::CheckPass(const Pass& pass) const {
   const std::uint32_t per_group = 1u << GroupShift(pass.n);
   const std::uint64_t groups = (std::uint64_t{pass.lines} + per_group - 1) / per_group;
   const std::uint64_t x = std::min<std::uint64_t>(groups, max_groups_x_);
   if ((groups + x - 1) / x > max_groups_y_) {
-    return absl::InvalidArgumentError(absl::StrCat("fft: ", pass.lines, " lines of ", pass.n,
-                                                   " points need more workgroups than the "
-                                                   "device's maxComputeWorkGroupCount allows"));
+    return InvalidArgumentError(Concat("fft: ", pass.lines, " lines of ", pass.n,
+                                       " points need more workgroups than the "
+                                       "device's maxComputeWorkGroupCount allows"));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status FftKernels::RecordPass(Recorder* recorder, const Buffer& data, const Pass& pass,
-                                    bool inverse) const {
+Status FftKernels::RecordPass(Recorder* recorder, const Buffer& data, const Pass& pass,
+                              bool inverse) const {
   std::vector<std::uint32_t> stages = Plan(pass.n);
   // fft.comp's first stage reads `data` and its last writes it: one radix alone gets a copy.
   if (stages.size() == 1) stages.push_back(1);
   if (stages.empty() || stages.size() > kMaxStages) {
-    return absl::InternalError(absl::StrCat("fft: no plan for ", pass.n, " points"));
+    return InternalError(Concat("fft: no plan for ", pass.n, " points"));
   }
   FftPush push{};
   push.n = pass.n;
@@ -173,47 +171,47 @@ absl::Status FftKernels::RecordPass(Recorder* recorder, const Buffer& data, cons
   const std::uint32_t y = (groups + x - 1) / x;
   const Buffer* buffers[] = {&data, &twiddles_};
   return recorder->Dispatch(*fft_, buffers, Recorder::AsBytes(push), x, y, 1,
-                            absl::StrCat("fft", pass.n, pass.stride == 1 ? "" : "_strided"));
+                            Concat("fft", pass.n, pass.stride == 1 ? "" : "_strided"));
 }
 
 namespace {
 
 // OK if `data` holds complex values [offset, offset + count).
-absl::Status CheckData(const Buffer& data, std::uint64_t offset, std::uint64_t count) {
-  if (data.handle() == VK_NULL_HANDLE) return absl::InvalidArgumentError("fft: no data buffer");
+Status CheckData(const Buffer& data, std::uint64_t offset, std::uint64_t count) {
+  if (data.handle() == VK_NULL_HANDLE) return InvalidArgumentError("fft: no data buffer");
   constexpr std::uint64_t kComplex = 2 * sizeof(float);
   const std::uint64_t available = data.size() / kComplex;
   if (offset > available || count > available - offset) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "fft: data buffer has ", data.size(), " bytes, the transform needs complex values ", offset,
-        "..", offset + count, " (", (offset + count) * kComplex, " bytes)"));
+    return InvalidArgumentError(
+        Concat("fft: data buffer has ", data.size(), " bytes, the transform needs complex values ",
+               offset, "..", offset + count, " (", (offset + count) * kComplex, " bytes)"));
   }
   if (offset + count > std::numeric_limits<std::uint32_t>::max()) {
-    return absl::InvalidArgumentError("fft: data beyond 2^32 complex values");
+    return InvalidArgumentError("fft: data beyond 2^32 complex values");
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status Unsupported(const char* what, std::uint32_t n, std::uint32_t max_length) {
-  return absl::InvalidArgumentError(
-      absl::StrCat("fft: ", what, " of ", n, " points is not supported (lengths 1..", max_length,
-                   " whose only prime factors are 2, 3 and 5)"));
+Status Unsupported(const char* what, std::uint32_t n, std::uint32_t max_length) {
+  return InvalidArgumentError(Concat("fft: ", what, " of ", n,
+                                     " points is not supported (lengths 1..", max_length,
+                                     " whose only prime factors are 2, 3 and 5)"));
 }
 
 }  // namespace
 
-absl::Status FftKernels::Record2D(Recorder* recorder, const Buffer& data, std::uint32_t rows,
-                                  std::uint32_t cols, std::uint32_t batch, bool inverse,
-                                  std::uint64_t offset) const {
-  if (recorder == nullptr) return absl::InvalidArgumentError("fft: no recorder");
+Status FftKernels::Record2D(Recorder* recorder, const Buffer& data, std::uint32_t rows,
+                            std::uint32_t cols, std::uint32_t batch, bool inverse,
+                            std::uint64_t offset) const {
+  if (recorder == nullptr) return InvalidArgumentError("fft: no recorder");
   if (rows == 0 || cols == 0 || batch == 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("fft: empty 2-D transform (", rows, " x ", cols, " x batch ", batch, ")"));
+    return InvalidArgumentError(
+        Concat("fft: empty 2-D transform (", rows, " x ", cols, " x batch ", batch, ")"));
   }
   if (!Supports(cols)) return Unsupported("a row", cols, max_length_);
   if (!Supports(rows)) return Unsupported("a column", rows, max_length_);
   const std::uint64_t area = std::uint64_t{rows} * cols;
-  absl::Status status = CheckData(data, offset, area * batch);
+  Status status = CheckData(data, offset, area * batch);
   if (!status.ok()) return status;
 
   std::vector<Pass> passes;
@@ -248,20 +246,20 @@ absl::Status FftKernels::Record2D(Recorder* recorder, const Buffer& data, std::u
     status = RecordPass(recorder, data, pass, inverse);
     if (!status.ok()) return status;
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status FftKernels::Record1D(Recorder* recorder, const Buffer& data, std::uint32_t n,
-                                  std::uint32_t lines, bool inverse, std::uint64_t offset) const {
-  if (recorder == nullptr) return absl::InvalidArgumentError("fft: no recorder");
+Status FftKernels::Record1D(Recorder* recorder, const Buffer& data, std::uint32_t n,
+                            std::uint32_t lines, bool inverse, std::uint64_t offset) const {
+  if (recorder == nullptr) return InvalidArgumentError("fft: no recorder");
   if (n == 0 || lines == 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("fft: empty 1-D transform (", lines, " lines of ", n, " points)"));
+    return InvalidArgumentError(
+        Concat("fft: empty 1-D transform (", lines, " lines of ", n, " points)"));
   }
   if (!Supports(n)) return Unsupported("a line", n, max_length_);
-  absl::Status status = CheckData(data, offset, std::uint64_t{n} * lines);
+  Status status = CheckData(data, offset, std::uint64_t{n} * lines);
   if (!status.ok()) return status;
-  if (n == 1) return absl::OkStatus();  // the identity
+  if (n == 1) return OkStatus();  // the identity
 
   Pass pass;
   pass.n = n;

@@ -13,16 +13,15 @@
 #include <memory>
 #include <vector>
 
-#include "absl/status/status.h"
-#include "absl/status/statusor.h"
 #include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::kernels::vulkan {
 
 class FftKernels {
  public:
-  static absl::StatusOr<std::unique_ptr<FftKernels>> Create(const VulkanContext& context);
+  static Result<std::unique_ptr<FftKernels>> Create(const VulkanContext& context);
 
   // The longest line a workgroup can hold on this device: the shader's fixed shared array of
   // 2 x 1024 points (16 KiB, the Vulkan minimum of maxComputeSharedMemorySize), so 1024.
@@ -33,20 +32,18 @@ class FftKernels {
   // In place: `batch` images of rows x cols complex values, stored contiguously from element
   // `offset` (in complex values) of `data`, row-major. INVALID_ARGUMENT for unsupported sizes
   // (zero included) or a buffer too small; nothing is recorded then.
-  absl::Status Record2D(Recorder* recorder, const Buffer& data, std::uint32_t rows,
-                        std::uint32_t cols, std::uint32_t batch, bool inverse,
-                        std::uint64_t offset = 0) const;
+  Status Record2D(Recorder* recorder, const Buffer& data, std::uint32_t rows, std::uint32_t cols,
+                  std::uint32_t batch, bool inverse, std::uint64_t offset = 0) const;
   // In place along contiguous lines only: `lines` lines of n complex values from `offset`.
   // Inverse scales by 1 / n. Errors as for Record2D.
-  absl::Status Record1D(Recorder* recorder, const Buffer& data, std::uint32_t n,
-                        std::uint32_t lines, bool inverse, std::uint64_t offset = 0) const;
+  Status Record1D(Recorder* recorder, const Buffer& data, std::uint32_t n, std::uint32_t lines,
+                  bool inverse, std::uint64_t offset = 0) const;
 
  private:
   struct Pass;  // one dispatch of fft.comp (fft_vulkan.cc)
   // Checks a pass against the device's dispatch limits (before anything is recorded).
-  absl::Status CheckPass(const Pass& pass) const;
-  absl::Status RecordPass(Recorder* recorder, const Buffer& data, const Pass& pass,
-                          bool inverse) const;
+  Status CheckPass(const Pass& pass) const;
+  Status RecordPass(Recorder* recorder, const Buffer& data, const Pass& pass, bool inverse) const;
 
   FftKernels() = default;
   std::unique_ptr<ComputePipeline> fft_;

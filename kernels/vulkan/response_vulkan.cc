@@ -7,8 +7,6 @@
 #include <cstdint>
 #include <string>
 
-#include "absl/strings/str_cat.h"
-
 namespace wingman::kernels::vulkan {
 namespace {
 
@@ -31,41 +29,39 @@ struct ScalePeakPush {
   std::uint32_t num_scales, requests, exclusion;
 };
 
-absl::Status CheckBuffer(const char* kernel, const char* what, const Buffer* buffer,
-                         std::size_t needed_bytes) {
+Status CheckBuffer(const char* kernel, const char* what, const Buffer* buffer,
+                   std::size_t needed_bytes) {
   if (buffer == nullptr) {
-    return absl::InvalidArgumentError(absl::StrCat(kernel, ": no ", what, " buffer"));
+    return InvalidArgumentError(Concat(kernel, ": no ", what, " buffer"));
   }
   if (buffer->size() < needed_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat(kernel, ": ", what, " buffer has ",
-                                                   buffer->size(), " bytes, needs ", needed_bytes));
+    return InvalidArgumentError(
+        Concat(kernel, ": ", what, " buffer has ", buffer->size(), " bytes, needs ", needed_bytes));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status CheckScales(const char* kernel, std::uint32_t num_scales) {
+Status CheckScales(const char* kernel, std::uint32_t num_scales) {
   if (num_scales == 0) {
-    return absl::InvalidArgumentError(absl::StrCat(kernel, ": num_scales must be positive"));
+    return InvalidArgumentError(Concat(kernel, ": num_scales must be positive"));
   }
   if (num_scales > ResponseKernels::kMaxScales) {
-    return absl::InvalidArgumentError(absl::StrCat(kernel, ": ", num_scales,
-                                                   " scales, at most ",
-                                                   ResponseKernels::kMaxScales));
+    return InvalidArgumentError(
+        Concat(kernel, ": ", num_scales, " scales, at most ", ResponseKernels::kMaxScales));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<ResponseKernels>> ResponseKernels::Create(
-    const VulkanContext& context) {
+Result<std::unique_ptr<ResponseKernels>> ResponseKernels::Create(const VulkanContext& context) {
   const VkPhysicalDeviceLimits& limits = context.limits();
   if (limits.maxComputeWorkGroupInvocations < kPeakWorkgroupSize ||
       limits.maxComputeWorkGroupSize[0] < kPeakWorkgroupSize) {
-    return absl::UnavailableError(absl::StrCat(
-        "response kernels: the device runs at most ", limits.maxComputeWorkGroupInvocations,
-        " invocations per workgroup (", limits.maxComputeWorkGroupSize[0],
-        " along x); peak.comp needs ", kPeakWorkgroupSize));
+    return UnavailableError(
+        Concat("response kernels: the device runs at most ", limits.maxComputeWorkGroupInvocations,
+               " invocations per workgroup (", limits.maxComputeWorkGroupSize[0],
+               " along x); peak.comp needs ", kPeakWorkgroupSize));
   }
   std::unique_ptr<ResponseKernels> k(new ResponseKernels());
   auto peak = ComputePipeline::Create(
@@ -86,22 +82,20 @@ absl::StatusOr<std::unique_ptr<ResponseKernels>> ResponseKernels::Create(
   return k;
 }
 
-absl::Status ResponseKernels::RecordPeak(Recorder* recorder, const PeakArgs& a) const {
+Status ResponseKernels::RecordPeak(Recorder* recorder, const PeakArgs& a) const {
   if (a.rows == 0 || a.cols == 0) {
-    return absl::InvalidArgumentError("peak: rows and cols must be positive");
+    return InvalidArgumentError("peak: rows and cols must be positive");
   }
-  if (a.patches == 0) return absl::OkStatus();
+  if (a.patches == 0) return OkStatus();
   const std::size_t n = std::size_t{a.rows} * a.cols, p = a.patches;
-  for (absl::Status s :
-       {CheckBuffer("peak", "response", a.responses, p * n * 2 * sizeof(float)),
-        CheckBuffer("peak", "patch-parameter", a.params, p * sizeof(PeakPatch)),
-        CheckBuffer("peak", "result", a.results, p * sizeof(PeakResult))}) {
+  for (Status s : {CheckBuffer("peak", "response", a.responses, p * n * 2 * sizeof(float)),
+                   CheckBuffer("peak", "patch-parameter", a.params, p * sizeof(PeakPatch)),
+                   CheckBuffer("peak", "result", a.results, p * sizeof(PeakResult))}) {
     if (!s.ok()) return s;
   }
   if (a.histograms != nullptr) {
     // Each merging patch needs a whole map; the shader checks each patch's offset.
-    if (absl::Status s = CheckBuffer("peak", "histogram", a.histograms, n * sizeof(float));
-        !s.ok()) {
+    if (Status s = CheckBuffer("peak", "histogram", a.histograms, n * sizeof(float)); !s.ok()) {
       return s;
     }
   }
@@ -112,13 +106,13 @@ absl::Status ResponseKernels::RecordPeak(Recorder* recorder, const PeakArgs& a) 
   return recorder->Dispatch(*peak_, buffers, Recorder::AsBytes(push), a.patches, 1, 1, "peak");
 }
 
-absl::Status ResponseKernels::RecordScaleTransform(Recorder* recorder,
-                                                   const ScaleTransformArgs& a) const {
-  if (absl::Status s = CheckScales("scale_transform", a.num_scales); !s.ok()) return s;
-  if (a.dim == 0) return absl::InvalidArgumentError("scale_transform: dim must be positive");
-  if (a.requests == 0) return absl::OkStatus();
+Status ResponseKernels::RecordScaleTransform(Recorder* recorder,
+                                             const ScaleTransformArgs& a) const {
+  if (Status s = CheckScales("scale_transform", a.num_scales); !s.ok()) return s;
+  if (a.dim == 0) return InvalidArgumentError("scale_transform: dim must be positive");
+  if (a.requests == 0) return OkStatus();
   const std::size_t s = a.num_scales, d = a.dim, r = a.requests;
-  for (absl::Status st :
+  for (Status st :
        {CheckBuffer("scale_transform", "sample", a.samples, r * s * d * sizeof(float)),
         CheckBuffer("scale_transform", "window", a.window, s * sizeof(float)),
         CheckBuffer("scale_transform", "spectrum", a.spectra, r * d * s * 2 * sizeof(float))}) {
@@ -131,14 +125,13 @@ absl::Status ResponseKernels::RecordScaleTransform(Recorder* recorder,
                             1, "scale_transform");
 }
 
-absl::Status ResponseKernels::RecordScalePeak(Recorder* recorder, const ScalePeakArgs& a) const {
-  if (absl::Status s = CheckScales("scale_peak", a.num_scales); !s.ok()) return s;
-  if (a.requests == 0) return absl::OkStatus();
+Status ResponseKernels::RecordScalePeak(Recorder* recorder, const ScalePeakArgs& a) const {
+  if (Status s = CheckScales("scale_peak", a.num_scales); !s.ok()) return s;
+  if (a.requests == 0) return OkStatus();
   const std::size_t s = a.num_scales, r = a.requests;
-  for (absl::Status st :
-       {CheckBuffer("scale_peak", "spectrum", a.spectra, r * s * 2 * sizeof(float)),
-        CheckBuffer("scale_peak", "response", a.responses, r * s * sizeof(float)),
-        CheckBuffer("scale_peak", "result", a.results, r * sizeof(ScalePeakResult))}) {
+  for (Status st : {CheckBuffer("scale_peak", "spectrum", a.spectra, r * s * 2 * sizeof(float)),
+                    CheckBuffer("scale_peak", "response", a.responses, r * s * sizeof(float)),
+                    CheckBuffer("scale_peak", "result", a.results, r * sizeof(ScalePeakResult))}) {
     if (!st.ok()) return st;
   }
   const ScalePeakPush push{a.num_scales, a.requests, a.exclusion};

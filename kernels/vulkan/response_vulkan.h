@@ -17,9 +17,8 @@
 #include <cstdint>
 #include <memory>
 
-#include "absl/status/status.h"
-#include "absl/status/statusor.h"
 #include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::kernels::vulkan {
@@ -92,13 +91,13 @@ class ResponseKernels {
   // The most scale samples S the scale kernels take (their twiddles live in shared memory).
   static constexpr std::uint32_t kMaxScales = 1024;
 
-  static absl::StatusOr<std::unique_ptr<ResponseKernels>> Create(const VulkanContext& context);
+  static Result<std::unique_ptr<ResponseKernels>> Create(const VulkanContext& context);
 
   // Record one dispatch each; INVALID_ARGUMENT for a zero size (rows, cols, num_scales, dim),
   // S > kMaxScales, or a missing or too small buffer. A batch of 0 records nothing.
-  absl::Status RecordPeak(Recorder* recorder, const PeakArgs& args) const;
-  absl::Status RecordScaleTransform(Recorder* recorder, const ScaleTransformArgs& args) const;
-  absl::Status RecordScalePeak(Recorder* recorder, const ScalePeakArgs& args) const;
+  Status RecordPeak(Recorder* recorder, const PeakArgs& args) const;
+  Status RecordScaleTransform(Recorder* recorder, const ScaleTransformArgs& args) const;
+  Status RecordScalePeak(Recorder* recorder, const ScalePeakArgs& args) const;
 
  private:
   ResponseKernels() = default;

@@ -4,8 +4,6 @@
 #include <cstdint>
 #include <string>
 
-#include "absl/strings/str_cat.h"
-
 namespace wingman::kernels::vulkan {
 namespace {
 
@@ -23,24 +21,23 @@ struct UpdatePush {
   std::uint32_t n, channels, requests, models, labels;
 };
 
-absl::Status CheckBuffer(const char* kernel, const char* what, const Buffer* buffer,
-                         std::size_t needed_bytes) {
+Status CheckBuffer(const char* kernel, const char* what, const Buffer* buffer,
+                   std::size_t needed_bytes) {
   if (buffer == nullptr) {
-    return absl::InvalidArgumentError(absl::StrCat(kernel, ": no ", what, " buffer"));
+    return InvalidArgumentError(Concat(kernel, ": no ", what, " buffer"));
   }
   if (buffer->size() < needed_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat(kernel, ": ", what, " buffer has ",
-                                                   buffer->size(), " bytes, needs ", needed_bytes));
+    return InvalidArgumentError(
+        Concat(kernel, ": ", what, " buffer has ", buffer->size(), " bytes, needs ", needed_bytes));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
 std::uint32_t GroupsFor(std::uint32_t n) { return (n + kWorkgroupSize - 1) / kWorkgroupSize; }
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<SpectralKernels>> SpectralKernels::Create(
-    const VulkanContext& context) {
+Result<std::unique_ptr<SpectralKernels>> SpectralKernels::Create(const VulkanContext& context) {
   std::unique_ptr<SpectralKernels> k(new SpectralKernels());
   auto correlate = ComputePipeline::Create(
       context, "correlate", correlate_spv,
@@ -57,14 +54,14 @@ absl::StatusOr<std::unique_ptr<SpectralKernels>> SpectralKernels::Create(
   return k;
 }
 
-absl::Status SpectralKernels::RecordCorrelate(Recorder* recorder, const CorrelateArgs& a) const {
+Status SpectralKernels::RecordCorrelate(Recorder* recorder, const CorrelateArgs& a) const {
   const std::size_t complex = 2 * sizeof(float);
   const std::size_t n = a.n, l = a.channels, p = a.patches, m = a.models;
   if (n == 0 || l == 0 || m == 0) {
-    return absl::InvalidArgumentError("correlate: n, channels and models must be positive");
+    return InvalidArgumentError("correlate: n, channels and models must be positive");
   }
-  if (p == 0) return absl::OkStatus();
-  for (absl::Status s :
+  if (p == 0) return OkStatus();
+  for (Status s :
        {CheckBuffer("correlate", "numerator", a.numerators, m * l * n * complex),
         CheckBuffer("correlate", "denominator", a.denominators, m * n * sizeof(float)),
         CheckBuffer("correlate", "sample", a.samples, p * l * n * complex),
@@ -75,8 +72,8 @@ absl::Status SpectralKernels::RecordCorrelate(Recorder* recorder, const Correlat
   const auto params = a.patch_params->as<CorrelatePatch>();
   for (std::size_t i = 0; i < p; ++i) {
     if (params[i].sample != kOwnSample && params[i].sample >= p) {
-      return absl::InvalidArgumentError(absl::StrCat("correlate: patch ", i, " reads sample ",
-                                                     params[i].sample, " of ", p));
+      return InvalidArgumentError(
+          Concat("correlate: patch ", i, " reads sample ", params[i].sample, " of ", p));
     }
   }
   const CorrelatePush push{a.n, a.channels, a.patches, a.models};
@@ -85,14 +82,14 @@ absl::Status SpectralKernels::RecordCorrelate(Recorder* recorder, const Correlat
                             a.patches, 1, "correlate");
 }
 
-absl::Status SpectralKernels::RecordUpdate(Recorder* recorder, const UpdateArgs& a) const {
+Status SpectralKernels::RecordUpdate(Recorder* recorder, const UpdateArgs& a) const {
   const std::size_t complex = 2 * sizeof(float);
   const std::size_t n = a.n, l = a.channels, r = a.requests, m = a.models, k = a.labels;
   if (n == 0 || l == 0 || m == 0 || k == 0) {
-    return absl::InvalidArgumentError("update: n, channels, models and labels must be positive");
+    return InvalidArgumentError("update: n, channels, models and labels must be positive");
   }
-  if (r == 0) return absl::OkStatus();
-  for (absl::Status s :
+  if (r == 0) return OkStatus();
+  for (Status s :
        {CheckBuffer("update", "sample", a.samples, r * l * n * complex),
         CheckBuffer("update", "label", a.label_spectra, k * n * complex),
         CheckBuffer("update", "request-parameter", a.request_params, r * sizeof(UpdateRequest)),
@@ -103,8 +100,8 @@ absl::Status SpectralKernels::RecordUpdate(Recorder* recorder, const UpdateArgs&
   const auto params = a.request_params->as<UpdateRequest>();
   for (std::size_t i = 0; i < r; ++i) {
     if (params[i].sample != kOwnSample && params[i].sample >= r) {
-      return absl::InvalidArgumentError(absl::StrCat("update: request ", i, " reads sample ",
-                                                     params[i].sample, " of ", r));
+      return InvalidArgumentError(
+          Concat("update: request ", i, " reads sample ", params[i].sample, " of ", r));
     }
   }
   const UpdatePush push{a.n, a.channels, a.requests, a.models, a.labels};

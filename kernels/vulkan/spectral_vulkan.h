@@ -9,9 +9,8 @@
 #include <cstdint>
 #include <memory>
 
-#include "absl/status/status.h"
-#include "absl/status/statusor.h"
 #include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::kernels::vulkan {
@@ -72,12 +71,12 @@ struct UpdateArgs {
 // The pipelines, created once per context.
 class SpectralKernels {
  public:
-  static absl::StatusOr<std::unique_ptr<SpectralKernels>> Create(const VulkanContext& context);
+  static Result<std::unique_ptr<SpectralKernels>> Create(const VulkanContext& context);
 
   // Record one dispatch each into `recorder`; the buffers must be large enough for the sizes
   // (INVALID_ARGUMENT otherwise). Params naming a model or label out of range are skipped.
-  absl::Status RecordCorrelate(Recorder* recorder, const CorrelateArgs& args) const;
-  absl::Status RecordUpdate(Recorder* recorder, const UpdateArgs& args) const;
+  Status RecordCorrelate(Recorder* recorder, const CorrelateArgs& args) const;
+  Status RecordUpdate(Recorder* recorder, const UpdateArgs& args) const;
 
  private:
   SpectralKernels() = default;

@@ -5,8 +5,6 @@
 #include <iostream>
 #include <utility>
 
-#include "absl/strings/str_cat.h"
-
 namespace wingman::kernels::vulkan {
 namespace {
 
@@ -81,15 +79,15 @@ std::string VkResultName(VkResult result) {
     WINGMAN_VK_RESULT_CASE(VK_ERROR_INVALID_OPAQUE_CAPTURE_ADDRESS)
 #undef WINGMAN_VK_RESULT_CASE
     default:
-      return absl::StrCat("VkResult(", static_cast<int>(result), ")");
+      return Concat("VkResult(", static_cast<int>(result), ")");
   }
 }
 
-absl::Status VkCallStatus(VkResult result, const char* call) {
-  if (result == VK_SUCCESS) return absl::OkStatus();
+Status VkCallStatus(VkResult result, const char* call) {
+  if (result == VK_SUCCESS) return OkStatus();
   std::string name(call);
   name = name.substr(0, name.find('('));
-  return absl::InternalError(absl::StrCat(name, " failed: ", VkResultName(result)));
+  return InternalError(Concat(name, " failed: ", VkResultName(result)));
 }
 
 // ---------------------------------------------------------------- Buffer
@@ -138,16 +136,15 @@ VulkanContext::~VulkanContext() {
   if (instance_ != VK_NULL_HANDLE) vkDestroyInstance(instance_, nullptr);
 }
 
-absl::StatusOr<std::unique_ptr<VulkanContext>> VulkanContext::Create(
-    const VulkanContextOptions& options) {
+Result<std::unique_ptr<VulkanContext>> VulkanContext::Create(const VulkanContextOptions& options) {
   std::unique_ptr<VulkanContext> context(new VulkanContext());
-  absl::Status status = context->Init(options);
+  Status status = context->Init(options);
   if (!status.ok()) return status;
   return context;
 }
 
-absl::Status VulkanContext::Init(const VulkanContextOptions& options) {
-  absl::Status status = CreateInstance(options.validation || EnvValidationRequested());
+Status VulkanContext::Init(const VulkanContextOptions& options) {
+  Status status = CreateInstance(options.validation || EnvValidationRequested());
   if (!status.ok()) return status;
   status = PickPhysicalDevice(options.device_index);
   if (!status.ok()) return status;
@@ -171,11 +168,11 @@ VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::DebugCallback(
   return VK_FALSE;  // never abort the call
 }
 
-absl::Status VulkanContext::CreateInstance(bool want_validation) {
+Status VulkanContext::CreateInstance(bool want_validation) {
   std::uint32_t loader_version = VK_API_VERSION_1_0;
   if (vkEnumerateInstanceVersion(&loader_version) != VK_SUCCESS ||
       loader_version < VK_API_VERSION_1_1) {
-    return absl::UnavailableError("the Vulkan loader supports only Vulkan 1.0; 1.1 is required");
+    return UnavailableError("the Vulkan loader supports only Vulkan 1.0; 1.1 is required");
   }
 
   std::vector<const char*> layers;
@@ -229,9 +226,9 @@ absl::Status VulkanContext::CreateInstance(bool want_validation) {
   const VkResult result = vkCreateInstance(&info, nullptr, &instance_);
   if (result == VK_ERROR_INCOMPATIBLE_DRIVER || result == VK_ERROR_INITIALIZATION_FAILED) {
     instance_ = VK_NULL_HANDLE;
-    return absl::UnavailableError(absl::StrCat(
-        "no Vulkan driver available (vkCreateInstance: ", VkResultName(result),
-        "); install a Vulkan driver, e.g. mesa-vulkan-drivers for the lavapipe CPU device"));
+    return UnavailableError(
+        Concat("no Vulkan driver available (vkCreateInstance: ", VkResultName(result),
+               "); install a Vulkan driver, e.g. mesa-vulkan-drivers for the lavapipe CPU device"));
   }
   if (result != VK_SUCCESS) {
     instance_ = VK_NULL_HANDLE;
@@ -242,21 +239,21 @@ absl::Status VulkanContext::CreateInstance(bool want_validation) {
     auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
     if (create == nullptr) {
-      return absl::InternalError("vkCreateDebugUtilsMessengerEXT is not available");
+      return InternalError("vkCreateDebugUtilsMessengerEXT is not available");
     }
     WINGMAN_VK_RETURN_IF_ERROR(create(instance_, &messenger_info, nullptr, &messenger_));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status VulkanContext::PickPhysicalDevice(int requested_index) {
+Status VulkanContext::PickPhysicalDevice(int requested_index) {
   std::uint32_t count = 0;
   VkResult result = vkEnumeratePhysicalDevices(instance_, &count, nullptr);
   if (result != VK_SUCCESS && result != VK_INCOMPLETE) {
     return VkCallStatus(result, "vkEnumeratePhysicalDevices");
   }
   if (count == 0) {
-    return absl::UnavailableError(
+    return UnavailableError(
         "no Vulkan device found; install a Vulkan driver, e.g. mesa-vulkan-drivers for the "
         "lavapipe CPU device");
   }
@@ -272,22 +269,21 @@ absl::Status VulkanContext::PickPhysicalDevice(int requested_index) {
     VkPhysicalDeviceProperties p;
     vkGetPhysicalDeviceProperties(devices[i], &p);
     if (p.apiVersion < VK_API_VERSION_1_1) {
-      return absl::StrCat(p.deviceName, " supports only Vulkan 1.0");
+      return Concat(p.deviceName, " supports only Vulkan 1.0");
     }
-    if (ComputeQueueFamily(devices[i]) < 0)
-      return absl::StrCat(p.deviceName, " has no compute queue");
+    if (ComputeQueueFamily(devices[i]) < 0) return Concat(p.deviceName, " has no compute queue");
     return "";
   };
 
   int chosen = -1;
   if (requested_index >= 0) {
     if (requested_index >= static_cast<int>(count)) {
-      return absl::InvalidArgumentError(absl::StrCat("Vulkan device index ", requested_index,
-                                                     " out of range: ", count, " device(s)"));
+      return InvalidArgumentError(
+          Concat("Vulkan device index ", requested_index, " out of range: ", count, " device(s)"));
     }
     const std::string why = unusable(requested_index);
     if (!why.empty()) {
-      return absl::UnavailableError(absl::StrCat("Vulkan device ", requested_index, ": ", why));
+      return UnavailableError(Concat("Vulkan device ", requested_index, ": ", why));
     }
     chosen = requested_index;
   } else {
@@ -296,7 +292,7 @@ absl::Status VulkanContext::PickPhysicalDevice(int requested_index) {
     for (int i = 0; i < static_cast<int>(count); ++i) {
       const std::string why = unusable(i);
       if (!why.empty()) {
-        absl::StrAppend(&reasons, reasons.empty() ? "" : "; ", why);
+        reasons += Concat(reasons.empty() ? "" : "; ", why);
         continue;
       }
       VkPhysicalDeviceProperties p;
@@ -308,7 +304,7 @@ absl::Status VulkanContext::PickPhysicalDevice(int requested_index) {
       }
     }
     if (chosen < 0) {
-      return absl::UnavailableError(absl::StrCat("no usable Vulkan device: ", reasons));
+      return UnavailableError(Concat("no usable Vulkan device: ", reasons));
     }
   }
 
@@ -322,10 +318,10 @@ absl::Status VulkanContext::PickPhysicalDevice(int requested_index) {
   std::vector<VkQueueFamilyProperties> families(family_count);
   vkGetPhysicalDeviceQueueFamilyProperties(physical_device_, &family_count, families.data());
   timestamp_valid_bits_ = families[queue_family_].timestampValidBits;
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status VulkanContext::CreateDevice() {
+Status VulkanContext::CreateDevice() {
   const float priority = 1.f;
   VkDeviceQueueCreateInfo queue_info{};
   queue_info.sType = VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO;
@@ -339,15 +335,15 @@ absl::Status VulkanContext::CreateDevice() {
   info.pQueueCreateInfos = &queue_info;
   WINGMAN_VK_RETURN_IF_ERROR(vkCreateDevice(physical_device_, &info, nullptr, &device_));
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::StatusOr<Buffer> VulkanContext::CreateBuffer(std::size_t bytes) const {
-  if (bytes == 0) return absl::InvalidArgumentError("buffer size must be positive");
+Result<Buffer> VulkanContext::CreateBuffer(std::size_t bytes) const {
+  if (bytes == 0) return InvalidArgumentError("buffer size must be positive");
   if (bytes > limits().maxStorageBufferRange) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("buffer of ", bytes, " bytes exceeds the device's maxStorageBufferRange of ",
-                     limits().maxStorageBufferRange));
+    return InvalidArgumentError(Concat("buffer of ", bytes,
+                                       " bytes exceeds the device's maxStorageBufferRange of ",
+                                       limits().maxStorageBufferRange));
   }
   Buffer buffer;
   buffer.device_ = device_;
@@ -384,7 +380,7 @@ absl::StatusOr<Buffer> VulkanContext::CreateBuffer(std::size_t bytes) const {
     }
   }
   if (type < 0) {
-    return absl::InternalError("the Vulkan device has no host-visible, host-coherent memory type");
+    return InternalError("the Vulkan device has no host-visible, host-coherent memory type");
   }
 
   VkMemoryAllocateInfo alloc{};

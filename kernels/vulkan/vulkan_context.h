@@ -1,9 +1,9 @@
 // The Vulkan compute layer's device side: a VulkanContext (instance, physical device, logical
 // device, one compute queue, optional validation) and host-visible storage buffers.
 //
-// Every failure is an absl::Status, never an abort: no Vulkan loader driver or no usable device
-// is UNAVAILABLE with a message saying so; a failing Vulkan call is INTERNAL naming the call and
-// its VkResult. Contexts and buffers are not thread-safe; use one context per thread or
+// Every failure is a Status (status.h), never an abort: no Vulkan loader driver or no usable
+// device is UNAVAILABLE with a message saying so; a failing Vulkan call is INTERNAL naming the
+// call and its VkResult. Contexts and buffers are not thread-safe; use one context per thread or
 // serialize (like the backends). Buffers, pipelines and recorders must be destroyed before the
 // context they were made from.
 #ifndef WINGMAN_KERNELS_VULKAN_VULKAN_CONTEXT_H_
@@ -17,9 +17,7 @@
 
 #include <vulkan/vulkan.h>
 
-#include "absl/status/status.h"
-#include "absl/status/statusor.h"
-#include "absl/types/span.h"
+#include "kernels/vulkan/status.h"
 
 namespace wingman::kernels::vulkan {
 
@@ -27,7 +25,7 @@ namespace wingman::kernels::vulkan {
 std::string VkResultName(VkResult result);
 
 // OK for VK_SUCCESS; otherwise INTERNAL "<call> failed: <VkResult>".
-absl::Status VkCallStatus(VkResult result, const char* call);
+Status VkCallStatus(VkResult result, const char* call);
 
 // Evaluates a Vulkan call and returns INTERNAL from the enclosing function if it did not
 // succeed; the message names the function called (the text before its first parenthesis).
@@ -65,8 +63,8 @@ class Buffer {
   std::size_t size() const { return size_; }
   void* data() const { return mapped_; }
   template <typename T>
-  absl::Span<T> as() const {
-    return absl::Span<T>(static_cast<T*>(mapped_), size_ / sizeof(T));
+  Span<T> as() const {
+    return Span<T>(static_cast<T*>(mapped_), size_ / sizeof(T));
   }
 
  private:
@@ -84,15 +82,14 @@ class VulkanContext {
  public:
   // Creates the instance, picks a physical device (Vulkan 1.1+ with a compute queue) and creates
   // the logical device. UNAVAILABLE when there is no driver or no suitable device.
-  static absl::StatusOr<std::unique_ptr<VulkanContext>> Create(
-      const VulkanContextOptions& options = {});
+  static Result<std::unique_ptr<VulkanContext>> Create(const VulkanContextOptions& options = {});
 
   VulkanContext(const VulkanContext&) = delete;
   VulkanContext& operator=(const VulkanContext&) = delete;
   ~VulkanContext();
 
   // A storage buffer of `bytes` (> 0, at most maxStorageBufferRange), contents undefined.
-  absl::StatusOr<Buffer> CreateBuffer(std::size_t bytes) const;
+  Result<Buffer> CreateBuffer(std::size_t bytes) const;
 
   VkInstance instance() const { return instance_; }
   VkPhysicalDevice physical_device() const { return physical_device_; }
@@ -124,10 +121,10 @@ class VulkanContext {
       const VkDebugUtilsMessengerCallbackDataEXT* data, void* user);
 
   VulkanContext();
-  absl::Status Init(const VulkanContextOptions& options);
-  absl::Status CreateInstance(bool want_validation);
-  absl::Status PickPhysicalDevice(int requested_index);
-  absl::Status CreateDevice();
+  Status Init(const VulkanContextOptions& options);
+  Status CreateInstance(bool want_validation);
+  Status PickPhysicalDevice(int requested_index);
+  Status CreateDevice();
 
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;

@@ -43,6 +43,24 @@ set_tests_properties(vulkan_no_device_test PROPERTIES
   ENVIRONMENT "VK_ICD_FILENAMES=/nonexistent;VK_DRIVER_FILES=/nonexistent;WINGMAN_VK_VALIDATION=1"
   TIMEOUT 120)
 
+# The layer needs only the Vulkan loader: a program linked to wingman_kernels_vulkan alone (no
+# gtest, OpenCV or abseil) runs an FFT round trip on the device (77: none, skipped), and ldd finds
+# nothing in it beyond the Vulkan loader and the C/C++ runtime.
+add_executable(vulkan_layer_selfcheck vulkan_layer_selfcheck.cc)
+target_link_libraries(vulkan_layer_selfcheck PRIVATE wingman_kernels_vulkan)
+wingman_warnings(vulkan_layer_selfcheck)
+add_test(NAME vulkan_layer_selfcheck COMMAND vulkan_layer_selfcheck)
+set_tests_properties(vulkan_layer_selfcheck PROPERTIES
+  ENVIRONMENT WINGMAN_VK_VALIDATION=1 SKIP_RETURN_CODE 77 TIMEOUT 120)
+set(sanitizer_runtimes)
+if(WINGMAN_SANITIZE)
+  set(sanitizer_runtimes -DALLOW=libasan|libubsan)
+endif()
+add_test(NAME vulkan_layer_links_only_vulkan
+         COMMAND ${CMAKE_COMMAND} -DBINARY=$<TARGET_FILE:vulkan_layer_selfcheck>
+                 ${sanitizer_runtimes} -P ${CMAKE_CURRENT_SOURCE_DIR}/vulkan_layer_ldd.cmake)
+set_tests_properties(vulkan_layer_links_only_vulkan PROPERTIES TIMEOUT 60)
+
 # The kernel benchmark runs end to end (one small size, short budget) and writes its CSV.
 if(TARGET wingman-kernel-bench)
   add_test(NAME kernel_bench_smoke

@@ -1,5 +1,5 @@
 // The Vulkan compute layer: device selection, buffers, pipeline creation, the Recorder's
-// barriers, batching and timestamps, and its errors (absl::Status, never an abort). Runs with the
+// barriers, batching and timestamps, and its errors (a Status, never an abort). Runs with the
 // validation layer and asserts that it reported no error.
 #include "kernels/vulkan/compute.h"
 
@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "kernels/vulkan/spectral_vulkan.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 #include "tests/vulkan/vulkan_test_util.h"
 
@@ -39,15 +40,15 @@ TEST_F(VulkanTest, RejectsADeviceIndexOutOfRange) {
   VulkanContextOptions options;
   options.device_index = 1000;
   auto bad = VulkanContext::Create(options);
-  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument) << bad.status();
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument) << bad.status();
 }
 
 TEST_F(VulkanTest, BuffersAreMappedAndKeepTheirContents) {
-  absl::StatusOr<Buffer> b = context_->CreateBuffer(1000);
+  Result<Buffer> b = context_->CreateBuffer(1000);
   ASSERT_TRUE(b.ok()) << b.status();
   EXPECT_EQ(b->size(), 1000u);
   ASSERT_NE(b->data(), nullptr);
-  absl::Span<std::uint32_t> words = b->as<std::uint32_t>();
+  Span<std::uint32_t> words = b->as<std::uint32_t>();
   EXPECT_EQ(words.size(), 250u);
   for (std::uint32_t i = 0; i < words.size(); ++i) words[i] = i * 3;
   Buffer moved = *std::move(b);
@@ -55,18 +56,18 @@ TEST_F(VulkanTest, BuffersAreMappedAndKeepTheirContents) {
 }
 
 TEST_F(VulkanTest, RejectsBadBufferSizes) {
-  EXPECT_EQ(context_->CreateBuffer(0).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(context_->CreateBuffer(0).status().code(), StatusCode::kInvalidArgument);
   const std::size_t too_big = std::size_t{context_->limits().maxStorageBufferRange} + 1;
-  EXPECT_EQ(context_->CreateBuffer(too_big).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(context_->CreateBuffer(too_big).status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST_F(VulkanTest, RejectsBadPipelines) {
   const std::vector<std::uint32_t> empty;
   EXPECT_EQ(ComputePipeline::Create(*context_, "x", empty, {Access::kRead}, 0).status().code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   const std::vector<std::uint32_t> words = {0x07230203};
   EXPECT_EQ(ComputePipeline::Create(*context_, "x", words, {Access::kRead}, 6).status().code(),
-            absl::StatusCode::kInvalidArgument);  // push constants not a multiple of 4
+            StatusCode::kInvalidArgument);  // push constants not a multiple of 4
 }
 
 // Several independent correlations share no written buffer: no barrier between them; a chain
@@ -173,13 +174,13 @@ TEST_F(RecorderTest, RejectsBadDispatches) {
   ASSERT_TRUE(recorder.ok()) << recorder.status();
   Buffer small = MakeBuffer(8);
   EXPECT_EQ(kernels_->RecordCorrelate(recorder->get(), Correlate(&small)).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   EXPECT_EQ(kernels_->RecordCorrelate(recorder->get(), Correlate(nullptr)).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   CorrelateArgs no_channels = Correlate(&small);
   no_channels.channels = 0;
   EXPECT_EQ(kernels_->RecordCorrelate(recorder->get(), no_channels).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   // Nothing was recorded.
   ASSERT_TRUE((*recorder)->Submit().ok());
   EXPECT_EQ((*recorder)->last_dispatch_count(), 0);
@@ -212,7 +213,7 @@ TEST(VulkanValidationTest, CountsValidationErrors) {
   VulkanContextOptions options;
   options.validation = true;
   auto context = VulkanContext::Create(options);
-  if (absl::IsUnavailable(context.status())) {
+  if (context.status().code() == StatusCode::kUnavailable) {
     GTEST_SKIP() << "no Vulkan device: " << context.status().message();
   }
   ASSERT_TRUE(context.ok()) << context.status();

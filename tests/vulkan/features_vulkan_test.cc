@@ -42,6 +42,7 @@
 #include "kernels/cpu/fhog_cpu.h"
 #include "kernels/cpu/patch_cpu.h"
 #include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/status.h"
 #include "service/sequence/synthetic.h"
 #include "tests/vulkan/vulkan_test_util.h"
 
@@ -242,9 +243,9 @@ class FeaturesVulkanTest : public VulkanTest {
     args.regions = &region_buffer;
     args.params = &param_buffer;
     args.patches_out = &out;
-    const absl::Status recorded = kernels_->RecordSample(recorder_.get(), args);
+    const Status recorded = kernels_->RecordSample(recorder_.get(), args);
     EXPECT_TRUE(recorded.ok()) << recorded;
-    const absl::Status submitted = recorder_->Submit();
+    const Status submitted = recorder_->Submit();
     EXPECT_TRUE(submitted.ok()) << submitted;
     EXPECT_EQ(recorder_->last_dispatch_count(), 1);
     std::vector<float> host(floats);
@@ -282,9 +283,9 @@ class FeaturesVulkanTest : public VulkanTest {
     args.complex_output = complex;
     args.out = &out;
     args.scratch = &scratch;
-    const absl::Status recorded = kernels_->RecordFhog(recorder_.get(), args);
+    const Status recorded = kernels_->RecordFhog(recorder_.get(), args);
     EXPECT_TRUE(recorded.ok()) << recorded;
-    const absl::Status submitted = recorder_->Submit();
+    const Status submitted = recorder_->Submit();
     EXPECT_TRUE(submitted.ok()) << submitted;
     EXPECT_EQ(recorder_->last_dispatch_count(), 2);
     EXPECT_EQ(recorder_->last_barrier_count(), 1);
@@ -838,7 +839,7 @@ TEST_F(RealImageTest, SampleThenFhogInOneSubmission) {
   fhog.out = &out;
   fhog.scratch = &scratch;
   ASSERT_TRUE(kernels_->RecordFhog(recorder_.get(), fhog).ok());
-  const absl::Status submitted = recorder_->Submit();
+  const Status submitted = recorder_->Submit();
   ASSERT_TRUE(submitted.ok()) << submitted;
   EXPECT_EQ(recorder_->last_dispatch_count(), 3);
   EXPECT_EQ(recorder_->last_barrier_count(), 2);
@@ -870,8 +871,8 @@ TEST_F(FeaturesVulkanTest, RejectsBadSampleArguments) {
   a.params = &params;
   a.patches_out = &out;
   auto expect_invalid = [&](SampleArgs bad, const std::string& fragment) {
-    const absl::Status s = kernels_->RecordSample(recorder_.get(), bad);
-    EXPECT_TRUE(absl::IsInvalidArgument(s)) << s;
+    const Status s = kernels_->RecordSample(recorder_.get(), bad);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s;
     EXPECT_NE(std::string(s.message()).find(fragment), std::string::npos) << s;
   };
   SampleArgs bad = a;
@@ -914,8 +915,8 @@ TEST_F(FeaturesVulkanTest, RejectsBadFhogArguments) {
   a.scratch = &scratch;
   a.window = &window;
   auto expect_invalid = [&](FhogArgs bad, const std::string& fragment) {
-    const absl::Status s = kernels_->RecordFhog(recorder_.get(), bad);
-    EXPECT_TRUE(absl::IsInvalidArgument(s)) << s;
+    const Status s = kernels_->RecordFhog(recorder_.get(), bad);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s;
     EXPECT_NE(std::string(s.message()).find(fragment), std::string::npos) << s;
   };
   FhogArgs bad = a;

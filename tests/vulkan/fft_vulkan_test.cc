@@ -26,6 +26,7 @@
 #include <opencv2/core.hpp>
 
 #include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/status.h"
 #include "tests/vulkan/vulkan_test_util.h"
 
 namespace wingman::kernels::vulkan {
@@ -99,9 +100,9 @@ class FftTest : public VulkanTest {
     Buffer buffer = MakeBuffer((offset * 2 + x.size()) * sizeof(float));
     std::memcpy(static_cast<float*>(buffer.data()) + offset * 2, x.data(),
                 x.size() * sizeof(float));
-    const absl::Status recorded = record(buffer);
+    const Status recorded = record(buffer);
     EXPECT_TRUE(recorded.ok()) << recorded;
-    const absl::Status submitted = recorder_->Submit();
+    const Status submitted = recorder_->Submit();
     EXPECT_TRUE(submitted.ok()) << submitted;
     return buffer;
   }
@@ -265,7 +266,7 @@ TEST_F(FftTest, RoundTripReturnsTheInput) {
     const int batch = 7;
     const std::vector<float> x = RandomComplex(std::size_t{1} * g.rows * g.cols * batch, &rng);
     const Buffer out = Run(x, 0, [&](const Buffer& b) {
-      absl::Status s = kernels_->Record2D(recorder_.get(), b, g.rows, g.cols, batch, false);
+      Status s = kernels_->Record2D(recorder_.get(), b, g.rows, g.cols, batch, false);
       if (!s.ok()) return s;
       return kernels_->Record2D(recorder_.get(), b, g.rows, g.cols, batch, true);
     });
@@ -279,7 +280,7 @@ TEST_F(FftTest, RoundTripReturnsTheInput) {
   std::mt19937 rng(3);
   const std::vector<float> x = RandomComplex(33 * 1000, &rng);
   const Buffer out = Run(x, 0, [&](const Buffer& b) {
-    absl::Status s = kernels_->Record1D(recorder_.get(), b, 1000, 33, false);
+    Status s = kernels_->Record1D(recorder_.get(), b, 1000, 33, false);
     if (!s.ok()) return s;
     return kernels_->Record1D(recorder_.get(), b, 1000, 33, true);
   });
@@ -311,9 +312,7 @@ TEST_F(FftTest, TransformsAtAnOffsetAndTouchesNothingElse) {
 TEST_F(FftTest, RejectsUnsupportedSizesAndSmallBuffers) {
   Buffer buffer = MakeBuffer(64 * 64 * 8);
   const std::uint32_t too_long = kernels_->max_length() + 1;
-  auto invalid = [](const absl::Status& s) {
-    return s.code() == absl::StatusCode::kInvalidArgument;
-  };
+  auto invalid = [](const Status& s) { return s.code() == StatusCode::kInvalidArgument; };
   Recorder* r = recorder_.get();
   for (std::uint32_t n : {7u, 11u, 0u, 14u, too_long, 2 * kernels_->max_length()}) {
     EXPECT_FALSE(kernels_->Supports(n)) << n;
@@ -321,7 +320,7 @@ TEST_F(FftTest, RejectsUnsupportedSizesAndSmallBuffers) {
     EXPECT_TRUE(invalid(kernels_->Record2D(r, buffer, n, 4, 1, false))) << n;
     EXPECT_TRUE(invalid(kernels_->Record2D(r, buffer, 4, n, 1, true))) << n;
   }
-  const absl::Status seven = kernels_->Record1D(r, buffer, 7, 1, false);
+  const Status seven = kernels_->Record1D(r, buffer, 7, 1, false);
   EXPECT_NE(std::string(seven.message()).find("7 points"), std::string::npos) << seven;
   EXPECT_TRUE(invalid(kernels_->Record1D(r, buffer, 64, 0, false)));         // no lines
   EXPECT_TRUE(invalid(kernels_->Record2D(r, buffer, 8, 8, 0, false)));       // no images

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "kernels/backend.h"
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::kernels::vulkan {
@@ -19,7 +20,7 @@ TEST(VulkanNoDeviceTest, ContextCreationIsUnavailable) {
     options.validation = validation;
     auto context = VulkanContext::Create(options);
     ASSERT_FALSE(context.ok());
-    EXPECT_EQ(context.status().code(), absl::StatusCode::kUnavailable) << context.status();
+    EXPECT_EQ(context.status().code(), StatusCode::kUnavailable) << context.status();
     EXPECT_FALSE(context.status().message().empty());
     std::cout << context.status() << "\n";
   }

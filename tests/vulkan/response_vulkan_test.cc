@@ -27,6 +27,7 @@
 #include "kernels/cpu/spectral_cpu.h"
 #include "kernels/vulkan/compute.h"
 #include "kernels/vulkan/spectral_vulkan.h"
+#include "kernels/vulkan/status.h"
 #include "tests/vulkan/vulkan_test_util.h"
 
 namespace wingman::kernels::vulkan {
@@ -186,9 +187,9 @@ class VulkanResponseTest : public VulkanTest {
     args.histograms = any_histogram ? &hb : nullptr;
     args.params = &pb;
     args.results = &ob;
-    const absl::Status recorded = kernels_->RecordPeak(recorder_.get(), args);
+    const Status recorded = kernels_->RecordPeak(recorder_.get(), args);
     EXPECT_TRUE(recorded.ok()) << recorded;
-    const absl::Status submitted = recorder_->Submit();
+    const Status submitted = recorder_->Submit();
     EXPECT_TRUE(submitted.ok()) << submitted;
     EXPECT_EQ(recorder_->last_dispatch_count(), 1);
     return Download<PeakResult>(ob, p);
@@ -724,7 +725,7 @@ TEST_F(VulkanResponseTest, ScaleChainMatchesScaleFilterCpu) {
   peak.responses = &vb;
   peak.results = &ob;
   ASSERT_TRUE(kernels_->RecordScalePeak(recorder_.get(), peak).ok());
-  const absl::Status submitted = recorder_->Submit();
+  const Status submitted = recorder_->Submit();
   ASSERT_TRUE(submitted.ok()) << submitted;
   EXPECT_EQ(recorder_->last_dispatch_count(), 7);
 
@@ -767,8 +768,8 @@ TEST_F(VulkanResponseTest, RejectsBadArguments) {
   peak.results = &big;
   EXPECT_TRUE(kernels_->RecordPeak(recorder_.get(), peak).ok());
   ASSERT_TRUE(recorder_->Submit().ok());  // garbage in, but nothing to crash on
-  auto expect_invalid = [&](const absl::Status& status) {
-    EXPECT_TRUE(absl::IsInvalidArgument(status)) << status;
+  auto expect_invalid = [&](const Status& status) {
+    EXPECT_EQ(status.code(), StatusCode::kInvalidArgument) << status;
   };
   {
     PeakArgs a = peak;

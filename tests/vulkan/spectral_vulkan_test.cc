@@ -19,6 +19,7 @@
 
 #include "kernels/cpu/spectral_cpu.h"
 #include "kernels/vulkan/compute.h"
+#include "kernels/vulkan/status.h"
 #include "tests/vulkan/vulkan_test_util.h"
 
 namespace wingman::kernels::vulkan {
@@ -322,7 +323,7 @@ TEST_F(VulkanTest, MatchesTranslationFilterCpu) {
   correlate.patch_params = &pp;
   correlate.responses = &g;
   ASSERT_TRUE((*kernels)->RecordCorrelate(recorder->get(), correlate).ok());
-  const absl::Status submitted = (*recorder)->Submit();
+  const Status submitted = (*recorder)->Submit();
   ASSERT_TRUE(submitted.ok()) << submitted;
   EXPECT_EQ((*recorder)->last_dispatch_count(), 3);
   EXPECT_EQ((*recorder)->last_barrier_count(), 2);

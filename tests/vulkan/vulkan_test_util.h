@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "kernels/vulkan/status.h"
 #include "kernels/vulkan/vulkan_context.h"
 
 namespace wingman::kernels::vulkan {
@@ -20,8 +21,8 @@ namespace wingman::kernels::vulkan {
 class VulkanTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    absl::StatusOr<std::unique_ptr<VulkanContext>> context = VulkanContext::Create();
-    if (absl::IsUnavailable(context.status())) {
+    Result<std::unique_ptr<VulkanContext>> context = VulkanContext::Create();
+    if (context.status().code() == StatusCode::kUnavailable) {
       GTEST_SKIP() << "no Vulkan device: " << context.status().message();
     }
     ASSERT_TRUE(context.ok()) << context.status();
@@ -45,7 +46,7 @@ class VulkanTest : public ::testing::Test {
   }
 
   Buffer MakeBuffer(std::size_t bytes) {
-    absl::StatusOr<Buffer> b = context_->CreateBuffer(bytes);
+    Result<Buffer> b = context_->CreateBuffer(bytes);
     EXPECT_TRUE(b.ok()) << b.status();
     return b.ok() ? *std::move(b) : Buffer();
   }
