@@ -14,12 +14,14 @@
 //
 //   wingman-service-bench [--frames 90] [--queries 2000] [--sessions 4] [--fps 30]
 //       [--stream bgr|gray] [--track 1|0] [--camera-nice N] [--worker-nice N] [--worker-idle 1]
-//       [--server ADDR]
+//       [--realtime N] [--server ADDR]
 //       [--dump PREFIX]
 //   --stream: the streaming sessions' pixel format (raw BGR8, 921 KB, or GRAY8, 307 KB, a frame);
 //   --track 0: the sessions get no target (the transport alone, no tracking); --camera-nice: the
 //   camera processes' nice; --worker-nice, --worker-idle: the in-process daemon's wingmand
-//   --worker_nice and --worker_idle;
+//   --worker_nice and --worker_idle; --realtime N: the in-process daemon and the planner's
+//   queries under SCHED_FIFO at priority N (wingmand --realtime_priority; the camera processes
+//   and the tracking threads stay at SCHED_OTHER; needs root or CAP_SYS_NICE);
 //   --server: measure an external wingmand instead of the in-process one; --dump: write every
 //   query latency (ms) to PREFIX.paced and PREFIX.lockstep.
 #include <algorithm>
@@ -42,6 +44,7 @@
 
 #include "client/client.h"
 #include "service/daemon/log.h"
+#include "service/daemon/scheduling.h"
 #include "service/daemon/server.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/tracker.h"
@@ -124,6 +127,7 @@ struct BenchOptions {
   int camera_nice = 0;
   int worker_nice = 0;
   bool worker_idle = false;
+  int realtime = 0;
   std::string server;
   std::string dump;
 };
@@ -147,6 +151,7 @@ int CameraClient(char** args) {
   const double rate = std::atof(args[2]);
   const bool gray_frames = std::string(args[3]) == "gray", track = std::string(args[4]) == "1";
   const int nice_inc = std::atoi(args[5]), num_frames = std::atoi(args[6]);
+  wingman::daemon::LeaveRealtime();  // a camera process of a --realtime bench runs at SCHED_OTHER
   if (nice_inc > 0 && setpriority(PRIO_PROCESS, 0, nice_inc) != 0) std::perror("setpriority");
   cv::Rect2f init;
   const std::vector<cv::Mat> frames = RenderFrames(num_frames, gray_frames, &init);
@@ -180,6 +185,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--camera-nice")) opt.camera_nice = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--worker-nice")) opt.worker_nice = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--worker-idle")) opt.worker_idle = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--realtime")) opt.realtime = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--server")) opt.server = argv[i + 1];
     if (!std::strcmp(argv[i], "--dump")) opt.dump = argv[i + 1];
   }
@@ -224,6 +230,13 @@ int main(int argc, char** argv) {
                 s.p99);
   }
 
+  // The server's threads and this one (the planner's queries) inherit the policy.
+  if (opt.realtime != 0) {
+    if (absl::Status s = wingman::daemon::EnterRealtime(opt.realtime); !s.ok()) {
+      std::fprintf(stderr, "--realtime: %s\n", std::string(s.message()).c_str());
+      return 2;
+    }
+  }
   wingman::daemon::ServerOptions so;
   so.service.max_sessions = 2 * num_sessions + 2;  // the paced and the lockstep ones
   so.service.worker_nice = opt.worker_nice;
@@ -234,8 +247,9 @@ int main(int argc, char** argv) {
     const char* listen = std::getenv("WINGMAN_BENCH_LISTEN");  // e.g. unix:/tmp/wingmand.sock
     if (!server.Start(listen != nullptr ? listen : "127.0.0.1:0").ok()) return 1;
     server_address = server.address();
-    std::printf("server: %s (in-process, worker nice +%d%s)\n", server_address.c_str(), opt.worker_nice,
-                opt.worker_idle ? ", SCHED_IDLE" : "");
+    std::printf("server: %s (in-process, worker nice +%d%s%s)\n", server_address.c_str(),
+                opt.worker_nice, opt.worker_idle ? ", SCHED_IDLE" : "",
+                opt.realtime != 0 ? (", daemon and queries SCHED_FIFO " + std::to_string(opt.realtime)).c_str() : "");
   } else {
     std::printf("server: %s (external)\n", server_address.c_str());
   }

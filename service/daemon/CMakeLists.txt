@@ -7,6 +7,7 @@ add_library(wingman_daemon STATIC
   frame_decode.cc
   frame_source.cc
   log.cc
+  scheduling.cc
   server.cc
   service.cc
   session.cc

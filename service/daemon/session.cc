@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "kernels/backend.h"
 #include "service/daemon/convert.h"
+#include "service/daemon/scheduling.h"
 #include "service/daemon/log.h"
 
 namespace wingman::daemon {
@@ -148,6 +149,8 @@ void Session::Close() {
 }
 
 void Session::ReadSource() {
+  NameThread("source:" + id());
+  LeaveRealtime();
   FrameSource& source = *config_.source;
   const double fps = config_.source_fps > 0.0 ? config_.source_fps : source.native_fps();
   const Clock::time_point start = Clock::now();
@@ -326,6 +329,8 @@ absl::Status Session::CancelTarget() {
 }
 
 void Session::Run() {
+  NameThread("track:" + id());
+  LeaveRealtime();
   if (config_.worker_idle) {
     sched_param param{};
     if (sched_setscheduler(0, SCHED_IDLE, &param) != 0) {

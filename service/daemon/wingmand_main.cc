@@ -18,6 +18,7 @@
 #include "absl/strings/str_split.h"
 #include "service/daemon/frame_source.h"
 #include "service/daemon/log.h"
+#include "service/daemon/scheduling.h"
 #include "service/daemon/server.h"
 
 ABSL_FLAG(std::string, listen, wingman::daemon::kDefaultListenAddress,
@@ -35,6 +36,10 @@ ABSL_FLAG(bool, worker_idle, false,
           "run each session's tracking thread under SCHED_IDLE, so that queries and frame reception "
           "preempt it at once (only where nothing else busy runs at normal priority: it would "
           "starve the tracking)");
+ABSL_FLAG(int, realtime_priority, 0,
+          "1..99: run frame reception and queries (gRPC's threads) under SCHED_FIFO at this "
+          "priority, so that a planner's query is answered at once however busy the CPU; the "
+          "tracking threads stay at normal priority (needs root or CAP_SYS_NICE; 0 = off)");
 ABSL_FLAG(int, drain_ms, 2000, "on SIGTERM/SIGINT, how long queued work may finish, milliseconds");
 ABSL_FLAG(std::string, source, "",
           "open a session at start that reads this source itself: a video file, an image folder "
@@ -150,6 +155,14 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+  // Before the server starts: its threads inherit the policy (scheduling.h).
+  if (const int priority = absl::GetFlag(FLAGS_realtime_priority); priority != 0) {
+    if (absl::Status s = wingman::daemon::EnterRealtime(priority); !s.ok()) {
+      std::fprintf(stderr, "wingmand: --realtime_priority: %s\n", std::string(s.message()).c_str());
+      return 2;
+    }
+    Log(LogLevel::kInfo, "realtime", {{"policy", "SCHED_FIFO"}, {"priority", absl::StrCat(priority)}});
+  }
   wingman::daemon::Server server(options);
   if (absl::Status s = server.Start(absl::GetFlag(FLAGS_listen)); !s.ok()) {
     Log(LogLevel::kError, "start_failed", {{"error", std::string(s.message())}});

@@ -29,6 +29,7 @@
 #include "absl/strings/match.h"
 #include "client/client.h"
 #include "service/daemon/log.h"
+#include "service/daemon/scheduling.h"
 #include "service/daemon/server.h"
 #include "service/sequence/metrics.h"
 #include "tests/service/in_process_server.h"
@@ -594,36 +595,39 @@ TEST_F(ServerTest, CloseSessionEndsItsStreams) {
 // The scheduling of the tracking threads (wingmand --worker_nice, --worker_idle) as the kernel
 // sees it: some thread of this process runs at the nice and under SCHED_IDLE once a session
 // tracks.
-TEST(ServerWorkerSchedulingTest, WorkerThreadsRunNicedUnderSchedIdle) {
-  daemon::SetLogLevel(daemon::LogLevel::kWarn);
-  const auto niced_idle_threads = [] {
-    int n = 0;
-    for (const auto& entry : std::filesystem::directory_iterator("/proc/self/task")) {
-      std::ifstream in(entry.path() / "stat");
-      std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-      const size_t close = stat.rfind(')');
-      if (close == std::string::npos) continue;
-      std::istringstream fields(stat.substr(close + 2));  // from field 3 (state) on
-      std::vector<std::string> f((std::istream_iterator<std::string>(fields)),
-                                 std::istream_iterator<std::string>());
-      // Field 19 is the nice value, field 41 the policy (5 = SCHED_IDLE).
-      if (f.size() > 38 && std::stoi(f[16]) >= 3 && std::stoi(f[38]) == 5) ++n;
+// Each thread of this process: its name (comm), nice value and scheduling policy.
+struct ThreadSched {
+  std::string name;
+  int nice = 0;
+  int policy = 0;  // 0 SCHED_OTHER, 1 SCHED_FIFO, 2 SCHED_RR, 5 SCHED_IDLE
+};
+std::vector<ThreadSched> Threads() {
+  std::vector<ThreadSched> out;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream in(entry.path() / "stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t open = stat.find('('), close = stat.rfind(')');
+    if (open == std::string::npos || close == std::string::npos) continue;
+    std::istringstream fields(stat.substr(close + 2));  // from field 3 (state) on
+    std::vector<std::string> f((std::istream_iterator<std::string>(fields)),
+                               std::istream_iterator<std::string>());
+    // Field 19 is the nice value, field 41 the policy.
+    if (f.size() > 38) {
+      out.push_back({stat.substr(open + 1, close - open - 1), std::stoi(f[16]), std::stoi(f[38])});
     }
-    return n;
-  };
-  const int before = niced_idle_threads();
-  daemon::ServerOptions o;
-  o.service.worker_nice = 3;
-  o.service.worker_idle = true;
-  daemon::Server server(o);
-  ASSERT_TRUE(server.Start("127.0.0.1:0").ok());
+  }
+  return out;
+}
+
+// Opens session `id` on `server` and tracks 3 frames through it.
+void TrackThreeFrames(const daemon::Server& server, const std::string& id) {
   ClientOptions co;
   co.address = server.address();
   auto client = Client::Connect(co);
   ASSERT_TRUE(client.ok());
-  ASSERT_TRUE((*client)->OpenSession(SessionRequest("s")).ok());
+  ASSERT_TRUE((*client)->OpenSession(SessionRequest(id)).ok());
   const auto& f = Frames(SyntheticLook::kDay);
-  auto stream = (*client)->StartTrack("s");
+  auto stream = (*client)->StartTrack(id);
   ASSERT_TRUE(stream.ok());
   for (int i = 0; i < 3; ++i) {
     auto frame = MakeRawFrame(f.images[i], i);
@@ -632,9 +636,62 @@ TEST(ServerWorkerSchedulingTest, WorkerThreadsRunNicedUnderSchedIdle) {
     auto r = (*stream)->Receive();
     ASSERT_TRUE(r.ok()) << r.status();
   }
-  EXPECT_EQ(niced_idle_threads(), before + 1);
   EXPECT_TRUE((*stream)->Finish().ok());
+}
+
+TEST(ServerWorkerSchedulingTest, WorkerThreadsRunNicedUnderSchedIdle) {
+  daemon::SetLogLevel(daemon::LogLevel::kWarn);
+  daemon::ServerOptions o;
+  o.service.worker_nice = 3;
+  o.service.worker_idle = true;
+  daemon::Server server(o);
+  ASSERT_TRUE(server.Start("127.0.0.1:0").ok());
+  TrackThreeFrames(server, "s");
+  int workers = 0;
+  for (const ThreadSched& t : Threads()) {
+    if (t.name != "track:s") continue;
+    ++workers;
+    EXPECT_GE(t.nice, 3);
+    EXPECT_EQ(t.policy, 5);  // SCHED_IDLE
+  }
+  EXPECT_EQ(workers, 1);
   server.Shutdown();
+}
+
+// wingmand --realtime_priority: the threads started after EnterRealtime (gRPC's: reception and
+// queries) run under SCHED_FIFO, the session's tracking thread at SCHED_OTHER.
+TEST(ServerWorkerSchedulingTest, RealtimeDaemonKeepsTrackingAtNormalPriority) {
+  daemon::SetLogLevel(daemon::LogLevel::kWarn);
+  EXPECT_EQ(daemon::EnterRealtime(0).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(daemon::EnterRealtime(100).code(), absl::StatusCode::kInvalidArgument);
+  absl::Status entered;
+  std::vector<ThreadSched> threads;
+  // A thread of its own, so that this test's main thread keeps its policy.
+  std::thread([&] {
+    entered = daemon::EnterRealtime(1);
+    if (!entered.ok()) return;
+    daemon::ServerOptions o;
+    o.service.worker_nice = 2;
+    daemon::Server server(o);
+    ASSERT_TRUE(server.Start("127.0.0.1:0").ok());
+    TrackThreeFrames(server, "rt");
+    threads = Threads();
+    server.Shutdown();
+  }).join();
+  if (entered.code() == absl::StatusCode::kPermissionDenied) {
+    GTEST_SKIP() << "no permission for SCHED_FIFO here: " << entered;
+  }
+  ASSERT_TRUE(entered.ok()) << entered;
+  int workers = 0, realtime = 0;
+  for (const ThreadSched& t : threads) {
+    realtime += t.policy == 1;
+    if (t.name != "track:rt") continue;
+    ++workers;
+    EXPECT_EQ(t.policy, 0);  // SCHED_OTHER
+    EXPECT_GE(t.nice, 2);
+  }
+  EXPECT_EQ(workers, 1);
+  EXPECT_GE(realtime, 2);  // the test's own thread and the server's
 }
 
 }  // namespace wingman

@@ -14,6 +14,8 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -292,16 +294,23 @@ TEST_F(WingmandTest, TheDaemonReadsASourceItselfAndTheCliWatchesIt) {
 }
 
 TEST_F(WingmandTest, RefusesBadFlags) {
-  const std::string command = std::string(WINGMAND_BINARY) + " --max-sessions 0 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  char buffer[512];
-  std::string out;
-  size_t n = 0;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) out.append(buffer, n);
-  const int status = pclose(pipe);
-  EXPECT_EQ(WEXITSTATUS(status), 2) << out;
+  const auto run = [](const std::string& flags) {
+    const std::string command = std::string(WINGMAND_BINARY) + " " + flags + " 2>&1";
+    FILE* pipe = popen(command.c_str(), "r");
+    std::string out;
+    if (pipe == nullptr) return std::make_pair(-1, out);
+    char buffer[512];
+    size_t n = 0;
+    while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) out.append(buffer, n);
+    return std::make_pair(WEXITSTATUS(pclose(pipe)), out);
+  };
+  auto [status, out] = run("--max-sessions 0");
+  EXPECT_EQ(status, 2) << out;
   EXPECT_TRUE(absl::StrContains(out, "max_sessions")) << out;
+  std::tie(status, out) = run("--listen 127.0.0.1:0 --realtime-priority 100");
+  EXPECT_EQ(status, 2) << out;
+  EXPECT_TRUE(absl::StrContains(out, "--realtime_priority: real-time priority 100 is outside 1..99"))
+      << out;
 }
 
 }  // namespace

@@ -1,0 +1,50 @@
+// CPU scheduling of wingmand's threads (scheduling.h).
+#include "service/daemon/scheduling.h"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
+
+#include "absl/strings/str_cat.h"
+
+namespace wingman::daemon {
+
+absl::Status EnterRealtime(int priority) {
+  if (priority < 1 || priority > kMaxRealtimePriority) {
+    return absl::InvalidArgumentError(absl::StrCat("real-time priority ", priority,
+                                                   " is outside 1..", kMaxRealtimePriority));
+  }
+  // OpenCV creates its pool on first use, from the thread that uses it; started here, before the
+  // policy changes, its threads keep SCHED_OTHER.
+  cv::parallel_for_(cv::Range(0, 4 * cv::getNumThreads()), [](const cv::Range&) {});
+  sched_param param{};
+  param.sched_priority = priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
+    const int error = errno;
+    const std::string why = absl::StrCat("SCHED_FIFO priority ", priority, ": ",
+                                         std::strerror(error));
+    if (error == EPERM) {
+      return absl::PermissionDeniedError(absl::StrCat(why, " (needs root or CAP_SYS_NICE)"));
+    }
+    return absl::InternalError(why);
+  }
+  return absl::OkStatus();
+}
+
+void LeaveRealtime() {
+  const int policy = sched_getscheduler(0);
+  if (policy != SCHED_FIFO && policy != SCHED_RR) return;
+  sched_param param{};
+  sched_setscheduler(0, SCHED_OTHER, &param);  // lowering a policy needs no privilege
+}
+
+void NameThread(const std::string& name) {
+  pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
+}
+
+}  // namespace wingman::daemon
