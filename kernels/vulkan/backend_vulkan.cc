@@ -71,16 +71,25 @@ absl::Status ToAbsl(const vulkan::Status& status) {
 }
 
 // Models of one geometry share device buffers, one slot per model, so that one dispatch can
-// serve requests on many models (the correlate and update kernels index models by slot).
+// serve requests on many models (the correlate and update kernels index models by slot). The
+// models are device-resident (Residency::kDevice): the host touches them only through
+// WriteDevice / ReadDevice / CopyDevice, when a model is created, copied, read or written.
 struct ModelPool {
   int slot_floats_num = 0;  // complex values per slot in `num` (channels x n)
   int n = 0;                // frequencies per channel
   int capacity = 0;
   std::vector<int> free_slots;
-  Buffer num;     // capacity x channels x n complex
-  Buffer den;     // capacity x n real
-  Buffer labels;  // capacity x n complex: each model's label spectrum
-  Buffer window;  // the pool's window (cells for translation, S for scale)
+  Buffer num;     // capacity x channels x n complex (device)
+  Buffer den;     // capacity x n real (device)
+  Buffer labels;  // capacity x n complex: each model's label spectrum (device)
+  Buffer window;  // the pool's window (cells for translation, S for scale), written once (host)
+
+  // Bytes of one slot in num, den and labels.
+  std::size_t num_bytes() const {
+    return sizeof(float) * 2 * static_cast<std::size_t>(slot_floats_num);
+  }
+  std::size_t den_bytes() const { return sizeof(float) * static_cast<std::size_t>(n); }
+  std::size_t label_bytes() const { return 2 * den_bytes(); }
 };
 
 struct TranslationModel {
@@ -99,29 +108,31 @@ struct ScaleModel {
   bool trained = false;
 };
 
-// Scratch buffers of one group of requests recorded into a submission.
+// Scratch buffers of one group of requests recorded into a submission. What the host writes
+// (parameters) or reads (results) every call is mapped host memory; what only shaders touch is
+// device memory (Residency::kDevice, Ensure's argument).
 // The buffers of one shared-feature union (kernels/window_groups.h): its sampling parameters,
 // its patch, fHOG scratch and real 32-channel map, and its members' crop parameters.
 struct UnionBuffers {
-  Buffer sample_params;
-  Buffer patch;
-  Buffer scratch;
-  Buffer features;
-  Buffer crop_params;
+  Buffer sample_params;  // host
+  Buffer patch;          // device
+  Buffer scratch;        // device
+  Buffer features;       // device
+  Buffer crop_params;    // host
 };
 
 struct Workspace {
   std::vector<UnionBuffers> unions;
-  Buffer sample_params;
-  Buffer patches;
-  Buffer fhog_scratch;
-  Buffer features;  // translation: complex spectra in place; scale: real samples
-  Buffer spectra;   // scale: R x d x S complex
-  Buffer responses;
-  Buffer scale_responses;
-  Buffer request_params;
-  Buffer peak_params;
-  Buffer results;
+  Buffer sample_params;    // host
+  Buffer patches;          // device
+  Buffer fhog_scratch;     // device
+  Buffer features;         // device; translation: complex spectra in place; scale: real samples
+  Buffer spectra;          // device; scale: R x d x S complex
+  Buffer responses;        // device (downloaded for a want_response request)
+  Buffer scale_responses;  // host
+  Buffer request_params;   // host
+  Buffer peak_params;      // host
+  Buffer results;          // host
 };
 
 class VulkanBackend final : public Backend, public VulkanBackendInfo {
@@ -131,6 +142,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     vulkan::VulkanContextOptions copts;
     copts.device_index = options.device_index;
     copts.validation = options.validation;
+    copts.force_staging = options.force_staging;
     auto context = VulkanContext::Create(copts);
     if (!context.ok()) return ToAbsl(context.status());
     std::unique_ptr<VulkanBackend> b(new VulkanBackend(*std::move(context)));
@@ -145,7 +157,6 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     workspaces_.clear();
     regions_buffer_ = Buffer();
     histograms_buffer_ = Buffer();
-    dummy_ = Buffer();
     recorder_.reset();
     spectral_.reset();
     fft_.reset();
@@ -226,8 +237,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     model.slot = *slot;
     // The label spectrum of this model into its slot.
     const cv::Mat label = cpu::GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
-    std::memcpy(pools_[model.pool].labels.as<float>().data() + 2 * static_cast<size_t>(n) * model.slot,
-                label.ptr<float>(), sizeof(float) * 2 * n);
+    const ModelPool& pool = pools_[model.pool];
+    if (auto s = WriteDevice(pool.labels, pool.label_bytes() * model.slot, label.ptr<float>(),
+                             pool.label_bytes());
+        !s.ok()) {
+      return s;
+    }
     const ModelId id = next_id_++;
     translation_.emplace(id, std::move(model));
     return id;
@@ -270,9 +285,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (!slot.ok()) return slot.status();
     model.slot = *slot;
     const cv::Mat label = cpu::GaussianLabelSpectrum1D(s, spec.label_sigma);
-    std::memcpy(scale_pools_[model.pool].labels.as<float>().data() +
-                    2 * static_cast<size_t>(s) * model.slot,
-                label.ptr<float>(), sizeof(float) * 2 * s);
+    const ModelPool& pool = scale_pools_[model.pool];
+    if (auto st = WriteDevice(pool.labels, pool.label_bytes() * model.slot, label.ptr<float>(),
+                              pool.label_bytes());
+        !st.ok()) {
+      return st;
+    }
     const ModelId id = next_id_++;
     scale_.emplace(id, std::move(model));
     return id;
@@ -299,7 +317,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (f->second.spec.cells != t->second.spec.cells) {
         return absl::InvalidArgumentError("CopyModel: translation models differ in size");
       }
-      CopySlot(pools_[f->second.pool], f->second.slot, t->second.slot);
+      if (auto s = CopySlot(pools_[f->second.pool], f->second.slot, t->second.slot); !s.ok()) {
+        return s;
+      }
       const int slot = t->second.slot;
       t->second = f->second;
       t->second.slot = slot;
@@ -310,7 +330,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
           f->second.spec.num_scales != t->second.spec.num_scales) {
         return absl::InvalidArgumentError("CopyModel: scale models differ in size");
       }
-      CopySlot(scale_pools_[f->second.pool], f->second.slot, t->second.slot);
+      if (auto s = CopySlot(scale_pools_[f->second.pool], f->second.slot, t->second.slot);
+          !s.ok()) {
+        return s;
+      }
       const int slot = t->second.slot;
       t->second = f->second;
       t->second.slot = slot;
@@ -319,9 +342,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return absl::NotFoundError(absl::StrCat("CopyModel: no pair of models ", from, ", ", to));
   }
 
-  // The models' buffers are host-visible and every call waits for its submission, so a model's
-  // slot is read and written in place, as CopySlot does (same layout as the CPU's cv::dft maps:
-  // a slot holds the channels' spectra one after the other, each row-major).
+  // Every call waits for its submission, so a model's slot is read and written between calls: one
+  // transfer of its numerators and one of its denominator (same layout as the CPU's cv::dft
+  // maps: a slot holds the channels' spectra one after the other, each row-major).
   absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
     if (!broken_.ok()) return broken_;
     auto it = translation_.find(model);
@@ -335,15 +358,22 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const ModelPool& pool = pools_[it->second.pool];
     const cv::Size cells = it->second.spec.cells;
     const std::size_t n = static_cast<std::size_t>(pool.n);
-    const float* a = pool.num.as<float>().data() +
-                     2 * static_cast<std::size_t>(pool.slot_floats_num) * it->second.slot;
+    const int slot = it->second.slot;
+    std::vector<float> a(pool.num_bytes() / sizeof(float));
+    if (auto s = ReadDevice(pool.num, pool.num_bytes() * slot, a.data(), pool.num_bytes());
+        !s.ok()) {
+      return s;
+    }
+    cv::Mat b(cells, CV_32FC1);
+    if (auto s = ReadDevice(pool.den, pool.den_bytes() * slot, b.ptr<float>(), pool.den_bytes());
+        !s.ok()) {
+      return s;
+    }
     state->numerators.clear();
     for (int c = 0; c < kChannels; ++c) {
-      state->numerators.push_back(
-          cv::Mat(cells, CV_32FC2, const_cast<float*>(a + 2 * n * c)).clone());
+      state->numerators.push_back(cv::Mat(cells, CV_32FC2, a.data() + 2 * n * c).clone());
     }
-    const float* b = pool.den.as<float>().data() + n * it->second.slot;
-    state->denominator = cv::Mat(cells, CV_32FC1, const_cast<float*>(b)).clone();
+    state->denominator = b;
     return absl::OkStatus();
   }
 
@@ -354,15 +384,22 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       return absl::NotFoundError(absl::StrCat("no translation model ", model));
     }
     if (auto s = CheckFilterState(it->second.spec, state); !s.ok()) return s;
-    ModelPool& pool = pools_[it->second.pool];
+    const ModelPool& pool = pools_[it->second.pool];
     const std::size_t n = static_cast<std::size_t>(pool.n);
-    float* a = pool.num.as<float>().data() +
-               2 * static_cast<std::size_t>(pool.slot_floats_num) * it->second.slot;
+    const int slot = it->second.slot;
+    std::vector<float> a(pool.num_bytes() / sizeof(float));
     for (int c = 0; c < kChannels; ++c) {
-      std::memcpy(a + 2 * n * c, state.numerators[c].ptr<float>(), sizeof(float) * 2 * n);
+      std::memcpy(a.data() + 2 * n * c, state.numerators[c].ptr<float>(), sizeof(float) * 2 * n);
     }
-    std::memcpy(pool.den.as<float>().data() + n * it->second.slot, state.denominator.ptr<float>(),
-                sizeof(float) * n);
+    if (auto s = WriteDevice(pool.num, pool.num_bytes() * slot, a.data(), pool.num_bytes());
+        !s.ok()) {
+      return s;
+    }
+    if (auto s = WriteDevice(pool.den, pool.den_bytes() * slot, state.denominator.ptr<float>(),
+                             pool.den_bytes());
+        !s.ok()) {
+      return s;
+    }
     it->second.trained = true;
     return absl::OkStatus();
   }
@@ -410,6 +447,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const Group& group = groups[g];
       const Workspace& ws = workspaces_[g];
       const auto results = ws.results.as<vulkan::PeakResult>();
+      std::vector<float> maps;  // the group's response maps, read when a request wants one
       for (size_t j = 0; j < group.requests.size(); ++j) {
         const int i = group.requests[j];
         const vulkan::PeakResult& p = results[j];
@@ -421,8 +459,15 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         if (requests[i].want_response) {
           const TranslationSpec& spec = models[i]->spec;
           const int n = spec.cells.area();
+          if (maps.empty()) {
+            maps.resize(2 * static_cast<size_t>(n) * group.requests.size());
+            if (auto s = ReadDevice(ws.responses, 0, maps.data(), sizeof(float) * maps.size());
+                !s.ok()) {
+              return s;
+            }
+          }
           cv::Mat response(spec.cells, CV_32FC1);
-          const float* g_data = ws.responses.as<float>().data() + 2 * static_cast<size_t>(n) * j;
+          const float* g_data = maps.data() + 2 * static_cast<size_t>(n) * j;
           float* dst = response.ptr<float>();
           for (int k = 0; k < n; ++k) dst[k] = g_data[2 * k];
           if (!samples[i].histogram_response.empty()) {
@@ -539,7 +584,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (auto st = Ensure(&ws.request_params, sizeof(vulkan::CorrelatePatch) * r); !st.ok()) {
         return st;
       }
-      if (auto st = Ensure(&ws.responses, sizeof(float) * 2 * s * r); !st.ok()) return st;
+      if (auto st = Ensure(&ws.responses, sizeof(float) * 2 * s * r, vulkan::Residency::kDevice);
+          !st.ok()) {
+        return st;
+      }
       if (auto st = Ensure(&ws.scale_responses, sizeof(float) * s * r); !st.ok()) return st;
       if (auto st = Ensure(&ws.results, sizeof(vulkan::ScalePeakResult) * r); !st.ok()) return st;
       auto params = ws.request_params.as<vulkan::CorrelatePatch>();
@@ -694,9 +742,6 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     auto response = vulkan::ResponseKernels::Create(*context_);
     if (!response.ok()) return response.status();
     response_ = *std::move(response);
-    auto dummy = context_->CreateBuffer(256);
-    if (!dummy.ok()) return dummy.status();
-    dummy_ = *std::move(dummy);
     return vulkan::OkStatus();
   }
 
@@ -722,15 +767,35 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return absl::OkStatus();
   }
 
-  // Grows a scratch buffer to at least `bytes` (contents are not kept).
-  absl::Status Ensure(Buffer* buffer, std::size_t bytes) {
+  // Grows a scratch buffer to at least `bytes` (contents are not kept), in `residency` memory
+  // (each Workspace buffer always asks for the same).
+  absl::Status Ensure(Buffer* buffer, std::size_t bytes,
+                      vulkan::Residency residency = vulkan::Residency::kHost) {
     bytes = std::max<std::size_t>(bytes, 64);
     if (buffer->handle() != VK_NULL_HANDLE && buffer->size() >= bytes) return absl::OkStatus();
     const std::size_t want = std::max(bytes, buffer->size() + buffer->size() / 2);
-    auto b = context_->CreateBuffer(want);
+    auto b = context_->CreateBuffer(want, residency);
     if (!b.ok()) return Fail(b.status());
     *buffer = *std::move(b);
     return absl::OkStatus();
+  }
+
+  // The host's only ways into a device buffer (ModelPool, the device scratch of a Workspace):
+  // a memcpy where it is mapped, else a staged transfer (VulkanContext::Upload, Download, Copy).
+  // A failing transfer is a device failure and ends the backend, as a failing submission does.
+  absl::Status WriteDevice(const Buffer& dst, std::size_t offset, const void* src,
+                           std::size_t bytes) {
+    const vulkan::Status s = context_->Upload(dst, offset, src, bytes);
+    return s.ok() ? absl::OkStatus() : Fail(s);
+  }
+  absl::Status ReadDevice(const Buffer& src, std::size_t offset, void* dst, std::size_t bytes) {
+    const vulkan::Status s = context_->Download(src, offset, dst, bytes);
+    return s.ok() ? absl::OkStatus() : Fail(s);
+  }
+  absl::Status CopyDevice(const Buffer& src, std::size_t src_offset, const Buffer& dst,
+                          std::size_t dst_offset, std::size_t bytes) {
+    const vulkan::Status s = context_->Copy(src, src_offset, dst, dst_offset, bytes);
+    return s.ok() ? absl::OkStatus() : Fail(s);
   }
 
   absl::Status EnsureWorkspaces(std::size_t groups) {
@@ -740,19 +805,21 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   absl::StatusOr<int> AcquireSlot(ModelPool* pool) {
     if (pool->free_slots.empty()) {
-      // Double the pool; the models' contents move to the new buffers.
+      // Double the pool; the models' contents move to the new buffers, on the device.
       const int old_cap = pool->capacity;
       const int cap = std::max(4, 2 * old_cap);
-      auto num = context_->CreateBuffer(sizeof(float) * 2 * pool->slot_floats_num * cap);
-      auto den = context_->CreateBuffer(sizeof(float) * pool->n * cap);
-      auto labels = context_->CreateBuffer(sizeof(float) * 2 * pool->n * cap);
+      auto num = context_->CreateBuffer(pool->num_bytes() * cap, vulkan::Residency::kDevice);
+      auto den = context_->CreateBuffer(pool->den_bytes() * cap, vulkan::Residency::kDevice);
+      auto labels = context_->CreateBuffer(pool->label_bytes() * cap, vulkan::Residency::kDevice);
       if (!num.ok()) return Fail(num.status());
       if (!den.ok()) return Fail(den.status());
       if (!labels.ok()) return Fail(labels.status());
       if (old_cap > 0) {
-        std::memcpy(num->data(), pool->num.data(), pool->num.size());
-        std::memcpy(den->data(), pool->den.data(), pool->den.size());
-        std::memcpy(labels->data(), pool->labels.data(), pool->labels.size());
+        for (absl::Status s : {CopyDevice(pool->num, 0, *num, 0, pool->num.size()),
+                               CopyDevice(pool->den, 0, *den, 0, pool->den.size()),
+                               CopyDevice(pool->labels, 0, *labels, 0, pool->labels.size())}) {
+          if (!s.ok()) return s;
+        }
       }
       pool->num = *std::move(num);
       pool->den = *std::move(den);
@@ -765,17 +832,14 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return slot;
   }
 
-  static void CopySlot(ModelPool& pool, int from, int to) {
-    if (from == to) return;
-    const std::size_t num = 2 * static_cast<std::size_t>(pool.slot_floats_num);
-    float* a = pool.num.as<float>().data();
-    std::memcpy(a + num * to, a + num * from, sizeof(float) * num);
-    float* b = pool.den.as<float>().data();
-    std::memcpy(b + static_cast<std::size_t>(pool.n) * to, b + static_cast<std::size_t>(pool.n) * from,
-                sizeof(float) * pool.n);
-    float* y = pool.labels.as<float>().data();
-    std::memcpy(y + 2 * static_cast<std::size_t>(pool.n) * to,
-                y + 2 * static_cast<std::size_t>(pool.n) * from, sizeof(float) * 2 * pool.n);
+  absl::Status CopySlot(const ModelPool& pool, int from, int to) {
+    if (from == to) return absl::OkStatus();
+    for (const auto& [buffer, bytes] :
+         {std::pair{&pool.num, pool.num_bytes()}, std::pair{&pool.den, pool.den_bytes()},
+          std::pair{&pool.labels, pool.label_bytes()}}) {
+      if (auto s = CopyDevice(*buffer, bytes * from, *buffer, bytes * to, bytes); !s.ok()) return s;
+    }
+    return absl::OkStatus();
   }
 
   template <typename Model>
@@ -1011,15 +1075,23 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     while (own > 0 && samples[group.requests[own - 1]].follows >= 0) --own;
     std::uint32_t alone = 0;
     while (alone < own && samples[group.requests[alone]].shared < 0) ++alone;
-    if (auto s = Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p); !s.ok()) {
+    if (auto s = Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p,
+                        vulkan::Residency::kDevice);
+        !s.ok()) {
       return s;
     }
     if (alone > 0) {
       if (auto s = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * alone); !s.ok()) {
         return s;
       }
-      if (auto s = Ensure(&ws->patches, sizeof(float) * out_w * out_h * alone); !s.ok()) return s;
-      if (auto s = Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, alone));
+      if (auto s = Ensure(&ws->patches, sizeof(float) * out_w * out_h * alone,
+                          vulkan::Residency::kDevice);
+          !s.ok()) {
+        return s;
+      }
+      if (auto s =
+              Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, alone),
+                     vulkan::Residency::kDevice);
           !s.ok()) {
         return s;
       }
@@ -1045,9 +1117,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const std::uint32_t ucols = static_cast<std::uint32_t>(shared.cells.width);
       for (absl::Status s :
            {Ensure(&ub.sample_params, sizeof(vulkan::SampleParams)),
-            Ensure(&ub.patch, sizeof(float) * (ucols + 2) * cell * (urows + 2) * cell),
-            Ensure(&ub.scratch, vulkan::FeatureKernels::ScratchBytes(urows, ucols, 1)),
-            Ensure(&ub.features, sizeof(float) * kChannels * urows * ucols),
+            Ensure(&ub.patch, sizeof(float) * (ucols + 2) * cell * (urows + 2) * cell,
+                   vulkan::Residency::kDevice),
+            Ensure(&ub.scratch, vulkan::FeatureKernels::ScratchBytes(urows, ucols, 1),
+                   vulkan::Residency::kDevice),
+            Ensure(&ub.features, sizeof(float) * kChannels * urows * ucols,
+                   vulkan::Residency::kDevice),
             Ensure(&ub.crop_params, sizeof(vulkan::CropMember) * (end - j))}) {
         if (!s.ok()) return s;
       }
@@ -1130,7 +1205,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const std::uint32_t p = static_cast<std::uint32_t>(group.requests.size());
     const std::uint32_t n = static_cast<std::uint32_t>(pool.n);
     if (auto s = Ensure(&ws->request_params, sizeof(vulkan::CorrelatePatch) * p); !s.ok()) return s;
-    if (auto s = Ensure(&ws->responses, sizeof(float) * 2 * n * p); !s.ok()) return s;
+    if (auto s = Ensure(&ws->responses, sizeof(float) * 2 * n * p, vulkan::Residency::kDevice);
+        !s.ok()) {
+      return s;
+    }
     if (auto s = Ensure(&ws->peak_params, sizeof(vulkan::PeakPatch) * p); !s.ok()) return s;
     if (auto s = Ensure(&ws->results, sizeof(vulkan::PeakResult) * p); !s.ok()) return s;
     auto cparams = ws->request_params.as<vulkan::CorrelatePatch>();
@@ -1229,13 +1307,14 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const std::uint32_t out_h = (rows + 2) * cell;
     const std::uint32_t dim = static_cast<std::uint32_t>(first.dim);
     if (auto st = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * p); !st.ok()) return st;
-    if (auto st = Ensure(&ws->patches, sizeof(float) * out_w * out_h * p); !st.ok()) return st;
-    if (auto st = Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, p));
-        !st.ok()) {
-      return st;
+    for (absl::Status st :
+         {Ensure(&ws->patches, sizeof(float) * out_w * out_h * p, vulkan::Residency::kDevice),
+          Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, p),
+                 vulkan::Residency::kDevice),
+          Ensure(&ws->features, sizeof(float) * dim * p, vulkan::Residency::kDevice),
+          Ensure(&ws->spectra, sizeof(float) * 2 * dim * s * r, vulkan::Residency::kDevice)}) {
+      if (!st.ok()) return st;
     }
-    if (auto st = Ensure(&ws->features, sizeof(float) * dim * p); !st.ok()) return st;
-    if (auto st = Ensure(&ws->spectra, sizeof(float) * 2 * dim * s * r); !st.ok()) return st;
     auto params = ws->sample_params.as<vulkan::SampleParams>();
     for (std::uint32_t j = 0; j < r; ++j) {
       const int i = group.requests[j];
@@ -1293,7 +1372,6 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   std::vector<std::size_t> scale_param_offset_;     // first of each request's S
   Buffer regions_buffer_;
   Buffer histograms_buffer_;
-  Buffer dummy_;
 
   absl::Status broken_;
   bool inject_loss_ = false;

@@ -5,8 +5,9 @@
 // FFTs, the spectral correlation or update, the inverse FFT and the response reductions — into
 // one command buffer and submits it once. Every request of a call is batched into the same
 // dispatches (all blocks of a block search, the S scale samples, the targets of several trackers
-// sharing the backend). The filter models live in device buffers for their whole life: only the
-// frame's gray source regions go up and a few floats per request come down.
+// sharing the backend). The filter models live in device-local memory for their whole life, and
+// so do a call's intermediates: only the frame's gray source regions and the requests'
+// parameters go up and a few floats per request come down (host-visible buffers).
 //
 // What stays on the host: gray conversion and integer decimation of the needed frame regions
 // (cpu::RegionCache, the same as the CPU backend, so both sample identical pixels) and the
@@ -31,6 +32,10 @@ struct VulkanBackendOptions {
   int device_index = -1;    // -1: the first discrete GPU, else integrated, virtual, CPU (lavapipe)
   bool validation = false;  // VK_LAYER_KHRONOS_validation (also WINGMAN_VK_VALIDATION=1)
   bool timestamps = false;  // per-dispatch GPU timings of the last call (last_timings())
+  // Models and intermediates in device memory never mapped, even where it is host-visible, so
+  // that the host reaches them through staging as on a discrete GPU (tests; also
+  // WINGMAN_VK_FORCE_STAGING=1).
+  bool force_staging = false;
 };
 
 // Extra surface of the Vulkan backend for benchmarks and tests.

@@ -5,11 +5,6 @@
 #include <utility>
 
 namespace wingman::kernels::vulkan {
-namespace {
-
-constexpr std::uint64_t kFenceTimeoutNs = 60ull * 1000 * 1000 * 1000;  // a lost device, not work
-
-}  // namespace
 
 // ---------------------------------------------------------------- ComputePipeline
 
@@ -321,24 +316,7 @@ Status Recorder::Submit() {
 
   const VkDevice device = context_.device();
   Status status = VkCallStatus(vkEndCommandBuffer(command_buffer_), "vkEndCommandBuffer");
-  if (status.ok()) {
-    VkSubmitInfo submit{};
-    submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
-    submit.commandBufferCount = 1;
-    submit.pCommandBuffers = &command_buffer_;
-    status = VkCallStatus(vkQueueSubmit(context_.queue(), 1, &submit, fence_), "vkQueueSubmit");
-    if (status.ok()) {
-      const VkResult wait = vkWaitForFences(device, 1, &fence_, VK_TRUE, kFenceTimeoutNs);
-      if (wait == VK_TIMEOUT) {
-        // The work may still be running: wait for the queue before reusing its resources.
-        vkQueueWaitIdle(context_.queue());
-        status = DeadlineExceededError("vkWaitForFences timed out after 60 s");
-      } else {
-        status = VkCallStatus(wait, "vkWaitForFences");
-      }
-      vkResetFences(device, 1, &fence_);
-    }
-  }
+  if (status.ok()) status = context_.SubmitAndWait(command_buffer_, fence_);
 
   if (status.ok() && timestamps_) {
     const int timed = std::min(dispatches_, options_.max_timed_dispatches);

@@ -9,10 +9,39 @@ namespace wingman::kernels::vulkan {
 namespace {
 
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+constexpr std::uint64_t kFenceTimeoutNs = 60ull * 1000 * 1000 * 1000;  // a lost device, not work
+constexpr VkMemoryPropertyFlags kHostMappable =
+    VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
 
-bool EnvValidationRequested() {
-  const char* v = std::getenv("WINGMAN_VK_VALIDATION");
+// True if the environment variable `name` is "1".
+bool EnvFlag(const char* name) {
+  const char* v = std::getenv(name);
   return v != nullptr && std::strcmp(v, "1") == 0;
+}
+
+// The largest device-local heap: VRAM on a discrete GPU (not its small BAR window, a heap of its
+// own unless the BAR is resizable), the only heap elsewhere. memoryHeapCount if there is none.
+std::uint32_t MainDeviceHeap(const VkPhysicalDeviceMemoryProperties& memory) {
+  std::uint32_t main = memory.memoryHeapCount;
+  for (std::uint32_t i = 0; i < memory.memoryHeapCount; ++i) {
+    if ((memory.memoryHeaps[i].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT) == 0) continue;
+    if (main == memory.memoryHeapCount ||
+        memory.memoryHeaps[i].size > memory.memoryHeaps[main].size) {
+      main = i;
+    }
+  }
+  return main;
+}
+
+// INVALID_ARGUMENT unless [offset, offset + bytes) lies inside the buffer.
+Status CheckRange(const char* call, const char* what, const Buffer& buffer, std::size_t offset,
+                  std::size_t bytes) {
+  if (buffer.handle() == VK_NULL_HANDLE) return InvalidArgumentError(Concat(call, ": no ", what));
+  if (offset > buffer.size() || bytes > buffer.size() - offset) {
+    return InvalidArgumentError(Concat(call, ": ", bytes, " bytes at ", offset, " exceed the ",
+                                       what, " of ", buffer.size(), " bytes"));
+  }
+  return OkStatus();
 }
 
 // Lower is preferred: discrete GPU, integrated GPU, virtual GPU, CPU, other.
@@ -126,6 +155,9 @@ VulkanContext::VulkanContext() : validation_(std::make_unique<ValidationLog>()) 
 VulkanContext::~VulkanContext() {
   if (device_ != VK_NULL_HANDLE) {
     vkDeviceWaitIdle(device_);
+    staging_ = Buffer();
+    if (transfer_fence_ != VK_NULL_HANDLE) vkDestroyFence(device_, transfer_fence_, nullptr);
+    if (transfer_pool_ != VK_NULL_HANDLE) vkDestroyCommandPool(device_, transfer_pool_, nullptr);
     vkDestroyDevice(device_, nullptr);
   }
   if (messenger_ != VK_NULL_HANDLE) {
@@ -144,11 +176,14 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::Create(const VulkanContext
 }
 
 Status VulkanContext::Init(const VulkanContextOptions& options) {
-  Status status = CreateInstance(options.validation || EnvValidationRequested());
+  force_staging_ = options.force_staging || EnvFlag("WINGMAN_VK_FORCE_STAGING");
+  Status status = CreateInstance(options.validation || EnvFlag("WINGMAN_VK_VALIDATION"));
   if (!status.ok()) return status;
   status = PickPhysicalDevice(options.device_index);
   if (!status.ok()) return status;
-  return CreateDevice();
+  status = CreateDevice();
+  if (!status.ok()) return status;
+  return CreateTransferCommands();
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::DebugCallback(
@@ -338,7 +373,25 @@ Status VulkanContext::CreateDevice() {
   return OkStatus();
 }
 
-Result<Buffer> VulkanContext::CreateBuffer(std::size_t bytes) const {
+Status VulkanContext::CreateTransferCommands() {
+  VkCommandPoolCreateInfo pool_info{};
+  pool_info.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
+  pool_info.flags = VK_COMMAND_POOL_CREATE_TRANSIENT_BIT;
+  pool_info.queueFamilyIndex = queue_family_;
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreateCommandPool(device_, &pool_info, nullptr, &transfer_pool_));
+  VkCommandBufferAllocateInfo alloc{};
+  alloc.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
+  alloc.commandPool = transfer_pool_;
+  alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  alloc.commandBufferCount = 1;
+  WINGMAN_VK_RETURN_IF_ERROR(vkAllocateCommandBuffers(device_, &alloc, &transfer_commands_));
+  VkFenceCreateInfo fence_info{};
+  fence_info.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO;
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreateFence(device_, &fence_info, nullptr, &transfer_fence_));
+  return OkStatus();
+}
+
+Result<Buffer> VulkanContext::CreateBuffer(std::size_t bytes, Residency residency) const {
   if (bytes == 0) return InvalidArgumentError("buffer size must be positive");
   if (bytes > limits().maxStorageBufferRange) {
     return InvalidArgumentError(Concat("buffer of ", bytes,
@@ -359,29 +412,40 @@ Result<Buffer> VulkanContext::CreateBuffer(std::size_t bytes) const {
 
   VkMemoryRequirements requirements;
   vkGetBufferMemoryRequirements(device_, buffer.buffer_, &requirements);
-  // Host-visible + coherent is required; device-local as well is preferred (lavapipe's only
-  // type, resizable-BAR memory on GPUs).
-  const VkMemoryPropertyFlags required =
-      VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
-  int type = -1;
-  for (int pass = 0; pass < 2 && type < 0; ++pass) {
-    const VkMemoryPropertyFlags wanted =
-        pass == 0 ? required | VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT : required;
+  // The first memory type the buffer allows with all of `wanted`, in a heap `heap_ok` accepts.
+  const auto find = [&](VkMemoryPropertyFlags wanted, auto heap_ok) -> int {
     for (std::uint32_t i = 0; i < memory_properties_.memoryTypeCount; ++i) {
       if ((requirements.memoryTypeBits & (1u << i)) == 0) continue;
       const VkMemoryType& t = memory_properties_.memoryTypes[i];
-      if ((t.propertyFlags & wanted) != wanted) continue;
-      // A device-local type is preferred only if its heap is large enough (small BAR windows).
-      if (pass == 0 && memory_properties_.memoryHeaps[t.heapIndex].size < requirements.size) {
-        continue;
-      }
-      type = static_cast<int>(i);
-      break;
+      if ((t.propertyFlags & wanted) == wanted && heap_ok(t.heapIndex)) return static_cast<int>(i);
     }
+    return -1;
+  };
+  const auto any_heap = [](std::uint32_t) { return true; };
+  int type = -1;
+  if (residency == Residency::kHost) {
+    // Host-mappable is required; device-local as well is preferred where its heap can hold the
+    // buffer (lavapipe's only type, resizable BAR; not a small BAR window).
+    type = find(kHostMappable | VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, [&](std::uint32_t heap) {
+      return memory_properties_.memoryHeaps[heap].size >= requirements.size;
+    });
+    if (type < 0) type = find(kHostMappable, any_heap);
+    if (type < 0) {
+      return InternalError("the Vulkan device has no host-visible, host-coherent memory type");
+    }
+  } else {
+    // Device-local, preferably host-mappable too where that is the main device heap (lavapipe,
+    // integrated GPUs, resizable BAR: the host then maps it and needs no staging); else any type.
+    const std::uint32_t main_heap = MainDeviceHeap(memory_properties_);
+    type = find(kHostMappable | VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT,
+                [&](std::uint32_t heap) { return heap == main_heap; });
+    if (type < 0) type = find(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, any_heap);
+    if (type < 0) type = find(0, any_heap);
+    if (type < 0) return InternalError("the Vulkan device has no memory type for the buffer");
   }
-  if (type < 0) {
-    return InternalError("the Vulkan device has no host-visible, host-coherent memory type");
-  }
+  const bool map =
+      (memory_properties_.memoryTypes[type].propertyFlags & kHostMappable) == kHostMappable &&
+      !(residency == Residency::kDevice && force_staging_);
 
   VkMemoryAllocateInfo alloc{};
   alloc.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
@@ -389,9 +453,126 @@ Result<Buffer> VulkanContext::CreateBuffer(std::size_t bytes) const {
   alloc.memoryTypeIndex = static_cast<std::uint32_t>(type);
   WINGMAN_VK_RETURN_IF_ERROR(vkAllocateMemory(device_, &alloc, nullptr, &buffer.memory_));
   WINGMAN_VK_RETURN_IF_ERROR(vkBindBufferMemory(device_, buffer.buffer_, buffer.memory_, 0));
-  WINGMAN_VK_RETURN_IF_ERROR(
-      vkMapMemory(device_, buffer.memory_, 0, VK_WHOLE_SIZE, 0, &buffer.mapped_));
+  if (map) {
+    WINGMAN_VK_RETURN_IF_ERROR(
+        vkMapMemory(device_, buffer.memory_, 0, VK_WHOLE_SIZE, 0, &buffer.mapped_));
+  }
   return buffer;
+}
+
+Status VulkanContext::SubmitAndWait(VkCommandBuffer command_buffer, VkFence fence) const {
+  VkSubmitInfo submit{};
+  submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
+  submit.commandBufferCount = 1;
+  submit.pCommandBuffers = &command_buffer;
+  WINGMAN_VK_RETURN_IF_ERROR(vkQueueSubmit(queue_, 1, &submit, fence));
+  const VkResult wait = vkWaitForFences(device_, 1, &fence, VK_TRUE, kFenceTimeoutNs);
+  Status status;
+  if (wait == VK_TIMEOUT) {
+    // The work may still be running: wait for the queue before its resources are reused.
+    vkQueueWaitIdle(queue_);
+    status = DeadlineExceededError("vkWaitForFences timed out after 60 s");
+  } else {
+    status = VkCallStatus(wait, "vkWaitForFences");
+  }
+  vkResetFences(device_, 1, &fence);
+  return status;
+}
+
+// ---------------------------------------------------------------- host transfers
+
+Status VulkanContext::Upload(const Buffer& dst, std::size_t offset, const void* src,
+                             std::size_t bytes) {
+  if (Status s = CheckRange("Upload", "destination", dst, offset, bytes); !s.ok()) return s;
+  if (bytes == 0) return OkStatus();
+  if (dst.mapped()) {
+    std::memcpy(static_cast<char*>(dst.data()) + offset, src, bytes);
+    return OkStatus();
+  }
+  if (Status s = EnsureStaging(bytes); !s.ok()) return s;
+  std::memcpy(staging_.data(), src, bytes);  // visible to the copy: the submission follows
+  return SubmitCopy(staging_, 0, dst, offset, bytes, /*host_reads_dst=*/false);
+}
+
+Status VulkanContext::Download(const Buffer& src, std::size_t offset, void* dst,
+                               std::size_t bytes) {
+  if (Status s = CheckRange("Download", "source", src, offset, bytes); !s.ok()) return s;
+  if (bytes == 0) return OkStatus();
+  if (src.mapped()) {
+    std::memcpy(dst, static_cast<const char*>(src.data()) + offset, bytes);
+    return OkStatus();
+  }
+  if (Status s = EnsureStaging(bytes); !s.ok()) return s;
+  if (Status s = SubmitCopy(src, offset, staging_, 0, bytes, /*host_reads_dst=*/true); !s.ok()) {
+    return s;
+  }
+  std::memcpy(dst, staging_.data(), bytes);
+  return OkStatus();
+}
+
+Status VulkanContext::Copy(const Buffer& src, std::size_t src_offset, const Buffer& dst,
+                           std::size_t dst_offset, std::size_t bytes) {
+  if (Status s = CheckRange("Copy", "source", src, src_offset, bytes); !s.ok()) return s;
+  if (Status s = CheckRange("Copy", "destination", dst, dst_offset, bytes); !s.ok()) return s;
+  if (bytes == 0) return OkStatus();
+  if (src.handle() == dst.handle() && src_offset < dst_offset + bytes &&
+      dst_offset < src_offset + bytes) {
+    return InvalidArgumentError(Concat("Copy: ", bytes, " bytes from ", src_offset, " to ",
+                                       dst_offset, " overlap within one buffer"));
+  }
+  if (src.mapped() && dst.mapped()) {
+    std::memcpy(static_cast<char*>(dst.data()) + dst_offset,
+                static_cast<const char*>(src.data()) + src_offset, bytes);
+    return OkStatus();
+  }
+  return SubmitCopy(src, src_offset, dst, dst_offset, bytes, /*host_reads_dst=*/dst.mapped());
+}
+
+Status VulkanContext::EnsureStaging(std::size_t bytes) {
+  if (staging_.size() >= bytes) return OkStatus();
+  Result<Buffer> staging = CreateBuffer(bytes, Residency::kHost);
+  if (!staging.ok()) return staging.status();
+  staging_ = *std::move(staging);
+  return OkStatus();
+}
+
+Status VulkanContext::SubmitCopy(const Buffer& src, std::size_t src_offset, const Buffer& dst,
+                                 std::size_t dst_offset, std::size_t bytes, bool host_reads_dst) {
+  WINGMAN_VK_RETURN_IF_ERROR(vkResetCommandPool(device_, transfer_pool_, 0));
+  VkCommandBufferBeginInfo begin{};
+  begin.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
+  begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  WINGMAN_VK_RETURN_IF_ERROR(vkBeginCommandBuffer(transfer_commands_, &begin));
+  // Earlier dispatches and transfers (the barrier's first scope reaches back through the queue's
+  // submission order) finish writing and reading the buffers before the copy reads or writes
+  // them. Host writes (the staging buffer) are made visible by the submission itself.
+  VkMemoryBarrier before{};
+  before.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
+  before.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  before.dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  vkCmdPipelineBarrier(transfer_commands_,
+                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                       VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &before, 0, nullptr, 0, nullptr);
+  VkBufferCopy region{};
+  region.srcOffset = src_offset;
+  region.dstOffset = dst_offset;
+  region.size = bytes;
+  vkCmdCopyBuffer(transfer_commands_, src.handle(), dst.handle(), 1, &region);
+  // The copy's writes before later dispatches (the second scope reaches forward into later
+  // submissions on the queue) and, where the host reads the destination, before the host.
+  VkMemoryBarrier after{};
+  after.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER;
+  after.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+  after.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+  VkPipelineStageFlags after_stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT;
+  if (host_reads_dst) {
+    after.dstAccessMask |= VK_ACCESS_HOST_READ_BIT;
+    after_stages |= VK_PIPELINE_STAGE_HOST_BIT;
+  }
+  vkCmdPipelineBarrier(transfer_commands_, VK_PIPELINE_STAGE_TRANSFER_BIT, after_stages, 0, 1,
+                       &after, 0, nullptr, 0, nullptr);
+  WINGMAN_VK_RETURN_IF_ERROR(vkEndCommandBuffer(transfer_commands_));
+  return SubmitAndWait(transfer_commands_, transfer_fence_);
 }
 
 }  // namespace wingman::kernels::vulkan

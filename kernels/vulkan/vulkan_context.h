@@ -1,5 +1,6 @@
 // The Vulkan compute layer's device side: a VulkanContext (instance, physical device, logical
-// device, one compute queue, optional validation) and host-visible storage buffers.
+// device, one compute queue, optional validation), storage buffers in host-visible or device-local
+// memory, and the host transfers that reach a buffer the host cannot map.
 //
 // Every failure is a Status (status.h), never an abort: no Vulkan loader driver or no usable
 // device is UNAVAILABLE with a message saying so; a failing Vulkan call is INTERNAL naming the
@@ -44,12 +45,31 @@ struct VulkanContextOptions {
   // Enable VK_LAYER_KHRONOS_validation (if installed) with a debug-utils messenger that counts
   // and logs errors. Also enabled by the environment variable WINGMAN_VK_VALIDATION=1.
   bool validation = false;
+  // Never map a Residency::kDevice buffer, even where its memory is host-visible (lavapipe,
+  // integrated GPUs), so that the staging path of a discrete GPU runs and is tested there. Also
+  // enabled by the environment variable WINGMAN_VK_FORCE_STAGING=1.
+  bool force_staging = false;
+};
+
+// Where a buffer's memory lives.
+enum class Residency {
+  // Host-visible and host-coherent, persistently mapped; device-local as well where such memory
+  // can hold it (lavapipe's only memory type, resizable BAR). For what the host writes or reads
+  // on every call: parameters, results, uploaded frame regions.
+  kHost,
+  // Device-local, host-visible not required: for what only shaders touch per call (models,
+  // intermediates), which on a discrete GPU would otherwise be read over PCIe by every dispatch.
+  // Mapped only where the memory chosen is host-visible and host-coherent as well (lavapipe,
+  // integrated GPUs, resizable BAR) and staging is not forced; otherwise the host reaches it
+  // through VulkanContext::Upload, Download and Copy.
+  kDevice,
 };
 
 class VulkanContext;
 
-// A storage buffer in host-visible, host-coherent memory, persistently mapped (host writes are
-// visible to the next submission; device writes are visible after its fence). Move-only.
+// A storage buffer (also a transfer source and destination), mapped persistently when its memory
+// is host-visible (host writes are visible to the next submission; device writes are visible
+// after its fence); data() is nullptr and as() empty when it is not mapped(). Move-only.
 class Buffer {
  public:
   Buffer() = default;
@@ -61,10 +81,11 @@ class Buffer {
 
   VkBuffer handle() const { return buffer_; }
   std::size_t size() const { return size_; }
+  bool mapped() const { return mapped_ != nullptr; }
   void* data() const { return mapped_; }
   template <typename T>
   Span<T> as() const {
-    return Span<T>(static_cast<T*>(mapped_), size_ / sizeof(T));
+    return Span<T>(static_cast<T*>(mapped_), mapped() ? size_ / sizeof(T) : 0);
   }
 
  private:
@@ -89,7 +110,25 @@ class VulkanContext {
   ~VulkanContext();
 
   // A storage buffer of `bytes` (> 0, at most maxStorageBufferRange), contents undefined.
-  Result<Buffer> CreateBuffer(std::size_t bytes) const;
+  Result<Buffer> CreateBuffer(std::size_t bytes, Residency residency = Residency::kHost) const;
+
+  // Host transfers for any buffer, mapped or not: `bytes` at `offset` (the range must lie inside
+  // the buffer; 0 bytes do nothing). For a mapped buffer (Copy: both mapped) a memcpy; otherwise
+  // one copy command through a host-visible staging buffer of the context (grown as needed), in
+  // one submission waited for on one fence, with barriers that order it after every earlier
+  // dispatch or transfer on the queue and before every later one. Either way the transfer takes
+  // effect between the submissions before and after it (a Recorder's recorded, unsubmitted
+  // dispatches see it). A failed submission is an error as in Recorder::Submit.
+  Status Upload(const Buffer& dst, std::size_t offset, const void* src, std::size_t bytes);
+  Status Download(const Buffer& src, std::size_t offset, void* dst, std::size_t bytes);
+  // Device to device (no staging); within one buffer the two ranges must not overlap.
+  Status Copy(const Buffer& src, std::size_t src_offset, const Buffer& dst, std::size_t dst_offset,
+              std::size_t bytes);
+
+  // Submits one recorded command buffer to the queue and waits for `fence` (reset afterwards).
+  // DEADLINE_EXCEEDED when it does not signal within 60 s (the queue is then waited idle, so that
+  // the command buffer's resources can be reused).
+  Status SubmitAndWait(VkCommandBuffer command_buffer, VkFence fence) const;
 
   VkInstance instance() const { return instance_; }
   VkPhysicalDevice physical_device() const { return physical_device_; }
@@ -125,6 +164,12 @@ class VulkanContext {
   Status CreateInstance(bool want_validation);
   Status PickPhysicalDevice(int requested_index);
   Status CreateDevice();
+  Status CreateTransferCommands();
+  // One copy of `bytes` from src to dst in its own submission; `host_reads_dst`: the host reads
+  // dst after the fence (a download's staging buffer, a mapped destination).
+  Status SubmitCopy(const Buffer& src, std::size_t src_offset, const Buffer& dst,
+                    std::size_t dst_offset, std::size_t bytes, bool host_reads_dst);
+  Status EnsureStaging(std::size_t bytes);
 
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
@@ -136,7 +181,13 @@ class VulkanContext {
   int device_index_ = -1;
   VkPhysicalDeviceProperties properties_{};
   VkPhysicalDeviceMemoryProperties memory_properties_{};
+  bool force_staging_ = false;
   std::unique_ptr<ValidationLog> validation_;  // stable address for the messenger callback
+  // Host transfers of unmapped buffers.
+  VkCommandPool transfer_pool_ = VK_NULL_HANDLE;  // transient: reset before every transfer
+  VkCommandBuffer transfer_commands_ = VK_NULL_HANDLE;
+  VkFence transfer_fence_ = VK_NULL_HANDLE;
+  Buffer staging_;  // host-visible; as large as the largest staged transfer so far
 };
 
 }  // namespace wingman::kernels::vulkan

@@ -31,6 +31,20 @@ target_link_options(vulkan_backend_test PRIVATE -Wl,--as-needed)
 wingman_test(vulkan_tracker_parity_test SOURCES tracker_parity_test.cc
              LIBS wingman_kernels wingman_kernels_vulkan wingman_tracker wingman_sequence
              ENVIRONMENT WINGMAN_VK_VALIDATION=1 LABELS long)
+# The backend's parity tests again with staging forced (WINGMAN_VK_FORCE_STAGING=1: device
+# buffers unmapped even where, as on lavapipe, their memory is host-visible), so that every host
+# access of a device buffer takes the staging path of a discrete GPU; ctest names staging.<test>.
+# The second variable goes in ENVIRONMENT_MODIFICATION: gtest_discover_tests would split a list
+# value of ENVIRONMENT into separate arguments.
+gtest_discover_tests(vulkan_backend_test DISCOVERY_TIMEOUT 60 TEST_PREFIX staging.
+                     PROPERTIES TIMEOUT 600 ENVIRONMENT WINGMAN_VK_VALIDATION=1
+                     ENVIRONMENT_MODIFICATION WINGMAN_VK_FORCE_STAGING=set:1)
+gtest_discover_tests(vulkan_tracker_parity_test DISCOVERY_TIMEOUT 60 TEST_PREFIX staging.
+                     PROPERTIES TIMEOUT 600 ENVIRONMENT WINGMAN_VK_VALIDATION=1
+                     ENVIRONMENT_MODIFICATION WINGMAN_VK_FORCE_STAGING=set:1 LABELS long)
+# Device buffers and the host transfers that reach them, with and without staging.
+wingman_test(vulkan_staging_test SOURCES staging_test.cc
+             LIBS wingman_kernels wingman_kernels_vulkan ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 
 # No driver: context creation must fail with UNAVAILABLE, not crash. A plain add_test (not
 # discovered) so that the loader sees the variables from the start.
