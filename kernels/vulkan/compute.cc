@@ -111,22 +111,9 @@ Result<std::unique_ptr<Recorder>> Recorder::Create(const VulkanContext& context,
 
 Status Recorder::Init() {
   const VkDevice device = context_.device();
-  VkCommandPoolCreateInfo pool_info{};
-  pool_info.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
-  pool_info.flags = VK_COMMAND_POOL_CREATE_TRANSIENT_BIT;
-  pool_info.queueFamilyIndex = context_.queue_family();
-  WINGMAN_VK_RETURN_IF_ERROR(vkCreateCommandPool(device, &pool_info, nullptr, &command_pool_));
-
-  VkCommandBufferAllocateInfo alloc{};
-  alloc.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
-  alloc.commandPool = command_pool_;
-  alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  alloc.commandBufferCount = 1;
-  WINGMAN_VK_RETURN_IF_ERROR(vkAllocateCommandBuffers(device, &alloc, &command_buffer_));
-
-  VkFenceCreateInfo fence_info{};
-  fence_info.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO;
-  WINGMAN_VK_RETURN_IF_ERROR(vkCreateFence(device, &fence_info, nullptr, &fence_));
+  if (Status s = context_.CreateCommandBuffer(&command_pool_, &command_buffer_, &fence_); !s.ok()) {
+    return s;
+  }
 
   timestamps_ =
       options_.timestamps && context_.timestamps_supported() && options_.max_timed_dispatches > 0;

@@ -183,7 +183,7 @@ Status VulkanContext::Init(const VulkanContextOptions& options) {
   if (!status.ok()) return status;
   status = CreateDevice();
   if (!status.ok()) return status;
-  return CreateTransferCommands();
+  return CreateCommandBuffer(&transfer_pool_, &transfer_commands_, &transfer_fence_);
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::DebugCallback(
@@ -373,21 +373,22 @@ Status VulkanContext::CreateDevice() {
   return OkStatus();
 }
 
-Status VulkanContext::CreateTransferCommands() {
+Status VulkanContext::CreateCommandBuffer(VkCommandPool* pool, VkCommandBuffer* command_buffer,
+                                          VkFence* fence) const {
   VkCommandPoolCreateInfo pool_info{};
   pool_info.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
   pool_info.flags = VK_COMMAND_POOL_CREATE_TRANSIENT_BIT;
   pool_info.queueFamilyIndex = queue_family_;
-  WINGMAN_VK_RETURN_IF_ERROR(vkCreateCommandPool(device_, &pool_info, nullptr, &transfer_pool_));
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreateCommandPool(device_, &pool_info, nullptr, pool));
   VkCommandBufferAllocateInfo alloc{};
   alloc.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
-  alloc.commandPool = transfer_pool_;
+  alloc.commandPool = *pool;
   alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
   alloc.commandBufferCount = 1;
-  WINGMAN_VK_RETURN_IF_ERROR(vkAllocateCommandBuffers(device_, &alloc, &transfer_commands_));
+  WINGMAN_VK_RETURN_IF_ERROR(vkAllocateCommandBuffers(device_, &alloc, command_buffer));
   VkFenceCreateInfo fence_info{};
   fence_info.sType = VK_STRUCTURE_TYPE_FENCE_CREATE_INFO;
-  WINGMAN_VK_RETURN_IF_ERROR(vkCreateFence(device_, &fence_info, nullptr, &transfer_fence_));
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreateFence(device_, &fence_info, nullptr, fence));
   return OkStatus();
 }
 

@@ -130,6 +130,12 @@ class VulkanContext {
   // the command buffer's resources can be reused).
   Status SubmitAndWait(VkCommandBuffer command_buffer, VkFence fence) const;
 
+  // What one submission at a time needs (the recorder's frames, the transfers): a transient
+  // command pool of the compute queue's family, one primary command buffer from it and an
+  // unsignalled fence. The caller destroys the fence and the pool (which frees the buffer).
+  Status CreateCommandBuffer(VkCommandPool* pool, VkCommandBuffer* command_buffer,
+                             VkFence* fence) const;
+
   VkInstance instance() const { return instance_; }
   VkPhysicalDevice physical_device() const { return physical_device_; }
   VkDevice device() const { return device_; }
@@ -164,7 +170,6 @@ class VulkanContext {
   Status CreateInstance(bool want_validation);
   Status PickPhysicalDevice(int requested_index);
   Status CreateDevice();
-  Status CreateTransferCommands();
   // One copy of `bytes` from src to dst in its own submission; `host_reads_dst`: the host reads
   // dst after the fence (a download's staging buffer, a mapped destination).
   Status SubmitCopy(const Buffer& src, std::size_t src_offset, const Buffer& dst,
