@@ -434,7 +434,7 @@ absl::StatusOr<std::optional<cv::Rect2f>> InitFlag(const Args& a) {
 }
 
 // The name of a camera type ("day", "thermal").
-// How the human output names a size reference: "larger side", "width", "height", "area".
+// A size reference as --size-reference names it: "larger", "width", "height", "area".
 const char* SizeReferenceWord(v1::SizeReference r) {
   switch (r) {
     case v1::SIZE_REFERENCE_WIDTH:
@@ -444,7 +444,7 @@ const char* SizeReferenceWord(v1::SizeReference r) {
     case v1::SIZE_REFERENCE_AREA:
       return "area";
     default:
-      return "larger side";
+      return "larger";
   }
 }
 
@@ -835,15 +835,18 @@ int Sessions(wingman::Client& client, bool json) {
   for (const auto& s : *list) {
     if (json) {
       std::printf("{\"session\":\"%s\",\"width\":%u,\"height\":%u,\"backend\":\"%s\",\"target_set\":%s,"
-                  "\"streaming\":%s,\"frames_processed\":%llu}\n",
+                  "\"streaming\":%s,\"frames_processed\":%llu,\"target_size_m\":%g,"
+                  "\"size_reference\":\"%s\"}\n",
                   s.session_id().c_str(), s.image_width(), s.image_height(), s.backend().c_str(),
                   s.target_set() ? "true" : "false", s.streaming() ? "true" : "false",
-                  static_cast<unsigned long long>(s.frames_processed()));
+                  static_cast<unsigned long long>(s.frames_processed()), s.target_size_m(),
+                  SizeReferenceWord(s.size_reference()));
     } else {
-      std::printf("%-16s %ux%u  backend %-6s target %-3s streaming %-3s frames %llu\n",
+      std::printf("%-16s %ux%u  backend %-6s target %-3s streaming %-3s frames %llu  size %.3g m (%s)\n",
                   s.session_id().c_str(), s.image_width(), s.image_height(), s.backend().c_str(),
                   s.target_set() ? "yes" : "no", s.streaming() ? "yes" : "no",
-                  static_cast<unsigned long long>(s.frames_processed()));
+                  static_cast<unsigned long long>(s.frames_processed()), s.target_size_m(),
+                  SizeReferenceWord(s.size_reference()));
     }
   }
   return 0;

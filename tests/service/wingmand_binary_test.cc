@@ -136,6 +136,7 @@ TEST_F(WingmandTest, CliTracksThroughTheDaemonAndItStopsOnSigterm) {
   EXPECT_TRUE(absl::StrContains(range.output, "\"frame\":11")) << range.output;
   RunResult sessions = RunCli("--server " + address_ + " sessions");
   EXPECT_TRUE(absl::StrContains(sessions.output, "flight")) << sessions.output;
+  EXPECT_TRUE(absl::StrContains(sessions.output, "size 0.4 m (larger)")) << sessions.output;
   RunResult unknown = RunCli("--server " + address_ + " range --session nope");
   EXPECT_EQ(unknown.exit_code, 1);
   EXPECT_TRUE(absl::StrContains(unknown.output, "NOT_FOUND")) << unknown.output;
