@@ -12,9 +12,11 @@
 // (2) The cost of the long-term machinery where nothing is lost: the synthetic frames before the
 //     occlusion (and each --seq sequence, all frames), long_term on and off in alternating runs,
 //     the mean and the median over frames of the Update time, median over runs; the cost is the
-//     ratio of the means (the throughput), the median's shown beside it.
+//     ratio of the means (the throughput), the median's shown beside it. For a --seq sequence
+//     with a loss, the frames that ran a block search too (median and worst over the runs).
 // Frames are rendered or decoded outside the timed span (Update's own time_ms is used).
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -35,6 +37,7 @@ using wingman::TrackResult;
 using wingman::TrackStatus;
 
 struct Times {
+  double init_ms = 0.0;  // Init on the first frame (a new frame size: the backend's buffers)
   std::vector<double> all, block, lost;
   std::vector<std::pair<double, std::string>> slowest;  // (ms, "frame N status"), worst first
   std::vector<std::pair<int, std::string>> changes;     // (frame, status) where the status changed
@@ -50,7 +53,9 @@ bool Run(const wingman::sequence::SequenceSource& seq, int end, const TrackerOpt
   auto first = seq.Frame(0);
   const auto box = seq.GroundTruth(0);
   if (!tracker.ok() || !first.ok() || !box) return false;
+  const auto t0 = std::chrono::steady_clock::now();
   if (!(*tracker)->Init(*first, *box).ok()) return false;
+  times->init_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   for (int i = 1; i < end; ++i) {
     auto frame = seq.Frame(i);
     if (!frame.ok()) return false;
@@ -86,7 +91,7 @@ bool Run(const wingman::sequence::SequenceSource& seq, int end, const TrackerOpt
 // between the clusters when a few frames change status and says little about the work done.
 void CompareOnOff(const std::string& name, const wingman::sequence::SequenceSource& seq, int end,
                   int reps) {
-  std::vector<double> median_on, median_off, mean_on, mean_off;
+  std::vector<double> median_on, median_off, mean_on, mean_off, block;
   for (int rep = 0; rep < reps; ++rep) {
     for (bool lt : {true, false}) {
       TrackerOptions options;
@@ -98,6 +103,7 @@ void CompareOnOff(const std::string& name, const wingman::sequence::SequenceSour
       }
       double sum = 0.0;
       for (double v : t.all) sum += v;
+      if (lt) block.insert(block.end(), t.block.begin(), t.block.end());
       (lt ? median_on : median_off).push_back(wingman::eval::Median(t.all));
       (lt ? mean_on : mean_off).push_back(t.all.empty() ? 0.0 : sum / static_cast<double>(t.all.size()));
     }
@@ -108,6 +114,10 @@ void CompareOnOff(const std::string& name, const wingman::sequence::SequenceSour
               "median ms: on %.3f off %.3f  cost %.1f %% (mean), %.1f %% (median)\n",
               name.c_str(), end - 1, avg_on, avg_off, 1000.0 / avg_on, 1000.0 / avg_off, med_on,
               med_off, 100.0 * (avg_on / avg_off - 1.0), 100.0 * (med_on / med_off - 1.0));
+  if (!block.empty()) {
+    std::printf("  block-search frames (long_term on, all runs): %zu, median %.2f ms, worst %.2f ms\n",
+                block.size(), wingman::eval::Median(block), Max(block));
+  }
 }
 
 // One line per frame: the tracker's status and confidence values beside the ground truth.
@@ -210,8 +220,8 @@ int main(int argc, char** argv) {
   }
   Times t;
   if (!Run(**seq, (*seq)->size(), TrackerOptions{}, &t)) return 1;
-  std::printf("%s (%d frames): median %.2f ms, worst %.2f ms\n", so.name.c_str(),
-              static_cast<int>(t.all.size()), wingman::eval::Median(t.all), Max(t.all));
+  std::printf("%s (%d frames): median %.2f ms, worst %.2f ms (Init %.1f ms)\n", so.name.c_str(),
+              static_cast<int>(t.all.size()), wingman::eval::Median(t.all), Max(t.all), t.init_ms);
   std::printf("  block-search frames: %zu, median %.2f ms, worst %.2f ms\n", t.block.size(),
               t.block.empty() ? 0.0 : wingman::eval::Median(t.block), Max(t.block));
   std::printf("  other frames without a measurement: %zu, median %.2f ms, worst %.2f ms\n",

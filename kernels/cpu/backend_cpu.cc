@@ -42,7 +42,7 @@ struct Scratch {
 
 class CpuBackend final : public Backend {
  public:
-  explicit CpuBackend(bool parallel) : parallel_(parallel) {}
+  explicit CpuBackend(bool parallel) : parallel_(parallel), regions_(parallel) {}
 
   std::string_view name() const override { return "cpu"; }
   // Measured (README, "Long-term"): the blocks of a 5x5 block search share their features
@@ -184,20 +184,41 @@ class CpuBackend final : public Backend {
     }
     std::vector<const FeatureMap*> shared(requests.size(), nullptr);
     std::vector<cv::Point> first_cell(requests.size());
-    std::vector<FeatureMap> union_features;
-    union_features.reserve(requests.size());
-    for (const WindowGroup& g : GroupAlignedWindowsPerModel(windows, keys, cells)) {
+    // The groups' feature maps live in union_features_, kept across calls (their buffers keep
+    // their capacity): no element moves while `shared` points into it.
+    const std::vector<WindowGroup> groups = GroupAlignedWindowsPerModel(windows, keys, cells);
+    size_t unions = 0;
+    for (const WindowGroup& g : groups) unions += g.members.size() > 1 ? 1 : 0;
+    if (union_features_.size() < unions) union_features_.resize(unions);
+    unions = 0;
+    {
+      // A block search's windows together may cover much of the frame: one region for them all.
+      std::vector<cv::Rect> needs;
+      std::vector<bool> color;
+      for (const WindowGroup& g : groups) {
+        const TranslationModel& model = *models[g.members[0]];
+        const int k = DecimationOf(model, windows[g.members[0]]);
+        if (k != 1) continue;
+        needs.push_back(cpu::CellMarginFootprint(g.union_window, g.union_cells, k));
+        color.push_back(model.histogram.has_value());
+      }
+      regions_.Prepare(frame, needs, color);
+    }
+    for (const WindowGroup& g : groups) {
       const TranslationModel& model = *models[g.members[0]];
       const std::shared_ptr<const SourceRegion> region =
           TranslationRegion(frame, model, g.union_window, g.union_cells,
                             DecimationOf(model, windows[g.members[0]]));
       for (int m : g.members) regions[m] = region;
       if (g.members.size() < 2) continue;
-      union_features.emplace_back();
-      SampleFeatures(*region, model, g.union_window, g.union_cells, parallel_, &scratch_.patch,
-                     &union_features.back());
+      FeatureMap& features = union_features_[unions++];
+      const int cell = model.spec().cell_size;
+      union_patch_ = cpu::FloatPlaneIn(&union_patch_storage_, (g.union_cells.height + 2) * cell,
+                                       (g.union_cells.width + 2) * cell, 1);
+      SampleFeatures(*region, model, g.union_window, g.union_cells, parallel_, &union_patch_,
+                     &features);
       for (size_t m = 0; m < g.members.size(); ++m) {
-        shared[g.members[m]] = &union_features.back();
+        shared[g.members[m]] = &features;
         first_cell[g.members[m]] = g.first_cell[m];
       }
     }
@@ -230,10 +251,18 @@ class CpuBackend final : public Backend {
     // spread over the worker pool, each chunk with its own scratch. One request alone uses the
     // pool inside its steps instead.
     const bool across = parallel_ && requests.size() > 1;
+    if (across && static_cast<int>(worker_scratch_.size()) < cv::getNumThreads()) {
+      worker_scratch_.resize(cv::getNumThreads());
+    }
     std::vector<absl::Status> status(requests.size());
     cpu::ParallelFor(n, across, [&](int begin, int end) {
+      // The worker's own buffers, kept across calls (no fresh memory on the per-frame path).
+      const int worker = cv::getThreadNum();
       Scratch local;
-      Scratch& scratch = across ? local : scratch_;
+      Scratch& scratch = !across ? scratch_
+                         : worker >= 0 && worker < static_cast<int>(worker_scratch_.size())
+                             ? worker_scratch_[worker]
+                             : local;
       for (int i = begin; i < end; ++i) {
         const Scratch* from = &scratch;
         if (source[i] >= 0) {
@@ -497,6 +526,9 @@ class CpuBackend final : public Backend {
   cv::Mat samples_;
   cv::Mat sample_rows_;
   Scratch scratch_;  // the translation steps' buffers when not spread over the pool
+  std::vector<Scratch> worker_scratch_;     // per worker thread (cv::getThreadNum) of a batch
+  std::vector<FeatureMap> union_features_;  // the shared features of a batch's window groups
+  cv::Mat union_patch_, union_patch_storage_;  // their sampled patch, a view of the storage
 };
 
 }  // namespace

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include <opencv2/core/utility.hpp>
 
 namespace wingman::kernels::cpu {
 namespace {
@@ -24,80 +27,97 @@ inline float GrayAt(const cv::Mat& frame, int x, int y) {
 
 }  // namespace
 
+cv::Mat FloatPlaneIn(cv::Mat* storage, int rows, int cols, int channels) {
+  const int needed = rows * cols * channels;
+  if (storage->empty() || static_cast<int>(storage->total()) < needed) {
+    storage->create(1, needed, CV_32FC1);
+  }
+  return storage->colRange(0, needed).reshape(channels, rows);
+}
+
 void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_color,
-                   SourceRegion* out) {
+                   SourceRegion* out, bool parallel) {
   CV_Assert(!frame.empty() && k >= 1);
   CV_Assert(frame.type() == CV_8UC1 || frame.type() == CV_8UC3 || frame.type() == CV_16UC1);
   const int rows = std::max(1, (rect.height + k - 1) / k);
   const int cols = std::max(1, (rect.width + k - 1) / k);
   out->origin = rect.tl();
   out->decimation = k;
-  out->gray.create(rows, cols, CV_32FC1);
+  out->gray = FloatPlaneIn(&out->gray_storage, rows, cols, 1);
   const int max_x = frame.cols - 1;
   const int max_y = frame.rows - 1;
   // Clamped column indices of every frame column the region touches.
   std::vector<int> xs(static_cast<size_t>(cols) * k);
   for (int i = 0; i < cols * k; ++i) xs[i] = Clamp(rect.x + i, 0, max_x);
-  if (with_color && frame.type() == CV_8UC3) {
-    out->color.create(rows, cols, CV_32FC3);
-    const float inv = 1.f / static_cast<float>(k * k);
+  const bool color = with_color && frame.type() == CV_8UC3;
+  if (color) {
+    out->color = FloatPlaneIn(&out->color_storage, rows, cols, 3);
+  } else {
+    out->color = cv::Mat();
+  }
+  const float inv = 1.f / static_cast<float>(k * k);
+  // Rows [r0, r1) of both planes; every row depends on its own frame rows only.
+  const auto convert = [&](int r0, int r1) {
     std::vector<float> acc(3 * static_cast<size_t>(cols));
-    for (int r = 0; r < rows; ++r) {
-      std::fill(acc.begin(), acc.end(), 0.f);
-      for (int dy = 0; dy < k; ++dy) {
-        const std::uint8_t* src = frame.ptr<std::uint8_t>(Clamp(rect.y + r * k + dy, 0, max_y));
-        for (int c = 0; c < cols; ++c) {
-          for (int dx = 0; dx < k; ++dx) {
-            const std::uint8_t* p = src + 3 * xs[c * k + dx];
-            acc[3 * c] += p[0];
-            acc[3 * c + 1] += p[1];
-            acc[3 * c + 2] += p[2];
+    for (int r = r0; r < r1; ++r) {
+      if (color) {
+        std::fill(acc.begin(), acc.end(), 0.f);
+        for (int dy = 0; dy < k; ++dy) {
+          const std::uint8_t* src = frame.ptr<std::uint8_t>(Clamp(rect.y + r * k + dy, 0, max_y));
+          for (int c = 0; c < cols; ++c) {
+            for (int dx = 0; dx < k; ++dx) {
+              const std::uint8_t* p = src + 3 * xs[c * k + dx];
+              acc[3 * c] += p[0];
+              acc[3 * c + 1] += p[1];
+              acc[3 * c + 2] += p[2];
+            }
           }
         }
+        float* dst = out->color.ptr<float>(r);
+        for (int c = 0; c < 3 * cols; ++c) dst[c] = acc[c] * inv;
       }
-      float* dst = out->color.ptr<float>(r);
-      for (int c = 0; c < 3 * cols; ++c) dst[c] = acc[c] * inv;
-    }
-  } else {
-    out->color.release();
-  }
-
-  if (k == 1) {
-    for (int r = 0; r < rows; ++r) {
-      const int y = Clamp(rect.y + r, 0, max_y);
       float* dst = out->gray.ptr<float>(r);
-      if (frame.type() == CV_8UC1) {
-        const std::uint8_t* src = frame.ptr<std::uint8_t>(y);
-        for (int c = 0; c < cols; ++c) dst[c] = src[xs[c]];
-      } else if (frame.type() == CV_8UC3) {
-        const std::uint8_t* src = frame.ptr<std::uint8_t>(y);
-        for (int c = 0; c < cols; ++c) {
-          const std::uint8_t* p = src + 3 * xs[c];
-          dst[c] = 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2];
+      if (k == 1) {
+        const int y = Clamp(rect.y + r, 0, max_y);
+        if (frame.type() == CV_8UC1) {
+          const std::uint8_t* src = frame.ptr<std::uint8_t>(y);
+          for (int c = 0; c < cols; ++c) dst[c] = src[xs[c]];
+        } else if (frame.type() == CV_8UC3) {
+          const std::uint8_t* src = frame.ptr<std::uint8_t>(y);
+          for (int c = 0; c < cols; ++c) {
+            const std::uint8_t* p = src + 3 * xs[c];
+            dst[c] = 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2];
+          }
+        } else {
+          const std::uint16_t* src = frame.ptr<std::uint16_t>(y);
+          for (int c = 0; c < cols; ++c) dst[c] = src[xs[c]] * (1.f / 256.f);
         }
-      } else {
-        const std::uint16_t* src = frame.ptr<std::uint16_t>(y);
-        for (int c = 0; c < cols; ++c) dst[c] = src[xs[c]] * (1.f / 256.f);
+        continue;
       }
+      std::fill(acc.begin(), acc.begin() + cols, 0.f);
+      for (int dy = 0; dy < k; ++dy) {
+        const int y = Clamp(rect.y + r * k + dy, 0, max_y);
+        for (int c = 0; c < cols; ++c) {
+          float sum = 0.f;
+          for (int dx = 0; dx < k; ++dx) sum += GrayAt(frame, xs[c * k + dx], y);
+          acc[c] += sum;
+        }
+      }
+      for (int c = 0; c < cols; ++c) dst[c] = acc[c] * inv;
     }
+  };
+  // Bands of at least 64 rows: smaller regions are not worth waking the pool for.
+  const int bands = parallel ? std::min(cv::getNumThreads(), rows / 64) : 1;
+  if (bands < 2) {
+    convert(0, rows);
     return;
   }
-
-  const float inv = 1.f / static_cast<float>(k * k);
-  std::vector<float> acc(cols);
-  for (int r = 0; r < rows; ++r) {
-    std::fill(acc.begin(), acc.end(), 0.f);
-    for (int dy = 0; dy < k; ++dy) {
-      const int y = Clamp(rect.y + r * k + dy, 0, max_y);
-      for (int c = 0; c < cols; ++c) {
-        float s = 0.f;
-        for (int dx = 0; dx < k; ++dx) s += GrayAt(frame, xs[c * k + dx], y);
-        acc[c] += s;
-      }
+  cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& b) {
+    for (int i = b.start; i < b.end; ++i) {
+      convert(static_cast<int>(static_cast<long>(rows) * i / bands),
+              static_cast<int>(static_cast<long>(rows) * (i + 1) / bands));
     }
-    float* dst = out->gray.ptr<float>(r);
-    for (int c = 0; c < cols; ++c) dst[c] = acc[c] * inv;
-  }
+  });
 }
 
 int DecimationFor(const cv::Size2f& window, const cv::Size& out) {
@@ -201,33 +221,131 @@ void SampleBins(const SourceRegion& region, const Window& window, const cv::Size
   }
 }
 
-std::shared_ptr<const SourceRegion> RegionCache::Get(const Frame& frame, const cv::Rect& need,
-                                                     int k, bool with_color) {
+cv::Rect RegionCache::PaddedRect(const cv::Rect& need, int k, cv::Size frame_size) {
+  // Pad so that the next step on this frame (the update after a detection, the scale samples
+  // around the new center) usually finds its pixels here, but not beyond the frame: outside it
+  // the region would only repeat the border.
+  const int pad = std::max(4 * k, static_cast<int>(0.15f * std::max(need.width, need.height)));
+  const int x0 = std::min(need.x, std::max(need.x - pad, 0));
+  const int y0 = std::min(need.y, std::max(need.y - pad, 0));
+  const int x1 = std::max(need.x + need.width, std::min(need.x + need.width + pad, frame_size.width));
+  const int y1 =
+      std::max(need.y + need.height, std::min(need.y + need.height + pad, frame_size.height));
+  // Keep the region's pixel grid aligned to k so that regions at the same k agree.
+  const int ax = static_cast<int>(std::floor(static_cast<float>(x0) / k)) * k;
+  const int ay = static_cast<int>(std::floor(static_cast<float>(y0) / k)) * k;
+  return {ax, ay, x1 - ax, y1 - ay};
+}
+
+bool RegionCache::Covers(const SourceRegion& r, const cv::Rect& need, int k, bool color) {
+  if (r.decimation != k || (color && r.color.empty())) return false;
+  // A whole frame at full resolution covers every need: beyond the frame the samplers repeat
+  // its border, which is what a region reaching out there would hold.
+  return r.whole_frame || (r.frame_rect() & need) == need;
+}
+
+void RegionCache::Retire(std::shared_ptr<SourceRegion> r) {
+  spare_.push_back(std::move(r));
+  if (spare_.size() > kMaxSpare) {
+    auto smallest = std::min_element(spare_.begin(), spare_.end(), [](const auto& a, const auto& b) {
+      return a->gray_storage.total() + a->color_storage.total() <
+             b->gray_storage.total() + b->color_storage.total();
+    });
+    spare_.erase(smallest);
+  }
+}
+
+std::shared_ptr<SourceRegion> RegionCache::Recycled(size_t gray, size_t color) {
+  // The spare that fits with the least storage; where none fits, the largest (it grows).
+  const auto fits = [&](const SourceRegion& r) {
+    return r.gray_storage.total() >= gray && r.color_storage.total() >= color;
+  };
+  const auto size = [](const SourceRegion& r) {
+    return r.gray_storage.total() + r.color_storage.total();
+  };
+  auto best = spare_.end();
+  for (auto it = spare_.begin(); it != spare_.end(); ++it) {
+    if (it->use_count() != 1) continue;
+    if (best == spare_.end()) {
+      best = it;
+    } else if (fits(**it) != fits(**best)) {
+      if (fits(**it)) best = it;
+    } else if (fits(**it) ? size(**it) < size(**best) : size(**it) > size(**best)) {
+      best = it;
+    }
+  }
+  if (best == spare_.end()) return std::make_shared<SourceRegion>();
+  std::shared_ptr<SourceRegion> region = std::move(*best);
+  spare_.erase(best);
+  return region;
+}
+
+void RegionCache::StartFrame(const Frame& frame) {
+  if (frame.image.size() != reserved_for_) {
+    // The storage of one whole-frame region, touched now (the first step on a frame of this
+    // size, a tracker's initialization) rather than during the first block search.
+    reserved_for_ = frame.image.size();
+    auto r = std::make_shared<SourceRegion>();
+    const int plane = reserved_for_.area();
+    r->gray_storage = cv::Mat::zeros(1, plane, CV_32FC1);
+    if (frame.image.type() == CV_8UC3) r->color_storage = cv::Mat::zeros(1, 3 * plane, CV_32FC1);
+    Retire(std::move(r));
+  }
   if (frame.id == 0 || frame.id != cached_frame_) {
+    for (auto& r : regions_) Retire(std::move(r));
     regions_.clear();
     cached_frame_ = frame.id;
   }
-  if (frame.id != 0) {
-    for (const auto& r : regions_) {
-      if (r->decimation == k && (r->frame_rect() & need) == need &&
-          (!with_color || !r->color.empty())) {
-        return r;
-      }
-    }
+}
+
+std::shared_ptr<const SourceRegion> RegionCache::Extract(const Frame& frame, const cv::Rect& rect,
+                                                         int k, bool color, bool whole_frame) {
+  if (regions_.size() >= kMaxRegions) {
+    Retire(std::move(regions_.front()));
+    regions_.erase(regions_.begin());
   }
-  // Pad so that the next step on this frame (the update after a detection, the scale samples
-  // around the new center) usually finds its pixels here already.
-  const int pad = std::max(4 * k, static_cast<int>(0.15f * std::max(need.width, need.height)));
-  cv::Rect rect(need.x - pad, need.y - pad, need.width + 2 * pad, need.height + 2 * pad);
-  // Keep the region's pixel grid aligned to k so that regions at the same k agree.
-  rect.x = static_cast<int>(std::floor(static_cast<float>(rect.x) / k)) * k;
-  rect.y = static_cast<int>(std::floor(static_cast<float>(rect.y) / k)) * k;
-  if (regions_.size() >= kMaxRegions) regions_.erase(regions_.begin());
-  auto region = std::make_shared<SourceRegion>();
-  ExtractRegion(frame.image, rect, k, with_color && frame.image.type() == CV_8UC3, region.get());
+  const size_t plane = static_cast<size_t>((rect.width + k - 1) / k) * ((rect.height + k - 1) / k);
+  std::shared_ptr<SourceRegion> region = Recycled(plane, color ? 3 * plane : 0);
+  ExtractRegion(frame.image, rect, k, color, region.get(), parallel_);
   region->frame_id = frame.id;
+  region->whole_frame = whole_frame;
   regions_.push_back(region);
   return region;
+}
+
+std::shared_ptr<const SourceRegion> RegionCache::Get(const Frame& frame, const cv::Rect& need,
+                                                     int k, bool with_color) {
+  StartFrame(frame);
+  const bool color = with_color && frame.image.type() == CV_8UC3;
+  if (frame.id != 0) {
+    for (const auto& r : regions_) {
+      if (Covers(*r, need, k, color)) return r;
+    }
+  }
+  return Extract(frame, PaddedRect(need, k, frame.image.size()), k, color, false);
+}
+
+void RegionCache::Prepare(const Frame& frame, const std::vector<cv::Rect>& needs,
+                          const std::vector<bool>& with_color) {
+  StartFrame(frame);
+  if (frame.id == 0) return;
+  const cv::Rect whole(0, 0, frame.image.cols, frame.image.rows);
+  // Worth it where the needs are both spread (their bounding box) and large together (their
+  // sum): not for a few overlapping windows around one place.
+  double area = 0.0;
+  cv::Rect box;
+  bool color = false;
+  for (size_t i = 0; i < needs.size(); ++i) {
+    bool covered = false;
+    for (const auto& r : regions_) covered = covered || Covers(*r, needs[i], 1, with_color[i]);
+    if (covered) continue;
+    const cv::Rect inside = needs[i] & whole;
+    area += static_cast<double>(inside.area());
+    box = box.empty() ? inside : (box | inside);
+    color = color || (with_color[i] && frame.image.type() == CV_8UC3);
+  }
+  const double threshold = kWholeFrameShare * whole.area();
+  if (area > threshold && box.area() > threshold) Extract(frame, whole, 1, color, true);
 }
 
 }  // namespace wingman::kernels::cpu

@@ -4,6 +4,7 @@
 #ifndef WINGMAN_KERNELS_CPU_PATCH_CPU_H_
 #define WINGMAN_KERNELS_CPU_PATCH_CPU_H_
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -23,6 +24,12 @@ struct SourceRegion {
   cv::Point origin;      // frame pixel of the region's top-left corner (may be negative)
   int decimation = 1;    // frame pixels per region pixel, per axis
   std::uint64_t frame_id = 0;
+  bool whole_frame = false;  // covers exactly the frame, k = 1 (RegionCache::Prepare)
+  // The memory `gray` and `color` are views of (one row each, grown as needed). RegionCache keeps
+  // regions across frames and extracts into their storage again: a block search's regions cover
+  // megapixels, and first-touching fresh pages costs more than the extraction itself on some
+  // machines (13 us a 4 KiB page on the 2-vCPU VM of the README: 60 ms for one 1.6 Mpx region).
+  cv::Mat gray_storage, color_storage;
 
   // Frame rectangle covered by the region.
   cv::Rect frame_rect() const {
@@ -30,11 +37,18 @@ struct SourceRegion {
   }
 };
 
+// A rows x cols plane of `channels` floats, continuous, in `storage` (one row of CV_32FC1,
+// grown when too small, else reused as it is): a buffer whose shape changes from call to call
+// without touching fresh memory each time.
+cv::Mat FloatPlaneIn(cv::Mat* storage, int rows, int cols, int channels);
+
 // Converts frame pixels of `rect` (may reach outside the frame) to gray, decimated by `k`.
 // Frame types: CV_8UC1, CV_8UC3 (BGR, ITU-R BT.601 luma), CV_16UC1 (divided by 256).
 // With `with_color` and a CV_8UC3 frame, also fills `color`, decimated the same way.
+// The planes are continuous views of out's storage, which is reused where it is large enough.
+// `parallel`: rows are converted on OpenCV's worker pool (the values do not depend on it).
 void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_color,
-                   SourceRegion* out);
+                   SourceRegion* out, bool parallel = false);
 
 // The integer decimation for a window of `window` frame pixels resampled to `out` pixels.
 int DecimationFor(const cv::Size2f& window, const cv::Size& out);
@@ -61,18 +75,55 @@ void SampleBins(const SourceRegion& region, const Window& window, const cv::Size
 // The gray regions made for one frame, reused by later steps on the same frame (the update after
 // a detection, the scale samples around the new center) where they cover the request. Both
 // backends prepare their source pixels through it, so they sample identical regions.
+//
+// The regions' memory is recycled: a region that no caller holds any more is extracted into
+// again (for a later frame, or when it falls out of the cache), so a steady stream of frames
+// touches no fresh memory once the largest regions have been seen.
 class RegionCache {
  public:
+  // `parallel`: extraction uses OpenCV's worker pool.
+  explicit RegionCache(bool parallel = false) : parallel_(parallel) {}
+
   // A region of `frame` covering `need` at decimation k (with colour if asked and the frame is
-  // BGR), padded so that the next step on this frame usually finds its pixels here. Frames with
-  // id 0 are never reused. The region stays valid as long as the caller holds it.
+  // BGR), padded, within the frame, so that the next step on this frame usually finds its pixels
+  // here. The region's pixels at a given frame position do not depend on its extent (its grid
+  // is aligned to k). Frames with id 0 are never reused. The region stays valid as long as the
+  // caller holds it.
   std::shared_ptr<const SourceRegion> Get(const Frame& frame, const cv::Rect& need, int k,
                                           bool with_color);
 
+  // Before the Gets of a batch at full resolution (k = 1) with these needs: where they spread
+  // over more than kWholeFrameShare of the frame (their bounding box) and are as large together
+  // (their sum: a block search), the whole frame is extracted once and every such Get on this
+  // frame takes it.
+  void Prepare(const Frame& frame, const std::vector<cv::Rect>& needs,
+               const std::vector<bool>& with_color);
+
+  // The rectangle Get extracts for `need` in a frame of `frame_size` (tests).
+  static cv::Rect PaddedRect(const cv::Rect& need, int k, cv::Size frame_size);
+
+  static constexpr double kWholeFrameShare = 0.5;
+
  private:
   static constexpr std::size_t kMaxRegions = 4;
+  static constexpr std::size_t kMaxSpare = 16;
+  static bool Covers(const SourceRegion& r, const cv::Rect& need, int k, bool color);
+  // A new frame (or frame size): the cached regions become spares; the first frame of a size
+  // reserves (and touches) one whole-frame region's storage.
+  void StartFrame(const Frame& frame);
+  std::shared_ptr<const SourceRegion> Extract(const Frame& frame, const cv::Rect& rect, int k,
+                                              bool color, bool whole_frame);
+  // Keeps `r` as a spare (at most kMaxSpare, the smallest dropped).
+  void Retire(std::shared_ptr<SourceRegion> r);
+  // A region for a new extraction of `gray` (and `color`) floats: the spare that nobody holds
+  // whose storage fits with the least to spare, else the largest spare, else a new one.
+  std::shared_ptr<SourceRegion> Recycled(std::size_t gray, std::size_t color);
+
+  bool parallel_ = false;
   std::uint64_t cached_frame_ = 0;
+  cv::Size reserved_for_;  // the frame size the whole-frame storage was reserved for
   std::vector<std::shared_ptr<SourceRegion>> regions_;
+  std::vector<std::shared_ptr<SourceRegion>> spare_;
 };
 
 }  // namespace wingman::kernels::cpu

@@ -933,6 +933,31 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     histogram_data_.clear();
     last_translation_samples_ = 0;
     samples->assign(models.size(), TranslationSample{});
+    {
+      // A block search's windows together may cover much of the frame: one region for them all
+      // (cpu::RegionCache::Prepare, as on the CPU backend).
+      std::vector<cv::Rect> needs;
+      std::vector<bool> color;
+      std::vector<bool> in_union(models.size(), false);
+      if (unions != nullptr) {
+        for (const SharedUnion& shared : *unions) {
+          const TranslationSpec& spec = shared.model->spec;
+          for (int m : shared.members) in_union[m] = true;
+          if (cpu::DecimationFor(windows[shared.members[0]].size, spec.cells * spec.cell_size) == 1) {
+            needs.push_back(cpu::CellMarginFootprint(shared.window, shared.cells, 1));
+            color.push_back(shared.model->histogram.has_value());
+          }
+        }
+      }
+      for (size_t i = 0; i < models.size(); ++i) {
+        const TranslationSpec& spec = models[i]->spec;
+        if (!in_union[i] && cpu::DecimationFor(windows[i].size, spec.cells * spec.cell_size) == 1) {
+          needs.push_back(cpu::CellMarginFootprint(windows[i], spec.cells, 1));
+          color.push_back(models[i]->histogram.has_value());
+        }
+      }
+      regions_.Prepare(frame, needs, color);
+    }
     // A union's region serves its members too (their histogram bins are sampled from it).
     std::vector<std::shared_ptr<const cpu::SourceRegion>> union_regions;
     if (unions != nullptr) {

@@ -2,6 +2,10 @@
 // colour conversion and histogram bins, against hand-computed values.
 #include "kernels/cpu/patch_cpu.h"
 
+#include <cstdint>
+#include <memory>
+#include <vector>
+
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
@@ -104,6 +108,162 @@ TEST(DecimationTest, IntegerFactorOfDownsampling) {
   EXPECT_EQ(DecimationFor({100.f, 100.f}, {100, 100}), 1);
   EXPECT_EQ(DecimationFor({50.f, 50.f}, {100, 100}), 1);   // upsampling never decimates
   EXPECT_EQ(DecimationFor({399.f, 600.f}, {100, 100}), 3);  // the smaller factor, floored
+}
+
+// A BGR frame with texture everywhere (so that any misplaced pixel shows).
+cv::Mat TexturedBgr(int w, int h) {
+  cv::Mat f(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      f.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<std::uint8_t>((x * 7 + y * 3) % 251),
+                                        static_cast<std::uint8_t>((x * x + y) % 253),
+                                        static_cast<std::uint8_t>((x + y * y * 5) % 241));
+    }
+  }
+  return f;
+}
+
+cv::Mat Sample(const SourceRegion& r, const Window& w, cv::Size out) {
+  cv::Mat m;
+  SampleBilinear(r, w, out, out, &m);
+  return m;
+}
+
+bool Identical(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0.0;
+}
+
+TEST(ExtractRegionTest, ParallelRowsEqualSerial) {
+  const cv::Mat f = TexturedBgr(300, 260);
+  for (int k : {1, 2, 3}) {
+    SourceRegion serial, parallel;
+    ExtractRegion(f, {-7, -5, 290, 270}, k, true, &serial, false);
+    ExtractRegion(f, {-7, -5, 290, 270}, k, true, &parallel, true);
+    EXPECT_TRUE(Identical(serial.gray, parallel.gray)) << k;
+    EXPECT_TRUE(Identical(serial.color, parallel.color)) << k;
+  }
+}
+
+TEST(ExtractRegionTest, ReusesLargeEnoughStorage) {
+  const cv::Mat f = TexturedBgr(64, 48);
+  SourceRegion r;
+  ExtractRegion(f, {0, 0, 64, 48}, 1, true, &r);
+  const uchar* gray = r.gray.data;
+  const uchar* color = r.color.data;
+  ExtractRegion(f, {10, 5, 30, 20}, 1, true, &r);  // smaller: the same memory
+  EXPECT_EQ(r.gray.data, gray);
+  EXPECT_EQ(r.color.data, color);
+  ASSERT_EQ(r.gray.size(), cv::Size(30, 20));
+  EXPECT_TRUE(r.gray.isContinuous());
+  SourceRegion fresh;
+  ExtractRegion(f, {10, 5, 30, 20}, 1, true, &fresh);
+  EXPECT_TRUE(Identical(r.gray, fresh.gray));
+  EXPECT_TRUE(Identical(r.color, fresh.color));
+}
+
+TEST(FloatPlaneInTest, ViewsOfOneGrowingBuffer) {
+  cv::Mat storage;
+  cv::Mat a = FloatPlaneIn(&storage, 4, 5, 3);
+  EXPECT_EQ(a.size(), cv::Size(5, 4));
+  EXPECT_EQ(a.type(), CV_32FC3);
+  EXPECT_TRUE(a.isContinuous());
+  const uchar* first = storage.data;
+  cv::Mat b = FloatPlaneIn(&storage, 6, 10, 1);  // 60 <= 60 floats: no new memory
+  EXPECT_EQ(b.data, first);
+  cv::Mat c = FloatPlaneIn(&storage, 10, 10, 1);  // grows
+  EXPECT_EQ(c.size(), cv::Size(10, 10));
+  EXPECT_GE(storage.total(), 100u);
+}
+
+TEST(RegionCacheTest, PaddingStaysInsideTheFrame) {
+  const cv::Size frame(100, 80);
+  // Inside the frame: padded by 15% of the larger side (6 px), clipped to the frame.
+  EXPECT_EQ(RegionCache::PaddedRect({10, 10, 40, 30}, 1, frame), cv::Rect(4, 4, 52, 42));
+  EXPECT_EQ(RegionCache::PaddedRect({2, 70, 40, 8}, 1, frame), cv::Rect(0, 64, 48, 16));
+  // A need hanging out of the frame keeps its outside part (and no padding beyond it).
+  EXPECT_EQ(RegionCache::PaddedRect({-20, 60, 40, 40}, 1, frame), cv::Rect(-20, 54, 46, 46));
+  // Decimation: the origin aligned down to a multiple of k.
+  EXPECT_EQ(RegionCache::PaddedRect({9, 9, 40, 30}, 4, frame), cv::Rect(0, 0, 65, 55));  // pad 4k
+}
+
+TEST(RegionCacheTest, ReusesItsMemoryFromFrameToFrame) {
+  const cv::Mat f = TexturedBgr(200, 150);
+  RegionCache cache;
+  const cv::Rect need(40, 30, 60, 50);
+  const uchar* first = nullptr;
+  for (std::uint64_t id = 1; id <= 3; ++id) {
+    const Frame frame{f, id};
+    auto r = cache.Get(frame, need, 1, true);
+    if (id == 1) {
+      first = r->gray.data;
+    } else {
+      EXPECT_EQ(r->gray.data, first) << "frame " << id << " extracted into fresh memory";
+    }
+    SourceRegion fresh;
+    ExtractRegion(f, RegionCache::PaddedRect(need, 1, f.size()), 1, true, &fresh);
+    EXPECT_TRUE(Identical(r->gray, fresh.gray));
+    EXPECT_TRUE(Identical(r->color, fresh.color));
+  }
+}
+
+TEST(RegionCacheTest, HeldRegionsAreNotOverwritten) {
+  const cv::Mat a = TexturedBgr(120, 90);
+  cv::Mat b;
+  cv::flip(a, b, 1);
+  RegionCache cache;
+  const cv::Rect need(10, 10, 50, 40);
+  auto held = cache.Get({a, 1}, need, 1, false);
+  const cv::Mat copy = held->gray.clone();
+  auto next = cache.Get({b, 2}, need, 1, false);  // a new frame while `held` is still in use
+  EXPECT_NE(next->gray.data, held->gray.data);
+  EXPECT_TRUE(Identical(held->gray, copy));
+}
+
+TEST(RegionCacheTest, SpreadBatchSharesOneWholeFrameRegion) {
+  const cv::Mat f = TexturedBgr(320, 240);
+  const Frame frame{f, 7};
+  RegionCache cache;
+  // A 3x3 block search over most of the frame, one block hanging out of it.
+  std::vector<cv::Rect> needs;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) needs.push_back({-20 + 110 * c, -10 + 85 * r, 120, 90});
+  }
+  cache.Prepare(frame, needs, std::vector<bool>(needs.size(), true));
+  std::shared_ptr<const SourceRegion> first;
+  for (const cv::Rect& need : needs) {
+    auto r = cache.Get(frame, need, 1, true);
+    EXPECT_TRUE(r->whole_frame);
+    if (first == nullptr) first = r;
+    EXPECT_EQ(r.get(), first.get());
+    // Sampling through the whole frame gives what a region of the need's own gives, border
+    // replication included, up to the float rounding of the positions (the regions' origins
+    // differ); the nearest-neighbour bins exactly, away from pixel boundaries (step 6 px, every
+    // position a quarter pixel off the grid).
+    SourceRegion own;
+    ExtractRegion(f, RegionCache::PaddedRect(need, 1, f.size()), 1, true, &own);
+    const Window w{{need.x + 0.5f * need.width + 0.25f, need.y + 0.5f * need.height + 0.25f},
+                   {120.f, 96.f}};
+    EXPECT_LE(cv::norm(Sample(*r, w, {37, 29}), Sample(own, w, {37, 29}), cv::NORM_INF), 1e-3)
+        << need;
+    cv::Mat bins_whole, bins_own;
+    int n1 = 0, n2 = 0;
+    SampleBins(*r, w, {20, 16}, 16, &bins_whole, &n1);
+    SampleBins(own, w, {20, 16}, 16, &bins_own, &n2);
+    EXPECT_EQ(cv::countNonZero(bins_whole != bins_own), 0) << need;
+  }
+  // At another decimation the whole frame is not used.
+  EXPECT_FALSE(cache.Get(frame, needs[4], 2, false)->whole_frame);
+}
+
+TEST(RegionCacheTest, OverlappingWindowsKeepTheirOwnRegion) {
+  const cv::Mat f = TexturedBgr(320, 240);
+  const Frame frame{f, 9};
+  RegionCache cache;
+  // A local search: several sizes around one place, together larger than half the frame.
+  std::vector<cv::Rect> needs;
+  for (int s : {150, 170, 190, 210}) needs.push_back({160 - s / 2, 120 - s / 2, s, s * 3 / 4});
+  cache.Prepare(frame, needs, std::vector<bool>(needs.size(), false));
+  EXPECT_FALSE(cache.Get(frame, needs[0], 1, false)->whole_frame);
 }
 
 }  // namespace
