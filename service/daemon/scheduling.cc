@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <system_error>
 
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
@@ -42,6 +43,28 @@ void LeaveRealtime() {
   sched_param param{};
   sched_setscheduler(0, SCHED_OTHER, &param);  // lowering a policy needs no privilege
 }
+
+PiMutex::PiMutex() {
+  pthread_mutexattr_t attr;
+  pthread_mutexattr_init(&attr);
+  // Supported wherever the kernel has PI futexes (Linux since 2.6.18); a failure leaves a plain
+  // mutex, which is still correct.
+  pthread_mutexattr_setprotocol(&attr, PTHREAD_PRIO_INHERIT);
+  pthread_mutex_init(&mutex_, &attr);
+  pthread_mutexattr_destroy(&attr);
+}
+
+PiMutex::~PiMutex() { pthread_mutex_destroy(&mutex_); }
+
+void PiMutex::lock() {
+  if (const int e = pthread_mutex_lock(&mutex_); e != 0) {
+    throw std::system_error(e, std::generic_category(), "PiMutex::lock");
+  }
+}
+
+bool PiMutex::try_lock() { return pthread_mutex_trylock(&mutex_) == 0; }
+
+void PiMutex::unlock() { pthread_mutex_unlock(&mutex_); }
 
 void NameThread(const std::string& name) {
   pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());

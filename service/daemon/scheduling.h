@@ -5,9 +5,14 @@
 //   and queries) inherits it;
 // - LeaveRealtime: the threads that compute (each session's tracking worker, a daemon-read
 //   source) drop back to SCHED_OTHER at their start, before their own worker_nice/worker_idle,
-//   so that tracking never runs at a real-time priority.
+//   so that tracking never runs at a real-time priority;
+// - PiMutex: the state that both sides share (a session's results, a watch stream's queue) is
+//   guarded by priority-inheriting mutexes, so that a query never waits behind a tracking worker
+//   that was preempted while holding the lock (priority inversion).
 #ifndef WINGMAN_SERVICE_DAEMON_SCHEDULING_H_
 #define WINGMAN_SERVICE_DAEMON_SCHEDULING_H_
+
+#include <pthread.h>
 
 #include <string>
 
@@ -25,6 +30,25 @@ absl::Status EnterRealtime(int priority);
 // SCHED_OTHER (nice unchanged) for the calling thread if it runs under SCHED_FIFO or SCHED_RR;
 // nothing otherwise.
 void LeaveRealtime();
+
+// A mutex with priority inheritance (PTHREAD_PRIO_INHERIT): while a thread of a higher priority
+// (a SCHED_FIFO query handler) waits for it, its holder (a tracking worker at SCHED_OTHER or
+// SCHED_IDLE, preempted on a busy CPU) runs at that priority until it unlocks. Meets the standard
+// Lockable requirements (std::lock_guard, std::unique_lock, std::condition_variable_any).
+class PiMutex {
+ public:
+  PiMutex();
+  ~PiMutex();
+  PiMutex(const PiMutex&) = delete;
+  PiMutex& operator=(const PiMutex&) = delete;
+
+  void lock();
+  bool try_lock();
+  void unlock();
+
+ private:
+  pthread_mutex_t mutex_;
+};
 
 // Names the calling thread (top -H, /proc/<pid>/task/*/comm); at most 15 characters are kept.
 void NameThread(const std::string& name);

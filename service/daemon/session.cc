@@ -44,7 +44,7 @@ int64_t UnixNs() {
 // Watcher
 
 std::optional<wingman::v1::RangeBearing> Watcher::Next(std::chrono::milliseconds timeout) {
-  std::unique_lock<std::mutex> lock(mu_);
+  std::unique_lock<PiMutex> lock(mu_);
   cv_.wait_for(lock, timeout, [&] { return closed_ || !queue_.empty(); });
   if (queue_.empty()) return std::nullopt;
   wingman::v1::RangeBearing rb = std::move(queue_.front());
@@ -54,7 +54,7 @@ std::optional<wingman::v1::RangeBearing> Watcher::Next(std::chrono::milliseconds
 
 void Watcher::Push(const wingman::v1::RangeBearing& rb) {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     if (closed_) return;
     queue_.push_back(rb);
     while (queue_.size() > kWatcherQueue) queue_.pop_front();
@@ -64,14 +64,14 @@ void Watcher::Push(const wingman::v1::RangeBearing& rb) {
 
 void Watcher::Close() {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     closed_ = true;
   }
   cv_.notify_all();
 }
 
 bool Watcher::closed() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   return closed_;
 }
 
@@ -133,7 +133,7 @@ Session::~Session() { Close(); }
 void Session::Close() {
   std::vector<std::shared_ptr<Watcher>> watchers;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     closed_ = true;
     queue_.clear();
     queued_live_ = 0;
@@ -158,7 +158,7 @@ void Session::ReadSource() {
   for (uint64_t n = 0;; ++n) {
     {
       // Files play at `fps`; live sources deliver at their own rate. Close() wakes the wait.
-      std::unique_lock<std::mutex> lock(mu_);
+      std::unique_lock<PiMutex> lock(mu_);
       const auto due = start + std::chrono::nanoseconds(
                                    static_cast<int64_t>(1e9 * static_cast<double>(n) / fps));
       if (!source.live() && cv_.wait_until(lock, due, [&] { return closed_; })) return;
@@ -190,7 +190,7 @@ void Session::ReadSource() {
   Drain();
   std::vector<std::shared_ptr<Watcher>> watchers;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     if (closed_) return;
     source_state_ = state;
     source_ended_ = true;
@@ -203,12 +203,12 @@ void Session::ReadSource() {
 }
 
 bool Session::closed() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   return closed_;
 }
 
 absl::Status Session::Attach(ResultSink* sink) {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   if (closed_) return absl::FailedPreconditionError(absl::StrCat("session '", id(), "' is closed"));
   if (config_.source) {
     return absl::FailedPreconditionError(absl::StrCat(
@@ -221,14 +221,14 @@ absl::Status Session::Attach(ResultSink* sink) {
   }
   attached_ = true;
   attached_sink_ = sink;
-  std::lock_guard<std::mutex> sink_lock(sink_mu_);
+  std::lock_guard<PiMutex> sink_lock(sink_mu_);
   sink_ = sink;
   return absl::OkStatus();
 }
 
 void Session::Detach(ResultSink* sink) {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     if (attached_sink_ == sink) {
       attached_ = false;
       attached_sink_ = nullptr;
@@ -237,12 +237,12 @@ void Session::Detach(ResultSink* sink) {
     }
   }
   cv_.notify_all();
-  std::lock_guard<std::mutex> sink_lock(sink_mu_);
+  std::lock_guard<PiMutex> sink_lock(sink_mu_);
   if (sink_ == sink) sink_ = nullptr;
 }
 
 void Session::Drain(std::chrono::milliseconds timeout) {
-  std::unique_lock<std::mutex> lock(mu_);
+  std::unique_lock<PiMutex> lock(mu_);
   cv_.wait_for(lock, timeout, [&] { return closed_ || (queue_.empty() && !busy_); });
 }
 
@@ -258,12 +258,12 @@ absl::StatusOr<int> Session::CameraIndex(wingman::v1::CameraType camera) const {
 }
 
 int Session::active_camera() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   return active_;
 }
 
 absl::Status Session::CheckFrameType(const cv::Mat& image, int camera) {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   int& type = frame_type_[camera];
   if (type < 0) {
     type = image.type();
@@ -283,7 +283,7 @@ absl::Status Session::CheckFrameType(const cv::Mat& image, int camera) {
 uint64_t Session::Push(PendingFrame frame) {
   uint64_t index = 0;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     index = frames_received_++;
     if (closed_) return index;
     frame.frame_index = index;
@@ -308,13 +308,13 @@ uint64_t Session::Push(PendingFrame frame) {
 }
 
 void Session::InitTarget(const cv::Rect2f& box) {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   pending_init_ = box;
   target_set_ = true;
 }
 
 absl::Status Session::CancelTarget() {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   if (!target_set_) {
     return absl::FailedPreconditionError(
         absl::StrCat("session '", id(), "' has no target to cancel (call InitTarget first)"));
@@ -346,7 +346,7 @@ void Session::Run() {
   for (;;) {
     PendingFrame item;
     {
-      std::unique_lock<std::mutex> lock(mu_);
+      std::unique_lock<PiMutex> lock(mu_);
       cv_.wait(lock, [&] { return closed_ || !queue_.empty(); });
       if (closed_) break;
       item = std::move(queue_.front());
@@ -362,7 +362,7 @@ void Session::Run() {
       r.set_timestamp_ns(item.timestamp_ns);
       r.set_status(wingman::v1::TRACK_STATUS_DROPPED);
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        std::lock_guard<PiMutex> lock(mu_);
         r.set_dropped_frames(frames_dropped_);
         ++status_counts_[wingman::v1::TRACK_STATUS_DROPPED];
       }
@@ -371,7 +371,7 @@ void Session::Run() {
       Process(item);
     }
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      std::lock_guard<PiMutex> lock(mu_);
       busy_ = false;
     }
     cv_.notify_all();
@@ -385,7 +385,7 @@ double Session::SelectCamera(const PendingFrame& item) {
   if (!selector_ || !selector_->ObserveDay(illumination)) return illumination;
   int from = 0;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     from = active_;
     active_ = 1 - active_;
     ++camera_switches_;
@@ -436,7 +436,7 @@ void Session::Process(PendingFrame& item) {
   bool target = false, from_handover = false;
   int active = 0;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     active = active_;
     if (item.init_box) {
       init = item.init_box;
@@ -467,7 +467,7 @@ void Session::Process(PendingFrame& item) {
     resp.set_status(wingman::v1::TRACK_STATUS_STANDBY);
     resp.set_latency_ms(Ms(Clock::now() - item.received));
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      std::lock_guard<PiMutex> lock(mu_);
       ++frames_processed_;
       ++status_counts_[wingman::v1::TRACK_STATUS_STANDBY];
       resp.set_dropped_frames(frames_dropped_);
@@ -494,7 +494,7 @@ void Session::Process(PendingFrame& item) {
           {{"session", id()}, {"error", std::string(s.message())}});
       state.tracking = false;
       if (!from_handover) {
-        std::lock_guard<std::mutex> lock(mu_);
+        std::lock_guard<PiMutex> lock(mu_);
         target_set_ = false;
       }
       resp.set_status(wingman::v1::TRACK_STATUS_NO_TARGET);
@@ -543,7 +543,7 @@ void Session::Process(PendingFrame& item) {
   resp.set_latency_ms(Ms(done - item.received));
   std::vector<std::shared_ptr<Watcher>> watchers;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<PiMutex> lock(mu_);
     ++frames_processed_;
     ++status_counts_[resp.status()];
     resp.set_dropped_frames(frames_dropped_);
@@ -566,13 +566,13 @@ void Session::Process(PendingFrame& item) {
 }
 
 void Session::Emit(const wingman::v1::TrackResponse& response) {
-  std::lock_guard<std::mutex> lock(sink_mu_);
+  std::lock_guard<PiMutex> lock(sink_mu_);
   if (sink_ != nullptr) sink_->Write(response);
 }
 
 absl::StatusOr<wingman::v1::RangeBearing> Session::GetRangeBearing(int64_t timestamp_ns,
                                                                    double max_age_s) const {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   if (history_.empty()) {
     return absl::FailedPreconditionError(
         absl::StrCat("session '", id(), "' has processed no frame yet (stream frames with Track)"));
@@ -627,7 +627,7 @@ absl::StatusOr<wingman::v1::FollowWaypoint> Session::GetFollowWaypoint(
   }
   wingman::v1::FollowWaypoint out;
   out.set_timestamp_ns(pose.timestamp_ns());
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   std::optional<Eigen::Vector3d> vision;
   int64_t vision_ts = 0;
   if (!history_.empty()) {
@@ -689,7 +689,7 @@ absl::StatusOr<wingman::v1::FollowWaypoint> Session::GetFollowWaypoint(
 }
 
 wingman::v1::SessionMetrics Session::Metrics() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   wingman::v1::SessionMetrics m;
   m.set_session_id(id());
   m.set_frames_received(frames_received_);
@@ -741,7 +741,7 @@ wingman::v1::SessionInfo Session::Info() const {
   }
   info.set_queue_capacity(config_.queue_capacity);
   info.set_opened_unix_ns(opened_unix_ns_);
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   info.set_target_set(target_set_);
   info.set_streaming(attached_);
   info.set_frames_processed(frames_processed_);
@@ -755,7 +755,7 @@ wingman::v1::SessionInfo Session::Info() const {
 
 std::shared_ptr<Watcher> Session::Subscribe() {
   auto w = std::make_shared<Watcher>();
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   if (closed_ || source_ended_) {
     w->Close();
   } else {
@@ -765,7 +765,7 @@ std::shared_ptr<Watcher> Session::Subscribe() {
 }
 
 void Session::Unsubscribe(const std::shared_ptr<Watcher>& watcher) {
-  std::lock_guard<std::mutex> lock(mu_);
+  std::lock_guard<PiMutex> lock(mu_);
   watchers_.erase(std::remove(watchers_.begin(), watchers_.end(), watcher), watchers_.end());
 }
 

@@ -27,6 +27,7 @@
 #include "service/daemon/camera_select.h"
 #include "service/daemon/frame_decode.h"
 #include "service/daemon/frame_source.h"
+#include "service/daemon/scheduling.h"
 #include "service/geometry/camera.h"
 #include "service/geometry/follow.h"
 #include "service/geometry/range_bearing.h"
@@ -106,8 +107,8 @@ class Watcher {
   bool closed() const;
 
  private:
-  mutable std::mutex mu_;
-  std::condition_variable cv_;
+  mutable PiMutex mu_;  // priority-inheriting (scheduling.h): the reader may be real-time
+  std::condition_variable_any cv_;
   std::deque<wingman::v1::RangeBearing> queue_;
   bool closed_ = false;
 };
@@ -207,8 +208,10 @@ class Session {
   std::optional<CameraSelector> selector_;      // worker thread only
   std::optional<cv::Rect2f> handover_init_;     // worker thread only: init of the active camera
 
-  mutable std::mutex mu_;
-  std::condition_variable cv_;       // queue changes, worker idle
+  // Priority-inheriting (scheduling.h): query handlers may run at a real-time priority while
+  // the worker that publishes under it does not.
+  mutable PiMutex mu_;
+  std::condition_variable_any cv_;   // queue changes, worker idle
   std::deque<PendingFrame> queue_;
   int queued_live_ = 0;              // queued frames not marked dropped
   bool busy_ = false;                // the worker holds an item
@@ -216,7 +219,7 @@ class Session {
   bool attached_ = false;            // a Track stream is attached (under mu_)
   ResultSink* attached_sink_ = nullptr;  // the same sink, under mu_ (for Close)
   ResultSink* sink_ = nullptr;       // under sink_mu_
-  std::mutex sink_mu_;               // held by the worker while writing to sink_
+  PiMutex sink_mu_;                  // held by the worker while writing to sink_
   std::optional<cv::Rect2f> pending_init_;
   bool restart_search_ = false;      // CancelTarget on a detector session (under mu_)
   bool target_set_ = false;

@@ -18,6 +18,7 @@ wingman_test(service_frame_decode_test SOURCES frame_decode_test.cc LIBS wingman
 wingman_test(service_accuracy_test SOURCES accuracy_test.cc LIBS wingman_daemon wingman_client)
 wingman_test(service_sim_flight_test SOURCES sim_flight_test.cc
              LIBS wingman_daemon wingman_client wingman_sim Eigen3::Eigen)
+wingman_test(service_scheduling_test SOURCES scheduling_test.cc LIBS wingman_daemon)
 wingman_test(service_camera_select_test SOURCES camera_select_test.cc LIBS wingman_daemon)
 wingman_test(service_dual_camera_test SOURCES dual_camera_test.cc
              LIBS wingman_daemon wingman_client wingman_sim wingman_sequence)
