@@ -24,7 +24,14 @@
 //   and the tracking threads stay at SCHED_OTHER; needs root or CAP_SYS_NICE);
 //   --server: measure an external wingmand instead of the in-process one; --dump: write every
 //   query latency (ms) to PREFIX.paced and PREFIX.lockstep.
+// 3. Unless --realtime or --server is given, part 2 once more (the process re-executes itself) with the
+//    deployment that meets the 1 ms p99 on two cores (README, "Service latency"): the daemon and
+//    the planner's queries under SCHED_FIFO --realtime-pass N (default 10), the tracking threads
+//    under SCHED_IDLE (--worker-idle 1); skipped with a line saying why where SCHED_FIFO is not
+//    permitted (--skip-if-denied 1). --realtime-pass 0 leaves it out. --queries-only 1 runs
+//    part 2 alone.
 #include <algorithm>
+#include <cerrno>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -130,6 +137,9 @@ struct BenchOptions {
   int realtime = 0;
   std::string server;
   std::string dump;
+  int realtime_pass = 10;
+  bool queries_only = false;
+  bool skip_if_denied = false;  // the real-time pass: SCHED_FIFO not permitted is not a failure
 };
 
 std::vector<cv::Mat> RenderFrames(int n, bool gray_frames, cv::Rect2f* init) {
@@ -188,6 +198,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--realtime")) opt.realtime = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--server")) opt.server = argv[i + 1];
     if (!std::strcmp(argv[i], "--dump")) opt.dump = argv[i + 1];
+    if (!std::strcmp(argv[i], "--realtime-pass")) opt.realtime_pass = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--queries-only")) opt.queries_only = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--skip-if-denied")) opt.skip_if_denied = std::atoi(argv[i + 1]) != 0;
   }
   if (opt.stream_format != "bgr" && opt.stream_format != "gray") {
     std::fprintf(stderr, "--stream must be bgr or gray\n");
@@ -205,11 +218,11 @@ int main(int argc, char** argv) {
     cv::cvtColor(f, g, cv::COLOR_BGR2GRAY);
     gray.push_back(g);
   }
-  std::printf("frames: %d x 640x480 (synthetic day), init %.0f,%.0f,%.0f,%.0f\n", num_frames,
+  if (!opt.queries_only) std::printf("frames: %d x 640x480 (synthetic day), init %.0f,%.0f,%.0f,%.0f\n", num_frames,
               init.x, init.y, init.width, init.height);
 
   // Baseline: the tracker alone.
-  {
+  if (!opt.queries_only) {
     wingman::kernels::BackendOptions bo;
     bo.kind = "cpu";
     auto tracker = wingman::Tracker::Create({}, std::shared_ptr<wingman::kernels::Backend>(
@@ -233,6 +246,10 @@ int main(int argc, char** argv) {
   // The server's threads and this one (the planner's queries) inherit the policy.
   if (opt.realtime != 0) {
     if (absl::Status s = wingman::daemon::EnterRealtime(opt.realtime); !s.ok()) {
+      if (opt.skip_if_denied && absl::IsPermissionDenied(s)) {
+        std::printf("  skipped: %s\n", std::string(s.message()).c_str());
+        return 0;
+      }
       std::fprintf(stderr, "--realtime: %s\n", std::string(s.message()).c_str());
       return 2;
     }
@@ -265,6 +282,7 @@ int main(int argc, char** argv) {
   };
   for (const Case& c : {Case{"BGR8 raw (921 KB)", &bgr, "raw"}, Case{"GRAY8 raw (307 KB)", &gray, "raw"},
                         Case{"BGR8 as JPEG", &bgr, ".jpg"}}) {
+    if (opt.queries_only) break;
     const std::string id = std::string("bench-") + c.encode + std::to_string(c.frames == &gray);
     if (!(*client)->OpenSession(Request(id)).ok()) return 1;
     std::vector<double> rtt, added, tracker, in_daemon;
@@ -367,5 +385,29 @@ int main(int argc, char** argv) {
               is.p99);
   std::printf("machine: %u hardware threads\n", std::thread::hardware_concurrency());
   server.Shutdown();
-  return failed ? 1 : 0;
+  if (failed) return 1;
+  if (opt.realtime == 0 && opt.server.empty() && opt.realtime_pass > 0) {
+    // This process becomes the real-time pass (exec: nothing of the first pass stays behind,
+    // no idle client channels or worker threads).
+    const std::string priority = std::to_string(opt.realtime_pass), queries = std::to_string(num_queries),
+                      sessions = std::to_string(num_sessions), frames = std::to_string(num_frames),
+                      rate = std::to_string(fps), nice = std::to_string(opt.camera_nice);
+    std::vector<const char*> child = {argv[0],          "--queries-only", "1",
+                                      "--realtime",     priority.c_str(), "--worker-idle",
+                                      "1",              "--queries",      queries.c_str(),
+                                      "--sessions",     sessions.c_str(), "--frames",
+                                      frames.c_str(),   "--fps",          rate.c_str(),
+                                      "--stream",       opt.stream_format.c_str(),
+                                      "--track",        opt.track ? "1" : "0",
+                                      "--camera-nice",  nice.c_str(),     "--skip-if-denied",
+                                      "1",              nullptr};
+    std::printf("real-time deployment (wingmand --realtime_priority %d --worker_idle):\n",
+                opt.realtime_pass);
+    std::fflush(stdout);
+    std::fflush(stderr);
+    execv("/proc/self/exe", const_cast<char* const*>(child.data()));
+    std::fprintf(stderr, "cannot start the real-time pass: %s\n", std::strerror(errno));
+    return 1;
+  }
+  return 0;
 }
