@@ -110,7 +110,8 @@ void CompareOnOff(const std::string& name, const wingman::sequence::SequenceSour
   }
   const double med_on = wingman::eval::Median(median_on), med_off = wingman::eval::Median(median_off);
   const double avg_on = wingman::eval::Median(mean_on), avg_off = wingman::eval::Median(mean_off);
-  std::printf("no-loss %-28s frames %4d  mean ms: long_term on %.3f off %.3f (fps %.1f vs %.1f)  "
+  // Read as the long-term machinery's cost only on a sequence where nothing is lost.
+  std::printf("on/off %-29s frames %4d  mean ms: long_term on %.3f off %.3f (fps %.1f vs %.1f)  "
               "median ms: on %.3f off %.3f  cost %.1f %% (mean), %.1f %% (median)\n",
               name.c_str(), end - 1, avg_on, avg_off, 1000.0 / avg_on, 1000.0 / avg_off, med_on,
               med_off, 100.0 * (avg_on / avg_off - 1.0), 100.0 * (med_on / med_off - 1.0));
