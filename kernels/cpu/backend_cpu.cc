@@ -191,24 +191,20 @@ class CpuBackend final : public Backend {
     for (const WindowGroup& g : groups) unions += g.members.size() > 1 ? 1 : 0;
     if (union_features_.size() < unions) union_features_.resize(unions);
     unions = 0;
-    {
-      // A block search's windows together may cover much of the frame: one region for them all.
-      std::vector<cv::Rect> needs;
-      std::vector<bool> color;
-      for (const WindowGroup& g : groups) {
-        const TranslationModel& model = *models[g.members[0]];
-        const int k = DecimationOf(model, windows[g.members[0]]);
-        if (k != 1) continue;
-        needs.push_back(cpu::CellMarginFootprint(g.union_window, g.union_cells, k));
-        color.push_back(model.histogram.has_value());
-      }
-      regions_.Prepare(frame, needs, color);
-    }
+    // A block search's windows together may cover much of the frame: one region for them all.
+    std::vector<cpu::RegionCache::Need> needs;
     for (const WindowGroup& g : groups) {
       const TranslationModel& model = *models[g.members[0]];
+      const int k = DecimationOf(model, windows[g.members[0]]);
+      needs.push_back({cpu::CellMarginFootprint(g.union_window, g.union_cells, k), k,
+                       model.histogram.has_value()});
+    }
+    regions_.Prepare(frame, needs);
+    for (size_t gi = 0; gi < groups.size(); ++gi) {
+      const WindowGroup& g = groups[gi];
+      const TranslationModel& model = *models[g.members[0]];
       const std::shared_ptr<const SourceRegion> region =
-          TranslationRegion(frame, model, g.union_window, g.union_cells,
-                            DecimationOf(model, windows[g.members[0]]));
+          Region(frame, needs[gi].rect, needs[gi].k, needs[gi].with_color);
       for (int m : g.members) regions[m] = region;
       if (g.members.size() < 2) continue;
       FeatureMap& features = union_features_[unions++];
@@ -418,16 +414,13 @@ class CpuBackend final : public Backend {
     return cpu::DecimationFor(window.size, spec.cells * spec.cell_size);
   }
 
-  // The source region a window (plus one cell of normalization margin) of `model` samples; the
-  // window maps to a grid of `cells` (0x0: the model's), sampled at decimation k (0: the window's
-  // own, DecimationOf).
+  // The source region a window (plus one cell of normalization margin) of `model` samples, at
+  // the window's decimation (DecimationOf).
   std::shared_ptr<const SourceRegion> TranslationRegion(const Frame& frame,
                                                         const TranslationModel& model,
-                                                        const Window& window,
-                                                        cv::Size cells = {}, int k = 0) {
-    if (cells.empty()) cells = model.spec().cells;
-    if (k == 0) k = DecimationOf(model, window);
-    return Region(frame, cpu::CellMarginFootprint(window, cells, k), k,
+                                                        const Window& window) {
+    const int k = DecimationOf(model, window);
+    return Region(frame, cpu::CellMarginFootprint(window, model.spec().cells, k), k,
                   model.histogram.has_value());
   }
 

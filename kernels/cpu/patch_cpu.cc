@@ -325,8 +325,7 @@ std::shared_ptr<const SourceRegion> RegionCache::Get(const Frame& frame, const c
   return Extract(frame, PaddedRect(need, k, frame.image.size()), k, color, false);
 }
 
-void RegionCache::Prepare(const Frame& frame, const std::vector<cv::Rect>& needs,
-                          const std::vector<bool>& with_color) {
+void RegionCache::Prepare(const Frame& frame, const std::vector<Need>& needs) {
   StartFrame(frame);
   if (frame.id == 0) return;
   const cv::Rect whole(0, 0, frame.image.cols, frame.image.rows);
@@ -335,14 +334,15 @@ void RegionCache::Prepare(const Frame& frame, const std::vector<cv::Rect>& needs
   double area = 0.0;
   cv::Rect box;
   bool color = false;
-  for (size_t i = 0; i < needs.size(); ++i) {
+  for (const Need& need : needs) {
+    if (need.k != 1) continue;
     bool covered = false;
-    for (const auto& r : regions_) covered = covered || Covers(*r, needs[i], 1, with_color[i]);
+    for (const auto& r : regions_) covered = covered || Covers(*r, need.rect, 1, need.with_color);
     if (covered) continue;
-    const cv::Rect inside = needs[i] & whole;
+    const cv::Rect inside = need.rect & whole;
     area += static_cast<double>(inside.area());
     box = box.empty() ? inside : (box | inside);
-    color = color || (with_color[i] && frame.image.type() == CV_8UC3);
+    color = color || (need.with_color && frame.image.type() == CV_8UC3);
   }
   const double threshold = kWholeFrameShare * whole.area();
   if (area > threshold && box.area() > threshold) Extract(frame, whole, 1, color, true);

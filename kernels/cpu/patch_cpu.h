@@ -92,12 +92,17 @@ class RegionCache {
   std::shared_ptr<const SourceRegion> Get(const Frame& frame, const cv::Rect& need, int k,
                                           bool with_color);
 
-  // Before the Gets of a batch at full resolution (k = 1) with these needs: where they spread
-  // over more than kWholeFrameShare of the frame (their bounding box) and are as large together
-  // (their sum: a block search), the whole frame is extracted once and every such Get on this
-  // frame takes it.
-  void Prepare(const Frame& frame, const std::vector<cv::Rect>& needs,
-               const std::vector<bool>& with_color);
+  // One Get a batch is about to make.
+  struct Need {
+    cv::Rect rect;
+    int k = 1;
+    bool with_color = false;
+  };
+  // Before the Gets of a batch: where its needs at full resolution (k = 1; the others are
+  // ignored) spread over more than kWholeFrameShare of the frame (their bounding box) and are as
+  // large together (their sum: a block search), the whole frame is extracted once and every
+  // such Get on this frame takes it.
+  void Prepare(const Frame& frame, const std::vector<Need>& needs);
 
   // The rectangle Get extracts for `need` in a frame of `frame_size` (tests).
   static cv::Rect PaddedRect(const cv::Rect& need, int k, cv::Size frame_size);

@@ -936,27 +936,24 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     {
       // A block search's windows together may cover much of the frame: one region for them all
       // (cpu::RegionCache::Prepare, as on the CPU backend).
-      std::vector<cv::Rect> needs;
-      std::vector<bool> color;
+      std::vector<cpu::RegionCache::Need> needs;
       std::vector<bool> in_union(models.size(), false);
+      const auto add = [&](const TranslationModel& model, const Window& member, const Window& window,
+                           cv::Size cells) {
+        const TranslationSpec& spec = model.spec;
+        const int k = cpu::DecimationFor(member.size, spec.cells * spec.cell_size);
+        needs.push_back({cpu::CellMarginFootprint(window, cells, k), k, model.histogram.has_value()});
+      };
       if (unions != nullptr) {
         for (const SharedUnion& shared : *unions) {
-          const TranslationSpec& spec = shared.model->spec;
           for (int m : shared.members) in_union[m] = true;
-          if (cpu::DecimationFor(windows[shared.members[0]].size, spec.cells * spec.cell_size) == 1) {
-            needs.push_back(cpu::CellMarginFootprint(shared.window, shared.cells, 1));
-            color.push_back(shared.model->histogram.has_value());
-          }
+          add(*shared.model, windows[shared.members[0]], shared.window, shared.cells);
         }
       }
       for (size_t i = 0; i < models.size(); ++i) {
-        const TranslationSpec& spec = models[i]->spec;
-        if (!in_union[i] && cpu::DecimationFor(windows[i].size, spec.cells * spec.cell_size) == 1) {
-          needs.push_back(cpu::CellMarginFootprint(windows[i], spec.cells, 1));
-          color.push_back(models[i]->histogram.has_value());
-        }
+        if (!in_union[i]) add(*models[i], windows[i], windows[i], models[i]->spec.cells);
       }
-      regions_.Prepare(frame, needs, color);
+      regions_.Prepare(frame, needs);
     }
     // A union's region serves its members too (their histogram bins are sampled from it).
     std::vector<std::shared_ptr<const cpu::SourceRegion>> union_regions;

@@ -129,6 +129,12 @@ cv::Mat Sample(const SourceRegion& r, const Window& w, cv::Size out) {
   return m;
 }
 
+std::vector<RegionCache::Need> Needs(const std::vector<cv::Rect>& rects, bool with_color) {
+  std::vector<RegionCache::Need> out;
+  for (const cv::Rect& r : rects) out.push_back({r, 1, with_color});
+  return out;
+}
+
 bool Identical(const cv::Mat& a, const cv::Mat& b) {
   return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0.0;
 }
@@ -228,7 +234,7 @@ TEST(RegionCacheTest, SpreadBatchSharesOneWholeFrameRegion) {
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) needs.push_back({-20 + 110 * c, -10 + 85 * r, 120, 90});
   }
-  cache.Prepare(frame, needs, std::vector<bool>(needs.size(), true));
+  cache.Prepare(frame, Needs(needs, true));
   std::shared_ptr<const SourceRegion> first;
   for (const cv::Rect& need : needs) {
     auto r = cache.Get(frame, need, 1, true);
@@ -262,7 +268,7 @@ TEST(RegionCacheTest, OverlappingWindowsKeepTheirOwnRegion) {
   // A local search: several sizes around one place, together larger than half the frame.
   std::vector<cv::Rect> needs;
   for (int s : {150, 170, 190, 210}) needs.push_back({160 - s / 2, 120 - s / 2, s, s * 3 / 4});
-  cache.Prepare(frame, needs, std::vector<bool>(needs.size(), false));
+  cache.Prepare(frame, Needs(needs, false));
   EXPECT_FALSE(cache.Get(frame, needs[0], 1, false)->whole_frame);
 }
 
