@@ -1,6 +1,7 @@
 # Compute backends: the interface (backend.h) and the CPU reference implementation.
 add_library(wingman_kernels
   backend.cc
+  batching.cc
   cpu/backend_cpu.cc
   cpu/fhog_cpu.cc
   cpu/histogram_cpu.cc

@@ -33,6 +33,40 @@ std::uint64_t NewFrameId() {
   return next.fetch_add(1);
 }
 
+void Backend::DetectTranslationFrames(
+    absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
+    std::vector<FrameResults<TranslationDetectResult>>* out) {
+  out->assign(batch.size(), {});
+  for (size_t f = 0; f < batch.size(); ++f) {
+    (*out)[f].status = DetectTranslation(batch[f].frame, batch[f].requests, &(*out)[f].results);
+  }
+}
+
+void Backend::UpdateTranslationFrames(
+    absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
+    std::vector<absl::Status>* out) {
+  out->assign(batch.size(), absl::OkStatus());
+  for (size_t f = 0; f < batch.size(); ++f) {
+    (*out)[f] = UpdateTranslation(batch[f].frame, batch[f].requests);
+  }
+}
+
+void Backend::DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
+                                std::vector<FrameResults<ScaleDetectResult>>* out) {
+  out->assign(batch.size(), {});
+  for (size_t f = 0; f < batch.size(); ++f) {
+    (*out)[f].status = DetectScale(batch[f].frame, batch[f].requests, &(*out)[f].results);
+  }
+}
+
+void Backend::UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
+                                std::vector<absl::Status>* out) {
+  out->assign(batch.size(), absl::OkStatus());
+  for (size_t f = 0; f < batch.size(); ++f) {
+    (*out)[f] = UpdateScale(batch[f].frame, batch[f].requests);
+  }
+}
+
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options) {
   // The one place that decides the backend; nothing else asks again.
   if (options.kind == "cpu") return CreateCpuBackend(options.threads);

@@ -81,6 +81,23 @@ struct ScaleSpec {
 
 using ModelId = std::int32_t;
 
+// A step's requests on one frame, in a call that covers several frames: the trackers of several
+// cameras or sessions sharing one backend (kernels/batching.h) hand their frames' requests to
+// one call, which the Vulkan backend records into one submission.
+template <typename Request>
+struct FrameRequests {
+  Frame frame;
+  absl::Span<const Request> requests;
+};
+
+// What a call over several frames returns for one frame: its own status (a bad request fails
+// its frame only) and, for a detection, its results in request order.
+template <typename Result>
+struct FrameResults {
+  absl::Status status;
+  std::vector<Result> results;
+};
+
 // Translation detection: correlate a model with the window's features (SPEC eq. 7).
 struct TranslationDetectRequest {
   ModelId model = -1;
@@ -183,6 +200,42 @@ class Backend {
                                    std::vector<ScaleDetectResult>* out) = 0;
   virtual absl::Status UpdateScale(const Frame& frame,
                                    absl::Span<const ScaleUpdateRequest> requests) = 0;
+
+  // The caller makes no more calls on this frame (a tracker, at the end of each frame): the
+  // backend may let go of what it keeps for the frame (its source regions), and a shared
+  // backend (kernels/batching.h) stops waiting for this caller's next step.
+  virtual void FrameDone(std::uint64_t /*frame_id*/) {}
+
+  // The same steps over several frames in one call; `out` gets one entry per frame, in order.
+  // A frame whose requests are invalid gets the error its one-frame call would return and
+  // changes nothing; the other frames go on. A device failure fails every frame. The default
+  // makes the one-frame call per frame; the Vulkan backend records every frame's work into one
+  // submission, so the cost per frame falls as the batch grows where one frame leaves the
+  // device idle.
+  virtual void DetectTranslationFrames(
+      absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
+      std::vector<FrameResults<TranslationDetectResult>>* out);
+  virtual void UpdateTranslationFrames(
+      absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
+      std::vector<absl::Status>* out);
+  virtual void DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
+                                 std::vector<FrameResults<ScaleDetectResult>>* out);
+  virtual void UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
+                                 std::vector<absl::Status>* out);
+};
+
+// Reports a frame done (Backend::FrameDone) when it goes out of scope: declared right after the
+// frame, it covers every way out of a function that steps on it.
+class FrameDoneOnExit {
+ public:
+  FrameDoneOnExit(Backend* backend, std::uint64_t frame_id) : backend_(backend), id_(frame_id) {}
+  FrameDoneOnExit(const FrameDoneOnExit&) = delete;
+  FrameDoneOnExit& operator=(const FrameDoneOnExit&) = delete;
+  ~FrameDoneOnExit() { backend_->FrameDone(id_); }
+
+ private:
+  Backend* backend_;
+  std::uint64_t id_;
 };
 
 // Which backend to create. CreateBackend is the one place that decides:

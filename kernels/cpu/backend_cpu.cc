@@ -45,6 +45,7 @@ class CpuBackend final : public Backend {
   explicit CpuBackend(bool parallel) : parallel_(parallel), regions_(parallel) {}
 
   std::string_view name() const override { return "cpu"; }
+  void FrameDone(std::uint64_t frame_id) override { regions_.Done(frame_id); }
   // Measured (README, "Long-term"): the blocks of a 5x5 block search share their features
   // (kernels/window_groups.h), and the whole search in one call fits a 30 fps frame at 1280x720
   // on 2 cores (median 15.7 ms, worst 21.4 ms; one window at a time it took 60-80 ms).
@@ -199,7 +200,7 @@ class CpuBackend final : public Backend {
       needs.push_back({cpu::CellMarginFootprint(g.union_window, g.union_cells, k), k,
                        model.histogram.has_value()});
     }
-    regions_.Prepare(frame, needs);
+    regions_.For(frame).Prepare(frame, needs);
     for (size_t gi = 0; gi < groups.size(); ++gi) {
       const WindowGroup& g = groups[gi];
       const TranslationModel& model = *models[g.members[0]];
@@ -405,7 +406,7 @@ class CpuBackend final : public Backend {
  private:
   std::shared_ptr<const SourceRegion> Region(const Frame& frame, const cv::Rect& need, int k,
                                              bool with_color) {
-    return regions_.Get(frame, need, k, with_color);
+    return regions_.For(frame).Get(frame, need, k, with_color);
   }
 
   // The decimation a model's window is sampled at.
@@ -514,7 +515,7 @@ class CpuBackend final : public Backend {
   ModelId next_id_ = 1;
   std::map<ModelId, TranslationModel> translation_;
   std::map<ModelId, ScaleFilterCpu> scale_;
-  cpu::RegionCache regions_;
+  cpu::RegionCaches regions_;
   // Scratch buffers reused across calls.
   cv::Mat samples_;
   cv::Mat sample_rows_;

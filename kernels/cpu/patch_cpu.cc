@@ -348,4 +348,39 @@ void RegionCache::Prepare(const Frame& frame, const std::vector<Need>& needs) {
   if (area > threshold && box.area() > threshold) Extract(frame, whole, 1, color, true);
 }
 
+RegionCache& RegionCaches::For(const Frame& frame) {
+  ++clock_;
+  Slot* pick = nullptr;
+  for (Slot& c : caches_) {
+    if (frame.id != 0 && c.frame_id == frame.id) {
+      pick = &c;
+      break;
+    }
+  }
+  if (pick == nullptr) {
+    for (Slot& c : caches_) {
+      if (c.done && (pick == nullptr || c.last_use < pick->last_use)) pick = &c;
+    }
+  }
+  if (pick == nullptr && caches_.size() < kMaxCaches) {
+    caches_.push_back(Slot{0, 0, true, std::make_unique<RegionCache>(parallel_)});
+    pick = &caches_.back();
+  }
+  if (pick == nullptr) {
+    pick = &*std::min_element(caches_.begin(), caches_.end(), [](const Slot& a, const Slot& b) {
+      return a.last_use < b.last_use;
+    });
+  }
+  pick->frame_id = frame.id;
+  pick->last_use = clock_;
+  pick->done = false;
+  return *pick->cache;
+}
+
+void RegionCaches::Done(std::uint64_t frame_id) {
+  for (Slot& c : caches_) {
+    if (c.frame_id == frame_id) c.done = true;
+  }
+}
+
 }  // namespace wingman::kernels::cpu

@@ -131,6 +131,36 @@ class RegionCache {
   std::vector<std::shared_ptr<SourceRegion>> spare_;
 };
 
+// The region caches of a backend that sees frames of several streams (the cameras and sessions
+// of a shared backend, kernels/batching.h): one RegionCache per frame in flight, so that the
+// steps of one frame find its regions whatever other frames come between them, and sample them
+// exactly as they would alone. One stream of frames whose caller reports each frame done
+// (Backend::FrameDone) keeps using one cache.
+class RegionCaches {
+ public:
+  explicit RegionCaches(bool parallel = false) : parallel_(parallel) {}
+
+  // The cache of `frame`: the one that served it last; else the least recently used one whose
+  // frame is done; else a new one (at most kMaxCaches); else the least recently used.
+  RegionCache& For(const Frame& frame);
+  // No more calls on this frame: its cache may serve another.
+  void Done(std::uint64_t frame_id);
+
+  std::size_t size() const { return caches_.size(); }
+  static constexpr std::size_t kMaxCaches = 8;
+
+ private:
+  struct Slot {
+    std::uint64_t frame_id = 0;
+    std::uint64_t last_use = 0;
+    bool done = true;
+    std::unique_ptr<RegionCache> cache;
+  };
+  bool parallel_ = false;
+  std::uint64_t clock_ = 0;
+  std::vector<Slot> caches_;
+};
+
 }  // namespace wingman::kernels::cpu
 
 #endif  // WINGMAN_KERNELS_CPU_PATCH_CPU_H_

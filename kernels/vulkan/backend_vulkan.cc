@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <tuple>
@@ -172,6 +173,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   int validation_error_count() const override { return context_->validation_error_count(); }
   int last_dispatch_count() const override { return recorder_->last_dispatch_count(); }
   int last_translation_samples() const override { return last_translation_samples_; }
+  int submission_count() const override { return submissions_; }
   std::string last_timings() const override {
     std::string out;
     for (const auto& t : recorder_->timings()) {
@@ -183,6 +185,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // ------------------------------------------------------------------ Backend
   std::string_view name() const override { return "vulkan"; }
+  void FrameDone(std::uint64_t frame_id) override { regions_.Done(frame_id); }
 
   absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
     if (!broken_.ok()) return broken_;
@@ -404,14 +407,172 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return absl::OkStatus();
   }
 
+  // One frame is a batch of one frame (DetectTranslationFrames and the others below).
   absl::Status DetectTranslation(const Frame& frame,
                                  absl::Span<const TranslationDetectRequest> requests,
                                  std::vector<TranslationDetectResult>* out) override {
-    if (!broken_.ok()) return broken_;
-    if (auto s = CheckFrame(frame); !s.ok()) return s;
-    out->assign(requests.size(), TranslationDetectResult{});
-    std::vector<const TranslationModel*> models;
-    for (const auto& req : requests) {
+    const FrameRequests<TranslationDetectRequest> one{frame, requests};
+    std::vector<FrameResults<TranslationDetectResult>> results;
+    DetectTranslationFrames(absl::MakeConstSpan(&one, 1), &results);
+    *out = std::move(results[0].results);
+    return results[0].status;
+  }
+  absl::Status UpdateTranslation(const Frame& frame,
+                                 absl::Span<const TranslationUpdateRequest> requests) override {
+    const FrameRequests<TranslationUpdateRequest> one{frame, requests};
+    std::vector<absl::Status> status;
+    UpdateTranslationFrames(absl::MakeConstSpan(&one, 1), &status);
+    return status[0];
+  }
+  absl::Status DetectScale(const Frame& frame, absl::Span<const ScaleDetectRequest> requests,
+                           std::vector<ScaleDetectResult>* out) override {
+    const FrameRequests<ScaleDetectRequest> one{frame, requests};
+    std::vector<FrameResults<ScaleDetectResult>> results;
+    DetectScaleFrames(absl::MakeConstSpan(&one, 1), &results);
+    *out = std::move(results[0].results);
+    return results[0].status;
+  }
+  absl::Status UpdateScale(const Frame& frame,
+                           absl::Span<const ScaleUpdateRequest> requests) override {
+    const FrameRequests<ScaleUpdateRequest> one{frame, requests};
+    std::vector<absl::Status> status;
+    UpdateScaleFrames(absl::MakeConstSpan(&one, 1), &status);
+    return status[0];
+  }
+
+  // Several frames: every valid frame's requests go into one submission.
+  void DetectTranslationFrames(absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
+                               std::vector<FrameResults<TranslationDetectResult>>* out) override {
+    out->assign(batch.size(), {});
+    const std::vector<absl::Status> status = RunFrames(
+        batch,
+        [&](const FrameRequests<TranslationDetectRequest>& work) {
+          return CheckTranslationRequests(work, /*detect=*/true);
+        },
+        [&](const std::vector<int>& frames) { return RunDetectTranslation(batch, frames, out); });
+    for (size_t f = 0; f < batch.size(); ++f) {
+      (*out)[f].status = status[f];
+      if (!status[f].ok()) (*out)[f].results.clear();
+    }
+  }
+  void UpdateTranslationFrames(absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
+                               std::vector<absl::Status>* out) override {
+    *out = RunFrames(
+        batch,
+        [&](const FrameRequests<TranslationUpdateRequest>& work) {
+          return CheckTranslationRequests(work, /*detect=*/false);
+        },
+        [&](const std::vector<int>& frames) { return RunUpdateTranslation(batch, frames); });
+  }
+  void DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
+                         std::vector<FrameResults<ScaleDetectResult>>* out) override {
+    out->assign(batch.size(), {});
+    const std::vector<absl::Status> status = RunFrames(
+        batch,
+        [&](const FrameRequests<ScaleDetectRequest>& work) {
+          return CheckScaleRequests(work, /*detect=*/true);
+        },
+        [&](const std::vector<int>& frames) { return RunDetectScale(batch, frames, out); });
+    for (size_t f = 0; f < batch.size(); ++f) {
+      (*out)[f].status = status[f];
+      if (!status[f].ok()) (*out)[f].results.clear();
+    }
+  }
+  void UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
+                         std::vector<absl::Status>* out) override {
+    *out = RunFrames(
+        batch,
+        [&](const FrameRequests<ScaleUpdateRequest>& work) {
+          return CheckScaleRequests(work, /*detect=*/false);
+        },
+        [&](const std::vector<int>& frames) { return RunUpdateScale(batch, frames); });
+  }
+
+ private:
+  // One translation request's host-side preparation.
+  struct TranslationSample {
+    vulkan::SampleParams params;  // where its own patch is sampled (a window on its own)
+    int shared = -1;              // else: its union (index into the call's SharedUnion list)
+    cv::Point first_cell;         // and its top-left cell there
+    int follows = -1;             // or: the request on the same window whose spectra it takes
+    cpu::BinMap bins;            // histogram bins (models with a histogram)
+    cv::Mat histogram_response;  // detect: the histogram response (CV_32F, cells), merged later
+    std::uint32_t histogram_offset = 0;
+  };
+  struct ScaleWindowSet {
+    cv::Point2f center;
+    cv::Size2f base_size;
+  };
+  // Windows of one model on a common grid of cells (a block search), as on the CPU backend:
+  // the union patch is sampled and its fHOG computed once; each member crops its cells.
+  struct SharedUnion {
+    const TranslationModel* model = nullptr;
+    Window window;                // frame px
+    cv::Size cells;               // the union's cells
+    vulkan::SampleParams params;  // the union patch's sampling (PrepareTranslation)
+    std::vector<int> members;     // request indices, ascending
+    std::vector<cv::Point> first_cell;  // per member: its top-left cell in the union
+  };
+  // Requests recorded together: same pool, in request order.
+  struct Group {
+    int pool = 0;
+    std::vector<int> requests;
+  };
+
+  explicit VulkanBackend(std::unique_ptr<VulkanContext> context) : context_(std::move(context)) {}
+
+  // The requests of a call over several frames, flattened in frame order: request i is on
+  // frames[frame_of[i]]. Results map back through `slot` (frame, index in the frame).
+  template <typename Request>
+  struct Flat {
+    std::vector<const Frame*> frames;
+    std::vector<int> frame_of;
+    std::vector<const Request*> requests;
+    std::vector<std::pair<int, int>> slot;
+  };
+  template <typename Request>
+  static Flat<Request> Flatten(absl::Span<const FrameRequests<Request>> batch,
+                               const std::vector<int>& frames) {
+    Flat<Request> flat;
+    for (int f : frames) {
+      const int index = static_cast<int>(flat.frames.size());
+      flat.frames.push_back(&batch[f].frame);
+      for (size_t i = 0; i < batch[f].requests.size(); ++i) {
+        flat.frame_of.push_back(index);
+        flat.requests.push_back(&batch[f].requests[i]);
+        flat.slot.push_back({f, static_cast<int>(i)});
+      }
+    }
+    return flat;
+  }
+
+  // The frames of `batch` whose requests pass `check` run together (`run` over their indices:
+  // one submission); the others get their check's error. If the joint run fails on the host
+  // without breaking the backend (one frame's colour model on a gray frame), each frame runs
+  // on its own, so that only its own frame fails.
+  template <typename Work, typename Check, typename Run>
+  std::vector<absl::Status> RunFrames(absl::Span<const Work> batch, Check check, Run run) {
+    std::vector<absl::Status> status(batch.size(), broken_);
+    if (!broken_.ok()) return status;
+    std::vector<int> valid;
+    for (size_t f = 0; f < batch.size(); ++f) {
+      status[f] = check(batch[f]);
+      if (status[f].ok()) valid.push_back(static_cast<int>(f));
+    }
+    if (valid.empty()) return status;
+    const absl::Status joint = run(valid);
+    if (joint.ok() || !broken_.ok() || valid.size() == 1) {
+      for (int f : valid) status[f] = joint;
+      return status;
+    }
+    for (int f : valid) status[f] = broken_.ok() ? run({f}) : broken_;
+    return status;
+  }
+
+  absl::Status CheckTranslationRequests(const FrameRequests<TranslationDetectRequest>& work,
+                                        bool /*detect*/) const {
+    if (auto s = CheckFrame(work.frame); !s.ok()) return s;
+    for (const auto& req : work.requests) {
       auto it = translation_.find(req.model);
       if (it == translation_.end()) {
         return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
@@ -421,21 +582,75 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
             absl::StrCat("translation model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
-      models.push_back(&it->second);
     }
+    return absl::OkStatus();
+  }
+  absl::Status CheckTranslationRequests(const FrameRequests<TranslationUpdateRequest>& work,
+                                        bool /*detect*/) const {
+    if (auto s = CheckFrame(work.frame); !s.ok()) return s;
+    for (const auto& req : work.requests) {
+      if (translation_.find(req.model) == translation_.end()) {
+        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+      }
+      if (auto s = CheckWindow(req.window); !s.ok()) return s;
+      if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
+      if (auto s = CheckRateScale(req.histogram_rate_scale); !s.ok()) return s;
+    }
+    return absl::OkStatus();
+  }
+  absl::Status CheckScaleRequests(const FrameRequests<ScaleDetectRequest>& work,
+                                  bool /*detect*/) const {
+    if (auto s = CheckFrame(work.frame); !s.ok()) return s;
+    for (const auto& req : work.requests) {
+      auto it = scale_.find(req.model);
+      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      if (!it->second.trained) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("scale model ", req.model, " is untrained"));
+      }
+      if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
+    }
+    return absl::OkStatus();
+  }
+  absl::Status CheckScaleRequests(const FrameRequests<ScaleUpdateRequest>& work,
+                                  bool /*detect*/) const {
+    if (auto s = CheckFrame(work.frame); !s.ok()) return s;
+    for (const auto& req : work.requests) {
+      if (scale_.find(req.model) == scale_.end()) {
+        return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      }
+      if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
+      if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
+    }
+    return absl::OkStatus();
+  }
+
+  // The steps over the checked frames `frames` of `batch`, recorded into one submission.
+  absl::Status RunDetectTranslation(absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
+                                    const std::vector<int>& frames,
+                                    std::vector<FrameResults<TranslationDetectResult>>* out) {
+    const Flat<TranslationDetectRequest> flat = Flatten(batch, frames);
+    for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
+    const auto result = [&](int i) -> TranslationDetectResult& {
+      return (*out)[flat.slot[i].first].results[flat.slot[i].second];
+    };
+    std::vector<const TranslationModel*> models;
     std::vector<Window> windows;
-    for (const auto& req : requests) windows.push_back(req.window);
-    std::vector<SharedUnion> unions = FindSharedUnions(models, windows);
+    for (const TranslationDetectRequest* req : flat.requests) {
+      models.push_back(&translation_.at(req->model));
+      windows.push_back(req->window);
+    }
+    std::vector<SharedUnion> unions = FindSharedUnions(models, windows, flat.frame_of);
     std::vector<TranslationSample> samples;
-    if (auto s = PrepareTranslation(frame, models, windows, /*want_histogram_response=*/true,
-                                    &samples, &unions);
+    if (auto s = PrepareTranslation(flat.frames, flat.frame_of, models, windows,
+                                    /*want_histogram_response=*/true, &samples, &unions);
         !s.ok()) {
       return s;
     }
     std::vector<Group> groups = GroupByPool(models, /*distinct_models=*/false);
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
-      OrderGroup(models, windows, &groups[g], &samples);
+      OrderGroup(models, windows, flat.frame_of, &groups[g], &samples);
       if (auto s = RecordTranslationFeatures(groups[g], models, samples, unions, &workspaces_[g]);
           !s.ok()) {
         return s;
@@ -451,12 +666,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       for (size_t j = 0; j < group.requests.size(); ++j) {
         const int i = group.requests[j];
         const vulkan::PeakResult& p = results[j];
-        TranslationDetectResult& r = (*out)[i];
+        TranslationDetectResult& r = result(i);
         r.shift_cells = {p.shift_x, p.shift_y};
         r.peak = p.value;
         r.psr = p.psr;
         r.apce = p.apce;
-        if (requests[i].want_response) {
+        if (flat.requests[i]->want_response) {
           const TranslationSpec& spec = models[i]->spec;
           const int n = spec.cells.area();
           if (maps.empty()) {
@@ -481,26 +696,18 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return absl::OkStatus();
   }
 
-  absl::Status UpdateTranslation(const Frame& frame,
-                                 absl::Span<const TranslationUpdateRequest> requests) override {
-    if (!broken_.ok()) return broken_;
-    if (auto s = CheckFrame(frame); !s.ok()) return s;
+  absl::Status RunUpdateTranslation(absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
+                                    const std::vector<int>& frames) {
+    const Flat<TranslationUpdateRequest> flat = Flatten(batch, frames);
     std::vector<const TranslationModel*> models;
-    for (const auto& req : requests) {
-      auto it = translation_.find(req.model);
-      if (it == translation_.end()) {
-        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
-      }
-      if (auto s = CheckWindow(req.window); !s.ok()) return s;
-      if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
-      if (auto s = CheckRateScale(req.histogram_rate_scale); !s.ok()) return s;
-      models.push_back(&it->second);
-    }
     std::vector<Window> windows;
-    for (const auto& req : requests) windows.push_back(req.window);
+    for (const TranslationUpdateRequest* req : flat.requests) {
+      models.push_back(&translation_.at(req->model));
+      windows.push_back(req->window);
+    }
     std::vector<TranslationSample> samples;
-    if (auto s = PrepareTranslation(frame, models, windows, /*want_histogram_response=*/false,
-                                    &samples);
+    if (auto s = PrepareTranslation(flat.frames, flat.frame_of, models, windows,
+                                    /*want_histogram_response=*/false, &samples);
         !s.ok()) {
       return s;
     }
@@ -508,10 +715,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     // goes to a later group, recorded after (the recorder orders the two writes).
     std::vector<Group> groups = GroupByPool(models, /*distinct_models=*/true);
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
-    std::vector<bool> trained_before(models.size());
     for (size_t g = 0; g < groups.size(); ++g) {
       Workspace& ws = workspaces_[g];
-      OrderGroup(models, windows, &groups[g], &samples);
+      OrderGroup(models, windows, flat.frame_of, &groups[g], &samples);
       const Group& group = groups[g];
       if (auto s = RecordTranslationFeatures(group, models, samples, {}, &ws); !s.ok()) return s;
       ModelPool& pool = pools_[group.pool];
@@ -522,11 +728,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       auto params = ws.request_params.as<vulkan::UpdateRequest>();
       for (size_t j = 0; j < group.requests.size(); ++j) {
         const int i = group.requests[j];
-        TranslationModel& model = translation_.at(requests[i].model);
+        const TranslationUpdateRequest& req = *flat.requests[i];
+        TranslationModel& model = translation_.at(req.model);
         params[j].model = static_cast<std::uint32_t>(model.slot);
         params[j].label = static_cast<std::uint32_t>(model.slot);
         // An untrained model is replaced (rate 1), as on the CPU.
-        params[j].learning_rate = model.trained ? requests[i].learning_rate : 1.f;
+        params[j].learning_rate = model.trained ? req.learning_rate : 1.f;
         params[j].sample = SampleOf(group, samples, j);
         model.trained = true;
       }
@@ -545,33 +752,28 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     if (auto s = Submit(); !s.ok()) return s;
     // Histograms learn on the host, in request order.
-    for (size_t i = 0; i < requests.size(); ++i) {
-      TranslationModel& model = translation_.at(requests[i].model);
-      if (model.histogram) model.histogram->Update(samples[i].bins, requests[i].histogram_rate_scale);
+    for (size_t i = 0; i < flat.requests.size(); ++i) {
+      TranslationModel& model = translation_.at(flat.requests[i]->model);
+      if (model.histogram) {
+        model.histogram->Update(samples[i].bins, flat.requests[i]->histogram_rate_scale);
+      }
     }
     return absl::OkStatus();
   }
 
-  absl::Status DetectScale(const Frame& frame, absl::Span<const ScaleDetectRequest> requests,
-                           std::vector<ScaleDetectResult>* out) override {
-    if (!broken_.ok()) return broken_;
-    if (auto s = CheckFrame(frame); !s.ok()) return s;
-    out->assign(requests.size(), ScaleDetectResult{});
+  absl::Status RunDetectScale(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
+                              const std::vector<int>& frames,
+                              std::vector<FrameResults<ScaleDetectResult>>* out) {
+    const Flat<ScaleDetectRequest> flat = Flatten(batch, frames);
+    for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
     std::vector<const ScaleModel*> models;
     std::vector<ScaleWindowSet> sets;
-    for (const auto& req : requests) {
-      auto it = scale_.find(req.model);
-      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
-      if (!it->second.trained) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("scale model ", req.model, " is untrained"));
-      }
-      if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
-      models.push_back(&it->second);
-      sets.push_back({req.center, req.base_size});
+    for (const ScaleDetectRequest* req : flat.requests) {
+      models.push_back(&scale_.at(req->model));
+      sets.push_back({req->center, req->base_size});
     }
     std::vector<Group> groups = GroupScaleByPool(models, /*distinct_models=*/false);
-    if (auto s = PrepareScale(frame, models, sets); !s.ok()) return s;
+    if (auto s = PrepareScale(flat.frames, flat.frame_of, models, sets); !s.ok()) return s;
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
       Workspace& ws = workspaces_[g];
@@ -626,7 +828,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         const int i = group.requests[j];
         const ScaleSpec& spec = models[i]->spec;
         const int s = spec.num_scales;
-        ScaleDetectResult& r = (*out)[i];
+        ScaleDetectResult& r = (*out)[flat.slot[i].first].results[flat.slot[i].second];
         r.peak = results[j].peak;
         r.psr = results[j].psr;
         r.peak_offset = results[j].peak_offset;
@@ -638,22 +840,17 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return absl::OkStatus();
   }
 
-  absl::Status UpdateScale(const Frame& frame,
-                           absl::Span<const ScaleUpdateRequest> requests) override {
-    if (!broken_.ok()) return broken_;
-    if (auto s = CheckFrame(frame); !s.ok()) return s;
+  absl::Status RunUpdateScale(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
+                              const std::vector<int>& frames) {
+    const Flat<ScaleUpdateRequest> flat = Flatten(batch, frames);
     std::vector<const ScaleModel*> models;
     std::vector<ScaleWindowSet> sets;
-    for (const auto& req : requests) {
-      auto it = scale_.find(req.model);
-      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
-      if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
-      if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
-      models.push_back(&it->second);
-      sets.push_back({req.center, req.base_size});
+    for (const ScaleUpdateRequest* req : flat.requests) {
+      models.push_back(&scale_.at(req->model));
+      sets.push_back({req->center, req->base_size});
     }
     std::vector<Group> groups = GroupScaleByPool(models, /*distinct_models=*/true);
-    if (auto s = PrepareScale(frame, models, sets); !s.ok()) return s;
+    if (auto s = PrepareScale(flat.frames, flat.frame_of, models, sets); !s.ok()) return s;
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
       Workspace& ws = workspaces_[g];
@@ -667,11 +864,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
       auto params = ws.request_params.as<vulkan::UpdateRequest>();
       for (size_t j = 0; j < group.requests.size(); ++j) {
-        const int i = group.requests[j];
-        ScaleModel& model = scale_.at(requests[i].model);
+        const ScaleUpdateRequest& req = *flat.requests[group.requests[j]];
+        ScaleModel& model = scale_.at(req.model);
         params[j].model = static_cast<std::uint32_t>(model.slot);
         params[j].label = static_cast<std::uint32_t>(model.slot);
-        params[j].learning_rate = model.trained ? requests[i].learning_rate : 1.f;
+        params[j].learning_rate = model.trained ? req.learning_rate : 1.f;
         params[j].sample = vulkan::kOwnSample;
         model.trained = true;
       }
@@ -690,39 +887,6 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     return Submit();
   }
-
- private:
-  // One translation request's host-side preparation.
-  struct TranslationSample {
-    vulkan::SampleParams params;  // where its own patch is sampled (a window on its own)
-    int shared = -1;              // else: its union (index into the call's SharedUnion list)
-    cv::Point first_cell;         // and its top-left cell there
-    int follows = -1;             // or: the request on the same window whose spectra it takes
-    cpu::BinMap bins;            // histogram bins (models with a histogram)
-    cv::Mat histogram_response;  // detect: the histogram response (CV_32F, cells), merged later
-    std::uint32_t histogram_offset = 0;
-  };
-  struct ScaleWindowSet {
-    cv::Point2f center;
-    cv::Size2f base_size;
-  };
-  // Windows of one model on a common grid of cells (a block search), as on the CPU backend:
-  // the union patch is sampled and its fHOG computed once; each member crops its cells.
-  struct SharedUnion {
-    const TranslationModel* model = nullptr;
-    Window window;                // frame px
-    cv::Size cells;               // the union's cells
-    vulkan::SampleParams params;  // the union patch's sampling (PrepareTranslation)
-    std::vector<int> members;     // request indices, ascending
-    std::vector<cv::Point> first_cell;  // per member: its top-left cell in the union
-  };
-  // Requests recorded together: same pool, in request order.
-  struct Group {
-    int pool = 0;
-    std::vector<int> requests;
-  };
-
-  explicit VulkanBackend(std::unique_ptr<VulkanContext> context) : context_(std::move(context)) {}
 
   vulkan::Status Init(const VulkanBackendOptions& options) {
     vulkan::RecorderOptions ropts;
@@ -764,6 +928,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     vulkan::Status s = recorder_->Submit();
     if (!s.ok()) return Fail(s);
+    ++submissions_;
     return absl::OkStatus();
   }
 
@@ -922,97 +1087,112 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   // Host side of translation requests: regions, sampling parameters, histogram bins and (for
-  // detection) the histogram responses; then uploads the regions.
-  absl::Status PrepareTranslation(const Frame& frame,
+  // detection) the histogram responses; then uploads the regions. Request i is on
+  // frames[frame_of[i]]; a union's members share a frame.
+  absl::Status PrepareTranslation(const std::vector<const Frame*>& frames,
+                                  const std::vector<int>& frame_of,
                                   const std::vector<const TranslationModel*>& models,
                                   const std::vector<Window>& windows, bool want_histogram_response,
                                   std::vector<TranslationSample>* samples,
                                   std::vector<SharedUnion>* unions = nullptr) {
-    staged_.clear();
     region_data_.clear();
     histogram_data_.clear();
     last_translation_samples_ = 0;
     samples->assign(models.size(), TranslationSample{});
-    {
-      // A block search's windows together may cover much of the frame: one region for them all
-      // (cpu::RegionCache::Prepare, as on the CPU backend).
-      std::vector<cpu::RegionCache::Need> needs;
-      std::vector<bool> in_union(models.size(), false);
-      const auto add = [&](const TranslationModel& model, const Window& member, const Window& window,
-                           cv::Size cells) {
-        const TranslationSpec& spec = model.spec;
-        const int k = cpu::DecimationFor(member.size, spec.cells * spec.cell_size);
-        needs.push_back({cpu::CellMarginFootprint(window, cells, k), k, model.histogram.has_value()});
-      };
-      if (unions != nullptr) {
-        for (const SharedUnion& shared : *unions) {
-          for (int m : shared.members) in_union[m] = true;
-          add(*shared.model, windows[shared.members[0]], shared.window, shared.cells);
-        }
+    const size_t num_unions = unions != nullptr ? unions->size() : 0;
+    std::vector<int> union_of(models.size(), -1);    // a request's union, if any
+    std::vector<size_t> member_of(models.size(), 0);  // and its place among the members
+    for (size_t u = 0; u < num_unions; ++u) {
+      const std::vector<int>& members = (*unions)[u].members;
+      for (size_t m = 0; m < members.size(); ++m) {
+        if (union_of[members[m]] >= 0) continue;
+        union_of[members[m]] = static_cast<int>(u);
+        member_of[members[m]] = m;
       }
-      for (size_t i = 0; i < models.size(); ++i) {
-        if (!in_union[i]) add(*models[i], windows[i], windows[i], models[i]->spec.cells);
-      }
-      regions_.Prepare(frame, needs);
     }
     // A union's region serves its members too (their histogram bins are sampled from it).
-    std::vector<std::shared_ptr<const cpu::SourceRegion>> union_regions;
-    if (unions != nullptr) {
-      for (size_t u = 0; u < unions->size(); ++u) {
+    std::vector<std::shared_ptr<const cpu::SourceRegion>> union_regions(num_unions);
+    for (size_t f = 0; f < frames.size(); ++f) {
+      const Frame& frame = *frames[f];
+      cpu::RegionCache& cache = regions_.For(frame);
+      staged_.clear();  // regions are staged once per frame
+      const auto on_frame = [&](int request) { return frame_of[request] == static_cast<int>(f); };
+      {
+        // A block search's windows together may cover much of the frame: one region for them
+        // all (cpu::RegionCache::Prepare, as on the CPU backend).
+        std::vector<cpu::RegionCache::Need> needs;
+        const auto add = [&](const TranslationModel& model, const Window& member,
+                             const Window& window, cv::Size cells) {
+          const TranslationSpec& spec = model.spec;
+          const int k = cpu::DecimationFor(member.size, spec.cells * spec.cell_size);
+          needs.push_back(
+              {cpu::CellMarginFootprint(window, cells, k), k, model.histogram.has_value()});
+        };
+        for (size_t u = 0; u < num_unions; ++u) {
+          const SharedUnion& shared = (*unions)[u];
+          if (on_frame(shared.members[0])) {
+            add(*shared.model, windows[shared.members[0]], shared.window, shared.cells);
+          }
+        }
+        for (size_t i = 0; i < models.size(); ++i) {
+          if (on_frame(static_cast<int>(i)) && union_of[i] < 0) {
+            add(*models[i], windows[i], windows[i], models[i]->spec.cells);
+          }
+        }
+        cache.Prepare(frame, needs);
+      }
+      for (size_t u = 0; u < num_unions; ++u) {
         SharedUnion& shared = (*unions)[u];
+        if (!on_frame(shared.members[0])) continue;
         const TranslationSpec& spec = shared.model->spec;
         const int k = cpu::DecimationFor(windows[shared.members[0]].size,
                                          spec.cells * spec.cell_size);
-        union_regions.push_back(
-            TranslationRegion(frame, *shared.model, shared.window, shared.cells, k));
+        union_regions[u] = TranslationRegion(&cache, frame, *shared.model, shared.window,
+                                             shared.cells, k);
         const cv::Size window_px = shared.cells * spec.cell_size;
-        shared.params = MapWindow(*union_regions.back(), shared.window, window_px,
+        shared.params = MapWindow(*union_regions[u], shared.window, window_px,
                                   window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size),
-                                  StageRegion(*union_regions.back()));
+                                  StageRegion(*union_regions[u]));
       }
-    }
-    for (size_t i = 0; i < models.size(); ++i) {
-      const TranslationModel& model = *models[i];
-      const TranslationSpec& spec = model.spec;
-      const bool hist = model.histogram.has_value();
-      const cv::Size window_px(spec.cells.width * spec.cell_size,
-                               spec.cells.height * spec.cell_size);
-      const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
-      TranslationSample& s = (*samples)[i];
-      std::shared_ptr<const cpu::SourceRegion> region_ptr;
-      if (unions != nullptr) {
-        for (size_t u = 0; u < unions->size() && s.shared < 0; ++u) {
-          const std::vector<int>& members = (*unions)[u].members;
-          const auto it = std::find(members.begin(), members.end(), static_cast<int>(i));
-          if (it == members.end()) continue;
-          s.shared = static_cast<int>(u);
-          s.first_cell = (*unions)[u].first_cell[static_cast<size_t>(it - members.begin())];
-          region_ptr = union_regions[u];
+      for (size_t i = 0; i < models.size(); ++i) {
+        if (!on_frame(static_cast<int>(i))) continue;
+        const TranslationModel& model = *models[i];
+        const TranslationSpec& spec = model.spec;
+        const bool hist = model.histogram.has_value();
+        const cv::Size window_px(spec.cells.width * spec.cell_size,
+                                 spec.cells.height * spec.cell_size);
+        const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+        TranslationSample& s = (*samples)[i];
+        std::shared_ptr<const cpu::SourceRegion> region_ptr;
+        if (union_of[i] >= 0) {
+          s.shared = union_of[i];
+          s.first_cell = (*unions)[static_cast<size_t>(s.shared)].first_cell[member_of[i]];
+          region_ptr = union_regions[static_cast<size_t>(s.shared)];
+        } else {
+          region_ptr = TranslationRegion(&cache, frame, model, windows[i], spec.cells,
+                                         cpu::DecimationFor(windows[i].size, window_px));
+          s.params =
+              MapWindow(*region_ptr, windows[i], window_px, patch_px, StageRegion(*region_ptr));
         }
-      }
-      if (region_ptr == nullptr) {
-        region_ptr = TranslationRegion(frame, model, windows[i], spec.cells,
-                                       cpu::DecimationFor(windows[i].size, window_px));
-        s.params = MapWindow(*region_ptr, windows[i], window_px, patch_px, StageRegion(*region_ptr));
-      }
-      const cpu::SourceRegion& region = *region_ptr;
-      if (hist) {
-        const int per_cell = std::max(1, spec.cell_size / 2);
-        cpu::SampleBins(region, windows[i], spec.cells * per_cell, spec.histogram_bins,
-                        &s.bins.bins, &s.bins.num_bins);
-        const cpu::HistogramModelCpu& h = *model.histogram;
-        if (h.trained() && h.num_bins() != s.bins.num_bins) {
-          return absl::InvalidArgumentError(absl::StrCat(
-              "translation model learned its histograms on ", ColourName(h.num_bins()),
-              " frames; this frame is ", ColourName(s.bins.num_bins)));
-        }
-        if (want_histogram_response && h.trained()) {
-          h.Respond(s.bins, &s.histogram_response);
-          CV_Assert(s.histogram_response.isContinuous() &&
-                    s.histogram_response.size() == spec.cells);
-          s.histogram_offset = static_cast<std::uint32_t>(histogram_data_.size());
-          histogram_data_.insert(histogram_data_.end(), s.histogram_response.ptr<float>(),
-                                 s.histogram_response.ptr<float>() + spec.cells.area());
+        const cpu::SourceRegion& region = *region_ptr;
+        if (hist) {
+          const int per_cell = std::max(1, spec.cell_size / 2);
+          cpu::SampleBins(region, windows[i], spec.cells * per_cell, spec.histogram_bins,
+                          &s.bins.bins, &s.bins.num_bins);
+          const cpu::HistogramModelCpu& h = *model.histogram;
+          if (h.trained() && h.num_bins() != s.bins.num_bins) {
+            return absl::InvalidArgumentError(absl::StrCat(
+                "translation model learned its histograms on ", ColourName(h.num_bins()),
+                " frames; this frame is ", ColourName(s.bins.num_bins)));
+          }
+          if (want_histogram_response && h.trained()) {
+            h.Respond(s.bins, &s.histogram_response);
+            CV_Assert(s.histogram_response.isContinuous() &&
+                      s.histogram_response.size() == spec.cells);
+            s.histogram_offset = static_cast<std::uint32_t>(histogram_data_.size());
+            histogram_data_.insert(histogram_data_.end(), s.histogram_response.ptr<float>(),
+                                   s.histogram_response.ptr<float>() + spec.cells.area());
+          }
         }
       }
     }
@@ -1021,24 +1201,26 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // The source region of a window of `model` that maps to `cells` (plus one cell of margin), at
   // decimation k: the CPU backend's TranslationRegion.
-  std::shared_ptr<const cpu::SourceRegion> TranslationRegion(const Frame& frame,
-                                                             const TranslationModel& model,
-                                                             const Window& window, cv::Size cells,
-                                                             int k) {
-    return regions_.Get(frame, cpu::CellMarginFootprint(window, cells, k), k,
-                        model.histogram.has_value());
+  static std::shared_ptr<const cpu::SourceRegion> TranslationRegion(
+      cpu::RegionCache* cache, const Frame& frame, const TranslationModel& model,
+      const Window& window, cv::Size cells, int k) {
+    return cache->Get(frame, cpu::CellMarginFootprint(window, cells, k), k,
+                      model.histogram.has_value());
   }
 
   // The shared-feature unions of a detection call: per model, GroupAlignedWindows' groups of two
   // or more windows (the CPU backend's rule).
   static std::vector<SharedUnion> FindSharedUnions(
-      const std::vector<const TranslationModel*>& models, const std::vector<Window>& windows) {
-    std::map<const TranslationModel*, int> key_of;  // slots repeat across pools: key by model
+      const std::vector<const TranslationModel*>& models, const std::vector<Window>& windows,
+      const std::vector<int>& frame_of) {
+    // Slots repeat across pools: key by model, and by frame (windows share only on one frame).
+    std::map<std::pair<const TranslationModel*, int>, int> key_of;
     std::vector<int> keys;
     std::vector<cv::Size> cells;
-    for (const TranslationModel* m : models) {
-      keys.push_back(key_of.emplace(m, static_cast<int>(key_of.size())).first->second);
-      cells.push_back(m->spec.cells);
+    for (size_t i = 0; i < models.size(); ++i) {
+      const int next = static_cast<int>(key_of.size());
+      keys.push_back(key_of.emplace(std::pair{models[i], frame_of[i]}, next).first->second);
+      cells.push_back(models[i]->spec.cells);
     }
     std::vector<SharedUnion> unions;
     for (const WindowGroup& g : GroupAlignedWindowsPerModel(windows, keys, cells)) {
@@ -1184,11 +1366,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // Orders a translation group for recording: windows on their own first, then each union's
   // members together, then the requests that take the spectra of an earlier one on the same
-  // window with the same cells (H_t's memory templates, H_rd learning beside H_t: marked in
+  // window of the same frame with the same cells (H_t's memory templates, H_rd learning beside H_t: marked in
   // samples[].follows). Results map back through group.requests.
   static void OrderGroup(const std::vector<const TranslationModel*>& models,
-                         const std::vector<Window>& windows, Group* group,
-                         std::vector<TranslationSample>* samples) {
+                         const std::vector<Window>& windows, const std::vector<int>& frame_of,
+                         Group* group, std::vector<TranslationSample>* samples) {
     std::vector<TranslationSample>& s = *samples;
     for (size_t a = 0; a < group->requests.size(); ++a) {
       const int i = group->requests[a];
@@ -1196,7 +1378,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (s[i].shared >= 0) continue;
       for (size_t b = 0; b < a; ++b) {
         const int j = group->requests[b];
-        if (s[j].shared >= 0 || s[j].follows >= 0) continue;
+        if (s[j].shared >= 0 || s[j].follows >= 0 || frame_of[j] != frame_of[i]) continue;
         if (SameSample(windows[i], models[i]->spec.cells, models[i]->spec.cell_size, windows[j],
                        models[j]->spec.cells, models[j]->spec.cell_size)) {
           s[i].follows = j;
@@ -1279,15 +1461,22 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   // Host side of scale requests: one region per request covering its S windows, S sampling
-  // parameters each (request-major), uploaded.
-  absl::Status PrepareScale(const Frame& frame, const std::vector<const ScaleModel*>& models,
+  // parameters each (request-major), uploaded. Request i is on frames[frame_of[i]].
+  absl::Status PrepareScale(const std::vector<const Frame*>& frames,
+                            const std::vector<int>& frame_of,
+                            const std::vector<const ScaleModel*>& models,
                             const std::vector<ScaleWindowSet>& sets) {
-    staged_.clear();
     region_data_.clear();
     histogram_data_.clear();
     scale_params_.clear();
     scale_param_offset_.clear();
+    cpu::RegionCache* cache = nullptr;
     for (size_t i = 0; i < models.size(); ++i) {
+      const Frame& frame = *frames[frame_of[i]];
+      if (i == 0 || frame_of[i] != frame_of[i - 1]) {  // requests come frame after frame
+        cache = &regions_.For(frame);
+        staged_.clear();
+      }
       const ScaleSpec& spec = models[i]->spec;
       const int s = spec.num_scales;
       const int mid = (s - 1) / 2;
@@ -1300,7 +1489,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const Window outer{sets[i].center, {sets[i].base_size.width * largest * grow_x,
                                           sets[i].base_size.height * largest * grow_y}};
       const std::shared_ptr<const cpu::SourceRegion> region_ptr =
-          regions_.Get(frame, cpu::WindowFootprint(outer, k), k, false);
+          cache->Get(frame, cpu::WindowFootprint(outer, k), k, false);
       const cpu::SourceRegion& region = *region_ptr;
       const std::uint32_t offset = StageRegion(region);
       scale_param_offset_.push_back(scale_params_.size());
@@ -1385,7 +1574,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   std::vector<ModelPool> scale_pools_;
   std::vector<Workspace> workspaces_;
 
-  cpu::RegionCache regions_;
+  // One region cache per frame in flight (the frames of a call over several frames).
+  cpu::RegionCaches regions_;
   std::vector<StagedRegion> staged_;
   int last_translation_samples_ = 0;  // VulkanBackendInfo::last_translation_samples
   std::vector<float> region_data_;
@@ -1397,6 +1587,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   absl::Status broken_;
   bool inject_loss_ = false;
+  int submissions_ = 0;
 };
 
 }  // namespace

@@ -4,10 +4,12 @@
 // One backend call records its whole chain of dispatches — patch sampling, fHOG + window, 2-D
 // FFTs, the spectral correlation or update, the inverse FFT and the response reductions — into
 // one command buffer and submits it once. Every request of a call is batched into the same
-// dispatches (all blocks of a block search, the S scale samples, the targets of several trackers
-// sharing the backend). The filter models live in device-local memory for their whole life, and
-// so do a call's intermediates: only the frame's gray source regions and the requests'
-// parameters go up and a few floats per request come down (host-visible buffers).
+// dispatches: all blocks of a block search, the S scale samples, the targets of several trackers
+// sharing the backend, and in a call over several frames (Backend::DetectTranslationFrames and
+// the others) the frames of several cameras or sessions. The filter models live in device-local
+// memory for their whole life, and so do a call's intermediates: only the frames' gray source
+// regions and the requests' parameters go up and a few floats per request come down
+// (host-visible buffers).
 //
 // What stays on the host: gray conversion and integer decimation of the needed frame regions
 // (cpu::RegionCache, the same as the CPU backend, so both sample identical pixels) and the
@@ -52,6 +54,8 @@ class VulkanBackendInfo {
   // Translation windows of the last Detect/UpdateTranslation call whose spectra were computed
   // (requests on a window that an earlier request of the call shares are not counted).
   virtual int last_translation_samples() const = 0;
+  // Submissions since the backend was made: one per step call, whatever the number of frames.
+  virtual int submission_count() const = 0;
   // Makes the next submission fail as if the device were lost (tests of the error path).
   virtual void InjectDeviceLossForTesting() = 0;
 };

@@ -44,6 +44,29 @@ class StreamSink final : public ResultSink {
 
 WingmanService::~WingmanService() { CloseAll(); }
 
+absl::StatusOr<std::shared_ptr<kernels::BackendGroup>> WingmanService::SharedBackendLocked(
+    const std::string& kind) {
+  auto it = backend_groups_.find(kind);
+  if (it != backend_groups_.end() && !it->second->failed()) return it->second;
+  kernels::BackendOptions bo;
+  bo.kind = kind;
+  auto backend = kernels::CreateBackend(bo);
+  if (!backend.ok()) {
+    return absl::Status(backend.status().code(),
+                        absl::StrCat("backend: ", backend.status().message()));
+  }
+  kernels::BackendGroupOptions go;
+  go.max_wait = options_.batch_wait;
+  auto group = kernels::BackendGroup::Create(*std::move(backend), go);
+  Log(LogLevel::kInfo, "shared_backend",
+      {{"kind", kind},
+       {"backend", std::string(group->backend_name())},
+       {"batch_wait_us", absl::StrCat(options_.batch_wait.count())}});
+  // Sessions on a failed group keep it (and fail); new sessions get this one.
+  backend_groups_[kind] = group;
+  return group;
+}
+
 absl::StatusOr<std::shared_ptr<Session>> WingmanService::Find(const std::string& id) const {
   if (id.empty()) return absl::InvalidArgumentError("session_id is required");
   std::lock_guard<std::mutex> lock(mu_);
@@ -288,6 +311,11 @@ Status WingmanService::OpenSession(ServerContext*, const v1::OpenSessionRequest*
     return ToGrpc(absl::AlreadyExistsError(absl::StrCat("session '", id, "' already exists")));
   }
   config->id = id;
+  if (options_.share_backend) {
+    auto group = SharedBackendLocked(config->backend);
+    if (!group.ok()) return ToGrpc(group.status());
+    config->backend_group = *group;
+  }
   auto session = Session::Create(*std::move(config));
   if (!session.ok()) return ToGrpc(session.status());
   sessions_[id] = *session;

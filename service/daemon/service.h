@@ -4,6 +4,7 @@
 #ifndef WINGMAN_SERVICE_DAEMON_SERVICE_H_
 #define WINGMAN_SERVICE_DAEMON_SERVICE_H_
 
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -22,6 +23,11 @@ struct ServiceOptions {
   std::string backend = "auto";                 // used when a session does not choose
   int worker_nice = 0;  // SessionConfig::worker_nice of every session
   bool worker_idle = false;  // SessionConfig::worker_idle of every session
+  // Sessions share one backend per backend kind, their trackers' steps merged into calls over
+  // several frames (kernels/batching.h: one submission for every camera on a GPU); each step
+  // waits at most batch_wait for the others'.
+  bool share_backend = false;
+  std::chrono::microseconds batch_wait{2000};
 };
 
 class WingmanService final : public wingman::v1::Wingman::Service {
@@ -75,9 +81,15 @@ class WingmanService final : public wingman::v1::Wingman::Service {
   // INVALID_ARGUMENT / RESOURCE_EXHAUSTED for an image size the daemon does not take.
   absl::Status CheckImageSize(cv::Size size) const;
 
+  // The shared backend of `kind` (share_backend), made on first use and again after a device
+  // failure (mu_ held).
+  absl::StatusOr<std::shared_ptr<kernels::BackendGroup>> SharedBackendLocked(
+      const std::string& kind);
+
   const ServiceOptions options_;
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;
+  std::map<std::string, std::shared_ptr<kernels::BackendGroup>> backend_groups_;
   uint64_t next_id_ = 1;
   bool draining_ = false;
 };

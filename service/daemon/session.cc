@@ -79,15 +79,21 @@ bool Watcher::closed() const {
 // Session
 
 absl::StatusOr<std::shared_ptr<Session>> Session::Create(SessionConfig config) {
-  kernels::BackendOptions bo;
-  bo.kind = config.backend;
-  auto backend = kernels::CreateBackend(bo);
-  if (!backend.ok()) {
-    return absl::Status(backend.status().code(),
-                        absl::StrCat("backend: ", backend.status().message()));
+  // The cameras' trackers share the session's backend: its own (one device context per
+  // session), or its member of the daemon's shared backend.
+  std::shared_ptr<kernels::Backend> shared;
+  if (config.backend_group != nullptr) {
+    shared = config.backend_group->NewMember();
+  } else {
+    kernels::BackendOptions bo;
+    bo.kind = config.backend;
+    auto backend = kernels::CreateBackend(bo);
+    if (!backend.ok()) {
+      return absl::Status(backend.status().code(),
+                          absl::StrCat("backend: ", backend.status().message()));
+    }
+    shared = std::move(*backend);
   }
-  // The cameras' trackers share the session's backend (one device context per session).
-  std::shared_ptr<kernels::Backend> shared(std::move(*backend));
   std::vector<std::unique_ptr<Tracker>> trackers;
   for (int c = 0; c < (config.second_camera ? 2 : 1); ++c) {
     auto tracker = Tracker::Create(config.tracker, shared);

@@ -24,6 +24,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "kernels/batching.h"
 #include "service/daemon/camera_select.h"
 #include "service/daemon/frame_decode.h"
 #include "service/daemon/frame_source.h"
@@ -55,6 +56,9 @@ struct SessionConfig {
   geometry::FollowOptions follow;
   TrackerOptions tracker;
   std::string backend = "auto";  // kernels::BackendOptions::kind
+  // When set, the session's trackers run on a member of this shared backend (wingmand
+  // --share_backend) instead of a backend of their own; `backend` is then not used.
+  std::shared_ptr<kernels::BackendGroup> backend_group;
   wingman::v1::CameraType camera_type = wingman::v1::CAMERA_TYPE_DAY;
   // The other camera of a day + thermal session, and how the active one is chosen.
   std::optional<CameraSetup> second_camera;

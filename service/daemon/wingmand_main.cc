@@ -28,6 +28,13 @@ ABSL_FLAG(int64_t, max_frame_pixels, 4096LL * 4096LL, "largest width x height of
 ABSL_FLAG(int, max_message_bytes, 64 << 20,
           "largest gRPC message in bytes (a raw 1080p BGR frame is 6.2 MB)");
 ABSL_FLAG(std::string, backend, "auto", "compute backend of sessions that do not choose: auto, cpu, vulkan");
+ABSL_FLAG(bool, share_backend, false,
+          "sessions share one backend per backend kind, their trackers' steps merged into calls "
+          "over several frames (one submission for every camera on a GPU; on the CPU backend it "
+          "serializes the sessions' tracking)");
+ABSL_FLAG(int, batch_wait_us, 2000,
+          "with --share_backend: the longest a tracking step waits for the other sessions' "
+          "steps, microseconds (0..100000)");
 ABSL_FLAG(std::string, log_level, "info", "debug, info, warn, error or off");
 ABSL_FLAG(int, worker_nice, 0,
           "nice value added to each session's tracking thread (0..19); > 0 lets queries preempt "
@@ -133,7 +140,12 @@ int main(int argc, char** argv) {
   options.drain_timeout = std::chrono::milliseconds(absl::GetFlag(FLAGS_drain_ms));
   options.service.worker_nice = absl::GetFlag(FLAGS_worker_nice);
   options.service.worker_idle = absl::GetFlag(FLAGS_worker_idle);
+  options.service.share_backend = absl::GetFlag(FLAGS_share_backend);
+  options.service.batch_wait = std::chrono::microseconds(absl::GetFlag(FLAGS_batch_wait_us));
   std::string bad;
+  if (options.service.batch_wait.count() < 0 || options.service.batch_wait.count() > 100000) {
+    bad = "--batch_wait_us must be in [0, 100000]";
+  }
   if (options.service.max_sessions < 1) bad = "--max_sessions must be >= 1";
   if (options.service.max_frame_pixels < 256) bad = "--max_frame_pixels must be >= 256";
   if (options.max_message_bytes < 1024) bad = "--max_message_bytes must be >= 1024";

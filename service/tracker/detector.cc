@@ -444,6 +444,7 @@ absl::StatusOr<DetectorModel> TrainDetector(
     absl::StatusOr<cv::Mat> image = ReadTrainingFrame(*t.source, t.index);
     if (!image.ok()) return image.status();
     const kernels::Frame frame{*image, kernels::NewFrameId()};
+    const kernels::FrameDoneOnExit frame_done(backend.get(), frame.id);
     for (float s : options.scales) {
       const cv::Size2f box = t.box.size() * s;
       if (box.width < kMinSidePx || box.height < kMinSidePx) {
@@ -485,6 +486,7 @@ absl::StatusOr<DetectorModel> TrainDetector(
     absl::StatusOr<cv::Mat> image = ReadTrainingFrame(*t.source, t.index);
     if (!image.ok()) return image.status();
     const kernels::Frame frame{*image, kernels::NewFrameId()};
+    const kernels::FrameDoneOnExit frame_done(backend.get(), frame.id);
     const DetectorWindow at{Center(t.box), t.box.size()};
     std::vector<Detection> det;
     if (auto s = (*detector)->Detect(frame, {&at, 1}, &det); !s.ok()) return s;

@@ -122,6 +122,7 @@ class DsstTracker final : public Tracker {
     }
 
     const Frame f{frame, kernels::NewFrameId()};
+    const kernels::FrameDoneOnExit frame_done(backend_.get(), f.id);
     std::vector<kernels::TranslationUpdateRequest> treqs{
         {translation_model_, TranslationWindow(), 1.f}};
     if (options_.long_term) {
@@ -229,6 +230,7 @@ class DsstTracker final : public Tracker {
     }
     const auto t0 = std::chrono::steady_clock::now();
     const Frame f{frame, kernels::NewFrameId()};
+    const kernels::FrameDoneOnExit frame_done(backend_.get(), f.id);
     TrackResult result;
     if (options_.long_term) kalman_.Predict();
     absl::Status step = lost_ ? LostStep(f, &result) : TrackStep(f, &result);
@@ -266,6 +268,7 @@ class DsstTracker final : public Tracker {
   // detector_interval-th frame, a full-frame search for new candidates.
   absl::Status SearchStep(const cv::Mat& image, TrackResult* result) {
     const Frame f{image, kernels::NewFrameId()};
+    const kernels::FrameDoneOnExit frame_done(backend_.get(), f.id);
     result->status = TrackStatus::kSearching;
     if (!search_candidates_.empty()) {
       const float half_step = std::sqrt(options_.detector_scale_step);

@@ -291,6 +291,56 @@ TEST_F(ServerTest, TwoSessionsTrackAtOnce) {
   EXPECT_EQ(b.back().session_id(), "thermal");
 }
 
+// wingmand --share_backend: the sessions' trackers run on members of one backend, their steps
+// merged (kernels/batching.h). Two sessions streaming at once answer exactly as each alone.
+class SharedBackendServerTest : public ServerTest {
+ protected:
+  daemon::ServerOptions Options() const override {
+    daemon::ServerOptions o = ServerTest::Options();
+    o.service.share_backend = true;
+    o.service.batch_wait = std::chrono::milliseconds(5);
+    return o;
+  }
+};
+
+TEST_F(SharedBackendServerTest, SessionsTrackTogetherAsTheyDoAlone) {
+  auto day = SessionRequest("day");
+  auto thermal = SessionRequest("thermal");
+  thermal.set_camera_type(v1::CAMERA_TYPE_THERMAL);
+  ASSERT_TRUE(client_->OpenSession(day).ok());
+  ASSERT_TRUE(client_->OpenSession(thermal).ok());
+  // Each alone first (the other session idle), then both at once.
+  const std::vector<v1::TrackResponse> day_alone =
+      StreamLockstep(*client_, "day", SyntheticLook::kDay, 20);
+  const std::vector<v1::TrackResponse> thermal_alone =
+      StreamLockstep(*client_, "thermal", SyntheticLook::kThermal, 20);
+  for (const char* id : {"day", "thermal"}) ASSERT_TRUE(client_->CloseSession(id).ok());
+  ASSERT_TRUE(client_->OpenSession(day).ok());
+  ASSERT_TRUE(client_->OpenSession(thermal).ok());
+  std::vector<v1::TrackResponse> a, b;
+  std::thread ta([&] { a = StreamLockstep(*client_, "day", SyntheticLook::kDay, 20); });
+  std::thread tb([&] { b = StreamLockstep(*client_, "thermal", SyntheticLook::kThermal, 20); });
+  ta.join();
+  tb.join();
+  ASSERT_EQ(a.size(), day_alone.size());
+  ASSERT_EQ(b.size(), thermal_alone.size());
+  for (auto [together, alone] : {std::pair{&a, &day_alone}, std::pair{&b, &thermal_alone}}) {
+    for (size_t i = 0; i < alone->size(); ++i) {
+      const v1::TrackResponse& x = (*together)[i];
+      const v1::TrackResponse& y = (*alone)[i];
+      EXPECT_EQ(x.status(), y.status()) << x.session_id() << " frame " << i;
+      EXPECT_EQ(x.box().x(), y.box().x()) << x.session_id() << " frame " << i;
+      EXPECT_EQ(x.box().y(), y.box().y()) << x.session_id() << " frame " << i;
+      EXPECT_EQ(x.box().w(), y.box().w()) << x.session_id() << " frame " << i;
+    }
+  }
+  EXPECT_NE(a.back().status(), v1::TRACK_STATUS_LOST);
+  EXPECT_NE(b.back().status(), v1::TRACK_STATUS_LOST);
+  auto info = client_->DescribeSession("day");
+  ASSERT_TRUE(info.ok());
+  EXPECT_FALSE(info->backend().empty());
+}
+
 TEST_F(ServerTest, ClientCancelledMidStreamFreesTheStream) {
   ASSERT_TRUE(client_->OpenSession(SessionRequest("c")).ok());
   const auto& f = Frames(SyntheticLook::kDay);

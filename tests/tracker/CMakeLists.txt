@@ -16,3 +16,4 @@ wingman_test(tracker_longterm_test SOURCES tracker_longterm_test.cc
 wingman_test(tracker_detector_test SOURCES detector_test.cc
              LIBS wingman_tracker wingman_sequence wingman_detector_proto)
 wingman_test(tracker_redetect_test SOURCES tracker_redetect_test.cc LIBS wingman_tracker)
+wingman_test(tracker_batching_test SOURCES batching_test.cc LIBS wingman_tracker wingman_sequence)

@@ -361,6 +361,138 @@ TEST_F(VulkanBackendTest, ScaleMatchesCpu) {
   }
 }
 
+// Three cameras' trackers in one call over three frames (gray, BGR, thermal): each step is one
+// submission for all of them, every frame's results match its own call on the CPU, and a frame
+// with a bad request fails alone.
+TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
+  const int types[3] = {CV_8UC1, CV_8UC3, CV_16UC1};
+  std::vector<Frame> frames;
+  std::vector<std::pair<ModelId, ModelId>> translation, scale;
+  std::vector<Window> windows;
+  ScaleSpec sspec;
+  sspec.num_scales = 17;
+  sspec.scale_step = 1.03f;
+  sspec.patch_px = {24, 20};
+  sspec.cell_size = 4;
+  for (int c = 0; c < 3; ++c) {
+    frames.push_back({TexturedFrame(types[c], 31 + c), 601u + static_cast<std::uint64_t>(c)});
+    translation.push_back(Both(Spec({32, 30}, c == 1 ? 0.3f : 0.f)));
+    auto sc = cpu_->CreateScaleModel(sspec);
+    auto sv = vulkan_->CreateScaleModel(sspec);
+    ASSERT_TRUE(sc.ok() && sv.ok());
+    scale.push_back({*sc, *sv});
+    windows.push_back({{250.f + 60.f * c, 200.f + 20.f * c}, {128.f, 112.f}});
+  }
+  // Learn: one call over the three frames on Vulkan, one call per frame on the CPU.
+  std::vector<TranslationUpdateRequest> tu_v(3);
+  std::vector<ScaleUpdateRequest> su_v(3);
+  std::vector<FrameRequests<TranslationUpdateRequest>> tu;
+  std::vector<FrameRequests<ScaleUpdateRequest>> su;
+  for (int c = 0; c < 3; ++c) {
+    tu_v[c] = {translation[c].second, windows[c], 1.f};
+    su_v[c] = {scale[c].second, windows[c].center, {48.f, 40.f}, 1.f};
+    absl::Status s = cpu_->UpdateTranslation(frames[c], {{translation[c].first, windows[c], 1.f}});
+    ASSERT_TRUE(s.ok()) << s;
+    s = cpu_->UpdateScale(frames[c], {{scale[c].first, windows[c].center, {48.f, 40.f}, 1.f}});
+    ASSERT_TRUE(s.ok()) << s;
+    tu.push_back({frames[c], {&tu_v[c], 1}});
+    su.push_back({frames[c], {&su_v[c], 1}});
+  }
+  std::vector<absl::Status> status;
+  int before = info_->submission_count();
+  vulkan_->UpdateTranslationFrames(tu, &status);
+  EXPECT_EQ(info_->submission_count(), before + 1);
+  ASSERT_EQ(status.size(), 3u);
+  for (const absl::Status& s : status) ASSERT_TRUE(s.ok()) << s;
+  vulkan_->UpdateScaleFrames(su, &status);
+  for (const absl::Status& s : status) ASSERT_TRUE(s.ok()) << s;
+
+  // Detect on moved frames; frame 1 also asks for a model that does not exist.
+  std::vector<Frame> moved;
+  for (int c = 0; c < 3; ++c) {
+    cv::Mat shifted;
+    const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, 3.5 + c, 0, 1, -2.0);
+    cv::warpAffine(frames[c].image, shifted, m, frames[c].image.size(), cv::INTER_LINEAR,
+                   cv::BORDER_REPLICATE);
+    moved.push_back({shifted, 611u + static_cast<std::uint64_t>(c)});
+  }
+  // Two windows per frame (a local search and a neighbour) so that grouping across frames is
+  // exercised; the same model sits in one pool for all three cameras.
+  std::vector<std::vector<TranslationDetectRequest>> dv(3);
+  std::vector<FrameRequests<TranslationDetectRequest>> dt;
+  for (int c = 0; c < 3; ++c) {
+    Window neighbour = windows[c];
+    neighbour.center.x += 37.f;
+    dv[c] = {{translation[c].second, windows[c], c == 2}, {translation[c].second, neighbour, false}};
+    if (c == 1) dv[c].push_back({9999, windows[c], false});
+  }
+  for (int c = 0; c < 3; ++c) dt.push_back({moved[c], dv[c]});
+  std::vector<FrameResults<TranslationDetectResult>> results;
+  before = info_->submission_count();
+  vulkan_->DetectTranslationFrames(dt, &results);
+  EXPECT_EQ(info_->submission_count(), before + 1);
+  ASSERT_EQ(results.size(), 3u);
+  EXPECT_EQ(results[1].status.code(), absl::StatusCode::kNotFound) << results[1].status;
+  EXPECT_NE(results[1].status.message().find("9999"), std::string::npos);
+  for (int c : {0, 2}) {
+    ASSERT_TRUE(results[c].status.ok()) << results[c].status;
+    ASSERT_EQ(results[c].results.size(), 2u);
+    std::vector<TranslationDetectResult> rc;
+    std::vector<TranslationDetectRequest> qc = dv[c];
+    for (auto& q : qc) q.model = translation[c].first;
+    ASSERT_TRUE(cpu_->DetectTranslation(moved[c], qc, &rc).ok());
+    for (int i = 0; i < 2; ++i) {
+      ExpectSameDetection(rc[i], results[c].results[i],
+                          "camera " + std::to_string(c) + " window " + std::to_string(i));
+    }
+    EXPECT_GT(results[c].results[0].shift_cells.x, 0.5f);  // a real signal: the frame moved
+  }
+  EXPECT_FALSE(results[2].results[0].response.empty());
+  // The bad frame changed nothing: alone and fixed, it answers as on the CPU.
+  dv[1].pop_back();
+  std::vector<TranslationDetectResult> alone, rc;
+  ASSERT_TRUE(vulkan_->DetectTranslation(moved[1], dv[1], &alone).ok());
+  std::vector<TranslationDetectRequest> qc = dv[1];
+  for (auto& q : qc) q.model = translation[1].first;
+  ASSERT_TRUE(cpu_->DetectTranslation(moved[1], qc, &rc).ok());
+  ExpectSameDetection(rc[0], alone[0], "camera 1 alone");
+
+  // A fault found only while preparing (camera 1's colour histograms on a gray frame) fails
+  // that frame alone too.
+  {
+    const std::vector<FrameRequests<TranslationDetectRequest>> mixed = {
+        {moved[0], {&dv[0][0], 1}}, {moved[0], {&dv[1][0], 1}}};
+    vulkan_->DetectTranslationFrames(mixed, &results);
+    ASSERT_EQ(results.size(), 2u);
+    EXPECT_TRUE(results[0].status.ok()) << results[0].status;
+    EXPECT_EQ(results[1].status.code(), absl::StatusCode::kInvalidArgument) << results[1].status;
+    EXPECT_NE(results[1].status.message().find("colour"), std::string::npos);
+  }
+
+  // Scale over the three frames.
+  std::vector<ScaleDetectRequest> sd_v(3);
+  std::vector<FrameRequests<ScaleDetectRequest>> sd;
+  for (int c = 0; c < 3; ++c) {
+    sd_v[c] = {scale[c].second, windows[c].center, {48.f, 40.f}};
+    sd.push_back({moved[c], {&sd_v[c], 1}});
+  }
+  std::vector<FrameResults<ScaleDetectResult>> sresults;
+  before = info_->submission_count();
+  vulkan_->DetectScaleFrames(sd, &sresults);
+  EXPECT_EQ(info_->submission_count(), before + 1);
+  for (int c = 0; c < 3; ++c) {
+    ASSERT_TRUE(sresults[c].status.ok()) << sresults[c].status;
+    std::vector<ScaleDetectResult> r;
+    const ScaleDetectRequest q{scale[c].first, windows[c].center, {48.f, 40.f}};
+    ASSERT_TRUE(cpu_->DetectScale(moved[c], {&q, 1}, &r).ok());
+    ASSERT_EQ(sresults[c].results.size(), 1u);
+    for (size_t n = 0; n < r[0].response.size(); ++n) {
+      EXPECT_NEAR(sresults[c].results[0].response[n], r[0].response[n], 2e-3)
+          << "camera " << c << " n " << n;
+    }
+  }
+}
+
 // A filter trained on one backend and loaded into the other answers the same (a detector is
 // trained on the CPU and runs on the GPU), and each backend reads back what was written.
 TEST_F(VulkanBackendTest, FilterStateMovesBetweenBackends) {
