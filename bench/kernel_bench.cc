@@ -14,6 +14,8 @@
 //   scale      the 33-sample scale filter (sampling, fHOG, transform, correlation, reductions)
 //   frame      a tracker frame: translation detection of `batch` windows + scale detection,
 //              through kernels::Backend (what the tracker calls)
+//   cameras    the same for `batch` targets on `batch` frames of their own (several cameras or
+//              sessions sharing one backend), one call per step over the frames
 // plus the CPU FFT alternatives (backend "cpu-eigen": Eigen's FFT, the same transform).
 #include <algorithm>
 #include <chrono>
@@ -380,6 +382,41 @@ class Bench {
                                          budget));
     Add(kind, "frame", size, batch, Time([&] {
           return b.DetectTranslation(f, treq, &tout).ok() && b.DetectScale(f, sreq, &sout).ok();
+        }, budget));
+
+    // cameras: `batch` targets, each with models of its own on a frame of its own (the cameras
+    // or sessions of a shared backend, kernels/batching.h), a tracker frame each, one call per
+    // step over all the frames. Every repetition brings new frames (new ids: nothing cached).
+    std::vector<kernels::TranslationDetectRequest> cam_t(batch);
+    std::vector<kernels::ScaleDetectRequest> cam_s(batch);
+    for (int i = 0; i < batch; ++i) {
+      auto ti = b.CreateTranslationModel(tspec);
+      auto si = b.CreateScaleModel(sspec);
+      if (!ti.ok() || !si.ok()) return;
+      if (!b.UpdateTranslation(f, {{*ti, windows[i], 1.f}}).ok()) return;
+      if (!b.UpdateScale(f, {{*si, windows[i].center, target, 1.f}}).ok()) return;
+      cam_t[i] = {*ti, windows[i], false};
+      cam_s[i] = {*si, windows[i].center, target};
+    }
+    std::vector<kernels::Frame> cam_frames(batch);
+    std::vector<kernels::FrameRequests<kernels::TranslationDetectRequest>> cam_tw(batch);
+    std::vector<kernels::FrameRequests<kernels::ScaleDetectRequest>> cam_sw(batch);
+    std::vector<kernels::FrameResults<kernels::TranslationDetectResult>> cam_tr;
+    std::vector<kernels::FrameResults<kernels::ScaleDetectResult>> cam_sr;
+    Add(kind, "cameras", size, batch, Time([&] {
+          for (int i = 0; i < batch; ++i) {
+            cam_frames[i] = {frame, kernels::NewFrameId()};
+            cam_tw[i] = {cam_frames[i], {&cam_t[i], 1}};
+            cam_sw[i] = {cam_frames[i], {&cam_s[i], 1}};
+          }
+          b.DetectTranslationFrames(cam_tw, &cam_tr);
+          b.DetectScaleFrames(cam_sw, &cam_sr);
+          bool ok = true;
+          for (int i = 0; i < batch; ++i) {
+            ok = ok && cam_tr[i].status.ok() && cam_sr[i].status.ok();
+            b.FrameDone(cam_frames[i].id);
+          }
+          return ok;
         }, budget));
   }
 
