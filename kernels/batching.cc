@@ -37,20 +37,54 @@ struct BackendGroup::Step {
 
 namespace {
 
-// Runs the steps of one kind as one call over their frames; returns the number of frames (0
-// when there were none of this kind).
-template <typename Request, typename Requests, typename Call>
-int RunKind(const std::vector<BackendGroup::Step*>& steps, StepKind kind, Requests requests,
-            Call call) {
-  std::vector<BackendGroup::Step*> of_kind;
+using Step = BackendGroup::Step;
+
+// The steps of `kind` and their frames' requests (Step::*requests), as one call's work.
+template <typename Request>
+std::vector<FrameRequests<Request>> Collect(const std::vector<Step*>& steps, StepKind kind,
+                                           absl::Span<const Request> Step::*requests,
+                                           std::vector<Step*>* of_kind) {
   std::vector<FrameRequests<Request>> work;
-  for (BackendGroup::Step* s : steps) {
+  for (Step* s : steps) {
     if (s->kind != kind) continue;
-    of_kind.push_back(s);
-    work.push_back({*s->frame, requests(*s)});
+    of_kind->push_back(s);
+    work.push_back({*s->frame, s->*requests});
   }
+  return work;
+}
+
+// Runs the detection steps of `kind` as one call over their frames (`call`, one of Backend's
+// calls over several frames); each step gets its frame's status and results (Step::*out).
+// Returns the number of frames (0: none of this kind).
+template <typename Request, typename Result>
+int RunDetections(Backend& b, const std::vector<Step*>& steps, StepKind kind,
+                  absl::Span<const Request> Step::*requests, std::vector<Result>* Step::*out,
+                  void (Backend::*call)(absl::Span<const FrameRequests<Request>>,
+                                        std::vector<FrameResults<Result>>*)) {
+  std::vector<Step*> of_kind;
+  const std::vector<FrameRequests<Request>> work = Collect(steps, kind, requests, &of_kind);
   if (work.empty()) return 0;
-  call(work, of_kind);
+  std::vector<FrameResults<Result>> results;
+  (b.*call)(work, &results);
+  for (size_t i = 0; i < of_kind.size(); ++i) {
+    of_kind[i]->status = results[i].status;
+    *(of_kind[i]->*out) = std::move(results[i].results);
+  }
+  return static_cast<int>(work.size());
+}
+
+// The same for update steps (a status per frame).
+template <typename Request>
+int RunUpdates(Backend& b, const std::vector<Step*>& steps, StepKind kind,
+               absl::Span<const Request> Step::*requests,
+               void (Backend::*call)(absl::Span<const FrameRequests<Request>>,
+                                     std::vector<absl::Status>*)) {
+  std::vector<Step*> of_kind;
+  const std::vector<FrameRequests<Request>> work = Collect(steps, kind, requests, &of_kind);
+  if (work.empty()) return 0;
+  std::vector<absl::Status> status;
+  (b.*call)(work, &status);
+  for (size_t i = 0; i < of_kind.size(); ++i) of_kind[i]->status = status[i];
   return static_cast<int>(work.size());
 }
 
@@ -293,40 +327,14 @@ void BackendGroup::Execute(const std::vector<Step*>& steps,
     ++calls;
     most = std::max(most, frames);
   };
-  count(RunKind<TranslationDetectRequest>(
-      steps, StepKind::kDetectTranslation, [](const Step& s) { return s.detect_translation; },
-      [&](const auto& work, const std::vector<Step*>& of) {
-        std::vector<FrameResults<TranslationDetectResult>> out;
-        b.DetectTranslationFrames(work, &out);
-        for (size_t i = 0; i < of.size(); ++i) {
-          of[i]->status = out[i].status;
-          *of[i]->translation_out = std::move(out[i].results);
-        }
-      }));
-  count(RunKind<TranslationUpdateRequest>(
-      steps, StepKind::kUpdateTranslation, [](const Step& s) { return s.update_translation; },
-      [&](const auto& work, const std::vector<Step*>& of) {
-        std::vector<absl::Status> out;
-        b.UpdateTranslationFrames(work, &out);
-        for (size_t i = 0; i < of.size(); ++i) of[i]->status = out[i];
-      }));
-  count(RunKind<ScaleDetectRequest>(
-      steps, StepKind::kDetectScale, [](const Step& s) { return s.detect_scale; },
-      [&](const auto& work, const std::vector<Step*>& of) {
-        std::vector<FrameResults<ScaleDetectResult>> out;
-        b.DetectScaleFrames(work, &out);
-        for (size_t i = 0; i < of.size(); ++i) {
-          of[i]->status = out[i].status;
-          *of[i]->scale_out = std::move(out[i].results);
-        }
-      }));
-  count(RunKind<ScaleUpdateRequest>(
-      steps, StepKind::kUpdateScale, [](const Step& s) { return s.update_scale; },
-      [&](const auto& work, const std::vector<Step*>& of) {
-        std::vector<absl::Status> out;
-        b.UpdateScaleFrames(work, &out);
-        for (size_t i = 0; i < of.size(); ++i) of[i]->status = out[i];
-      }));
+  count(RunDetections(b, steps, StepKind::kDetectTranslation, &Step::detect_translation,
+                      &Step::translation_out, &Backend::DetectTranslationFrames));
+  count(RunUpdates(b, steps, StepKind::kUpdateTranslation, &Step::update_translation,
+                   &Backend::UpdateTranslationFrames));
+  count(RunDetections(b, steps, StepKind::kDetectScale, &Step::detect_scale, &Step::scale_out,
+                      &Backend::DetectScaleFrames));
+  count(RunUpdates(b, steps, StepKind::kUpdateScale, &Step::update_scale,
+                   &Backend::UpdateScaleFrames));
   const bool device_failed = std::any_of(steps.begin(), steps.end(), [](const Step* s) {
     return s->status.code() == absl::StatusCode::kUnavailable;
   });

@@ -13,11 +13,12 @@
 // and their last step returned less than max_wait ago); the first step of a frame also waits
 // for the other running streams (members that stepped within the last second) to start theirs,
 // so that cameras triggered together run together. A lone stream runs without waiting; streams
-// whose frames come at unrelated times pay at most max_wait at the start of a frame. Models live in the shared
-// backend; a member sees only its own (another member's model id is NOT_FOUND), and releases
-// them when it goes. A bad request fails its own member's step only (Backend's per-frame
-// status). A member, like any backend, is used by one thread at a time; members may be used
-// from different threads at once.
+// whose frames come at unrelated times pay at most max_wait at the start of a frame.
+//
+// Models live in the shared backend; a member sees only its own (another member's model id is
+// NOT_FOUND), and releases them when it goes. A bad request fails its own member's step only
+// (Backend's per-frame status). A member, like any backend, is used by one thread at a time;
+// members may be used from different threads at once.
 #ifndef WINGMAN_KERNELS_BATCHING_H_
 #define WINGMAN_KERNELS_BATCHING_H_
 

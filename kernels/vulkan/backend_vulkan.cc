@@ -447,7 +447,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const std::vector<absl::Status> status = RunFrames(
         batch,
         [&](const FrameRequests<TranslationDetectRequest>& work) {
-          return CheckTranslationRequests(work, /*detect=*/true);
+          return CheckTranslationRequests(work);
         },
         [&](const std::vector<int>& frames) { return RunDetectTranslation(batch, frames, out); });
     for (size_t f = 0; f < batch.size(); ++f) {
@@ -460,7 +460,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     *out = RunFrames(
         batch,
         [&](const FrameRequests<TranslationUpdateRequest>& work) {
-          return CheckTranslationRequests(work, /*detect=*/false);
+          return CheckTranslationRequests(work);
         },
         [&](const std::vector<int>& frames) { return RunUpdateTranslation(batch, frames); });
   }
@@ -470,7 +470,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const std::vector<absl::Status> status = RunFrames(
         batch,
         [&](const FrameRequests<ScaleDetectRequest>& work) {
-          return CheckScaleRequests(work, /*detect=*/true);
+          return CheckScaleRequests(work);
         },
         [&](const std::vector<int>& frames) { return RunDetectScale(batch, frames, out); });
     for (size_t f = 0; f < batch.size(); ++f) {
@@ -483,7 +483,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     *out = RunFrames(
         batch,
         [&](const FrameRequests<ScaleUpdateRequest>& work) {
-          return CheckScaleRequests(work, /*detect=*/false);
+          return CheckScaleRequests(work);
         },
         [&](const std::vector<int>& frames) { return RunUpdateScale(batch, frames); });
   }
@@ -569,8 +569,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return status;
   }
 
-  absl::Status CheckTranslationRequests(const FrameRequests<TranslationDetectRequest>& work,
-                                        bool /*detect*/) const {
+  absl::Status CheckTranslationRequests(
+      const FrameRequests<TranslationDetectRequest>& work) const {
     if (auto s = CheckFrame(work.frame); !s.ok()) return s;
     for (const auto& req : work.requests) {
       auto it = translation_.find(req.model);
@@ -585,8 +585,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     return absl::OkStatus();
   }
-  absl::Status CheckTranslationRequests(const FrameRequests<TranslationUpdateRequest>& work,
-                                        bool /*detect*/) const {
+  absl::Status CheckTranslationRequests(
+      const FrameRequests<TranslationUpdateRequest>& work) const {
     if (auto s = CheckFrame(work.frame); !s.ok()) return s;
     for (const auto& req : work.requests) {
       if (translation_.find(req.model) == translation_.end()) {
@@ -598,12 +598,13 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     return absl::OkStatus();
   }
-  absl::Status CheckScaleRequests(const FrameRequests<ScaleDetectRequest>& work,
-                                  bool /*detect*/) const {
+  absl::Status CheckScaleRequests(const FrameRequests<ScaleDetectRequest>& work) const {
     if (auto s = CheckFrame(work.frame); !s.ok()) return s;
     for (const auto& req : work.requests) {
       auto it = scale_.find(req.model);
-      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      if (it == scale_.end()) {
+        return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      }
       if (!it->second.trained) {
         return absl::FailedPreconditionError(
             absl::StrCat("scale model ", req.model, " is untrained"));
@@ -612,8 +613,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     return absl::OkStatus();
   }
-  absl::Status CheckScaleRequests(const FrameRequests<ScaleUpdateRequest>& work,
-                                  bool /*detect*/) const {
+  absl::Status CheckScaleRequests(const FrameRequests<ScaleUpdateRequest>& work) const {
     if (auto s = CheckFrame(work.frame); !s.ok()) return s;
     for (const auto& req : work.requests) {
       if (scale_.find(req.model) == scale_.end()) {
@@ -1366,8 +1366,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // Orders a translation group for recording: windows on their own first, then each union's
   // members together, then the requests that take the spectra of an earlier one on the same
-  // window of the same frame with the same cells (H_t's memory templates, H_rd learning beside H_t: marked in
-  // samples[].follows). Results map back through group.requests.
+  // window of the same frame with the same cells (H_t's memory templates, H_rd learning beside
+  // H_t: marked in samples[].follows). Results map back through group.requests.
   static void OrderGroup(const std::vector<const TranslationModel*>& models,
                          const std::vector<Window>& windows, const std::vector<int>& frame_of,
                          Group* group, std::vector<TranslationSample>* samples) {

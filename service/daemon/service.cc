@@ -48,13 +48,8 @@ absl::StatusOr<std::shared_ptr<kernels::BackendGroup>> WingmanService::SharedBac
     const std::string& kind) {
   auto it = backend_groups_.find(kind);
   if (it != backend_groups_.end() && !it->second->failed()) return it->second;
-  kernels::BackendOptions bo;
-  bo.kind = kind;
-  auto backend = kernels::CreateBackend(bo);
-  if (!backend.ok()) {
-    return absl::Status(backend.status().code(),
-                        absl::StrCat("backend: ", backend.status().message()));
-  }
+  auto backend = CreateSessionBackend(kind);
+  if (!backend.ok()) return backend.status();
   kernels::BackendGroupOptions go;
   go.max_wait = options_.batch_wait;
   auto group = kernels::BackendGroup::Create(*std::move(backend), go);

@@ -78,6 +78,17 @@ bool Watcher::closed() const {
 // ---------------------------------------------------------------------------------------------
 // Session
 
+absl::StatusOr<std::unique_ptr<kernels::Backend>> CreateSessionBackend(const std::string& kind) {
+  kernels::BackendOptions bo;
+  bo.kind = kind;
+  auto backend = kernels::CreateBackend(bo);
+  if (!backend.ok()) {
+    return absl::Status(backend.status().code(),
+                        absl::StrCat("backend: ", backend.status().message()));
+  }
+  return backend;
+}
+
 absl::StatusOr<std::shared_ptr<Session>> Session::Create(SessionConfig config) {
   // The cameras' trackers share the session's backend: its own (one device context per
   // session), or its member of the daemon's shared backend.
@@ -85,14 +96,9 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Create(SessionConfig config) {
   if (config.backend_group != nullptr) {
     shared = config.backend_group->NewMember();
   } else {
-    kernels::BackendOptions bo;
-    bo.kind = config.backend;
-    auto backend = kernels::CreateBackend(bo);
-    if (!backend.ok()) {
-      return absl::Status(backend.status().code(),
-                          absl::StrCat("backend: ", backend.status().message()));
-    }
-    shared = std::move(*backend);
+    auto backend = CreateSessionBackend(config.backend);
+    if (!backend.ok()) return backend.status();
+    shared = *std::move(backend);
   }
   std::vector<std::unique_ptr<Tracker>> trackers;
   for (int c = 0; c < (config.second_camera ? 2 : 1); ++c) {

@@ -117,6 +117,9 @@ class Watcher {
   bool closed_ = false;
 };
 
+// A backend of `kind` for sessions (kernels::CreateBackend), its error prefixed "backend: ".
+absl::StatusOr<std::unique_ptr<kernels::Backend>> CreateSessionBackend(const std::string& kind);
+
 class Session {
  public:
   // Creates the tracker (and its backend) and starts the worker. INVALID_ARGUMENT or

@@ -272,5 +272,29 @@ TEST(RegionCacheTest, OverlappingWindowsKeepTheirOwnRegion) {
   EXPECT_FALSE(cache.Get(frame, needs[0], 1, false)->whole_frame);
 }
 
+// RegionCaches: a frame keeps its cache across its steps whatever frames come between; a done
+// frame's cache serves the next frame; frames in flight get caches of their own, at most
+// kMaxCaches, after which the least recently used one is taken.
+TEST(RegionCachesTest, OneCachePerFrameInFlight) {
+  RegionCaches caches;
+  const cv::Mat f = TexturedBgr(120, 90);
+  RegionCache& a = caches.For({f, 11});
+  RegionCache& b = caches.For({f, 12});  // another stream's frame, while 11 is in flight
+  EXPECT_NE(&a, &b);
+  EXPECT_EQ(&caches.For({f, 11}), &a);  // 11's next step finds its own cache
+  EXPECT_EQ(&caches.For({f, 12}), &b);
+  EXPECT_EQ(caches.size(), 2u);
+  // One stream reporting its frames done keeps using one cache.
+  caches.Done(11);
+  EXPECT_EQ(&caches.For({f, 13}), &a);
+  caches.Done(13);
+  EXPECT_EQ(&caches.For({f, 14}), &a);
+  EXPECT_EQ(caches.size(), 2u);
+  // Frames never reported done: new caches up to the limit, then the least recently used.
+  for (std::uint64_t id = 100; id < 98 + RegionCaches::kMaxCaches; ++id) caches.For({f, id});
+  EXPECT_EQ(caches.size(), RegionCaches::kMaxCaches);
+  EXPECT_EQ(&caches.For({f, 200}), &b);  // 12 was used least recently
+}
+
 }  // namespace
 }  // namespace wingman::kernels::cpu
