@@ -4,7 +4,8 @@
 # GPU: build here (or there) with the release preset, carry build/release, run it there.
 #
 #   ./bench/gpu_check.sh                 # uses build/release, builds it if missing
-#   OUT=/tmp/gpu ./bench/gpu_check.sh    # also keeps kernel_bench.csv and the test logs in $OUT
+#   OUT=/tmp/gpu ./bench/gpu_check.sh    # also keeps kernel_bench.csv, dispatch.csv (the device
+#                                        # time of each step by dispatch) and the logs in $OUT
 #
 # Exit status: 0 when every parity test passed, 1 otherwise.
 set -uo pipefail
@@ -47,7 +48,8 @@ done
 
 echo
 echo "== wingman-kernel-bench =="
-"$BUILD/bin/wingman-kernel-bench" --csv "$OUT/kernel_bench.csv" 2>"$OUT/kernel_bench.log"
+"$BUILD/bin/wingman-kernel-bench" --csv "$OUT/kernel_bench.csv" --dispatch-csv "$OUT/dispatch.csv" \
+  2>"$OUT/kernel_bench.log"
 echo
 echo "== batch-25 speed-up, Vulkan vs CPU (median, same run) =="
 awk -F, 'NR > 1 && $5 == 25 { key = $3 " " $4; if ($1 == "cpu") cpu[key] = $6; if ($1 == "vulkan") vk[key] = $6; dev[$1] = $2 }

@@ -17,6 +17,13 @@
 //   cameras    the same for `batch` targets on `batch` frames of their own (several cameras or
 //              sessions sharing one backend), one call per step over the frames
 // plus the CPU FFT alternatives (backend "cpu-eigen": Eigen's FFT, the same transform).
+//
+// --dispatch-csv FILE also runs detect, scale, frame and cameras on a second Vulkan backend with
+// timestamp queries and breaks each step's device time down by dispatch (median over the runs
+// of each dispatch label's summed GPU time), printed after the table and written as
+//   device,kernel,size,batch,dispatch,count,median_us,share
+// with two more rows per step: dispatch "gpu_total" (all dispatches) and "wall" (the step's
+// wall-clock time on that backend: recording, host preparation, transfers and the wait).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,6 +32,7 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -41,6 +49,7 @@
 #include "kernels/cpu/spectral_cpu.h"
 #include "kernels/vulkan/compute.h"
 #include "kernels/vulkan/features_vulkan.h"
+#include "kernels/vulkan/backend_vulkan.h"
 #include "kernels/vulkan/fft_vulkan.h"
 #include "kernels/vulkan/response_vulkan.h"
 #include "kernels/vulkan/spectral_vulkan.h"
@@ -56,6 +65,7 @@ using Clock = std::chrono::steady_clock;
 
 struct Options {
   std::string csv;
+  std::string dispatch_csv;  // per-dispatch breakdown (timestamps) of the Vulkan steps
   bool quick = false;  // one small size, batches 1 and 25, few repetitions (CI smoke run)
   int device = -1;
   double budget_s = 0.4;  // time per measurement
@@ -67,6 +77,15 @@ struct Row {
   std::string backend, device, kernel;
   int size = 0, batch = 0;
   double median_us = 0, p95_us = 0, patches_per_s = 0;
+};
+
+// One dispatch label of one step on the timestamped Vulkan backend.
+struct DispatchRow {
+  std::string kernel, dispatch;
+  int size = 0, batch = 0;
+  int count = 0;         // dispatches with this label in one run of the step
+  double median_us = 0;  // median over the runs of their summed GPU time
+  double share = 0;      // of the median gpu_total
 };
 
 // Runs fn until the budget is spent (at least 3, at most 200 times, after one warm-up call).
@@ -140,7 +159,9 @@ class Bench {
       }
     }
     PrintTable();
+    if (!options_.dispatch_csv.empty()) PrintDispatches();
     if (!options_.csv.empty() && !WriteCsv()) return 1;
+    if (!options_.dispatch_csv.empty() && !WriteDispatchCsv()) return 1;
     return 0;
   }
 
@@ -323,6 +344,11 @@ class Bench {
     if (vk) MeasureBackend("vulkan", size, batch, frame, windows);
   }
 
+  // What a step of RunSteps is handed to: a wall-clock row (Add) or the per-dispatch breakdown
+  // on a timestamped Vulkan backend (Profile).
+  using Measure =
+      std::function<void(const std::string& kernel, const std::function<bool()>& step)>;
+
   void MeasureBackend(const std::string& kind, int size, int batch, const cv::Mat& frame,
                       const std::vector<kernels::Window>& windows) {
     kernels::BackendOptions bopts;
@@ -336,7 +362,79 @@ class Bench {
       std::cerr << "  " << kind << ": " << backend.status() << "\n";
       return;
     }
-    kernels::Backend& b = **backend;
+    RunSteps(**backend, size, batch, frame, windows,
+             [&](const std::string& kernel, const std::function<bool()>& step) {
+               Add(kind, kernel, size, batch, Time(step, options_.budget_s));
+             });
+    if (kind != "vulkan" || options_.dispatch_csv.empty()) return;
+    // The breakdown on a backend of its own, so that the queries cost the rows above nothing.
+    kernels::VulkanBackendOptions vopts;
+    vopts.device_index = options_.device;
+    vopts.timestamps = true;
+    auto timed = kernels::CreateVulkanBackend(vopts);
+    kernels::VulkanBackendInfo* info = timed.ok() ? kernels::AsVulkanBackend(timed->get()) : nullptr;
+    if (info == nullptr) {
+      std::cerr << "  vulkan (timestamps): " << (timed.ok() ? "not a Vulkan backend" : timed.status().ToString()) << "\n";
+      return;
+    }
+    RunSteps(**timed, size, batch, frame, windows,
+             [&](const std::string& kernel, const std::function<bool()>& step) {
+               Profile(info, kernel, size, batch, step);
+             });
+  }
+
+  // Breaks one step down by dispatch: runs it like Time (the same budget, at most 50 runs) and
+  // collects every run's timestamped dispatches.
+  void Profile(kernels::VulkanBackendInfo* info, const std::string& kernel, int size, int batch,
+               const std::function<bool()>& step) {
+    info->TakeDispatchTimings();  // the setup's
+    if (!step()) return;          // warm-up
+    info->TakeDispatchTimings();
+    std::map<std::string, std::vector<double>> per_label;
+    std::map<std::string, int> counts;
+    std::vector<double> gpu, wall;
+    const auto start = Clock::now();
+    while (wall.size() < 3 ||
+           (std::chrono::duration<double>(Clock::now() - start).count() < options_.budget_s &&
+            wall.size() < 50)) {
+      const auto t0 = Clock::now();
+      if (!step()) return;
+      wall.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      std::map<std::string, double> run;
+      counts.clear();
+      double total = 0;
+      for (const kernels::vulkan::DispatchTiming& t : info->TakeDispatchTimings()) {
+        run[t.label] += 1e3 * t.milliseconds;
+        ++counts[t.label];
+        total += 1e3 * t.milliseconds;
+      }
+      if (run.empty()) {
+        if (!warned_no_timestamps_) {
+          std::cerr << "  vulkan: the device reports no timestamps; no dispatch breakdown\n";
+          warned_no_timestamps_ = true;
+        }
+        return;
+      }
+      for (const auto& [label, us] : run) per_label[label].push_back(us);
+      gpu.push_back(total);
+    }
+    const double gpu_median = Quantile(gpu, 0.5);
+    auto add = [&](const std::string& dispatch, int count, double us) {
+      dispatch_rows_.push_back({kernel, dispatch, size, batch, count, us,
+                                gpu_median > 0 ? us / gpu_median : 0});
+    };
+    int all = 0;
+    for (const auto& [label, us] : per_label) {
+      add(label, counts[label], Quantile(us, 0.5));
+      all += counts[label];
+    }
+    add("gpu_total", all, gpu_median);
+    add("wall", all, Quantile(wall, 0.5));
+  }
+
+  // The steps the tracker calls, through kernels::Backend: detect, scale, frame, cameras.
+  void RunSteps(kernels::Backend& b, int size, int batch, const cv::Mat& frame,
+                const std::vector<kernels::Window>& windows, const Measure& measure) {
     kernels::TranslationSpec tspec;
     tspec.cells = {size, size};
     tspec.label_sigma = size / 16.f;
@@ -358,7 +456,6 @@ class Bench {
     }
     std::vector<kernels::TranslationDetectResult> tout;
     std::vector<kernels::ScaleDetectResult> sout;
-    const double budget = options_.budget_s;
     // detect: a block search, translation only: n x n blocks (batch = n^2, else a row of
     // `batch`) of one target's model over an area of (n + 1) / 2 windows a side (the tracker's
     // 3x3 over 2x and 5x5 over 3x), spaced by whole cells as the tracker places them, so the
@@ -376,13 +473,11 @@ class Bench {
                            mid.y + (static_cast<float>(i / cols) - 0.5f * (rows - 1)) * spacing},
                           windows[0].size};
     }
-    Add(kind, "detect", size, batch,
-        Time([&] { return b.DetectTranslation(f, blocks, &tout).ok(); }, budget));
-    Add(kind, "scale", size, batch, Time([&] { return b.DetectScale(f, sreq, &sout).ok(); },
-                                         budget));
-    Add(kind, "frame", size, batch, Time([&] {
-          return b.DetectTranslation(f, treq, &tout).ok() && b.DetectScale(f, sreq, &sout).ok();
-        }, budget));
+    measure("detect", [&] { return b.DetectTranslation(f, blocks, &tout).ok(); });
+    measure("scale", [&] { return b.DetectScale(f, sreq, &sout).ok(); });
+    measure("frame", [&] {
+      return b.DetectTranslation(f, treq, &tout).ok() && b.DetectScale(f, sreq, &sout).ok();
+    });
 
     // cameras: `batch` targets, each with models of its own on a frame of its own (the cameras
     // or sessions of a shared backend, kernels/batching.h), a tracker frame each, one call per
@@ -403,7 +498,7 @@ class Bench {
     std::vector<kernels::FrameRequests<kernels::ScaleDetectRequest>> cam_sw(batch);
     std::vector<kernels::FrameResults<kernels::TranslationDetectResult>> cam_tr;
     std::vector<kernels::FrameResults<kernels::ScaleDetectResult>> cam_sr;
-    Add(kind, "cameras", size, batch, Time([&] {
+    measure("cameras", [&] {
           for (int i = 0; i < batch; ++i) {
             cam_frames[i] = {frame, kernels::NewFrameId()};
             cam_tw[i] = {cam_frames[i], {&cam_t[i], 1}};
@@ -417,7 +512,7 @@ class Bench {
             b.FrameDone(cam_frames[i].id);
           }
           return ok;
-        }, budget));
+        });
   }
 
   // Device buffers of one (size, batch): regions, patches, features/spectra, model, responses.
@@ -554,6 +649,64 @@ class Bench {
     }
   }
 
+  // Per step, the device time by dispatch: the largest first, at most 6, the rest summed.
+  void PrintDispatches() const {
+    if (dispatch_rows_.empty()) return;
+    std::printf("\nVulkan device time by dispatch (%s; timestamps, median over the runs):\n",
+                vk_device_.c_str());
+    for (size_t i = 0; i < dispatch_rows_.size();) {
+      size_t end = i;
+      while (end < dispatch_rows_.size() && dispatch_rows_[end].kernel == dispatch_rows_[i].kernel &&
+             dispatch_rows_[end].size == dispatch_rows_[i].size &&
+             dispatch_rows_[end].batch == dispatch_rows_[i].batch) {
+        ++end;
+      }
+      std::vector<DispatchRow> labels;
+      double gpu = 0, wall = 0;
+      for (size_t j = i; j < end; ++j) {
+        const DispatchRow& r = dispatch_rows_[j];
+        if (r.dispatch == "gpu_total") gpu = r.median_us;
+        else if (r.dispatch == "wall") wall = r.median_us;
+        else labels.push_back(r);
+      }
+      std::sort(labels.begin(), labels.end(),
+                [](const DispatchRow& a, const DispatchRow& b) { return a.median_us > b.median_us; });
+      const DispatchRow& r = dispatch_rows_[i];
+      std::string line = absl::StrCat("  ", r.kernel, " ", r.size, "x", r.size, " batch ", r.batch,
+                                      ": wall ", static_cast<int>(wall), " us, device ",
+                                      static_cast<int>(gpu), " us");
+      double rest = 0;
+      for (size_t j = 0; j < labels.size(); ++j) {
+        if (j < 6) {
+          absl::StrAppend(&line, j == 0 ? ": " : ", ", labels[j].dispatch, " x", labels[j].count,
+                          " ", static_cast<int>(labels[j].median_us), " (",
+                          static_cast<int>(100 * labels[j].share + 0.5), "%)");
+        } else {
+          rest += labels[j].median_us;
+        }
+      }
+      if (rest > 0) absl::StrAppend(&line, ", others ", static_cast<int>(rest));
+      std::printf("%s\n", line.c_str());
+      i = end;
+    }
+  }
+
+  bool WriteDispatchCsv() const {
+    std::ofstream out(options_.dispatch_csv);
+    if (!out) {
+      std::cerr << "wingman-kernel-bench: cannot write " << options_.dispatch_csv << "\n";
+      return false;
+    }
+    std::string device = vk_device_;
+    std::replace(device.begin(), device.end(), ',', ' ');
+    out << "device,kernel,size,batch,dispatch,count,median_us,share\n";
+    for (const DispatchRow& r : dispatch_rows_) {
+      out << device << "," << r.kernel << "," << r.size << "x" << r.size << "," << r.batch << ","
+          << r.dispatch << "," << r.count << "," << r.median_us << "," << r.share << "\n";
+    }
+    return static_cast<bool>(out);
+  }
+
   bool WriteCsv() const {
     std::ofstream out(options_.csv);
     if (!out) {
@@ -579,6 +732,8 @@ class Bench {
   std::unique_ptr<kernels::vulkan::SpectralKernels> spectral_;
   std::unique_ptr<kernels::vulkan::ResponseKernels> response_;
   std::vector<Row> rows_;
+  std::vector<DispatchRow> dispatch_rows_;
+  bool warned_no_timestamps_ = false;
 };
 
 std::vector<int> ParseList(const std::string& s, bool* ok) {
@@ -604,8 +759,9 @@ std::vector<int> ParseList(const std::string& s, bool* ok) {
 
 int Usage(const char* error) {
   if (error != nullptr) std::cerr << "wingman-kernel-bench: " << error << "\n";
-  std::cerr << "usage: wingman-kernel-bench [--csv FILE] [--sizes 32,64,128] [--batches 1,9,25,64]\n"
-               "                            [--device N] [--budget SECONDS] [--quick]\n";
+  std::cerr << "usage: wingman-kernel-bench [--csv FILE] [--dispatch-csv FILE] [--sizes 32,64,128]\n"
+               "                            [--batches 1,9,25,64] [--device N] [--budget SECONDS]\n"
+               "                            [--quick]\n";
   return error != nullptr ? 2 : 0;
 }
 
@@ -625,11 +781,12 @@ int main(int argc, char** argv) {
       options.sizes = {32};
       options.batches = {1, 25};
       options.budget_s = 0.05;
-    } else if (a == "--csv" || a == "--sizes" || a == "--batches" || a == "--device" ||
+    } else if (a == "--csv" || a == "--dispatch-csv" || a == "--sizes" || a == "--batches" || a == "--device" ||
                a == "--budget") {
       const char* v = value();
       if (v == nullptr) return Usage((a + " needs a value").c_str());
       if (a == "--csv") options.csv = v;
+      if (a == "--dispatch-csv") options.dispatch_csv = v;
       if (a == "--sizes") options.sizes = wingman::bench::ParseList(v, &ok);
       if (a == "--batches") options.batches = wingman::bench::ParseList(v, &ok);
       if (a == "--device") options.device = std::atoi(v);

@@ -181,6 +181,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     return out;
   }
+  std::vector<vulkan::DispatchTiming> TakeDispatchTimings() override {
+    std::vector<vulkan::DispatchTiming> out;
+    out.swap(kept_timings_);
+    return out;
+  }
   void InjectDeviceLossForTesting() override { inject_loss_ = true; }
 
   // ------------------------------------------------------------------ Backend
@@ -891,6 +896,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   vulkan::Status Init(const VulkanBackendOptions& options) {
     vulkan::RecorderOptions ropts;
     ropts.timestamps = options.timestamps;
+    // A batch of 64 windows at 128x128 cells records a few hundred dispatches.
+    ropts.max_timed_dispatches = 4096;
     auto recorder = vulkan::Recorder::Create(*context_, ropts);
     if (!recorder.ok()) return recorder.status();
     recorder_ = *std::move(recorder);
@@ -929,6 +936,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     vulkan::Status s = recorder_->Submit();
     if (!s.ok()) return Fail(s);
     ++submissions_;
+    for (const vulkan::DispatchTiming& t : recorder_->timings()) {
+      if (kept_timings_.size() >= kMaxKeptTimings) break;
+      kept_timings_.push_back(t);
+    }
     return absl::OkStatus();
   }
 
@@ -1588,6 +1599,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   absl::Status broken_;
   bool inject_loss_ = false;
   int submissions_ = 0;
+  std::vector<vulkan::DispatchTiming> kept_timings_;  // TakeDispatchTimings
 };
 
 }  // namespace

@@ -27,13 +27,16 @@
 
 #include "absl/status/statusor.h"
 #include "kernels/backend.h"
+#include "kernels/vulkan/compute.h"
 
 namespace wingman::kernels {
 
 struct VulkanBackendOptions {
   int device_index = -1;    // -1: the first discrete GPU, else integrated, virtual, CPU (lavapipe)
   bool validation = false;  // VK_LAYER_KHRONOS_validation (also WINGMAN_VK_VALIDATION=1)
-  bool timestamps = false;  // per-dispatch GPU timings of the last call (last_timings())
+  // Per-dispatch GPU timings (timestamp queries) of every submission: last_timings(),
+  // TakeDispatchTimings(). Costs two queries a dispatch; off for tracking.
+  bool timestamps = false;
   // Models and intermediates in device memory never mapped, even where it is host-visible, so
   // that the host reaches them through staging as on a discrete GPU (tests; also
   // WINGMAN_VK_FORCE_STAGING=1).
@@ -51,6 +54,12 @@ class VulkanBackendInfo {
   // Dispatches, barriers and per-dispatch timings ("label ms; ...") of the last submission.
   virtual int last_dispatch_count() const = 0;
   virtual std::string last_timings() const = 0;
+  // Every timed dispatch of the submissions since the previous call, in order, and forgets
+  // them: what a step of several submissions (a frame: translation, then scale) spent on the
+  // device, dispatch by dispatch. Empty unless the backend has timestamps on a device that
+  // supports them; at most kMaxKeptTimings are kept between calls (the oldest stay).
+  static constexpr std::size_t kMaxKeptTimings = 1 << 16;
+  virtual std::vector<vulkan::DispatchTiming> TakeDispatchTimings() = 0;
   // Translation windows of the last Detect/UpdateTranslation call whose spectra were computed
   // (requests on a window that an earlier request of the call shares are not counted).
   virtual int last_translation_samples() const = 0;

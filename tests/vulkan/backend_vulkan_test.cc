@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <memory>
+#include <set>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -173,6 +174,62 @@ TEST_F(VulkanBackendTest, BlockSearchBatchIsOneSubmissionAndMatchesSingleCalls) 
   ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&rq_v[3], 1}, &single).ok());
   EXPECT_EQ(info_->last_dispatch_count(), batch_dispatches);
   ExpectSameDetection(rv[3], single[0], "single vs batched");
+}
+
+// With timestamps on, every submission's dispatches are kept until TakeDispatchTimings: a step of
+// two submissions (translation, then scale) is broken down dispatch by dispatch, and results are
+// those of a backend without timestamps. Without timestamps nothing is kept.
+TEST_F(VulkanBackendTest, DispatchTimingsCoverEverySubmissionUntilTaken) {
+  EXPECT_TRUE(info_->TakeDispatchTimings().empty());  // this fixture's backend has none
+  VulkanBackendOptions options;
+  options.validation = true;
+  options.timestamps = true;
+  auto timed = CreateVulkanBackend(options);
+  ASSERT_TRUE(timed.ok()) << timed.status();
+  VulkanBackendInfo* tinfo = AsVulkanBackend(timed->get());
+  ASSERT_NE(tinfo, nullptr);
+  const TranslationSpec spec = Spec({32, 32}, 0.f);
+  auto mt = (*timed)->CreateTranslationModel(spec);
+  auto mv = vulkan_->CreateTranslationModel(spec);
+  ScaleSpec sspec;
+  sspec.patch_px = {24, 20};
+  auto st = (*timed)->CreateScaleModel(sspec);
+  ASSERT_TRUE(mt.ok() && mv.ok() && st.ok());
+  const Frame f0{TexturedFrame(CV_8UC1, 5), 301};
+  const Window w{{320.f, 215.f}, {140.f, 140.f}};
+  ASSERT_TRUE((*timed)->UpdateTranslation(f0, {{*mt, w, 1.f}}).ok());
+  ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{*mv, w, 1.f}}).ok());
+  ASSERT_TRUE((*timed)->UpdateScale(f0, {{*st, w.center, {56.f, 56.f}, 1.f}}).ok());
+  const bool supported = !tinfo->TakeDispatchTimings().empty();
+  if (!supported) GTEST_SKIP() << "the device reports no timestamps";
+
+  const TranslationDetectRequest rt{*mt, w, false}, rv{*mv, w, false};
+  std::vector<TranslationDetectResult> dt, dv;
+  ASSERT_TRUE((*timed)->DetectTranslation(f0, {&rt, 1}, &dt).ok());
+  const int translation_dispatches = tinfo->last_dispatch_count();
+  const ScaleDetectRequest sr{*st, w.center, {56.f, 56.f}};
+  std::vector<ScaleDetectResult> ds;
+  ASSERT_TRUE((*timed)->DetectScale(f0, {&sr, 1}, &ds).ok());
+  const int scale_dispatches = tinfo->last_dispatch_count();
+  const std::vector<vulkan::DispatchTiming> timings = tinfo->TakeDispatchTimings();
+  EXPECT_EQ(static_cast<int>(timings.size()), translation_dispatches + scale_dispatches);
+  std::set<std::string> labels;
+  for (const vulkan::DispatchTiming& t : timings) {
+    EXPECT_GE(t.milliseconds, 0.0) << t.label;
+    labels.insert(t.label);
+  }
+  for (const char* want : {"sample", "fhog_histogram", "fhog_features", "correlate", "peak",
+                           "scale_transform", "scale_peak"}) {
+    EXPECT_EQ(labels.count(want), 1u) << want;
+  }
+  EXPECT_EQ(timings.back().label, "scale_peak");  // in submission order
+  EXPECT_TRUE(tinfo->TakeDispatchTimings().empty());
+  // The queries change nothing of the results.
+  ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&rv, 1}, &dv).ok());
+  EXPECT_NEAR(dt[0].psr, dv[0].psr, 1e-5f * std::abs(dv[0].psr));
+  EXPECT_NEAR(dt[0].shift_cells.x, dv[0].shift_cells.x, 1e-5f);
+  EXPECT_NEAR(dt[0].shift_cells.y, dv[0].shift_cells.y, 1e-5f);
+  EXPECT_EQ(tinfo->validation_error_count(), 0);
 }
 
 // Overlapping blocks on one cell grid (the tracker's block search) share their features on both

@@ -1,7 +1,12 @@
-# Runs wingman-kernel-bench --quick --csv OUT and checks the CSV: the exact header, rows for both
-# backends, every kernel, and positive timings.
-execute_process(COMMAND ${BENCH} --quick --csv ${OUT} RESULT_VARIABLE rc OUTPUT_VARIABLE out
-                ERROR_VARIABLE err)
+cmake_policy(SET CMP0057 NEW)  # if(... IN_LIST ...)
+# Runs wingman-kernel-bench --quick --csv OUT --dispatch-csv OUT.dispatch.csv and checks the
+# CSVs: the exact headers, rows for both backends, every kernel, and positive timings; on a
+# Vulkan device with timestamps, a per-dispatch breakdown of every backend step (its total, and
+# labels of their own, fHOG's among them).
+set(DISPATCH ${OUT}.dispatch.csv)
+file(REMOVE ${OUT} ${DISPATCH})
+execute_process(COMMAND ${BENCH} --quick --csv ${OUT} --dispatch-csv ${DISPATCH}
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "wingman-kernel-bench failed (${rc}):\n${out}\n${err}")
 endif()
@@ -28,4 +33,40 @@ foreach(kernel features fft correlate peak detect scale frame cameras)
     endif()
   endforeach()
 endforeach()
+
+# The dispatch breakdown (written even when empty: no Vulkan device or no timestamps).
+file(STRINGS ${DISPATCH} dlines)
+list(GET dlines 0 dheader)
+if(NOT dheader STREQUAL "device,kernel,size,batch,dispatch,count,median_us,share")
+  message(FATAL_ERROR "unexpected dispatch CSV header: ${dheader}")
+endif()
+list(LENGTH dlines dcount)
+if("vulkan" IN_LIST backends AND NOT err MATCHES "reports no timestamps")
+  foreach(kernel detect scale frame cameras)
+    foreach(batch 1 25)
+      set(total "")
+      set(sum 0)
+      foreach(line IN LISTS dlines)
+        if(line MATCHES "^[^,]*,${kernel},32x32,${batch},([a-z0-9_]+),([0-9]+),([0-9.e+-]+),[0-9.e+-]+$")
+          set(label ${CMAKE_MATCH_1})
+          set(us ${CMAKE_MATCH_3})
+          if(label STREQUAL "gpu_total")
+            set(total ${us})
+          elseif(NOT label STREQUAL "wall")
+            math(EXPR sum "${sum} + 1")
+            set(labels_${kernel}_${batch} "${labels_${kernel}_${batch}} ${label}")
+          endif()
+        endif()
+      endforeach()
+      if(total STREQUAL "" OR sum LESS 3)
+        message(FATAL_ERROR "no dispatch breakdown for ${kernel} batch ${batch} in ${DISPATCH}:\n${out}")
+      endif()
+      if(NOT labels_${kernel}_${batch} MATCHES "fhog_features")
+        message(FATAL_ERROR "${kernel} batch ${batch}: no fhog_features dispatch (${labels_${kernel}_${batch}})")
+      endif()
+    endforeach()
+  endforeach()
+elseif(dcount GREATER 1)
+  message(FATAL_ERROR "dispatch rows without a timed Vulkan device:\n${dlines}")
+endif()
 message(STATUS "${out}")
