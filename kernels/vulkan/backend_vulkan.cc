@@ -174,6 +174,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   int last_dispatch_count() const override { return recorder_->last_dispatch_count(); }
   int last_translation_samples() const override { return last_translation_samples_; }
   int submission_count() const override { return submissions_; }
+  std::uint64_t descriptor_sets_allocated() const override { return recorder_->sets_allocated(); }
   std::string last_timings() const override {
     std::string out;
     for (const auto& t : recorder_->timings()) {

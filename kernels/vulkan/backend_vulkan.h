@@ -65,6 +65,9 @@ class VulkanBackendInfo {
   virtual int last_translation_samples() const = 0;
   // Submissions since the backend was made: one per step call, whatever the number of frames.
   virtual int submission_count() const = 0;
+  // Descriptor sets allocated since the backend was made (vulkan::Recorder::sets_allocated):
+  // once per shader and buffer combination, none in a steady stream of frames.
+  virtual std::uint64_t descriptor_sets_allocated() const = 0;
   // Makes the next submission fail as if the device were lost (tests of the error path).
   virtual void InjectDeviceLossForTesting() = 0;
 };

@@ -12,6 +12,7 @@ ComputePipeline::ComputePipeline(VkDevice device, std::string name, std::vector<
                                  std::uint32_t push_constant_bytes)
     : device_(device),
       name_(std::move(name)),
+      id_(NextObjectId()),
       bindings_(std::move(bindings)),
       push_constant_bytes_(push_constant_bytes) {}
 
@@ -140,35 +141,111 @@ Status Recorder::Begin() {
   return OkStatus();
 }
 
-Result<VkDescriptorSet> Recorder::AllocateSet(const ComputePipeline& pipeline) {
+std::size_t Recorder::SetKeyHash::operator()(const SetKey& key) const {
+  std::size_t h = 1469598103934665603ull;
+  for (std::uint64_t id : key.ids) h = (h ^ static_cast<std::size_t>(id)) * 1099511628211ull;
+  return h;
+}
+
+// A new set of the pipeline's layout from the first pool with room, a new pool if none has.
+Result<VkDescriptorSet> Recorder::AllocateSet(const ComputePipeline& pipeline,
+                                              VkDescriptorPool* pool) {
   const VkDevice device = context_.device();
-  if (pools_in_use_ == 0 || sets_in_last_pool_ == kSetsPerPool) {
-    if (pools_in_use_ == descriptor_pools_.size()) {
-      VkDescriptorPoolSize size{};
-      size.type = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-      size.descriptorCount = kSetsPerPool * kMaxBindings;
-      VkDescriptorPoolCreateInfo info{};
-      info.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
-      info.maxSets = kSetsPerPool;
-      info.poolSizeCount = 1;
-      info.pPoolSizes = &size;
-      VkDescriptorPool pool = VK_NULL_HANDLE;
-      WINGMAN_VK_RETURN_IF_ERROR(vkCreateDescriptorPool(device, &info, nullptr, &pool));
-      descriptor_pools_.push_back(pool);
-    }
-    ++pools_in_use_;
-    sets_in_last_pool_ = 0;
-  }
   const VkDescriptorSetLayout layout = pipeline.set_layout();
   VkDescriptorSetAllocateInfo alloc{};
   alloc.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO;
-  alloc.descriptorPool = descriptor_pools_[pools_in_use_ - 1];
   alloc.descriptorSetCount = 1;
   alloc.pSetLayouts = &layout;
   VkDescriptorSet set = VK_NULL_HANDLE;
+  for (VkDescriptorPool p : descriptor_pools_) {
+    alloc.descriptorPool = p;
+    const VkResult r = vkAllocateDescriptorSets(device, &alloc, &set);
+    if (r == VK_SUCCESS) {
+      *pool = p;
+      return set;
+    }
+    if (r != VK_ERROR_OUT_OF_POOL_MEMORY && r != VK_ERROR_FRAGMENTED_POOL) {
+      WINGMAN_VK_RETURN_IF_ERROR(r);
+    }
+  }
+  VkDescriptorPoolSize size{};
+  size.type = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+  size.descriptorCount = kSetsPerPool * kMaxBindings;
+  VkDescriptorPoolCreateInfo info{};
+  info.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
+  info.flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT;
+  info.maxSets = kSetsPerPool;
+  info.poolSizeCount = 1;
+  info.pPoolSizes = &size;
+  VkDescriptorPool created = VK_NULL_HANDLE;
+  WINGMAN_VK_RETURN_IF_ERROR(vkCreateDescriptorPool(device, &info, nullptr, &created));
+  descriptor_pools_.push_back(created);
+  alloc.descriptorPool = created;
   WINGMAN_VK_RETURN_IF_ERROR(vkAllocateDescriptorSets(device, &alloc, &set));
-  ++sets_in_last_pool_;
+  *pool = created;
   return set;
+}
+
+// Frees the least recently used sets that the recording under way does not bind until the
+// cache is below its bound (sets of destroyed buffers are never looked up again: they age out).
+void Recorder::EvictSets() {
+  const std::size_t bound = static_cast<std::size_t>(std::max(1, options_.max_cached_sets));
+  if (sets_.size() < bound) return;
+  std::vector<std::pair<std::uint64_t, const SetKey*>> by_age;
+  for (const auto& [key, cached] : sets_) {
+    if (cached.last_used < recording_number_) by_age.push_back({cached.last_used, &key});
+  }
+  std::sort(by_age.begin(), by_age.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  // Down to three quarters of the bound, so that eviction is not paid on every new set.
+  const std::size_t target = bound - bound / 4;
+  std::vector<SetKey> evict;
+  for (const auto& [age, key] : by_age) {
+    if (sets_.size() - evict.size() <= target) break;
+    evict.push_back(*key);
+  }
+  for (const SetKey& key : evict) {
+    const auto it = sets_.find(key);
+    vkFreeDescriptorSets(context_.device(), it->second.pool, 1, &it->second.set);
+    sets_.erase(it);
+  }
+}
+
+Result<VkDescriptorSet> Recorder::SetFor(const ComputePipeline& pipeline,
+                                         Span<const Buffer* const> buffers) {
+  SetKey key;
+  key.ids.reserve(buffers.size() + 1);
+  key.ids.push_back(pipeline.id());
+  for (const Buffer* b : buffers) key.ids.push_back(b->id());
+  if (const auto it = sets_.find(key); it != sets_.end()) {
+    it->second.last_used = recording_number_;
+    return it->second.set;
+  }
+  EvictSets();
+  CachedSet cached;
+  Result<VkDescriptorSet> set = AllocateSet(pipeline, &cached.pool);
+  if (!set.ok()) return set.status();
+  cached.set = *set;
+  cached.last_used = recording_number_;
+  ++sets_allocated_;
+
+  std::vector<VkDescriptorBufferInfo> infos(buffers.size());
+  std::vector<VkWriteDescriptorSet> writes(buffers.size());
+  for (std::size_t i = 0; i < buffers.size(); ++i) {
+    infos[i].buffer = buffers[i]->handle();
+    infos[i].offset = 0;
+    infos[i].range = VK_WHOLE_SIZE;
+    writes[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
+    writes[i].dstSet = cached.set;
+    writes[i].dstBinding = static_cast<std::uint32_t>(i);
+    writes[i].descriptorCount = 1;
+    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    writes[i].pBufferInfo = &infos[i];
+  }
+  vkUpdateDescriptorSets(context_.device(), static_cast<std::uint32_t>(writes.size()),
+                         writes.data(), 0, nullptr);
+  sets_.emplace(std::move(key), cached);
+  return cached.set;
 }
 
 Status Recorder::Dispatch(const ComputePipeline& pipeline, Span<const Buffer* const> buffers,
@@ -202,24 +279,8 @@ Status Recorder::Dispatch(const ComputePipeline& pipeline, Span<const Buffer* co
     Status status = Begin();
     if (!status.ok()) return status;
   }
-  Result<VkDescriptorSet> set = AllocateSet(pipeline);
+  Result<VkDescriptorSet> set = SetFor(pipeline, buffers);
   if (!set.ok()) return set.status();
-
-  std::vector<VkDescriptorBufferInfo> infos(buffers.size());
-  std::vector<VkWriteDescriptorSet> writes(buffers.size());
-  for (std::size_t i = 0; i < buffers.size(); ++i) {
-    infos[i].buffer = buffers[i]->handle();
-    infos[i].offset = 0;
-    infos[i].range = VK_WHOLE_SIZE;
-    writes[i].sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
-    writes[i].dstSet = *set;
-    writes[i].dstBinding = static_cast<std::uint32_t>(i);
-    writes[i].descriptorCount = 1;
-    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    writes[i].pBufferInfo = &infos[i];
-  }
-  vkUpdateDescriptorSets(context_.device(), static_cast<std::uint32_t>(writes.size()),
-                         writes.data(), 0, nullptr);
 
   // Hazards against the dispatches since the last barrier.
   bool need_barrier = false;
@@ -272,11 +333,7 @@ Status Recorder::Dispatch(const ComputePipeline& pipeline, Span<const Buffer* co
 void Recorder::ResetRecording() {
   const VkDevice device = context_.device();
   vkResetCommandPool(device, command_pool_, 0);
-  for (std::size_t i = 0; i < pools_in_use_; ++i) {
-    vkResetDescriptorPool(device, descriptor_pools_[i], 0);
-  }
-  pools_in_use_ = 0;
-  sets_in_last_pool_ = 0;
+  ++recording_number_;  // the cached sets stay
   recording_ = false;
   last_dispatches_ = dispatches_;
   last_barriers_ = barriers_;

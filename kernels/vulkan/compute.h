@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <unordered_set>
 #include <vector>
 
@@ -38,6 +39,7 @@ class ComputePipeline {
   ~ComputePipeline();
 
   const std::string& name() const { return name_; }
+  std::uint64_t id() const { return id_; }  // unique in the process (NextObjectId)
   const std::vector<Access>& bindings() const { return bindings_; }
   std::uint32_t push_constant_bytes() const { return push_constant_bytes_; }
   VkPipeline pipeline() const { return pipeline_; }
@@ -50,6 +52,7 @@ class ComputePipeline {
 
   VkDevice device_;
   std::string name_;
+  std::uint64_t id_;
   std::vector<Access> bindings_;
   std::uint32_t push_constant_bytes_;
   VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
@@ -62,6 +65,9 @@ struct RecorderOptions {
   bool timestamps = false;
   // Dispatches timed per submission; later ones in the same submission are not timed.
   int max_timed_dispatches = 256;
+  // Descriptor sets kept for reuse (one per pipeline and buffer combination seen); beyond it
+  // the least recently used ones not needed by the recording under way are freed.
+  int max_cached_sets = 1024;
 };
 
 struct DispatchTiming {
@@ -104,16 +110,39 @@ class Recorder {
   const std::vector<DispatchTiming>& timings() const { return timings_; }
   int last_dispatch_count() const { return last_dispatches_; }
   int last_barrier_count() const { return last_barriers_; }
+  // Descriptor sets allocated (and written) since the recorder was made, and those cached now.
+  // A dispatch of a pipeline on buffers it has run on before reuses that set: a tracker's steady
+  // frames, on the same workspace buffers, allocate and write none.
+  std::uint64_t sets_allocated() const { return sets_allocated_; }
+  std::size_t sets_cached() const { return sets_.size(); }
 
  private:
   Recorder(const VulkanContext& context, const RecorderOptions& options);
   Status Init();
   Status Begin();
-  Result<VkDescriptorSet> AllocateSet(const ComputePipeline& pipeline);
+  // The set of `pipeline` on `buffers`: the cached one, else a new one, written once.
+  Result<VkDescriptorSet> SetFor(const ComputePipeline& pipeline,
+                                 Span<const Buffer* const> buffers);
+  Result<VkDescriptorSet> AllocateSet(const ComputePipeline& pipeline, VkDescriptorPool* pool);
+  void EvictSets();
   void ResetRecording();
 
-  static constexpr std::uint32_t kSetsPerPool = 64;
+  static constexpr std::uint32_t kSetsPerPool = 256;
   static constexpr std::uint32_t kMaxBindings = 16;
+
+  // Cached descriptor sets, keyed by the pipeline's and the buffers' object ids.
+  struct SetKey {
+    std::vector<std::uint64_t> ids;  // pipeline, then binding 0..n-1
+    bool operator==(const SetKey& other) const { return ids == other.ids; }
+  };
+  struct SetKeyHash {
+    std::size_t operator()(const SetKey& key) const;
+  };
+  struct CachedSet {
+    VkDescriptorSet set = VK_NULL_HANDLE;
+    VkDescriptorPool pool = VK_NULL_HANDLE;
+    std::uint64_t last_used = 0;  // the recording (submission number) that last bound it
+  };
 
   const VulkanContext& context_;
   RecorderOptions options_;
@@ -122,9 +151,10 @@ class Recorder {
   VkCommandBuffer command_buffer_ = VK_NULL_HANDLE;
   VkFence fence_ = VK_NULL_HANDLE;
   VkQueryPool query_pool_ = VK_NULL_HANDLE;
-  std::vector<VkDescriptorPool> descriptor_pools_;
-  std::uint32_t sets_in_last_pool_ = 0;
-  std::size_t pools_in_use_ = 0;
+  std::vector<VkDescriptorPool> descriptor_pools_;  // created with FREE_DESCRIPTOR_SET
+  std::unordered_map<SetKey, CachedSet, SetKeyHash> sets_;
+  std::uint64_t recording_number_ = 1;
+  std::uint64_t sets_allocated_ = 0;
 
   bool recording_ = false;
   int dispatches_ = 0;

@@ -1,5 +1,6 @@
 #include "kernels/vulkan/vulkan_context.h"
 
+#include <atomic>
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
@@ -131,6 +132,7 @@ Buffer& Buffer::operator=(Buffer&& other) noexcept {
     memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
     mapped_ = std::exchange(other.mapped_, nullptr);
     size_ = std::exchange(other.size_, 0);
+    id_ = std::exchange(other.id_, 0);
   }
   return *this;
 }
@@ -146,6 +148,12 @@ void Buffer::Reset() {
   memory_ = VK_NULL_HANDLE;
   mapped_ = nullptr;
   size_ = 0;
+  id_ = 0;
+}
+
+std::uint64_t NextObjectId() {
+  static std::atomic<std::uint64_t> next{1};
+  return next.fetch_add(1, std::memory_order_relaxed);
 }
 
 // ---------------------------------------------------------------- VulkanContext
@@ -402,6 +410,7 @@ Result<Buffer> VulkanContext::CreateBuffer(std::size_t bytes, Residency residenc
   Buffer buffer;
   buffer.device_ = device_;
   buffer.size_ = bytes;
+  buffer.id_ = NextObjectId();
 
   VkBufferCreateInfo info{};
   info.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;

@@ -80,6 +80,10 @@ class Buffer {
   ~Buffer();
 
   VkBuffer handle() const { return buffer_; }
+  // Unique in the process for the buffer's lifetime, never reused (0 for no buffer): what a
+  // cached descriptor set is keyed by, so that a new buffer with a recycled handle never meets
+  // a set written for an old one.
+  std::uint64_t id() const { return id_; }
   std::size_t size() const { return size_; }
   bool mapped() const { return mapped_ != nullptr; }
   void* data() const { return mapped_; }
@@ -97,7 +101,11 @@ class Buffer {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
   void* mapped_ = nullptr;
   std::size_t size_ = 0;
+  std::uint64_t id_ = 0;
 };
+
+// A new object id (Buffer::id, ComputePipeline::id): 1, 2, 3, ... for the process.
+std::uint64_t NextObjectId();
 
 class VulkanContext {
  public:

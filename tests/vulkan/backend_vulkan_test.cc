@@ -176,6 +176,47 @@ TEST_F(VulkanBackendTest, BlockSearchBatchIsOneSubmissionAndMatchesSingleCalls) 
   ExpectSameDetection(rv[3], single[0], "single vs batched");
 }
 
+// Descriptor sets are made once: after the first frames of a stream (workspace buffers grown to
+// their size), tracking steps on new frames allocate none, and their results are unchanged.
+TEST_F(VulkanBackendTest, SteadyFramesAllocateNoDescriptorSets) {
+  const TranslationSpec spec = Spec({32, 32}, 0.3f);
+  auto [mc, mv] = Both(spec);
+  ScaleSpec sspec;
+  sspec.patch_px = {24, 20};
+  auto sc = cpu_->CreateScaleModel(sspec);
+  auto sv = vulkan_->CreateScaleModel(sspec);
+  ASSERT_TRUE(sc.ok() && sv.ok());
+  const Window w{{320.f, 215.f}, {140.f, 140.f}};
+  const cv::Size2f target(56.f, 56.f);
+  std::uint64_t after_warm_up = 0;
+  for (int i = 0; i < 6; ++i) {
+    const Frame f{TexturedFrame(CV_8UC3, 40 + i), 4000 + static_cast<std::uint64_t>(i)};
+    // One tracker frame: detect, scale, update both (the first frame only updates).
+    if (i > 0) {
+      const TranslationDetectRequest rc{mc, w, false}, rv{mv, w, false};
+      std::vector<TranslationDetectResult> dc, dv;
+      ASSERT_TRUE(cpu_->DetectTranslation(f, {&rc, 1}, &dc).ok());
+      ASSERT_TRUE(vulkan_->DetectTranslation(f, {&rv, 1}, &dv).ok());
+      ExpectSameDetection(dc[0], dv[0], "frame " + std::to_string(i));
+      const ScaleDetectRequest qc{*sc, w.center, target}, qv{*sv, w.center, target};
+      std::vector<ScaleDetectResult> ec, ev;
+      ASSERT_TRUE(cpu_->DetectScale(f, {&qc, 1}, &ec).ok());
+      ASSERT_TRUE(vulkan_->DetectScale(f, {&qv, 1}, &ev).ok());
+      EXPECT_NEAR(ev[0].scale_factor, ec[0].scale_factor, 1e-4f);
+    }
+    const float rate = i == 0 ? 1.f : 0.1f;
+    ASSERT_TRUE(cpu_->UpdateTranslation(f, {{mc, w, rate}}).ok());
+    ASSERT_TRUE(vulkan_->UpdateTranslation(f, {{mv, w, rate}}).ok());
+    ASSERT_TRUE(cpu_->UpdateScale(f, {{*sc, w.center, target, rate}}).ok());
+    ASSERT_TRUE(vulkan_->UpdateScale(f, {{*sv, w.center, target, rate}}).ok());
+    cpu_->FrameDone(f.id);
+    vulkan_->FrameDone(f.id);
+    if (i == 2) after_warm_up = info_->descriptor_sets_allocated();
+  }
+  EXPECT_GT(after_warm_up, 0u);
+  EXPECT_EQ(info_->descriptor_sets_allocated(), after_warm_up);
+}
+
 // With timestamps on, every submission's dispatches are kept until TakeDispatchTimings: a step of
 // two submissions (translation, then scale) is broken down dispatch by dispatch, and results are
 // those of a backend without timestamps. Without timestamps nothing is kept.

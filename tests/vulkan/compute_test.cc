@@ -142,6 +142,60 @@ TEST_F(RecorderTest, IndependentDispatchesNeedNoBarrier) {
   EXPECT_EQ((*recorder)->last_dispatch_count(), 0);
 }
 
+// A descriptor set is made once per pipeline and buffer combination and reused by every later
+// submission (the steady frames of a tracker allocate none); a new buffer, even one that gets a
+// destroyed buffer's handle, gets a set of its own; beyond max_cached_sets the least recently
+// used sets are freed and results stay right.
+TEST_F(RecorderTest, DescriptorSetsAreMadeOncePerPipelineAndBuffers) {
+  RecorderOptions options;
+  options.max_cached_sets = 8;
+  auto recorder = Recorder::Create(*context_, options);
+  ASSERT_TRUE(recorder.ok()) << recorder.status();
+  Recorder& r = **recorder;
+  Buffer out = MakeBuffer(kN * 8);
+  for (int frame = 0; frame < 5; ++frame) {
+    ASSERT_TRUE(kernels_->RecordCorrelate(&r, Correlate(&out)).ok());
+    ASSERT_TRUE(kernels_->RecordCorrelate(&r, Correlate(&out)).ok());  // same set, twice
+    ASSERT_TRUE(r.Submit().ok());
+    EXPECT_EQ(r.sets_allocated(), 1u) << "frame " << frame;
+  }
+  EXPECT_FLOAT_EQ(out.as<float>()[2 * 10], 10.f);
+  // Other buffers: another set. A buffer made after one was destroyed is new, whatever its handle.
+  std::uint64_t first_id = 0;
+  {
+    Buffer other = MakeBuffer(kN * 8);
+    first_id = other.id();
+    ASSERT_TRUE(kernels_->RecordCorrelate(&r, Correlate(&other)).ok());
+    ASSERT_TRUE(r.Submit().ok());
+    EXPECT_EQ(r.sets_allocated(), 2u);
+    EXPECT_FLOAT_EQ(other.as<float>()[2 * 10], 10.f);
+  }
+  Buffer again = MakeBuffer(kN * 8);
+  EXPECT_NE(again.id(), first_id);
+  EXPECT_NE(again.id(), 0u);
+  ASSERT_TRUE(kernels_->RecordCorrelate(&r, Correlate(&again)).ok());
+  ASSERT_TRUE(r.Submit().ok());
+  EXPECT_EQ(r.sets_allocated(), 3u);
+  EXPECT_FLOAT_EQ(again.as<float>()[2 * 33], 33.f);
+  // Twenty outputs in one submission: more than the cache holds. Those of the recording under
+  // way are never freed (all 20 are bound in it); the next submission evicts old ones.
+  std::vector<Buffer> outs;
+  for (int i = 0; i < 20; ++i) outs.push_back(MakeBuffer(kN * 8));
+  for (const Buffer& o : outs) ASSERT_TRUE(kernels_->RecordCorrelate(&r, Correlate(&o)).ok());
+  ASSERT_TRUE(r.Submit().ok());
+  EXPECT_EQ(r.sets_allocated(), 23u);
+  for (const Buffer& o : outs) EXPECT_FLOAT_EQ(o.as<float>()[2 * 42], 42.f);
+  ASSERT_TRUE(kernels_->RecordCorrelate(&r, Correlate(&out)).ok());
+  ASSERT_TRUE(r.Submit().ok());
+  EXPECT_LE(r.sets_cached(), 23u);
+  for (const Buffer& o : outs) o.as<float>()[2 * 42] = -1.f;
+  for (const Buffer& o : outs) ASSERT_TRUE(kernels_->RecordCorrelate(&r, Correlate(&o)).ok());
+  ASSERT_TRUE(r.Submit().ok());
+  for (const Buffer& o : outs) EXPECT_FLOAT_EQ(o.as<float>()[2 * 42], 42.f);
+  EXPECT_LE(r.sets_cached(), 21u + 6u);  // bounded: evicted down to 6 before growing again
+  EXPECT_EQ(context_->validation_error_count(), 0);
+}
+
 TEST_F(RecorderTest, DependentDispatchesGetABarrier) {
   auto recorder = Recorder::Create(*context_);
   ASSERT_TRUE(recorder.ok()) << recorder.status();
