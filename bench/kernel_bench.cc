@@ -22,8 +22,10 @@
 // timestamp queries and breaks each step's device time down by dispatch (median over the runs
 // of each dispatch label's summed GPU time), printed after the table and written as
 //   device,kernel,size,batch,dispatch,count,median_us,share
-// with two more rows per step: dispatch "gpu_total" (all dispatches) and "wall" (the step's
-// wall-clock time on that backend: recording, host preparation, transfers and the wait).
+// with more rows per step: dispatch "gpu_total" (all dispatches), "wall" (the step's wall-clock
+// time on that backend), and the host's part of it: "host_prepare" (source regions, sampling
+// parameters, uploads), "host_submit_wait" (submission and the wait on the fence, the device's
+// execution inside) and "host_other" (recording, reading results).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -390,9 +392,10 @@ class Bench {
     info->TakeDispatchTimings();  // the setup's
     if (!step()) return;          // warm-up
     info->TakeDispatchTimings();
+    info->TakeHostTimes();
     std::map<std::string, std::vector<double>> per_label;
     std::map<std::string, int> counts;
-    std::vector<double> gpu, wall;
+    std::vector<double> gpu, wall, prepare, submit_wait, other;
     const auto start = Clock::now();
     while (wall.size() < 3 ||
            (std::chrono::duration<double>(Clock::now() - start).count() < options_.budget_s &&
@@ -400,6 +403,10 @@ class Bench {
       const auto t0 = Clock::now();
       if (!step()) return;
       wall.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+      const kernels::VulkanHostTimes host = info->TakeHostTimes();
+      prepare.push_back(1e3 * host.prepare_ms);
+      submit_wait.push_back(1e3 * host.submit_wait_ms);
+      other.push_back(wall.back() - prepare.back() - submit_wait.back());
       std::map<std::string, double> run;
       counts.clear();
       double total = 0;
@@ -430,6 +437,11 @@ class Bench {
     }
     add("gpu_total", all, gpu_median);
     add("wall", all, Quantile(wall, 0.5));
+    // The host's phases (VulkanHostTimes); "other" is recording the dispatches and reading the
+    // results back. Shares are of the device total, like every row.
+    add("host_prepare", 0, Quantile(prepare, 0.5));
+    add("host_submit_wait", 0, Quantile(submit_wait, 0.5));
+    add("host_other", 0, Quantile(other, 0.5));
   }
 
   // The steps the tracker calls, through kernels::Backend: detect, scale, frame, cameras.
@@ -662,18 +674,24 @@ class Bench {
         ++end;
       }
       std::vector<DispatchRow> labels;
-      double gpu = 0, wall = 0;
+      double gpu = 0, wall = 0, prepare = 0, submit_wait = 0, other = 0;
       for (size_t j = i; j < end; ++j) {
         const DispatchRow& r = dispatch_rows_[j];
         if (r.dispatch == "gpu_total") gpu = r.median_us;
         else if (r.dispatch == "wall") wall = r.median_us;
+        else if (r.dispatch == "host_prepare") prepare = r.median_us;
+        else if (r.dispatch == "host_submit_wait") submit_wait = r.median_us;
+        else if (r.dispatch == "host_other") other = r.median_us;
         else labels.push_back(r);
       }
       std::sort(labels.begin(), labels.end(),
                 [](const DispatchRow& a, const DispatchRow& b) { return a.median_us > b.median_us; });
       const DispatchRow& r = dispatch_rows_[i];
       std::string line = absl::StrCat("  ", r.kernel, " ", r.size, "x", r.size, " batch ", r.batch,
-                                      ": wall ", static_cast<int>(wall), " us, device ",
+                                      ": wall ", static_cast<int>(wall), " us (prepare ",
+                                      static_cast<int>(prepare), ", submit+wait ",
+                                      static_cast<int>(submit_wait), ", record+results ",
+                                      static_cast<int>(other), "), device ",
                                       static_cast<int>(gpu), " us");
       double rest = 0;
       for (size_t j = 0; j < labels.size(); ++j) {

@@ -1,6 +1,7 @@
 #include "kernels/vulkan/backend_vulkan.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -136,6 +137,23 @@ struct Workspace {
   Buffer results;          // host
 };
 
+// Adds the time of its scope to *total_ms.
+class ScopeTimer {
+ public:
+  explicit ScopeTimer(double* total_ms)
+      : total_ms_(total_ms), start_(std::chrono::steady_clock::now()) {}
+  ~ScopeTimer() {
+    *total_ms_ +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
+  }
+  ScopeTimer(const ScopeTimer&) = delete;
+  ScopeTimer& operator=(const ScopeTimer&) = delete;
+
+ private:
+  double* total_ms_;
+  std::chrono::steady_clock::time_point start_;
+};
+
 class VulkanBackend final : public Backend, public VulkanBackendInfo {
  public:
   static absl::StatusOr<std::unique_ptr<VulkanBackend>> Create(
@@ -182,6 +200,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     return out;
   }
+  VulkanHostTimes TakeHostTimes() override { return std::exchange(host_times_, {}); }
   std::vector<vulkan::DispatchTiming> TakeDispatchTimings() override {
     std::vector<vulkan::DispatchTiming> out;
     out.swap(kept_timings_);
@@ -928,6 +947,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   absl::Status Submit() {
+    const ScopeTimer timer(&host_times_.submit_wait_ms);
+    ++host_times_.calls;
     if (inject_loss_) {
       inject_loss_ = false;
       // Discard the recording the way a failed submission does.
@@ -1052,18 +1073,21 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   // Appends a region's gray pixels to the upload (once per region per call); returns its offset.
-  std::uint32_t StageRegion(const cpu::SourceRegion& region) {
+  // The offset (floats) of `region` in the regions buffer of this call: a region already staged
+  // for the frame is not staged again. The copy itself waits for UploadStaged, which writes each
+  // staged region once, straight into the mapped buffer.
+  std::uint32_t StageRegion(const std::shared_ptr<const cpu::SourceRegion>& region) {
     for (const StagedRegion& s : staged_) {
-      if (s.origin == region.origin && s.decimation == region.decimation &&
-          s.size == region.gray.size()) {
+      if (s.origin == region->origin && s.decimation == region->decimation &&
+          s.size == region->gray.size()) {
         return s.offset;
       }
     }
-    const std::uint32_t offset = static_cast<std::uint32_t>(region_data_.size());
-    CV_Assert(region.gray.isContinuous());
-    region_data_.insert(region_data_.end(), region.gray.ptr<float>(),
-                        region.gray.ptr<float>() + region.gray.total());
-    staged_.push_back({region.origin, region.decimation, region.gray.size(), offset});
+    const std::uint32_t offset = static_cast<std::uint32_t>(staged_floats_);
+    CV_Assert(region->gray.isContinuous());
+    staged_floats_ += region->gray.total();
+    staged_.push_back({region->origin, region->decimation, region->gray.size(), offset});
+    uploads_.push_back({region, offset});
     return offset;
   }
 
@@ -1086,8 +1110,14 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   absl::Status UploadStaged() {
-    if (auto s = Ensure(&regions_buffer_, sizeof(float) * region_data_.size()); !s.ok()) return s;
-    std::copy(region_data_.begin(), region_data_.end(), regions_buffer_.as<float>().data());
+    const std::vector<Upload> uploads = std::move(uploads_);
+    uploads_.clear();
+    if (auto s = Ensure(&regions_buffer_, sizeof(float) * staged_floats_); !s.ok()) return s;
+    float* dst = regions_buffer_.as<float>().data();
+    for (const Upload& u : uploads) {
+      const cv::Mat& gray = u.region->gray;
+      std::memcpy(dst + u.offset, gray.ptr<float>(), sizeof(float) * gray.total());
+    }
     if (!histogram_data_.empty()) {
       if (auto s = Ensure(&histograms_buffer_, sizeof(float) * histogram_data_.size()); !s.ok()) {
         return s;
@@ -1107,7 +1137,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                                   const std::vector<Window>& windows, bool want_histogram_response,
                                   std::vector<TranslationSample>* samples,
                                   std::vector<SharedUnion>* unions = nullptr) {
-    region_data_.clear();
+    const ScopeTimer timer(&host_times_.prepare_ms);
+    staged_floats_ = 0;
+    uploads_.clear();
     histogram_data_.clear();
     last_translation_samples_ = 0;
     samples->assign(models.size(), TranslationSample{});
@@ -1164,7 +1196,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         const cv::Size window_px = shared.cells * spec.cell_size;
         shared.params = MapWindow(*union_regions[u], shared.window, window_px,
                                   window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size),
-                                  StageRegion(*union_regions[u]));
+                                  StageRegion(union_regions[u]));
       }
       for (size_t i = 0; i < models.size(); ++i) {
         if (!on_frame(static_cast<int>(i))) continue;
@@ -1184,7 +1216,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
           region_ptr = TranslationRegion(&cache, frame, model, windows[i], spec.cells,
                                          cpu::DecimationFor(windows[i].size, window_px));
           s.params =
-              MapWindow(*region_ptr, windows[i], window_px, patch_px, StageRegion(*region_ptr));
+              MapWindow(*region_ptr, windows[i], window_px, patch_px, StageRegion(region_ptr));
         }
         const cpu::SourceRegion& region = *region_ptr;
         if (hist) {
@@ -1478,7 +1510,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                             const std::vector<int>& frame_of,
                             const std::vector<const ScaleModel*>& models,
                             const std::vector<ScaleWindowSet>& sets) {
-    region_data_.clear();
+    const ScopeTimer timer(&host_times_.prepare_ms);
+    staged_floats_ = 0;
+    uploads_.clear();
     histogram_data_.clear();
     scale_params_.clear();
     scale_param_offset_.clear();
@@ -1503,7 +1537,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const std::shared_ptr<const cpu::SourceRegion> region_ptr =
           cache->Get(frame, cpu::WindowFootprint(outer, k), k, false);
       const cpu::SourceRegion& region = *region_ptr;
-      const std::uint32_t offset = StageRegion(region);
+      const std::uint32_t offset = StageRegion(region_ptr);
       scale_param_offset_.push_back(scale_params_.size());
       for (int n = 0; n < s; ++n) {
         const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
@@ -1590,7 +1624,13 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   cpu::RegionCaches regions_;
   std::vector<StagedRegion> staged_;
   int last_translation_samples_ = 0;  // VulkanBackendInfo::last_translation_samples
-  std::vector<float> region_data_;
+  // This call's staged regions (StageRegion), copied by UploadStaged.
+  struct Upload {
+    std::shared_ptr<const cpu::SourceRegion> region;
+    std::uint32_t offset;  // floats into regions_buffer_
+  };
+  std::vector<Upload> uploads_;
+  std::size_t staged_floats_ = 0;
   std::vector<float> histogram_data_;
   std::vector<vulkan::SampleParams> scale_params_;  // S per scale request, request-major
   std::vector<std::size_t> scale_param_offset_;     // first of each request's S
@@ -1601,6 +1641,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   bool inject_loss_ = false;
   int submissions_ = 0;
   std::vector<vulkan::DispatchTiming> kept_timings_;  // TakeDispatchTimings
+  VulkanHostTimes host_times_;                        // TakeHostTimes
 };
 
 }  // namespace

@@ -43,6 +43,16 @@ struct VulkanBackendOptions {
   bool force_staging = false;
 };
 
+// Host time of the backend's steps since the last VulkanBackendInfo::TakeHostTimes, by phase.
+struct VulkanHostTimes {
+  // Preparing the requests: source regions extracted from the frames (8-bit to float, decimated
+  // where a window is large), sampling parameters, staging and upload of the regions.
+  double prepare_ms = 0.0;
+  // vkQueueSubmit and the wait on the fence: the device's execution is inside it.
+  double submit_wait_ms = 0.0;
+  int calls = 0;  // step calls (a call over several frames counts once)
+};
+
 // Extra surface of the Vulkan backend for benchmarks and tests.
 class VulkanBackendInfo {
  public:
@@ -60,6 +70,9 @@ class VulkanBackendInfo {
   // supports them; at most kMaxKeptTimings are kept between calls (the oldest stay).
   static constexpr std::size_t kMaxKeptTimings = 1 << 16;
   virtual std::vector<vulkan::DispatchTiming> TakeDispatchTimings() = 0;
+  // The host side of the same steps (always measured: two clock reads a phase), reset by the
+  // call. A step's wall time less these is recording the dispatches and reading the results.
+  virtual VulkanHostTimes TakeHostTimes() = 0;
   // Translation windows of the last Detect/UpdateTranslation call whose spectra were computed
   // (requests on a window that an earlier request of the call shares are not counted).
   virtual int last_translation_samples() const = 0;
