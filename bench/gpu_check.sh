@@ -56,6 +56,15 @@ awk -F, 'NR > 1 && $5 == 25 { key = $3 " " $4; if ($1 == "cpu") cpu[key] = $6; i
   END { for (k in vk) if (k in cpu) printf "  %-22s cpu %10.1f us  vulkan %10.1f us  speed-up %6.2fx\n", k, cpu[k], vk[k], cpu[k] / vk[k];
         printf "  devices: cpu = %s; vulkan = %s\n", dev["cpu"], dev["vulkan"] }' \
   "$OUT/kernel_bench.csv" | sort
+if [ -x "$BUILD/bin/wingman-track" ]; then
+  # A real tracker's frames (the built-in synthetic flight, colour histograms on), profiled:
+  # the host's phases and each shader's device time per frame (not in the bundle: wingman-track
+  # needs OpenCV's video and image codecs).
+  echo
+  echo "== wingman-track --backend vulkan --profile (built-in synthetic sequence) =="
+  "$BUILD/bin/wingman-track" --synthetic day --backend vulkan --profile --quiet --no-video \
+    --out "$OUT/track" 2>"$OUT/track.log" | grep -E "^(profile|summary):" || echo "  (failed, see $OUT/track.log)"
+fi
 echo
 echo "results in $OUT"
 exit $fail

@@ -78,6 +78,7 @@ absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& opt
   VulkanBackendOptions vopts;
   vopts.device_index = options.device_index;
   vopts.validation = options.validation;
+  vopts.timestamps = options.profile;
   if (options.kind == "vulkan") {
     auto b = CreateVulkanBackend(vopts);
     if (!b.ok()) {

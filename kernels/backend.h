@@ -159,6 +159,23 @@ struct TranslationFilterState {
   cv::Mat denominator;              // spec.cells-sized, CV_32FC1
 };
 
+// Where a backend's time went since the last Backend::TakeProfile: device time by kernel (the
+// shader dispatches' labels, from timestamp queries) and the host's phases of its calls. A
+// backend measures it only when made with BackendOptions::profile (the Vulkan backend; the CPU
+// backend measures nothing: `measured` false).
+struct BackendProfile {
+  struct Kernel {
+    std::string label;    // the dispatch's label, e.g. "fhog_features", "fft64_strided"
+    int dispatches = 0;   // how many ran
+    double device_ms = 0.0;
+  };
+  bool measured = false;
+  std::vector<Kernel> kernels;  // in order of first appearance; empty without timestamps
+  int calls = 0;                // backend calls (submissions)
+  double host_prepare_ms = 0.0;      // regions, sampling parameters, staging
+  double host_submit_wait_ms = 0.0;  // submitting and waiting; the device's execution inside
+};
+
 class Backend {
  public:
   virtual ~Backend() = default;
@@ -205,6 +222,9 @@ class Backend {
   // backend may let go of what it keeps for the frame (its source regions), and a shared
   // backend (kernels/batching.h) stops waiting for this caller's next step.
   virtual void FrameDone(std::uint64_t /*frame_id*/) {}
+
+  // What the calls since the previous TakeProfile cost (BackendProfile), and starts anew.
+  virtual BackendProfile TakeProfile() { return {}; }
 
   // The same steps over several frames in one call; `out` gets one entry per frame, in order.
   // A frame whose requests are invalid gets the error its one-frame call would return and
@@ -255,6 +275,9 @@ struct BackendOptions {
   // CPU), and the validation layer (also WINGMAN_VK_VALIDATION=1).
   int device_index = -1;
   bool validation = false;
+  // Measure for Backend::TakeProfile: on Vulkan, timestamp queries around every dispatch (two
+  // queries each; results are unchanged). The CPU backend ignores it.
+  bool profile = false;
 };
 
 absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options);

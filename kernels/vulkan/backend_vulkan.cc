@@ -201,6 +201,23 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return out;
   }
   VulkanHostTimes TakeHostTimes() override { return std::exchange(host_times_, {}); }
+  BackendProfile TakeProfile() override {
+    BackendProfile p;
+    p.measured = profiling_;
+    std::map<std::string, size_t> index;
+    for (const vulkan::DispatchTiming& t : TakeDispatchTimings()) {
+      auto [it, fresh] = index.try_emplace(t.label, p.kernels.size());
+      if (fresh) p.kernels.push_back({t.label, 0, 0.0});
+      BackendProfile::Kernel& k = p.kernels[it->second];
+      ++k.dispatches;
+      k.device_ms += t.milliseconds;
+    }
+    const VulkanHostTimes host = TakeHostTimes();
+    p.calls = host.calls;
+    p.host_prepare_ms = host.prepare_ms;
+    p.host_submit_wait_ms = host.submit_wait_ms;
+    return p;
+  }
   std::vector<vulkan::DispatchTiming> TakeDispatchTimings() override {
     std::vector<vulkan::DispatchTiming> out;
     out.swap(kept_timings_);
@@ -916,6 +933,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   vulkan::Status Init(const VulkanBackendOptions& options) {
     vulkan::RecorderOptions ropts;
     ropts.timestamps = options.timestamps;
+    profiling_ = options.timestamps;
     // A batch of 64 windows at 128x128 cells records a few hundred dispatches.
     ropts.max_timed_dispatches = 4096;
     auto recorder = vulkan::Recorder::Create(*context_, ropts);
@@ -1642,6 +1660,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   int submissions_ = 0;
   std::vector<vulkan::DispatchTiming> kept_timings_;  // TakeDispatchTimings
   VulkanHostTimes host_times_;                        // TakeHostTimes
+  bool profiling_ = false;                            // made with timestamps (TakeProfile)
 };
 
 }  // namespace

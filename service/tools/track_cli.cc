@@ -16,7 +16,7 @@ namespace wingman::tools {
 namespace {
 
 // Flags that take no value.
-constexpr const char* kSwitches[] = {"--quiet", "--no-video"};
+constexpr const char* kSwitches[] = {"--quiet", "--no-video", "--profile"};
 // Flags of the tool itself that take a value (the tracker flags are in TrackerFlags()).
 constexpr const char* kValueFlags[] = {"--synthetic", "--seq", "--init",    "--detector",
                                        "--frames",    "--out", "--backend", "--device"};
@@ -324,6 +324,7 @@ absl::StatusOr<TrackCommandLine> ParseTrackCommandLine(absl::Span<const std::str
       if (inline_value) return absl::InvalidArgumentError(absl::StrCat(flag, " takes no value"));
       if (flag == "--quiet") cl.quiet = true;
       if (flag == "--no-video") cl.video = false;
+      if (flag == "--profile") cl.profile = true;
       continue;
     }
     if (!Contains(kValueFlags, flag) && FindTrackerFlag(flag) == nullptr) {
@@ -351,7 +352,7 @@ std::string TrackUsage() {
   std::string usage = absl::StrCat(
       "usage: wingman-track [--synthetic day|thermal | --seq DIR] [--init x,y,w,h]\n"
       "                     [--detector FILE] [--frames N] [--out DIR] [--quiet] [--no-video]\n"
-      "                     [--backend auto|vulkan|cpu] [--device N] [tracker flags]\n"
+      "                     [--backend auto|vulkan|cpu] [--device N] [--profile] [tracker flags]\n"
       "\n"
       "Runs the wingman tracker over one sequence, prints a line per frame and a summary,\n"
       "and writes annotated outputs.\n"
@@ -373,6 +374,9 @@ std::string TrackUsage() {
       "  --backend KIND     compute backend: auto (default; a Vulkan GPU if there is one,\n"
       "                     else the CPU), vulkan (any Vulkan device, lavapipe included), cpu\n"
       "  --device N         Vulkan device index (vulkaninfo order); default: the best GPU\n"
+      "  --profile          report where the backend's time went, before the summary: per\n"
+      "                     frame, the host's phases and each shader's device time\n"
+      "                     (Vulkan, timestamp queries; the CPU backend measures nothing)\n"
       "  --help             this text\n"
       "\n"
       "Tracker flags (TrackerOptions fields, see its comments; default in brackets; V is a\n"

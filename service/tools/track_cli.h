@@ -1,7 +1,7 @@
 // Command line of wingman-track, the tracker's demo and inspection tool:
 //
 //   wingman-track [--synthetic day|thermal | --seq DIR] [--init x,y,w,h] [--detector FILE]
-//                 [--frames N] [--out DIR] [--quiet] [--no-video] [tracker flags...]
+//                 [--frames N] [--out DIR] [--quiet] [--no-video] [--profile] [tracker flags...]
 //
 // Every flag that takes a value also accepts --flag=value. The tracker flags (--padding,
 // --learning-rate, --long-term on|off, ...) map one-to-one onto wingman::TrackerOptions fields;
@@ -48,6 +48,7 @@ struct TrackCommandLine {
   std::string out_dir = kDefaultOutDir;
   bool quiet = false;  // --quiet: print the summary only, no per-frame lines
   bool video = true;   // false with --no-video: skip track.avi (strip.png is still written)
+  bool profile = false;  // --profile: measure the backend (BackendOptions::profile), report it
   std::string backend = "auto";  // --backend: kernels::BackendOptions::kind
   int device = -1;               // --device: Vulkan device index; -1 = automatic
   TrackerOptions tracker;  // defaults overridden by the tracker flags; Validate()d by the parser

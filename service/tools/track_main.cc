@@ -171,11 +171,12 @@ int Run(const TrackCommandLine& cl) {
   kernels::BackendOptions backend_options;
   backend_options.kind = cl.backend;
   backend_options.device_index = cl.device;
+  backend_options.profile = cl.profile;
   absl::StatusOr<std::unique_ptr<kernels::Backend>> backend =
       kernels::CreateBackend(backend_options);
   if (!backend.ok()) return Fail(kExitFailure, backend.status().ToString());
-  absl::StatusOr<std::unique_ptr<Tracker>> tracker =
-      Tracker::Create(cl.tracker, std::shared_ptr<kernels::Backend>(*std::move(backend)));
+  const std::shared_ptr<kernels::Backend> shared_backend(*std::move(backend));
+  absl::StatusOr<std::unique_ptr<Tracker>> tracker = Tracker::Create(cl.tracker, shared_backend);
   if (!tracker.ok()) return Fail(kExitFailure, tracker.status().ToString());
   if (detector != nullptr) {
     if (absl::Status s = (*tracker)->SetDetector(detector); !s.ok()) {
@@ -351,6 +352,12 @@ int Run(const TrackCommandLine& cl) {
       update_ms.empty() ? 0.0 : median_ms, update_ms.empty() ? 0.0 : p90_ms, fps, wall_s);
   std::cout << "outputs:" << (wrote_video ? " " + video_path : "")
             << (tiles.empty() ? "" : " " + strip_path) << " " << boxes_path << "\n";
+  if (cl.profile) {
+    for (const std::string& line : ProfileLines(shared_backend->TakeProfile(),
+                                                (*tracker)->backend_name(), num_frames)) {
+      std::cout << line << "\n";
+    }
+  }
   std::cout << absl::StrFormat(
       "summary: frames=%d present=%d mean_iou=%.3f auc=%.3f precision20=%.3f tracking=%d "
       "uncertain=%d lost=%d searching=%d detected_frame=%d median_ms=%.2f p90_ms=%.2f fps=%.1f "

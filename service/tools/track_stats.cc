@@ -5,6 +5,9 @@
 #include <limits>
 #include <numeric>
 
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
 namespace wingman::tools {
 
 double Percentile(std::vector<double> values, double p) {
@@ -31,6 +34,35 @@ RunScore ScoreRun(absl::Span<const std::optional<cv::Rect2f>> results,
   score.success_auc = s.success_auc;
   score.precision20 = s.precision20;
   return score;
+}
+
+std::vector<std::string> ProfileLines(const kernels::BackendProfile& profile,
+                                      std::string_view backend, int frames) {
+  if (!profile.measured) {
+    return {absl::StrCat("profile: the ", std::string(backend),
+                         " backend measures nothing (--profile times the Vulkan backend's "
+                         "shaders and host phases)")};
+  }
+  const double per = 1.0 / std::max(1, frames);
+  double device_ms = 0.0;
+  for (const kernels::BackendProfile::Kernel& k : profile.kernels) device_ms += k.device_ms;
+  std::vector<std::string> lines;
+  lines.push_back(absl::StrFormat(
+      "profile: %s backend, %d frames, %d calls; per frame: host prepare %.3f ms, "
+      "submit+wait %.3f ms (device %.3f ms inside%s)",
+      std::string(backend), frames, profile.calls, profile.host_prepare_ms * per,
+      profile.host_submit_wait_ms * per, device_ms * per,
+      profile.kernels.empty() ? ": the device reports no timestamps" : ""));
+  std::vector<kernels::BackendProfile::Kernel> kernels = profile.kernels;
+  std::sort(kernels.begin(), kernels.end(),
+            [](const auto& a, const auto& b) { return a.device_ms > b.device_ms; });
+  for (const kernels::BackendProfile::Kernel& k : kernels) {
+    lines.push_back(absl::StrFormat("profile: %-18s %8.3f ms/frame %5.1f %%  %5.2f dispatches/frame",
+                                    k.label, k.device_ms * per,
+                                    device_ms > 0 ? 100.0 * k.device_ms / device_ms : 0.0,
+                                    k.dispatches * per));
+  }
+  return lines;
 }
 
 }  // namespace wingman::tools

@@ -5,11 +5,13 @@
 #define WINGMAN_SERVICE_TOOLS_TRACK_STATS_H_
 
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
 #include "absl/types/span.h"
+#include "kernels/backend.h"
 #include "service/sequence/metrics.h"
 
 namespace wingman::tools {
@@ -31,6 +33,13 @@ struct RunScore {
 // count as IoU 0, center error infinity.
 RunScore ScoreRun(absl::Span<const std::optional<cv::Rect2f>> results,
                   absl::Span<const std::optional<cv::Rect2f>> ground_truth);
+
+// wingman-track --profile: the lines ("profile: ...") that report a run's BackendProfile over
+// `frames` frames: calls, the host's phases and the device time per frame, then each kernel's
+// device time per frame and share, largest first. A backend that measured nothing gets one line
+// saying so.
+std::vector<std::string> ProfileLines(const kernels::BackendProfile& profile,
+                                      std::string_view backend, int frames);
 
 }  // namespace wingman::tools
 

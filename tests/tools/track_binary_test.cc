@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <string>
@@ -139,6 +140,38 @@ TEST(TrackBinaryTest, QuietPrintsOnlyTheSummaryAndNoVideoSkipsTheVideo) {
   EXPECT_FALSE(fs::exists(out + "/track.avi"));
   EXPECT_TRUE(fs::exists(out + "/strip.png"));
   EXPECT_EQ(CountLines(out + "/boxes.txt"), 5);
+}
+
+// --profile: on the CPU backend one line says it measures nothing; on Vulkan (lavapipe in CI)
+// the host phases and the shaders' device time per frame come before the summary, which stays
+// the last line, and the boxes are those of a run without it.
+TEST(TrackBinaryTest, ProfileReportsTheBackendsTime) {
+  const std::string out = TempDir("profile");
+  const RunResult cpu = RunTrack("--frames 8 --quiet --no-video --backend cpu --profile --out " + out);
+  ASSERT_EQ(cpu.exit_code, 0) << cpu.output;
+  EXPECT_TRUE(absl::StrContains(cpu.output, "profile: the cpu backend measures nothing"))
+      << cpu.output;
+  const RunResult vk =
+      RunTrack("--frames 8 --quiet --no-video --backend vulkan --profile --out " + out);
+  if (vk.exit_code != 0 && absl::StrContains(vk.output, "UNAVAILABLE")) {
+    GTEST_SKIP() << "no Vulkan device: " << vk.output;
+  }
+  ASSERT_EQ(vk.exit_code, 0) << vk.output;
+  std::ifstream profiled_boxes(out + "/boxes.txt");
+  const std::string with_profile((std::istreambuf_iterator<char>(profiled_boxes)),
+                                 std::istreambuf_iterator<char>());
+  EXPECT_TRUE(absl::StrContains(vk.output, "profile: vulkan backend, 8 frames")) << vk.output;
+  EXPECT_TRUE(absl::StrContains(vk.output, "profile: fhog_features ")) << vk.output;
+  const std::vector<std::string> lines = absl::StrSplit(vk.output, '\n', absl::SkipEmpty());
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.back().rfind("summary: ", 0), 0u) << vk.output;
+  const RunResult plain = RunTrack("--frames 8 --quiet --no-video --backend vulkan --out " + out);
+  ASSERT_EQ(plain.exit_code, 0) << plain.output;
+  EXPECT_FALSE(absl::StrContains(plain.output, "profile:")) << plain.output;
+  std::ifstream plain_boxes(out + "/boxes.txt");
+  const std::string without((std::istreambuf_iterator<char>(plain_boxes)),
+                            std::istreambuf_iterator<char>());
+  EXPECT_EQ(with_profile, without);
 }
 
 // An OTB-layout sequence on disk whose first frames have no ground truth: the tracker starts on

@@ -224,6 +224,33 @@ TEST(TrackStatsTest, ScoreRunDropsAbsentFramesAndCountsLostAsFailures) {
   EXPECT_DOUBLE_EQ(s.precision20, 1.0 / 3.0);
 }
 
+// --profile's report: per-frame host phases and device time, kernels largest first with their
+// shares; a backend that measured nothing gets one line.
+TEST(TrackStatsTest, ProfileLinesReportPerFrameLargestFirst) {
+  kernels::BackendProfile p;
+  p.measured = true;
+  p.calls = 40;
+  p.host_prepare_ms = 2.0;
+  p.host_submit_wait_ms = 50.0;
+  p.kernels = {{"sample", 10, 10.0}, {"fhog_features", 10, 30.0}, {"peak", 5, 0.0}};
+  const std::vector<std::string> lines = ProfileLines(p, "vulkan", 10);
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_EQ(lines[0],
+            "profile: vulkan backend, 10 frames, 40 calls; per frame: host prepare 0.200 ms, "
+            "submit+wait 5.000 ms (device 4.000 ms inside)");
+  EXPECT_EQ(lines[1], "profile: fhog_features         3.000 ms/frame  75.0 %   1.00 dispatches/frame");
+  EXPECT_EQ(lines[2], "profile: sample                1.000 ms/frame  25.0 %   1.00 dispatches/frame");
+  EXPECT_EQ(lines[3], "profile: peak                  0.000 ms/frame   0.0 %   0.50 dispatches/frame");
+  // Host phases without timestamps.
+  p.kernels.clear();
+  const std::vector<std::string> no_timestamps = ProfileLines(p, "vulkan", 10);
+  ASSERT_EQ(no_timestamps.size(), 1u);
+  EXPECT_NE(no_timestamps[0].find("the device reports no timestamps"), std::string::npos);
+  const std::vector<std::string> cpu = ProfileLines(kernels::BackendProfile{}, "cpu", 10);
+  ASSERT_EQ(cpu.size(), 1u);
+  EXPECT_EQ(cpu[0].rfind("profile: the cpu backend measures nothing", 0), 0u) << cpu[0];
+}
+
 // --- rendering ---
 
 TEST(AnnotateTest, ThermalFramesAreStretchedTo8Bit) {
