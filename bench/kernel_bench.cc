@@ -548,7 +548,7 @@ class Bench {
              {&set->regions, sizeof(float) * region.gray.total()},
              {&set->sample_params, sizeof(kernels::vulkan::SampleParams) * batch},
              {&set->patches, sizeof(float) * pix * batch},
-             {&set->scratch, kernels::vulkan::FeatureKernels::ScratchBytes(size, size, batch)},
+             {&set->scratch, kernels::vulkan::FeatureKernels::ScratchBytes(size, size, 4, batch)},
              {&set->window, sizeof(float) * n},
              {&set->features, sizeof(float) * 2 * channels * n * batch},
              {&set->num, sizeof(float) * 2 * channels * n},

@@ -9,6 +9,7 @@ set(WINGMAN_SHADERS
   crop_cells
   fft
   fhog_features
+  fhog_gradient
   fhog_histogram
   peak
   sample

@@ -1,30 +1,26 @@
 #version 450
-// fHOG stage 1 of 2 (Felzenszwalb et al., PAMI 2010, voc-release5; the device side of
-// kernels/cpu/fhog_cpu.h ComputeFhog, steps 1 and 2): the 18-bin orientation histogram and the
-// gradient energy of every cell of every patch, border ring included.
-//
-// Per pixel (x, y) with 1 <= x < W-1, 1 <= y < H-1: gx = I(x+1, y) - I(x-1, y),
-// gy = I(x, y+1) - I(x, y-1), magnitude m = sqrt(gx^2 + gy^2); orientation: the bin o of the 9
-// axes (o * 20 deg) with the largest |u_o gx + v_o gy| (the first one on ties), o + 9 when that
-// dot product is negative. The pixel votes m into the 2x2 cells around its position
+// fHOG stage 2 of 3 (Felzenszwalb et al., PAMI 2010, voc-release5; the device side of
+// kernels/cpu/fhog_cpu.h ComputeFhog, step 2): the 18-bin orientation histogram and the gradient
+// energy of every cell of every patch, border ring included, from the pixels' magnitudes and
+// bins of fhog_gradient.comp. Each pixel votes m into the 2x2 cells around its position
 // ((x + 0.5) / cell - 0.5, (y + 0.5) / cell - 0.5), bilinearly; votes falling outside the grid
 // are dropped.
 //
 // A gather instead of the CPU's scatter: one invocation per cell walks the pixels that vote into
 // it in raster order (y, then x), so every bin sums the same terms in the same order as the CPU
-// and no atomics are needed. Each pixel's gradient and orientation is recomputed by the (up to)
-// four cells it votes into: cheap arithmetic on cached loads. (A variant that first computed a
-// workgroup tile's pixels once into shared memory was not faster on lavapipe.) `precise` keeps
-// each multiply and add separately rounded, like the CPU's float code.
+// and no atomics are needed. The gradients come computed once per pixel (stage 1); computing them
+// here, by each of the cells a pixel votes into (a window of (2 cell + 2)^2 pixels per cell),
+// cost fHOG 6x the orientation arithmetic. `precise` keeps each multiply and add separately
+// rounded, like the CPU's float code.
 // Energy = sum over the 9 unsigned bins of (h[o] + h[o + 9])^2.
 //
-// Scratch: histograms P x hb x wb x 18 floats, then energies P x hb x wb floats.
-// One invocation per cell: x = cell column, y = cell row, z = patch.
+// Scratch: histograms P x hb x wb x 18 floats, then energies P x hb x wb floats (written here),
+// then the gradients P x H x W x 2 floats (read). One invocation per cell: x = cell column,
+// y = cell row, z = patch.
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
-layout(std430, set = 0, binding = 0) readonly buffer Patches { float pixels[]; };  // P x H x W
-layout(std430, set = 0, binding = 1) writeonly buffer Scratch { float scratch[]; };
+layout(std430, set = 0, binding = 0) buffer Scratch { float scratch[]; };
 
 layout(push_constant) uniform PushConstants {
   uint hb;         // cell rows of a patch, border ring included (H = hb * cell_size)
@@ -36,23 +32,12 @@ layout(push_constant) uniform PushConstants {
   float v[9];      // sin(o * pi / 9)
 } pc;
 
-// Gradient magnitude and orientation bin of pixel (x, y), 1 <= x < width-1, 1 <= y < height-1.
+// Gradient magnitude and orientation bin of pixel (x, y), 1 <= x < width-1, 1 <= y < height-1
+// (stage 1's).
 void PixelVote(uint base, int width, int x, int y, out float m, out int bo) {
-  const uint i = base + uint(y) * uint(width) + uint(x);
-  precise float gx = pixels[i + 1] - pixels[i - 1];
-  precise float gy = pixels[i + uint(width)] - pixels[i - uint(width)];
-  precise float mag = sqrt(gx * gx + gy * gy);
-  m = mag;
-  float best = -1.0;
-  bo = 0;
-  for (int o = 0; o < 9; ++o) {
-    precise float dot = pc.u[o] * gx + pc.v[o] * gy;
-    const float a = abs(dot);
-    if (a > best) {
-      best = a;
-      bo = dot < 0.0 ? o + 9 : o;
-    }
-  }
+  const uint i = base + 2u * (uint(y) * uint(width) + uint(x));
+  m = scratch[i];
+  bo = int(scratch[i + 1u]);
 }
 
 // The left (top) cell of pixel column (row) x's bilinear pair, computed like the CPU's.
@@ -69,7 +54,8 @@ void main() {
   const int cs = int(pc.cell_size);
   const int width = int(pc.wb) * cs;
   const int height = int(pc.hb) * cs;
-  const uint base = p * uint(width) * uint(height);
+  // Stage 1's pairs of this patch (the gradients start after the histograms and energies).
+  const uint base = pc.patches * pc.hb * pc.wb * 19u + 2u * p * uint(width) * uint(height);
 
   precise float h[18];
   for (int o = 0; o < 18; ++o) h[o] = 0.0;

@@ -1356,7 +1356,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         return s;
       }
       if (auto s =
-              Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, alone),
+              Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, cell, alone),
                      vulkan::Residency::kDevice);
           !s.ok()) {
         return s;
@@ -1385,7 +1385,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
            {Ensure(&ub.sample_params, sizeof(vulkan::SampleParams)),
             Ensure(&ub.patch, sizeof(float) * (ucols + 2) * cell * (urows + 2) * cell,
                    vulkan::Residency::kDevice),
-            Ensure(&ub.scratch, vulkan::FeatureKernels::ScratchBytes(urows, ucols, 1),
+            Ensure(&ub.scratch, vulkan::FeatureKernels::ScratchBytes(urows, ucols, cell, 1),
                    vulkan::Residency::kDevice),
             Ensure(&ub.features, sizeof(float) * kChannels * urows * ucols,
                    vulkan::Residency::kDevice),
@@ -1584,7 +1584,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (auto st = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * p); !st.ok()) return st;
     for (absl::Status st :
          {Ensure(&ws->patches, sizeof(float) * out_w * out_h * p, vulkan::Residency::kDevice),
-          Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, p),
+          Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, cell, p),
                  vulkan::Residency::kDevice),
           Ensure(&ws->features, sizeof(float) * dim * p, vulkan::Residency::kDevice),
           Ensure(&ws->spectra, sizeof(float) * 2 * dim * s * r, vulkan::Residency::kDevice)}) {

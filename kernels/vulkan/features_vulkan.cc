@@ -11,6 +11,7 @@ namespace {
 // The SPIR-V compiled from shaders/*.comp at build time.
 #include "shaders/crop_cells.h"
 #include "shaders/fhog_features.h"
+#include "shaders/fhog_gradient.h"
 #include "shaders/fhog_histogram.h"
 #include "shaders/sample.h"
 
@@ -90,8 +91,12 @@ Result<std::unique_ptr<FeatureKernels>> FeatureKernels::Create(const VulkanConte
                                         sizeof(SamplePush));
   if (!sample.ok()) return sample.status();
   k->sample_ = *std::move(sample);
+  auto gradient = ComputePipeline::Create(context, "fhog_gradient", fhog_gradient_spv,
+                                          {Access::kRead, Access::kWrite}, sizeof(HistogramPush));
+  if (!gradient.ok()) return gradient.status();
+  k->fhog_gradient_ = *std::move(gradient);
   auto histogram = ComputePipeline::Create(context, "fhog_histogram", fhog_histogram_spv,
-                                           {Access::kRead, Access::kWrite}, sizeof(HistogramPush));
+                                           {Access::kReadWrite}, sizeof(HistogramPush));
   if (!histogram.ok()) return histogram.status();
   k->fhog_histogram_ = *std::move(histogram);
   auto features = ComputePipeline::Create(
@@ -108,10 +113,12 @@ Result<std::unique_ptr<FeatureKernels>> FeatureKernels::Create(const VulkanConte
 }
 
 std::size_t FeatureKernels::ScratchBytes(std::uint32_t rows, std::uint32_t cols,
-                                         std::uint32_t patches) {
-  // Per cell of the histogram grid (border ring included): 18 bins and one energy.
-  return static_cast<std::size_t>(patches) * (std::size_t{rows} + 2) * (std::size_t{cols} + 2) *
-         (kBins + 1) * sizeof(float);
+                                         std::uint32_t cell_size, std::uint32_t patches) {
+  // Per cell of the histogram grid (border ring included): 18 bins and one energy; then per
+  // pixel of the patch, its gradient magnitude and orientation bin.
+  const std::size_t cells = static_cast<std::size_t>(patches) * (std::size_t{rows} + 2) *
+                            (std::size_t{cols} + 2);
+  return (cells * (kBins + 1) + 2 * cells * cell_size * cell_size) * sizeof(float);
 }
 
 Status FeatureKernels::RecordSample(Recorder* recorder, const SampleArgs& a) const {
@@ -162,7 +169,7 @@ Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
   for (Status s :
        {CheckBuffer("fhog", "patch", a.patches_in, a.patches * patch_floats * sizeof(float)),
         CheckBuffer("fhog", "output", a.out, out_floats * sizeof(float)),
-        CheckBuffer("fhog", "scratch", a.scratch, ScratchBytes(a.rows, a.cols, a.patches))}) {
+        CheckBuffer("fhog", "scratch", a.scratch, ScratchBytes(a.rows, a.cols, a.cell_size, a.patches))}) {
     if (!s.ok()) return s;
   }
   if (a.window != nullptr) {
@@ -199,10 +206,16 @@ Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
                               a.complex_output ? 1u : 0u,
                               1.f / (255.f * cell * cell)};
 
-  // Stage 1 writes the scratch; stage 2 reads it (the Recorder puts the barrier between).
-  const Buffer* hist_buffers[] = {a.patches_in, a.scratch};
-  Status s = recorder->Dispatch(*fhog_histogram_, hist_buffers, Recorder::AsBytes(hist), Groups(wb),
-                                Groups(hb), a.patches, "fhog_histogram");
+  // Each stage reads what the one before wrote into the scratch (the Recorder puts the barriers
+  // between): the pixels' gradients, the cells' histograms and energies, the features.
+  const Buffer* gradient_buffers[] = {a.patches_in, a.scratch};
+  Status s = recorder->Dispatch(*fhog_gradient_, gradient_buffers, Recorder::AsBytes(hist),
+                                Groups(wb * a.cell_size), Groups(hb * a.cell_size), a.patches,
+                                "fhog_gradient");
+  if (!s.ok()) return s;
+  const Buffer* hist_buffers[] = {a.scratch};
+  s = recorder->Dispatch(*fhog_histogram_, hist_buffers, Recorder::AsBytes(hist), Groups(wb),
+                         Groups(hb), a.patches, "fhog_histogram");
   if (!s.ok()) return s;
   // Without a window, binding 2 gets a buffer the shader never reads.
   const Buffer* window = a.window != nullptr ? a.window : a.patches_in;

@@ -78,7 +78,8 @@ struct FhogArgs {
   // false: out is P x 32 x rows x cols floats; true: the same as complex (value, 0) pairs.
   bool complex_output = false;
   const Buffer* out = nullptr;
-  // Scratch: at least ScratchBytes(rows, cols, patches) bytes (per-cell histograms and norms).
+  // Scratch: at least ScratchBytes(rows, cols, cell_size, patches) bytes (per-pixel gradients,
+  // per-cell histograms and norms).
   const Buffer* scratch = nullptr;
 };
 
@@ -112,7 +113,8 @@ class FeatureKernels {
  public:
   static Result<std::unique_ptr<FeatureKernels>> Create(const VulkanContext& context);
 
-  static std::size_t ScratchBytes(std::uint32_t rows, std::uint32_t cols, std::uint32_t patches);
+  static std::size_t ScratchBytes(std::uint32_t rows, std::uint32_t cols, std::uint32_t cell_size,
+                                  std::uint32_t patches);
 
   Status RecordSample(Recorder* recorder, const SampleArgs& args) const;
   // Records the fHOG dispatches (a few, with barriers between dependent ones).
@@ -123,6 +125,7 @@ class FeatureKernels {
   FeatureKernels() = default;
   std::unique_ptr<ComputePipeline> sample_;
   // fHOG stages; the implementation decides how many dispatches it needs.
+  std::unique_ptr<ComputePipeline> fhog_gradient_;
   std::unique_ptr<ComputePipeline> fhog_histogram_;
   std::unique_ptr<ComputePipeline> fhog_features_;
   std::unique_ptr<ComputePipeline> crop_cells_;

@@ -270,7 +270,7 @@ class FeaturesVulkanTest : public VulkanTest {
     // NaN-fill: every output value must be written.
     std::vector<float> nan((complex ? 2 : 1) * values, std::nanf(""));
     std::memcpy(out.data(), nan.data(), nan.size() * sizeof(float));
-    Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(rows, cols, patches.size()));
+    Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(rows, cols, cell, patches.size()));
     Buffer window_buffer;
     if (window != nullptr) window_buffer = UploadFloats(window->data(), window->size());
     FhogArgs args;
@@ -287,8 +287,9 @@ class FeaturesVulkanTest : public VulkanTest {
     EXPECT_TRUE(recorded.ok()) << recorded;
     const Status submitted = recorder_->Submit();
     EXPECT_TRUE(submitted.ok()) << submitted;
-    EXPECT_EQ(recorder_->last_dispatch_count(), 2);
-    EXPECT_EQ(recorder_->last_barrier_count(), 1);
+    // Gradients, histograms, features: each reads what the one before wrote.
+    EXPECT_EQ(recorder_->last_dispatch_count(), 3);
+    EXPECT_EQ(recorder_->last_barrier_count(), 2);
     const float* got = static_cast<const float*>(out.data());
     std::vector<float> host(values);
     for (std::size_t i = 0; i < values; ++i) {
@@ -820,7 +821,7 @@ TEST_F(RealImageTest, SampleThenFhogInOneSubmission) {
   Buffer patch_buffer = MakeBuffer(std::size_t{count} * patch_px.area() * sizeof(float));
   const std::size_t values = std::size_t{count} * kFeatureChannels * cells.area();
   Buffer out = MakeBuffer(values * 2 * sizeof(float));
-  Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(cells.height, cells.width, count));
+  Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(cells.height, cells.width, cell, count));
   SampleArgs sample;
   sample.out_width = patch_px.width;
   sample.out_height = patch_px.height;
@@ -841,8 +842,8 @@ TEST_F(RealImageTest, SampleThenFhogInOneSubmission) {
   ASSERT_TRUE(kernels_->RecordFhog(recorder_.get(), fhog).ok());
   const Status submitted = recorder_->Submit();
   ASSERT_TRUE(submitted.ok()) << submitted;
-  EXPECT_EQ(recorder_->last_dispatch_count(), 3);
-  EXPECT_EQ(recorder_->last_barrier_count(), 2);
+  EXPECT_EQ(recorder_->last_dispatch_count(), 4);  // sample, gradients, histograms, features
+  EXPECT_EQ(recorder_->last_barrier_count(), 3);
 
   const float* patches = static_cast<const float*>(patch_buffer.data());
   for (std::uint32_t i = 0; i < count; ++i) {
@@ -902,9 +903,11 @@ TEST_F(FeaturesVulkanTest, RejectsBadFhogArguments) {
   const std::uint32_t rows = 3, cols = 4, cell = 4, p = 2;
   Buffer in = MakeBuffer(std::size_t{p} * (rows + 2) * cell * (cols + 2) * cell * 4);
   Buffer out = MakeBuffer(std::size_t{p} * 32 * rows * cols * 4);
-  Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(rows, cols, p));
+  Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(rows, cols, cell, p));
   Buffer window = MakeBuffer(rows * cols * 4);
-  EXPECT_EQ(FeatureKernels::ScratchBytes(rows, cols, p), std::size_t{p} * 5 * 6 * 19 * 4);
+  // 19 floats a cell (18 bins, the energy), 2 a pixel (magnitude, bin).
+  EXPECT_EQ(FeatureKernels::ScratchBytes(rows, cols, cell, p),
+            std::size_t{p} * 5 * 6 * (19 + 2 * 16) * 4);
   FhogArgs a;
   a.rows = rows;
   a.cols = cols;
@@ -983,7 +986,7 @@ TEST_F(FeaturesVulkanTest, PrintTimings) {
       std::memcpy(param_buffer.data(), params.data(), count * sizeof(SampleParams));
       Buffer patch_buffer = MakeBuffer(std::size_t{count} * patch_px.area() * 4);
       Buffer out = MakeBuffer(std::size_t{count} * 32 * side * side * 8);
-      Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(side, side, count));
+      Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(side, side, cell, count));
       Buffer window = MakeBuffer(side * side * 4);
       SampleArgs sample{static_cast<std::uint32_t>(patch_px.width),
                         static_cast<std::uint32_t>(patch_px.height), count, &region_buffer,
