@@ -37,6 +37,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -385,46 +386,46 @@ class Bench {
              });
   }
 
-  // Breaks one step down by dispatch: runs it like Time (the same budget, at most 50 runs) and
-  // collects every run's timestamped dispatches.
+  // Breaks one step down by dispatch: runs it through Time (the same budget and repetitions)
+  // and collects every run's timestamped dispatches and host phases.
   void Profile(kernels::VulkanBackendInfo* info, const std::string& kernel, int size, int batch,
                const std::function<bool()>& step) {
     info->TakeDispatchTimings();  // the setup's
-    if (!step()) return;          // warm-up
-    info->TakeDispatchTimings();
     info->TakeHostTimes();
     std::map<std::string, std::vector<double>> per_label;
     std::map<std::string, int> counts;
-    std::vector<double> gpu, wall, prepare, submit_wait, other;
-    const auto start = Clock::now();
-    while (wall.size() < 3 ||
-           (std::chrono::duration<double>(Clock::now() - start).count() < options_.budget_s &&
-            wall.size() < 50)) {
-      const auto t0 = Clock::now();
-      if (!step()) return;
-      wall.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+    std::vector<double> gpu, prepare, submit_wait;
+    bool warm_up = true, no_timestamps = false;
+    const std::vector<double> wall = Time([&] {
+      if (!step()) return false;
       const kernels::VulkanHostTimes host = info->TakeHostTimes();
-      prepare.push_back(1e3 * host.prepare_ms);
-      submit_wait.push_back(1e3 * host.submit_wait_ms);
-      other.push_back(wall.back() - prepare.back() - submit_wait.back());
+      const std::vector<kernels::vulkan::DispatchTiming> timings = info->TakeDispatchTimings();
+      if (std::exchange(warm_up, false)) return true;  // Time's warm-up call: not a sample
+      if (timings.empty()) {
+        no_timestamps = true;
+        return false;
+      }
       std::map<std::string, double> run;
       counts.clear();
       double total = 0;
-      for (const kernels::vulkan::DispatchTiming& t : info->TakeDispatchTimings()) {
+      for (const kernels::vulkan::DispatchTiming& t : timings) {
         run[t.label] += 1e3 * t.milliseconds;
         ++counts[t.label];
         total += 1e3 * t.milliseconds;
       }
-      if (run.empty()) {
-        if (!warned_no_timestamps_) {
-          std::cerr << "  vulkan: the device reports no timestamps; no dispatch breakdown\n";
-          warned_no_timestamps_ = true;
-        }
-        return;
-      }
       for (const auto& [label, us] : run) per_label[label].push_back(us);
       gpu.push_back(total);
+      prepare.push_back(1e3 * host.prepare_ms);
+      submit_wait.push_back(1e3 * host.submit_wait_ms);
+      return true;
+    }, options_.budget_s);
+    if (no_timestamps && !warned_no_timestamps_) {
+      std::cerr << "  vulkan: the device reports no timestamps; no dispatch breakdown\n";
+      warned_no_timestamps_ = true;
     }
+    if (wall.empty()) return;
+    std::vector<double> other(wall.size());
+    for (size_t i = 0; i < wall.size(); ++i) other[i] = wall[i] - prepare[i] - submit_wait[i];
     const double gpu_median = Quantile(gpu, 0.5);
     auto add = [&](const std::string& dispatch, int count, double us) {
       dispatch_rows_.push_back({kernel, dispatch, size, batch, count, us,

@@ -482,6 +482,16 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return status[0];
   }
 
+  // Each frame's status into its results; a failed frame has none.
+  template <typename Result>
+  static void AttachStatuses(const std::vector<absl::Status>& status,
+                             std::vector<FrameResults<Result>>* out) {
+    for (size_t f = 0; f < status.size(); ++f) {
+      (*out)[f].status = status[f];
+      if (!status[f].ok()) (*out)[f].results.clear();
+    }
+  }
+
   // Several frames: every valid frame's requests go into one submission.
   void DetectTranslationFrames(absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
                                std::vector<FrameResults<TranslationDetectResult>>* out) override {
@@ -492,10 +502,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
           return CheckTranslationRequests(work);
         },
         [&](const std::vector<int>& frames) { return RunDetectTranslation(batch, frames, out); });
-    for (size_t f = 0; f < batch.size(); ++f) {
-      (*out)[f].status = status[f];
-      if (!status[f].ok()) (*out)[f].results.clear();
-    }
+    AttachStatuses(status, out);
   }
   void UpdateTranslationFrames(absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
                                std::vector<absl::Status>* out) override {
@@ -515,10 +522,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
           return CheckScaleRequests(work);
         },
         [&](const std::vector<int>& frames) { return RunDetectScale(batch, frames, out); });
-    for (size_t f = 0; f < batch.size(); ++f) {
-      (*out)[f].status = status[f];
-      if (!status[f].ok()) (*out)[f].results.clear();
-    }
+    AttachStatuses(status, out);
   }
   void UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
                          std::vector<absl::Status>* out) override {
