@@ -171,7 +171,7 @@ struct BackendProfile {
   };
   bool measured = false;
   std::vector<Kernel> kernels;  // in order of first appearance; empty without timestamps
-  int calls = 0;                // backend calls (submissions)
+  int calls = 0;                // submissions (a deferred update runs in a later one)
   double host_prepare_ms = 0.0;      // regions, sampling parameters, staging
   double host_submit_wait_ms = 0.0;  // submitting and waiting; the device's execution inside
 };
@@ -225,6 +225,16 @@ class Backend {
 
   // What the calls since the previous TakeProfile cost (BackendProfile), and starts anew.
   virtual BackendProfile TakeProfile() { return {}; }
+
+  // An update (UpdateTranslation, UpdateScale and their calls over several frames) may be
+  // deferred: checked and accepted at once, its device work run with the backend's next call
+  // (the Vulkan backend records it into the next detection's submission, so that a tracker
+  // frame costs two submissions, not four). Everything observable behaves as if it had run at
+  // once: a later detection, ReadTranslationFilter, CopyModel see it. A device failure while it
+  // runs fails the call it runs with. Flush runs deferred work now and waits for it (benchmarks
+  // that time an update alone; a caller that wants a device failure reported before it goes
+  // on); OK when nothing is deferred. The CPU backend defers nothing.
+  virtual absl::Status Flush() { return absl::OkStatus(); }
 
   // The same steps over several frames in one call; `out` gets one entry per frame, in order.
   // A frame whose requests are invalid gets the error its one-frame call would return and

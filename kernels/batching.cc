@@ -137,6 +137,10 @@ class GroupMember final : public Backend {
     std::lock_guard<std::mutex> lock(group_->backend_mu_);
     return group_->backend_->CopyModel(from, to);
   }
+  absl::Status Flush() override {
+    std::lock_guard<std::mutex> lock(group_->backend_mu_);
+    return group_->backend_->Flush();
+  }
   absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
     if (auto s = Owns(model, "translation model"); !s.ok()) return s;
     std::lock_guard<std::mutex> lock(group_->backend_mu_);

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -137,6 +139,16 @@ struct Workspace {
   Buffer results;          // host
 };
 
+// What one call recorded into the submission under way owns: its workspaces, the gray source
+// regions it staged and its histogram responses. The host writes them before the submission
+// runs, so each call recorded into it has its own set; a deferred update's set stays as it was
+// written until the update runs with a later call (VulkanBackendOptions::defer_updates).
+struct CallBuffers {
+  std::vector<Workspace> workspaces;
+  Buffer regions;     // host
+  Buffer histograms;  // host
+};
+
 // Adds the time of its scope to *total_ms.
 class ScopeTimer {
  public:
@@ -173,9 +185,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     // Kernels, buffers and the recorder go before the context they were made from.
     pools_.clear();
     scale_pools_.clear();
-    workspaces_.clear();
-    regions_buffer_ = Buffer();
-    histograms_buffer_ = Buffer();
+    // Deferred work not yet submitted is dropped with the models it would have updated.
+    calls_.clear();
     recorder_.reset();
     spectral_.reset();
     fft_.reset();
@@ -192,6 +203,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   int last_dispatch_count() const override { return recorder_->last_dispatch_count(); }
   int last_translation_samples() const override { return last_translation_samples_; }
   int submission_count() const override { return submissions_; }
+  int deferred_call_count() const override { return deferred_total_; }
   std::uint64_t descriptor_sets_allocated() const override { return recorder_->sets_allocated(); }
   std::string last_timings() const override {
     std::string out;
@@ -675,6 +687,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   absl::Status RunDetectTranslation(absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
                                     const std::vector<int>& frames,
                                     std::vector<FrameResults<TranslationDetectResult>>* out) {
+    if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<TranslationDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
     const auto result = [&](int i) -> TranslationDetectResult& {
@@ -697,16 +710,16 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
       OrderGroup(models, windows, flat.frame_of, &groups[g], &samples);
-      if (auto s = RecordTranslationFeatures(groups[g], models, samples, unions, &workspaces_[g]);
+      if (auto s = RecordTranslationFeatures(groups[g], models, samples, unions, &Ws(g));
           !s.ok()) {
         return s;
       }
-      if (auto s = RecordDetect(groups[g], models, samples, &workspaces_[g]); !s.ok()) return s;
+      if (auto s = RecordDetect(groups[g], models, samples, &Ws(g)); !s.ok()) return s;
     }
     if (auto s = Submit(); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
       const Group& group = groups[g];
-      const Workspace& ws = workspaces_[g];
+      const Workspace& ws = Ws(g);
       const auto results = ws.results.as<vulkan::PeakResult>();
       std::vector<float> maps;  // the group's response maps, read when a request wants one
       for (size_t j = 0; j < group.requests.size(); ++j) {
@@ -744,6 +757,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   absl::Status RunUpdateTranslation(absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
                                     const std::vector<int>& frames) {
+    if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<TranslationUpdateRequest> flat = Flatten(batch, frames);
     std::vector<const TranslationModel*> models;
     std::vector<Window> windows;
@@ -762,7 +776,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::vector<Group> groups = GroupByPool(models, /*distinct_models=*/true);
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
-      Workspace& ws = workspaces_[g];
+      Workspace& ws = Ws(g);
       OrderGroup(models, windows, flat.frame_of, &groups[g], &samples);
       const Group& group = groups[g];
       if (auto s = RecordTranslationFeatures(group, models, samples, {}, &ws); !s.ok()) return s;
@@ -796,20 +810,20 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       args.denominators = &pool.den;
       if (auto s = ToAbsl(spectral_->RecordUpdate(recorder_.get(), args)); !s.ok()) return s;
     }
-    if (auto s = Submit(); !s.ok()) return s;
-    // Histograms learn on the host, in request order.
+    // Histograms learn on the host, in request order (their bins were sampled in Prepare).
     for (size_t i = 0; i < flat.requests.size(); ++i) {
       TranslationModel& model = translation_.at(flat.requests[i]->model);
       if (model.histogram) {
         model.histogram->Update(samples[i].bins, flat.requests[i]->histogram_rate_scale);
       }
     }
-    return absl::OkStatus();
+    return EndUpdateCall();
   }
 
   absl::Status RunDetectScale(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
                               const std::vector<int>& frames,
                               std::vector<FrameResults<ScaleDetectResult>>* out) {
+    if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<ScaleDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
     std::vector<const ScaleModel*> models;
@@ -822,7 +836,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (auto s = PrepareScale(flat.frames, flat.frame_of, models, sets); !s.ok()) return s;
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
-      Workspace& ws = workspaces_[g];
+      Workspace& ws = Ws(g);
       const Group& group = groups[g];
       if (auto s = RecordScaleFeatures(group, models, &ws); !s.ok()) return s;
       ModelPool& pool = scale_pools_[group.pool];
@@ -867,7 +881,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     if (auto s = Submit(); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
-      const Workspace& ws = workspaces_[g];
+      const Workspace& ws = Ws(g);
       const Group& group = groups[g];
       const auto results = ws.results.as<vulkan::ScalePeakResult>();
       for (size_t j = 0; j < group.requests.size(); ++j) {
@@ -888,6 +902,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   absl::Status RunUpdateScale(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
                               const std::vector<int>& frames) {
+    if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<ScaleUpdateRequest> flat = Flatten(batch, frames);
     std::vector<const ScaleModel*> models;
     std::vector<ScaleWindowSet> sets;
@@ -899,7 +914,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (auto s = PrepareScale(flat.frames, flat.frame_of, models, sets); !s.ok()) return s;
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
-      Workspace& ws = workspaces_[g];
+      Workspace& ws = Ws(g);
       const Group& group = groups[g];
       if (auto s = RecordScaleFeatures(group, models, &ws); !s.ok()) return s;
       ModelPool& pool = scale_pools_[group.pool];
@@ -931,13 +946,16 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       args.denominators = &pool.den;
       if (auto s = ToAbsl(spectral_->RecordUpdate(recorder_.get(), args)); !s.ok()) return s;
     }
-    return Submit();
+    return EndUpdateCall();
   }
 
   vulkan::Status Init(const VulkanBackendOptions& options) {
     vulkan::RecorderOptions ropts;
     ropts.timestamps = options.timestamps;
     profiling_ = options.timestamps;
+    // WINGMAN_VK_DEFER_UPDATES=0 turns deferral off in any program (A/B runs).
+    const char* defer = std::getenv("WINGMAN_VK_DEFER_UPDATES");
+    defer_updates_ = options.defer_updates && !(defer != nullptr && std::strcmp(defer, "0") == 0);
     // A batch of 64 windows at 128x128 cells records a few hundred dispatches.
     ropts.max_timed_dispatches = 4096;
     auto recorder = vulkan::Recorder::Create(*context_, ropts);
@@ -968,9 +986,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return broken_;
   }
 
+  // Submits what the recorder holds (this call's dispatches after the deferred calls') and waits.
   absl::Status Submit() {
     const ScopeTimer timer(&host_times_.submit_wait_ms);
     ++host_times_.calls;
+    deferred_calls_ = 0;
     if (inject_loss_) {
       inject_loss_ = false;
       // Discard the recording the way a failed submission does.
@@ -1003,24 +1023,58 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // The host's only ways into a device buffer (ModelPool, the device scratch of a Workspace):
   // a memcpy where it is mapped, else a staged transfer (VulkanContext::Upload, Download, Copy).
   // A failing transfer is a device failure and ends the backend, as a failing submission does.
+  // Each first runs the deferred updates, so that a transfer sees (and never overwrites before
+  // they run) what they read and write.
   absl::Status WriteDevice(const Buffer& dst, std::size_t offset, const void* src,
                            std::size_t bytes) {
+    if (auto f = Flush(); !f.ok()) return f;
     const vulkan::Status s = context_->Upload(dst, offset, src, bytes);
     return s.ok() ? absl::OkStatus() : Fail(s);
   }
   absl::Status ReadDevice(const Buffer& src, std::size_t offset, void* dst, std::size_t bytes) {
+    if (auto f = Flush(); !f.ok()) return f;
     const vulkan::Status s = context_->Download(src, offset, dst, bytes);
     return s.ok() ? absl::OkStatus() : Fail(s);
   }
   absl::Status CopyDevice(const Buffer& src, std::size_t src_offset, const Buffer& dst,
                           std::size_t dst_offset, std::size_t bytes) {
+    if (auto f = Flush(); !f.ok()) return f;
     const vulkan::Status s = context_->Copy(src, src_offset, dst, dst_offset, bytes);
     return s.ok() ? absl::OkStatus() : Fail(s);
   }
 
   absl::Status EnsureWorkspaces(std::size_t groups) {
-    while (workspaces_.size() < groups) workspaces_.emplace_back();
+    std::vector<Workspace>& workspaces = Call().workspaces;
+    while (workspaces.size() < groups) workspaces.emplace_back();
     return absl::OkStatus();
+  }
+
+  // This call's buffers (CallBuffers), and its g-th group's workspace.
+  CallBuffers& Call() { return calls_[call_]; }
+  Workspace& Ws(std::size_t g) { return Call().workspaces[g]; }
+
+  // Starts a call's recording on buffers of its own: after the deferred calls' (if there are
+  // kMaxDeferredCalls already, they run first).
+  absl::Status BeginCall() {
+    if (deferred_calls_ >= kMaxDeferredCalls) {
+      if (auto s = Flush(); !s.ok()) return s;
+    }
+    call_ = deferred_calls_;
+    while (calls_.size() <= static_cast<std::size_t>(call_)) calls_.emplace_back();
+    return absl::OkStatus();
+  }
+  // Ends an update's call: deferred to the next submission, or submitted now.
+  absl::Status EndUpdateCall() {
+    if (!defer_updates_) return Submit();
+    ++deferred_calls_;
+    ++deferred_total_;
+    return absl::OkStatus();
+  }
+  // Runs the deferred updates, if any (Backend::Flush).
+  absl::Status Flush() override {
+    if (!broken_.ok()) return broken_;
+    if (deferred_calls_ == 0) return absl::OkStatus();
+    return Submit();
   }
 
   absl::StatusOr<int> AcquireSlot(ModelPool* pool) {
@@ -1134,18 +1188,18 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   absl::Status UploadStaged() {
     const std::vector<Upload> uploads = std::move(uploads_);
     uploads_.clear();
-    if (auto s = Ensure(&regions_buffer_, sizeof(float) * staged_floats_); !s.ok()) return s;
-    float* dst = regions_buffer_.as<float>().data();
+    if (auto s = Ensure(&Call().regions, sizeof(float) * staged_floats_); !s.ok()) return s;
+    float* dst = Call().regions.as<float>().data();
     for (const Upload& u : uploads) {
       const cv::Mat& gray = u.region->gray;
       std::memcpy(dst + u.offset, gray.ptr<float>(), sizeof(float) * gray.total());
     }
     if (!histogram_data_.empty()) {
-      if (auto s = Ensure(&histograms_buffer_, sizeof(float) * histogram_data_.size()); !s.ok()) {
+      if (auto s = Ensure(&Call().histograms, sizeof(float) * histogram_data_.size()); !s.ok()) {
         return s;
       }
       std::copy(histogram_data_.begin(), histogram_data_.end(),
-                histograms_buffer_.as<float>().data());
+                Call().histograms.as<float>().data());
     }
     return absl::OkStatus();
   }
@@ -1308,7 +1362,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     sa.out_width = (cols + 2) * cell;
     sa.out_height = (rows + 2) * cell;
     sa.patches = patches;
-    sa.regions = &regions_buffer_;
+    sa.regions = &Call().regions;
     sa.params = &params;
     sa.patches_out = &patch_buffer;
     if (auto s = ToAbsl(features_->RecordSample(recorder_.get(), sa)); !s.ok()) return s;
@@ -1520,7 +1574,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     pa.cols = cols;
     pa.patches = p;
     pa.responses = &ws->responses;
-    pa.histograms = any_histogram ? &histograms_buffer_ : nullptr;
+    pa.histograms = any_histogram ? &Call().histograms : nullptr;
     pa.params = &ws->peak_params;
     pa.results = &ws->results;
     return ToAbsl(response_->RecordPeak(recorder_.get(), pa));
@@ -1640,7 +1694,14 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   std::map<PoolKey, int> scale_pool_index_;  // scale: (patch px, cell size, S) -> scale_pools_
   std::vector<ModelPool> pools_;
   std::vector<ModelPool> scale_pools_;
-  std::vector<Workspace> workspaces_;
+  // One CallBuffers per call recorded into the submission under way (a deque: they never move).
+  std::deque<CallBuffers> calls_;
+  int call_ = 0;  // the call being recorded: calls_[call_]
+  // Updates recorded and not yet submitted; they run with the next call's submission.
+  static constexpr int kMaxDeferredCalls = 4;
+  bool defer_updates_ = true;
+  int deferred_calls_ = 0;
+  int deferred_total_ = 0;  // VulkanBackendInfo::deferred_call_count
 
   // One region cache per frame in flight (the frames of a call over several frames).
   cpu::RegionCaches regions_;
@@ -1649,15 +1710,13 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // This call's staged regions (StageRegion), copied by UploadStaged.
   struct Upload {
     std::shared_ptr<const cpu::SourceRegion> region;
-    std::uint32_t offset;  // floats into regions_buffer_
+    std::uint32_t offset;  // floats into the call's regions buffer
   };
   std::vector<Upload> uploads_;
   std::size_t staged_floats_ = 0;
   std::vector<float> histogram_data_;
   std::vector<vulkan::SampleParams> scale_params_;  // S per scale request, request-major
   std::vector<std::size_t> scale_param_offset_;     // first of each request's S
-  Buffer regions_buffer_;
-  Buffer histograms_buffer_;
 
   absl::Status broken_;
   bool inject_loss_ = false;

@@ -3,7 +3,10 @@
 //
 // One backend call records its whole chain of dispatches — patch sampling, fHOG + window, 2-D
 // FFTs, the spectral correlation or update, the inverse FFT and the response reductions — into
-// one command buffer and submits it once. Every request of a call is batched into the same
+// one command buffer and submits it once; an update's chain waits, recorded, for the next
+// call's submission (VulkanBackendOptions::defer_updates), so that a tracker's frame is two
+// submissions: the translation detection with the previous frame's updates, then the scale
+// detection at the new position (which needs the translation's result on the host). Every request of a call is batched into the same
 // dispatches: all blocks of a block search, the S scale samples, the targets of several trackers
 // sharing the backend, and in a call over several frames (Backend::DetectTranslationFrames and
 // the others) the frames of several cameras or sessions. The filter models live in device-local
@@ -41,6 +44,11 @@ struct VulkanBackendOptions {
   // that the host reaches them through staging as on a discrete GPU (tests; also
   // WINGMAN_VK_FORCE_STAGING=1).
   bool force_staging = false;
+  // Updates (UpdateTranslation, UpdateScale) recorded into the next call's submission instead
+  // of one of their own (Backend::Flush): a tracker frame is then two submissions, translation
+  // (with the previous frame's updates) and scale, instead of four. Results are the same.
+  // WINGMAN_VK_DEFER_UPDATES=0 turns it off in any program (A/B runs).
+  bool defer_updates = true;
 };
 
 // Host time of the backend's steps since the last VulkanBackendInfo::TakeHostTimes, by phase.
@@ -76,8 +84,11 @@ class VulkanBackendInfo {
   // Translation windows of the last Detect/UpdateTranslation call whose spectra were computed
   // (requests on a window that an earlier request of the call shares are not counted).
   virtual int last_translation_samples() const = 0;
-  // Submissions since the backend was made: one per step call, whatever the number of frames.
+  // Submissions since the backend was made: one per detection call, whatever the number of
+  // frames, plus one per update call when updates are not deferred (or Flush runs them).
   virtual int submission_count() const = 0;
+  // Update calls deferred into a later submission since the backend was made.
+  virtual int deferred_call_count() const = 0;
   // Descriptor sets allocated since the backend was made (vulkan::Recorder::sets_allocated):
   // once per shader and buffer combination, none in a steady stream of frames.
   virtual std::uint64_t descriptor_sets_allocated() const = 0;

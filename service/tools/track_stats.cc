@@ -48,7 +48,7 @@ std::vector<std::string> ProfileLines(const kernels::BackendProfile& profile,
   for (const kernels::BackendProfile::Kernel& k : profile.kernels) device_ms += k.device_ms;
   std::vector<std::string> lines;
   lines.push_back(absl::StrFormat(
-      "profile: %s backend, %d frames, %d calls; per frame: host prepare %.3f ms, "
+      "profile: %s backend, %d frames, %d submissions; per frame: host prepare %.3f ms, "
       "submit+wait %.3f ms (device %.3f ms inside%s)",
       std::string(backend), frames, profile.calls, profile.host_prepare_ms * per,
       profile.host_submit_wait_ms * per, device_ms * per,

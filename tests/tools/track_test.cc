@@ -236,7 +236,7 @@ TEST(TrackStatsTest, ProfileLinesReportPerFrameLargestFirst) {
   const std::vector<std::string> lines = ProfileLines(p, "vulkan", 10);
   ASSERT_EQ(lines.size(), 4u);
   EXPECT_EQ(lines[0],
-            "profile: vulkan backend, 10 frames, 40 calls; per frame: host prepare 0.200 ms, "
+            "profile: vulkan backend, 10 frames, 40 submissions; per frame: host prepare 0.200 ms, "
             "submit+wait 5.000 ms (device 4.000 ms inside)");
   EXPECT_EQ(lines[1], "profile: fhog_features         3.000 ms/frame  75.0 %   1.00 dispatches/frame");
   EXPECT_EQ(lines[2], "profile: sample                1.000 ms/frame  25.0 %   1.00 dispatches/frame");

@@ -150,6 +150,7 @@ TEST_F(VulkanBackendTest, BlockSearchBatchIsOneSubmissionAndMatchesSingleCalls) 
   const Window w0{{320.f, 215.f}, {140.f, 140.f}};
   ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{mc, w0, 1.f}}).ok());
   ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{mv, w0, 1.f}}).ok());
+  ASSERT_TRUE(vulkan_->Flush().ok());  // the deferred update: not counted with the search
   // A 5x5 block search over a 3x area, windows partly outside the frame.
   std::vector<TranslationDetectRequest> rq_c, rq_v;
   for (int by = 0; by < 5; ++by) {
@@ -217,6 +218,100 @@ TEST_F(VulkanBackendTest, SteadyFramesAllocateNoDescriptorSets) {
   EXPECT_EQ(info_->descriptor_sets_allocated(), after_warm_up);
 }
 
+// Deferred updates (VulkanBackendOptions::defer_updates, the default) run with the next call's
+// submission: a tracker frame (detect, scale, two updates) is two submissions instead of four,
+// and every result is bit for bit that of a backend that submits each update on its own, on
+// the host-visible reads too (a filter read, a model copy, many updates in a row).
+TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
+  VulkanBackendOptions options;
+  options.validation = true;
+  options.defer_updates = false;
+  auto made = CreateVulkanBackend(options);
+  ASSERT_TRUE(made.ok()) << made.status();
+  Backend& immediate = **made;
+  VulkanBackendInfo* iinfo = AsVulkanBackend(&immediate);
+  Backend& deferred = *vulkan_;
+  const TranslationSpec spec = Spec({32, 32}, 0.3f);  // the colour histograms learn on the host
+  ScaleSpec sspec;
+  sspec.patch_px = {24, 20};
+  auto td = deferred.CreateTranslationModel(spec), ti = immediate.CreateTranslationModel(spec);
+  auto sd = deferred.CreateScaleModel(sspec), si = immediate.CreateScaleModel(sspec);
+  ASSERT_TRUE(td.ok() && ti.ok() && sd.ok() && si.ok());
+  const cv::Size2f target(56.f, 56.f);
+  Window w{{320.f, 215.f}, {140.f, 140.f}};
+  for (int i = 0; i < 6; ++i) {
+    const Frame f{TexturedFrame(CV_8UC3, 70 + i), 7000 + static_cast<std::uint64_t>(i)};
+    const int before_d = info_->submission_count(), before_i = iinfo->submission_count();
+    if (i > 0) {
+      const TranslationDetectRequest rd{*td, w, true}, ri{*ti, w, true};
+      std::vector<TranslationDetectResult> dd, di;
+      ASSERT_TRUE(deferred.DetectTranslation(f, {&rd, 1}, &dd).ok());
+      ASSERT_TRUE(immediate.DetectTranslation(f, {&ri, 1}, &di).ok());
+      const std::string what = "frame " + std::to_string(i);
+      EXPECT_EQ(dd[0].shift_cells, di[0].shift_cells) << what;
+      EXPECT_EQ(dd[0].peak, di[0].peak) << what;
+      EXPECT_EQ(dd[0].psr, di[0].psr) << what;
+      EXPECT_EQ(dd[0].apce, di[0].apce) << what;
+      EXPECT_EQ(cv::norm(dd[0].response, di[0].response, cv::NORM_INF), 0.0) << what;
+      w.center += cv::Point2f(dd[0].shift_cells.x, dd[0].shift_cells.y) * 4.f;
+      const ScaleDetectRequest qd{*sd, w.center, target}, qi{*si, w.center, target};
+      std::vector<ScaleDetectResult> ed, ei;
+      ASSERT_TRUE(deferred.DetectScale(f, {&qd, 1}, &ed).ok());
+      ASSERT_TRUE(immediate.DetectScale(f, {&qi, 1}, &ei).ok());
+      EXPECT_EQ(ed[0].scale_factor, ei[0].scale_factor) << what;
+      EXPECT_EQ(ed[0].psr, ei[0].psr) << what;
+      EXPECT_EQ(ed[0].response, ei[0].response) << what;
+    }
+    const float rate = i == 0 ? 1.f : 0.2f;
+    ASSERT_TRUE(deferred.UpdateTranslation(f, {{*td, w, rate}}).ok());
+    ASSERT_TRUE(immediate.UpdateTranslation(f, {{*ti, w, rate}}).ok());
+    ASSERT_TRUE(deferred.UpdateScale(f, {{*sd, w.center, target, rate}}).ok());
+    ASSERT_TRUE(immediate.UpdateScale(f, {{*si, w.center, target, rate}}).ok());
+    deferred.FrameDone(f.id);  // the deferred updates' regions are already staged
+    immediate.FrameDone(f.id);
+    if (i > 0) {
+      EXPECT_EQ(info_->submission_count() - before_d, 2) << "frame " << i;
+      EXPECT_EQ(iinfo->submission_count() - before_i, 4) << "frame " << i;
+    }
+  }
+  // A filter read sees the last frame's deferred update.
+  TranslationFilterState fd, fi;
+  ASSERT_TRUE(deferred.ReadTranslationFilter(*td, &fd).ok());
+  ASSERT_TRUE(immediate.ReadTranslationFilter(*ti, &fi).ok());
+  for (int c = 0; c < kFeatureChannels; ++c) {
+    EXPECT_EQ(cv::norm(fd.numerators[c], fi.numerators[c], cv::NORM_INF), 0.0) << "channel " << c;
+  }
+  EXPECT_EQ(cv::norm(fd.denominator, fi.denominator, cv::NORM_INF), 0.0);
+
+  // Many updates in a row (a detector's training) run a few at a time, then a copy of the model
+  // takes them all.
+  const Frame g{TexturedFrame(CV_8UC3, 90), 7100};
+  const int before = info_->submission_count();
+  for (int k = 0; k < 10; ++k) {
+    const Window wk{{300.f + 3.f * k, 210.f + 2.f * k}, w.size};
+    ASSERT_TRUE(deferred.UpdateTranslation(g, {{*td, wk, 0.1f}}).ok());
+    ASSERT_TRUE(immediate.UpdateTranslation(g, {{*ti, wk, 0.1f}}).ok());
+  }
+  EXPECT_LE(info_->submission_count() - before, 3);
+  auto cd = deferred.CreateTranslationModel(spec), ci = immediate.CreateTranslationModel(spec);
+  ASSERT_TRUE(cd.ok() && ci.ok());
+  ASSERT_TRUE(deferred.CopyModel(*td, *cd).ok());
+  ASSERT_TRUE(immediate.CopyModel(*ti, *ci).ok());
+  const TranslationDetectRequest rd{*cd, w, false}, ri{*ci, w, false};
+  std::vector<TranslationDetectResult> dd, di;
+  ASSERT_TRUE(deferred.DetectTranslation(g, {&rd, 1}, &dd).ok());
+  ASSERT_TRUE(immediate.DetectTranslation(g, {&ri, 1}, &di).ok());
+  EXPECT_EQ(dd[0].psr, di[0].psr);
+  EXPECT_EQ(dd[0].shift_cells, di[0].shift_cells);
+  // Nothing is deferred now; Flush is a no-op, as on a backend that defers nothing.
+  const int settled = info_->submission_count();
+  EXPECT_TRUE(deferred.Flush().ok());
+  EXPECT_TRUE(immediate.Flush().ok());
+  EXPECT_EQ(info_->submission_count(), settled);
+  EXPECT_EQ(iinfo->deferred_call_count(), 0);
+  EXPECT_EQ(iinfo->validation_error_count(), 0);
+}
+
 // With timestamps on, every submission's dispatches are kept until TakeDispatchTimings: a step of
 // two submissions (translation, then scale) is broken down dispatch by dispatch, and results are
 // those of a backend without timestamps. Without timestamps nothing is kept.
@@ -241,6 +336,7 @@ TEST_F(VulkanBackendTest, DispatchTimingsCoverEverySubmissionUntilTaken) {
   ASSERT_TRUE((*timed)->UpdateTranslation(f0, {{*mt, w, 1.f}}).ok());
   ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{*mv, w, 1.f}}).ok());
   ASSERT_TRUE((*timed)->UpdateScale(f0, {{*st, w.center, {56.f, 56.f}, 1.f}}).ok());
+  ASSERT_TRUE((*timed)->Flush().ok());  // the deferred updates run (and are timed) now
   const bool supported = !tinfo->TakeDispatchTimings().empty();
   if (!supported) GTEST_SKIP() << "the device reports no timestamps";
 
@@ -363,6 +459,7 @@ TEST_F(VulkanBackendTest, ModelsOnOneWindowShareItsSpectra) {
   }
   std::vector<TranslationDetectResult> oc, ov;
   ASSERT_TRUE(cpu_->DetectTranslation(f0, rc, &oc).ok());
+  ASSERT_TRUE(vulkan_->Flush().ok());  // the deferred updates: not counted with the detection
   ASSERT_TRUE(vulkan_->DetectTranslation(f0, rv, &ov).ok());
   const int shared_dispatches = info_->last_dispatch_count();
   for (size_t i = 0; i < ids.size(); ++i) ExpectSameDetection(oc[i], ov[i], "model " + std::to_string(i));
@@ -497,13 +594,19 @@ TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
     su.push_back({frames[c], {&su_v[c], 1}});
   }
   std::vector<absl::Status> status;
+  // The updates are deferred (VulkanBackendOptions::defer_updates): one call each, recorded, no
+  // submission of their own; they run in the detection's submission below.
   int before = info_->submission_count();
+  const int deferred_before = info_->deferred_call_count();
   vulkan_->UpdateTranslationFrames(tu, &status);
-  EXPECT_EQ(info_->submission_count(), before + 1);
+  EXPECT_EQ(info_->submission_count(), before);
+  EXPECT_EQ(info_->deferred_call_count(), deferred_before + 1);
   ASSERT_EQ(status.size(), 3u);
   for (const absl::Status& s : status) ASSERT_TRUE(s.ok()) << s;
   vulkan_->UpdateScaleFrames(su, &status);
   for (const absl::Status& s : status) ASSERT_TRUE(s.ok()) << s;
+  EXPECT_EQ(info_->submission_count(), before);
+  EXPECT_EQ(info_->deferred_call_count(), deferred_before + 2);
 
   // Detect on moved frames; frame 1 also asks for a model that does not exist.
   std::vector<Frame> moved;
@@ -668,13 +771,18 @@ TEST_F(VulkanBackendTest, DeviceFailureEndsTheBackendAndAutoFallsBack) {
   ASSERT_TRUE(m.ok());
   const TranslationUpdateRequest u{*m, {{100.f, 100.f}, {80.f, 80.f}}, 1.f};
   ASSERT_TRUE(vulkan_->UpdateTranslation(f, {&u, 1}).ok());
+  std::vector<TranslationDetectResult> r;
+  const TranslationDetectRequest d{*m, u.window, false};
+  ASSERT_TRUE(vulkan_->DetectTranslation(f, {&d, 1}, &r).ok());
   info_->InjectDeviceLossForTesting();
-  const absl::Status lost = vulkan_->UpdateTranslation(f, {&u, 1});
+  // The update is deferred: accepted, then the device fails under the call it runs with.
+  ASSERT_TRUE(vulkan_->UpdateTranslation(f, {&u, 1}).ok());
+  const absl::Status lost = vulkan_->DetectTranslation(f, {&d, 1}, &r);
   EXPECT_EQ(lost.code(), absl::StatusCode::kUnavailable) << lost;
   EXPECT_NE(std::string(lost.message()).find("DEVICE_LOST"), std::string::npos) << lost;
   // Every later call reports the same failure instead of touching the device.
-  std::vector<TranslationDetectResult> r;
-  const TranslationDetectRequest d{*m, u.window, false};
+  EXPECT_EQ(vulkan_->UpdateTranslation(f, {&u, 1}).code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(vulkan_->Flush().code(), absl::StatusCode::kUnavailable);
   EXPECT_EQ(vulkan_->DetectTranslation(f, {&d, 1}, &r).code(), absl::StatusCode::kUnavailable);
   EXPECT_FALSE(VulkanUnhealthyReason().empty());
   // New work under "auto" goes to the CPU; "vulkan" can still be asked for explicitly.
