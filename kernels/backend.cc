@@ -1,8 +1,10 @@
 #include "kernels/backend.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <mutex>
 
@@ -57,6 +59,86 @@ void Backend::DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectReques
   for (size_t f = 0; f < batch.size(); ++f) {
     (*out)[f].status = DetectScale(batch[f].frame, batch[f].requests, &(*out)[f].results);
   }
+}
+
+absl::Status CheckRegionReach(const ScaleDetectRequest& request) {
+  if (!request.region_reach) return absl::OkStatus();
+  const Window& r = *request.region_reach;
+  const bool finite = std::isfinite(r.center.x) && std::isfinite(r.center.y) &&
+                      std::isfinite(r.size.width) && std::isfinite(r.size.height);
+  if (!finite || r.size.width < 0.f || r.size.height < 0.f || r.size.width > 32768.f ||
+      r.size.height > 32768.f) {
+    return absl::InvalidArgumentError(absl::StrCat("scale region reach ", r.size.width, "x",
+                                                   r.size.height, " at (", r.center.x, ", ",
+                                                   r.center.y, ") is not a finite area"));
+  }
+  // Half a pixel of slack: the center and the reach come from the same floats, rounded apart.
+  if (std::abs(request.center.x - r.center.x) > 0.5f * r.size.width + 0.5f ||
+      std::abs(request.center.y - r.center.y) > 0.5f * r.size.height + 0.5f) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("scale center (", request.center.x, ", ", request.center.y,
+                     ") lies outside its region reach"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckScaleAtPeak(absl::Span<const TranslationDetectRequest> translation,
+                              const ScaleAtPeakRequest& scale) {
+  if (translation.empty()) {
+    return absl::InvalidArgumentError("scale at peak: no translation request");
+  }
+  const cv::Point2f lo = scale.center_min, hi = scale.center_max;
+  if (!std::isfinite(lo.x) || !std::isfinite(lo.y) || !std::isfinite(hi.x) ||
+      !std::isfinite(hi.y) || lo.x > hi.x || lo.y > hi.y) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "scale at peak: center bounds (", lo.x, ", ", lo.y, ") .. (", hi.x, ", ", hi.y,
+        ") are not finite or not ordered"));
+  }
+  return absl::OkStatus();
+}
+
+cv::Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
+                              absl::Span<const TranslationDetectResult> results,
+                              const ScaleAtPeakRequest& scale) {
+  size_t best = 0;
+  for (size_t i = 1; i < results.size(); ++i) {
+    if (results[i].psr > results[best].psr) best = i;
+  }
+  const cv::Point2f c = translation[best].window.center + results[best].shift_px;
+  return {std::clamp(c.x, scale.center_min.x, scale.center_max.x),
+          std::clamp(c.y, scale.center_min.y, scale.center_max.y)};
+}
+
+Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
+                        const ScaleAtPeakRequest& scale) {
+  cv::Point2f lo(std::numeric_limits<float>::max(), std::numeric_limits<float>::max());
+  cv::Point2f hi(-lo.x, -lo.y);
+  for (const TranslationDetectRequest& r : translation) {
+    const cv::Point2f half(0.75f * r.window.size.width, 0.75f * r.window.size.height);
+    lo = {std::min(lo.x, r.window.center.x - half.x), std::min(lo.y, r.window.center.y - half.y)};
+    hi = {std::max(hi.x, r.window.center.x + half.x), std::max(hi.y, r.window.center.y + half.y)};
+  }
+  const auto clamp = [&](cv::Point2f p) {
+    return cv::Point2f(std::clamp(p.x, scale.center_min.x, scale.center_max.x),
+                       std::clamp(p.y, scale.center_min.y, scale.center_max.y));
+  };
+  lo = clamp(lo);
+  hi = clamp(hi);
+  return {0.5f * (lo + hi), {hi.x - lo.x, hi.y - lo.y}};
+}
+
+absl::Status Backend::DetectTranslationAndScale(
+    const Frame& frame, absl::Span<const TranslationDetectRequest> translation,
+    const ScaleAtPeakRequest& scale, std::vector<TranslationDetectResult>* translation_out,
+    ScaleDetectResult* scale_out) {
+  if (auto s = CheckScaleAtPeak(translation, scale); !s.ok()) return s;
+  if (auto s = DetectTranslation(frame, translation, translation_out); !s.ok()) return s;
+  const ScaleDetectRequest req{scale.model, ScaleCenterAtPeak(translation, *translation_out, scale),
+                               scale.base_size, ScaleCenterReach(translation, scale)};
+  std::vector<ScaleDetectResult> out;
+  if (auto s = DetectScale(frame, {&req, 1}, &out); !s.ok()) return s;
+  *scale_out = std::move(out[0]);
+  return absl::OkStatus();
 }
 
 void Backend::UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,

@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -109,6 +110,8 @@ struct TranslationDetectResult {
   // Displacement of the response peak from the window center, sub-cell (quadratic fit), in cells,
   // +x right, +y down. Multiply by window.size / (cells * cell_size) * cell_size for frame px.
   cv::Point2f shift_cells;
+  // The same in frame pixels: ShiftToFramePx(shift_cells, window, model cells).
+  cv::Point2f shift_px;
   float peak = 0.f;  // response value at the integer peak
   float psr = 0.f;   // peak-to-sidelobe ratio (SPEC section 2)
   float apce = 0.f;  // average peak-to-correlation energy (SPEC section 4)
@@ -132,6 +135,13 @@ struct ScaleDetectRequest {
   ModelId model = -1;
   cv::Point2f center;   // frame pixels
   cv::Size2f base_size; // the target size at the current scale, frame pixels
+  // Where the center was not known when the request was made (DetectTranslationAndScale), the
+  // area it was known to lie in (ScaleCenterReach; `center` must lie inside): the samples'
+  // source region is then the one for windows centred anywhere in it, on every backend, so
+  // that they all sample the same region whether they find the center on the host or on the
+  // device (a region's origin enters the sampling's float rounding). Results are otherwise
+  // those of a request without it.
+  std::optional<Window> region_reach = std::nullopt;
 };
 
 struct ScaleDetectResult {
@@ -140,6 +150,15 @@ struct ScaleDetectResult {
   float peak = 0.f;
   float psr = 0.f;
   std::vector<float> response; // S values, index (S-1)/2 = current scale
+};
+
+// Scale detection at the peak of the translation detection of the same call
+// (Backend::DetectTranslationAndScale): the S windows are centred on ScaleCenterAtPeak.
+struct ScaleAtPeakRequest {
+  ModelId model = -1;
+  cv::Size2f base_size;    // as ScaleDetectRequest::base_size
+  cv::Point2f center_min;  // the center found is clamped per axis into [center_min, center_max]
+  cv::Point2f center_max;
 };
 
 struct ScaleUpdateRequest {
@@ -217,6 +236,16 @@ class Backend {
                                    std::vector<ScaleDetectResult>* out) = 0;
   virtual absl::Status UpdateScale(const Frame& frame,
                                    absl::Span<const ScaleUpdateRequest> requests) = 0;
+
+  // A tracker's frame in one call: translation detection, then scale detection around the
+  // translation's answer (ScaleCenterAtPeak), which the Vulkan backend finds on the device, so
+  // that the whole chain is one submission. The default makes the two calls. Errors are those
+  // of the two calls; INVALID_ARGUMENT also for no translation request or a center_min above
+  // center_max (or not finite).
+  virtual absl::Status DetectTranslationAndScale(
+      const Frame& frame, absl::Span<const TranslationDetectRequest> translation,
+      const ScaleAtPeakRequest& scale, std::vector<TranslationDetectResult>* translation_out,
+      ScaleDetectResult* scale_out);
 
   // The caller makes no more calls on this frame (a tracker, at the end of each frame): the
   // backend may let go of what it keeps for the frame (its source regions), and a shared
@@ -299,8 +328,35 @@ absl::Status CheckFrame(const Frame& frame);
 absl::Status CheckWindow(const Window& window);
 absl::Status CheckLearningRate(float rate);
 absl::Status CheckRateScale(float scale);
+// A scale detection's region_reach, if any: finite, sides in [0, 32768], the center inside it.
+absl::Status CheckRegionReach(const ScaleDetectRequest& request);
 // A filter state that fits a model of `spec` (WriteTranslationFilter's INVALID_ARGUMENT cases).
 absl::Status CheckFilterState(const TranslationSpec& spec, const TranslationFilterState& state);
+// A ScaleAtPeakRequest's own checks (INVALID_ARGUMENT): at least one translation request,
+// finite bounds with center_min <= center_max.
+absl::Status CheckScaleAtPeak(absl::Span<const TranslationDetectRequest> translation,
+                              const ScaleAtPeakRequest& scale);
+
+// A translation detection's shift in frame pixels: shift_cells times the window's frame pixels
+// per cell (window.size / cells), per axis, each product rounded once (the Vulkan backend's
+// device computes the same, shaders/scale_follow.comp).
+inline cv::Point2f ShiftToFramePx(cv::Point2f shift_cells, const Window& window, cv::Size cells) {
+  return {shift_cells.x * (window.size.width / static_cast<float>(cells.width)),
+          shift_cells.y * (window.size.height / static_cast<float>(cells.height))};
+}
+
+// Where DetectTranslationAndScale centres its scale windows: the window center plus shift_px of
+// the translation result with the highest PSR (the first of equals, in request order), clamped
+// into [center_min, center_max] per axis.
+cv::Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
+                              absl::Span<const TranslationDetectResult> results,
+                              const ScaleAtPeakRequest& scale);
+// Before the translation runs, where ScaleCenterAtPeak can fall (the scale request's
+// region_reach): a shift is at most half its window and half a cell, and a window has at least
+// 4 cells a side, so each window center +- 0.75 of its window, the union clamped to the bounds.
+Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
+                        const ScaleAtPeakRequest& scale);
+
 // A response map with zero shift at index (0, 0) rearranged so that zero shift is at the
 // center (TranslationDetectResult::response).
 cv::Mat CenterZeroShift(const cv::Mat& response);

@@ -13,6 +13,7 @@ set(WINGMAN_SHADERS
   fhog_histogram
   peak
   sample
+  scale_follow
   scale_peak
   scale_transform
   update

@@ -2,10 +2,11 @@
 // Bilinear patch sampling with replicated border, batched over patches (the device side of
 // kernels/cpu/patch_cpu.h SampleBilinear). Every patch of the batch has the same output size and
 // its own region (a gray float image inside the regions buffer) and window:
-//   X = center_x + (u + 0.5 - 0.5 * W) * step_x,  t_x = (X - origin_x) / k - 0.5
-// (continuous region coordinates; integer = pixel center), operation for operation as the CPU.
-// The interpolation is SampleBilinear's: i = floor(t), a = t - i, indices i and i + 1 clamped to
-// the region, then top = r0[c0] + ax (r0[c1] - r0[c0]), the same for the bottom row, and
+//   X = center_x + (u + 0.5 - 0.5 * W) * step_x,  t_x = X / k - 0.5
+// (continuous coordinates on the frame's grid of k x k blocks; integer = block center),
+// operation for operation as the CPU. The interpolation is SampleBilinear's: i = floor(t),
+// a = t - i, region indices i - origin_x / k (the region is aligned to the grid: an exact
+// integer, so the region's extent changes no rounding) and the next, clamped to the region, then top = r0[c0] + ax (r0[c1] - r0[c0]), the same for the bottom row, and
 // top + ay (bottom - top). `precise` keeps every multiply and add separately rounded (no fused
 // multiply-add), like the CPU's float code.
 // One invocation per output pixel: x = u, y = v, z = patch.
@@ -52,18 +53,19 @@ void main() {
   const int max_r = int(q.region_height) - 1;
 
   precise float X = q.center_x + ((float(u) + 0.5) - 0.5 * float(pc.out_width)) * q.step_x;
-  precise float tx = (X - q.origin_x) / q.decimation - 0.5;
+  const int k = int(q.decimation);
+  precise float tx = X / q.decimation - 0.5;
   precise float fx = floor(tx);
   precise float ax = tx - fx;
-  const int ix = int(fx);
+  const int ix = int(fx) - int(q.origin_x) / k;
   const uint c0 = uint(clamp(ix, 0, max_c));
   const uint c1 = uint(clamp(ix + 1, 0, max_c));
 
   precise float Y = q.center_y + ((float(v) + 0.5) - 0.5 * float(pc.out_height)) * q.step_y;
-  precise float ty = (Y - q.origin_y) / q.decimation - 0.5;
+  precise float ty = Y / q.decimation - 0.5;
   precise float fy = floor(ty);
   precise float ay = ty - fy;
-  const int iy = int(fy);
+  const int iy = int(fy) - int(q.origin_y) / k;
   const uint r0 = q.region_offset + uint(clamp(iy, 0, max_r)) * q.region_width;
   const uint r1 = q.region_offset + uint(clamp(iy + 1, 0, max_r)) * q.region_width;
 

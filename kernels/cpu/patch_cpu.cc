@@ -151,26 +151,31 @@ void SampleBilinear(const SourceRegion& region, const Window& window, const cv::
   const float k = static_cast<float>(region.decimation);
   const int max_c = region.gray.cols - 1;
   const int max_r = region.gray.rows - 1;
-  // Region coordinate t of frame coordinate X: region pixel j is centered at origin + (j + .5) k.
-  auto to_region_x = [&](float X) { return (X - region.origin.x) / k - 0.5f; };
-  auto to_region_y = [&](float Y) { return (Y - region.origin.y) / k - 0.5f; };
+  // The sample's place on the frame's grid of k x k blocks, t = X / k - 0.5 (block j is centred
+  // at (j + 0.5) k); the region's pixel grid is aligned to it (RegionCache::PaddedRect), so the
+  // region's own index is floor(t) less its origin in blocks, an exact integer. Nothing that is
+  // rounded depends on which region serves the window: any two regions covering it, of any
+  // extent, give the same samples (and so do both backends, shaders/sample.comp).
+  CV_DbgAssert(region.origin.x % region.decimation == 0 && region.origin.y % region.decimation == 0);
+  const int origin_x = region.origin.x / region.decimation;
+  const int origin_y = region.origin.y / region.decimation;
 
   std::vector<int> cx0(out_size.width), cx1(out_size.width);
   std::vector<float> ax(out_size.width);
   for (int u = 0; u < out_size.width; ++u) {
     const float X = window.center.x + (u + 0.5f - 0.5f * out_size.width) * step_x;
-    const float t = to_region_x(X);
+    const float t = X / k - 0.5f;
     const float f = std::floor(t);
-    const int i = static_cast<int>(f);
+    const int i = static_cast<int>(f) - origin_x;
     ax[u] = t - f;
     cx0[u] = Clamp(i, 0, max_c);
     cx1[u] = Clamp(i + 1, 0, max_c);
   }
   for (int v = 0; v < out_size.height; ++v) {
     const float Y = window.center.y + (v + 0.5f - 0.5f * out_size.height) * step_y;
-    const float t = to_region_y(Y);
+    const float t = Y / k - 0.5f;
     const float f = std::floor(t);
-    const int i = static_cast<int>(f);
+    const int i = static_cast<int>(f) - origin_y;
     const float ay = t - f;
     const float* r0 = region.gray.ptr<float>(Clamp(i, 0, max_r));
     const float* r1 = region.gray.ptr<float>(Clamp(i + 1, 0, max_r));
@@ -202,11 +207,14 @@ void SampleBins(const SourceRegion& region, const Window& window, const cv::Size
   std::vector<int> cols(out_size.width);
   for (int u = 0; u < out_size.width; ++u) {
     const float X = window.center.x + (u + 0.5f - 0.5f * out_size.width) * step_x;
-    cols[u] = Clamp(static_cast<int>(std::floor((X - region.origin.x) / k)), 0, max_c);
+    // As in SampleBilinear: on the frame's block grid, then the region's (aligned) origin.
+    cols[u] = Clamp(static_cast<int>(std::floor(X / k)) - region.origin.x / region.decimation, 0,
+                    max_c);
   }
   for (int v = 0; v < out_size.height; ++v) {
     const float Y = window.center.y + (v + 0.5f - 0.5f * out_size.height) * step_y;
-    const int r = Clamp(static_cast<int>(std::floor((Y - region.origin.y) / k)), 0, max_r);
+    const int r =
+        Clamp(static_cast<int>(std::floor(Y / k)) - region.origin.y / region.decimation, 0, max_r);
     const float* row = src.ptr<float>(r);
     std::uint16_t* dst = bins->ptr<std::uint16_t>(v);
     for (int u = 0; u < out_size.width; ++u) {

@@ -21,7 +21,9 @@ namespace wingman::kernels::cpu {
 struct SourceRegion {
   cv::Mat gray;          // CV_32FC1, values in [0, 255]
   cv::Mat color;         // CV_32FC3 BGR in [0, 255] for colour frames when asked, else empty
-  cv::Point origin;      // frame pixel of the region's top-left corner (may be negative)
+  // Frame pixel of the region's top-left corner (may be negative), a multiple of `decimation`
+  // (the frame's grid of k x k blocks; RegionCache makes them so): the samplers rely on it.
+  cv::Point origin;
   int decimation = 1;    // frame pixels per region pixel, per axis
   std::uint64_t frame_id = 0;
   bool whole_frame = false;  // covers exactly the frame, k = 1 (RegionCache::Prepare)

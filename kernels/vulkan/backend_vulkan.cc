@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <deque>
+#include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -136,6 +138,7 @@ struct Workspace {
   Buffer scale_responses;  // host
   Buffer request_params;   // host
   Buffer peak_params;      // host
+  Buffer follow_params;    // host; scale at a translation peak: vulkan::FollowHeader + candidates
   Buffer results;          // host
 };
 
@@ -494,6 +497,75 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return status[0];
   }
 
+  // Translation, then scale at the peak found, in one submission: the device picks the best
+  // translation result and centres the scale windows on it (shaders/scale_follow.comp), from a
+  // source region that covers every center the translation can give. Requests on models of
+  // different pools (their results in separate buffers) take the default's two submissions.
+  absl::Status DetectTranslationAndScale(const Frame& frame,
+                                         absl::Span<const TranslationDetectRequest> translation,
+                                         const ScaleAtPeakRequest& scale,
+                                         std::vector<TranslationDetectResult>* translation_out,
+                                         ScaleDetectResult* scale_out) override {
+    if (!broken_.ok()) return broken_;
+    if (auto s = CheckScaleAtPeak(translation, scale); !s.ok()) return s;
+    const FrameRequests<TranslationDetectRequest> tbatch{frame, translation};
+    if (auto s = CheckTranslationRequests(tbatch); !s.ok()) return s;
+    ScaleDetectRequest sreq{scale.model, scale.center_min, scale.base_size};
+    if (auto s = CheckScaleRequests({frame, {&sreq, 1}}); !s.ok()) return s;
+    const int pool = translation_.at(translation[0].model).pool;
+    for (const TranslationDetectRequest& r : translation) {
+      if (translation_.at(r.model).pool != pool) {
+        return Backend::DetectTranslationAndScale(frame, translation, scale, translation_out,
+                                                  scale_out);
+      }
+    }
+    // The device centres the scale windows; the host samples at the middle of where they can
+    // be, from the region that covers them all (ScaleCenterReach, as every backend does).
+    ScaleFollow follow;
+    for (const TranslationDetectRequest& r : translation) {
+      const cv::Size cells = translation_.at(r.model).spec.cells;
+      vulkan::FollowCandidate c;
+      c.center_x = r.window.center.x;
+      c.center_y = r.window.center.y;
+      c.px_per_cell_x = r.window.size.width / static_cast<float>(cells.width);
+      c.px_per_cell_y = r.window.size.height / static_cast<float>(cells.height);
+      follow.candidates.push_back(c);
+    }
+    sreq.region_reach = ScaleCenterReach(translation, scale);
+    sreq.center = sreq.region_reach->center;
+    follow.header.center_min_x = scale.center_min.x;
+    follow.header.center_min_y = scale.center_min.y;
+    follow.header.center_max_x = scale.center_max.x;
+    follow.header.center_max_y = scale.center_max.y;
+    follow.header.candidates = static_cast<std::uint32_t>(translation.size());
+
+    std::vector<FrameResults<TranslationDetectResult>> tres(1);
+    std::vector<FrameResults<ScaleDetectResult>> sres(1);
+    ReadBack read_translation, read_scale;
+    std::vector<std::pair<int, int>> placement;
+    if (auto s = RecordDetectTranslation({&tbatch, 1}, {0}, &tres, &read_translation, &placement);
+        !s.ok()) {
+      return s;
+    }
+    for (size_t i = 0; i < placement.size(); ++i) {
+      follow.candidates[i].slot = static_cast<std::uint32_t>(placement[i].second);
+    }
+    follow.peaks = &Call().workspaces[0].results;
+    follow.peak_slots = static_cast<std::uint32_t>(translation.size());
+    // The translation's buffers stay as written; the scale is recorded after it, on its own.
+    ++deferred_calls_;
+    const FrameRequests<ScaleDetectRequest> sbatch{frame, {&sreq, 1}};
+    if (auto s = RecordDetectScale({&sbatch, 1}, {0}, &sres, &follow, &read_scale); !s.ok()) {
+      return s;
+    }
+    if (auto s = Submit(); !s.ok()) return s;
+    if (auto s = read_translation(); !s.ok()) return s;
+    if (auto s = read_scale(); !s.ok()) return s;
+    *translation_out = std::move(tres[0].results);
+    *scale_out = std::move(sres[0].results[0]);
+    return absl::OkStatus();
+  }
+
   // Each frame's status into its results; a failed frame has none.
   template <typename Result>
   static void AttachStatuses(const std::vector<absl::Status>& status,
@@ -560,7 +632,17 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   struct ScaleWindowSet {
     cv::Point2f center;
     cv::Size2f base_size;
+    // ScaleDetectRequest::region_reach: the region covers the windows at every center in it.
+    std::optional<Window> reach = std::nullopt;
   };
+  // A scale detection whose center the device finds (shaders/scale_follow.comp).
+  struct ScaleFollow {
+    vulkan::FollowHeader header;
+    std::vector<vulkan::FollowCandidate> candidates;  // the translation requests, in order
+    const Buffer* peaks = nullptr;                    // their PeakResults
+    std::uint32_t peak_slots = 0;
+  };
+  using ReadBack = std::function<absl::Status()>;
   // Windows of one model on a common grid of cells (a block search), as on the CPU backend:
   // the union patch is sampled and its fHOG computed once; each member crops its cells.
   struct SharedUnion {
@@ -668,6 +750,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
             absl::StrCat("scale model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
+      if (auto s = CheckRegionReach(req); !s.ok()) return s;
     }
     return absl::OkStatus();
   }
@@ -687,12 +770,21 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   absl::Status RunDetectTranslation(absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
                                     const std::vector<int>& frames,
                                     std::vector<FrameResults<TranslationDetectResult>>* out) {
+    ReadBack read;
+    if (auto s = RecordDetectTranslation(batch, frames, out, &read); !s.ok()) return s;
+    if (auto s = Submit(); !s.ok()) return s;
+    return read();
+  }
+
+  // Records a translation detection into the submission under way; `read` fills `out` once it
+  // has run. `placement` (if given) gets each flat request's group and its slot there.
+  absl::Status RecordDetectTranslation(
+      absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
+      const std::vector<int>& frames, std::vector<FrameResults<TranslationDetectResult>>* out,
+      ReadBack* read, std::vector<std::pair<int, int>>* placement = nullptr) {
     if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<TranslationDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
-    const auto result = [&](int i) -> TranslationDetectResult& {
-      return (*out)[flat.slot[i].first].results[flat.slot[i].second];
-    };
     std::vector<const TranslationModel*> models;
     std::vector<Window> windows;
     for (const TranslationDetectRequest* req : flat.requests) {
@@ -716,10 +808,32 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
       if (auto s = RecordDetect(groups[g], models, samples, &Ws(g)); !s.ok()) return s;
     }
-    if (auto s = Submit(); !s.ok()) return s;
+    if (placement != nullptr) {
+      placement->assign(flat.requests.size(), {0, 0});
+      for (size_t g = 0; g < groups.size(); ++g) {
+        for (size_t j = 0; j < groups[g].requests.size(); ++j) {
+          (*placement)[groups[g].requests[j]] = {static_cast<int>(g), static_cast<int>(j)};
+        }
+      }
+    }
+    *read = [this, flat, models, samples = std::move(samples), groups = std::move(groups),
+             buffers = &Call(), out]() -> absl::Status {
+      return ReadDetectTranslation(flat, models, samples, groups, *buffers, out);
+    };
+    return absl::OkStatus();
+  }
+
+  absl::Status ReadDetectTranslation(const Flat<TranslationDetectRequest>& flat,
+                                     const std::vector<const TranslationModel*>& models,
+                                     const std::vector<TranslationSample>& samples,
+                                     const std::vector<Group>& groups, const CallBuffers& buffers,
+                                     std::vector<FrameResults<TranslationDetectResult>>* out) {
+    const auto result = [&](int i) -> TranslationDetectResult& {
+      return (*out)[flat.slot[i].first].results[flat.slot[i].second];
+    };
     for (size_t g = 0; g < groups.size(); ++g) {
       const Group& group = groups[g];
-      const Workspace& ws = Ws(g);
+      const Workspace& ws = buffers.workspaces[g];
       const auto results = ws.results.as<vulkan::PeakResult>();
       std::vector<float> maps;  // the group's response maps, read when a request wants one
       for (size_t j = 0; j < group.requests.size(); ++j) {
@@ -727,6 +841,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         const vulkan::PeakResult& p = results[j];
         TranslationDetectResult& r = result(i);
         r.shift_cells = {p.shift_x, p.shift_y};
+        r.shift_px = ShiftToFramePx(r.shift_cells, flat.requests[i]->window, models[i]->spec.cells);
         r.peak = p.value;
         r.psr = p.psr;
         r.apce = p.apce;
@@ -823,6 +938,19 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   absl::Status RunDetectScale(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
                               const std::vector<int>& frames,
                               std::vector<FrameResults<ScaleDetectResult>>* out) {
+    ReadBack read;
+    if (auto s = RecordDetectScale(batch, frames, out, nullptr, &read); !s.ok()) return s;
+    if (auto s = Submit(); !s.ok()) return s;
+    return read();
+  }
+
+  // Records a scale detection into the submission under way; `read` fills `out` once it has run.
+  // With `follow` (one request, with a region_reach), its windows' center is the one the device
+  // finds at the translation peak (ScaleFollow).
+  absl::Status RecordDetectScale(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
+                                 const std::vector<int>& frames,
+                                 std::vector<FrameResults<ScaleDetectResult>>* out,
+                                 const ScaleFollow* follow, ReadBack* read) {
     if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<ScaleDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
@@ -830,7 +958,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::vector<ScaleWindowSet> sets;
     for (const ScaleDetectRequest* req : flat.requests) {
       models.push_back(&scale_.at(req->model));
-      sets.push_back({req->center, req->base_size});
+      sets.push_back({req->center, req->base_size, req->region_reach});
     }
     std::vector<Group> groups = GroupScaleByPool(models, /*distinct_models=*/false);
     if (auto s = PrepareScale(flat.frames, flat.frame_of, models, sets); !s.ok()) return s;
@@ -838,7 +966,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     for (size_t g = 0; g < groups.size(); ++g) {
       Workspace& ws = Ws(g);
       const Group& group = groups[g];
-      if (auto s = RecordScaleFeatures(group, models, &ws); !s.ok()) return s;
+      if (auto s = RecordScaleFeatures(group, models, follow, &ws); !s.ok()) return s;
       ModelPool& pool = scale_pools_[group.pool];
       const ScaleModel& first = *models[group.requests[0]];
       const std::uint32_t s = static_cast<std::uint32_t>(first.spec.num_scales);
@@ -879,9 +1007,17 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       p.results = &ws.results;
       if (auto st = ToAbsl(response_->RecordScalePeak(recorder_.get(), p)); !st.ok()) return st;
     }
-    if (auto s = Submit(); !s.ok()) return s;
+    *read = [this, flat, models, groups = std::move(groups), buffers = &Call(),
+             out]() -> absl::Status { return ReadDetectScale(flat, models, groups, *buffers, out); };
+    return absl::OkStatus();
+  }
+
+  absl::Status ReadDetectScale(const Flat<ScaleDetectRequest>& flat,
+                               const std::vector<const ScaleModel*>& models,
+                               const std::vector<Group>& groups, const CallBuffers& buffers,
+                               std::vector<FrameResults<ScaleDetectResult>>* out) const {
     for (size_t g = 0; g < groups.size(); ++g) {
-      const Workspace& ws = Ws(g);
+      const Workspace& ws = buffers.workspaces[g];
       const Group& group = groups[g];
       const auto results = ws.results.as<vulkan::ScalePeakResult>();
       for (size_t j = 0; j < group.requests.size(); ++j) {
@@ -916,7 +1052,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     for (size_t g = 0; g < groups.size(); ++g) {
       Workspace& ws = Ws(g);
       const Group& group = groups[g];
-      if (auto s = RecordScaleFeatures(group, models, &ws); !s.ok()) return s;
+      if (auto s = RecordScaleFeatures(group, models, /*follow=*/nullptr, &ws); !s.ok()) return s;
       ModelPool& pool = scale_pools_[group.pool];
       const ScaleModel& first = *models[group.requests[0]];
       if (auto s = Ensure(&ws.request_params, sizeof(vulkan::UpdateRequest) * group.requests.size());
@@ -1608,8 +1744,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const int k = cpu::DecimationFor(sets[i].base_size * smallest, spec.patch_px);
       const float grow_x = static_cast<float>(patch_px.width) / spec.patch_px.width;
       const float grow_y = static_cast<float>(patch_px.height) / spec.patch_px.height;
-      const Window outer{sets[i].center, {sets[i].base_size.width * largest * grow_x,
-                                          sets[i].base_size.height * largest * grow_y}};
+      const cv::Size2f outer_size(sets[i].base_size.width * largest * grow_x,
+                                  sets[i].base_size.height * largest * grow_y);
+      const std::optional<Window>& reach = sets[i].reach;
+      const Window outer = reach ? Window{reach->center, outer_size + reach->size}
+                                 : Window{sets[i].center, outer_size};
       const std::shared_ptr<const cpu::SourceRegion> region_ptr =
           cache->Get(frame, cpu::WindowFootprint(outer, k), k, false);
       const cpu::SourceRegion& region = *region_ptr;
@@ -1627,7 +1766,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // Records sampling + fHOG (real) + the scale transform of a scale group into ws.spectra
   // (R x d x S complex).
   absl::Status RecordScaleFeatures(const Group& group, const std::vector<const ScaleModel*>& models,
-                                   Workspace* ws) {
+                                   const ScaleFollow* follow, Workspace* ws) {
     const ScaleModel& first = *models[group.requests[0]];
     const ScaleSpec& spec = first.spec;
     const std::uint32_t s = static_cast<std::uint32_t>(spec.num_scales);
@@ -1654,6 +1793,25 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       for (std::uint32_t n = 0; n < s; ++n) {
         params[j * s + n] = scale_params_[scale_param_offset_[i] + n];
       }
+    }
+    if (follow != nullptr) {
+      // The centers come from the translation peak found earlier in this submission.
+      const std::size_t bytes =
+          sizeof(vulkan::FollowHeader) + sizeof(vulkan::FollowCandidate) * follow->candidates.size();
+      if (auto st = Ensure(&ws->follow_params, bytes); !st.ok()) return st;
+      auto* header = reinterpret_cast<vulkan::FollowHeader*>(ws->follow_params.as<float>().data());
+      *header = follow->header;
+      std::copy(follow->candidates.begin(), follow->candidates.end(),
+                reinterpret_cast<vulkan::FollowCandidate*>(header + 1));
+      vulkan::ScaleFollowArgs fa;
+      fa.num_scales = s;
+      fa.first_param = 0;
+      fa.candidates = static_cast<std::uint32_t>(follow->candidates.size());
+      fa.peak_slots = follow->peak_slots;
+      fa.peaks = follow->peaks;
+      fa.follow = &ws->follow_params;
+      fa.params = &ws->sample_params;
+      if (auto st = ToAbsl(response_->RecordScaleFollow(recorder_.get(), fa)); !st.ok()) return st;
     }
     if (auto st = RecordSampleAndFhog(rows, cols, cell, p, ws->sample_params, ws->patches,
                                       ws->fhog_scratch, /*window=*/nullptr,

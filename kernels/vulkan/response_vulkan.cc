@@ -1,17 +1,20 @@
 // The response reductions and the scale transform on a Vulkan device: pipelines for
-// shaders/peak.comp, scale_transform.comp and scale_peak.comp, and the argument checks of their
-// Record* calls.
+// shaders/peak.comp, scale_transform.comp, scale_peak.comp and scale_follow.comp, and the
+// argument checks of their Record* calls.
 #include "kernels/vulkan/response_vulkan.h"
 
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
+#include "kernels/vulkan/features_vulkan.h"
+
 namespace wingman::kernels::vulkan {
 namespace {
 
 // The SPIR-V compiled from shaders/*.comp at build time.
 #include "shaders/peak.h"
+#include "shaders/scale_follow.h"
 #include "shaders/scale_peak.h"
 #include "shaders/scale_transform.h"
 
@@ -28,6 +31,10 @@ struct ScaleTransformPush {
 struct ScalePeakPush {
   std::uint32_t num_scales, requests, exclusion;
 };
+struct ScaleFollowPush {
+  std::uint32_t num_scales, first_param;
+};
+constexpr std::uint32_t kFollowWorkgroupSize = 64;  // local_size_x of scale_follow.comp
 
 Status CheckBuffer(const char* kernel, const char* what, const Buffer* buffer,
                    std::size_t needed_bytes) {
@@ -79,6 +86,11 @@ Result<std::unique_ptr<ResponseKernels>> ResponseKernels::Create(const VulkanCon
                                             sizeof(ScalePeakPush));
   if (!scale_peak.ok()) return scale_peak.status();
   k->scale_peak_ = *std::move(scale_peak);
+  auto follow = ComputePipeline::Create(context, "scale_follow", scale_follow_spv,
+                                        {Access::kRead, Access::kRead, Access::kReadWrite},
+                                        sizeof(ScaleFollowPush));
+  if (!follow.ok()) return follow.status();
+  k->scale_follow_ = *std::move(follow);
   return k;
 }
 
@@ -138,6 +150,26 @@ Status ResponseKernels::RecordScalePeak(Recorder* recorder, const ScalePeakArgs&
   const Buffer* buffers[] = {a.spectra, a.responses, a.results};
   return recorder->Dispatch(*scale_peak_, buffers, Recorder::AsBytes(push), a.requests, 1, 1,
                             "scale_peak");
+}
+
+Status ResponseKernels::RecordScaleFollow(Recorder* recorder, const ScaleFollowArgs& a) const {
+  if (Status s = CheckScales("scale_follow", a.num_scales); !s.ok()) return s;
+  if (a.candidates == 0 || a.peak_slots == 0) {
+    return InvalidArgumentError("scale_follow: no translation candidate");
+  }
+  const std::size_t params = std::size_t{a.first_param} + a.num_scales;
+  for (Status st :
+       {CheckBuffer("scale_follow", "peak", a.peaks, a.peak_slots * sizeof(PeakResult)),
+        CheckBuffer("scale_follow", "follow", a.follow,
+                    sizeof(FollowHeader) + a.candidates * sizeof(FollowCandidate)),
+        CheckBuffer("scale_follow", "sampling-parameter", a.params, params * sizeof(SampleParams))}) {
+    if (!st.ok()) return st;
+  }
+  const ScaleFollowPush push{a.num_scales, a.first_param};
+  const Buffer* buffers[] = {a.peaks, a.follow, a.params};
+  return recorder->Dispatch(*scale_follow_, buffers, Recorder::AsBytes(push),
+                            (a.num_scales + kFollowWorkgroupSize - 1) / kFollowWorkgroupSize, 1, 1,
+                            "scale_follow");
 }
 
 }  // namespace wingman::kernels::vulkan

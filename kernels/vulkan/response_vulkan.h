@@ -10,7 +10,9 @@
 // 1-D (scale): the S-point spectrum of SPEC's scale filter (correlate.comp's output) inverse
 // transformed (direct DFT), argmax, parabolic offset clamped to +-0.5, PSR with a +-r exclusion.
 // Also the forward scale transform: windowed real samples -> per-row S-point DFT (direct DFT,
-// S need not be 2,3,5-smooth; S = 33 by default).
+// S need not be 2,3,5-smooth; S = 33 by default), and the scale samples' center at the best
+// translation peak (kernels/backend.h ScaleCenterAtPeak), so that translation and scale are one
+// submission.
 #ifndef WINGMAN_KERNELS_VULKAN_RESPONSE_VULKAN_H_
 #define WINGMAN_KERNELS_VULKAN_RESPONSE_VULKAN_H_
 
@@ -86,6 +88,33 @@ struct ScalePeakArgs {
   const Buffer* results = nullptr;     // R x ScalePeakResult (written)
 };
 
+// Scale samples centred at the best translation peak (shaders/scale_follow.comp, the device side
+// of kernels/backend.h ScaleCenterAtPeak): the follow buffer holds a FollowHeader, then one
+// FollowCandidate per translation request in request order.
+struct FollowHeader {
+  float center_min_x = 0.f, center_min_y = 0.f, center_max_x = 0.f, center_max_y = 0.f;
+  std::uint32_t candidates = 0;
+  std::uint32_t pad0 = 0, pad1 = 0, pad2 = 0;
+};
+static_assert(sizeof(FollowHeader) == 32);
+struct FollowCandidate {
+  float center_x = 0.f, center_y = 0.f;            // the request's window center, frame px
+  float px_per_cell_x = 0.f, px_per_cell_y = 0.f;  // its window size / cells
+  std::uint32_t slot = 0;                          // its PeakResult in `peaks`
+  std::uint32_t pad0 = 0, pad1 = 0, pad2 = 0;
+};
+static_assert(sizeof(FollowCandidate) == 32);
+
+struct ScaleFollowArgs {
+  std::uint32_t num_scales = 0;   // S sampling parameters get the center
+  std::uint32_t first_param = 0;  // the first of them in `params`
+  std::uint32_t candidates = 0;   // translation requests in `follow`
+  std::uint32_t peak_slots = 0;   // PeakResults in `peaks` (every candidate's slot is below)
+  const Buffer* peaks = nullptr;   // PeakResult (the translation detection's results)
+  const Buffer* follow = nullptr;  // FollowHeader + candidates x FollowCandidate
+  const Buffer* params = nullptr;  // SampleParams (features_vulkan.h): centers written
+};
+
 class ResponseKernels {
  public:
   // The most scale samples S the scale kernels take (their twiddles live in shared memory).
@@ -98,12 +127,16 @@ class ResponseKernels {
   Status RecordPeak(Recorder* recorder, const PeakArgs& args) const;
   Status RecordScaleTransform(Recorder* recorder, const ScaleTransformArgs& args) const;
   Status RecordScalePeak(Recorder* recorder, const ScalePeakArgs& args) const;
+  // INVALID_ARGUMENT also for no candidate; the slots are the caller's (the shader reads only
+  // within `peaks`).
+  Status RecordScaleFollow(Recorder* recorder, const ScaleFollowArgs& args) const;
 
  private:
   ResponseKernels() = default;
   std::unique_ptr<ComputePipeline> peak_;
   std::unique_ptr<ComputePipeline> scale_transform_;
   std::unique_ptr<ComputePipeline> scale_peak_;
+  std::unique_ptr<ComputePipeline> scale_follow_;
 };
 
 }  // namespace wingman::kernels::vulkan

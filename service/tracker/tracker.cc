@@ -343,8 +343,19 @@ class DsstTracker final : public Tracker {
         frames_since_templates_ = 0;
       }
     }
+    // Translation, and scale around the translation's answer (the center ClampCenter gives
+    // below), in one call: on Vulkan, one submission for the frame.
     std::vector<kernels::TranslationDetectResult> det;
-    if (auto s = backend_->DetectTranslation(f, reqs, &det); !s.ok()) return s;
+    kernels::ScaleDetectResult scale_det;
+    if (scale_model_ >= 0) {
+      const auto [lo, hi] = CenterBounds(f.image.size());
+      const kernels::ScaleAtPeakRequest sreq{scale_model_, TargetSize(), lo, hi};
+      if (auto s = backend_->DetectTranslationAndScale(f, reqs, sreq, &det, &scale_det); !s.ok()) {
+        return s;
+      }
+    } else if (auto s = backend_->DetectTranslation(f, reqs, &det); !s.ok()) {
+      return s;
+    }
     size_t best = 0;
     for (size_t i = 1; i < det.size(); ++i) {
       if (det[i].psr > det[best].psr) best = i;
@@ -371,24 +382,21 @@ class DsstTracker final : public Tracker {
       return absl::OkStatus();
     }
 
-    const cv::Point2f ppc = PxPerCell();
-    const cv::Point2f displacement(d.shift_cells.x * ppc.x, d.shift_cells.y * ppc.y);
+    const cv::Point2f displacement = d.shift_px;
     const cv::Point2f old_center = center_;
     const float old_scale = scale_;
     const cv::Size2f old_size = TargetSize();
     center_ += displacement;
     ClampCenter(f.image.size());
 
-    // Scale: the 1-D filter around the new center; its output is applied only when its own
-    // PSR clears T_o, and it learns only when it clears T_s.
+    // Scale: the 1-D filter around the new center (detected with the translation, at the
+    // best result's peak clamped as here); its output is applied only when its own PSR clears
+    // T_o, and it learns only when it clears T_s.
     float scale_psr = 0.f;
     if (scale_model_ >= 0) {
-      const kernels::ScaleDetectRequest sreq{scale_model_, center_, TargetSize()};
-      std::vector<kernels::ScaleDetectResult> sdet;
-      if (auto s = backend_->DetectScale(f, {&sreq, 1}, &sdet); !s.ok()) return s;
-      scale_psr = sdet[0].psr;
+      scale_psr = scale_det.psr;
       if (scale_psr > options_.scale_apply_psr) {
-        scale_ = std::clamp(scale_ * sdet[0].scale_factor, options_.min_scale, options_.max_scale);
+        scale_ = std::clamp(scale_ * scale_det.scale_factor, options_.min_scale, options_.max_scale);
       }
     }
     result->scale_psr = scale_psr;
@@ -828,11 +836,16 @@ class DsstTracker final : public Tracker {
   }
 
   // The center may leave the frame by at most half the target (the box keeps an overlap).
-  void ClampCenter(const cv::Size& frame) {
+  // Where the target's center may be: at least a pixel of the box inside the frame.
+  std::pair<cv::Point2f, cv::Point2f> CenterBounds(const cv::Size& frame) const {
     const cv::Size2f size = TargetSize();
-    center_.x = std::clamp(center_.x, -0.5f * size.width + 1.f, frame.width + 0.5f * size.width - 1.f);
-    center_.y =
-        std::clamp(center_.y, -0.5f * size.height + 1.f, frame.height + 0.5f * size.height - 1.f);
+    return {{-0.5f * size.width + 1.f, -0.5f * size.height + 1.f},
+            {frame.width + 0.5f * size.width - 1.f, frame.height + 0.5f * size.height - 1.f}};
+  }
+  void ClampCenter(const cv::Size& frame) {
+    const auto [lo, hi] = CenterBounds(frame);
+    center_.x = std::clamp(center_.x, lo.x, hi.x);
+    center_.y = std::clamp(center_.y, lo.y, hi.y);
   }
 
   void ReleaseModels() {

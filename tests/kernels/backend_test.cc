@@ -294,6 +294,86 @@ TEST(BackendTest, ScaleFilterRecoversKnownRescale) {
   }
 }
 
+// ScaleCenterAtPeak and ScaleCenterReach against hand-computed cases: the best PSR wins (the
+// first of equals), its window center plus shift_px, clamped; the reach is each window center
+// +- 0.75 of its window, the union clamped to the same bounds.
+TEST(ScaleAtPeakTest, CenterAndReachByHand) {
+  const std::vector<TranslationDetectRequest> reqs{{1, {{100.f, 50.f}, {40.f, 20.f}}, false},
+                                                   {2, {{110.f, 60.f}, {40.f, 20.f}}, false},
+                                                   {3, {{90.f, 40.f}, {40.f, 20.f}}, false}};
+  std::vector<TranslationDetectResult> res(3);
+  res[0].psr = 7.f;
+  res[0].shift_px = {1.f, 1.f};
+  res[1].psr = 9.f;
+  res[1].shift_px = {-2.5f, 4.f};
+  res[2].psr = 9.f;  // equal to the second: the second stays the best
+  res[2].shift_px = {30.f, 30.f};
+  const ScaleAtPeakRequest free{7, {10.f, 10.f}, {-1e4f, -1e4f}, {1e4f, 1e4f}};
+  EXPECT_EQ(ScaleCenterAtPeak(reqs, res, free), cv::Point2f(107.5f, 64.f));
+  const ScaleAtPeakRequest tight{7, {10.f, 10.f}, {0.f, 0.f}, {105.f, 62.f}};
+  EXPECT_EQ(ScaleCenterAtPeak(reqs, res, tight), cv::Point2f(105.f, 62.f));
+  // Reach: x from 90 - 30 = 60 to 110 + 30 = 140, y from 40 - 15 = 25 to 60 + 15 = 75.
+  const Window reach = ScaleCenterReach(reqs, free);
+  EXPECT_EQ(reach.center, cv::Point2f(100.f, 50.f));
+  EXPECT_EQ(reach.size, cv::Size2f(80.f, 50.f));
+  const Window clamped = ScaleCenterReach(reqs, tight);  // x 60..105, y 25..62
+  EXPECT_EQ(clamped.center, cv::Point2f(82.5f, 43.5f));
+  EXPECT_EQ(clamped.size, cv::Size2f(45.f, 37.f));
+  // Every shift a window can give (at most half of it and half a cell of >= 4 cells) stays in.
+  EXPECT_LE(std::abs(ScaleCenterAtPeak(reqs, res, free).x - reach.center.x),
+            0.5f * reach.size.width);
+  // The request checks.
+  EXPECT_TRUE(CheckScaleAtPeak(reqs, free).ok());
+  EXPECT_EQ(CheckScaleAtPeak({}, free).code(), absl::StatusCode::kInvalidArgument);
+  const ScaleAtPeakRequest reversed{7, {10.f, 10.f}, {5.f, 0.f}, {4.f, 10.f}};
+  EXPECT_EQ(CheckScaleAtPeak(reqs, reversed).code(), absl::StatusCode::kInvalidArgument);
+  ScaleDetectRequest inside{7, {100.f, 50.f}, {10.f, 10.f}, reach};
+  EXPECT_TRUE(CheckRegionReach(inside).ok());
+  ScaleDetectRequest outside{7, {150.f, 50.f}, {10.f, 10.f}, reach};
+  EXPECT_EQ(CheckRegionReach(outside).code(), absl::StatusCode::kInvalidArgument);
+  ScaleDetectRequest nan_reach{7, {100.f, 50.f}, {10.f, 10.f}, Window{{NAN, 0.f}, {1.f, 1.f}}};
+  EXPECT_EQ(CheckRegionReach(nan_reach).code(), absl::StatusCode::kInvalidArgument);
+}
+
+// The default DetectTranslationAndScale (the CPU's) is the two calls: translation, then scale at
+// ScaleCenterAtPeak; the scale result does not depend on the wider region it samples from.
+TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
+  auto b = Cpu();
+  cv::Mat frame(240, 320, CV_8UC1, cv::Scalar(90));
+  Texture(70, 50, 6).copyTo(frame(cv::Rect(125, 95, 70, 50)));
+  const Frame f{frame, 41};
+  ScaleSpec sspec;
+  sspec.patch_px = {28, 20};
+  auto s = b->CreateScaleModel(sspec);
+  auto t = b->CreateTranslationModel(Spec16());
+  ASSERT_TRUE(s.ok() && t.ok());
+  const Window w{{160.f, 120.f}, {96.f, 96.f}};
+  ASSERT_TRUE(b->UpdateTranslation(f, {{*t, w, 1.f}}).ok());
+  ASSERT_TRUE(b->UpdateScale(f, {{*s, w.center, {70.f, 50.f}, 1.f}}).ok());
+  const Window moved{{163.f, 118.f}, w.size};
+  const std::vector<TranslationDetectRequest> reqs{{*t, moved, false}};
+  const ScaleAtPeakRequest q{*s, {70.f, 50.f}, {0.f, 0.f}, {320.f, 240.f}};
+  std::vector<TranslationDetectResult> det;
+  ScaleDetectResult scale;
+  const Frame g{frame, 42};
+  ASSERT_TRUE(b->DetectTranslationAndScale(g, reqs, q, &det, &scale).ok());
+  ASSERT_EQ(det.size(), 1u);
+  EXPECT_NEAR(det[0].shift_px.x, -3.f, 0.5f);
+  EXPECT_NEAR(det[0].shift_px.y, 2.f, 0.5f);
+  EXPECT_EQ(det[0].shift_px, ShiftToFramePx(det[0].shift_cells, moved, Spec16().cells));
+  const ScaleDetectRequest at{*s, ScaleCenterAtPeak(reqs, det, q), {70.f, 50.f}};
+  std::vector<ScaleDetectResult> two;
+  const Frame h{frame, 43};  // a fresh frame id: nothing cached from the call above
+  ASSERT_TRUE(b->DetectScale(h, {&at, 1}, &two).ok());
+  EXPECT_EQ(scale.response, two[0].response);
+  EXPECT_EQ(scale.scale_factor, two[0].scale_factor);
+  EXPECT_EQ(b->DetectTranslationAndScale(g, {}, q, &det, &scale).code(),
+            absl::StatusCode::kInvalidArgument);
+  const ScaleAtPeakRequest unknown{*s + 100, {70.f, 50.f}, {0.f, 0.f}, {320.f, 240.f}};
+  EXPECT_EQ(b->DetectTranslationAndScale(g, reqs, unknown, &det, &scale).code(),
+            absl::StatusCode::kNotFound);
+}
+
 TEST(BackendTest, ScaleSpecValidation) {
   auto b = Cpu();
   ScaleSpec spec;

@@ -74,6 +74,28 @@ TEST(SampleBilinearTest, ExactOnLinearRamp) {
   }
 }
 
+// The samples do not depend on which region serves the window: regions of other extents and
+// origins (aligned to k, as RegionCache makes them) give bit-identical patches, at k = 1 and 3.
+TEST(SampleBilinearTest, AnyCoveringRegionGivesTheSameSamples) {
+  cv::Mat frame(200, 300, CV_8UC1);
+  cv::randu(frame, 0, 255);
+  const Window window{{151.37f, 97.81f}, {47.3f, 33.9f}};
+  for (int k : {1, 3}) {
+    SourceRegion small, large;
+    ExtractRegion(frame, {120, 75, 66, 48}, k, false, &small);
+    ExtractRegion(frame, {-30, -15, 330, 230}, k, false, &large);
+    cv::Mat a, b;
+    SampleBilinear(small, window, {24, 16}, {24, 16}, &a);
+    SampleBilinear(large, window, {24, 16}, {24, 16}, &b);
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0) << "k " << k;
+    cv::Mat bins_a, bins_b;
+    int na = 0, nb = 0;
+    SampleBins(small, window, {24, 16}, 16, &bins_a, &na);
+    SampleBins(large, window, {24, 16}, 16, &bins_b, &nb);
+    EXPECT_EQ(cv::norm(bins_a, bins_b, cv::NORM_INF), 0.0) << "k " << k;
+  }
+}
+
 TEST(SampleBilinearTest, WindowPastTheBorderReplicates) {
   cv::Mat f(10, 10, CV_8UC1, cv::Scalar(0));
   f.col(0).setTo(200);

@@ -312,6 +312,128 @@ TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
   EXPECT_EQ(iinfo->validation_error_count(), 0);
 }
 
+// Translation and scale at its peak in one call (Backend::DetectTranslationAndScale): on Vulkan
+// one submission, the device choosing the best of several translation requests and centring the
+// scale windows on its peak (clamped). Its results are those of the two separate calls at the
+// host's ScaleCenterAtPeak, bit for bit, and within the usual tolerances of the CPU's.
+TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
+  const TranslationSpec spec = Spec({32, 32}, 0.3f);
+  auto [good_c, good_v] = Both(spec);
+  auto [off_c, off_v] = Both(spec);
+  ScaleSpec sspec;
+  sspec.patch_px = {24, 20};
+  auto sc = cpu_->CreateScaleModel(sspec);
+  auto sv = vulkan_->CreateScaleModel(sspec);
+  ASSERT_TRUE(sc.ok() && sv.ok());
+  const Frame f0{TexturedFrame(CV_8UC3, 21), 8001};
+  const Window w{{320.f, 215.f}, {140.f, 140.f}};
+  const Window elsewhere{{140.f, 380.f}, {140.f, 140.f}};
+  const cv::Size2f target(56.f, 56.f);
+  for (Backend* b : {cpu_.get(), vulkan_.get()}) {
+    const bool v = b == vulkan_.get();
+    ASSERT_TRUE(b->UpdateTranslation(f0, {{v ? good_v : good_c, w, 1.f}}).ok());
+    ASSERT_TRUE(b->UpdateTranslation(f0, {{v ? off_v : off_c, elsewhere, 1.f}}).ok());
+    ASSERT_TRUE(b->UpdateScale(f0, {{v ? *sv : *sc, w.center, target, 1.f}}).ok());
+    ASSERT_TRUE(b->Flush().ok());
+  }
+  // The target moved by (6.5, -4) px; the better model is the second request.
+  cv::Mat shifted;
+  const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, 6.5, 0, 1, -4.0);
+  cv::warpAffine(f0.image, shifted, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  const Frame f1{shifted, 8002};
+  struct Case {
+    std::string what;
+    cv::Point2f lo, hi;  // center bounds
+  };
+  for (const Case& c : {Case{"free", {-1e4f, -1e4f}, {1e4f, 1e4f}},
+                        Case{"clamped", {0.f, 0.f}, {322.f, 205.f}}}) {
+    const ScaleAtPeakRequest qc{*sc, target, c.lo, c.hi}, qv{*sv, target, c.lo, c.hi};
+    const std::vector<TranslationDetectRequest> rc{{off_c, w, false}, {good_c, w, false}};
+    const std::vector<TranslationDetectRequest> rv{{off_v, w, false}, {good_v, w, false}};
+    std::vector<TranslationDetectResult> tc, tv;
+    ScaleDetectResult ec, ev;
+    ASSERT_TRUE(cpu_->DetectTranslationAndScale(f1, rc, qc, &tc, &ec).ok());
+    const int before = info_->submission_count();
+    ASSERT_TRUE(vulkan_->DetectTranslationAndScale(f1, rv, qv, &tv, &ev).ok());
+    EXPECT_EQ(info_->submission_count(), before + 1) << c.what;
+    ASSERT_EQ(tv.size(), 2u);
+    for (int i = 0; i < 2; ++i) ExpectSameDetection(tc[i], tv[i], c.what);
+    EXPECT_GT(tv[1].psr, tv[0].psr) << c.what;
+    EXPECT_NEAR(tv[1].shift_px.x, 6.5f, 1.f) << c.what;
+    EXPECT_NEAR(tv[1].shift_px.y, -4.f, 1.f) << c.what;
+    EXPECT_NEAR(ev.scale_factor, ec.scale_factor, 1e-4f) << c.what;
+    EXPECT_NEAR(ev.psr, ec.psr, 0.01f * std::abs(ec.psr)) << c.what;
+    // The same as the two calls at the host's center.
+    const cv::Point2f center = ScaleCenterAtPeak(rv, tv, qv);
+    if (c.what == "clamped") {
+      EXPECT_EQ(center.x, 322.f);
+      EXPECT_EQ(center.y, 205.f);
+    }
+    const ScaleDetectRequest at{*sv, center, target};
+    std::vector<ScaleDetectResult> two;
+    ASSERT_TRUE(vulkan_->DetectScale(f1, {&at, 1}, &two).ok());
+    EXPECT_EQ(ev.response, two[0].response) << c.what;
+    EXPECT_EQ(ev.scale_factor, two[0].scale_factor) << c.what;
+    EXPECT_EQ(ev.psr, two[0].psr) << c.what;
+  }
+  // Requests on models of two sizes (two pools) still answer, in two submissions.
+  auto other = vulkan_->CreateTranslationModel(Spec({40, 32}, 0.f));
+  ASSERT_TRUE(other.ok());
+  ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{*other, w, 1.f}}).ok());
+  const std::vector<TranslationDetectRequest> mixed{{good_v, w, false}, {*other, w, false}};
+  const ScaleAtPeakRequest q{*sv, target, {-1e4f, -1e4f}, {1e4f, 1e4f}};
+  std::vector<TranslationDetectResult> t;
+  ScaleDetectResult e;
+  ASSERT_TRUE(vulkan_->DetectTranslationAndScale(f1, mixed, q, &t, &e).ok());
+  ASSERT_EQ(t.size(), 2u);
+  const ScaleDetectRequest at{*sv, ScaleCenterAtPeak(mixed, t, q), target};
+  std::vector<ScaleDetectResult> two;
+  ASSERT_TRUE(vulkan_->DetectScale(f1, {&at, 1}, &two).ok());
+  EXPECT_EQ(e.response, two[0].response);
+  // Errors name the problem; nothing is left half done.
+  EXPECT_EQ(vulkan_->DetectTranslationAndScale(f1, {}, q, &t, &e).code(),
+            absl::StatusCode::kInvalidArgument);
+  const ScaleAtPeakRequest reversed{*sv, target, {10.f, 10.f}, {5.f, 50.f}};
+  const absl::Status bad = vulkan_->DetectTranslationAndScale(f1, mixed, reversed, &t, &e);
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(bad.message()).find("center bounds"), std::string::npos) << bad;
+  const ScaleAtPeakRequest unknown{9999, target, {-1e4f, -1e4f}, {1e4f, 1e4f}};
+  EXPECT_EQ(vulkan_->DetectTranslationAndScale(f1, mixed, unknown, &t, &e).code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(cpu_->DetectTranslationAndScale(f1, {}, q, &t, &e).code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+// A tracker on the Vulkan backend: one submission per frame once it is tracking (translation,
+// scale at its peak and the previous frame's updates), against four before (tools: profile).
+TEST_F(VulkanBackendTest, TrackerFrameIsOneSubmission) {
+  auto seq = sequence::MakeBuiltinSynthetic(sequence::SyntheticLook::kDay);
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  const int frames = 40;
+  std::shared_ptr<Backend> shared = std::move(vulkan_);
+  TrackerOptions topts;
+  topts.long_term = false;  // no template models made along the way
+  auto tracker = Tracker::Create(topts, shared);
+  ASSERT_TRUE(tracker.ok()) << tracker.status();
+  auto first = (*seq)->Frame(0);
+  ASSERT_TRUE(first.ok());
+  ASSERT_TRUE((*tracker)->Init(*first, *(*seq)->GroundTruth(0)).ok());
+  const int before = info_->submission_count();
+  int tracked = 0;
+  for (int i = 1; i < frames; ++i) {
+    auto frame = (*seq)->Frame(i);
+    ASSERT_TRUE(frame.ok());
+    auto r = (*tracker)->Update(*frame);
+    ASSERT_TRUE(r.ok()) << r.status();
+    tracked += r->status == TrackStatus::kTracking ? 1 : 0;
+  }
+  EXPECT_EQ(tracked, frames - 1);
+  EXPECT_EQ(info_->submission_count() - before, frames - 1);
+  vulkan_ = nullptr;
+  info_ = nullptr;  // the tracker's backend: TearDown does not look at it after the tracker
+  EXPECT_EQ(AsVulkanBackend(shared.get())->validation_error_count(), 0);
+}
+
 // With timestamps on, every submission's dispatches are kept until TakeDispatchTimings: a step of
 // two submissions (translation, then scale) is broken down dispatch by dispatch, and results are
 // those of a backend without timestamps. Without timestamps nothing is kept.

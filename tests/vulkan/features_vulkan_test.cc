@@ -8,8 +8,8 @@
 //
 // Tolerances:
 //  - sampling: 1e-4 gray levels against cpu::SampleBilinear. The shader evaluates the CPU's
-//    sample coordinate X = center + (u + 0.5 - out / 2) * step, t = (X - origin) / k - 0.5
-//    operation for operation (precise), so on lavapipe the two are bit-identical; the bound
+//    sample coordinate X = center + (u + 0.5 - out / 2) * step, t = X / k - 0.5 on the frame's
+//    block grid (region index floor(t) - origin / k) operation for operation (precise), so on lavapipe the two are bit-identical; the bound
 //    |dt| x local slope is still computed per batch (it is 0 where the device rounds like the
 //    CPU) and the measured differences are printed.
 //  - fHOG: 2e-4 per feature value when both sides see the same patch. The shaders mirror the
@@ -112,18 +112,21 @@ cv::Mat MirrorSample(const cpu::SourceRegion& region, const SampleParams& p,
   const int max_c = region.gray.cols - 1, max_r = region.gray.rows - 1;
   for (int v = 0; v < out_size.height; ++v) {
     const float Y = p.center_y + (v + 0.5f - 0.5f * out_size.height) * p.step_y;
-    const float ty = (Y - p.origin_y) / p.decimation - 0.5f;
+    const float ty = Y / p.decimation - 0.5f;
     const float fy = std::floor(ty);
     const float ay = ty - fy;
-    const float* r0 = region.gray.ptr<float>(std::clamp(static_cast<int>(fy), 0, max_r));
-    const float* r1 = region.gray.ptr<float>(std::clamp(static_cast<int>(fy) + 1, 0, max_r));
+    const int k = static_cast<int>(p.decimation);
+    const int iy = static_cast<int>(fy) - static_cast<int>(p.origin_y) / k;
+    const float* r0 = region.gray.ptr<float>(std::clamp(iy, 0, max_r));
+    const float* r1 = region.gray.ptr<float>(std::clamp(iy + 1, 0, max_r));
     for (int u = 0; u < out_size.width; ++u) {
       const float X = p.center_x + (u + 0.5f - 0.5f * out_size.width) * p.step_x;
-      const float tx = (X - p.origin_x) / p.decimation - 0.5f;
+      const float tx = X / p.decimation - 0.5f;
       const float fx = std::floor(tx);
       const float ax = tx - fx;
-      const int c0 = std::clamp(static_cast<int>(fx), 0, max_c);
-      const int c1 = std::clamp(static_cast<int>(fx) + 1, 0, max_c);
+      const int ix = static_cast<int>(fx) - static_cast<int>(p.origin_x) / k;
+      const int c0 = std::clamp(ix, 0, max_c);
+      const int c1 = std::clamp(ix + 1, 0, max_c);
       const float top = r0[c0] + ax * (r0[c1] - r0[c0]);
       const float bot = r1[c0] + ax * (r1[c1] - r1[c0]);
       out.at<float>(v, u) = top + ay * (bot - top);
@@ -143,15 +146,15 @@ cv::Point2d CoordinateDifference(const cpu::SourceRegion& region, const Window& 
   cv::Point2d d(0.0, 0.0);
   for (int u = 0; u < out_size.width; ++u) {
     const float X = w.center.x + (u + 0.5f - 0.5f * out_size.width) * step_x;
-    const float t = (X - region.origin.x) / k - 0.5f;
+    const float t = X / k - 0.5f;
     const float Xs = p.center_x + (u + 0.5f - 0.5f * out_size.width) * p.step_x;
-    d.x = std::max(d.x, std::abs(double{t} - ((Xs - p.origin_x) / p.decimation - 0.5f)));
+    d.x = std::max(d.x, std::abs(double{t} - (Xs / p.decimation - 0.5f)));
   }
   for (int v = 0; v < out_size.height; ++v) {
     const float Y = w.center.y + (v + 0.5f - 0.5f * out_size.height) * step_y;
-    const float t = (Y - region.origin.y) / k - 0.5f;
+    const float t = Y / k - 0.5f;
     const float Ys = p.center_y + (v + 0.5f - 0.5f * out_size.height) * p.step_y;
-    d.y = std::max(d.y, std::abs(double{t} - ((Ys - p.origin_y) / p.decimation - 0.5f)));
+    d.y = std::max(d.y, std::abs(double{t} - (Ys / p.decimation - 0.5f)));
   }
   return d;
 }
@@ -420,7 +423,7 @@ TEST_P(SampleParityTest, ArbitraryWindowsMatchCpuWithinCoordinateRounding) {
   const cv::Size out_size = c.window_px + cv::Size(2 * c.margin, 2 * c.margin);
   std::mt19937 rng(71 + c.patches);
   std::vector<cpu::SourceRegion> regions;
-  regions.push_back(MakeRegion(RandomImage(64, 80, false, &rng), {301, 207}, 3));
+  regions.push_back(MakeRegion(RandomImage(64, 80, false, &rng), {300, 207}, 3));  // aligned to k
   regions.push_back(MakeRegion(RandomImage(50, 60, true, &rng), {-20, 400}, 1));
   const std::vector<std::uint32_t> offsets = RegionOffsets(regions);
   std::uniform_real_distribution<float> unit(0.f, 1.f);
