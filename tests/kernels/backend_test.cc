@@ -25,6 +25,14 @@ TranslationSpec Spec16() {
 
 std::unique_ptr<Backend> Cpu() { return std::move(CreateBackend({"cpu"}).value()); }
 
+// A textured 70x50 blob centred at (160, 120) on a flat 320x240 background, so that scale is
+// visible in the features.
+cv::Mat BlobFrame() {
+  cv::Mat frame(240, 320, CV_8UC1, cv::Scalar(90));
+  Texture(70, 50, 6).copyTo(frame(cv::Rect(125, 95, 70, 50)));
+  return frame;
+}
+
 TEST(BackendFactoryTest, KindsAndErrors) {
   auto cpu = CreateBackend({"cpu"});
   ASSERT_TRUE(cpu.ok());
@@ -271,10 +279,7 @@ TEST(BackendTest, FilterStateRoundTripsAndAveragesSamples) {
 // current size 1.08 s, it answers a factor of about 1 / 1.08.
 TEST(BackendTest, ScaleFilterRecoversKnownRescale) {
   auto b = Cpu();
-  // A textured blob on a flat background, so that scale is visible in the features.
-  cv::Mat frame(240, 320, CV_8UC1, cv::Scalar(90));
-  Texture(70, 50, 6).copyTo(frame(cv::Rect(125, 95, 70, 50)));
-  const Frame f{frame, 40};
+  const Frame f{BlobFrame(), 40};
   ScaleSpec spec;
   spec.num_scales = 33;
   spec.scale_step = 1.02f;
@@ -339,8 +344,7 @@ TEST(ScaleAtPeakTest, CenterAndReachByHand) {
 // ScaleCenterAtPeak; the scale result does not depend on the wider region it samples from.
 TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
   auto b = Cpu();
-  cv::Mat frame(240, 320, CV_8UC1, cv::Scalar(90));
-  Texture(70, 50, 6).copyTo(frame(cv::Rect(125, 95, 70, 50)));
+  const cv::Mat frame = BlobFrame();
   const Frame f{frame, 41};
   ScaleSpec sspec;
   sspec.patch_px = {28, 20};

@@ -84,6 +84,17 @@ class VulkanBackendTest : public ::testing::Test {
     return spec;
   }
 
+  // The same scale model (24x20 px samples) on both backends.
+  std::pair<ModelId, ModelId> BothScale() {
+    ScaleSpec sspec;
+    sspec.patch_px = {24, 20};
+    auto a = cpu_->CreateScaleModel(sspec);
+    auto b = vulkan_->CreateScaleModel(sspec);
+    EXPECT_TRUE(a.ok()) << a.status();
+    EXPECT_TRUE(b.ok()) << b.status();
+    return {a.value_or(-1), b.value_or(-1)};
+  }
+
   // Creates the same model on both backends.
   std::pair<ModelId, ModelId> Both(const TranslationSpec& spec) {
     auto a = cpu_->CreateTranslationModel(spec);
@@ -182,11 +193,7 @@ TEST_F(VulkanBackendTest, BlockSearchBatchIsOneSubmissionAndMatchesSingleCalls) 
 TEST_F(VulkanBackendTest, SteadyFramesAllocateNoDescriptorSets) {
   const TranslationSpec spec = Spec({32, 32}, 0.3f);
   auto [mc, mv] = Both(spec);
-  ScaleSpec sspec;
-  sspec.patch_px = {24, 20};
-  auto sc = cpu_->CreateScaleModel(sspec);
-  auto sv = vulkan_->CreateScaleModel(sspec);
-  ASSERT_TRUE(sc.ok() && sv.ok());
+  const auto [sc, sv] = BothScale();
   const Window w{{320.f, 215.f}, {140.f, 140.f}};
   const cv::Size2f target(56.f, 56.f);
   std::uint64_t after_warm_up = 0;
@@ -199,7 +206,7 @@ TEST_F(VulkanBackendTest, SteadyFramesAllocateNoDescriptorSets) {
       ASSERT_TRUE(cpu_->DetectTranslation(f, {&rc, 1}, &dc).ok());
       ASSERT_TRUE(vulkan_->DetectTranslation(f, {&rv, 1}, &dv).ok());
       ExpectSameDetection(dc[0], dv[0], "frame " + std::to_string(i));
-      const ScaleDetectRequest qc{*sc, w.center, target}, qv{*sv, w.center, target};
+      const ScaleDetectRequest qc{sc, w.center, target}, qv{sv, w.center, target};
       std::vector<ScaleDetectResult> ec, ev;
       ASSERT_TRUE(cpu_->DetectScale(f, {&qc, 1}, &ec).ok());
       ASSERT_TRUE(vulkan_->DetectScale(f, {&qv, 1}, &ev).ok());
@@ -208,8 +215,8 @@ TEST_F(VulkanBackendTest, SteadyFramesAllocateNoDescriptorSets) {
     const float rate = i == 0 ? 1.f : 0.1f;
     ASSERT_TRUE(cpu_->UpdateTranslation(f, {{mc, w, rate}}).ok());
     ASSERT_TRUE(vulkan_->UpdateTranslation(f, {{mv, w, rate}}).ok());
-    ASSERT_TRUE(cpu_->UpdateScale(f, {{*sc, w.center, target, rate}}).ok());
-    ASSERT_TRUE(vulkan_->UpdateScale(f, {{*sv, w.center, target, rate}}).ok());
+    ASSERT_TRUE(cpu_->UpdateScale(f, {{sc, w.center, target, rate}}).ok());
+    ASSERT_TRUE(vulkan_->UpdateScale(f, {{sv, w.center, target, rate}}).ok());
     cpu_->FrameDone(f.id);
     vulkan_->FrameDone(f.id);
     if (i == 2) after_warm_up = info_->descriptor_sets_allocated();
@@ -320,11 +327,7 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
   const TranslationSpec spec = Spec({32, 32}, 0.3f);
   auto [good_c, good_v] = Both(spec);
   auto [off_c, off_v] = Both(spec);
-  ScaleSpec sspec;
-  sspec.patch_px = {24, 20};
-  auto sc = cpu_->CreateScaleModel(sspec);
-  auto sv = vulkan_->CreateScaleModel(sspec);
-  ASSERT_TRUE(sc.ok() && sv.ok());
+  const auto [sc, sv] = BothScale();
   const Frame f0{TexturedFrame(CV_8UC3, 21), 8001};
   const Window w{{320.f, 215.f}, {140.f, 140.f}};
   const Window elsewhere{{140.f, 380.f}, {140.f, 140.f}};
@@ -333,7 +336,7 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
     const bool v = b == vulkan_.get();
     ASSERT_TRUE(b->UpdateTranslation(f0, {{v ? good_v : good_c, w, 1.f}}).ok());
     ASSERT_TRUE(b->UpdateTranslation(f0, {{v ? off_v : off_c, elsewhere, 1.f}}).ok());
-    ASSERT_TRUE(b->UpdateScale(f0, {{v ? *sv : *sc, w.center, target, 1.f}}).ok());
+    ASSERT_TRUE(b->UpdateScale(f0, {{v ? sv : sc, w.center, target, 1.f}}).ok());
     ASSERT_TRUE(b->Flush().ok());
   }
   // The target moved by (6.5, -4) px; the better model is the second request.
@@ -347,7 +350,7 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
   };
   for (const Case& c : {Case{"free", {-1e4f, -1e4f}, {1e4f, 1e4f}},
                         Case{"clamped", {0.f, 0.f}, {322.f, 205.f}}}) {
-    const ScaleAtPeakRequest qc{*sc, target, c.lo, c.hi}, qv{*sv, target, c.lo, c.hi};
+    const ScaleAtPeakRequest qc{sc, target, c.lo, c.hi}, qv{sv, target, c.lo, c.hi};
     const std::vector<TranslationDetectRequest> rc{{off_c, w, false}, {good_c, w, false}};
     const std::vector<TranslationDetectRequest> rv{{off_v, w, false}, {good_v, w, false}};
     std::vector<TranslationDetectResult> tc, tv;
@@ -369,7 +372,7 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
       EXPECT_EQ(center.x, 322.f);
       EXPECT_EQ(center.y, 205.f);
     }
-    const ScaleDetectRequest at{*sv, center, target};
+    const ScaleDetectRequest at{sv, center, target};
     std::vector<ScaleDetectResult> two;
     ASSERT_TRUE(vulkan_->DetectScale(f1, {&at, 1}, &two).ok());
     EXPECT_EQ(ev.response, two[0].response) << c.what;
@@ -381,19 +384,19 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
   ASSERT_TRUE(other.ok());
   ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{*other, w, 1.f}}).ok());
   const std::vector<TranslationDetectRequest> mixed{{good_v, w, false}, {*other, w, false}};
-  const ScaleAtPeakRequest q{*sv, target, {-1e4f, -1e4f}, {1e4f, 1e4f}};
+  const ScaleAtPeakRequest q{sv, target, {-1e4f, -1e4f}, {1e4f, 1e4f}};
   std::vector<TranslationDetectResult> t;
   ScaleDetectResult e;
   ASSERT_TRUE(vulkan_->DetectTranslationAndScale(f1, mixed, q, &t, &e).ok());
   ASSERT_EQ(t.size(), 2u);
-  const ScaleDetectRequest at{*sv, ScaleCenterAtPeak(mixed, t, q), target};
+  const ScaleDetectRequest at{sv, ScaleCenterAtPeak(mixed, t, q), target};
   std::vector<ScaleDetectResult> two;
   ASSERT_TRUE(vulkan_->DetectScale(f1, {&at, 1}, &two).ok());
   EXPECT_EQ(e.response, two[0].response);
   // Errors name the problem; nothing is left half done.
   EXPECT_EQ(vulkan_->DetectTranslationAndScale(f1, {}, q, &t, &e).code(),
             absl::StatusCode::kInvalidArgument);
-  const ScaleAtPeakRequest reversed{*sv, target, {10.f, 10.f}, {5.f, 50.f}};
+  const ScaleAtPeakRequest reversed{sv, target, {10.f, 10.f}, {5.f, 50.f}};
   const absl::Status bad = vulkan_->DetectTranslationAndScale(f1, mixed, reversed, &t, &e);
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(std::string(bad.message()).find("center bounds"), std::string::npos) << bad;
