@@ -257,8 +257,8 @@ class Backend {
 
   // An update (UpdateTranslation, UpdateScale and their calls over several frames) may be
   // deferred: checked and accepted at once, its device work run with the backend's next call
-  // (the Vulkan backend records it into the next detection's submission, so that a tracker
-  // frame costs two submissions, not four). Everything observable behaves as if it had run at
+  // (the Vulkan backend records it into the next detection's submission, so that with
+  // DetectTranslationAndScale a tracked frame is one submission, not four). Everything observable behaves as if it had run at
   // once: a later detection, ReadTranslationFilter, CopyModel see it. A device failure while it
   // runs fails the call it runs with. Flush runs deferred work now and waits for it (benchmarks
   // that time an update alone; a caller that wants a device failure reported before it goes

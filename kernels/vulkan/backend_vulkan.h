@@ -4,9 +4,9 @@
 // One backend call records its whole chain of dispatches — patch sampling, fHOG + window, 2-D
 // FFTs, the spectral correlation or update, the inverse FFT and the response reductions — into
 // one command buffer and submits it once; an update's chain waits, recorded, for the next
-// call's submission (VulkanBackendOptions::defer_updates), so that a tracker's frame is two
-// submissions: the translation detection with the previous frame's updates, then the scale
-// detection at the new position (which needs the translation's result on the host). Every request of a call is batched into the same
+// call's submission (VulkanBackendOptions::defer_updates), and DetectTranslationAndScale
+// centres the scale samples on the translation peak on the device (shaders/scale_follow.comp),
+// so that a tracked frame (the previous frame's updates, translation, scale) is one submission. Every request of a call is batched into the same
 // dispatches: all blocks of a block search, the S scale samples, the targets of several trackers
 // sharing the backend, and in a call over several frames (Backend::DetectTranslationFrames and
 // the others) the frames of several cameras or sessions. The filter models live in device-local
@@ -45,8 +45,8 @@ struct VulkanBackendOptions {
   // WINGMAN_VK_FORCE_STAGING=1).
   bool force_staging = false;
   // Updates (UpdateTranslation, UpdateScale) recorded into the next call's submission instead
-  // of one of their own (Backend::Flush): a tracker frame is then two submissions, translation
-  // (with the previous frame's updates) and scale, instead of four. Results are the same.
+  // of one of their own (Backend::Flush): with DetectTranslationAndScale a tracked frame is one
+  // submission instead of four (two with the updates on their own). Results are the same.
   // WINGMAN_VK_DEFER_UPDATES=0 turns it off in any program (A/B runs).
   bool defer_updates = true;
 };

@@ -226,7 +226,7 @@ TEST_F(VulkanBackendTest, SteadyFramesAllocateNoDescriptorSets) {
 }
 
 // Deferred updates (VulkanBackendOptions::defer_updates, the default) run with the next call's
-// submission: a tracker frame (detect, scale, two updates) is two submissions instead of four,
+// submission: a frame of separate calls (detect, scale, two updates) is two submissions, not four,
 // and every result is bit for bit that of a backend that submits each update on its own, on
 // the host-visible reads too (a filter read, a model copy, many updates in a row).
 TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
