@@ -258,11 +258,12 @@ class Backend {
   // An update (UpdateTranslation, UpdateScale and their calls over several frames) may be
   // deferred: checked and accepted at once, its device work run with the backend's next call
   // (the Vulkan backend records it into the next detection's submission, so that with
-  // DetectTranslationAndScale a tracked frame is one submission, not four). Everything observable behaves as if it had run at
-  // once: a later detection, ReadTranslationFilter, CopyModel see it. A device failure while it
-  // runs fails the call it runs with. Flush runs deferred work now and waits for it (benchmarks
-  // that time an update alone; a caller that wants a device failure reported before it goes
-  // on); OK when nothing is deferred. The CPU backend defers nothing.
+  // DetectTranslationAndScale a tracked frame is one submission, not four). Everything
+  // observable behaves as if it had run at once: a later detection, ReadTranslationFilter,
+  // CopyModel see it. A device failure while it runs fails the call it runs with. Flush runs
+  // deferred work now and waits for it (benchmarks that time an update alone; a caller that
+  // wants a device failure reported before it goes on); OK when nothing is deferred. The CPU
+  // backend defers nothing.
   virtual absl::Status Flush() { return absl::OkStatus(); }
 
   // The same steps over several frames in one call; `out` gets one entry per frame, in order.

@@ -6,8 +6,9 @@
 // (continuous coordinates on the frame's grid of k x k blocks; integer = block center),
 // operation for operation as the CPU. The interpolation is SampleBilinear's: i = floor(t),
 // a = t - i, region indices i - origin_x / k (the region is aligned to the grid: an exact
-// integer, so the region's extent changes no rounding) and the next, clamped to the region, then top = r0[c0] + ax (r0[c1] - r0[c0]), the same for the bottom row, and
-// top + ay (bottom - top). `precise` keeps every multiply and add separately rounded (no fused
+// integer, so the region's extent changes no rounding) and the next, clamped to the region,
+// then top = r0[c0] + ax (r0[c1] - r0[c0]), the same for the bottom row, and top + ay (bottom -
+// top). `precise` keeps every multiply and add separately rounded (no fused
 // multiply-add), like the CPU's float code.
 // One invocation per output pixel: x = u, y = v, z = patch.
 

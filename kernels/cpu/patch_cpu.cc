@@ -156,7 +156,8 @@ void SampleBilinear(const SourceRegion& region, const Window& window, const cv::
   // region's own index is floor(t) less its origin in blocks, an exact integer. Nothing that is
   // rounded depends on which region serves the window: any two regions covering it, of any
   // extent, give the same samples (and so do both backends, shaders/sample.comp).
-  CV_DbgAssert(region.origin.x % region.decimation == 0 && region.origin.y % region.decimation == 0);
+  CV_DbgAssert(region.origin.x % region.decimation == 0 &&
+               region.origin.y % region.decimation == 0);
   const int origin_x = region.origin.x / region.decimation;
   const int origin_y = region.origin.y / region.decimation;
 

@@ -1008,7 +1008,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (auto st = ToAbsl(response_->RecordScalePeak(recorder_.get(), p)); !st.ok()) return st;
     }
     *read = [this, flat, models, groups = std::move(groups), buffers = &Call(),
-             out]() -> absl::Status { return ReadDetectScale(flat, models, groups, *buffers, out); };
+             out]() -> absl::Status {
+      return ReadDetectScale(flat, models, groups, *buffers, out);
+    };
     return absl::OkStatus();
   }
 
@@ -1797,7 +1799,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (follow != nullptr) {
       // The centers come from the translation peak found earlier in this submission.
       const std::size_t bytes =
-          sizeof(vulkan::FollowHeader) + sizeof(vulkan::FollowCandidate) * follow->candidates.size();
+          sizeof(vulkan::FollowHeader) +
+          sizeof(vulkan::FollowCandidate) * follow->candidates.size();
       if (auto st = Ensure(&ws->follow_params, bytes); !st.ok()) return st;
       auto* header = reinterpret_cast<vulkan::FollowHeader*>(ws->follow_params.as<float>().data());
       *header = follow->header;

@@ -6,10 +6,11 @@
 // one command buffer and submits it once; an update's chain waits, recorded, for the next
 // call's submission (VulkanBackendOptions::defer_updates), and DetectTranslationAndScale
 // centres the scale samples on the translation peak on the device (shaders/scale_follow.comp),
-// so that a tracked frame (the previous frame's updates, translation, scale) is one submission. Every request of a call is batched into the same
-// dispatches: all blocks of a block search, the S scale samples, the targets of several trackers
-// sharing the backend, and in a call over several frames (Backend::DetectTranslationFrames and
-// the others) the frames of several cameras or sessions. The filter models live in device-local
+// so that a tracked frame (the previous frame's updates, translation, scale) is one submission.
+// Every request of a call is batched into the same dispatches: all blocks of a block search, the
+// S scale samples, the targets of several trackers sharing the backend, and in a call over
+// several frames (Backend::DetectTranslationFrames and the others) the frames of several
+// cameras or sessions. The filter models live in device-local
 // memory for their whole life, and so do a call's intermediates: only the frames' gray source
 // regions and the requests' parameters go up and a few floats per request come down
 // (host-visible buffers).

@@ -162,7 +162,8 @@ Status ResponseKernels::RecordScaleFollow(Recorder* recorder, const ScaleFollowA
        {CheckBuffer("scale_follow", "peak", a.peaks, a.peak_slots * sizeof(PeakResult)),
         CheckBuffer("scale_follow", "follow", a.follow,
                     sizeof(FollowHeader) + a.candidates * sizeof(FollowCandidate)),
-        CheckBuffer("scale_follow", "sampling-parameter", a.params, params * sizeof(SampleParams))}) {
+        CheckBuffer("scale_follow", "sampling-parameter", a.params,
+                    params * sizeof(SampleParams))}) {
     if (!st.ok()) return st;
   }
   const ScaleFollowPush push{a.num_scales, a.first_param};

@@ -396,7 +396,8 @@ class DsstTracker final : public Tracker {
     if (scale_model_ >= 0) {
       scale_psr = scale_det.psr;
       if (scale_psr > options_.scale_apply_psr) {
-        scale_ = std::clamp(scale_ * scale_det.scale_factor, options_.min_scale, options_.max_scale);
+        scale_ =
+            std::clamp(scale_ * scale_det.scale_factor, options_.min_scale, options_.max_scale);
       }
     }
     result->scale_psr = scale_psr;

@@ -9,9 +9,10 @@
 // Tolerances:
 //  - sampling: 1e-4 gray levels against cpu::SampleBilinear. The shader evaluates the CPU's
 //    sample coordinate X = center + (u + 0.5 - out / 2) * step, t = X / k - 0.5 on the frame's
-//    block grid (region index floor(t) - origin / k) operation for operation (precise), so on lavapipe the two are bit-identical; the bound
-//    |dt| x local slope is still computed per batch (it is 0 where the device rounds like the
-//    CPU) and the measured differences are printed.
+//    block grid (region index floor(t) - origin / k) operation for operation (precise), so on
+//    lavapipe the two are bit-identical; the bound |dt| x local slope is still computed per
+//    batch (it is 0 where the device rounds like the CPU) and the measured differences are
+//    printed.
 //  - fHOG: 2e-4 per feature value when both sides see the same patch. The shaders mirror the
 //    CPU's float operations and summation orders (precise, no fused multiply-add), so the
 //    orientation choice, including exact ties on integer-valued patches, is the CPU's; no value
