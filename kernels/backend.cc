@@ -61,27 +61,6 @@ void Backend::DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectReques
   }
 }
 
-absl::Status CheckRegionReach(const ScaleDetectRequest& request) {
-  if (!request.region_reach) return absl::OkStatus();
-  const Window& r = *request.region_reach;
-  const bool finite = std::isfinite(r.center.x) && std::isfinite(r.center.y) &&
-                      std::isfinite(r.size.width) && std::isfinite(r.size.height);
-  if (!finite || r.size.width < 0.f || r.size.height < 0.f || r.size.width > 32768.f ||
-      r.size.height > 32768.f) {
-    return absl::InvalidArgumentError(absl::StrCat("scale region reach ", r.size.width, "x",
-                                                   r.size.height, " at (", r.center.x, ", ",
-                                                   r.center.y, ") is not a finite area"));
-  }
-  // Half a pixel of slack: the center and the reach come from the same floats, rounded apart.
-  if (std::abs(request.center.x - r.center.x) > 0.5f * r.size.width + 0.5f ||
-      std::abs(request.center.y - r.center.y) > 0.5f * r.size.height + 0.5f) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("scale center (", request.center.x, ", ", request.center.y,
-                     ") lies outside its region reach"));
-  }
-  return absl::OkStatus();
-}
-
 absl::Status CheckScaleAtPeak(absl::Span<const TranslationDetectRequest> translation,
                               const ScaleAtPeakRequest& scale) {
   if (translation.empty()) {
@@ -134,7 +113,7 @@ absl::Status Backend::DetectTranslationAndScale(
   if (auto s = CheckScaleAtPeak(translation, scale); !s.ok()) return s;
   if (auto s = DetectTranslation(frame, translation, translation_out); !s.ok()) return s;
   const ScaleDetectRequest req{scale.model, ScaleCenterAtPeak(translation, *translation_out, scale),
-                               scale.base_size, ScaleCenterReach(translation, scale)};
+                               scale.base_size};
   std::vector<ScaleDetectResult> out;
   if (auto s = DetectScale(frame, {&req, 1}, &out); !s.ok()) return s;
   *scale_out = std::move(out[0]);

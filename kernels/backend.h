@@ -15,7 +15,6 @@
 
 #include <cstdint>
 #include <memory>
-#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -135,13 +134,6 @@ struct ScaleDetectRequest {
   ModelId model = -1;
   cv::Point2f center;   // frame pixels
   cv::Size2f base_size; // the target size at the current scale, frame pixels
-  // Where the center was not known when the request was made (DetectTranslationAndScale), the
-  // area it was known to lie in (ScaleCenterReach; `center` must lie inside): the samples'
-  // source region is then the one for windows centred anywhere in it, on every backend, so
-  // that they all sample the same region whether they find the center on the host or on the
-  // device (a region's origin enters the sampling's float rounding). Results are otherwise
-  // those of a request without it.
-  std::optional<Window> region_reach = std::nullopt;
 };
 
 struct ScaleDetectResult {
@@ -329,8 +321,6 @@ absl::Status CheckFrame(const Frame& frame);
 absl::Status CheckWindow(const Window& window);
 absl::Status CheckLearningRate(float rate);
 absl::Status CheckRateScale(float scale);
-// A scale detection's region_reach, if any: finite, sides in [0, 32768], the center inside it.
-absl::Status CheckRegionReach(const ScaleDetectRequest& request);
 // A filter state that fits a model of `spec` (WriteTranslationFilter's INVALID_ARGUMENT cases).
 absl::Status CheckFilterState(const TranslationSpec& spec, const TranslationFilterState& state);
 // A ScaleAtPeakRequest's own checks (INVALID_ARGUMENT): at least one translation request,
@@ -352,9 +342,10 @@ inline cv::Point2f ShiftToFramePx(cv::Point2f shift_cells, const Window& window,
 cv::Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
                               absl::Span<const TranslationDetectResult> results,
                               const ScaleAtPeakRequest& scale);
-// Before the translation runs, where ScaleCenterAtPeak can fall (the scale request's
-// region_reach): a shift is at most half its window and half a cell, and a window has at least
-// 4 cells a side, so each window center +- 0.75 of its window, the union clamped to the bounds.
+// Before the translation runs, where ScaleCenterAtPeak can fall (what a backend that finds the
+// center on the device must have the source pixels of): a shift is at most half its window and
+// half a cell, and a window has at least 4 cells a side, so each window center +- 0.75 of its
+// window, the union clamped to the bounds.
 Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
                         const ScaleAtPeakRequest& scale);
 

@@ -371,9 +371,8 @@ class CpuBackend final : public Backend {
             absl::StrCat("scale model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
-      if (auto s = CheckRegionReach(req); !s.ok()) return s;
       cv::Mat spectrum, response;
-      ScaleSpectrum(frame, it->second, req.center, req.base_size, req.region_reach, &spectrum);
+      ScaleSpectrum(frame, it->second, req.center, req.base_size, &spectrum);
       it->second.Respond(spectrum, &response);
       const ScaleSpec& spec = it->second.spec();
       // 1-D reductions: argmax, parabolic refinement, PSR with a +-r exclusion.
@@ -399,7 +398,7 @@ class CpuBackend final : public Backend {
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
       cv::Mat spectrum;
-      ScaleSpectrum(frame, it->second, req.center, req.base_size, std::nullopt, &spectrum);
+      ScaleSpectrum(frame, it->second, req.center, req.base_size, &spectrum);
       it->second.Update(spectrum, req.learning_rate);
     }
     return absl::OkStatus();
@@ -474,11 +473,9 @@ class CpuBackend final : public Backend {
     }
   }
 
-  // Samples the S scale windows, one feature column each, and transforms along scales; from the
-  // region for windows centred anywhere in `reach` when given (ScaleDetectRequest::region_reach).
+  // Samples the S scale windows, one feature column each, and transforms along scales.
   void ScaleSpectrum(const Frame& frame, const ScaleFilterCpu& filter, const cv::Point2f& center,
-                     const cv::Size2f& base_size, const std::optional<Window>& reach,
-                     cv::Mat* spectrum) {
+                     const cv::Size2f& base_size, cv::Mat* spectrum) {
     const ScaleSpec& spec = filter.spec();
     const int s = spec.num_scales;
     const int mid = (s - 1) / 2;
@@ -488,10 +485,8 @@ class CpuBackend final : public Backend {
     const int k = cpu::DecimationFor(base_size * smallest, spec.patch_px);
     const float grow_x = static_cast<float>(patch_px.width) / spec.patch_px.width;
     const float grow_y = static_cast<float>(patch_px.height) / spec.patch_px.height;
-    const cv::Size2f outer_size(base_size.width * largest * grow_x,
-                                base_size.height * largest * grow_y);
-    const Window outer = reach ? Window{reach->center, outer_size + reach->size}
-                               : Window{center, outer_size};
+    const Window outer{center,
+                       {base_size.width * largest * grow_x, base_size.height * largest * grow_y}};
     const std::shared_ptr<const SourceRegion> region_ptr =
         Region(frame, cpu::WindowFootprint(outer, k), k, false);
     const SourceRegion& region = *region_ptr;

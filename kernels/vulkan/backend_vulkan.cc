@@ -519,8 +519,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                                                   scale_out);
       }
     }
-    // The device centres the scale windows; the host samples at the middle of where they can
-    // be, from the region that covers them all (ScaleCenterReach, as every backend does).
+    // The device centres the scale windows; the host prepares them at the middle of where they
+    // can be, from the region that covers them all (ScaleCenterReach). Sampling rounds the same
+    // in any covering region (cpu::SampleBilinear), so the results are those of the two calls.
     ScaleFollow follow;
     for (const TranslationDetectRequest& r : translation) {
       const cv::Size cells = translation_.at(r.model).spec.cells;
@@ -531,8 +532,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       c.px_per_cell_y = r.window.size.height / static_cast<float>(cells.height);
       follow.candidates.push_back(c);
     }
-    sreq.region_reach = ScaleCenterReach(translation, scale);
-    sreq.center = sreq.region_reach->center;
+    follow.reach = ScaleCenterReach(translation, scale);
+    sreq.center = follow.reach.center;
     follow.header.center_min_x = scale.center_min.x;
     follow.header.center_min_y = scale.center_min.y;
     follow.header.center_max_x = scale.center_max.x;
@@ -542,13 +543,13 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::vector<FrameResults<TranslationDetectResult>> tres(1);
     std::vector<FrameResults<ScaleDetectResult>> sres(1);
     ReadBack read_translation, read_scale;
-    std::vector<std::pair<int, int>> placement;
-    if (auto s = RecordDetectTranslation({&tbatch, 1}, {0}, &tres, &read_translation, &placement);
+    std::vector<int> slots;
+    if (auto s = RecordDetectTranslation({&tbatch, 1}, {0}, &tres, &read_translation, &slots);
         !s.ok()) {
       return s;
     }
-    for (size_t i = 0; i < placement.size(); ++i) {
-      follow.candidates[i].slot = static_cast<std::uint32_t>(placement[i].second);
+    for (size_t i = 0; i < slots.size(); ++i) {
+      follow.candidates[i].slot = static_cast<std::uint32_t>(slots[i]);
     }
     follow.peaks = &Call().workspaces[0].results;
     follow.peak_slots = static_cast<std::uint32_t>(translation.size());
@@ -632,7 +633,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   struct ScaleWindowSet {
     cv::Point2f center;
     cv::Size2f base_size;
-    // ScaleDetectRequest::region_reach: the region covers the windows at every center in it.
+    // A center the device finds (ScaleFollow::reach): the region covers the windows at every
+    // center in it.
     std::optional<Window> reach = std::nullopt;
   };
   // A scale detection whose center the device finds (shaders/scale_follow.comp).
@@ -641,6 +643,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::vector<vulkan::FollowCandidate> candidates;  // the translation requests, in order
     const Buffer* peaks = nullptr;                    // their PeakResults
     std::uint32_t peak_slots = 0;
+    Window reach;  // where the center can fall (ScaleCenterReach)
   };
   using ReadBack = std::function<absl::Status()>;
   // Windows of one model on a common grid of cells (a block search), as on the CPU backend:
@@ -750,7 +753,6 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
             absl::StrCat("scale model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
-      if (auto s = CheckRegionReach(req); !s.ok()) return s;
     }
     return absl::OkStatus();
   }
@@ -777,11 +779,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   // Records a translation detection into the submission under way; `read` fills `out` once it
-  // has run. `placement` (if given) gets each flat request's group and its slot there.
+  // has run. `slots` (if given; the requests in one pool, one group) gets each request's slot in
+  // its group's results.
   absl::Status RecordDetectTranslation(
       absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
       const std::vector<int>& frames, std::vector<FrameResults<TranslationDetectResult>>* out,
-      ReadBack* read, std::vector<std::pair<int, int>>* placement = nullptr) {
+      ReadBack* read, std::vector<int>* slots = nullptr) {
     if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<TranslationDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
@@ -808,11 +811,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
       if (auto s = RecordDetect(groups[g], models, samples, &Ws(g)); !s.ok()) return s;
     }
-    if (placement != nullptr) {
-      placement->assign(flat.requests.size(), {0, 0});
-      for (size_t g = 0; g < groups.size(); ++g) {
-        for (size_t j = 0; j < groups[g].requests.size(); ++j) {
-          (*placement)[groups[g].requests[j]] = {static_cast<int>(g), static_cast<int>(j)};
+    if (slots != nullptr) {
+      slots->assign(flat.requests.size(), 0);
+      for (const Group& group : groups) {
+        for (size_t j = 0; j < group.requests.size(); ++j) {
+          (*slots)[group.requests[j]] = static_cast<int>(j);
         }
       }
     }
@@ -945,8 +948,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   // Records a scale detection into the submission under way; `read` fills `out` once it has run.
-  // With `follow` (one request, with a region_reach), its windows' center is the one the device
-  // finds at the translation peak (ScaleFollow).
+  // With `follow` (one request), its windows' center is the one the device finds at the
+  // translation peak (ScaleFollow), anywhere in follow->reach.
   absl::Status RecordDetectScale(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
                                  const std::vector<int>& frames,
                                  std::vector<FrameResults<ScaleDetectResult>>* out,
@@ -958,8 +961,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::vector<ScaleWindowSet> sets;
     for (const ScaleDetectRequest* req : flat.requests) {
       models.push_back(&scale_.at(req->model));
-      sets.push_back({req->center, req->base_size, req->region_reach});
+      sets.push_back({req->center, req->base_size});
     }
+    if (follow != nullptr) sets[0].reach = follow->reach;
     std::vector<Group> groups = GroupScaleByPool(models, /*distinct_models=*/false);
     if (auto s = PrepareScale(flat.frames, flat.frame_of, models, sets); !s.ok()) return s;
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;

@@ -332,16 +332,10 @@ TEST(ScaleAtPeakTest, CenterAndReachByHand) {
   EXPECT_EQ(CheckScaleAtPeak({}, free).code(), absl::StatusCode::kInvalidArgument);
   const ScaleAtPeakRequest reversed{7, {10.f, 10.f}, {5.f, 0.f}, {4.f, 10.f}};
   EXPECT_EQ(CheckScaleAtPeak(reqs, reversed).code(), absl::StatusCode::kInvalidArgument);
-  ScaleDetectRequest inside{7, {100.f, 50.f}, {10.f, 10.f}, reach};
-  EXPECT_TRUE(CheckRegionReach(inside).ok());
-  ScaleDetectRequest outside{7, {150.f, 50.f}, {10.f, 10.f}, reach};
-  EXPECT_EQ(CheckRegionReach(outside).code(), absl::StatusCode::kInvalidArgument);
-  ScaleDetectRequest nan_reach{7, {100.f, 50.f}, {10.f, 10.f}, Window{{NAN, 0.f}, {1.f, 1.f}}};
-  EXPECT_EQ(CheckRegionReach(nan_reach).code(), absl::StatusCode::kInvalidArgument);
 }
 
 // The default DetectTranslationAndScale (the CPU's) is the two calls: translation, then scale at
-// ScaleCenterAtPeak; the scale result does not depend on the wider region it samples from.
+// ScaleCenterAtPeak.
 TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
   auto b = Cpu();
   const cv::Mat frame = BlobFrame();
