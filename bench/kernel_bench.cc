@@ -12,10 +12,11 @@
 //   detect     a block search: translation detection of `batch` blocks (n x n on a grid of
 //              whole cells, as the tracker places them) in one call
 //   scale      the 33-sample scale filter (sampling, fHOG, transform, correlation, reductions)
-//   frame      a tracker frame: translation detection of `batch` windows + scale detection,
-//              through kernels::Backend (what the tracker calls)
+//   frame      a tracker frame for each of `batch` targets on one frame: translation
+//              detection, then scale detection at its peak, through kernels::Backend (what the
+//              tracker calls: DetectTranslationAndScale), in one call over the targets
 //   cameras    the same for `batch` targets on `batch` frames of their own (several cameras or
-//              sessions sharing one backend), one call per step over the frames
+//              sessions sharing one backend, DetectTranslationAndScaleFrames)
 // plus the CPU FFT alternatives (backend "cpu-eigen": Eigen's FFT, the same transform).
 //
 // --dispatch-csv FILE also runs detect, scale, frame and cameras on a second Vulkan backend with
@@ -488,15 +489,27 @@ class Bench {
     }
     measure("detect", [&] { return b.DetectTranslation(f, blocks, &tout).ok(); });
     measure("scale", [&] { return b.DetectScale(f, sreq, &sout).ok(); });
+    // frame: `batch` targets on one frame, each a tracker's frame (translation, then scale at
+    // its peak: Backend::DetectTranslationAndScale), in one call (one submission on Vulkan).
+    const cv::Point2f lo(0.f, 0.f), hi(frame.cols - 1.f, frame.rows - 1.f);
+    std::vector<kernels::TranslationAndScaleRequests> targets;
+    for (int i = 0; i < batch; ++i) {
+      targets.push_back({f, {&treq[i], 1}, {*s, target, lo, hi}});
+    }
+    std::vector<kernels::TranslationAndScaleResults> tsout;
+    const auto all_ok = [&] {
+      return std::all_of(tsout.begin(), tsout.end(), [](const auto& r) { return r.status.ok(); });
+    };
     measure("frame", [&] {
-      return b.DetectTranslation(f, treq, &tout).ok() && b.DetectScale(f, sreq, &sout).ok();
+      b.DetectTranslationAndScaleFrames(targets, &tsout);
+      return all_ok();
     });
 
     // cameras: `batch` targets, each with models of its own on a frame of its own (the cameras
     // or sessions of a shared backend, kernels/batching.h), a tracker frame each, one call per
     // step over all the frames. Every repetition brings new frames (new ids: nothing cached).
     std::vector<kernels::TranslationDetectRequest> cam_t(batch);
-    std::vector<kernels::ScaleDetectRequest> cam_s(batch);
+    std::vector<kernels::ScaleAtPeakRequest> cam_s(batch);
     for (int i = 0; i < batch; ++i) {
       auto ti = b.CreateTranslationModel(tspec);
       auto si = b.CreateScaleModel(sspec);
@@ -504,28 +517,19 @@ class Bench {
       if (!b.UpdateTranslation(f, {{*ti, windows[i], 1.f}}).ok()) return;
       if (!b.UpdateScale(f, {{*si, windows[i].center, target, 1.f}}).ok()) return;
       cam_t[i] = {*ti, windows[i], false};
-      cam_s[i] = {*si, windows[i].center, target};
+      cam_s[i] = {*si, target, lo, hi};
     }
     std::vector<kernels::Frame> cam_frames(batch);
-    std::vector<kernels::FrameRequests<kernels::TranslationDetectRequest>> cam_tw(batch);
-    std::vector<kernels::FrameRequests<kernels::ScaleDetectRequest>> cam_sw(batch);
-    std::vector<kernels::FrameResults<kernels::TranslationDetectResult>> cam_tr;
-    std::vector<kernels::FrameResults<kernels::ScaleDetectResult>> cam_sr;
     measure("cameras", [&] {
-          for (int i = 0; i < batch; ++i) {
-            cam_frames[i] = {frame, kernels::NewFrameId()};
-            cam_tw[i] = {cam_frames[i], {&cam_t[i], 1}};
-            cam_sw[i] = {cam_frames[i], {&cam_s[i], 1}};
-          }
-          b.DetectTranslationFrames(cam_tw, &cam_tr);
-          b.DetectScaleFrames(cam_sw, &cam_sr);
-          bool ok = true;
-          for (int i = 0; i < batch; ++i) {
-            ok = ok && cam_tr[i].status.ok() && cam_sr[i].status.ok();
-            b.FrameDone(cam_frames[i].id);
-          }
-          return ok;
-        });
+      targets.clear();
+      for (int i = 0; i < batch; ++i) {
+        cam_frames[i] = {frame, kernels::NewFrameId()};
+        targets.push_back({cam_frames[i], {&cam_t[i], 1}, cam_s[i]});
+      }
+      b.DetectTranslationAndScaleFrames(targets, &tsout);
+      for (int i = 0; i < batch; ++i) b.FrameDone(cam_frames[i].id);
+      return all_ok();
+    });
   }
 
   // Device buffers of one (size, batch): regions, patches, features/spectra, model, responses.

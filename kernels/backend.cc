@@ -120,6 +120,17 @@ absl::Status Backend::DetectTranslationAndScale(
   return absl::OkStatus();
 }
 
+void Backend::DetectTranslationAndScaleFrames(absl::Span<const TranslationAndScaleRequests> batch,
+                                              std::vector<TranslationAndScaleResults>* out) {
+  out->assign(batch.size(), {});
+  for (size_t f = 0; f < batch.size(); ++f) {
+    TranslationAndScaleResults& r = (*out)[f];
+    r.status = DetectTranslationAndScale(batch[f].frame, batch[f].translation, batch[f].scale,
+                                         &r.translation, &r.scale);
+    if (!r.status.ok()) r = {r.status, {}, {}};
+  }
+}
+
 void Backend::UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
                                 std::vector<absl::Status>* out) {
   out->assign(batch.size(), absl::OkStatus());

@@ -153,6 +153,19 @@ struct ScaleAtPeakRequest {
   cv::Point2f center_max;
 };
 
+// One frame of a call over several frames of DetectTranslationAndScale
+// (Backend::DetectTranslationAndScaleFrames), and what it returns.
+struct TranslationAndScaleRequests {
+  Frame frame;
+  absl::Span<const TranslationDetectRequest> translation;
+  ScaleAtPeakRequest scale;
+};
+struct TranslationAndScaleResults {
+  absl::Status status;
+  std::vector<TranslationDetectResult> translation;  // in request order
+  ScaleDetectResult scale;
+};
+
 struct ScaleUpdateRequest {
   ModelId model = -1;
   cv::Point2f center;
@@ -274,6 +287,11 @@ class Backend {
                                  std::vector<FrameResults<ScaleDetectResult>>* out);
   virtual void UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
                                  std::vector<absl::Status>* out);
+  // DetectTranslationAndScale over several frames (several cameras' trackers, each at its
+  // frame): on Vulkan every frame's translation, scale at its peak and the updates deferred
+  // before it in one submission.
+  virtual void DetectTranslationAndScaleFrames(absl::Span<const TranslationAndScaleRequests> batch,
+                                               std::vector<TranslationAndScaleResults>* out);
 };
 
 // Reports a frame done (Backend::FrameDone) when it goes out of scope: declared right after the

@@ -15,7 +15,13 @@ using Clock = std::chrono::steady_clock;
 // max_wait) for its frame to start too.
 constexpr std::chrono::seconds kActive{1};
 
-enum class StepKind { kDetectTranslation, kUpdateTranslation, kDetectScale, kUpdateScale };
+enum class StepKind {
+  kDetectTranslation,
+  kUpdateTranslation,
+  kDetectScale,
+  kUpdateScale,
+  kDetectTranslationAndScale,
+};
 
 struct BackendGroup::Step {
   StepKind kind = StepKind::kDetectTranslation;
@@ -28,6 +34,9 @@ struct BackendGroup::Step {
   absl::Span<const ScaleUpdateRequest> update_scale;
   std::vector<TranslationDetectResult>* translation_out = nullptr;
   std::vector<ScaleDetectResult>* scale_out = nullptr;
+  // kDetectTranslationAndScale: detect_translation, then the scale at its peak.
+  ScaleAtPeakRequest scale_at_peak;
+  ScaleDetectResult* scale_at_peak_out = nullptr;
 
   Clock::time_point enqueued;
   bool first_of_frame = false;  // its member's first step on this frame
@@ -85,6 +94,26 @@ int RunUpdates(Backend& b, const std::vector<Step*>& steps, StepKind kind,
   std::vector<absl::Status> status;
   (b.*call)(work, &status);
   for (size_t i = 0; i < of_kind.size(); ++i) of_kind[i]->status = status[i];
+  return static_cast<int>(work.size());
+}
+
+// The kDetectTranslationAndScale steps as one call over their frames.
+int RunTranslationAndScale(Backend& b, const std::vector<Step*>& steps) {
+  std::vector<Step*> of_kind;
+  std::vector<TranslationAndScaleRequests> work;
+  for (Step* s : steps) {
+    if (s->kind != StepKind::kDetectTranslationAndScale) continue;
+    of_kind.push_back(s);
+    work.push_back({*s->frame, s->detect_translation, s->scale_at_peak});
+  }
+  if (work.empty()) return 0;
+  std::vector<TranslationAndScaleResults> results;
+  b.DetectTranslationAndScaleFrames(work, &results);
+  for (size_t i = 0; i < of_kind.size(); ++i) {
+    of_kind[i]->status = results[i].status;
+    *of_kind[i]->translation_out = std::move(results[i].translation);
+    *of_kind[i]->scale_at_peak_out = std::move(results[i].scale);
+  }
   return static_cast<int>(work.size());
 }
 
@@ -185,6 +214,21 @@ class GroupMember final : public Backend {
     BackendGroup::Step step;
     step.kind = StepKind::kUpdateScale;
     step.update_scale = requests;
+    return Run(frame, &step);
+  }
+  absl::Status DetectTranslationAndScale(const Frame& frame,
+                                         absl::Span<const TranslationDetectRequest> translation,
+                                         const ScaleAtPeakRequest& scale,
+                                         std::vector<TranslationDetectResult>* translation_out,
+                                         ScaleDetectResult* scale_out) override {
+    if (auto s = OwnsAll(translation, "translation model"); !s.ok()) return s;
+    if (auto s = Owns(scale.model, "scale model"); !s.ok()) return s;
+    BackendGroup::Step step;
+    step.kind = StepKind::kDetectTranslationAndScale;
+    step.detect_translation = translation;
+    step.translation_out = translation_out;
+    step.scale_at_peak = scale;
+    step.scale_at_peak_out = scale_out;
     return Run(frame, &step);
   }
 
@@ -331,6 +375,7 @@ void BackendGroup::Execute(const std::vector<Step*>& steps,
     ++calls;
     most = std::max(most, frames);
   };
+  count(RunTranslationAndScale(b, steps));
   count(RunDetections(b, steps, StepKind::kDetectTranslation, &Step::detect_translation,
                       &Step::translation_out, &Backend::DetectTranslationFrames));
   count(RunUpdates(b, steps, StepKind::kUpdateTranslation, &Step::update_translation,

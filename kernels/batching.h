@@ -6,7 +6,9 @@
 // one call over all their frames per kind of step (Backend::DetectTranslationFrames and the
 // others) serves them together: on the Vulkan backend, one submission for every camera, so
 // that the cost per target falls with the number of targets where one frame leaves the device
-// idle. Trackers need no change: a member is a Backend.
+// idle. A tracker's frame (DetectTranslationAndScale, its updates deferred into the next call)
+// is then one submission for all the cameras' frames
+// (Backend::DetectTranslationAndScaleFrames). Trackers need no change: a member is a Backend.
 //
 // Who waits for whom, never longer than `max_wait`: a step waits for the members inside a frame
 // (their step is running, or they stepped on a frame not yet reported done, Backend::FrameDone,

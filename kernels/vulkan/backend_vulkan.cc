@@ -129,17 +129,18 @@ struct UnionBuffers {
 
 struct Workspace {
   std::vector<UnionBuffers> unions;
-  Buffer sample_params;    // host
-  Buffer patches;          // device
-  Buffer fhog_scratch;     // device
-  Buffer features;         // device; translation: complex spectra in place; scale: real samples
-  Buffer spectra;          // device; scale: R x d x S complex
-  Buffer responses;        // device (downloaded for a want_response request)
-  Buffer scale_responses;  // host
-  Buffer request_params;   // host
-  Buffer peak_params;      // host
-  Buffer follow_params;    // host; scale at a translation peak: vulkan::FollowHeader + candidates
-  Buffer results;          // host
+  Buffer sample_params;      // host
+  Buffer patches;            // device
+  Buffer fhog_scratch;       // device
+  Buffer features;           // device; translation: complex spectra in place; scale: real samples
+  Buffer spectra;            // device; scale: R x d x S complex
+  Buffer responses;          // device (downloaded for a want_response request)
+  Buffer scale_responses;    // host
+  Buffer request_params;     // host
+  Buffer peak_params;        // host
+  Buffer follow_requests;    // host; scale at a translation peak: vulkan::FollowRequest
+  Buffer follow_candidates;  // host; and their vulkan::FollowCandidate
+  Buffer results;            // host
 };
 
 // What one call recorded into the submission under way owns: its workspaces, the gray source
@@ -499,72 +500,55 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // Translation, then scale at the peak found, in one submission: the device picks the best
   // translation result and centres the scale windows on it (shaders/scale_follow.comp), from a
-  // source region that covers every center the translation can give. Requests on models of
-  // different pools (their results in separate buffers) take the default's two submissions.
+  // source region that covers every center the translation can give. A frame whose translation
+  // requests are on models of different pools (their results in separate buffers) takes the
+  // default's two submissions.
   absl::Status DetectTranslationAndScale(const Frame& frame,
                                          absl::Span<const TranslationDetectRequest> translation,
                                          const ScaleAtPeakRequest& scale,
                                          std::vector<TranslationDetectResult>* translation_out,
                                          ScaleDetectResult* scale_out) override {
-    if (!broken_.ok()) return broken_;
-    if (auto s = CheckScaleAtPeak(translation, scale); !s.ok()) return s;
-    const FrameRequests<TranslationDetectRequest> tbatch{frame, translation};
-    if (auto s = CheckTranslationRequests(tbatch); !s.ok()) return s;
-    ScaleDetectRequest sreq{scale.model, scale.center_min, scale.base_size};
-    if (auto s = CheckScaleRequests({frame, {&sreq, 1}}); !s.ok()) return s;
-    const int pool = translation_.at(translation[0].model).pool;
-    for (const TranslationDetectRequest& r : translation) {
-      if (translation_.at(r.model).pool != pool) {
-        return Backend::DetectTranslationAndScale(frame, translation, scale, translation_out,
-                                                  scale_out);
-      }
-    }
-    // The device centres the scale windows; the host prepares them at the middle of where they
-    // can be, from the region that covers them all (ScaleCenterReach). Sampling rounds the same
-    // in any covering region (cpu::SampleBilinear), so the results are those of the two calls.
-    ScaleFollow follow;
-    for (const TranslationDetectRequest& r : translation) {
-      const cv::Size cells = translation_.at(r.model).spec.cells;
-      vulkan::FollowCandidate c;
-      c.center_x = r.window.center.x;
-      c.center_y = r.window.center.y;
-      c.px_per_cell_x = r.window.size.width / static_cast<float>(cells.width);
-      c.px_per_cell_y = r.window.size.height / static_cast<float>(cells.height);
-      follow.candidates.push_back(c);
-    }
-    follow.reach = ScaleCenterReach(translation, scale);
-    sreq.center = follow.reach.center;
-    follow.header.center_min_x = scale.center_min.x;
-    follow.header.center_min_y = scale.center_min.y;
-    follow.header.center_max_x = scale.center_max.x;
-    follow.header.center_max_y = scale.center_max.y;
-    follow.header.candidates = static_cast<std::uint32_t>(translation.size());
-
-    std::vector<FrameResults<TranslationDetectResult>> tres(1);
-    std::vector<FrameResults<ScaleDetectResult>> sres(1);
-    ReadBack read_translation, read_scale;
-    std::vector<int> slots;
-    if (auto s = RecordDetectTranslation({&tbatch, 1}, {0}, &tres, &read_translation, &slots);
-        !s.ok()) {
-      return s;
-    }
-    for (size_t i = 0; i < slots.size(); ++i) {
-      follow.candidates[i].slot = static_cast<std::uint32_t>(slots[i]);
-    }
-    follow.peaks = &Call().workspaces[0].results;
-    follow.peak_slots = static_cast<std::uint32_t>(translation.size());
-    // The translation's buffers stay as written; the scale is recorded after it, on its own.
-    ++deferred_calls_;
-    const FrameRequests<ScaleDetectRequest> sbatch{frame, {&sreq, 1}};
-    if (auto s = RecordDetectScale({&sbatch, 1}, {0}, &sres, &follow, &read_scale); !s.ok()) {
-      return s;
-    }
-    if (auto s = Submit(); !s.ok()) return s;
-    if (auto s = read_translation(); !s.ok()) return s;
-    if (auto s = read_scale(); !s.ok()) return s;
-    *translation_out = std::move(tres[0].results);
-    *scale_out = std::move(sres[0].results[0]);
+    const TranslationAndScaleRequests work{frame, translation, scale};
+    std::vector<TranslationAndScaleResults> out;
+    DetectTranslationAndScaleFrames({&work, 1}, &out);
+    if (!out[0].status.ok()) return out[0].status;
+    *translation_out = std::move(out[0].translation);
+    *scale_out = std::move(out[0].scale);
     return absl::OkStatus();
+  }
+
+  // Several frames (cameras sharing the backend): every valid frame's translation and scale at
+  // its peak in one submission.
+  void DetectTranslationAndScaleFrames(absl::Span<const TranslationAndScaleRequests> batch,
+                                       std::vector<TranslationAndScaleResults>* out) override {
+    out->assign(batch.size(), {});
+    std::vector<TranslationAndScaleRequests> joint;
+    std::vector<size_t> joint_of;
+    for (size_t f = 0; f < batch.size(); ++f) {
+      const TranslationAndScaleRequests& work = batch[f];
+      if (broken_.ok() && CheckTranslationAndScale(work).ok() && !OnePool(work.translation)) {
+        TranslationAndScaleResults& r = (*out)[f];
+        r.status = Backend::DetectTranslationAndScale(work.frame, work.translation, work.scale,
+                                                      &r.translation, &r.scale);
+        if (!r.status.ok()) r = {r.status, {}, {}};
+        continue;
+      }
+      joint.push_back(work);
+      joint_of.push_back(f);
+    }
+    std::vector<TranslationAndScaleResults> results(joint.size());
+    const std::vector<absl::Status> status = RunFrames(
+        absl::Span<const TranslationAndScaleRequests>(joint),
+        [&](const TranslationAndScaleRequests& work) { return CheckTranslationAndScale(work); },
+        [&](const std::vector<int>& frames) {
+          return RunDetectTranslationAndScale(joint, frames, &results);
+        });
+    for (size_t j = 0; j < joint.size(); ++j) {
+      TranslationAndScaleResults& r = (*out)[joint_of[j]];
+      r = std::move(results[j]);
+      r.status = status[j];
+      if (!r.status.ok()) r = {r.status, {}, {}};
+    }
   }
 
   // Each frame's status into its results; a failed frame has none.
@@ -637,10 +621,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     // center in it.
     std::optional<Window> reach = std::nullopt;
   };
-  // A scale detection whose center the device finds (shaders/scale_follow.comp).
+  // A scale detection whose center the device finds at the peak of a translation detection
+  // recorded before it in the same submission (shaders/scale_follow.comp).
   struct ScaleFollow {
-    vulkan::FollowHeader header;
-    std::vector<vulkan::FollowCandidate> candidates;  // the translation requests, in order
+    vulkan::FollowRequest request;  // the clamp bounds (the indices are filled when recorded)
+    std::vector<vulkan::FollowCandidate> candidates;  // its translation requests, in order
     const Buffer* peaks = nullptr;                    // their PeakResults
     std::uint32_t peak_slots = 0;
     Window reach;  // where the center can fall (ScaleCenterReach)
@@ -778,13 +763,109 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return read();
   }
 
+  // Where a translation request's PeakResult is written: its group's results buffer (the
+  // workspace of that index in the call's buffers), at `slot`.
+  struct PeakSlot {
+    int group = 0;
+    int slot = 0;
+  };
+
+  absl::Status CheckTranslationAndScale(const TranslationAndScaleRequests& work) const {
+    if (auto s = CheckScaleAtPeak(work.translation, work.scale); !s.ok()) return s;
+    if (auto s = CheckTranslationRequests({work.frame, work.translation}); !s.ok()) return s;
+    const ScaleDetectRequest at{work.scale.model, work.scale.center_min, work.scale.base_size};
+    return CheckScaleRequests({work.frame, {&at, 1}});
+  }
+  // Whether the models of `translation` (valid ids) share one pool, so that their results are in
+  // one buffer for scale_follow.comp.
+  bool OnePool(absl::Span<const TranslationDetectRequest> translation) const {
+    const int pool = translation_.at(translation[0].model).pool;
+    return std::all_of(translation.begin(), translation.end(),
+                       [&](const auto& r) { return translation_.at(r.model).pool == pool; });
+  }
+
+  // The frames' translation detections, then their scale detections centred on the device at
+  // the translation peaks, in one submission. The host prepares each frame's scale windows at
+  // the middle of where they can be, from the region that covers them all (ScaleCenterReach);
+  // sampling rounds the same in any covering region (cpu::SampleBilinear), so the results are
+  // those of the two calls.
+  absl::Status RunDetectTranslationAndScale(absl::Span<const TranslationAndScaleRequests> batch,
+                                            const std::vector<int>& frames,
+                                            std::vector<TranslationAndScaleResults>* out) {
+    std::vector<FrameRequests<TranslationDetectRequest>> tbatch;
+    std::vector<ScaleDetectRequest> sreqs(batch.size());
+    std::vector<FrameRequests<ScaleDetectRequest>> sbatch;
+    for (size_t f = 0; f < batch.size(); ++f) {
+      tbatch.push_back({batch[f].frame, batch[f].translation});
+      sbatch.push_back({batch[f].frame, {&sreqs[f], 1}});
+    }
+    std::vector<ScaleFollow> follows(batch.size());
+    for (int f : frames) {
+      const TranslationAndScaleRequests& work = batch[f];
+      ScaleFollow& follow = follows[f];
+      follow.reach = ScaleCenterReach(work.translation, work.scale);
+      follow.request.center_min_x = work.scale.center_min.x;
+      follow.request.center_min_y = work.scale.center_min.y;
+      follow.request.center_max_x = work.scale.center_max.x;
+      follow.request.center_max_y = work.scale.center_max.y;
+      for (const TranslationDetectRequest& r : work.translation) {
+        const cv::Size cells = translation_.at(r.model).spec.cells;
+        vulkan::FollowCandidate c;
+        c.center_x = r.window.center.x;
+        c.center_y = r.window.center.y;
+        c.px_per_cell_x = r.window.size.width / static_cast<float>(cells.width);
+        c.px_per_cell_y = r.window.size.height / static_cast<float>(cells.height);
+        follow.candidates.push_back(c);
+      }
+      sreqs[f] = {work.scale.model, follow.reach.center, work.scale.base_size};
+    }
+
+    std::vector<FrameResults<TranslationDetectResult>> tres(batch.size());
+    std::vector<FrameResults<ScaleDetectResult>> sres(batch.size());
+    ReadBack read_translation, read_scale;
+    std::vector<PeakSlot> slots;
+    if (auto s = RecordDetectTranslation(tbatch, frames, &tres, &read_translation, &slots);
+        !s.ok()) {
+      return s;
+    }
+    // Each scale request (one per frame, in flat order) follows its frame's requests, whose
+    // results are in one group's buffer (OnePool).
+    std::vector<int> group_size;
+    for (const PeakSlot& p : slots) {
+      if (static_cast<int>(group_size.size()) <= p.group) group_size.resize(p.group + 1, 0);
+      ++group_size[p.group];
+    }
+    std::vector<ScaleFollow> flat_follows;
+    std::size_t t = 0;
+    for (int f : frames) {
+      ScaleFollow& follow = follows[f];
+      const int group = slots[t].group;
+      for (vulkan::FollowCandidate& c : follow.candidates) c.slot = slots[t++].slot;
+      follow.peaks = &Call().workspaces[group].results;
+      follow.peak_slots = static_cast<std::uint32_t>(group_size[group]);
+      flat_follows.push_back(std::move(follow));
+    }
+    // The translation's buffers stay as written; the scale is recorded after it, on its own.
+    ++deferred_calls_;
+    if (auto s = RecordDetectScale(sbatch, frames, &sres, &flat_follows, &read_scale); !s.ok()) {
+      return s;
+    }
+    if (auto s = Submit(); !s.ok()) return s;
+    if (auto s = read_translation(); !s.ok()) return s;
+    if (auto s = read_scale(); !s.ok()) return s;
+    for (int f : frames) {
+      (*out)[f].translation = std::move(tres[f].results);
+      (*out)[f].scale = std::move(sres[f].results[0]);
+    }
+    return absl::OkStatus();
+  }
+
   // Records a translation detection into the submission under way; `read` fills `out` once it
-  // has run. `slots` (if given; the requests in one pool, one group) gets each request's slot in
-  // its group's results.
+  // has run. `slots` (if given) gets each request's PeakSlot, in flat request order.
   absl::Status RecordDetectTranslation(
       absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
       const std::vector<int>& frames, std::vector<FrameResults<TranslationDetectResult>>* out,
-      ReadBack* read, std::vector<int>* slots = nullptr) {
+      ReadBack* read, std::vector<PeakSlot>* slots = nullptr) {
     if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<TranslationDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
@@ -812,10 +893,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (auto s = RecordDetect(groups[g], models, samples, &Ws(g)); !s.ok()) return s;
     }
     if (slots != nullptr) {
-      slots->assign(flat.requests.size(), 0);
-      for (const Group& group : groups) {
-        for (size_t j = 0; j < group.requests.size(); ++j) {
-          (*slots)[group.requests[j]] = static_cast<int>(j);
+      slots->assign(flat.requests.size(), {});
+      for (size_t g = 0; g < groups.size(); ++g) {
+        for (size_t j = 0; j < groups[g].requests.size(); ++j) {
+          (*slots)[groups[g].requests[j]] = {static_cast<int>(g), static_cast<int>(j)};
         }
       }
     }
@@ -942,19 +1023,21 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                               const std::vector<int>& frames,
                               std::vector<FrameResults<ScaleDetectResult>>* out) {
     ReadBack read;
-    if (auto s = RecordDetectScale(batch, frames, out, nullptr, &read); !s.ok()) return s;
+    if (auto s = RecordDetectScale(batch, frames, out, /*follows=*/nullptr, &read); !s.ok()) {
+      return s;
+    }
     if (auto s = Submit(); !s.ok()) return s;
     return read();
   }
 
   // Records a scale detection into the submission under way; `read` fills `out` once it has run.
-  // With `follow` (one request), its windows' center is the one the device finds at the
-  // translation peak (ScaleFollow), anywhere in follow->reach.
+  // With `follows` (one per request, in flat order), each request's windows are centred where
+  // the device finds its translation peak (ScaleFollow), anywhere in its reach.
   absl::Status RecordDetectScale(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
                                  const std::vector<int>& frames,
                                  std::vector<FrameResults<ScaleDetectResult>>* out,
-                                 const ScaleFollow* follow, ReadBack* read) {
-    if (auto s = BeginCall(); !s.ok()) return s;
+                                 const std::vector<ScaleFollow>* follows, ReadBack* read) {
+    if (auto s = BeginCall(/*same_submission=*/follows != nullptr); !s.ok()) return s;
     const Flat<ScaleDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
     std::vector<const ScaleModel*> models;
@@ -963,14 +1046,16 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       models.push_back(&scale_.at(req->model));
       sets.push_back({req->center, req->base_size});
     }
-    if (follow != nullptr) sets[0].reach = follow->reach;
+    if (follows != nullptr) {
+      for (size_t i = 0; i < sets.size(); ++i) sets[i].reach = (*follows)[i].reach;
+    }
     std::vector<Group> groups = GroupScaleByPool(models, /*distinct_models=*/false);
     if (auto s = PrepareScale(flat.frames, flat.frame_of, models, sets); !s.ok()) return s;
     if (auto s = EnsureWorkspaces(groups.size()); !s.ok()) return s;
     for (size_t g = 0; g < groups.size(); ++g) {
       Workspace& ws = Ws(g);
       const Group& group = groups[g];
-      if (auto s = RecordScaleFeatures(group, models, follow, &ws); !s.ok()) return s;
+      if (auto s = RecordScaleFeatures(group, models, follows, &ws); !s.ok()) return s;
       ModelPool& pool = scale_pools_[group.pool];
       const ScaleModel& first = *models[group.requests[0]];
       const std::uint32_t s = static_cast<std::uint32_t>(first.spec.num_scales);
@@ -1196,9 +1281,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   Workspace& Ws(std::size_t g) { return Call().workspaces[g]; }
 
   // Starts a call's recording on buffers of its own: after the deferred calls' (if there are
-  // kMaxDeferredCalls already, they run first).
-  absl::Status BeginCall() {
-    if (deferred_calls_ >= kMaxDeferredCalls) {
+  // kMaxDeferredCalls already, they run first, unless the call must share the submission with
+  // the one recorded just before it: a scale detection at a translation peak).
+  absl::Status BeginCall(bool same_submission = false) {
+    if (!same_submission && deferred_calls_ >= kMaxDeferredCalls) {
       if (auto s = Flush(); !s.ok()) return s;
     }
     call_ = deferred_calls_;
@@ -1772,7 +1858,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // Records sampling + fHOG (real) + the scale transform of a scale group into ws.spectra
   // (R x d x S complex).
   absl::Status RecordScaleFeatures(const Group& group, const std::vector<const ScaleModel*>& models,
-                                   const ScaleFollow* follow, Workspace* ws) {
+                                   const std::vector<ScaleFollow>* follows, Workspace* ws) {
     const ScaleModel& first = *models[group.requests[0]];
     const ScaleSpec& spec = first.spec;
     const std::uint32_t s = static_cast<std::uint32_t>(spec.num_scales);
@@ -1800,25 +1886,53 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         params[j * s + n] = scale_params_[scale_param_offset_[i] + n];
       }
     }
-    if (follow != nullptr) {
-      // The centers come from the translation peak found earlier in this submission.
-      const std::size_t bytes =
-          sizeof(vulkan::FollowHeader) +
-          sizeof(vulkan::FollowCandidate) * follow->candidates.size();
-      if (auto st = Ensure(&ws->follow_params, bytes); !st.ok()) return st;
-      auto* header = reinterpret_cast<vulkan::FollowHeader*>(ws->follow_params.as<float>().data());
-      *header = follow->header;
-      std::copy(follow->candidates.begin(), follow->candidates.end(),
-                reinterpret_cast<vulkan::FollowCandidate*>(header + 1));
-      vulkan::ScaleFollowArgs fa;
-      fa.num_scales = s;
-      fa.first_param = 0;
-      fa.candidates = static_cast<std::uint32_t>(follow->candidates.size());
-      fa.peak_slots = follow->peak_slots;
-      fa.peaks = follow->peaks;
-      fa.follow = &ws->follow_params;
-      fa.params = &ws->sample_params;
-      if (auto st = ToAbsl(response_->RecordScaleFollow(recorder_.get(), fa)); !st.ok()) return st;
+    if (follows != nullptr) {
+      // The centers come from the translation peaks found earlier in this submission: one
+      // dispatch per run of requests whose peaks are in the same buffer (one, unless the
+      // frames' translation models are of different pools).
+      std::size_t candidates = 0;
+      for (std::uint32_t j = 0; j < r; ++j) {
+        candidates += (*follows)[group.requests[j]].candidates.size();
+      }
+      if (auto st = Ensure(&ws->follow_requests, sizeof(vulkan::FollowRequest) * r); !st.ok()) {
+        return st;
+      }
+      if (auto st = Ensure(&ws->follow_candidates, sizeof(vulkan::FollowCandidate) * candidates);
+          !st.ok()) {
+        return st;
+      }
+      auto requests = ws->follow_requests.as<vulkan::FollowRequest>();
+      auto all_candidates = ws->follow_candidates.as<vulkan::FollowCandidate>();
+      std::uint32_t next = 0;
+      for (std::uint32_t j = 0; j < r; ++j) {
+        const ScaleFollow& f = (*follows)[group.requests[j]];
+        requests[j] = f.request;
+        requests[j].first_candidate = next;
+        requests[j].candidates = static_cast<std::uint32_t>(f.candidates.size());
+        requests[j].first_param = j * s;
+        std::copy(f.candidates.begin(), f.candidates.end(), all_candidates.begin() + next);
+        next += requests[j].candidates;
+      }
+      for (std::uint32_t j = 0; j < r;) {
+        const ScaleFollow& f = (*follows)[group.requests[j]];
+        std::uint32_t end = j + 1;
+        while (end < r && (*follows)[group.requests[end]].peaks == f.peaks) ++end;
+        vulkan::ScaleFollowArgs fa;
+        fa.num_scales = s;
+        fa.first_request = j;
+        fa.requests = end - j;
+        fa.candidates = static_cast<std::uint32_t>(candidates);
+        fa.peak_slots = f.peak_slots;
+        fa.params = p;
+        fa.peaks = f.peaks;
+        fa.request_buffer = &ws->follow_requests;
+        fa.candidate_buffer = &ws->follow_candidates;
+        fa.param_buffer = &ws->sample_params;
+        if (auto st = ToAbsl(response_->RecordScaleFollow(recorder_.get(), fa)); !st.ok()) {
+          return st;
+        }
+        j = end;
+      }
     }
     if (auto st = RecordSampleAndFhog(rows, cols, cell, p, ws->sample_params, ws->patches,
                                       ws->fhog_scratch, /*window=*/nullptr,

@@ -32,7 +32,7 @@ struct ScalePeakPush {
   std::uint32_t num_scales, requests, exclusion;
 };
 struct ScaleFollowPush {
-  std::uint32_t num_scales, first_param;
+  std::uint32_t num_scales, first_request, requests;
 };
 constexpr std::uint32_t kFollowWorkgroupSize = 64;  // local_size_x of scale_follow.comp
 
@@ -86,9 +86,9 @@ Result<std::unique_ptr<ResponseKernels>> ResponseKernels::Create(const VulkanCon
                                             sizeof(ScalePeakPush));
   if (!scale_peak.ok()) return scale_peak.status();
   k->scale_peak_ = *std::move(scale_peak);
-  auto follow = ComputePipeline::Create(context, "scale_follow", scale_follow_spv,
-                                        {Access::kRead, Access::kRead, Access::kReadWrite},
-                                        sizeof(ScaleFollowPush));
+  auto follow = ComputePipeline::Create(
+      context, "scale_follow", scale_follow_spv,
+      {Access::kRead, Access::kRead, Access::kRead, Access::kReadWrite}, sizeof(ScaleFollowPush));
   if (!follow.ok()) return follow.status();
   k->scale_follow_ = *std::move(follow);
   return k;
@@ -154,23 +154,25 @@ Status ResponseKernels::RecordScalePeak(Recorder* recorder, const ScalePeakArgs&
 
 Status ResponseKernels::RecordScaleFollow(Recorder* recorder, const ScaleFollowArgs& a) const {
   if (Status s = CheckScales("scale_follow", a.num_scales); !s.ok()) return s;
+  if (a.requests == 0) return InvalidArgumentError("scale_follow: no scale request");
   if (a.candidates == 0 || a.peak_slots == 0) {
     return InvalidArgumentError("scale_follow: no translation candidate");
   }
-  const std::size_t params = std::size_t{a.first_param} + a.num_scales;
+  const std::size_t requests = std::size_t{a.first_request} + a.requests;
   for (Status st :
        {CheckBuffer("scale_follow", "peak", a.peaks, a.peak_slots * sizeof(PeakResult)),
-        CheckBuffer("scale_follow", "follow", a.follow,
-                    sizeof(FollowHeader) + a.candidates * sizeof(FollowCandidate)),
-        CheckBuffer("scale_follow", "sampling-parameter", a.params,
-                    params * sizeof(SampleParams))}) {
+        CheckBuffer("scale_follow", "request", a.request_buffer, requests * sizeof(FollowRequest)),
+        CheckBuffer("scale_follow", "candidate", a.candidate_buffer,
+                    a.candidates * sizeof(FollowCandidate)),
+        CheckBuffer("scale_follow", "sampling-parameter", a.param_buffer,
+                    std::size_t{a.params} * sizeof(SampleParams))}) {
     if (!st.ok()) return st;
   }
-  const ScaleFollowPush push{a.num_scales, a.first_param};
-  const Buffer* buffers[] = {a.peaks, a.follow, a.params};
+  const ScaleFollowPush push{a.num_scales, a.first_request, a.requests};
+  const Buffer* buffers[] = {a.peaks, a.request_buffer, a.candidate_buffer, a.param_buffer};
   return recorder->Dispatch(*scale_follow_, buffers, Recorder::AsBytes(push),
-                            (a.num_scales + kFollowWorkgroupSize - 1) / kFollowWorkgroupSize, 1, 1,
-                            "scale_follow");
+                            (a.num_scales + kFollowWorkgroupSize - 1) / kFollowWorkgroupSize,
+                            a.requests, 1, "scale_follow");
 }
 
 }  // namespace wingman::kernels::vulkan

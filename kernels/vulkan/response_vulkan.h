@@ -88,15 +88,18 @@ struct ScalePeakArgs {
   const Buffer* results = nullptr;     // R x ScalePeakResult (written)
 };
 
-// Scale samples centred at the best translation peak (shaders/scale_follow.comp, the device side
-// of kernels/backend.h ScaleCenterAtPeak): the follow buffer holds a FollowHeader, then one
-// FollowCandidate per translation request in request order.
-struct FollowHeader {
+// Scale samples centred at the best translation peaks (shaders/scale_follow.comp, the device
+// side of kernels/backend.h ScaleCenterAtPeak), for several scale requests at once: one
+// FollowRequest per scale request, each naming its translation requests among the
+// FollowCandidates and its S sampling parameters.
+struct FollowRequest {
   float center_min_x = 0.f, center_min_y = 0.f, center_max_x = 0.f, center_max_y = 0.f;
+  std::uint32_t first_candidate = 0;  // its translation requests in the candidates buffer
   std::uint32_t candidates = 0;
-  std::uint32_t pad0 = 0, pad1 = 0, pad2 = 0;
+  std::uint32_t first_param = 0;  // its S SampleParams in the parameter buffer
+  std::uint32_t pad0 = 0;
 };
-static_assert(sizeof(FollowHeader) == 32);
+static_assert(sizeof(FollowRequest) == 32);
 struct FollowCandidate {
   float center_x = 0.f, center_y = 0.f;            // the request's window center, frame px
   float px_per_cell_x = 0.f, px_per_cell_y = 0.f;  // its window size / cells
@@ -106,13 +109,16 @@ struct FollowCandidate {
 static_assert(sizeof(FollowCandidate) == 32);
 
 struct ScaleFollowArgs {
-  std::uint32_t num_scales = 0;   // S sampling parameters get the center
-  std::uint32_t first_param = 0;  // the first of them in `params`
-  std::uint32_t candidates = 0;   // translation requests in `follow`
-  std::uint32_t peak_slots = 0;   // PeakResults in `peaks` (every candidate's slot is below)
-  const Buffer* peaks = nullptr;   // PeakResult (the translation detection's results)
-  const Buffer* follow = nullptr;  // FollowHeader + candidates x FollowCandidate
-  const Buffer* params = nullptr;  // SampleParams (features_vulkan.h): centers written
+  std::uint32_t num_scales = 0;     // S sampling parameters per request get the center
+  std::uint32_t first_request = 0;  // the requests served: first_request .. + requests - 1
+  std::uint32_t requests = 0;
+  std::uint32_t candidates = 0;              // FollowCandidates in `candidate_buffer`
+  std::uint32_t peak_slots = 0;              // PeakResults in `peaks`
+  std::uint32_t params = 0;                  // SampleParams in `param_buffer`
+  const Buffer* peaks = nullptr;             // PeakResult (the translation detection's results)
+  const Buffer* request_buffer = nullptr;    // FollowRequest
+  const Buffer* candidate_buffer = nullptr;  // FollowCandidate
+  const Buffer* param_buffer = nullptr;      // SampleParams (features_vulkan.h): centers written
 };
 
 class ResponseKernels {
@@ -127,8 +133,9 @@ class ResponseKernels {
   Status RecordPeak(Recorder* recorder, const PeakArgs& args) const;
   Status RecordScaleTransform(Recorder* recorder, const ScaleTransformArgs& args) const;
   Status RecordScalePeak(Recorder* recorder, const ScalePeakArgs& args) const;
-  // INVALID_ARGUMENT also for no candidate; the slots are the caller's (the shader reads only
-  // within `peaks`).
+  // INVALID_ARGUMENT also for no request or no candidate. The indices in the requests and
+  // candidates (first_candidate, first_param, slot) are the caller's: it keeps them below
+  // `candidates`, `params` and `peak_slots`.
   Status RecordScaleFollow(Recorder* recorder, const ScaleFollowArgs& args) const;
 
  private:

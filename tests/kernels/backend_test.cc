@@ -370,6 +370,20 @@ TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
   const ScaleAtPeakRequest unknown{*s + 100, {70.f, 50.f}, {0.f, 0.f}, {320.f, 240.f}};
   EXPECT_EQ(b->DetectTranslationAndScale(g, reqs, unknown, &det, &scale).code(),
             absl::StatusCode::kNotFound);
+  // Over several frames: each frame as its own call; a bad frame fails alone, with no results.
+  const std::vector<TranslationAndScaleRequests> batch{
+      {g, reqs, q}, {g, reqs, unknown}, {h, reqs, q}};
+  std::vector<TranslationAndScaleResults> out;
+  b->DetectTranslationAndScaleFrames(batch, &out);
+  ASSERT_EQ(out.size(), 3u);
+  for (int i : {0, 2}) {
+    ASSERT_TRUE(out[i].status.ok()) << out[i].status;
+    ASSERT_EQ(out[i].translation.size(), 1u);
+    EXPECT_EQ(out[i].translation[0].shift_px, det[0].shift_px);
+    EXPECT_EQ(out[i].scale.response, scale.response);
+  }
+  EXPECT_EQ(out[1].status.code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(out[1].translation.empty());
 }
 
 TEST(BackendTest, ScaleSpecValidation) {

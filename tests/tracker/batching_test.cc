@@ -89,15 +89,38 @@ std::vector<TrackResult> Track(Tracker* tracker, const SyntheticSequence& seq, B
 // is no Vulkan device or the build has no Vulkan).
 class BackendGroupTrackingTest : public ::testing::TestWithParam<std::string> {
  protected:
-  std::unique_ptr<kernels::Backend> NewBackend() {
+  std::unique_ptr<kernels::Backend> NewBackend(bool profile = false) {
     kernels::BackendOptions o;
     o.kind = GetParam();
+    o.profile = profile;
     auto b = kernels::CreateBackend(o);
     if (!b.ok()) {
       EXPECT_TRUE(absl::IsUnavailable(b.status())) << b.status();
       return nullptr;
     }
     return *std::move(b);
+  }
+
+  // The cameras together on `group`, one tracker and thread each, frames released together.
+  static std::vector<std::vector<TrackResult>> TrackTogether(
+      kernels::BackendGroup* group, const TrackerOptions& options,
+      const std::vector<std::unique_ptr<SyntheticSequence>>& cameras) {
+    std::vector<std::unique_ptr<Tracker>> trackers;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      auto tracker = Tracker::Create(options, group->NewMember());
+      EXPECT_TRUE(tracker.ok()) << tracker.status();
+      if (!tracker.ok()) return {};
+      trackers.push_back(*std::move(tracker));
+    }
+    Barrier barrier(static_cast<int>(cameras.size()));
+    std::vector<std::vector<TrackResult>> together(cameras.size());
+    std::vector<std::thread> threads;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      threads.emplace_back(
+          [&, c] { together[c] = Track(trackers[c].get(), *cameras[c], &barrier); });
+    }
+    for (std::thread& t : threads) t.join();
+    return together;
   }
 };
 
@@ -111,22 +134,11 @@ TEST_P(BackendGroupTrackingTest, TrackersInStepMatchTrackersOnTheirOwnBackends) 
     ASSERT_TRUE(tracker.ok()) << tracker.status();
     alone.push_back(Track(tracker->get(), *seq, nullptr));
   }
-  // The three together on one shared backend, one thread each, frames released together.
+  // The three together on one shared backend.
   auto group = kernels::BackendGroup::Create(NewBackend(), {std::chrono::milliseconds(50)});
-  std::vector<std::unique_ptr<Tracker>> trackers;
-  for (size_t c = 0; c < cameras.size(); ++c) {
-    auto tracker = Tracker::Create(TrackerOptions{}, group->NewMember());
-    ASSERT_TRUE(tracker.ok()) << tracker.status();
-    trackers.push_back(*std::move(tracker));
-  }
-  Barrier barrier(static_cast<int>(cameras.size()));
-  std::vector<std::vector<TrackResult>> together(cameras.size());
-  std::vector<std::thread> threads;
-  for (size_t c = 0; c < cameras.size(); ++c) {
-    threads.emplace_back(
-        [&, c] { together[c] = Track(trackers[c].get(), *cameras[c], &barrier); });
-  }
-  for (std::thread& t : threads) t.join();
+  const std::vector<std::vector<TrackResult>> together =
+      TrackTogether(group.get(), TrackerOptions{}, cameras);
+  ASSERT_EQ(together.size(), cameras.size());
 
   for (size_t c = 0; c < cameras.size(); ++c) {
     ASSERT_EQ(together[c].size(), alone[c].size());
@@ -140,10 +152,39 @@ TEST_P(BackendGroupTrackingTest, TrackersInStepMatchTrackersOnTheirOwnBackends) 
   // The steps were merged: fewer calls to the backend than steps, three frames at a time.
   const kernels::BackendGroupStats stats = group->stats();
   EXPECT_GT(stats.member_steps, 3 * kFrames);
-  EXPECT_LT(stats.backend_calls, stats.member_steps / 2) << stats.backend_calls;
+  EXPECT_LT(stats.backend_calls, 0.6 * stats.member_steps) << stats.backend_calls;
   EXPECT_EQ(stats.max_frames, 3);
   std::cout << "3 trackers x " << kFrames << " frames: " << stats.member_steps << " steps in "
             << stats.backend_calls << " backend calls\n";
+}
+
+// On Vulkan a frame of every camera is one submission: each tracker's translation and scale at
+// its peak, and the updates of the frames before, deferred into it
+// (Backend::DetectTranslationAndScaleFrames). Short-term trackers: a long-term tracker's new
+// memory template (every template_interval frames at most) uploads its label, which runs the
+// deferred updates in a submission of their own.
+TEST_P(BackendGroupTrackingTest, AFrameOfEveryCameraIsOneSubmission) {
+  std::unique_ptr<kernels::Backend> shared = NewBackend(/*profile=*/true);
+  if (shared == nullptr) GTEST_SKIP() << "no " << GetParam() << " backend here";
+  kernels::Backend* backend = shared.get();
+  auto group = kernels::BackendGroup::Create(std::move(shared), {std::chrono::milliseconds(50)});
+  TrackerOptions options;
+  options.long_term = false;
+  const auto cameras = Cameras();
+  const std::vector<std::vector<TrackResult>> together =
+      TrackTogether(group.get(), options, cameras);
+  ASSERT_EQ(together.size(), cameras.size());
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    EXPECT_EQ(together[c].size(), static_cast<size_t>(kFrames - 1)) << "camera " << c;
+  }
+  const kernels::BackendProfile profile = backend->TakeProfile();
+  const kernels::BackendGroupStats stats = group->stats();
+  EXPECT_EQ(stats.max_frames, 3);
+  if (!profile.measured) GTEST_SKIP() << GetParam() << " counts no submissions";
+  // The tracked frames, and at most one more per camera for the initializations.
+  EXPECT_LE(profile.calls, kFrames - 1 + 3);
+  std::cout << "3 short-term trackers x " << kFrames << " frames: " << profile.calls
+            << " submissions\n";
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, BackendGroupTrackingTest, ::testing::Values("cpu", "vulkan"),

@@ -407,6 +407,96 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// The same over several frames (cameras sharing the backend, kernels/batching.h): one submission
+// for every valid frame, whatever pools their models are in, each frame's results bit for bit
+// those of its own call; a frame with a bad request gets its error alone, and a frame whose
+// translation models are of two pools is still answered (in submissions of its own).
+TEST_F(VulkanBackendTest, ScaleAtPeakOverSeveralFramesIsOneSubmission) {
+  struct Camera {
+    Frame frame;
+    std::vector<TranslationDetectRequest> translation;
+    ScaleAtPeakRequest scale;
+  };
+  const cv::Size2f target(56.f, 48.f);
+  const auto train = [&](cv::Size cells, cv::Size scale_px, std::uint64_t seed, cv::Point2f at,
+                         cv::Point2f moved) {
+    Camera c;
+    const Frame f0{TexturedFrame(CV_8UC3, seed), 9000 + seed};
+    const Window w{at, {140.f, 140.f}};
+    auto t = vulkan_->CreateTranslationModel(Spec(cells, 0.f));
+    ScaleSpec sspec;
+    sspec.patch_px = scale_px;
+    auto s = vulkan_->CreateScaleModel(sspec);
+    EXPECT_TRUE(t.ok() && s.ok());
+    EXPECT_TRUE(vulkan_->UpdateTranslation(f0, {{*t, w, 1.f}}).ok());
+    EXPECT_TRUE(vulkan_->UpdateScale(f0, {{*s, at, target, 1.f}}).ok());
+    const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, moved.x, 0, 1, moved.y);
+    cv::Mat shifted;
+    cv::warpAffine(f0.image, shifted, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    c.frame = {shifted, 9100 + seed};
+    c.translation = {{*t, w, false}};
+    c.scale = {*s, target, {0.f, 0.f}, {639.f, 479.f}};
+    return c;
+  };
+  // Two translation pools (32x32 and 40x32 cells) and two scale pools (24x20 and 28x20 px).
+  std::vector<Camera> cams{train({32, 32}, {24, 20}, 31, {320.f, 215.f}, {6.5f, -4.f}),
+                           train({40, 32}, {24, 20}, 32, {200.f, 300.f}, {-3.f, 5.5f}),
+                           train({32, 32}, {28, 20}, 33, {420.f, 180.f}, {2.f, 2.f})};
+  // A second request on each camera's frame: another window of its own model.
+  for (Camera& c : cams) {
+    TranslationDetectRequest r = c.translation[0];
+    r.window.center += cv::Point2f(30.f, -20.f);
+    c.translation.push_back(r);
+  }
+  Camera bad_scale = cams[0], bad_translation = cams[1];
+  bad_scale.scale.model = 9999;
+  bad_translation.translation[1].model = 9998;
+  std::vector<TranslationAndScaleRequests> batch;
+  for (const Camera* c : {&cams[0], &cams[1], &bad_scale, &bad_translation, &cams[2]}) {
+    batch.push_back({c->frame, c->translation, c->scale});
+  }
+  ASSERT_TRUE(vulkan_->Flush().ok());
+  const int before = info_->submission_count();
+  std::vector<TranslationAndScaleResults> out;
+  vulkan_->DetectTranslationAndScaleFrames(batch, &out);
+  EXPECT_EQ(info_->submission_count(), before + 1);
+  ASSERT_EQ(out.size(), 5u);
+  for (int bad : {2, 3}) {
+    EXPECT_EQ(out[bad].status.code(), absl::StatusCode::kNotFound) << out[bad].status;
+    EXPECT_TRUE(out[bad].translation.empty());
+  }
+  const auto expect_own_call = [&](const TranslationAndScaleResults& r, const Camera& c,
+                                   const std::string& what) {
+    ASSERT_TRUE(r.status.ok()) << what << ": " << r.status;
+    std::vector<TranslationDetectResult> t;
+    ScaleDetectResult s;
+    ASSERT_TRUE(vulkan_->DetectTranslationAndScale(c.frame, c.translation, c.scale, &t, &s).ok());
+    ASSERT_EQ(r.translation.size(), t.size()) << what;
+    for (size_t i = 0; i < t.size(); ++i) {
+      EXPECT_EQ(r.translation[i].shift_px, t[i].shift_px) << what;
+      EXPECT_EQ(r.translation[i].psr, t[i].psr) << what;
+    }
+    EXPECT_EQ(r.scale.response, s.response) << what;
+    EXPECT_EQ(r.scale.scale_factor, s.scale_factor) << what;
+  };
+  expect_own_call(out[0], cams[0], "camera 0");
+  expect_own_call(out[1], cams[1], "camera 1");
+  expect_own_call(out[4], cams[2], "camera 2");
+  EXPECT_NEAR(out[0].translation[0].shift_px.x, 6.5f, 1.f);
+  EXPECT_NEAR(out[1].translation[0].shift_px.y, 5.5f, 1.f);
+
+  // One frame's requests on models of two pools: answered, as its own call answers it.
+  Camera mixed = cams[0];
+  mixed.translation.push_back(cams[1].translation[0]);
+  const std::vector<TranslationAndScaleRequests> two{
+      {cams[2].frame, cams[2].translation, cams[2].scale},
+      {mixed.frame, mixed.translation, mixed.scale}};
+  vulkan_->DetectTranslationAndScaleFrames(two, &out);
+  ASSERT_EQ(out.size(), 2u);
+  expect_own_call(out[0], cams[2], "camera 2 beside a mixed frame");
+  expect_own_call(out[1], mixed, "mixed pools");
+}
+
 // A tracker on the Vulkan backend: one submission per frame once it is tracking (translation,
 // scale at its peak and the previous frame's updates), against four before (tools: profile).
 TEST_F(VulkanBackendTest, TrackerFrameIsOneSubmission) {
