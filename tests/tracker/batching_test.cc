@@ -158,8 +158,8 @@ TEST_P(BackendGroupTrackingTest, TrackersInStepMatchTrackersOnTheirOwnBackends) 
             << stats.backend_calls << " backend calls\n";
 }
 
-// On Vulkan a frame of every camera is one submission: each tracker's translation and scale at
-// its peak, and the updates of the frames before, deferred into it
+// A frame of every camera is one call per step, and on Vulkan one submission: each tracker's
+// translation and scale at its peak, and the updates of the frames before, deferred into it
 // (Backend::DetectTranslationAndScaleFrames). Short-term trackers: a long-term tracker's new
 // memory template (every template_interval frames at most) uploads its label, which runs the
 // deferred updates in a submission of their own.
@@ -180,11 +180,17 @@ TEST_P(BackendGroupTrackingTest, AFrameOfEveryCameraIsOneSubmission) {
   const kernels::BackendProfile profile = backend->TakeProfile();
   const kernels::BackendGroupStats stats = group->stats();
   EXPECT_EQ(stats.max_frames, 3);
-  if (!profile.measured) GTEST_SKIP() << GetParam() << " counts no submissions";
-  // The tracked frames, and at most one more per camera for the initializations.
-  EXPECT_LE(profile.calls, kFrames - 1 + 3);
-  std::cout << "3 short-term trackers x " << kFrames << " frames: " << profile.calls
-            << " submissions\n";
+  // A tracked frame is three steps (the detection and the two updates), each one call for the
+  // three cameras; the initializations are a few more.
+  EXPECT_LE(stats.backend_calls, 3 * (kFrames - 1) + 6) << stats.backend_calls;
+  std::cout << "3 short-term trackers x " << kFrames << " frames: " << stats.backend_calls
+            << " backend calls";
+  if (profile.measured) {  // the CPU backend counts no submissions
+    // The tracked frames, and at most one more per camera for the initializations.
+    EXPECT_LE(profile.calls, kFrames - 1 + 3);
+    std::cout << ", " << profile.calls << " submissions";
+  }
+  std::cout << "\n";
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, BackendGroupTrackingTest, ::testing::Values("cpu", "vulkan"),
