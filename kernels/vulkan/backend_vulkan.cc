@@ -85,6 +85,9 @@ struct ModelPool {
   int n = 0;                // frequencies per channel
   int capacity = 0;
   std::vector<int> free_slots;
+  // Slots released while deferred work was pending, until it runs: that work may still touch
+  // them, so a new model's label there waits for it (WriteLabel).
+  std::vector<int> released_pending;
   Buffer num;     // capacity x channels x n complex (device)
   Buffer den;     // capacity x n real (device)
   Buffer labels;  // capacity x n complex: each model's label spectrum (device)
@@ -298,12 +301,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     model.slot = *slot;
     // The label spectrum of this model into its slot.
     const cv::Mat label = cpu::GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
-    const ModelPool& pool = pools_[model.pool];
-    if (auto s = WriteDevice(pool.labels, pool.label_bytes() * model.slot, label.ptr<float>(),
-                             pool.label_bytes());
-        !s.ok()) {
-      return s;
-    }
+    if (auto s = WriteLabel(pools_[model.pool], model.slot, label); !s.ok()) return s;
     const ModelId id = next_id_++;
     translation_.emplace(id, std::move(model));
     return id;
@@ -346,25 +344,24 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (!slot.ok()) return slot.status();
     model.slot = *slot;
     const cv::Mat label = cpu::GaussianLabelSpectrum1D(s, spec.label_sigma);
-    const ModelPool& pool = scale_pools_[model.pool];
-    if (auto st = WriteDevice(pool.labels, pool.label_bytes() * model.slot, label.ptr<float>(),
-                              pool.label_bytes());
-        !st.ok()) {
-      return st;
-    }
+    if (auto st = WriteLabel(scale_pools_[model.pool], model.slot, label); !st.ok()) return st;
     const ModelId id = next_id_++;
     scale_.emplace(id, std::move(model));
     return id;
   }
 
   absl::Status ReleaseModel(ModelId model) override {
+    const auto release = [&](ModelPool* pool, int slot) {
+      pool->free_slots.push_back(slot);
+      if (deferred_calls_ > 0) pool->released_pending.push_back(slot);
+    };
     if (auto it = translation_.find(model); it != translation_.end()) {
-      pools_[it->second.pool].free_slots.push_back(it->second.slot);
+      release(&pools_[it->second.pool], it->second.slot);
       translation_.erase(it);
       return absl::OkStatus();
     }
     if (auto it = scale_.find(model); it != scale_.end()) {
-      scale_pools_[it->second.pool].free_slots.push_back(it->second.slot);
+      release(&scale_pools_[it->second.pool], it->second.slot);
       scale_.erase(it);
       return absl::OkStatus();
     }
@@ -1227,6 +1224,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     vulkan::Status s = recorder_->Submit();
     if (!s.ok()) return Fail(s);
     ++submissions_;
+    for (ModelPool& pool : pools_) pool.released_pending.clear();
+    for (ModelPool& pool : scale_pools_) pool.released_pending.clear();
     for (const vulkan::DispatchTiming& t : recorder_->timings()) {
       if (kept_timings_.size() >= kMaxKeptTimings) break;
       kept_timings_.push_back(t);
@@ -1256,6 +1255,20 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                            std::size_t bytes) {
     if (auto f = Flush(); !f.ok()) return f;
     const vulkan::Status s = context_->Upload(dst, offset, src, bytes);
+    return s.ok() ? absl::OkStatus() : Fail(s);
+  }
+  // A new model's label spectrum into its slot. Deferred work touches only the slots of the
+  // models it was recorded for, so the label goes in at once, without running that work first,
+  // unless the slot was released while the work was pending (its old model's update may still
+  // read the label there): a session that starts on a shared backend does not submit the other
+  // sessions' deferred updates early.
+  absl::Status WriteLabel(ModelPool& pool, int slot, const cv::Mat& label) {
+    const auto& pending = pool.released_pending;
+    if (std::find(pending.begin(), pending.end(), slot) != pending.end()) {
+      if (auto f = Flush(); !f.ok()) return f;
+    }
+    const vulkan::Status s = context_->Upload(pool.labels, pool.label_bytes() * slot,
+                                              label.ptr<float>(), pool.label_bytes());
     return s.ok() ? absl::OkStatus() : Fail(s);
   }
   absl::Status ReadDevice(const Buffer& src, std::size_t offset, void* dst, std::size_t bytes) {

@@ -319,6 +319,57 @@ TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
   EXPECT_EQ(iinfo->validation_error_count(), 0);
 }
 
+// A new model (a session starting on a shared backend, a memory template) does not run the
+// deferred updates early: its label goes into a slot no deferred work touches. Only a slot
+// released while its old model's update is still deferred waits for that update. The filters
+// are those of a backend that submits every update at once.
+TEST_F(VulkanBackendTest, NewModelsLeaveDeferredUpdatesDeferred) {
+  VulkanBackendOptions options;
+  options.validation = true;
+  options.defer_updates = false;
+  auto made = CreateVulkanBackend(options);
+  ASSERT_TRUE(made.ok()) << made.status();
+  Backend& immediate = **made;
+  Backend& deferred = *vulkan_;
+  const TranslationSpec spec = Spec({32, 32}, 0.f);
+  const Frame f{TexturedFrame(CV_8UC3, 95), 9500};
+  const Window w{{320.f, 215.f}, {140.f, 140.f}};
+  auto ad = deferred.CreateTranslationModel(spec), ai = immediate.CreateTranslationModel(spec);
+  auto cd = deferred.CreateTranslationModel(spec);
+  ASSERT_TRUE(ad.ok() && ai.ok() && cd.ok());
+  ASSERT_TRUE(deferred.UpdateTranslation(f, {{*ad, w, 1.f}, {*cd, w, 1.f}}).ok());
+  ASSERT_TRUE(immediate.UpdateTranslation(f, {{*ai, w, 1.f}}).ok());
+  ASSERT_TRUE(deferred.Flush().ok());
+  const Window moved{{326.f, 211.f}, w.size};
+  ASSERT_TRUE(deferred.UpdateTranslation(f, {{*ad, moved, 0.2f}}).ok());
+  ASSERT_TRUE(immediate.UpdateTranslation(f, {{*ai, moved, 0.2f}}).ok());
+  int before = info_->submission_count();
+  auto bd = deferred.CreateTranslationModel(spec), bi = immediate.CreateTranslationModel(spec);
+  ASSERT_TRUE(bd.ok() && bi.ok());
+  EXPECT_EQ(info_->submission_count(), before) << "a new slot";
+  // A model released with its update deferred: its slot's next model waits for the update.
+  ASSERT_TRUE(deferred.UpdateTranslation(f, {{*cd, moved, 0.2f}}).ok());
+  ASSERT_TRUE(deferred.ReleaseModel(*cd).ok());
+  before = info_->submission_count();
+  auto dd = deferred.CreateTranslationModel(spec);
+  ASSERT_TRUE(dd.ok());
+  EXPECT_EQ(info_->submission_count(), before + 1) << "a slot released with deferred work";
+  // The new models learn and answer as on the immediate backend; A kept its deferred update.
+  ASSERT_TRUE(deferred.UpdateTranslation(f, {{*bd, moved, 1.f}, {*dd, moved, 1.f}}).ok());
+  ASSERT_TRUE(immediate.UpdateTranslation(f, {{*bi, moved, 1.f}}).ok());
+  for (auto [d, i] : {std::pair{*ad, *ai}, std::pair{*bd, *bi}, std::pair{*dd, *bi}}) {
+    TranslationFilterState sd, si;
+    ASSERT_TRUE(deferred.ReadTranslationFilter(d, &sd).ok());
+    ASSERT_TRUE(immediate.ReadTranslationFilter(i, &si).ok());
+    for (int c = 0; c < kFeatureChannels; ++c) {
+      EXPECT_EQ(cv::norm(sd.numerators[c], si.numerators[c], cv::NORM_INF), 0.0)
+          << "model " << d << " channel " << c;
+    }
+    EXPECT_EQ(cv::norm(sd.denominator, si.denominator, cv::NORM_INF), 0.0) << "model " << d;
+  }
+  EXPECT_EQ(AsVulkanBackend(&immediate)->validation_error_count(), 0);
+}
+
 // Translation and scale at its peak in one call (Backend::DetectTranslationAndScale): on Vulkan
 // one submission, the device choosing the best of several translation requests and centring the
 // scale windows on its peak (clamped). Its results are those of the two separate calls at the
@@ -498,32 +549,40 @@ TEST_F(VulkanBackendTest, ScaleAtPeakOverSeveralFramesIsOneSubmission) {
 }
 
 // A tracker on the Vulkan backend: one submission per frame once it is tracking (translation,
-// scale at its peak and the previous frame's updates), against four before (tools: profile).
+// scale at its peak and the previous frame's updates), against four before (tools: profile);
+// a long-term tracker too, which makes memory templates along the way.
 TEST_F(VulkanBackendTest, TrackerFrameIsOneSubmission) {
   auto seq = sequence::MakeBuiltinSynthetic(sequence::SyntheticLook::kDay);
   ASSERT_TRUE(seq.ok()) << seq.status();
   const int frames = 40;
   std::shared_ptr<Backend> shared = std::move(vulkan_);
-  TrackerOptions topts;
-  topts.long_term = false;  // no template models made along the way
-  auto tracker = Tracker::Create(topts, shared);
-  ASSERT_TRUE(tracker.ok()) << tracker.status();
-  auto first = (*seq)->Frame(0);
-  ASSERT_TRUE(first.ok());
-  ASSERT_TRUE((*tracker)->Init(*first, *(*seq)->GroundTruth(0)).ok());
-  const int before = info_->submission_count();
-  int tracked = 0;
-  for (int i = 1; i < frames; ++i) {
-    auto frame = (*seq)->Frame(i);
-    ASSERT_TRUE(frame.ok());
-    auto r = (*tracker)->Update(*frame);
-    ASSERT_TRUE(r.ok()) << r.status();
-    tracked += r->status == TrackStatus::kTracking ? 1 : 0;
+  for (bool long_term : {false, true}) {
+    const std::string what = long_term ? "long-term" : "short-term";
+    TrackerOptions topts;
+    topts.long_term = long_term;
+    auto tracker = Tracker::Create(topts, shared);
+    ASSERT_TRUE(tracker.ok()) << tracker.status();
+    auto first = (*seq)->Frame(0);
+    ASSERT_TRUE(first.ok());
+    ASSERT_TRUE((*tracker)->Init(*first, *(*seq)->GroundTruth(0)).ok());
+    const int before = info_->submission_count();
+    int tracked = 0, templates = 0;
+    for (int i = 1; i < frames; ++i) {
+      auto frame = (*seq)->Frame(i);
+      ASSERT_TRUE(frame.ok());
+      auto r = (*tracker)->Update(*frame);
+      ASSERT_TRUE(r.ok()) << r.status();
+      tracked += r->status == TrackStatus::kTracking ? 1 : 0;
+      templates += r->template_stored ? 1 : 0;
+    }
+    EXPECT_EQ(tracked, frames - 1) << what;
+    EXPECT_EQ(info_->submission_count() - before, frames - 1) << what;
+    if (long_term) {
+      EXPECT_GE(templates, 2) << what;
+    }
   }
-  EXPECT_EQ(tracked, frames - 1);
-  EXPECT_EQ(info_->submission_count() - before, frames - 1);
   vulkan_ = nullptr;
-  info_ = nullptr;  // the tracker's backend: TearDown does not look at it after the tracker
+  info_ = nullptr;  // the trackers' backend: TearDown does not look at it after them
   EXPECT_EQ(AsVulkanBackend(shared.get())->validation_error_count(), 0);
 }
 
