@@ -6,7 +6,8 @@
 //
 // Kernels (each timed as one call: recording + one submission + wait on Vulkan):
 //   features   sampling + fHOG + intensity + cosine window of `batch` patches
-//   fft        forward 2-D FFT of 32 channels per patch
+//   fft        forward 2-D FFT of 32 real channels per patch (Vulkan: as 16 complex pairs, then
+//              unpack_pairs.comp, as the backend runs it)
 //   correlate  eq. 7 over 32 channels + inverse 2-D FFT of the response
 //   peak       peak, sub-cell shift, PSR and APCE of each response
 //   detect     a block search: translation detection of `batch` blocks (n x n on a grid of
@@ -301,9 +302,13 @@ class Bench {
           }, budget));
     }
     if (vk) {
+      // As the backend runs it: the 32 real channels as 16 complex images (channel pairs),
+      // then their spectra separated (unpack_pairs.comp) into the 32 channels' spectra.
+      const std::uint32_t pairs = static_cast<std::uint32_t>(batch * channels / 2);
       Add("vulkan", "fft", size, batch, Time([&] {
-            return fft_->Record2D(recorder_.get(), set->features, size, size, batch * channels,
-                                  false)
+            return fft_->Record2D(recorder_.get(), set->packed, size, size, pairs, false).ok() &&
+                   fft_->RecordUnpackPairs(recorder_.get(), set->packed, set->features, size,
+                                           size, pairs)
                        .ok() &&
                    Submit();
           }, budget));
@@ -534,8 +539,8 @@ class Bench {
 
   // Device buffers of one (size, batch): regions, patches, features/spectra, model, responses.
   struct VkSet {
-    Buffer regions, sample_params, patches, scratch, window, features, num, den, patch_params,
-        responses, peak_params, histograms, results;
+    Buffer regions, sample_params, patches, scratch, window, packed, features, num, den,
+        patch_params, responses, peak_params, histograms, results;
   };
 
   std::unique_ptr<VkSet> MakeVkSet(int size, int batch, const kernels::cpu::SourceRegion& region,
@@ -555,6 +560,7 @@ class Bench {
              {&set->patches, sizeof(float) * pix * batch},
              {&set->scratch, kernels::vulkan::FeatureKernels::ScratchBytes(size, size, 4, batch)},
              {&set->window, sizeof(float) * n},
+             {&set->packed, sizeof(float) * channels * n * batch},
              {&set->features, sizeof(float) * 2 * channels * n * batch},
              {&set->num, sizeof(float) * 2 * channels * n},
              {&set->den, sizeof(float) * n},
@@ -587,6 +593,7 @@ class Bench {
     cv::RNG rng(3);
     for (float& v : set->num.as<float>()) v = static_cast<float>(rng.uniform(-1.0, 1.0));
     for (float& v : set->den.as<float>()) v = static_cast<float>(rng.uniform(1.0, 2.0));
+    for (float& v : set->packed.as<float>()) v = static_cast<float>(rng.uniform(-1.0, 1.0));
     for (float& v : set->features.as<float>()) v = static_cast<float>(rng.uniform(-1.0, 1.0));
     for (auto& p : set->patch_params.as<kernels::vulkan::CorrelatePatch>()) p = {0, 1e-2f};
     for (auto& p : set->peak_params.as<kernels::vulkan::PeakPatch>()) p = {2, 0.f, 0, 0};
@@ -606,8 +613,8 @@ class Bench {
     fa.patches = batch;
     fa.patches_in = &s.patches;
     fa.window = &s.window;
-    fa.complex_output = true;
-    fa.out = &s.features;
+    fa.packed_pairs = true;
+    fa.out = &s.packed;
     fa.scratch = &s.scratch;
     return features_->RecordSample(recorder_.get(), sa).ok() &&
            features_->RecordFhog(recorder_.get(), fa).ok();

@@ -16,6 +16,7 @@ set(WINGMAN_SHADERS
   scale_follow
   scale_peak
   scale_transform
+  unpack_pairs
   update
 )
 

@@ -1,9 +1,11 @@
 #version 450
 // Shared block-search features (kernels/window_groups.h): each member window of a group takes its
 // rows x cols cells from the fHOG map of the group's union patch, times the model's window, as
-// complex (value, 0) pairs ready for the FFT: the device side of the CPU backend's CropCells
-// followed by the window multiply of its transform.
-//   out[first + m][c][y][x] = (union_m[c][first_y + y][first_x + x] * window[y][x], 0)
+// packed complex images ready for the FFT (channels 2c and 2c + 1 as the real and imaginary parts
+// of image c, as fhog_features.comp's packed output): the device side of the CPU backend's
+// CropCells followed by the window multiply of its transform.
+//   v_c(y, x) = union_m[c][first_y + y][first_x + x] * window[y][x]
+//   out[first + m][c][y][x] = (v_2c(y, x), v_2c+1(y, x)),  c = 0..15
 // where union_m is the real, unwindowed 32-channel map (channel-major) of member m's union,
 // starting at float union_offset of the union buffer, union_cols cells wide and union_rows high.
 // One invocation per output cell and member: x, y, z = member; the 32 channels in a loop.
@@ -46,8 +48,7 @@ void main() {
   const float w = window[at];
   for (uint c = 0u; c < 32u; ++c) {
     precise float v = unions[from + c * union_plane] * w;
-    const uint i = ((pc.first + m) * 32u + c) * plane + at;
-    features[2u * i] = v;
-    features[2u * i + 1u] = 0.0;
+    const uint i = ((pc.first + m) * 16u + (c >> 1u)) * plane + at;
+    features[2u * i + (c & 1u)] = v;
   }
 }

@@ -2,7 +2,7 @@
 // fHOG stage 2 of 2 (the device side of kernels/cpu/fhog_cpu.h ComputeFhog, steps 3 and 4): per
 // inner cell, the four 2x2-block normalizations from the energies of the cell and its
 // neighbours, truncation at 0.2, the 31 fHOG channels (18 signed orientations, 9 unsigned,
-// 4 texture), the mean-intensity channel, an optional window, real or complex output.
+// 4 texture), the mean-intensity channel, an optional window, real or packed complex output.
 //
 // For cell (by, bx) = (y + 1, x + 1) of the histogram grid (the ring only normalizes):
 //   n_k = 1 / sqrt(sum of the energies of block k + eps), blocks k = 0..3 in the CPU's order;
@@ -12,7 +12,9 @@
 //   intensity:  sum of the cell's pixels * inv_area - 0.5, inv_area = 1 / (255 cell^2)
 // summed in the CPU's order; `precise` keeps each multiply and add separately rounded.
 // Output channel-major per patch: out[p][c][y][x], times window[y][x] when a window is given;
-// complex output writes (value, 0) pairs.
+// packed output writes channels 2c and 2c + 1 as the real and imaginary parts of complex image
+// c, out[p][c][y][x] for c = 0..15 (two real channels per forward FFT; unpack_pairs.comp
+// separates their spectra).
 // One invocation per output cell: x, y, z = patch.
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
@@ -28,7 +30,7 @@ layout(push_constant) uniform PushConstants {
   uint cell_size;
   uint patches;      // P
   uint use_window;   // 1: multiply by window[y * cols + x]
-  uint complex_out;  // 1: write (value, 0) pairs
+  uint packed_pairs;  // 1: channels 2c, 2c + 1 as one complex image c (unpack_pairs.comp)
   float inv_area;    // 1 / (255 * cell_size^2), rounded on the host like the CPU's
 } pc;
 
@@ -71,6 +73,7 @@ void main() {
   const uint plane = pc.rows * pc.cols;
   const uint at = y * pc.cols + x;
   const uint first = p * 32u * plane + at;
+  const uint pair_first = p * 16u * plane + at;  // packed: complex image of channels 2c, 2c + 1
   const float w = pc.use_window != 0u ? window[at] : 1.0;
   precise float value;
   precise float t[4] = float[4](0.0, 0.0, 0.0, 0.0);
@@ -78,12 +81,11 @@ void main() {
 #define WRITE(channel, v)                                  \
   {                                                        \
     precise float out_v = pc.use_window != 0u ? (v) * w : (v); \
-    const uint i = first + uint(channel) * plane;          \
-    if (pc.complex_out != 0u) {                            \
-      features[2u * i] = out_v;                            \
-      features[2u * i + 1u] = 0.0;                         \
+    const uint c_ = uint(channel);                         \
+    if (pc.packed_pairs != 0u) {                           \
+      features[2u * (pair_first + (c_ >> 1u) * plane) + (c_ & 1u)] = out_v; \
     } else {                                               \
-      features[i] = out_v;                                 \
+      features[first + c_ * plane] = out_v;                \
     }                                                      \
   }
   for (int o = 0; o < 18; ++o) {

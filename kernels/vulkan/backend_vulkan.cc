@@ -135,7 +135,8 @@ struct Workspace {
   Buffer sample_params;      // host
   Buffer patches;            // device
   Buffer fhog_scratch;       // device
-  Buffer features;           // device; translation: complex spectra in place; scale: real samples
+  Buffer packed;             // device; translation: features as channel pairs, then their FFT
+  Buffer features;           // device; translation: complex spectra; scale: real samples
   Buffer spectra;            // device; scale: R x d x S complex
   Buffer responses;          // device (downloaded for a want_response request)
   Buffer scale_responses;    // host
@@ -1594,11 +1595,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // Records the sampling of `patches` patches of (cols + 2) x (rows + 2) cells of `cell` px (their
   // SampleParams in `params`) into `patch_buffer`, and their fHOG into `out` (times `window`
-  // when given; complex or real), with `scratch` for fHOG's first stage.
+  // when given; real or as packed channel pairs), with `scratch` for fHOG's first stage.
   absl::Status RecordSampleAndFhog(std::uint32_t rows, std::uint32_t cols, std::uint32_t cell,
                                    std::uint32_t patches, const Buffer& params,
                                    const Buffer& patch_buffer, const Buffer& scratch,
-                                   const Buffer* window, bool complex_output, const Buffer& out) {
+                                   const Buffer* window, bool packed_pairs, const Buffer& out) {
     vulkan::SampleArgs sa;
     sa.out_width = (cols + 2) * cell;
     sa.out_height = (rows + 2) * cell;
@@ -1614,7 +1615,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     fa.patches = patches;
     fa.patches_in = &patch_buffer;
     fa.window = window;
-    fa.complex_output = complex_output;
+    fa.packed_pairs = packed_pairs;
     fa.out = &out;
     fa.scratch = &scratch;
     return ToAbsl(features_->RecordFhog(recorder_.get(), fa));
@@ -1623,7 +1624,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // Records sampling + fHOG (windowed, complex) + forward FFT of a translation group into
   // ws.features (P x 32 x n complex). The group lists its windows on their own first (sampled
   // and fHOG'd as a batch), then each union's members together: the union patch is sampled and
-  // fHOG'd once (real, unwindowed) and its members cropped from it (crop_cells).
+  // fHOG'd once (real, unwindowed) and its members cropped from it (crop_cells). The 32 real
+  // channels go through the FFT as 16 complex images (ws.packed: channel pairs), whose spectra
+  // unpack_pairs.comp separates into ws.features: half the forward transforms.
   absl::Status RecordTranslationFeatures(const Group& group,
                                          const std::vector<const TranslationModel*>& models,
                                          const std::vector<TranslationSample>& samples,
@@ -1640,10 +1643,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     while (own > 0 && samples[group.requests[own - 1]].follows >= 0) --own;
     std::uint32_t alone = 0;
     while (alone < own && samples[group.requests[alone]].shared < 0) ++alone;
-    if (auto s = Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p,
-                        vulkan::Residency::kDevice);
-        !s.ok()) {
-      return s;
+    for (absl::Status s :
+         {Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p,
+                 vulkan::Residency::kDevice),
+          Ensure(&ws->packed, sizeof(float) * kChannels * rows * cols * std::max(own, 1u),
+                 vulkan::Residency::kDevice)}) {
+      if (!s.ok()) return s;
     }
     if (alone > 0) {
       if (auto s = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * alone); !s.ok()) {
@@ -1664,7 +1669,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       for (std::uint32_t j = 0; j < alone; ++j) params[j] = samples[group.requests[j]].params;
       if (auto s = RecordSampleAndFhog(rows, cols, cell, alone, ws->sample_params, ws->patches,
                                        ws->fhog_scratch, &pools_[group.pool].window,
-                                       /*complex_output=*/true, ws->features);
+                                       /*packed_pairs=*/true, ws->packed);
           !s.ok()) {
         return s;
       }
@@ -1692,9 +1697,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         if (!s.ok()) return s;
       }
       ub.sample_params.as<vulkan::SampleParams>()[0] = shared.params;
-      if (auto s = RecordSampleAndFhog(urows, ucols, cell, 1, ub.sample_params, ub.patch,
-                                       ub.scratch, /*window=*/nullptr, /*complex_output=*/false,
-                                       ub.features);
+      if (auto s =
+              RecordSampleAndFhog(urows, ucols, cell, 1, ub.sample_params, ub.patch, ub.scratch,
+                                  /*window=*/nullptr, /*packed_pairs=*/false, ub.features);
           !s.ok()) {
         return s;
       }
@@ -1716,13 +1721,20 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       ca.unions = &ub.features;
       ca.params = &ub.crop_params;
       ca.window = &pools_[group.pool].window;
-      ca.out = &ws->features;
+      ca.out = &ws->packed;
       if (auto s = ToAbsl(features_->RecordCropCells(recorder_.get(), ca)); !s.ok()) return s;
       j = end;
     }
     last_translation_samples_ += static_cast<int>(own);
-    return ToAbsl(fft_->Record2D(recorder_.get(), ws->features, rows, cols, own * kChannels,
-                                 /*inverse=*/false));
+    if (own == 0) return absl::OkStatus();
+    const std::uint32_t pairs = own * (kChannels / 2);
+    if (auto s = ToAbsl(fft_->Record2D(recorder_.get(), ws->packed, rows, cols, pairs,
+                                       /*inverse=*/false));
+        !s.ok()) {
+      return s;
+    }
+    return ToAbsl(
+        fft_->RecordUnpackPairs(recorder_.get(), ws->packed, ws->features, rows, cols, pairs));
   }
 
   // Orders a translation group for recording: windows on their own first, then each union's
@@ -1949,7 +1961,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     if (auto st = RecordSampleAndFhog(rows, cols, cell, p, ws->sample_params, ws->patches,
                                       ws->fhog_scratch, /*window=*/nullptr,
-                                      /*complex_output=*/false, ws->features);
+                                      /*packed_pairs=*/false, ws->features);
         !st.ok()) {
       return st;
     }

@@ -38,7 +38,7 @@ struct CropPush {
   std::uint32_t rows, cols, members, first;
 };
 struct FeaturesPush {
-  std::uint32_t rows, cols, cell_size, patches, use_window, complex_out;
+  std::uint32_t rows, cols, cell_size, patches, use_window, packed_pairs;
   float inv_area;
 };
 
@@ -164,8 +164,7 @@ Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
   if (a.patches == 0) return OkStatus();
   const std::uint32_t hb = a.rows + 2, wb = a.cols + 2;
   const std::size_t patch_floats = std::size_t{hb} * a.cell_size * wb * a.cell_size;
-  const std::size_t out_floats =
-      std::size_t{a.patches} * kChannels * a.rows * a.cols * (a.complex_output ? 2 : 1);
+  const std::size_t out_floats = std::size_t{a.patches} * kChannels * a.rows * a.cols;
   for (Status s :
        {CheckBuffer("fhog", "patch", a.patches_in, a.patches * patch_floats * sizeof(float)),
         CheckBuffer("fhog", "output", a.out, out_floats * sizeof(float)),
@@ -203,7 +202,7 @@ Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
                               a.cell_size,
                               a.patches,
                               a.window != nullptr ? 1u : 0u,
-                              a.complex_output ? 1u : 0u,
+                              a.packed_pairs ? 1u : 0u,
                               1.f / (255.f * cell * cell)};
 
   // Each stage reads what the one before wrote into the scratch (the Recorder puts the barriers
@@ -237,7 +236,7 @@ Status FeatureKernels::RecordCropCells(Recorder* recorder, const CropArgs& a) co
                    CheckBuffer("crop_cells", "parameter", a.params, a.members * sizeof(CropMember)),
                    CheckBuffer("crop_cells", "window", a.window, plane * sizeof(float)),
                    CheckBuffer("crop_cells", "output", a.out,
-                               2 * kChannels * plane * (std::size_t{a.first_output} + a.members) *
+                               kChannels * plane * (std::size_t{a.first_output} + a.members) *
                                    sizeof(float))}) {
     if (!s.ok()) return s;
   }

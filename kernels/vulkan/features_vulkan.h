@@ -7,7 +7,7 @@
 // that runs on the device: one dispatch resamples every patch of a batch (translation patches,
 // the S scale samples, the blocks of a block search, from one or several regions), the fHOG
 // dispatches compute the 31 + 1 channels of every patch, optionally multiply them by a cosine
-// window and write them as real floats or as complex values (imaginary 0) ready for the FFT.
+// window and write them as real floats or as packed complex images ready for the FFT.
 #ifndef WINGMAN_KERNELS_VULKAN_FEATURES_VULKAN_H_
 #define WINGMAN_KERNELS_VULKAN_FEATURES_VULKAN_H_
 
@@ -75,8 +75,10 @@ struct FhogArgs {
   const Buffer* patches_in = nullptr;  // P x (rows+2)*cell x (cols+2)*cell floats
   // Optional rows x cols window multiplied into every channel (nullptr: none).
   const Buffer* window = nullptr;
-  // false: out is P x 32 x rows x cols floats; true: the same as complex (value, 0) pairs.
-  bool complex_output = false;
+  // false: out is P x 32 x rows x cols floats; true: P x 16 x rows x cols complex values,
+  // channels 2c and 2c + 1 as the real and imaginary parts of image c (FftKernels::
+  // RecordUnpackPairs separates their spectra after the FFT). The same bytes either way.
+  bool packed_pairs = false;
   const Buffer* out = nullptr;
   // Scratch: at least ScratchBytes(rows, cols, cell_size, patches) bytes (per-pixel gradients,
   // per-cell histograms and norms).
@@ -97,7 +99,8 @@ struct CropMember {
 static_assert(sizeof(CropMember) == 32);
 
 // Crops `members` windows of rows x cols cells out of their unions' 32-channel maps, multiplies
-// them by the window and writes them as complex (value, 0) pairs: out[first_output + m][c][y][x].
+// them by the window and writes them packed as FhogArgs::packed_pairs: out[first_output + m]
+// [c][y][x] = (channel 2c, channel 2c + 1).
 struct CropArgs {
   std::uint32_t rows = 0;
   std::uint32_t cols = 0;
@@ -106,7 +109,7 @@ struct CropArgs {
   const Buffer* unions = nullptr;   // union maps, each 32 x union_rows x union_cols floats
   const Buffer* params = nullptr;   // members x CropMember (host-visible: checked on recording)
   const Buffer* window = nullptr;   // rows x cols
-  const Buffer* out = nullptr;      // (first_output + members) x 32 x rows x cols complex
+  const Buffer* out = nullptr;      // (first_output + members) x 16 x rows x cols complex
 };
 
 class FeatureKernels {

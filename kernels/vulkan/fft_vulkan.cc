@@ -11,8 +11,9 @@
 namespace wingman::kernels::vulkan {
 namespace {
 
-// The SPIR-V compiled from shaders/fft.comp at build time.
+// The SPIR-V compiled from shaders/fft.comp and unpack_pairs.comp at build time.
 #include "shaders/fft.h"
+#include "shaders/unpack_pairs.h"
 
 // Constants of fft.comp.
 constexpr std::uint32_t kWorkgroupSize = 64;  // local_size_x; also the most lines per group
@@ -28,6 +29,12 @@ struct FftPush {
   float direction, scale;
 };
 static_assert(sizeof(FftPush) == 56);
+
+// unpack_pairs.comp's push-constant block and workgroup width.
+struct UnpackPush {
+  std::uint32_t rows, cols, pairs, pairs_per_row;
+};
+constexpr std::uint32_t kUnpackWorkgroupSize = 64;
 
 // The radix sequence of n: its factor 2^a as radix 8s and at most two 4s or one 2 (as few
 // stages as possible, preferring 4 to 2), then 3s, then 5s; empty if n has another prime factor.
@@ -93,11 +100,16 @@ Result<std::unique_ptr<FftKernels>> FftKernels::Create(const VulkanContext& cont
       kCapacity, limits.maxComputeSharedMemorySize / (2 * 2 * sizeof(float)));
   k->max_groups_x_ = limits.maxComputeWorkGroupCount[0];
   k->max_groups_y_ = limits.maxComputeWorkGroupCount[1];
+  k->max_groups_z_ = limits.maxComputeWorkGroupCount[2];
 
   auto pipeline = ComputePipeline::Create(context, "fft", fft_spv,
                                           {Access::kReadWrite, Access::kRead}, sizeof(FftPush));
   if (!pipeline.ok()) return pipeline.status();
   k->fft_ = *std::move(pipeline);
+  auto unpack = ComputePipeline::Create(context, "unpack_pairs", unpack_pairs_spv,
+                                        {Access::kRead, Access::kWrite}, sizeof(UnpackPush));
+  if (!unpack.ok()) return unpack.status();
+  k->unpack_ = *std::move(unpack);
 
   // The twiddle tables, in double precision rounded once to float.
   k->twiddle_base_.assign(k->max_length_ + 1, 0);
@@ -272,6 +284,41 @@ Status FftKernels::Record1D(Recorder* recorder, const Buffer& data, std::uint32_
   status = CheckPass(pass);
   if (!status.ok()) return status;
   return RecordPass(recorder, data, pass, inverse);
+}
+
+Status FftKernels::RecordUnpackPairs(Recorder* recorder, const Buffer& packed,
+                                     const Buffer& spectra, std::uint32_t rows, std::uint32_t cols,
+                                     std::uint32_t pairs) const {
+  if (recorder == nullptr) return InvalidArgumentError("unpack_pairs: no recorder");
+  if (rows == 0 || cols == 0 || pairs == 0) {
+    return InvalidArgumentError(
+        Concat("unpack_pairs: empty (", rows, " x ", cols, " x ", pairs, " pairs)"));
+  }
+  if (packed.handle() == spectra.handle()) {
+    return InvalidArgumentError("unpack_pairs: packed and spectra must be different buffers");
+  }
+  const std::uint64_t plane = std::uint64_t{rows} * cols;
+  constexpr std::uint64_t kComplex = 2 * sizeof(float);
+  if (packed.size() < plane * pairs * kComplex || spectra.size() < 2 * plane * pairs * kComplex) {
+    return InvalidArgumentError(Concat("unpack_pairs: buffers of ", packed.size(), " and ",
+                                       spectra.size(), " bytes, ", pairs, " pairs of ", rows, " x ",
+                                       cols, " need ", plane * pairs * kComplex, " and ",
+                                       2 * plane * pairs * kComplex));
+  }
+  if (2 * plane * pairs > std::numeric_limits<std::uint32_t>::max()) {
+    return InvalidArgumentError("unpack_pairs: spectra beyond 2^32 complex values");
+  }
+  const std::uint64_t groups_x = (plane + kUnpackWorkgroupSize - 1) / kUnpackWorkgroupSize;
+  const std::uint32_t per_row = std::min(pairs, max_groups_y_);
+  const std::uint32_t layers = (pairs + per_row - 1) / per_row;
+  if (groups_x > max_groups_x_ || layers > max_groups_z_) {
+    return InvalidArgumentError(Concat("unpack_pairs: ", pairs, " pairs of ", rows, " x ", cols,
+                                       " need more workgroups than the device allows"));
+  }
+  const UnpackPush push{rows, cols, pairs, per_row};
+  const Buffer* buffers[] = {&packed, &spectra};
+  return recorder->Dispatch(*unpack_, buffers, Recorder::AsBytes(push),
+                            static_cast<std::uint32_t>(groups_x), per_row, layers, "unpack_pairs");
 }
 
 }  // namespace wingman::kernels::vulkan

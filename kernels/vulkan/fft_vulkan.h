@@ -38,6 +38,13 @@ class FftKernels {
   // Inverse scales by 1 / n. Errors as for Record2D.
   Status Record1D(Recorder* recorder, const Buffer& data, std::uint32_t n, std::uint32_t lines,
                   bool inverse, std::uint64_t offset = 0) const;
+  // Two real images transformed as one: `pairs` rows x cols spectra in `packed`, each the 2-D
+  // DFT of a + i b for real images a and b, become the spectra of a and b, images 2p and 2p + 1
+  // of `spectra` (shaders/unpack_pairs.comp). Record2D of the packed images, then this, gives
+  // the spectra of 2 x pairs real images for half the transforms. INVALID_ARGUMENT for an empty
+  // size, a buffer too small, or `spectra` the same buffer as `packed`.
+  Status RecordUnpackPairs(Recorder* recorder, const Buffer& packed, const Buffer& spectra,
+                           std::uint32_t rows, std::uint32_t cols, std::uint32_t pairs) const;
 
  private:
   struct Pass;  // one dispatch of fft.comp (fft_vulkan.cc)
@@ -47,8 +54,9 @@ class FftKernels {
 
   FftKernels() = default;
   std::unique_ptr<ComputePipeline> fft_;
+  std::unique_ptr<ComputePipeline> unpack_;
   std::uint32_t max_length_ = 0;
-  std::uint32_t max_groups_x_ = 0, max_groups_y_ = 0;
+  std::uint32_t max_groups_x_ = 0, max_groups_y_ = 0, max_groups_z_ = 0;
   // exp(-2 pi i m / n) for m in [0, n), for every supported n, from entry twiddle_base_[n].
   Buffer twiddles_;
   std::vector<std::uint32_t> twiddle_base_;

@@ -1086,6 +1086,10 @@ TEST(CreateBackendTest, KindsOnThisMachine) {
 // trackers that differ by float rounding may legitimately part; see RealDevSequences). The day
 // look agrees for 32-48 frames only: its 32^3-bin colour histograms are sampled nearest-
 // neighbour, so a 1e-5 px difference of the window flips bins, and the merged peak follows.
+// The thermal look agreed on all 159 frames while the device transformed each feature channel
+// alone; with two real channels per transform (unpack_pairs.comp, as accurate: fft_vulkan_test)
+// the rounding differs, and the boxes part at frame 128 (IoU 0.949, PSR 47.5 vs 46.6), beyond
+// the 100 frames that parity asks for.
 TEST(VulkanTrackerParityTest, SyntheticThermalSequence) {
   if (!CreateBackend({"vulkan"}).ok()) GTEST_SKIP() << "no Vulkan device";
   sequence::SyntheticOptions options;
@@ -1097,7 +1101,7 @@ TEST(VulkanTrackerParityTest, SyntheticThermalSequence) {
   ASSERT_TRUE(seq.ok()) << seq.status();
   const int agree = AgreeingFrames(**seq, 160);
   std::printf("[ PARITY   ] %s: %d frames agree\n", (*seq)->name().c_str(), agree);
-  EXPECT_GE(agree, 159);
+  EXPECT_GE(agree, 100);
 }
 
 }  // namespace

@@ -200,6 +200,21 @@ Window DyadicWindow(const cv::Size& window_px, std::mt19937* rng) {
   return w;
 }
 
+// FhogArgs::packed_pairs output (channels 2c, 2c + 1 as the real and imaginary parts of complex
+// image c) back to P x 32 x plane values.
+std::vector<float> UnpackPairs(const float* packed, std::size_t patches, std::size_t plane) {
+  std::vector<float> out(patches * kFeatureChannels * plane);
+  for (std::size_t p = 0; p < patches; ++p) {
+    for (std::size_t c = 0; c < static_cast<std::size_t>(kFeatureChannels); ++c) {
+      for (std::size_t at = 0; at < plane; ++at) {
+        out[(p * kFeatureChannels + c) * plane + at] =
+            packed[2 * ((p * (kFeatureChannels / 2) + c / 2) * plane + at) + c % 2];
+      }
+    }
+  }
+  return out;
+}
+
 class FeaturesVulkanTest : public VulkanTest {
  protected:
   void SetUp() override {
@@ -258,9 +273,9 @@ class FeaturesVulkanTest : public VulkanTest {
   }
 
   // fHOG of `patches` on the device (one submission); returns the P x 32 x rows x cols values
-  // (the real parts when complex).
-  std::vector<float> FhogOnDevice(const std::vector<cv::Mat>& patches, int rows, int cols,
-                                  int cell, const std::vector<float>* window, bool complex) {
+  // (unpacked from the channel pairs when packed).
+  std::vector<float> FhogOnDevice(const std::vector<cv::Mat>& patches, int rows, int cols, int cell,
+                                  const std::vector<float>* window, bool packed) {
     std::vector<float> pixels;
     for (const cv::Mat& p : patches) {
       EXPECT_EQ(p.rows, (rows + 2) * cell);
@@ -270,9 +285,9 @@ class FeaturesVulkanTest : public VulkanTest {
     }
     Buffer in = UploadFloats(pixels.data(), pixels.size());
     const std::size_t values = patches.size() * kFeatureChannels * rows * cols;
-    Buffer out = MakeBuffer(values * sizeof(float) * (complex ? 2 : 1));
+    Buffer out = MakeBuffer(values * sizeof(float));
     // NaN-fill: every output value must be written.
-    std::vector<float> nan((complex ? 2 : 1) * values, std::nanf(""));
+    std::vector<float> nan(values, std::nanf(""));
     std::memcpy(out.data(), nan.data(), nan.size() * sizeof(float));
     Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(rows, cols, cell, patches.size()));
     Buffer window_buffer;
@@ -284,7 +299,7 @@ class FeaturesVulkanTest : public VulkanTest {
     args.patches = static_cast<std::uint32_t>(patches.size());
     args.patches_in = &in;
     args.window = window != nullptr ? &window_buffer : nullptr;
-    args.complex_output = complex;
+    args.packed_pairs = packed;
     args.out = &out;
     args.scratch = &scratch;
     const Status recorded = kernels_->RecordFhog(recorder_.get(), args);
@@ -295,16 +310,8 @@ class FeaturesVulkanTest : public VulkanTest {
     EXPECT_EQ(recorder_->last_dispatch_count(), 3);
     EXPECT_EQ(recorder_->last_barrier_count(), 2);
     const float* got = static_cast<const float*>(out.data());
-    std::vector<float> host(values);
-    for (std::size_t i = 0; i < values; ++i) {
-      if (complex) {
-        host[i] = got[2 * i];
-        EXPECT_EQ(got[2 * i + 1], 0.f) << "imaginary part of value " << i;
-      } else {
-        host[i] = got[i];
-      }
-    }
-    return host;
+    return packed ? UnpackPairs(got, patches.size(), static_cast<std::size_t>(rows) * cols)
+                  : std::vector<float>(got, got + values);
   }
 
   std::unique_ptr<FeatureKernels> kernels_;
@@ -508,7 +515,7 @@ struct FhogCase {
 
 void PrintTo(const FhogCase& c, std::ostream* os) {
   *os << c.rows << "x" << c.cols << " cells of " << c.cell << " px, P" << c.patches
-      << (c.window ? " window" : "") << (c.complex ? " complex" : " real")
+      << (c.window ? " window" : "") << (c.complex ? " packed" : " real")
       << (c.integer_pixels ? " integer" : " continuous");
 }
 
@@ -840,7 +847,7 @@ TEST_F(RealImageTest, SampleThenFhogInOneSubmission) {
   fhog.cell_size = cell;
   fhog.patches = count;
   fhog.patches_in = &patch_buffer;
-  fhog.complex_output = true;
+  fhog.packed_pairs = true;
   fhog.out = &out;
   fhog.scratch = &scratch;
   ASSERT_TRUE(kernels_->RecordFhog(recorder_.get(), fhog).ok());
@@ -856,8 +863,8 @@ TEST_F(RealImageTest, SampleThenFhogInOneSubmission) {
         << "patch " << i;
   }
   const std::vector<float> want = FhogOnCpu(cpu_patches, cell, nullptr);
-  std::vector<float> got(values);
-  for (std::size_t i = 0; i < values; ++i) got[i] = static_cast<const float*>(out.data())[2 * i];
+  const std::vector<float> got = UnpackPairs(static_cast<const float*>(out.data()), count,
+                                             static_cast<std::size_t>(cells.area()));
   const Comparison cmp = Compare(got, want, kFhogTolerance);
   EXPECT_EQ(cmp.over + cmp.nan, 0u) << Where(cmp.worst, cells.height, cells.width);
 }
@@ -942,9 +949,6 @@ TEST_F(FeaturesVulkanTest, RejectsBadFhogArguments) {
   bad.patches_in = nullptr;
   expect_invalid(bad, "no patch buffer");
   bad = a;
-  bad.complex_output = true;
-  expect_invalid(bad, "output buffer has 3072 bytes, needs 6144");
-  bad = a;
   bad.patches = 3;
   expect_invalid(bad, "patch buffer");
   bad = a;
@@ -1001,7 +1005,7 @@ TEST_F(FeaturesVulkanTest, PrintTimings) {
       fhog.patches = count;
       fhog.patches_in = &patch_buffer;
       fhog.window = &window;
-      fhog.complex_output = true;
+      fhog.packed_pairs = true;
       fhog.out = &out;
       fhog.scratch = &scratch;
       double best_wall = 1e9, gpu[3] = {0, 0, 0};

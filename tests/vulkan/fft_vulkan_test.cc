@@ -341,5 +341,71 @@ TEST_F(FftTest, RejectsUnsupportedSizesAndSmallBuffers) {
   EXPECT_EQ(recorder_->last_dispatch_count(), 3);
 }
 
+// Two real images per complex transform (RecordUnpackPairs after Record2D of a + i b): the
+// spectra of a and b equal cv::dft of each alone, at the FFT's tolerance and about as closely as
+// the device's transform of each image alone, for the tracker's
+// grid sizes and odd shapes (the mirrored frequency of row or column 0 is itself), a batch of
+// pairs as the backend sends them (16 per patch), in one submission.
+TEST_F(FftTest, PairsOfRealImagesMatchCvDftOfEach) {
+  struct Case {
+    int rows, cols, pairs;
+  };
+  for (const Case c : {Case{32, 32, 16}, Case{64, 64, 32}, Case{128, 128, 16}, Case{36, 40, 3},
+                       Case{15, 6, 5}, Case{1, 8, 2}, Case{8, 1, 2}, Case{1, 1, 1}}) {
+    const std::string what = std::to_string(c.rows) + "x" + std::to_string(c.cols) + " x " +
+                             std::to_string(c.pairs) + " pairs";
+    const std::size_t plane = static_cast<std::size_t>(c.rows) * c.cols;
+    std::mt19937 rng(40 + c.rows * 7 + c.cols);
+    std::uniform_real_distribution<float> dist(-1.f, 1.f);
+    std::vector<float> packed(2 * plane * c.pairs);  // (a, b) interleaved: a + i b
+    for (float& v : packed) v = dist(rng);
+    Buffer spectra = MakeBuffer(4 * plane * c.pairs * sizeof(float));
+    const Buffer in = Run(packed, 0, [&](const Buffer& b) {
+      const Status fft = kernels_->Record2D(recorder_.get(), b, c.rows, c.cols, c.pairs, false);
+      if (!fft.ok()) return fft;
+      return kernels_->RecordUnpackPairs(recorder_.get(), b, spectra, c.rows, c.cols, c.pairs);
+    });
+    EXPECT_EQ(recorder_->last_dispatch_count(), (c.rows > 1) + (c.cols > 1) + 1) << what;
+    // The reference: each real image alone, as complex input with imaginary part 0.
+    std::vector<float> separate(4 * plane * c.pairs, 0.f);
+    for (std::size_t p = 0; p < static_cast<std::size_t>(c.pairs); ++p) {
+      for (std::size_t at = 0; at < plane; ++at) {
+        separate[2 * ((2 * p) * plane + at)] = packed[2 * (p * plane + at)];
+        separate[2 * ((2 * p + 1) * plane + at)] = packed[2 * (p * plane + at) + 1];
+      }
+    }
+    const double error = Error(static_cast<const float*>(spectra.data()),
+                               Reference(separate, c.rows, c.cols, 2 * c.pairs, false));
+    EXPECT_LE(error, kTolerance) << what;
+    // As accurate as transforming each image on its own (measured on lavapipe: 0.7-1.6x its
+    // error, 1.1e-7 to 2.9e-7).
+    const Buffer direct = Run(separate, 0, [&](const Buffer& b) {
+      return kernels_->Record2D(recorder_.get(), b, c.rows, c.cols, 2 * c.pairs, false);
+    });
+    const double direct_error = Error(static_cast<const float*>(direct.data()),
+                                      Reference(separate, c.rows, c.cols, 2 * c.pairs, false));
+    EXPECT_LE(error, std::max(2.0 * direct_error, 1e-7)) << what << ": alone " << direct_error;
+  }
+}
+
+TEST_F(FftTest, UnpackPairsRejectsBadArguments) {
+  Buffer packed = MakeBuffer(8 * 8 * 2 * 8), spectra = MakeBuffer(8 * 8 * 4 * 8);
+  auto invalid = [](const Status& s) { return s.code() == StatusCode::kInvalidArgument; };
+  Recorder* r = recorder_.get();
+  EXPECT_TRUE(invalid(kernels_->RecordUnpackPairs(nullptr, packed, spectra, 8, 8, 2)));
+  EXPECT_TRUE(invalid(kernels_->RecordUnpackPairs(r, packed, spectra, 0, 8, 2)));
+  EXPECT_TRUE(invalid(kernels_->RecordUnpackPairs(r, packed, spectra, 8, 8, 0)));
+  EXPECT_TRUE(invalid(kernels_->RecordUnpackPairs(r, packed, packed, 8, 8, 1)));
+  const Status small = kernels_->RecordUnpackPairs(r, packed, spectra, 8, 8, 3);
+  EXPECT_TRUE(invalid(small));
+  EXPECT_NE(std::string(small.message()).find("3 pairs of 8 x 8"), std::string::npos) << small;
+  EXPECT_TRUE(invalid(kernels_->RecordUnpackPairs(r, spectra, packed, 8, 8, 2)));  // out too small
+  ASSERT_TRUE(recorder_->Submit().ok());
+  EXPECT_EQ(recorder_->last_dispatch_count(), 0);
+  EXPECT_TRUE(kernels_->RecordUnpackPairs(r, packed, spectra, 8, 8, 2).ok());  // the exact fit
+  ASSERT_TRUE(recorder_->Submit().ok());
+  EXPECT_EQ(recorder_->last_dispatch_count(), 1);
+}
+
 }  // namespace
 }  // namespace wingman::kernels::vulkan
