@@ -84,6 +84,17 @@ class VulkanBackendTest : public ::testing::Test {
     return spec;
   }
 
+  // A second Vulkan backend that submits every update at once (defer_updates off), the
+  // reference of the deferring one; nullptr (and a failure) if it cannot be made.
+  static std::unique_ptr<Backend> ImmediateBackend() {
+    VulkanBackendOptions options;
+    options.validation = true;
+    options.defer_updates = false;
+    auto made = CreateVulkanBackend(options);
+    EXPECT_TRUE(made.ok()) << made.status();
+    return made.ok() ? *std::move(made) : nullptr;
+  }
+
   // The same scale model (24x20 px samples) on both backends.
   std::pair<ModelId, ModelId> BothScale() {
     ScaleSpec sspec;
@@ -230,12 +241,9 @@ TEST_F(VulkanBackendTest, SteadyFramesAllocateNoDescriptorSets) {
 // and every result is bit for bit that of a backend that submits each update on its own, on
 // the host-visible reads too (a filter read, a model copy, many updates in a row).
 TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
-  VulkanBackendOptions options;
-  options.validation = true;
-  options.defer_updates = false;
-  auto made = CreateVulkanBackend(options);
-  ASSERT_TRUE(made.ok()) << made.status();
-  Backend& immediate = **made;
+  const std::unique_ptr<Backend> made = ImmediateBackend();
+  ASSERT_NE(made, nullptr);
+  Backend& immediate = *made;
   VulkanBackendInfo* iinfo = AsVulkanBackend(&immediate);
   Backend& deferred = *vulkan_;
   const TranslationSpec spec = Spec({32, 32}, 0.3f);  // the colour histograms learn on the host
@@ -324,12 +332,9 @@ TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
 // released while its old model's update is still deferred waits for that update. The filters
 // are those of a backend that submits every update at once.
 TEST_F(VulkanBackendTest, NewModelsLeaveDeferredUpdatesDeferred) {
-  VulkanBackendOptions options;
-  options.validation = true;
-  options.defer_updates = false;
-  auto made = CreateVulkanBackend(options);
-  ASSERT_TRUE(made.ok()) << made.status();
-  Backend& immediate = **made;
+  const std::unique_ptr<Backend> made = ImmediateBackend();
+  ASSERT_NE(made, nullptr);
+  Backend& immediate = *made;
   Backend& deferred = *vulkan_;
   const TranslationSpec spec = Spec({32, 32}, 0.f);
   const Frame f{TexturedFrame(CV_8UC3, 95), 9500};
