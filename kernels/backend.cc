@@ -89,11 +89,13 @@ cv::Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> transla
 }
 
 Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
-                        const ScaleAtPeakRequest& scale) {
+                        absl::Span<const cv::Size> cells, const ScaleAtPeakRequest& scale) {
   cv::Point2f lo(std::numeric_limits<float>::max(), std::numeric_limits<float>::max());
   cv::Point2f hi(-lo.x, -lo.y);
-  for (const TranslationDetectRequest& r : translation) {
-    const cv::Point2f half(0.75f * r.window.size.width, 0.75f * r.window.size.height);
+  for (size_t i = 0; i < translation.size(); ++i) {
+    const TranslationDetectRequest& r = translation[i];
+    const cv::Point2f half(r.window.size.width * (0.5f + 1.f / cells[i].width),
+                           r.window.size.height * (0.5f + 1.f / cells[i].height));
     lo = {std::min(lo.x, r.window.center.x - half.x), std::min(lo.y, r.window.center.y - half.y)};
     hi = {std::max(hi.x, r.window.center.x + half.x), std::max(hi.y, r.window.center.y + half.y)};
   }

@@ -361,11 +361,12 @@ cv::Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> transla
                               absl::Span<const TranslationDetectResult> results,
                               const ScaleAtPeakRequest& scale);
 // Before the translation runs, where ScaleCenterAtPeak can fall (what a backend that finds the
-// center on the device must have the source pixels of): a shift is at most half its window and
-// half a cell, and a window has at least 4 cells a side, so each window center +- 0.75 of its
-// window, the union clamped to the bounds.
+// center on the device must have the source pixels of), given each request's model grid
+// (`cells`, one per request): a shift is at most half its window and half a cell (the peak's
+// sub-cell refinement), so each window center +- half its window and one cell, the union
+// clamped to the bounds.
 Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
-                        const ScaleAtPeakRequest& scale);
+                        absl::Span<const cv::Size> cells, const ScaleAtPeakRequest& scale);
 
 // A response map with zero shift at index (0, 0) rearranged so that zero shift is at the
 // center (TranslationDetectResult::response).

@@ -801,7 +801,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     for (int f : frames) {
       const TranslationAndScaleRequests& work = batch[f];
       ScaleFollow& follow = follows[f];
-      follow.reach = ScaleCenterReach(work.translation, work.scale);
+      std::vector<cv::Size> grids;
+      for (const TranslationDetectRequest& r : work.translation) {
+        grids.push_back(translation_.at(r.model).spec.cells);
+      }
+      follow.reach = ScaleCenterReach(work.translation, grids, work.scale);
       follow.request.center_min_x = work.scale.center_min.x;
       follow.request.center_min_y = work.scale.center_min.y;
       follow.request.center_max_x = work.scale.center_max.x;

@@ -301,7 +301,7 @@ TEST(BackendTest, ScaleFilterRecoversKnownRescale) {
 
 // ScaleCenterAtPeak and ScaleCenterReach against hand-computed cases: the best PSR wins (the
 // first of equals), its window center plus shift_px, clamped; the reach is each window center
-// +- 0.75 of its window, the union clamped to the same bounds.
+// +- half its window and one cell, the union clamped to the same bounds.
 TEST(ScaleAtPeakTest, CenterAndReachByHand) {
   const std::vector<TranslationDetectRequest> reqs{{1, {{100.f, 50.f}, {40.f, 20.f}}, false},
                                                    {2, {{110.f, 60.f}, {40.f, 20.f}}, false},
@@ -317,16 +317,27 @@ TEST(ScaleAtPeakTest, CenterAndReachByHand) {
   EXPECT_EQ(ScaleCenterAtPeak(reqs, res, free), cv::Point2f(107.5f, 64.f));
   const ScaleAtPeakRequest tight{7, {10.f, 10.f}, {0.f, 0.f}, {105.f, 62.f}};
   EXPECT_EQ(ScaleCenterAtPeak(reqs, res, tight), cv::Point2f(105.f, 62.f));
-  // Reach: x from 90 - 30 = 60 to 110 + 30 = 140, y from 40 - 15 = 25 to 60 + 15 = 75.
-  const Window reach = ScaleCenterReach(reqs, free);
+  // Reach, 8 x 4 cells of 5 x 5 px: half a window and a cell is 25 x 15 px, so x from
+  // 90 - 25 = 65 to 110 + 25 = 135, y from 40 - 15 = 25 to 60 + 15 = 75.
+  const std::vector<cv::Size> cells(3, cv::Size(8, 4));
+  const Window reach = ScaleCenterReach(reqs, cells, free);
   EXPECT_EQ(reach.center, cv::Point2f(100.f, 50.f));
-  EXPECT_EQ(reach.size, cv::Size2f(80.f, 50.f));
-  const Window clamped = ScaleCenterReach(reqs, tight);  // x 60..105, y 25..62
-  EXPECT_EQ(clamped.center, cv::Point2f(82.5f, 43.5f));
-  EXPECT_EQ(clamped.size, cv::Size2f(45.f, 37.f));
-  // Every shift a window can give (at most half of it and half a cell of >= 4 cells) stays in.
-  EXPECT_LE(std::abs(ScaleCenterAtPeak(reqs, res, free).x - reach.center.x),
-            0.5f * reach.size.width);
+  EXPECT_EQ(reach.size, cv::Size2f(70.f, 50.f));
+  const Window clamped = ScaleCenterReach(reqs, cells, tight);  // x 65..105, y 25..62
+  EXPECT_EQ(clamped.center, cv::Point2f(85.f, 43.5f));
+  EXPECT_EQ(clamped.size, cv::Size2f(40.f, 37.f));
+  // The farthest shifts a window can give (the peak at a corner of the grid, refined by half a
+  // cell outward) stay in: 4.5 x 2.5 cells of 5 px from the third window to the top left, from
+  // the second to the bottom right.
+  for (const auto& [best, shift] : {std::pair{2, cv::Point2f(-22.5f, -12.5f)},
+                                    std::pair{1, cv::Point2f(22.5f, 12.5f)}}) {
+    std::vector<TranslationDetectResult> far(3);
+    far[best].psr = 10.f;
+    far[best].shift_px = shift;
+    const cv::Point2f c = ScaleCenterAtPeak(reqs, far, free);
+    EXPECT_LE(std::abs(c.x - reach.center.x), 0.5f * reach.size.width) << best;
+    EXPECT_LE(std::abs(c.y - reach.center.y), 0.5f * reach.size.height) << best;
+  }
   // The request checks.
   EXPECT_TRUE(CheckScaleAtPeak(reqs, free).ok());
   EXPECT_EQ(CheckScaleAtPeak({}, free).code(), absl::StatusCode::kInvalidArgument);

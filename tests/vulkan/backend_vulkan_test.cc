@@ -495,9 +495,11 @@ TEST_F(VulkanBackendTest, ScaleAtPeakOverSeveralFramesIsOneSubmission) {
     return c;
   };
   // Two translation pools (32x32 and 40x32 cells) and two scale pools (24x20 and 28x20 px).
+  // Camera 2's target moved by a third of its window: the scale windows' center is far from
+  // where the host prepared them (the middle of ScaleCenterReach).
   std::vector<Camera> cams{train({32, 32}, {24, 20}, 31, {320.f, 215.f}, {6.5f, -4.f}),
                            train({40, 32}, {24, 20}, 32, {200.f, 300.f}, {-3.f, 5.5f}),
-                           train({32, 32}, {28, 20}, 33, {420.f, 180.f}, {2.f, 2.f})};
+                           train({32, 32}, {28, 20}, 33, {420.f, 180.f}, {-45.f, 40.f})};
   // A second request on each camera's frame: another window of its own model.
   for (Camera& c : cams) {
     TranslationDetectRequest r = c.translation[0];
@@ -534,12 +536,20 @@ TEST_F(VulkanBackendTest, ScaleAtPeakOverSeveralFramesIsOneSubmission) {
     }
     EXPECT_EQ(r.scale.response, s.response) << what;
     EXPECT_EQ(r.scale.scale_factor, s.scale_factor) << what;
+    // And those of the two calls: scale detection at the host's center.
+    const ScaleDetectRequest at{c.scale.model, ScaleCenterAtPeak(c.translation, t, c.scale),
+                                c.scale.base_size};
+    std::vector<ScaleDetectResult> two;
+    ASSERT_TRUE(vulkan_->DetectScale(c.frame, {&at, 1}, &two).ok()) << what;
+    EXPECT_EQ(r.scale.response, two[0].response) << what;
   };
   expect_own_call(out[0], cams[0], "camera 0");
   expect_own_call(out[1], cams[1], "camera 1");
   expect_own_call(out[4], cams[2], "camera 2");
   EXPECT_NEAR(out[0].translation[0].shift_px.x, 6.5f, 1.f);
   EXPECT_NEAR(out[1].translation[0].shift_px.y, 5.5f, 1.f);
+  EXPECT_NEAR(out[4].translation[0].shift_px.x, -45.f, 1.f);
+  EXPECT_NEAR(out[4].translation[0].shift_px.y, 40.f, 1.f);
 
   // One frame's requests on models of two pools: answered, as its own call answers it.
   Camera mixed = cams[0];
