@@ -522,9 +522,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     out->assign(batch.size(), {});
     std::vector<TranslationAndScaleRequests> joint;
     std::vector<size_t> joint_of;
+    std::vector<absl::Status> checked;  // of the joint frames, checked once
     for (size_t f = 0; f < batch.size(); ++f) {
       const TranslationAndScaleRequests& work = batch[f];
-      if (broken_.ok() && CheckTranslationAndScale(work).ok() && !OnePool(work.translation)) {
+      absl::Status check = CheckTranslationAndScale(work);
+      if (broken_.ok() && check.ok() && !OnePool(work.translation)) {
         TranslationAndScaleResults& r = (*out)[f];
         r.status = Backend::DetectTranslationAndScale(work.frame, work.translation, work.scale,
                                                       &r.translation, &r.scale);
@@ -533,11 +535,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
       joint.push_back(work);
       joint_of.push_back(f);
+      checked.push_back(std::move(check));
     }
     std::vector<TranslationAndScaleResults> results(joint.size());
     const std::vector<absl::Status> status = RunFrames(
         absl::Span<const TranslationAndScaleRequests>(joint),
-        [&](const TranslationAndScaleRequests& work) { return CheckTranslationAndScale(work); },
+        [&](const TranslationAndScaleRequests& work) { return checked[&work - joint.data()]; },
         [&](const std::vector<int>& frames) {
           return RunDetectTranslationAndScale(joint, frames, &results);
         });
@@ -803,15 +806,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       ScaleFollow& follow = follows[f];
       std::vector<cv::Size> grids;
       for (const TranslationDetectRequest& r : work.translation) {
-        grids.push_back(translation_.at(r.model).spec.cells);
-      }
-      follow.reach = ScaleCenterReach(work.translation, grids, work.scale);
-      follow.request.center_min_x = work.scale.center_min.x;
-      follow.request.center_min_y = work.scale.center_min.y;
-      follow.request.center_max_x = work.scale.center_max.x;
-      follow.request.center_max_y = work.scale.center_max.y;
-      for (const TranslationDetectRequest& r : work.translation) {
         const cv::Size cells = translation_.at(r.model).spec.cells;
+        grids.push_back(cells);
         vulkan::FollowCandidate c;
         c.center_x = r.window.center.x;
         c.center_y = r.window.center.y;
@@ -819,6 +815,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         c.px_per_cell_y = r.window.size.height / static_cast<float>(cells.height);
         follow.candidates.push_back(c);
       }
+      follow.reach = ScaleCenterReach(work.translation, grids, work.scale);
+      follow.request.center_min_x = work.scale.center_min.x;
+      follow.request.center_min_y = work.scale.center_min.y;
+      follow.request.center_max_x = work.scale.center_max.x;
+      follow.request.center_max_y = work.scale.center_max.y;
       sreqs[f] = {work.scale.model, follow.reach.center, work.scale.base_size};
     }
 
@@ -1647,11 +1648,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     while (own > 0 && samples[group.requests[own - 1]].follows >= 0) --own;
     std::uint32_t alone = 0;
     while (alone < own && samples[group.requests[alone]].shared < 0) ++alone;
-    for (absl::Status s :
-         {Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p,
-                 vulkan::Residency::kDevice),
-          Ensure(&ws->packed, sizeof(float) * kChannels * rows * cols * std::max(own, 1u),
-                 vulkan::Residency::kDevice)}) {
+    for (absl::Status s : {Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p,
+                                  vulkan::Residency::kDevice),
+                           Ensure(&ws->packed, sizeof(float) * kChannels * rows * cols * own,
+                                  vulkan::Residency::kDevice)}) {
       if (!s.ok()) return s;
     }
     if (alone > 0) {
@@ -1730,7 +1730,6 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       j = end;
     }
     last_translation_samples_ += static_cast<int>(own);
-    if (own == 0) return absl::OkStatus();
     const std::uint32_t pairs = own * (kChannels / 2);
     if (auto s = ToAbsl(fft_->Record2D(recorder_.get(), ws->packed, rows, cols, pairs,
                                        /*inverse=*/false));
