@@ -32,7 +32,7 @@ option(WINGMAN_VULKAN "Build the Vulkan compute backend and its shaders" ON)
 
 include(cmake/WingmanWarnings.cmake)
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio tracking calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video tracking calib3d)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(absl CONFIG REQUIRED)
 find_package(Threads REQUIRED)

@@ -6,6 +6,7 @@ add_library(wingman_tracker
   tracker/kalman.cc
   tracker/longterm.cc
   tracker/detector.cc
+  tracker/motion.cc
 )
 target_include_directories(wingman_tracker PUBLIC ${CMAKE_SOURCE_DIR})
 # The detector trains from sequence sources (wingman_sequence) and stores its model as a

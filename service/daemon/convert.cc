@@ -94,6 +94,12 @@ absl::StatusOr<TrackerOptions> ToTrackerOptions(const wingman::v1::TrackerOption
   WINGMAN_TAKE(detector_psr)
   WINGMAN_TAKE(detector_peak_ratio)
   WINGMAN_TAKE(detector_redetect)
+  WINGMAN_TAKE(motion_redetect)
+  WINGMAN_TAKE(motion_candidates)
+  WINGMAN_TAKE(motion_confirm_psr)
+  WINGMAN_TAKE(motion_scale)
+  WINGMAN_TAKE(motion_diff_threshold)
+  WINGMAN_TAKE(motion_search_factor)
 #undef WINGMAN_TAKE
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   return o;

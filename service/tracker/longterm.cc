@@ -63,18 +63,25 @@ cv::Point2f InsideFrame(cv::Point2f c, cv::Size2f w, cv::Size frame) {
           axis(c.y, 0.5f * w.height, static_cast<float>(frame.height))};
 }
 
-std::vector<Block> BlockSearch(const BlockSearchSpec& spec, int repetition, cv::Size frame) {
+cv::Rect2f SearchArea(const BlockSearchSpec& spec, int repetition, cv::Size frame) {
   const float g = std::pow(std::max(1.f, spec.growth), static_cast<float>(std::max(0, repetition)));
   auto grow = [&](float a, int extent) {
     return std::max(a, std::min(a * g, static_cast<float>(extent)));
   };
   const cv::Size2f area(grow(spec.area.width, frame.width), grow(spec.area.height, frame.height));
+  const cv::Point2f center = InsideFrame(spec.center, area, frame);
+  return {center.x - 0.5f * area.width, center.y - 0.5f * area.height, area.width, area.height};
+}
+
+std::vector<Block> BlockSearch(const BlockSearchSpec& spec, int repetition, cv::Size frame) {
+  const cv::Rect2f rect = SearchArea(spec, repetition, frame);
+  const cv::Size2f area = rect.size();
   const float ratio = std::max(area.width / std::max(1e-6f, spec.area.width),
                                area.height / std::max(1e-6f, spec.area.height));
   const int max_grid = std::max(spec.grid, spec.max_grid);
   const int grid =
       std::min(max_grid, static_cast<int>(std::ceil(static_cast<float>(spec.grid) * ratio - 1e-3f)));
-  const cv::Point2f center = InsideFrame(spec.center, area, frame);
+  const cv::Point2f center(rect.x + 0.5f * rect.width, rect.y + 0.5f * rect.height);
   // The size nearest the current one first (1 itself for an odd count), the others in order.
   std::vector<float> order = spec.factors.empty() ? std::vector<float>{1.f} : spec.factors;
   const auto nearest = std::min_element(order.begin(), order.end(), [](float a, float b) {

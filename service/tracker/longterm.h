@@ -73,6 +73,9 @@ struct BlockSearchSpec {
 // side with windows of factor x `window`, over the same area centred at InsideFrame(center).
 std::vector<Block> BlockSearch(const BlockSearchSpec& spec, int repetition, cv::Size frame);
 
+// The area that search covers, frame px: the grown area, centred at InsideFrame(center).
+cv::Rect2f SearchArea(const BlockSearchSpec& spec, int repetition, cv::Size frame);
+
 // Size change ratio (MPBTrack): the mean of the latter half of `sizes` (the stored sizes of good
 // frames, oldest first, e.g. sqrt of the box area) divided by `current`. 1 when fewer than two
 // sizes are stored or current <= 0.

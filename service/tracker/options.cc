@@ -69,6 +69,19 @@ absl::Status TrackerOptions::Validate() const {
   if (!(gated_learning_factor >= 0.f && gated_learning_factor <= 1.f)) {
     return Bad("gated_learning_factor", gated_learning_factor, "in [0, 1] (0: no learning)");
   }
+  if (!(motion_search_factor >= 0.f && motion_search_factor <= 2.f)) {
+    return Bad("motion_search_factor", motion_search_factor, "in [0, 2] (0: no prediction)");
+  }
+  if (motion_candidates < 0 || motion_candidates > 64) {
+    return Bad("motion_candidates", motion_candidates, "in [0, 64]");
+  }
+  if (!finite(motion_confirm_psr)) return Bad("motion_confirm_psr", motion_confirm_psr, "finite");
+  if (!(motion_scale > 0.f && motion_scale <= 1.f)) {
+    return Bad("motion_scale", motion_scale, "in (0, 1]");
+  }
+  if (!(motion_diff_threshold > 0.f && motion_diff_threshold < 255.f)) {
+    return Bad("motion_diff_threshold", motion_diff_threshold, "in (0, 255) gray levels");
+  }
   if (apce_mean_frames < 0 || apce_mean_frames > 100000) {
     return Bad("apce_mean_frames", apce_mean_frames, "in [0, 100000] (0 = all learned frames)");
   }

@@ -16,6 +16,7 @@
 #include "service/tracker/detector.h"
 #include "service/tracker/kalman.h"
 #include "service/tracker/longterm.h"
+#include "service/tracker/motion.h"
 
 namespace wingman {
 namespace {
@@ -43,7 +44,7 @@ absl::Status CheckFrame(const cv::Mat& frame) {
 class DsstTracker final : public Tracker {
  public:
   DsstTracker(const TrackerOptions& options, std::shared_ptr<Backend> backend)
-      : options_(options), backend_(std::move(backend)) {}
+      : options_(options), backend_(std::move(backend)), motion_(MotionOptionsOf(options)) {}
 
   ~DsstTracker() override { ReleaseModels(); }
 
@@ -235,6 +236,15 @@ class DsstTracker final : public Tracker {
     if (options_.long_term) kalman_.Predict();
     absl::Status step = lost_ ? LostStep(f, &result) : TrackStep(f, &result);
     if (!step.ok()) return step;
+    if (options_.long_term && options_.motion_redetect) {
+      // The moving-object cue compares consecutive frames of a loss: the frame a loss starts on
+      // is the first one kept.
+      if (!lost_) {
+        motion_.Reset();
+      } else if (!motion_.has_previous()) {
+        motion_.Remember(frame);
+      }
+    }
     result.center = {result.box.x + 0.5f * result.box.width, result.box.y + 0.5f * result.box.height};
     result.scale = scale_;
     result.frames_lost = lost_ ? frames_lost_ : 0;
@@ -325,7 +335,14 @@ class DsstTracker final : public Tracker {
 
   // One frame while the target is held: Algorithm 1 with the status recognizer.
   absl::Status TrackStep(const Frame& f, TrackResult* result) {
-    const kernels::Window search = TranslationWindow();
+    cv::Point2f search_center = center_;
+    if (options_.long_term && options_.motion_search_factor > 0.f) {
+      search_center += options_.motion_search_factor * kalman_.velocity();
+      const auto [lo, hi] = CenterBounds(f.image.size());
+      search_center.x = std::clamp(search_center.x, lo.x, hi.x);
+      search_center.y = std::clamp(search_center.y, lo.y, hi.y);
+    }
+    const kernels::Window search = WindowAt(search_center);
     std::vector<kernels::TranslationDetectRequest> reqs{{translation_model_, search, false}};
     // Dynamic templates: the previous frame's APCE decides how many memory templates join H_t.
     ++frames_since_templates_;
@@ -386,7 +403,7 @@ class DsstTracker final : public Tracker {
     const cv::Point2f old_center = center_;
     const float old_scale = scale_;
     const cv::Size2f old_size = TargetSize();
-    center_ += displacement;
+    center_ = search_center + displacement;
     ClampCenter(f.image.size());
 
     // Scale: the 1-D filter around the new center (detected with the translation, at the
@@ -637,28 +654,25 @@ class DsstTracker final : public Tracker {
     // Block search: due block_search_after frames into the loss, then every interval, growing
     // (longterm::BlockSearch).
     const int since = frames_lost_ - options_.block_search_after;
-    if (since >= 0 && since % options_.block_search_interval == 0) {
-      cv::Point2f area_center = local;
-      cv::Size2f area = window.size * options_.block_area_factor;
-      int grid = options_.block_grid;
-      if (out_of_view_) {
-        if (!trajectory_.empty()) {
-          area_center = {0.f, 0.f};
-          for (const cv::Point2f& c : trajectory_) area_center += c;
-          area_center *= 1.f / static_cast<float>(trajectory_.size());
-        }
-        area = window.size * options_.oov_area_factor;
-        grid = options_.oov_block_grid;
+    longterm::BlockSearchSpec spec;
+    spec.center = local;
+    spec.area = window.size * options_.block_area_factor;
+    spec.grid = options_.block_grid;
+    if (out_of_view_) {
+      if (!trajectory_.empty()) {
+        spec.center = {0.f, 0.f};
+        for (const cv::Point2f& c : trajectory_) spec.center += c;
+        spec.center *= 1.f / static_cast<float>(trajectory_.size());
       }
-      longterm::BlockSearchSpec spec;
-      spec.center = area_center;
-      spec.area = area;
-      spec.grid = grid;
-      spec.growth = options_.block_search_growth;
-      spec.max_grid = options_.block_search_max_grid;
-      spec.window = window.size;
-      spec.cells = cells_;
-      spec.factors = factors;
+      spec.area = window.size * options_.oov_area_factor;
+      spec.grid = options_.oov_block_grid;
+    }
+    spec.growth = options_.block_search_growth;
+    spec.max_grid = options_.block_search_max_grid;
+    spec.window = window.size;
+    spec.cells = cells_;
+    spec.factors = factors;
+    if (since >= 0 && since % options_.block_search_interval == 0) {
       pending_blocks_ = longterm::BlockSearch(spec, block_searches_++, frame);
     }
     const bool with_detector = detector_ != nullptr && options_.detector_redetect;
@@ -695,6 +709,7 @@ class DsstTracker final : public Tracker {
       cv::Point2f center;
       float scale = 1.f;  // the size it was found at, relative to the current one
       float score = 0.f;
+      bool moving = false;  // a moving blob's center, tried at this size
     };
     std::vector<Candidate> candidates;
     const float diag = std::hypot(window.size.width, window.size.height);
@@ -726,6 +741,32 @@ class DsstTracker final : public Tracker {
     if (static_cast<int>(candidates.size()) > options_.redetect_confirm_candidates) {
       candidates.resize(options_.redetect_confirm_candidates);
     }
+    const size_t filter_candidates = candidates.size();
+    if (options_.motion_redetect && motion_.has_previous()) {
+      // Moving blobs, each at every re-detection size; not on a frame that carries blocks.
+      std::vector<motion::MovingBlob> moving;
+      if (blocks.empty()) {
+        moving = motion_.Step(f.image);
+      } else {
+        motion_.Remember(f.image);
+      }
+      result->moving_blobs = static_cast<int>(moving.size());
+      // Only where the block search looks (or would look, before the first one): a moving
+      // look-alike elsewhere must not end the loss sooner than the search would reach it.
+      const cv::Rect2f area = longterm::SearchArea(spec, std::max(0, block_searches_ - 1), frame);
+      int used = 0;
+      // Out of view, the target comes back over the frame's edge: only blobs within a window
+      // of it (one inside was in view all along, a look-alike rather than the target).
+      const cv::Rect2f inner(window.size.width, window.size.height,
+                             static_cast<float>(frame.width) - 2.f * window.size.width,
+                             static_cast<float>(frame.height) - 2.f * window.size.height);
+      for (const motion::MovingBlob& b : moving) {
+        if (!area.contains(b.center)) continue;
+        if (out_of_view_ && inner.contains(b.center)) continue;
+        if (++used > options_.motion_candidates) break;
+        for (float k : factors) candidates.push_back({b.center, k, 0.f, true});
+      }
+    }
     if (!candidates.empty()) {
       // Confirmation by H_t, correlated on windows centred on the candidates, at the blended size.
       const cv::Size2f predicted_size = kalman_.box().size();
@@ -747,16 +788,26 @@ class DsstTracker final : public Tracker {
       std::vector<kernels::TranslationDetectResult> conf;
       if (auto s = backend_->DetectTranslation(f, creqs, &conf); !s.ok()) return s;
       int accepted = -1;
+      float best_margin = 0.f;
       for (const auto& c : conf) result->confirm_psr = std::max(result->confirm_psr, c.psr);
-      for (size_t i = 0; i < conf.size() && accepted < 0; ++i) {
+      for (size_t i = 0; i < conf.size(); ++i) {
+        if (accepted >= 0 && static_cast<size_t>(accepted) < filter_candidates) break;
         // A candidate found at another size needs a stronger confirmation: smaller windows
         // especially match patches of background (less context).
-        const float need = options_.redetect_confirm_psr *
-                           (1.f + options_.redetect_size_psr_penalty *
-                                      std::abs(std::log(std::max(1e-3f, candidates[i].scale))));
+        const float base =
+            candidates[i].moving ? options_.motion_confirm_psr : options_.redetect_confirm_psr;
+        const float need =
+            base * (1.f + options_.redetect_size_psr_penalty *
+                              std::abs(std::log(std::max(1e-3f, candidates[i].scale))));
         if (conf[i].psr > need &&
             conf[i].apce >= options_.redetect_confirm_apce_ratio * static_cast<float>(apce_mean_)) {
-          accepted = static_cast<int>(i);
+          // The filters' candidates in their order; among the moving blobs' the clearest.
+          if (i < filter_candidates) {
+            accepted = static_cast<int>(i);
+          } else if (accepted < 0 || conf[i].psr / need > best_margin) {
+            accepted = static_cast<int>(i);
+            best_margin = conf[i].psr / need;
+          }
         }
       }
       if (accepted >= 0) {
@@ -858,6 +909,13 @@ class DsstTracker final : public Tracker {
     templates_.clear();
   }
 
+  static motion::MotionOptions MotionOptionsOf(const TrackerOptions& o) {
+    motion::MotionOptions m;
+    m.scale = o.motion_scale;
+    m.diff_threshold = o.motion_diff_threshold;
+    return m;
+  }
+
   const TrackerOptions options_;
   std::shared_ptr<Backend> backend_;
   bool initialized_ = false;
@@ -880,6 +938,7 @@ class DsstTracker final : public Tracker {
   int block_searches_ = 0;          // block searches so far in this loss
   // Long-term state.
   BoxKalmanFilter kalman_;
+  motion::MotionDetector motion_;
   std::optional<LossState> loss_before_redetect_;  // while a re-found target is on probation
   bool lost_ = false;
   bool out_of_view_ = false;

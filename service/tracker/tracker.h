@@ -87,6 +87,11 @@ struct TrackerOptions {
   // (LMCF's rule).
   float gated_learning_factor = 0.f;
   float gated_learning_psr = 0.f;  // ... and only with PSR above this as well
+  // The translation search is centred on the last center moved by motion_search_factor x the
+  // motion model's velocity (the Kalman filter's, px per frame; long_term only); 0 = on the last
+  // center (the papers' search). A target that moves fast across the image stays nearer the
+  // window's middle, where the cosine window does not suppress its peak.
+  float motion_search_factor = 0.f;
 
   // --- long-term tracking (SPEC section 4); long_term = false gives the short-term tracker ---
   bool long_term = true;
@@ -170,6 +175,18 @@ struct TrackerOptions {
   float redetect_scale_step = 1.3f;
   float redetect_size_psr_penalty = 1.f;
   int trajectory_history = 30;
+  // Moving-object re-detection (motion.h): while the target is lost, the background's motion
+  // between consecutive frames is compensated (a homography from tracked corners) and the
+  // strongest motion_candidates blobs of what still moved are confirmed by H_t, each at every
+  // re-detection size, with PSR > motion_confirm_psr x (1 + redetect_size_psr_penalty x |ln k|)
+  // and the APCE gate of the other candidates. Not on frames that carry blocks of a block search
+  // (the frame time stays within a camera's interval). motion_scale: the analysis image's
+  // size relative to the frame; motion_diff_threshold: gray levels of difference that count.
+  bool motion_redetect = true;
+  int motion_candidates = 3;
+  float motion_confirm_psr = 8.5f;
+  float motion_scale = 0.5f;
+  float motion_diff_threshold = 25.f;
   // Template memory (MPBTrack's dynamic templates): up to template_memory_size templates (a
   // filter trained on one frame's sample), one taken at most every template_interval tracked
   // frames whose TS > ts_quality, plus the initial one (the first frame's sample). Templates used
@@ -262,6 +279,7 @@ struct TrackResult {
   // Block-search windows correlated on this frame; while searching (kSearching), H_d's windows
   // (the full-frame search and the confirmation of its candidates).
   int blocks_searched = 0;
+  int moving_blobs = 0;            // while lost: blobs that moved against the background
   float confirm_psr = 0.f;         // while lost: the best H_t PSR at a re-detection candidate
   int frames_lost = 0;             // consecutive frames without a measurement, this one included
   // The detector H_d found the target (confirmed on two consecutive frames) and the tracker

@@ -433,6 +433,10 @@ TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
                "gated_learning_factor");
   req = SessionRequest("x");
+  req.mutable_tracker()->set_motion_scale(0.f);  // the moving-object cue's options too
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "motion_scale");
+  req = SessionRequest("x");
   req.set_image_width(5000);
   req.set_image_height(5000);
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kResourceExhausted,

@@ -30,6 +30,29 @@ TEST(BlockGridTest, ThreeByThreeCentresOfATwiceEnlargedArea) {
   }
 }
 
+TEST(SearchAreaTest, GrownAreaKeptInsideTheFrame) {
+  // A 60x40 first area, grown 1.5x per repetition: 90x60 at repetition 1, centred on (100, 100).
+  BlockSearchSpec spec;
+  spec.center = {100.f, 100.f};
+  spec.area = {60.f, 40.f};
+  spec.growth = 1.5f;
+  const cv::Size frame(640, 480);
+  EXPECT_EQ(SearchArea(spec, 0, frame), cv::Rect2f(70.f, 80.f, 60.f, 40.f));
+  EXPECT_EQ(SearchArea(spec, 1, frame), cv::Rect2f(55.f, 70.f, 90.f, 60.f));
+  // Near the corner the area moves inside the frame: center (45, 30).
+  spec.center = {10.f, 10.f};
+  EXPECT_EQ(SearchArea(spec, 1, frame), cv::Rect2f(0.f, 0.f, 90.f, 60.f));
+  // Grown past the frame: capped at it on each axis (and never below the first area).
+  spec.center = {320.f, 240.f};
+  EXPECT_EQ(SearchArea(spec, 20, frame), cv::Rect2f(0.f, 0.f, 640.f, 480.f));
+  // The blocks of that search lie in its area.
+  spec.center = {100.f, 100.f};
+  spec.grid = 3;
+  spec.window = {30.f, 20.f};
+  const cv::Rect2f area = SearchArea(spec, 1, frame);
+  for (const Block& b : BlockSearch(spec, 1, frame)) EXPECT_TRUE(area.contains(b.center));
+}
+
 TEST(BlockGridTest, FiveByFiveOutOfViewGrid) {
   // 3x of a 50x50 window around (300, 100): 150x150, top-left (225, 25), blocks 30 px.
   const std::vector<Block> blocks = BlockGrid({300.f, 100.f}, {150.f, 150.f}, 5, {50.f, 50.f});

@@ -184,6 +184,79 @@ TEST(RedetectProbationTest, FailedProbationResumesTheLoss) {
   EXPECT_EQ(first_search(flashed, flash), plain_search);
 }
 
+// A target that goes behind a wall and comes out below it, moving, 65 px from where it vanished:
+// within the first search area (2x the window around the prediction), which the block search
+// covers only every block_search_interval frames. Its motion against the background
+// (TrackerOptions::motion_redetect) finds it within a few frames of its return; without the cue
+// the next block search finds it, more than 10 frames later. A moving look-alike far away, outside
+// the search areas, is not taken for it: nothing is reported while the target is gone.
+TEST(RedetectMotionTest, AMovingTargetIsFoundByItsMotion) {
+  constexpr int kSeen = 30, kAway = 25, kMoving = 60;
+  const TargetState left_at{{150.f, 150.f}, 1.f};
+  auto run = [&](const Scene& scene, const TrackerOptions& options, bool* false_measurement) {
+    auto backend = kernels::CreateBackend({"cpu"});
+    EXPECT_TRUE(backend.ok());
+    auto tracker = Tracker::Create(options, std::shared_ptr<kernels::Backend>(std::move(*backend)));
+    EXPECT_TRUE(tracker.ok()) << tracker.status();
+    if (!tracker.ok()) return -2;
+    auto state = [&](int t) {
+      if (t < kSeen)
+        return TargetState{{left_at.center.x - 1.5f * (kSeen - 1 - t), left_at.center.y}, 1.f};
+      // Out below the wall at (170, 215), moving down and right at (1, 1.5) px a frame.
+      const float u = static_cast<float>(t - kSeen - kAway);
+      return TargetState{{170.f + u, 215.f + 1.5f * u}, 1.f};
+    };
+    EXPECT_TRUE((*tracker)->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
+    for (int t = 1; t < kSeen + kAway + kMoving; ++t) {
+      const bool away = t >= kSeen && t < kSeen + kAway;
+      cv::Mat frame = scene.Render(state(t), t, !away);
+      if (t >= kSeen) {
+        // It went behind a wall (a flat block 110 x 105 px, there from then on).
+        cv::rectangle(frame, cv::Rect(95, 95, 110, 105), cv::Scalar::all(90), cv::FILLED);
+        // A look-alike (the target's own texture) moves far away from then on, outside the
+        // search areas: it must not end the loss.
+        const TargetState other{{560.f - 1.5f * static_cast<float>(t - kSeen), 420.f}, 1.f};
+        const cv::Rect box = cv::Rect(scene.Box(other)) & cv::Rect(0, 0, frame.cols, frame.rows);
+        scene.Render(other, t)(box).copyTo(frame(box));
+      }
+      const auto r = (*tracker)->Update(frame);
+      EXPECT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
+      if (!r.ok()) return -2;
+      if (std::getenv("WINGMAN_TEST_VERBOSE") != nullptr) {
+        std::printf("%3d %-12s %7.1f %7.1f %6.1f %6.1f psr %6.2f blobs %d\n", t,
+                    TrackStatusName(r->status), r->box.x, r->box.y, r->box.width, r->box.height,
+                    r->psr, r->moving_blobs);
+      }
+      if (away && t >= kSeen + 5 && HasMeasurement(r->status)) *false_measurement = true;
+      if (!away && t >= kSeen && HasMeasurement(r->status) &&
+          IoU(r->box, scene.Box(state(t))) > 0.5f) {
+        return t - (kSeen + kAway);
+      }
+    }
+    return -1;
+  };
+  for (std::uint64_t seed : {1u, 2u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const Scene scene({640, 480}, {44.f, 32.f}, CV_8UC1, seed);
+    const TrackerOptions defaults;
+    bool false_measurement = false;
+    const int with_motion = run(scene, defaults, &false_measurement);
+    EXPECT_FALSE(false_measurement);
+    TrackerOptions off = defaults;
+    off.motion_redetect = false;
+    bool off_false = false;
+    const int without = run(scene, off, &off_false);
+    std::printf(
+        "[ REDETECT ] seed %d: moving target re-acquired after %d frames with the motion "
+        "cue, %d without (-1: not in %d frames)\n",
+        static_cast<int>(seed), with_motion, without, kMoving);
+    ASSERT_GE(with_motion, 0) << "never re-acquired";
+    EXPECT_LE(with_motion, 5);
+    EXPECT_TRUE(without < 0 || without > with_motion + 10)
+        << "found as fast without the motion cue: the scene does not test it";
+  }
+}
+
 TEST(RedetectOptionsTest, ScalesAndGrowthAreValidated) {
   TrackerOptions o;
   o.redetect_num_scales = 0;
@@ -194,6 +267,18 @@ TEST(RedetectOptionsTest, ScalesAndGrowthAreValidated) {
   o = {};
   o.redetect_size_psr_penalty = -1.f;
   EXPECT_NE(o.Validate().message().find("redetect_size_psr_penalty"), std::string::npos);
+  o = {};
+  o.motion_scale = 0.f;
+  EXPECT_NE(o.Validate().message().find("motion_scale"), std::string::npos);
+  o = {};
+  o.motion_diff_threshold = 300.f;
+  EXPECT_NE(o.Validate().message().find("motion_diff_threshold"), std::string::npos);
+  o = {};
+  o.motion_candidates = -1;
+  EXPECT_NE(o.Validate().message().find("motion_candidates"), std::string::npos);
+  o = {};
+  o.motion_search_factor = -0.5f;
+  EXPECT_NE(o.Validate().message().find("motion_search_factor"), std::string::npos);
   o = {};
   o.block_search_growth = std::nanf("");
   EXPECT_NE(o.Validate().message().find("block_search_growth"), std::string::npos);
