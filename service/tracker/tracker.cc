@@ -152,6 +152,7 @@ class DsstTracker final : public Tracker {
     kalman_ = BoxKalmanFilter(
         KalmanOptions{options_.kalman_process_noise, options_.kalman_measurement_noise, 1.0});
     kalman_.Init(box);
+    motion_.Reset();  // a frame of the previous target's loss is not this one's
     lost_ = false;
     out_of_view_ = false;
     frames_lost_ = 0;
@@ -754,12 +755,12 @@ class DsstTracker final : public Tracker {
       // Only where the block search looks (or would look, before the first one): a moving
       // look-alike elsewhere must not end the loss sooner than the search would reach it.
       const cv::Rect2f area = longterm::SearchArea(spec, std::max(0, block_searches_ - 1), frame);
-      int used = 0;
       // Out of view, the target comes back over the frame's edge: only blobs within a window
       // of it (one inside was in view all along, a look-alike rather than the target).
       const cv::Rect2f inner(window.size.width, window.size.height,
                              static_cast<float>(frame.width) - 2.f * window.size.width,
                              static_cast<float>(frame.height) - 2.f * window.size.height);
+      int used = 0;
       for (const motion::MovingBlob& b : moving) {
         if (!area.contains(b.center)) continue;
         if (out_of_view_ && inner.contains(b.center)) continue;
