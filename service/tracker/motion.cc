@@ -44,15 +44,13 @@ std::vector<MovingBlob> MovingBlobs(const cv::Mat& prev_gray, const cv::Mat& gra
       gray.type() != CV_8UC1) {
     return blobs;
   }
-  // The background's motion: corners of the previous image tracked into this one, a RANSAC
-  // homography over them (the corners on moving objects are its outliers).
-  // Points on a regular grid rather than detected corners (cv::goodFeaturesToTrack costs 10 ms
-  // at 640x360 here): LK drops the ones without texture (its minimum eigenvalue), RANSAC the
-  // ones on moving objects.
+  // The background's motion: points of the previous image on a regular grid tracked into this
+  // one, a RANSAC homography over them. A grid rather than detected corners
+  // (cv::goodFeaturesToTrack costs 10 ms at 640x360 here): LK drops the points without texture
+  // (its minimum eigenvalue), RANSAC the ones on moving objects.
   std::vector<cv::Point2f>& from = w.from;
   from.clear();
-  const int side =
-      std::max(2, static_cast<int>(std::sqrt(static_cast<double>(options.max_corners))));
+  const int side = std::max(2, options.grid_side);
   const float margin = 8.f;
   const float step_x =
       (static_cast<float>(gray.cols) - 2.f * margin) / static_cast<float>(side - 1);

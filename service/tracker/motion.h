@@ -2,12 +2,12 @@
 //
 // A follower's camera moves, so a plain frame difference lights up the whole image. The
 // background's motion between the previous frame and this one is estimated as a homography from
-// corners tracked with pyramidal Lucas-Kanade (RANSAC rejects the corners on moving objects); the
-// previous frame warped by it is subtracted from this one, and what still differs, in connected
-// blobs, is where something moved on its own: a car on a road, a leader crossing the terrain. The
-// tracker confirms the blobs with H_t while the target is lost (TrackerOptions::motion_redetect):
-// the correlation filters alone cannot tell a small or turned target from the background
-// patches that look like it, which do not move.
+// a grid of points tracked with pyramidal Lucas-Kanade (RANSAC rejects the points on moving
+// objects); the previous frame warped by it is subtracted from this one, and what still differs, in
+// connected blobs, is where something moved on its own: a car on a road, a leader crossing the
+// terrain. The tracker confirms the blobs with H_t while the target is lost
+// (TrackerOptions::motion_redetect): the correlation filters alone cannot tell a small or turned
+// target from the background patches that look like it, which do not move.
 #ifndef WINGMAN_SERVICE_TRACKER_MOTION_H_
 #define WINGMAN_SERVICE_TRACKER_MOTION_H_
 
@@ -18,7 +18,7 @@ namespace wingman::motion {
 
 struct MotionOptions {
   float scale = 0.5f;           // the analysis runs on frames resized by this (0, 1]
-  int max_corners = 300;        // corners tracked for the background motion
+  int grid_side = 17;           // grid_side^2 points tracked for the background motion
   int min_inliers = 20;         // fewer RANSAC inliers: no background motion, no blobs
   float diff_threshold = 25.f;  // gray levels (8-bit) of difference that count as motion
   int border = 4;        // analysis px: blobs this near the frame or the warp's edge are dropped
