@@ -100,6 +100,14 @@ absl::StatusOr<TrackerOptions> ToTrackerOptions(const wingman::v1::TrackerOption
   WINGMAN_TAKE(motion_scale)
   WINGMAN_TAKE(motion_diff_threshold)
   WINGMAN_TAKE(motion_search_factor)
+  WINGMAN_TAKE(motion_acquire)
+  WINGMAN_TAKE(motion_acquire_frames)
+  WINGMAN_TAKE(motion_acquire_size_band)
+  WINGMAN_TAKE(motion_acquire_aspect_band)
+  WINGMAN_TAKE(motion_acquire_area_factor)
+  WINGMAN_TAKE(motion_acquire_resize_ratio)
+  WINGMAN_TAKE(motion_acquire_probation)
+  WINGMAN_TAKE(motion_acquire_learning_rate)
 #undef WINGMAN_TAKE
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   return o;

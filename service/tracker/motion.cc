@@ -99,6 +99,11 @@ std::vector<MovingBlob> MovingBlobs(const cv::Mat& prev_gray, const cv::Mat& gra
   cv::compare(w.valid, 0, w.invalid, cv::CMP_EQ);
   w.diff.setTo(0, w.invalid);
   cv::threshold(w.diff, w.moving, options.diff_threshold, 255, cv::THRESH_BINARY);
+  const int compared = cv::countNonZero(w.valid);
+  if (compared == 0 || cv::countNonZero(w.moving) >
+                           static_cast<double>(options.max_moving_fraction) * compared) {
+    return blobs;
+  }
 
   const int n =
       cv::connectedComponentsWithStats(w.moving, w.labels, w.stats, w.centroids, 8, CV_32S);
@@ -140,8 +145,18 @@ std::vector<MovingBlob> MovingBlobs(const cv::Mat& prev_gray, const cv::Mat& gra
 std::vector<MovingBlob> MotionDetector::Step(const cv::Mat& frame) {
   AnalysisImage(frame, options_.scale, &gray_, &current_);
   std::vector<MovingBlob> blobs;
+  homography_.release();
   if (!prev_.empty() && prev_frame_size_ == frame.size()) {
-    blobs = MovingBlobs(prev_, current_, options_, nullptr, &workspace_);
+    cv::Mat h;
+    blobs = MovingBlobs(prev_, current_, options_, &h, &workspace_);
+    if (!h.empty()) {
+      // Analysis px to frame px: S^-1 H S with S = scale x the identity (pixel centers as in
+      // MovingBlob::center are a half-pixel shift either side, which cancels to first order).
+      const double s = options_.scale;
+      const cv::Mat scale = (cv::Mat_<double>(3, 3) << s, 0, 0, 0, s, 0, 0, 0, 1);
+      const cv::Mat unscale = (cv::Mat_<double>(3, 3) << 1 / s, 0, 0, 0, 1 / s, 0, 0, 0, 1);
+      homography_ = unscale * h * scale;
+    }
   }
   std::swap(prev_, current_);
   prev_frame_size_ = frame.size();
@@ -151,6 +166,108 @@ std::vector<MovingBlob> MotionDetector::Step(const cv::Mat& frame) {
 void MotionDetector::Remember(const cv::Mat& frame) {
   AnalysisImage(frame, options_.scale, &gray_, &prev_);
   prev_frame_size_ = frame.size();
+}
+
+cv::Point2f Transform(const cv::Mat& h, cv::Point2f p) {
+  if (h.empty()) return p;
+  const double* m = h.ptr<double>(0);
+  const double w = m[6] * p.x + m[7] * p.y + m[8];
+  if (std::abs(w) < 1e-9) return p;
+  return {static_cast<float>((m[0] * p.x + m[1] * p.y + m[2]) / w),
+          static_cast<float>((m[3] * p.x + m[4] * p.y + m[5]) / w)};
+}
+
+void MovingTracks::Step(const std::vector<MovingBlob>& blobs, const cv::Mat& homography,
+                        float gate) {
+  ++steps_;
+  // Where each track should be on this frame.
+  std::vector<cv::Point2f> predicted;
+  predicted.reserve(tracks_.size());
+  for (const MovingTrack& t : tracks_) predicted.push_back(Transform(homography, t.center) + t.velocity);
+  // Each blob (strongest first) to the nearest predicted track within the gate, else to the
+  // nearest new track started on this step within the gate, else a new track.
+  struct Joined {
+    cv::Rect2f box;
+    double sum = 0.0, sx = 0.0, sy = 0.0;
+    bool any = false;
+    void Add(const MovingBlob& b) {
+      box = any ? (box | b.box) : b.box;
+      sum += b.strength;
+      sx += static_cast<double>(b.strength) * b.center.x;
+      sy += static_cast<double>(b.strength) * b.center.y;
+      any = true;
+    }
+    cv::Point2f Center() const {
+      return {static_cast<float>(sx / sum), static_cast<float>(sy / sum)};
+    }
+  };
+  std::vector<Joined> joined(tracks_.size());
+  std::vector<Joined> fresh;
+  std::vector<cv::Point2f> fresh_seed;
+  for (const MovingBlob& b : blobs) {
+    if (!(b.strength > 0.f)) continue;
+    int best = -1;
+    float best_d = gate;
+    for (size_t i = 0; i < tracks_.size(); ++i) {
+      const float d = static_cast<float>(cv::norm(b.center - predicted[i]));
+      if (d <= best_d) {
+        best = static_cast<int>(i);
+        best_d = d;
+      }
+    }
+    if (best >= 0) {
+      joined[best].Add(b);
+      continue;
+    }
+    for (size_t i = 0; i < fresh.size(); ++i) {
+      const float d = static_cast<float>(cv::norm(b.center - fresh_seed[i]));
+      if (d <= best_d) {
+        best = static_cast<int>(i);
+        best_d = d;
+      }
+    }
+    if (best >= 0) {
+      fresh[best].Add(b);
+    } else {
+      fresh.emplace_back();
+      fresh.back().Add(b);
+      fresh_seed.push_back(b.center);
+    }
+  }
+  std::vector<MovingTrack> next;
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    MovingTrack t = tracks_[i];
+    if (joined[i].any) {
+      const cv::Point2f c = joined[i].Center();
+      const cv::Point2f own = c - Transform(homography, t.center);
+      // A track seen for the first time again after misses: its velocity is per step.
+      t.velocity = t.hits == 1 ? own : 0.5f * (t.velocity + own);
+      t.center = c;
+      t.box = joined[i].box;
+      t.strength = static_cast<float>(joined[i].sum);
+      ++t.hits;
+      t.misses = 0;
+    } else {
+      if (++t.misses > max_misses_) continue;
+      t.box = t.box + (predicted[i] - t.center);
+      t.center = predicted[i];
+    }
+    next.push_back(t);
+  }
+  for (const Joined& j : fresh) {
+    MovingTrack t;
+    t.id = next_id_++;
+    t.box = j.box;
+    t.center = j.Center();
+    t.strength = static_cast<float>(j.sum);
+    t.first_center = t.center;
+    t.first_step = steps_;
+    next.push_back(t);
+  }
+  std::sort(next.begin(), next.end(), [](const MovingTrack& a, const MovingTrack& b) {
+    return a.misses != b.misses ? a.misses < b.misses : a.strength > b.strength;
+  });
+  tracks_ = std::move(next);
 }
 
 }  // namespace wingman::motion

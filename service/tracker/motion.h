@@ -23,6 +23,9 @@ struct MotionOptions {
   float diff_threshold = 25.f;  // gray levels (8-bit) of difference that count as motion
   int border = 4;        // analysis px: blobs this near the frame or the warp's edge are dropped
   float min_area = 4.f;  // analysis px: smaller blobs are noise
+  // More than this share of the compared area differing: the background's motion was not
+  // explained (sensor noise, a flash, a shake the homography missed), so no blobs at all.
+  float max_moving_fraction = 0.25f;
 };
 
 // A region that moved against the background, in the frame's px.
@@ -66,15 +69,63 @@ class MotionDetector {
   std::vector<MovingBlob> Step(const cv::Mat& frame);
   // Keeps `frame` as the previous one without analysing it.
   void Remember(const cv::Mat& frame);
-  void Reset() { prev_.release(); }
+  void Reset() {
+    prev_.release();
+    homography_.release();
+  }
   bool has_previous() const { return !prev_.empty(); }
+  // The background's motion found by the last Step, previous -> that frame, in frame px (3x3
+  // CV_64F); empty when that Step found none.
+  const cv::Mat& homography() const { return homography_; }
 
  private:
   MotionOptions options_;
   MotionWorkspace workspace_;
-  cv::Mat prev_, current_, gray_;
+  cv::Mat prev_, current_, gray_, homography_;
   cv::Size prev_frame_size_;
 };
+
+// A moving object followed from frame to frame: the blobs of one thing on consecutive frames
+// (a car's front and back are often two blobs; they join one track).
+struct MovingTrack {
+  int id = 0;
+  cv::Rect2f box;            // this step's blobs' bounding box, frame px
+  cv::Point2f center;        // their strength-weighted center
+  float strength = 0.f;      // their summed strength
+  cv::Point2f first_center;  // where it was first seen (that frame's px)
+  int first_step = 0;        // the step it was first seen on (1: the first Step after Reset)
+  int hits = 1;              // steps it was seen on
+  int misses = 0;            // steps since it was last seen (0: seen on the latest one)
+  cv::Point2f velocity;      // its own motion against the background, px per step
+};
+
+// Moving blobs associated over steps: a track's last center is carried into the next frame by the
+// background's homography and its own velocity, and the blobs whose centers fall within `gate`
+// px of that prediction continue it (each blob joins the nearest such track); the others start
+// tracks of their own (blobs within `gate` of a stronger new one join it). A track not seen for
+// more than max_misses steps is dropped.
+class MovingTracks {
+ public:
+  explicit MovingTracks(int max_misses = 2) : max_misses_(max_misses) {}
+  // One analysed frame's blobs; `homography`: previous -> this frame, frame px (empty: none, the
+  // identity is used).
+  void Step(const std::vector<MovingBlob>& blobs, const cv::Mat& homography, float gate);
+  void Reset() {
+    tracks_.clear();
+    steps_ = 0;
+  }
+  const std::vector<MovingTrack>& tracks() const { return tracks_; }
+  int steps() const { return steps_; }
+
+ private:
+  int max_misses_;
+  int next_id_ = 1;
+  int steps_ = 0;
+  std::vector<MovingTrack> tracks_;
+};
+
+// `p` moved by the homography `h` (3x3 CV_64F; empty: unchanged).
+cv::Point2f Transform(const cv::Mat& h, cv::Point2f p);
 
 }  // namespace wingman::motion
 

@@ -82,6 +82,28 @@ absl::Status TrackerOptions::Validate() const {
   if (!(motion_diff_threshold > 0.f && motion_diff_threshold < 255.f)) {
     return Bad("motion_diff_threshold", motion_diff_threshold, "in (0, 255) gray levels");
   }
+  if (motion_acquire_frames < 2 || motion_acquire_frames > 1000) {
+    return Bad("motion_acquire_frames", motion_acquire_frames, "in [2, 1000]");
+  }
+  if (!(motion_acquire_size_band >= 1.f) || !finite(motion_acquire_size_band)) {
+    return Bad("motion_acquire_size_band", motion_acquire_size_band, ">= 1");
+  }
+  if (!(motion_acquire_area_factor > 0.f && motion_acquire_area_factor <= 16.f)) {
+    return Bad("motion_acquire_area_factor", motion_acquire_area_factor, "in (0, 16]");
+  }
+  if (!(motion_acquire_resize_ratio >= 1.f) || !finite(motion_acquire_resize_ratio)) {
+    return Bad("motion_acquire_resize_ratio", motion_acquire_resize_ratio, ">= 1");
+  }
+  if (!(motion_acquire_aspect_band >= 1.f) || !finite(motion_acquire_aspect_band)) {
+    return Bad("motion_acquire_aspect_band", motion_acquire_aspect_band, ">= 1");
+  }
+  if (!(motion_acquire_learning_rate > 0.f && motion_acquire_learning_rate <= 1.f)) {
+    return Bad("motion_acquire_learning_rate", motion_acquire_learning_rate,
+               "in (0, 1] (1: the look is learned anew)");
+  }
+  if (motion_acquire_probation < 0 || motion_acquire_probation > 1000) {
+    return Bad("motion_acquire_probation", motion_acquire_probation, "in [0, 1000]");
+  }
   if (apce_mean_frames < 0 || apce_mean_frames > 100000) {
     return Bad("apce_mean_frames", apce_mean_frames, "in [0, 100000] (0 = all learned frames)");
   }

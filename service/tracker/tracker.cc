@@ -105,7 +105,7 @@ class DsstTracker final : public Tracker {
     translation_model_ = *tmodel;
 
     if (options_.num_scales > 1) {
-      kernels::ScaleSpec sspec;
+      kernels::ScaleSpec& sspec = sspec_;
       sspec.num_scales = options_.num_scales;
       sspec.scale_step = options_.scale_step;
       sspec.cell_size = cs;
@@ -153,6 +153,7 @@ class DsstTracker final : public Tracker {
         KalmanOptions{options_.kalman_process_noise, options_.kalman_measurement_noise, 1.0});
     kalman_.Init(box);
     motion_.Reset();  // a frame of the previous target's loss is not this one's
+    moving_tracks_.Reset();
     lost_ = false;
     out_of_view_ = false;
     frames_lost_ = 0;
@@ -240,9 +241,10 @@ class DsstTracker final : public Tracker {
     if (options_.long_term && options_.motion_redetect) {
       // The moving-object cue compares consecutive frames of a loss: the frame a loss starts on
       // is the first one kept.
-      if (!lost_) {
+      if (!lost_ && probation_ == 0) {
         motion_.Reset();
-      } else if (!motion_.has_previous()) {
+        moving_tracks_.Reset();
+      } else if (lost_ && !motion_.has_previous()) {
         motion_.Remember(frame);
       }
     }
@@ -436,7 +438,11 @@ class DsstTracker final : public Tracker {
         (!options_.drift_needs_scr || longterm::ScrOutsideBand(result->scr, options_.scr_band));
     const bool weak_too_long =
         options_.uncertain_lost_frames > 0 && weak_streak_ > options_.uncertain_lost_frames;
-    const bool failed_probation = probation_ > 0 && d.psr < options_.weak_psr;
+    // A re-found target on probation fails it with a weak peak; one found by its motion, when
+    // it stops being seen moving where the box is (its new filter is still learning its look).
+    const bool failed_probation =
+        probation_ > 0 && (acquired_from_.has_value() ? !AcquiredTrackMovesOn(f.image)
+                                                      : d.psr < options_.weak_psr);
     if (options_.long_term && (joint_drift || weak_too_long || failed_probation)) {
       // Drift: this frame's box is not the target's; undo the step and handle it as a loss.
       center_ = old_center;
@@ -450,9 +456,10 @@ class DsstTracker final : public Tracker {
       result->drift = true;
       return absl::OkStatus();
     }
-    if (probation_ > 0) {
+    if (probation_ > 0 && !acquired_from_.has_value()) {
       // A re-found target on probation: followed, not yet reported nor learned from; its scale is
-      // kept (the scale filter's output is not applied).
+      // kept (the scale filter's output is not applied). (One found by its motion, whose look is
+      // new, learns and scales as it goes; only its report waits, below.)
       --probation_;
       scale_ = old_scale;
       result->scale_psr = 0.f;
@@ -471,7 +478,10 @@ class DsstTracker final : public Tracker {
       // (much more conservative) learns from the same sample on some of the frames with PSR > T_d.
       std::vector<kernels::TranslationUpdateRequest> ureqs{
           {translation_model_, TranslationWindow(), options_.learning_rate}};
-      if (options_.long_term && result->redetector_candidate &&
+      // (Not on a motion acquisition's probation: neither H_rd nor the memory learns a look
+      // that may not be the target's.)
+      const bool on_probation = probation_ > 0;
+      if (options_.long_term && result->redetector_candidate && !on_probation &&
           ++redetector_eligible_ % options_.redetector_update_interval == 0) {
         ureqs.push_back({redetector_model_, TranslationWindow(), options_.redetector_learning_rate});
         result->redetector_updated = true;
@@ -479,7 +489,7 @@ class DsstTracker final : public Tracker {
       // Template memory: a high-quality frame's sample becomes a template of its own (a filter
       // trained on that one sample, rate 1), at most every template_interval frames.
       ModelId new_template = -1;
-      if (options_.long_term && result->ts > options_.ts_quality &&
+      if (options_.long_term && result->ts > options_.ts_quality && !on_probation &&
           ++frames_since_template_ >= options_.template_interval) {
         auto slot = TemplateSlot();
         if (!slot.ok()) return slot.status();
@@ -540,6 +550,13 @@ class DsstTracker final : public Tracker {
         trajectory_.erase(trajectory_.begin());
       }
     }
+    if (probation_ > 0) {
+      // The probation of a motion acquisition: not reported until it is over.
+      if (--probation_ == 0) ReleaseAcquiredFrom();
+      result->status = TrackStatus::kRedetecting;
+      result->predicted = true;
+      result->motion_probation = true;
+    }
     return absl::OkStatus();
   }
 
@@ -568,8 +585,26 @@ class DsstTracker final : public Tracker {
   // the predicted box) and true; otherwise false, nothing changed.
   bool ResumeLossAfterFalseRedetection(const cv::Size& frame, TrackResult* result) {
     if (probation_ <= 0 || !loss_before_redetect_.has_value()) return false;
-    const int frames_since = options_.redetect_probation - probation_ + 1;
+    const int frames_since = probation_length_ - probation_ + 1;
     probation_ = 0;
+    if (acquired_from_.has_value()) {
+      // The filters learned at the moving object go; the target's look before it comes back.
+      for (ModelId m : {translation_model_, scale_model_}) {
+        if (m >= 0) (void)backend_->ReleaseModel(m);
+      }
+      const AcquiredFrom& a = *acquired_from_;
+      translation_model_ = a.translation;
+      scale_model_ = a.scale;
+      apce_mean_ = a.apce_mean;
+      psr_mean_ = a.psr_mean;
+      peak_mean_ = a.peak_mean;
+      peak_count_ = a.peak_count;
+      num_updates_ = a.num_updates;
+      sizes_ = a.sizes;
+      acquired_from_.reset();
+      failed_tracks_.push_back(acquired_track_);  // the moving object was not the target
+      acquired_track_ = -1;
+    }
     const LossState& l = *loss_before_redetect_;
     kalman_ = l.kalman;
     out_of_view_ = l.out_of_view;
@@ -594,6 +629,7 @@ class DsstTracker final : public Tracker {
   // Switches to the loss handling on the current frame (its result: lost, predicted box).
   void EnterLoss(const cv::Size& frame, TrackResult* result) {
     loss_before_redetect_.reset();
+    ReleaseAcquiredFrom();
     lost_ = true;
     frames_lost_ = 1;
     block_searches_ = 0;
@@ -743,14 +779,10 @@ class DsstTracker final : public Tracker {
       candidates.resize(options_.redetect_confirm_candidates);
     }
     const size_t filter_candidates = candidates.size();
+    std::optional<motion::MovingTrack> acquire;
     if (options_.motion_redetect && motion_.has_previous()) {
-      // Moving blobs, each at every re-detection size; not on a frame that carries blocks.
-      std::vector<motion::MovingBlob> moving;
-      if (blocks.empty()) {
-        moving = motion_.Step(f.image);
-      } else {
-        motion_.Remember(f.image);
-      }
+      // Moving blobs, each at every re-detection size.
+      const std::vector<motion::MovingBlob> moving = motion_.Step(f.image);
       result->moving_blobs = static_cast<int>(moving.size());
       // Only where the block search looks (or would look, before the first one): a moving
       // look-alike elsewhere must not end the loss sooner than the search would reach it.
@@ -767,6 +799,7 @@ class DsstTracker final : public Tracker {
         if (++used > options_.motion_candidates) break;
         for (float k : factors) candidates.push_back({b.center, k, 0.f, true});
       }
+      if (options_.motion_acquire) acquire = AcquirableTrack(moving, window.size, inner);
     }
     if (!candidates.empty()) {
       // Confirmation by H_t, correlated on windows centred on the candidates, at the blended size.
@@ -818,28 +851,7 @@ class DsstTracker final : public Tracker {
         const cv::Point2f ppc = PxPerCell();
         center_ = candidates[accepted].center +
                   cv::Point2f(c.shift_cells.x * ppc.x, c.shift_cells.y * ppc.y);
-        ClampCenter(frame);
-        lost_ = false;
-        out_of_view_ = false;
-        frames_lost_ = 0;
-        pending_blocks_.clear();
-        last_box_ = BoxAt(center_);
-        kalman_.Init(last_box_);
-        confident_box_ = last_box_;
-        confident_velocity_ = {0.f, 0.f};
-        frames_since_confident_ = 0;
-        trajectory_.push_back(center_);
-        if (static_cast<int>(trajectory_.size()) > options_.trajectory_history) {
-          trajectory_.erase(trajectory_.begin());
-        }
-        prev_apce_ratio_ = 1.f;
-        // On probation from here (redetect_probation frames without a measurement); with no
-        // probation the box is reported at once, nothing learned on this frame.
-        probation_ = options_.redetect_probation;
-        result->status =
-            probation_ > 0 ? TrackStatus::kRedetecting : TrackStatus::kUncertain;
-        result->predicted = probation_ > 0;
-        result->redetected = true;
+        ResumeAt(frame, options_.redetect_probation, result);
         result->psr = c.psr;
         result->apce = c.apce;
         result->scr = longterm::SizeChangeRatio(sizes_, std::sqrt(TargetSize().area()));
@@ -852,12 +864,180 @@ class DsstTracker final : public Tracker {
       }
       scale_ = previous_scale;
     }
+    if (acquire.has_value()) return AcquireMovingTrack(f, *acquire, result);
     result->status = !blocks.empty() ? TrackStatus::kRedetecting
                      : out_of_view_  ? TrackStatus::kAbsent
                                      : TrackStatus::kLost;
     result->predicted = true;
     result->box = BoxAt(local);
     return absl::OkStatus();
+  }
+
+  // Ends the loss at center_ (at the current scale): the state a re-detection resumes from, on
+  // probation for `probation` frames (none: the box is reported at once, nothing learned on
+  // this frame). The result's status and box; the caller fills its confidence values.
+  void ResumeAt(const cv::Size& frame, int probation, TrackResult* result) {
+    ClampCenter(frame);
+    lost_ = false;
+    out_of_view_ = false;
+    frames_lost_ = 0;
+    pending_blocks_.clear();
+    last_box_ = BoxAt(center_);
+    kalman_.Init(last_box_);
+    confident_box_ = last_box_;
+    confident_velocity_ = {0.f, 0.f};
+    frames_since_confident_ = 0;
+    trajectory_.push_back(center_);
+    if (static_cast<int>(trajectory_.size()) > options_.trajectory_history) {
+      trajectory_.erase(trajectory_.begin());
+    }
+    prev_apce_ratio_ = 1.f;
+    probation_ = probation;
+    probation_length_ = probation;
+    result->status = probation_ > 0 ? TrackStatus::kRedetecting : TrackStatus::kUncertain;
+    result->predicted = probation_ > 0;
+    result->redetected = true;
+  }
+
+  // Follows this frame's moving blobs as tracks and returns the one that is to become the target
+  // (TrackerOptions::motion_acquire), if any. `window`: the search window's size; `inner`: the
+  // frame less a window's width and height at each edge.
+  std::optional<motion::MovingTrack> AcquirableTrack(const std::vector<motion::MovingBlob>& moving,
+                                                     const cv::Size2f& window,
+                                                     const cv::Rect2f& inner) {
+    const float gate = 0.5f * std::hypot(window.width, window.height);
+    acquired_gate_ = gate;
+    // Where the target was predicted when the loss began, carried along with the background.
+    loss_origin_ = moving_tracks_.steps() == 0
+                       ? PredictedCenter()
+                       : motion::Transform(motion_.homography(), loss_origin_);
+    if (moving_tracks_.steps() == 0) {
+      loss_track_ids_.clear();
+      failed_tracks_.clear();
+    }
+    moving_tracks_.Step(moving, motion_.homography(), gate);
+    const int step = moving_tracks_.steps();
+    std::optional<motion::MovingTrack> best;
+    const float target_area = std::max(1e-6f, TargetSize().area());
+    const float band = options_.motion_acquire_size_band;
+    for (const motion::MovingTrack& t : moving_tracks_.tracks()) {
+      if (t.first_step == step && step <= 2 &&
+          cv::norm(t.first_center - loss_origin_) <= gate) {
+        loss_track_ids_.push_back(t.id);
+      }
+    }
+    for (const motion::MovingTrack& t : moving_tracks_.tracks()) {  // seen ones, strongest first
+      if (t.misses > 0) break;
+      if (t.hits < options_.motion_acquire_frames) continue;
+      if (std::find(failed_tracks_.begin(), failed_tracks_.end(), t.id) != failed_tracks_.end()) {
+        continue;
+      }
+      const cv::Size2f own = OwnSize(t);
+      const float r = std::sqrt(own.area() / target_area);
+      if (r > band || r * band < 1.f) continue;
+      // An aspect unlike the target's: the edge of a near occluder (a pillar's parallax), not it.
+      const cv::Size2f size = TargetSize();
+      const float aspect = (t.box.width / std::max(1e-6f, t.box.height)) /
+                           (size.width / std::max(1e-6f, size.height));
+      const float aspect_band = options_.motion_acquire_aspect_band;
+      if (aspect > aspect_band || aspect * aspect_band < 1.f) continue;
+      const bool from_loss = std::find(loss_track_ids_.begin(), loss_track_ids_.end(), t.id) !=
+                             loss_track_ids_.end();
+      const bool entered = out_of_view_ && t.first_step > 2 && !inner.contains(t.first_center);
+      if (from_loss || entered) {
+        best = t;
+        break;
+      }
+    }
+    return best;
+  }
+
+  // On the probation of a motion acquisition: whether the moving object it took is still seen
+  // moving, within the gate of the box (the motion analysis goes on through the probation).
+  // True for any other probation.
+  bool AcquiredTrackMovesOn(const cv::Mat& image) {
+    if (!acquired_from_.has_value() || acquired_track_ < 0) return true;
+    const std::vector<motion::MovingBlob> moving = motion_.Step(image);
+    moving_tracks_.Step(moving, motion_.homography(), acquired_gate_);
+    for (const motion::MovingTrack& t : moving_tracks_.tracks()) {
+      if (t.id == acquired_track_) {
+        return t.misses <= 1 && cv::norm(t.center - center_) <= acquired_gate_;
+      }
+    }
+    return false;
+  }
+
+  // Ends the loss at a moving track: H_t and the scale filter learn the object's look anew (the
+  // old ones are kept until the probation is over), at the target's aspect and the track's area.
+  absl::Status AcquireMovingTrack(const Frame& f, const motion::MovingTrack& t,
+                                  TrackResult* result) {
+    auto translation = backend_->CreateTranslationModel(tspec_);
+    if (!translation.ok()) return translation.status();
+    ModelId scale = -1;
+    if (scale_model_ >= 0) {
+      auto s = backend_->CreateScaleModel(sspec_);
+      if (!s.ok()) {
+        (void)backend_->ReleaseModel(*translation);
+        return s.status();
+      }
+      scale = *s;
+    }
+    loss_before_redetect_ = CurrentLoss(scale_);
+    acquired_from_ = AcquiredFrom{translation_model_, scale_model_, apce_mean_,  psr_mean_,
+                                  peak_mean_,         peak_count_,  num_updates_, sizes_};
+    translation_model_ = *translation;
+    scale_model_ = scale;
+    const float track_scale =
+        std::sqrt(OwnSize(t).area() * options_.motion_acquire_area_factor / base_size_.area());
+    const float ratio = track_scale / scale_;
+    if (ratio > options_.motion_acquire_resize_ratio ||
+        ratio * options_.motion_acquire_resize_ratio < 1.f) {
+      scale_ = std::clamp(track_scale, options_.min_scale, options_.max_scale);
+    }
+    center_ = t.center;
+    ClampCenter(f.image.size());
+    // Learned anew (rate 1), or the old look blended with the new one.
+    const float rate = options_.motion_acquire_learning_rate;
+    if (rate < 1.f) {
+      if (auto s = backend_->CopyModel(acquired_from_->translation, translation_model_); !s.ok()) {
+        return s;
+      }
+      if (scale_model_ >= 0) {
+        if (auto s = backend_->CopyModel(acquired_from_->scale, scale_model_); !s.ok()) return s;
+      }
+    }
+    const kernels::TranslationUpdateRequest u{translation_model_, TranslationWindow(), rate};
+    if (auto s = backend_->UpdateTranslation(f, {&u, 1}); !s.ok()) return s;
+    if (scale_model_ >= 0) {
+      const kernels::ScaleUpdateRequest su{scale_model_, center_, TargetSize(), rate};
+      if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return s;
+    }
+    apce_mean_ = psr_mean_ = peak_mean_ = 0.0;
+    peak_count_ = num_updates_ = 0;
+    sizes_.assign(1, std::sqrt(TargetSize().area()));
+    ResumeAt(f.image.size(), options_.motion_acquire_probation, result);
+    acquired_track_ = t.id;
+    if (probation_ == 0) ReleaseAcquiredFrom();
+    result->motion_acquired = true;
+    result->model_updated = true;
+    result->box = last_box_;
+    return absl::OkStatus();
+  }
+
+  // A moving track's box less its own motion: the blob spans where it was and where it is.
+  static cv::Size2f OwnSize(const motion::MovingTrack& t) {
+    return {std::max(1.f, t.box.width - std::abs(t.velocity.x)),
+            std::max(1.f, t.box.height - std::abs(t.velocity.y))};
+  }
+
+  // The filters a motion acquisition replaced, once it is final.
+  void ReleaseAcquiredFrom() {
+    if (!acquired_from_.has_value()) return;
+    for (ModelId m : {acquired_from_->translation, acquired_from_->scale}) {
+      if (m >= 0) (void)backend_->ReleaseModel(m);
+    }
+    acquired_from_.reset();
+    acquired_track_ = -1;
   }
 
   // A slot of the template memory for a new template (the oldest stored one is reused when the
@@ -908,6 +1088,7 @@ class DsstTracker final : public Tracker {
     }
     for (const Template& t : templates_) (void)backend_->ReleaseModel(t.model);
     templates_.clear();
+    ReleaseAcquiredFrom();
   }
 
   static motion::MotionOptions MotionOptionsOf(const TrackerOptions& o) {
@@ -940,6 +1121,24 @@ class DsstTracker final : public Tracker {
   // Long-term state.
   BoxKalmanFilter kalman_;
   motion::MotionDetector motion_;
+  // Re-acquisition by motion (AcquirableTrack): the loss's moving tracks, the ids of those that
+  // began where the target was, that place carried along with the background, and the filters
+  // an acquisition replaced while it is on probation.
+  motion::MovingTracks moving_tracks_;
+  std::vector<int> loss_track_ids_;
+  cv::Point2f loss_origin_;
+  std::vector<int> failed_tracks_;  // tracks whose acquisition failed its probation
+  struct AcquiredFrom {
+    ModelId translation = -1;
+    ModelId scale = -1;
+    double apce_mean = 0.0, psr_mean = 0.0, peak_mean = 0.0;
+    int peak_count = 0, num_updates = 0;
+    std::vector<float> sizes;
+  };
+  std::optional<AcquiredFrom> acquired_from_;
+  int acquired_track_ = -1;     // the moving track it took
+  float acquired_gate_ = 0.f;   // the tracks' gate, frame px
+  kernels::ScaleSpec sspec_;
   std::optional<LossState> loss_before_redetect_;  // while a re-found target is on probation
   bool lost_ = false;
   bool out_of_view_ = false;
@@ -955,6 +1154,7 @@ class DsstTracker final : public Tracker {
   int weak_streak_ = 0;  // consecutive uncertain frames with PSR < weak_psr
   int frames_since_templates_ = 0;  // frames since the memory templates were last correlated
   int probation_ = 0;               // frames of probation left after a re-detection
+  int probation_length_ = 0;        // ... of how many
   int redetector_eligible_ = 0;
   int frames_since_template_ = 0;
   // Detector H_d (SetDetector) and the search without a target.

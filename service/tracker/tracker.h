@@ -179,14 +179,36 @@ struct TrackerOptions {
   // between consecutive frames is compensated (a homography from tracked corners) and the
   // strongest motion_candidates blobs of what still moved are confirmed by H_t, each at every
   // re-detection size, with PSR > motion_confirm_psr x (1 + redetect_size_psr_penalty x |ln k|)
-  // and the APCE gate of the other candidates. Not on frames that carry blocks of a block search
-  // (the frame time stays within a camera's interval). motion_scale: the analysis image's
-  // size relative to the frame; motion_diff_threshold: gray levels of difference that count.
+  // and the APCE gate of the other candidates. motion_scale: the analysis image's size relative
+  // to the frame; motion_diff_threshold: gray levels of difference that count.
   bool motion_redetect = true;
   int motion_candidates = 3;
   float motion_confirm_psr = 8.5f;
   float motion_scale = 0.5f;
   float motion_diff_threshold = 25.f;
+  // Re-acquisition by motion (needs motion_redetect): the moving blobs of a loss are followed as
+  // tracks (motion::MovingTracks, gate half the search window's diagonal). A track seen on
+  // motion_acquire_frames analysed frames, still seen on this one, whose size is within
+  // motion_acquire_size_band x the target's (either way), becomes the target with a new
+  // appearance when where it came from says it is the target: it started at the loss (on one of
+  // its first 2 analysed frames, within the gate of where the target was predicted then: the
+  // target moved on while its look changed, as a car turning), or, once the target left the
+  // view, it entered over the frame's edge later on. Its aspect must be within the band of the
+  // target's too (a near pillar's edge moves against the background as well). The strongest such
+  // track; the box at its center, of the target's size unless the track's (its box less its own
+  // motion, area x motion_acquire_area_factor) differs by more than motion_acquire_resize_ratio
+  // either way, then of that area at the target's aspect. H_t
+  // and the scale filter are learned anew there (H_rd and the templates keep the old look);
+  // motion_acquire_probation frames of probation follow, and a failed one restores the loss and
+  // the old filters. Only when no candidate was confirmed by H_t on the frame.
+  bool motion_acquire = true;
+  int motion_acquire_frames = 5;
+  float motion_acquire_size_band = 3.f;
+  float motion_acquire_area_factor = 1.5f;
+  float motion_acquire_resize_ratio = 2.f;
+  float motion_acquire_aspect_band = 2.f;
+  float motion_acquire_learning_rate = 1.f;
+  int motion_acquire_probation = 10;
   // Template memory (MPBTrack's dynamic templates): up to template_memory_size templates (a
   // filter trained on one frame's sample), one taken at most every template_interval tracked
   // frames whose TS > ts_quality, plus the initial one (the first frame's sample). Templates used
@@ -271,6 +293,12 @@ struct TrackResult {
   bool predicted = false;          // box is the motion model's prediction, not a measurement
   bool drift = false;              // the joint APCE/TS/SCR rule declared a drift on this frame
   bool redetected = false;         // tracking resumed on this frame after a loss
+  // ... at a moving object, whose look H_t and the scale filter learned anew (motion_acquire;
+  // model_updated is set: H_t learned on this frame)
+  bool motion_acquired = false;
+  // On the probation of a motion acquisition: followed, and learned from as when tracking
+  // (model_updated), but not reported (status redetecting, the box a prediction).
+  bool motion_probation = false;
   bool model_updated = false;      // translation filter H_t updated on this frame
   bool redetector_candidate = false;  // measured with PSR > T_d
   bool redetector_updated = false;    // the re-detector H_rd learned on this frame

@@ -18,3 +18,4 @@ wingman_test(tracker_detector_test SOURCES detector_test.cc
 wingman_test(tracker_redetect_test SOURCES tracker_redetect_test.cc LIBS wingman_tracker)
 wingman_test(tracker_batching_test SOURCES batching_test.cc LIBS wingman_tracker wingman_sequence)
 wingman_test(tracker_moving_blobs_test SOURCES moving_blobs_test.cc LIBS wingman_tracker)
+wingman_test(tracker_motion_acquire_test SOURCES motion_acquire_test.cc LIBS wingman_tracker)

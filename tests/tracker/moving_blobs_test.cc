@@ -123,6 +123,26 @@ TEST(MovingBlobsTest, NoTextureNoGuess) {
   EXPECT_TRUE(MovingBlobs(texture, as_float, MotionOptions{}).empty());
 }
 
+TEST(MovingBlobsTest, AFrameThatDiffersEverywhereGivesNoBlobs) {
+  const cv::Mat scene = Texture({420, 300}, 7);
+  const cv::Size size(400, 280);
+  const cv::Point object(150, 120);
+  const cv::Mat a = View(scene, Shift(0, 0), size, nullptr);
+  cv::Mat b = View(scene, Shift(-3, 0), size, &object);
+  MotionOptions options;
+  options.scale = 1.f;
+  EXPECT_FALSE(MovingBlobs(a, b, options).empty());
+  // The same frame in a flash (40 gray levels brighter): everything differs, and nothing there
+  // can be told moving (strong sensor noise, a shake the homography missed do the same).
+  cv::Mat flash;
+  cv::add(b, cv::Scalar(40), flash);
+  cv::Mat h;
+  EXPECT_TRUE(MovingBlobs(a, flash, options, &h).empty());
+  EXPECT_FALSE(h.empty()) << "the background's motion is still found";
+  options.max_moving_fraction = 1.f;
+  EXPECT_FALSE(MovingBlobs(a, flash, options).empty()) << "the rule, not the flash, left none";
+}
+
 TEST(AnalysisImageTest, GrayOfEveryFrameKindAtTheRequestedSize) {
   cv::Mat bgr(100, 160, CV_8UC3, cv::Scalar(10, 20, 200));
   const cv::Mat g = AnalysisImage(bgr, 0.5f);
@@ -158,6 +178,115 @@ TEST(MotionDetectorTest, ComparesConsecutiveFramesOfOneSize) {
   EXPECT_FALSE(detector.has_previous());
   detector.Remember(View(scene, Shift(0, 0), size, &p0));
   EXPECT_FALSE(detector.Step(View(scene, Shift(-3, 0), size, &p1)).empty());
+}
+
+TEST(MotionDetectorTest, GivesTheBackgroundMotionInFramePixels) {
+  const cv::Mat scene = Texture({860, 620}, 6);
+  const cv::Size size(800, 560);
+  MotionOptions options;  // analysis at half size
+  MotionDetector detector(options);
+  detector.Step(View(scene, Shift(0, 0), size, nullptr));
+  EXPECT_TRUE(detector.homography().empty());  // nothing compared yet
+  // The camera pans: the image content moves by (-12, 6) frame px, (-6, 3) analysis px.
+  detector.Step(View(scene, Shift(-12, 6), size, nullptr));
+  const cv::Mat& h = detector.homography();
+  ASSERT_FALSE(h.empty());
+  const cv::Point2f p = Transform(h, {400.f, 280.f});
+  EXPECT_NEAR(p.x, 388.f, 0.8f);
+  EXPECT_NEAR(p.y, 286.f, 0.8f);
+  EXPECT_NEAR(Transform(h, {40.f, 500.f}).x, 28.f, 0.8f);
+  detector.Reset();
+  EXPECT_TRUE(detector.homography().empty());
+}
+
+TEST(TransformTest, AppliesAHomographyOrNone) {
+  const cv::Mat h = (cv::Mat_<double>(3, 3) << 2, 0, 10, 0, 1, -5, 0, 0, 1);
+  const cv::Point2f p = Transform(h, {3.f, 4.f});
+  EXPECT_FLOAT_EQ(p.x, 16.f);
+  EXPECT_FLOAT_EQ(p.y, -1.f);
+  // Projective: divided by w = 0.5 x + 1.
+  const cv::Mat g = (cv::Mat_<double>(3, 3) << 1, 0, 0, 0, 1, 0, 0.5, 0, 1);
+  EXPECT_FLOAT_EQ(Transform(g, {2.f, 6.f}).y, 3.f);
+  EXPECT_EQ(Transform(cv::Mat(), {7.f, 8.f}), cv::Point2f(7.f, 8.f));
+}
+
+MovingBlob Blob(cv::Point2f c, float half, float strength) {
+  MovingBlob b;
+  b.center = c;
+  b.box = {c.x - half, c.y - half, 2.f * half, 2.f * half};
+  b.area = 4.f * half * half;
+  b.strength = strength;
+  return b;
+}
+
+cv::Mat Translation(double dx, double dy) {
+  return (cv::Mat_<double>(3, 3) << 1, 0, dx, 0, 1, dy, 0, 0, 1);
+}
+
+// An object moving 4 px a step to the right while the camera pans the image 20 px a step to the
+// left: beyond the gate (10 px) in image terms, within it once the background's motion is
+// carried along. Its two blobs (front and back) are one track.
+TEST(MovingTracksTest, FollowsAnObjectThroughTheCameraMotion) {
+  MovingTracks tracks;
+  cv::Point2f object(200.f, 100.f);
+  const float gate = 10.f;
+  tracks.Step({Blob(object, 3.f, 100.f)}, cv::Mat(), gate);
+  ASSERT_EQ(tracks.tracks().size(), 1u);
+  const int id = tracks.tracks()[0].id;
+  EXPECT_EQ(tracks.tracks()[0].first_step, 1);
+  for (int step = 2; step <= 6; ++step) {
+    object += cv::Point2f(-20.f + 4.f, 0.f);
+    tracks.Step({Blob(object + cv::Point2f(-4.f, 0.f), 3.f, 60.f),
+                 Blob(object + cv::Point2f(4.f, 0.f), 3.f, 60.f)},
+                Translation(-20, 0), gate);
+    ASSERT_EQ(tracks.tracks().size(), 1u) << "step " << step;
+    const MovingTrack& t = tracks.tracks()[0];
+    EXPECT_EQ(t.id, id);
+    EXPECT_EQ(t.hits, step);
+    EXPECT_EQ(t.misses, 0);
+    EXPECT_NEAR(t.center.x, object.x, 1e-3f);
+    EXPECT_NEAR(t.box.width, 14.f, 1e-3f);  // both blobs: 8 px apart, 6 px wide each
+    EXPECT_FLOAT_EQ(t.strength, 120.f);
+    EXPECT_NEAR(t.velocity.x, 4.f, 1e-3f) << "its own motion, without the camera's";
+    EXPECT_EQ(t.first_center, cv::Point2f(200.f, 100.f));
+  }
+  EXPECT_EQ(tracks.steps(), 6);
+  // Without the homography the same blobs would start a new track every step.
+  MovingTracks plain;
+  cv::Point2f p(200.f, 100.f);
+  for (int step = 1; step <= 3; ++step, p.x -= 16.f) plain.Step({Blob(p, 3.f, 100.f)}, cv::Mat(), gate);
+  EXPECT_EQ(plain.tracks().size(), 3u);
+  EXPECT_EQ(plain.tracks()[0].hits, 1);
+}
+
+TEST(MovingTracksTest, NewTracksMissesAndOrder) {
+  MovingTracks tracks(/*max_misses=*/2);
+  const float gate = 10.f;
+  tracks.Step({Blob({50.f, 50.f}, 2.f, 10.f), Blob({300.f, 50.f}, 2.f, 50.f)}, cv::Mat(), gate);
+  ASSERT_EQ(tracks.tracks().size(), 2u);
+  EXPECT_FLOAT_EQ(tracks.tracks()[0].strength, 50.f) << "strongest first";
+  const int weak = tracks.tracks()[1].id;
+  // The strong one is not seen for 3 steps: kept with misses 1 and 2 (after the seen ones),
+  // dropped on the third.
+  for (int miss = 1; miss <= 3; ++miss) {
+    tracks.Step({Blob({50.f, 50.f}, 2.f, 10.f)}, cv::Mat(), gate);
+    ASSERT_EQ(tracks.tracks().size(), miss <= 2 ? 2u : 1u) << "miss " << miss;
+    EXPECT_EQ(tracks.tracks()[0].id, weak);
+    EXPECT_EQ(tracks.tracks()[0].misses, 0);
+    if (miss <= 2) EXPECT_EQ(tracks.tracks()[1].misses, miss);
+  }
+  EXPECT_EQ(tracks.tracks()[0].hits, 4);
+  // Two new blobs within the gate of each other start one track; a third beyond it, another.
+  tracks.Step({Blob({50.f, 50.f}, 2.f, 10.f), Blob({200.f, 200.f}, 2.f, 30.f),
+               Blob({206.f, 200.f}, 2.f, 10.f), Blob({240.f, 200.f}, 2.f, 5.f)},
+              cv::Mat(), gate);
+  ASSERT_EQ(tracks.tracks().size(), 3u);
+  EXPECT_FLOAT_EQ(tracks.tracks()[0].strength, 40.f);
+  EXPECT_NEAR(tracks.tracks()[0].center.x, 201.5f, 1e-3f);  // strength-weighted
+  EXPECT_EQ(tracks.tracks()[0].first_step, 5);
+  tracks.Reset();
+  EXPECT_TRUE(tracks.tracks().empty());
+  EXPECT_EQ(tracks.steps(), 0);
 }
 
 }  // namespace

@@ -42,7 +42,10 @@ struct TargetState {
 // and scale. Frames are CV_8UC1, CV_8UC3 or CV_16UC1 (thermal: 8-bit values * 40 + 2000).
 class Scene {
  public:
-  Scene(cv::Size frame_size, cv::Size2f base_size, int type, std::uint64_t seed = 1)
+  // `target_seed` (0: from `seed`) draws the target's texture alone: two scenes of one seed and
+  // two target seeds share the background and differ in the target's look.
+  Scene(cv::Size frame_size, cv::Size2f base_size, int type, std::uint64_t seed = 1,
+        std::uint64_t target_seed = 0)
       : frame_size_(frame_size), base_size_(base_size), type_(type), seed_(seed) {
     const int ch = type == CV_8UC3 ? 3 : 1;
     background_ = SmoothTexture(frame_size, ch, seed * 7919 + 1, 4.0, 20.f, 235.f);
@@ -50,7 +53,8 @@ class Scene {
                        std::max(1, static_cast<int>(std::lround(base_size.height))));
     // Blur relative to the target size so tiny targets still have texture.
     const double sigma = std::clamp(0.05 * std::min(tex.width, tex.height), 0.6, 2.5);
-    target_ = SmoothTexture(tex, ch, seed * 104729 + 2, sigma, 0.f, 255.f);
+    target_ = SmoothTexture(tex, ch, (target_seed != 0 ? target_seed : seed) * 104729 + 2, sigma,
+                            0.f, 255.f);
     ones_ = cv::Mat(target_.size(), CV_32FC1, cv::Scalar(1.f));
     cv::RNG rng(seed * 31 + 5);
     for (auto& n : noise_) {

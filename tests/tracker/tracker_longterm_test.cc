@@ -161,9 +161,16 @@ void CheckConsistency(const TrackRun& run, const TrackerOptions& o) {
     const TrackResult& r = run.results[i];
     SCOPED_TRACE(::testing::Message() << "frame " << i);
     EXPECT_EQ(HasMeasurement(r.status), !r.predicted) << TrackStatusName(r.status);
-    EXPECT_EQ(r.status == TrackStatus::kTracking, r.model_updated);
-    if (r.model_updated) {
+    // A motion acquisition (at rate 1, whatever the PSR) and its probation learn a new look
+    // without reporting it; no other frame without a measurement learns.
+    const bool motion_learning = r.motion_acquired || r.motion_probation;
+    EXPECT_EQ(r.status == TrackStatus::kTracking, r.model_updated && !motion_learning);
+    if (r.model_updated && !r.motion_acquired) {
       EXPECT_GT(r.psr, o.psr_update);
+    }
+    if (motion_learning) {
+      EXPECT_FALSE(r.redetector_updated);
+      EXPECT_FALSE(r.template_stored);
     }
     if (r.redetector_updated) {
       EXPECT_TRUE(r.model_updated);
@@ -179,8 +186,8 @@ void CheckConsistency(const TrackRun& run, const TrackerOptions& o) {
       EXPECT_TRUE(r.status == TrackStatus::kRedetecting || r.redetected);
     }
     if (r.redetected) {  // a re-found target goes on probation first
-      EXPECT_EQ(r.status, o.redetect_probation > 0 ? TrackStatus::kRedetecting
-                                                   : TrackStatus::kUncertain);
+      const int probation = r.motion_acquired ? o.motion_acquire_probation : o.redetect_probation;
+      EXPECT_EQ(r.status, probation > 0 ? TrackStatus::kRedetecting : TrackStatus::kUncertain);
     }
     if (r.blocks_searched > 0) {
       // The blocks share one DetectTranslation call with the local search.
@@ -244,9 +251,13 @@ TEST_P(SyntheticLongTermTest, ReportsTheAbsencesAndReacquires) {
 
 // The same on a real sequence whose target leaves the view (frames 274-298 absent). The car
 // turns and shrinks to a third of its area before it leaves and comes back (at the top of the
-// frame, far from where the tracker lost it), which the correlation filters do not recognise: the
-// test holds the tracker to reporting no box on the background during the absence and records the
-// re-detection delay; re-acquisition here is not yet achieved (README, "Long-term").
+// frame, far from where it left), which no correlation filter of its old look recognises: it is
+// re-acquired by its motion (TrackerOptions::motion_acquire), first when it turns (the moving
+// thing that goes on from where it was lost) and again when it comes back over the frame's edge.
+// No box is reported during the absence (after the 5 frames it takes to leave, as on the
+// synthetic exits), and the car is measured again with IoU > 0.5 within 30 frames (3 s) of its
+// return: the 5 analysed frames the track needs, the 10 of its probation, and the frames it
+// takes to come down into the view.
 TEST(DevSetLongTermTest, Car14OutOfViewAndBack) {
   const std::string dir = DataDir() + "/uav123_10fps_car14";
   if (!std::filesystem::is_directory(dir)) {
@@ -267,16 +278,8 @@ TEST(DevSetLongTermTest, Car14OutOfViewAndBack) {
       });
   EXPECT_EQ(longest.begin, 273);  // 0-based: frames 274-298 of the 1-based ground truth
   EXPECT_EQ(longest.end, 298);
-  for (int i = longest.begin; i < longest.end; ++i) {
-    EXPECT_FALSE(HasMeasurement(run.results[i].status))
-        << "frame " << i << " (target absent) reported a box, psr " << run.results[i].psr;
-  }
-  int delay = -1;
-  for (int i = longest.end; i < static_cast<int>(run.iou.size()) && delay < 0; ++i) {
-    if (run.iou[i] > 0.5) delay = i - longest.end;
-  }
-  std::printf("[ LONGTERM ] car14: absent %d-%d, re-detection delay %d frames (-1: not re-acquired)\n",
-              longest.begin, longest.end - 1, delay);
+  // As on the synthetic exits, the frames the car takes to leave (5) may still carry its box.
+  CheckAbsence(run, longest, /*grace=*/5, /*max_delay=*/30, "car14 out of view");
   // Before the absence the tracker must have held the car through most of the sequence.
   int hits = 0;
   for (int i = 1; i < longest.begin; ++i) hits += run.iou[i] > 0.5;

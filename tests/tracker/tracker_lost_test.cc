@@ -39,14 +39,17 @@ using test_scene::TargetState;
 //                  (and the APCE gate), so a measurement with psr <= psr_update is kUncertain;
 //   redetector_candidate => a measurement with psr > psr_redetector;
 //   a frame without a measurement runs no scale estimation (scale_psr 0), learns nothing and
-//   its box is a prediction.
+//   its box is a prediction (except a motion acquisition and its probation: H_t and the scale
+//   filter learn the new look, nothing else does, and nothing is reported).
 void ExpectConsistent(const TrackResult& r, const TrackerOptions& o, const std::string& where) {
   SCOPED_TRACE(where);
   ASSERT_TRUE(std::isfinite(r.psr) && std::isfinite(r.apce) && std::isfinite(r.scale_psr));
   if (r.psr <= o.psr_lost) {
     EXPECT_FALSE(HasMeasurement(r.status)) << TrackStatusName(r.status) << " psr " << r.psr;
   }
-  EXPECT_EQ(r.status == TrackStatus::kTracking, r.model_updated)
+  // (A motion acquisition and its probation learn the new look without reporting it.)
+  const bool motion_learning = r.motion_acquired || r.motion_probation;
+  EXPECT_EQ(r.status == TrackStatus::kTracking, r.model_updated && !motion_learning)
       << TrackStatusName(r.status) << " psr " << r.psr;
   if (r.status == TrackStatus::kTracking) {
     EXPECT_GT(r.psr, o.psr_update);
@@ -60,9 +63,10 @@ void ExpectConsistent(const TrackResult& r, const TrackerOptions& o, const std::
   }
   EXPECT_EQ(HasMeasurement(r.status), !r.predicted) << TrackStatusName(r.status);
   if (!HasMeasurement(r.status)) {
-    EXPECT_FALSE(r.model_updated);
+    EXPECT_FALSE(r.model_updated && !motion_learning);
     EXPECT_FALSE(r.redetector_updated);
-    EXPECT_EQ(r.scale_psr, 0.f);
+    EXPECT_FALSE(r.template_stored);
+    if (!motion_learning) EXPECT_EQ(r.scale_psr, 0.f);
   }
 }
 
