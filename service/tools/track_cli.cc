@@ -226,6 +226,8 @@ const std::vector<TrackerFlag>& TrackerFlags() {
        "the track's size is taken when it differs more", kStatus},
       {"--motion-acquire-learning-rate", &O::motion_acquire_learning_rate,
        "H_t's rate for its look; 1 = learned anew", kStatus},
+      {"--motion-acquire-size-psr", &O::motion_acquire_size_psr,
+       "H_t's PSR at the track above which its best size is taken", kStatus},
       {"--motion-acquire-probation", &O::motion_acquire_probation,
        "frames it must go on moving before it is reported", kStatus},
       {"--long-term", &O::long_term, "the long-term machinery below; off = short-term tracker",

@@ -101,6 +101,9 @@ absl::Status TrackerOptions::Validate() const {
     return Bad("motion_acquire_learning_rate", motion_acquire_learning_rate,
                "in (0, 1] (1: the look is learned anew)");
   }
+  if (!finite(motion_acquire_size_psr)) {
+    return Bad("motion_acquire_size_psr", motion_acquire_size_psr, "finite");
+  }
   if (motion_acquire_probation < 0 || motion_acquire_probation > 1000) {
     return Bad("motion_acquire_probation", motion_acquire_probation, "in [0, 1000]");
   }

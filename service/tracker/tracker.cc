@@ -780,6 +780,7 @@ class DsstTracker final : public Tracker {
     }
     const size_t filter_candidates = candidates.size();
     std::optional<motion::MovingTrack> acquire;
+    std::optional<float> acquire_scale;
     if (options_.motion_redetect && motion_.has_previous()) {
       // Moving blobs, each at every re-detection size.
       const std::vector<motion::MovingBlob> moving = motion_.Step(f.image);
@@ -863,8 +864,21 @@ class DsstTracker final : public Tracker {
         return absl::OkStatus();
       }
       scale_ = previous_scale;
+      if (acquire.has_value()) {
+        // The size for a motion acquisition: the one at which H_t, at the moving blob nearest
+        // the track, still responds best, when it responds at all (the look may have changed
+        // less than the size).
+        float best_psr = options_.motion_acquire_size_psr;
+        for (size_t i = filter_candidates; i < conf.size(); ++i) {
+          if (cv::norm(candidates[i].center - acquire->center) <= 0.5f * acquired_gate_ &&
+              conf[i].psr > best_psr) {
+            best_psr = conf[i].psr;
+            acquire_scale = candidate_scale(candidates[i]);
+          }
+        }
+      }
     }
-    if (acquire.has_value()) return AcquireMovingTrack(f, *acquire, result);
+    if (acquire.has_value()) return AcquireMovingTrack(f, *acquire, acquire_scale, result);
     result->status = !blocks.empty() ? TrackStatus::kRedetecting
                      : out_of_view_  ? TrackStatus::kAbsent
                                      : TrackStatus::kLost;
@@ -970,7 +984,7 @@ class DsstTracker final : public Tracker {
   // Ends the loss at a moving track: H_t and the scale filter learn the object's look anew (the
   // old ones are kept until the probation is over), at the target's aspect and the track's area.
   absl::Status AcquireMovingTrack(const Frame& f, const motion::MovingTrack& t,
-                                  TrackResult* result) {
+                                  std::optional<float> size_scale, TrackResult* result) {
     auto translation = backend_->CreateTranslationModel(tspec_);
     if (!translation.ok()) return translation.status();
     ModelId scale = -1;
@@ -990,8 +1004,10 @@ class DsstTracker final : public Tracker {
     const float track_scale =
         std::sqrt(OwnSize(t).area() * options_.motion_acquire_area_factor / base_size_.area());
     const float ratio = track_scale / scale_;
-    if (ratio > options_.motion_acquire_resize_ratio ||
-        ratio * options_.motion_acquire_resize_ratio < 1.f) {
+    if (size_scale.has_value()) {
+      scale_ = *size_scale;
+    } else if (ratio > options_.motion_acquire_resize_ratio ||
+               ratio * options_.motion_acquire_resize_ratio < 1.f) {
       scale_ = std::clamp(track_scale, options_.min_scale, options_.max_scale);
     }
     center_ = t.center;

@@ -206,6 +206,7 @@ struct TrackerOptions {
   float motion_acquire_size_band = 3.f;
   float motion_acquire_area_factor = 1.5f;
   float motion_acquire_resize_ratio = 2.f;
+  float motion_acquire_size_psr = 7.5f;
   float motion_acquire_aspect_band = 2.f;
   float motion_acquire_learning_rate = 1.f;
   int motion_acquire_probation = 10;

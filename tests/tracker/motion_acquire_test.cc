@@ -6,6 +6,7 @@
 // it); a thin moving post (near the camera: parallax) is not taken.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -209,6 +210,8 @@ TEST(MotionAcquireTest, OptionsAreValidated) {
   bad([](TrackerOptions& o) { o.motion_acquire_learning_rate = 1.5f; },
       "motion_acquire_learning_rate");
   bad([](TrackerOptions& o) { o.motion_acquire_probation = -1; }, "motion_acquire_probation");
+  bad([](TrackerOptions& o) { o.motion_acquire_size_psr = std::nanf(""); },
+      "motion_acquire_size_psr");
   EXPECT_TRUE(TrackerOptions{}.Validate().ok());
 }
 
