@@ -955,6 +955,9 @@ class DsstTracker final : public Tracker {
                            (size.width / std::max(1e-6f, size.height));
       const float aspect_band = options_.motion_acquire_aspect_band;
       if (aspect > aspect_band || aspect * aspect_band < 1.f) continue;
+      // Part of a longer moving structure (a pillar or a trunk in parallax, cut into pieces by
+      // its bands or the horizon): not a compact object.
+      if (InMovingStructure(t.box, moving, size, band)) continue;
       const bool from_loss = std::find(loss_track_ids_.begin(), loss_track_ids_.end(), t.id) !=
                              loss_track_ids_.end();
       const bool entered = out_of_view_ && t.first_step > 2 && !inner.contains(t.first_center);
@@ -964,6 +967,42 @@ class DsstTracker final : public Tracker {
       }
     }
     return best;
+  }
+
+  // Whether `box` is part of a column (or a row) of moving blobs, each overlapping the chain's
+  // extent across it by half and within the target's size along it of the next, that spans more
+  // than `band` x the target's size (height for a column, width for a row).
+  static bool InMovingStructure(const cv::Rect2f& box, const std::vector<motion::MovingBlob>& moving,
+                                const cv::Size2f& target, float band) {
+    for (int axis = 0; axis < 2; ++axis) {
+      // Along: y for a column, x for a row; across: the other.
+      auto lo = [axis](const cv::Rect2f& r) { return axis == 0 ? r.y : r.x; };
+      auto len = [axis](const cv::Rect2f& r) { return axis == 0 ? r.height : r.width; };
+      auto across_lo = [axis](const cv::Rect2f& r) { return axis == 0 ? r.x : r.y; };
+      auto across_len = [axis](const cv::Rect2f& r) { return axis == 0 ? r.width : r.height; };
+      const float target_len = axis == 0 ? target.height : target.width;
+      float a = lo(box), b = lo(box) + len(box);
+      bool grown = true;
+      std::vector<bool> used(moving.size(), false);
+      while (grown) {
+        grown = false;
+        for (size_t i = 0; i < moving.size(); ++i) {
+          if (used[i]) continue;
+          const cv::Rect2f& r = moving[i].box;
+          const float overlap = std::min(across_lo(box) + across_len(box), across_lo(r) + across_len(r)) -
+                                std::max(across_lo(box), across_lo(r));
+          if (overlap < 0.5f * std::min(across_len(box), across_len(r))) continue;
+          const float gap = std::max(lo(r) - b, a - (lo(r) + len(r)));
+          if (gap > target_len) continue;
+          used[i] = true;
+          a = std::min(a, lo(r));
+          b = std::max(b, lo(r) + len(r));
+          grown = true;
+        }
+      }
+      if (b - a > band * target_len) return true;
+    }
+    return false;
   }
 
   // On the probation of a motion acquisition: whether the moving object it took is still seen

@@ -3,7 +3,7 @@
 // thing that goes on moving from where it was lost becomes the target again, with its new look
 // learned. And the safeguards: a moving thing that stops during its probation is never reported,
 // and the target's old look comes back with the loss (the target, returning, is re-detected by
-// it); a thin moving post (near the camera: parallax) is not taken.
+// it); a thin post or a lattice mast moving in parallax near the camera is not taken.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -158,39 +158,56 @@ TEST(MotionAcquireTest, AThingThatStopsMovingFailsItsProbationAndTheOldLookRetur
   }
 }
 
-// A post close to the camera moves against the background (parallax): it is a tall thin moving
-// blob where the target went behind it, of about the target's area. Its aspect is not the
-// target's: not taken.
-TEST(MotionAcquireTest, AThinPostIsNotTheTarget) {
+// Something close to the camera moves against the background (parallax) where the target went
+// behind it at frame kBehind: a thin post (32 x 120 px, a tall thin moving blob of about the
+// target's area: its aspect is not the target's), or a lattice mast (40 px wide blocks 45 px
+// tall, 10 px apart, the frame's height: each block's blob has the target's size and aspect,
+// but they form a moving column far longer than the target). Neither is taken for the target.
+enum class Near { kPost, kMast };
+int NearStructureAcquisitions(Near what) {
   constexpr int kBehind = 30, kEnd = 70;
   const Scene scene({640, 480}, {44.f, 32.f}, CV_8UC1, 5);
   auto tracker = MakeTracker(TrackerOptions{});
-  ASSERT_NE(tracker, nullptr);
+  if (tracker == nullptr) return -1;
   auto target = [](int t) {
     return TargetState{{200.f + 1.5f * static_cast<float>(t), 220.f}, 1.f};
   };
-  ASSERT_TRUE(tracker->Init(scene.Render(target(0), 0), scene.Box(target(0))).ok());
+  EXPECT_TRUE(tracker->Init(scene.Render(target(0), 0), scene.Box(target(0))).ok());
   int acquisitions = 0;
   for (int t = 1; t < kEnd; ++t) {
     cv::Mat frame = scene.Render(target(t), t, t < kBehind);
-    // The post (32 x 120 px, striped so that it is seen to move) arrives over the target's place
-    // at kBehind and drifts left at 2 px a frame while the background stays.
+    // It arrives over the target's place at kBehind and drifts left at 2 px a frame while the
+    // background stays.
     const int x = 200 + static_cast<int>(1.5f * kBehind) - 2 * (t - kBehind);
-    if (t >= kBehind) {
-      for (int i = 0; i < 4; ++i) {
+    if (t >= kBehind && what == Near::kPost) {
+      for (int i = 0; i < 4; ++i) {  // striped so that it is seen to move
         cv::rectangle(frame, cv::Rect(x - 16 + 8 * i, 160, 8, 120),
                       cv::Scalar::all(i % 2 ? 60 : 160), cv::FILLED);
       }
+    } else if (t >= kBehind) {
+      for (int y = 0; y < frame.rows; y += 55) {
+        cv::rectangle(frame, cv::Rect(x - 20, y, 40, 45), cv::Scalar::all(150), cv::FILLED);
+        cv::rectangle(frame, cv::Rect(x - 12, y + 8, 24, 29), cv::Scalar::all(40), cv::FILLED);
+      }
     }
     const auto r = tracker->Update(frame);
-    ASSERT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
+    EXPECT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
+    if (!r.ok()) return -1;
     Print(t, *r, r->motion_acquired ? "motion acquired" : "");
     acquisitions += r->motion_acquired;
     if (t >= kBehind + 6) {
-      EXPECT_FALSE(HasMeasurement(r->status)) << "frame " << t << ": a box on the post";
+      EXPECT_FALSE(HasMeasurement(r->status)) << "frame " << t << ": a box on the structure";
     }
   }
-  EXPECT_EQ(acquisitions, 0);
+  return acquisitions;
+}
+
+TEST(MotionAcquireTest, AThinPostIsNotTheTarget) {
+  EXPECT_EQ(NearStructureAcquisitions(Near::kPost), 0);
+}
+
+TEST(MotionAcquireTest, ALatticeMastIsNotTheTarget) {
+  EXPECT_EQ(NearStructureAcquisitions(Near::kMast), 0);
 }
 
 TEST(MotionAcquireTest, OptionsAreValidated) {
