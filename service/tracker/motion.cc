@@ -100,8 +100,8 @@ std::vector<MovingBlob> MovingBlobs(const cv::Mat& prev_gray, const cv::Mat& gra
   w.diff.setTo(0, w.invalid);
   cv::threshold(w.diff, w.moving, options.diff_threshold, 255, cv::THRESH_BINARY);
   const int compared = cv::countNonZero(w.valid);
-  if (compared == 0 || cv::countNonZero(w.moving) >
-                           static_cast<double>(options.max_moving_fraction) * compared) {
+  if (compared == 0 ||
+      cv::countNonZero(w.moving) > static_cast<double>(options.max_moving_fraction) * compared) {
     return blobs;
   }
 
@@ -183,7 +183,9 @@ void MovingTracks::Step(const std::vector<MovingBlob>& blobs, const cv::Mat& hom
   // Where each track should be on this frame.
   std::vector<cv::Point2f> predicted;
   predicted.reserve(tracks_.size());
-  for (const MovingTrack& t : tracks_) predicted.push_back(Transform(homography, t.center) + t.velocity);
+  for (const MovingTrack& t : tracks_) {
+    predicted.push_back(Transform(homography, t.center) + t.velocity);
+  }
   // Each blob (strongest first) to the nearest predicted track within the gate, else to the
   // nearest new track started on this step within the gate, else a new track.
   struct Joined {

@@ -441,8 +441,8 @@ class DsstTracker final : public Tracker {
     // A re-found target on probation fails it with a weak peak; one found by its motion, when
     // it stops being seen moving where the box is (its new filter is still learning its look).
     const bool failed_probation =
-        probation_ > 0 && (acquired_from_.has_value() ? !AcquiredTrackMovesOn(f.image)
-                                                      : d.psr < options_.weak_psr);
+        probation_ > 0 &&
+        (acquired_from_.has_value() ? !AcquiredTrackMovesOn(f.image) : d.psr < options_.weak_psr);
     if (options_.long_term && (joint_drift || weak_too_long || failed_probation)) {
       // Drift: this frame's box is not the target's; undo the step and handle it as a loss.
       center_ = old_center;
@@ -935,8 +935,7 @@ class DsstTracker final : public Tracker {
     const float target_area = std::max(1e-6f, TargetSize().area());
     const float band = options_.motion_acquire_size_band;
     for (const motion::MovingTrack& t : moving_tracks_.tracks()) {
-      if (t.first_step == step && step <= 2 &&
-          cv::norm(t.first_center - loss_origin_) <= gate) {
+      if (t.first_step == step && step <= 2 && cv::norm(t.first_center - loss_origin_) <= gate) {
         loss_track_ids_.push_back(t.id);
       }
     }
@@ -958,8 +957,8 @@ class DsstTracker final : public Tracker {
       // Part of a longer moving structure (a pillar or a trunk in parallax, cut into pieces by
       // its bands or the horizon): not a compact object.
       if (InMovingStructure(t.box, moving, size, band)) continue;
-      const bool from_loss = std::find(loss_track_ids_.begin(), loss_track_ids_.end(), t.id) !=
-                             loss_track_ids_.end();
+      const bool from_loss =
+          std::find(loss_track_ids_.begin(), loss_track_ids_.end(), t.id) != loss_track_ids_.end();
       const bool entered = out_of_view_ && t.first_step > 2 && !inner.contains(t.first_center);
       if (from_loss || entered) {
         best = t;
@@ -972,7 +971,8 @@ class DsstTracker final : public Tracker {
   // Whether `box` is part of a column (or a row) of moving blobs, each overlapping the chain's
   // extent across it by half and within the target's size along it of the next, that spans more
   // than `band` x the target's size (height for a column, width for a row).
-  static bool InMovingStructure(const cv::Rect2f& box, const std::vector<motion::MovingBlob>& moving,
+  static bool InMovingStructure(const cv::Rect2f& box,
+                                const std::vector<motion::MovingBlob>& moving,
                                 const cv::Size2f& target, float band) {
     for (int axis = 0; axis < 2; ++axis) {
       // Along: y for a column, x for a row; across: the other.
@@ -989,8 +989,9 @@ class DsstTracker final : public Tracker {
         for (size_t i = 0; i < moving.size(); ++i) {
           if (used[i]) continue;
           const cv::Rect2f& r = moving[i].box;
-          const float overlap = std::min(across_lo(box) + across_len(box), across_lo(r) + across_len(r)) -
-                                std::max(across_lo(box), across_lo(r));
+          const float overlap =
+              std::min(across_lo(box) + across_len(box), across_lo(r) + across_len(r)) -
+              std::max(across_lo(box), across_lo(r));
           if (overlap < 0.5f * std::min(across_len(box), across_len(r))) continue;
           const float gap = std::max(lo(r) - b, a - (lo(r) + len(r)));
           if (gap > target_len) continue;
@@ -1036,7 +1037,7 @@ class DsstTracker final : public Tracker {
       scale = *s;
     }
     loss_before_redetect_ = CurrentLoss(scale_);
-    acquired_from_ = AcquiredFrom{translation_model_, scale_model_, apce_mean_,  psr_mean_,
+    acquired_from_ = AcquiredFrom{translation_model_, scale_model_, apce_mean_,   psr_mean_,
                                   peak_mean_,         peak_count_,  num_updates_, sizes_};
     translation_model_ = *translation;
     scale_model_ = scale;
@@ -1191,8 +1192,8 @@ class DsstTracker final : public Tracker {
     std::vector<float> sizes;
   };
   std::optional<AcquiredFrom> acquired_from_;
-  int acquired_track_ = -1;     // the moving track it took
-  float acquired_gate_ = 0.f;   // the tracks' gate, frame px
+  int acquired_track_ = -1;    // the moving track it took
+  float acquired_gate_ = 0.f;  // the tracks' gate, frame px
   kernels::ScaleSpec sspec_;
   std::optional<LossState> loss_before_redetect_;  // while a re-found target is on probation
   bool lost_ = false;

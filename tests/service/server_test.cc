@@ -437,6 +437,14 @@ TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
                "motion_scale");
   req = SessionRequest("x");
+  req.mutable_tracker()->set_motion_acquire_frames(1);  // and re-acquisition by motion's
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "motion_acquire_frames");
+  req = SessionRequest("x");
+  req.mutable_tracker()->set_motion_acquire_aspect_band(0.5f);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "motion_acquire_aspect_band");
+  req = SessionRequest("x");
   req.set_image_width(5000);
   req.set_image_height(5000);
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kResourceExhausted,

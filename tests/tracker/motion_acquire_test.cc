@@ -10,10 +10,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <utility>
-
-#include <opencv2/imgproc.hpp>
 
 #include "kernels/backend.h"
 #include "service/tracker/tracker.h"
@@ -149,9 +148,10 @@ TEST(MotionAcquireTest, AThingThatStopsMovingFailsItsProbationAndTheOldLookRetur
         back = t - kBack;
       }
     }
-    std::printf("[ ACQUIRE ] seed %d: %d acquisition(s) of the decoy, target re-detected %d frames "
-                "after its return\n",
-                static_cast<int>(seed), acquisitions, back);
+    std::printf(
+        "[ ACQUIRE ] seed %d: %d acquisition(s) of the decoy, target re-detected %d frames "
+        "after its return\n",
+        static_cast<int>(seed), acquisitions, back);
     EXPECT_GE(acquisitions, 1) << "the decoy was never a candidate: the scene does not test it";
     ASSERT_GE(back, 0) << "the target was not re-detected: its look was not restored";
     EXPECT_LE(back, 25);

@@ -254,7 +254,8 @@ TEST(MovingTracksTest, FollowsAnObjectThroughTheCameraMotion) {
   // Without the homography the same blobs would start a new track every step.
   MovingTracks plain;
   cv::Point2f p(200.f, 100.f);
-  for (int step = 1; step <= 3; ++step, p.x -= 16.f) plain.Step({Blob(p, 3.f, 100.f)}, cv::Mat(), gate);
+  for (int step = 1; step <= 3; ++step, p.x -= 16.f)
+    plain.Step({Blob(p, 3.f, 100.f)}, cv::Mat(), gate);
   EXPECT_EQ(plain.tracks().size(), 3u);
   EXPECT_EQ(plain.tracks()[0].hits, 1);
 }
