@@ -206,29 +206,26 @@ void MovingTracks::Step(const std::vector<MovingBlob>& blobs, const cv::Mat& hom
   std::vector<Joined> joined(tracks_.size());
   std::vector<Joined> fresh;
   std::vector<cv::Point2f> fresh_seed;
-  for (const MovingBlob& b : blobs) {
-    if (!(b.strength > 0.f)) continue;
+  // The index of the point nearest `c` within the gate, or -1.
+  auto nearest = [gate](const std::vector<cv::Point2f>& points, cv::Point2f c) {
     int best = -1;
     float best_d = gate;
-    for (size_t i = 0; i < tracks_.size(); ++i) {
-      const float d = static_cast<float>(cv::norm(b.center - predicted[i]));
+    for (size_t i = 0; i < points.size(); ++i) {
+      const float d = static_cast<float>(cv::norm(c - points[i]));
       if (d <= best_d) {
         best = static_cast<int>(i);
         best_d = d;
       }
     }
-    if (best >= 0) {
-      joined[best].Add(b);
+    return best;
+  };
+  for (const MovingBlob& b : blobs) {
+    if (!(b.strength > 0.f)) continue;
+    if (const int t = nearest(predicted, b.center); t >= 0) {
+      joined[t].Add(b);
       continue;
     }
-    for (size_t i = 0; i < fresh.size(); ++i) {
-      const float d = static_cast<float>(cv::norm(b.center - fresh_seed[i]));
-      if (d <= best_d) {
-        best = static_cast<int>(i);
-        best_d = d;
-      }
-    }
-    if (best >= 0) {
+    if (const int best = nearest(fresh_seed, b.center); best >= 0) {
       fresh[best].Add(b);
     } else {
       fresh.emplace_back();
