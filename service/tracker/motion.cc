@@ -80,7 +80,7 @@ std::vector<MovingBlob> MovingBlobs(const cv::Mat& prev_gray, const cv::Mat& gra
   }
   if (static_cast<int>(a.size()) < options.min_inliers) return blobs;
   std::vector<uchar>& inlier = w.inlier;
-  const cv::Mat h = cv::findHomography(a, b, cv::RANSAC, 1.5, inlier);
+  const cv::Mat h = cv::findHomography(a, b, cv::RANSAC, 1.5, inlier, options.ransac_iterations);
   if (h.empty() || cv::countNonZero(inlier) < options.min_inliers) return blobs;
   if (homography != nullptr) *homography = h.clone();
 

@@ -20,6 +20,10 @@ struct MotionOptions {
   float scale = 0.5f;           // the analysis runs on frames resized by this (0, 1]
   int grid_side = 17;           // grid_side^2 points tracked for the background motion
   int min_inliers = 20;         // fewer RANSAC inliers: no background motion, no blobs
+  // RANSAC's iterations at most: 500 find the background when at least a quarter of the points
+  // are on it (86 %, 98 % at 30 %); a frame mostly covered by something moving (a car that
+  // approaches) costs 3 ms instead of the 12 ms of OpenCV's default 2000.
+  int ransac_iterations = 500;
   float diff_threshold = 25.f;  // gray levels (8-bit) of difference that count as motion
   int border = 4;        // analysis px: blobs this near the frame or the warp's edge are dropped
   float min_area = 4.f;  // analysis px: smaller blobs are noise
