@@ -186,21 +186,25 @@ struct TrackerOptions {
   float motion_confirm_psr = 8.5f;
   float motion_scale = 0.5f;
   float motion_diff_threshold = 25.f;
-  // Re-acquisition by motion (needs motion_redetect): the moving blobs of a loss are followed as
-  // tracks (motion::MovingTracks, gate half the search window's diagonal). A track seen on
-  // motion_acquire_frames analysed frames, still seen on this one, whose size is within
-  // motion_acquire_size_band x the target's (either way), becomes the target with a new
-  // appearance when where it came from says it is the target: it started at the loss (on one of
-  // its first 2 analysed frames, within the gate of where the target was predicted then: the
-  // target moved on while its look changed, as a car turning), or, once the target left the
-  // view, it entered over the frame's edge later on. Its aspect must be within the band of the
-  // target's too (a near pillar's edge moves against the background as well). The strongest such
-  // track; the box at its center, of the target's size unless the track's (its box less its own
-  // motion, area x motion_acquire_area_factor) differs by more than motion_acquire_resize_ratio
-  // either way, then of that area at the target's aspect. H_t
-  // and the scale filter are learned anew there (H_rd and the templates keep the old look);
-  // motion_acquire_probation frames of probation follow, and a failed one restores the loss and
-  // the old filters. Only when no candidate was confirmed by H_t on the frame.
+  // Re-acquisition by motion (needs motion_redetect; only on a frame where H_t confirmed no
+  // candidate): the moving blobs of a loss are followed as tracks (motion::MovingTracks, gate
+  // half the search window's diagonal). A track becomes the target, with its look learned anew,
+  // when it was seen on motion_acquire_frames analysed frames and on this one; its size (its box
+  // less its own motion) is within motion_acquire_size_band x the target's and its aspect within
+  // motion_acquire_aspect_band x, either way; it is no piece of a longer moving column or row (a
+  // pillar in parallax, cut by its bands); and where it came from says it is the target: it
+  // began at the loss (on one of its first 2 analysed frames, within the gate of where the
+  // target was predicted then: the target moved on while its look changed, as a car turning),
+  // or, once the target left the view, it entered over the frame's edge later on. The strongest
+  // such track. Its box: at its center, of the size at which H_t responds best at the nearest
+  // moving blob when that PSR exceeds motion_acquire_size_psr, else of the target's size unless
+  // the track's (area x motion_acquire_area_factor) differs by more than
+  // motion_acquire_resize_ratio either way. H_t and the scale filter learn there in new models at
+  // motion_acquire_learning_rate (1: anew; below, blended into a copy of the old look); the old
+  // ones are kept through motion_acquire_probation frames on which the target is followed and H_t
+  // learns but nothing is reported, and the track must still be seen moving at the box. A failed
+  // probation restores the old look and the loss (H_rd and the templates never learn the new
+  // look on probation).
   bool motion_acquire = true;
   int motion_acquire_frames = 5;
   float motion_acquire_size_band = 3.f;
