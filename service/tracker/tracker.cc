@@ -1041,14 +1041,16 @@ class DsstTracker final : public Tracker {
                                   peak_mean_,         peak_count_,  num_updates_, sizes_};
     translation_model_ = *translation;
     scale_model_ = scale;
-    const float track_scale =
-        std::sqrt(OwnSize(t).area() * options_.motion_acquire_area_factor / base_size_.area());
-    const float ratio = track_scale / scale_;
     if (size_scale.has_value()) {
       scale_ = *size_scale;
-    } else if (ratio > options_.motion_acquire_resize_ratio ||
-               ratio * options_.motion_acquire_resize_ratio < 1.f) {
-      scale_ = std::clamp(track_scale, options_.min_scale, options_.max_scale);
+    } else {
+      const float track_scale =
+          std::sqrt(OwnSize(t).area() * options_.motion_acquire_area_factor / base_size_.area());
+      const float ratio = track_scale / scale_;
+      if (ratio > options_.motion_acquire_resize_ratio ||
+          ratio * options_.motion_acquire_resize_ratio < 1.f) {
+        scale_ = std::clamp(track_scale, options_.min_scale, options_.max_scale);
+      }
     }
     center_ = t.center;
     ClampCenter(f.image.size());
