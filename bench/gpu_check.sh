@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # bench/gpu_check.sh [BUILD_DIR]: the Vulkan backend's parity tests and wingman-kernel-bench on
 # whatever Vulkan device this machine has, printed as one table. Meant for a machine with a real
-# GPU: build here (or there) with the release preset, carry build/release, run it there.
+# GPU: on a machine that has the build's libraries, build with the release preset and run it;
+# on one that has only a GPU driver (a lent device machine), build here and carry the bundle of
+# bench/gpu_bundle.sh, whose run.sh runs this script with the bundled runtime.
 #
 #   ./bench/gpu_check.sh                 # uses build/release, builds it if missing
 #   OUT=/tmp/gpu ./bench/gpu_check.sh    # also keeps kernel_bench.csv, dispatch.csv (the device
@@ -22,10 +24,19 @@ if [ ! -x "$BUILD/bin/wingman-kernel-bench" ]; then
     >"$OUT/build.log" 2>&1 || { echo "gpu_check: build failed, see $OUT/build.log"; exit 1; }
 fi
 
+# From a bundle (bench/gpu_bundle.sh, run.sh): every binary through the bundled dynamic loader.
+run=()
+if [ -n "${WINGMAN_LDSO:-}" ]; then run=("$WINGMAN_LDSO" --library-path "$WINGMAN_LIBS"); fi
+
 if command -v vulkaninfo >/dev/null 2>&1; then
   vulkaninfo --summary 2>/dev/null | grep -E "deviceName|deviceType|apiVersion|driverName" \
     | sed 's/^[[:space:]]*/  /' >"$OUT/devices.txt" || true
 fi
+if command -v nvidia-smi >/dev/null 2>&1; then
+  nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader \
+    | sed 's/^/  nvidia-smi: /' >>"$OUT/devices.txt" 2>/dev/null || true
+fi
+[ -s "$OUT/devices.txt" ] && { echo "== devices =="; cat "$OUT/devices.txt"; echo; }
 
 echo "== parity tests (Vulkan vs CPU backend, validation on) =="
 printf '%-24s %-6s %8s %s\n' test result ms note
@@ -37,7 +48,7 @@ for t in "${TESTS[@]}"; do
     continue
   fi
   start=$(date +%s%N)
-  WINGMAN_VK_VALIDATION=1 "$bin" --gtest_brief=1 >"$OUT/$t.log" 2>&1
+  WINGMAN_VK_VALIDATION=1 "${run[@]}" "$bin" --gtest_brief=1 >"$OUT/$t.log" 2>&1
   rc=$?
   ms=$(( ($(date +%s%N) - start) / 1000000 ))
   skipped=$(grep -c "SKIPPED" "$OUT/$t.log" || true)
@@ -48,7 +59,7 @@ done
 
 echo
 echo "== wingman-kernel-bench =="
-"$BUILD/bin/wingman-kernel-bench" --csv "$OUT/kernel_bench.csv" --dispatch-csv "$OUT/dispatch.csv" \
+"${run[@]}" "$BUILD/bin/wingman-kernel-bench" --csv "$OUT/kernel_bench.csv" --dispatch-csv "$OUT/dispatch.csv" \
   2>"$OUT/kernel_bench.log"
 echo
 echo "== batch-25 speed-up, Vulkan vs CPU (median, same run) =="

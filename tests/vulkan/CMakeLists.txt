@@ -86,8 +86,8 @@ if(TARGET wingman-kernel-bench)
 endif()
 
 if(TARGET wingman-kernel-bench)
-  # bench/gpu_bundle.sh --check: the GPU-machine bundle (benchmark + parity tests + the libraries
-  # they load beyond glibc, libstdc++ and the Vulkan loader) is self-contained and runs.
+  # bench/gpu_bundle.sh --check: the GPU-machine bundle (benchmark + parity tests + every library
+  # they load, the C runtime and the loaders included) is self-contained and runs.
   add_test(NAME gpu_bundle
            COMMAND bash ${CMAKE_SOURCE_DIR}/bench/gpu_bundle.sh --check ${CMAKE_BINARY_DIR}
                    ${CMAKE_BINARY_DIR}/gpu-bundle-check)
