@@ -271,6 +271,8 @@ const std::vector<TrackerFlag>& TrackerFlags() {
       {"--block-grid", &O::block_grid, "n x n blocks", kBlocks},
       {"--oov-area-factor", &O::oov_area_factor, "out of view: area / search window", kBlocks},
       {"--oov-block-grid", &O::oov_block_grid, "out of view: n x n blocks", kBlocks},
+      {"--oov-interior-confirm-factor", &O::oov_interior_confirm_factor,
+       "out of view: confirmation PSR x this deep inside the frame", kBlocks},
       {"--max-blocks-per-frame", &O::max_blocks_per_frame,
        "blocks per frame; 0 = by backend (5 CPU, all GPU)", kBlocks},
       {"--redetect-size-blend", &O::redetect_size_blend,

@@ -176,6 +176,9 @@ absl::Status TrackerOptions::Validate() const {
   if (oov_block_grid < 1 || oov_block_grid > 9) {
     return Bad("oov_block_grid", oov_block_grid, "in [1, 9]");
   }
+  if (!(oov_interior_confirm_factor >= 1.f && oov_interior_confirm_factor <= 10.f)) {
+    return Bad("oov_interior_confirm_factor", oov_interior_confirm_factor, "in [1, 10]");
+  }
   if (max_blocks_per_frame < 0) {
     return Bad("max_blocks_per_frame", max_blocks_per_frame, ">= 0 (0: chosen by backend)");
   }

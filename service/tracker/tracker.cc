@@ -747,9 +747,15 @@ class DsstTracker final : public Tracker {
       float scale = 1.f;  // the size it was found at, relative to the current one
       float score = 0.f;
       bool moving = false;  // a moving blob's center, tried at this size
+      bool interior = false;  // out of view, found where the target cannot have come back yet
     };
     std::vector<Candidate> candidates;
     const float diag = std::hypot(window.size.width, window.size.height);
+    // Out of view, the target comes back over the frame's edge: the frame less a window's
+    // width and height on every side is where a returning target is not found first.
+    const cv::Rect2f inner(window.size.width, window.size.height,
+                           static_cast<float>(frame.width) - 2.f * window.size.width,
+                           static_cast<float>(frame.height) - 2.f * window.size.height);
     for (size_t i = 0; i < det.size(); ++i) {
       if (det[i].psr <= options_.redetect_candidate_psr) continue;
       cv::Point2f c;
@@ -771,7 +777,8 @@ class DsstTracker final : public Tracker {
         k = b.window.width / window.size.width;
       }
       const float d = static_cast<float>(cv::norm(c - local)) / (options_.redetect_distance_sigma * diag);
-      candidates.push_back({c, k, det[i].psr * std::exp(-0.5f * d * d)});
+      candidates.push_back(
+          {c, k, det[i].psr * std::exp(-0.5f * d * d), false, out_of_view_ && inner.contains(c)});
     }
     std::sort(candidates.begin(), candidates.end(),
               [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
@@ -790,9 +797,6 @@ class DsstTracker final : public Tracker {
       const cv::Rect2f area = longterm::SearchArea(spec, std::max(0, block_searches_ - 1), frame);
       // Out of view, the target comes back over the frame's edge: only blobs within a window
       // of it (one inside was in view all along, a look-alike rather than the target).
-      const cv::Rect2f inner(window.size.width, window.size.height,
-                             static_cast<float>(frame.width) - 2.f * window.size.width,
-                             static_cast<float>(frame.height) - 2.f * window.size.height);
       int used = 0;
       for (const motion::MovingBlob& b : moving) {
         if (!area.contains(b.center)) continue;
@@ -831,9 +835,10 @@ class DsstTracker final : public Tracker {
         // especially match patches of background (less context).
         const float base =
             candidates[i].moving ? options_.motion_confirm_psr : options_.redetect_confirm_psr;
-        const float need =
-            base * (1.f + options_.redetect_size_psr_penalty *
-                              std::abs(std::log(std::max(1e-3f, candidates[i].scale))));
+        const float need = base *
+                           (1.f + options_.redetect_size_psr_penalty *
+                                      std::abs(std::log(std::max(1e-3f, candidates[i].scale)))) *
+                           (candidates[i].interior ? options_.oov_interior_confirm_factor : 1.f);
         if (conf[i].psr > need &&
             conf[i].apce >= options_.redetect_confirm_apce_ratio * static_cast<float>(apce_mean_)) {
           // The filters' candidates in their order; among the moving blobs' the clearest.

@@ -153,6 +153,12 @@ struct TrackerOptions {
   int block_grid = 3;
   float oov_area_factor = 3.f;
   int oov_block_grid = 5;
+  // Out of view, the target comes back over the frame's edge: a filter candidate (H_rd, H_t,
+  // the initial template, H_d) found farther inside than a search window from every edge needs
+  // oov_interior_confirm_factor x the PSR its confirmation needs otherwise (a background
+  // structure that H_t half matches, such as a skyline the camera pans over, is what is found
+  // there; a moving blob there is not taken at all). 1 = no difference.
+  float oov_interior_confirm_factor = 1.5f;
   int max_blocks_per_frame = 0;
   // The k-th repetition (k = 0, 1, ...) of the block search in one loss covers
   // block_search_growth^k x the area above, up to the frame, with the grid grown alike up to

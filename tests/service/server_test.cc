@@ -445,6 +445,10 @@ TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
                "motion_acquire_aspect_band");
   req = SessionRequest("x");
+  req.mutable_tracker()->set_oov_interior_confirm_factor(0.5f);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "oov_interior_confirm_factor");
+  req = SessionRequest("x");
   req.set_image_width(5000);
   req.set_image_height(5000);
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kResourceExhausted,

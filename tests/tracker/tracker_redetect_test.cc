@@ -257,6 +257,76 @@ TEST(RedetectMotionTest, AMovingTargetIsFoundByItsMotion) {
   }
 }
 
+// A target that leaves over the right edge comes back, still, either deep inside the frame
+// (farther than a search window from every edge) or within a window of the edge it left by.
+// Out of view, a candidate deep inside needs oov_interior_confirm_factor x the confirmation PSR:
+// with the factor at 1 both returns are re-acquired; with it out of reach (10) the one inside is
+// never re-acquired while the one at the edge is, as fast as without the factor; at the default
+// (1.5) the target's own look, well matched, is taken back inside too.
+TEST(RedetectOutOfViewTest, DeepInsideNeedsAStrongerConfirmation) {
+  constexpr int kIn = 30, kOut = 40, kStill = 80;
+  const Scene scene({640, 480}, {40.f, 32.f}, CV_8UC1, 3);
+  // Returns the frames after the return until a measurement with IoU > 0.5 (-1: never), and
+  // whether a measurement came while the target was away.
+  auto run = [&](const TargetState& back, const TrackerOptions& options, bool* false_measurement) {
+    auto backend = kernels::CreateBackend({"cpu"});
+    EXPECT_TRUE(backend.ok());
+    auto tracker = Tracker::Create(options, std::shared_ptr<kernels::Backend>(std::move(*backend)));
+    EXPECT_TRUE(tracker.ok()) << tracker.status();
+    if (!tracker.ok()) return -2;
+    auto state = [&](int t) {
+      if (t >= kIn + kOut) return back;
+      return TargetState{{470.f + 7.f * static_cast<float>(t), 240.f}, 1.f};  // x > 660: out
+    };
+    EXPECT_TRUE((*tracker)->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
+    *false_measurement = false;
+    bool left = false;
+    for (int t = 1; t < kIn + kOut + kStill; ++t) {
+      const bool away = t >= kIn && t < kIn + kOut;
+      const auto r = (*tracker)->Update(scene.Render(state(t), t, !away));
+      EXPECT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
+      if (!r.ok()) return -2;
+      if (std::getenv("WINGMAN_TEST_VERBOSE") != nullptr) {
+        std::printf("%3d %-12s %7.1f %7.1f psr %6.2f\n", t, TrackStatusName(r->status), r->box.x,
+                    r->box.y, r->psr);
+      }
+      if (away && r->status == TrackStatus::kAbsent) left = true;
+      if (away && t >= kIn + 5 && HasMeasurement(r->status)) *false_measurement = true;
+      if (t >= kIn + kOut && HasMeasurement(r->status) && IoU(r->box, scene.Box(back)) > 0.5f) {
+        EXPECT_TRUE(left) << "the tracker never saw the target leave the view";
+        return t - (kIn + kOut);
+      }
+    }
+    return -1;
+  };
+  const TargetState inside{{470.f, 240.f}, 1.f};  // 170 px from the edge it left by
+  const TargetState edge{{595.f, 240.f}, 1.f};    // 45 px from it (a window: 76 px)
+  TrackerOptions plain;
+  plain.oov_interior_confirm_factor = 1.f;
+  TrackerOptions strict;
+  strict.oov_interior_confirm_factor = 10.f;
+  bool false_measurement = true;
+  const int plain_inside = run(inside, plain, &false_measurement);
+  EXPECT_FALSE(false_measurement);
+  const int strict_inside = run(inside, strict, &false_measurement);
+  EXPECT_FALSE(false_measurement);
+  // The default's factor (1.5) still lets the target's own look, matched well, back inside.
+  const int default_inside = run(inside, TrackerOptions{}, &false_measurement);
+  EXPECT_FALSE(false_measurement);
+  const int plain_edge = run(edge, plain, &false_measurement);
+  const int strict_edge = run(edge, strict, &false_measurement);
+  EXPECT_FALSE(false_measurement);
+  std::printf(
+      "[ OOV      ] inside: %d frames (factor 1), %d (10), %d (default); at the edge: "
+      "%d, %d\n",
+      plain_inside, strict_inside, default_inside, plain_edge, strict_edge);
+  EXPECT_GE(plain_inside, 0) << "not re-acquired inside: the scene does not test the factor";
+  EXPECT_EQ(strict_inside, -1);
+  EXPECT_GE(default_inside, 0);
+  EXPECT_GE(plain_edge, 0);
+  EXPECT_EQ(strict_edge, plain_edge);
+}
+
 TEST(RedetectOptionsTest, ScalesAndGrowthAreValidated) {
   TrackerOptions o;
   o.redetect_num_scales = 0;
@@ -285,6 +355,9 @@ TEST(RedetectOptionsTest, ScalesAndGrowthAreValidated) {
   o = {};
   o.block_search_max_grid = 17;
   EXPECT_NE(o.Validate().message().find("block_search_max_grid"), std::string::npos);
+  o = {};
+  o.oov_interior_confirm_factor = 0.5f;
+  EXPECT_NE(o.Validate().message().find("oov_interior_confirm_factor"), std::string::npos);
   EXPECT_TRUE(TrackerOptions{}.Validate().ok());
 }
 
