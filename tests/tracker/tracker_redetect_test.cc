@@ -39,20 +39,27 @@ struct Reacquisition {
   bool false_measurement = false;  // a measurement while the target was gone
 };
 
+// A tracker on a CPU backend of its own; null (and a test failure) if either cannot be made.
+std::unique_ptr<Tracker> CpuTracker(const TrackerOptions& options) {
+  auto backend = kernels::CreateBackend({"cpu"});
+  EXPECT_TRUE(backend.ok()) << backend.status();
+  if (!backend.ok()) return nullptr;
+  auto tracker = Tracker::Create(options, std::shared_ptr<kernels::Backend>(std::move(*backend)));
+  EXPECT_TRUE(tracker.ok()) << tracker.status();
+  return tracker.ok() ? std::move(*tracker) : nullptr;
+}
+
 Reacquisition RunScene(const Scene& scene, TargetState back, const TrackerOptions& options,
                        int flash = -1, std::vector<TrackResult>* results = nullptr) {
   Reacquisition out;
-  auto backend = kernels::CreateBackend({"cpu"});
-  EXPECT_TRUE(backend.ok());
-  auto tracker = Tracker::Create(options, std::shared_ptr<kernels::Backend>(std::move(*backend)));
-  EXPECT_TRUE(tracker.ok()) << tracker.status();
-  if (!tracker.ok()) return out;
+  const std::unique_ptr<Tracker> tracker = CpuTracker(options);
+  if (tracker == nullptr) return out;
   auto state = [&](int t) {
     if (t >= kVisible + kGone) return back;
     const int tt = std::min(t, kVisible - 1);
     return TargetState{{200.f + 1.2f * tt, 180.f + 0.6f * tt}, 1.f};
   };
-  EXPECT_TRUE((*tracker)->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
+  EXPECT_TRUE(tracker->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
   for (int t = 1; t < kVisible + kGone + kBack; ++t) {
     const bool gone = t >= kVisible && t < kVisible + kGone;
     cv::Mat frame = scene.Render(state(t), t, /*draw_target=*/!gone);
@@ -67,7 +74,7 @@ Reacquisition RunScene(const Scene& scene, TargetState back, const TrackerOption
         scene.Render(state(kVisible - 1), t)(box).copyTo(frame(box));
       }
     }
-    const auto r = (*tracker)->Update(frame);
+    const auto r = tracker->Update(frame);
     if (results != nullptr && r.ok()) results->push_back(*r);
     EXPECT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
     if (!r.ok()) return out;
@@ -194,11 +201,8 @@ TEST(RedetectMotionTest, AMovingTargetIsFoundByItsMotion) {
   constexpr int kSeen = 30, kAway = 25, kMoving = 60;
   const TargetState left_at{{150.f, 150.f}, 1.f};
   auto run = [&](const Scene& scene, const TrackerOptions& options, bool* false_measurement) {
-    auto backend = kernels::CreateBackend({"cpu"});
-    EXPECT_TRUE(backend.ok());
-    auto tracker = Tracker::Create(options, std::shared_ptr<kernels::Backend>(std::move(*backend)));
-    EXPECT_TRUE(tracker.ok()) << tracker.status();
-    if (!tracker.ok()) return -2;
+    const std::unique_ptr<Tracker> tracker = CpuTracker(options);
+    if (tracker == nullptr) return -2;
     auto state = [&](int t) {
       if (t < kSeen)
         return TargetState{{left_at.center.x - 1.5f * (kSeen - 1 - t), left_at.center.y}, 1.f};
@@ -206,7 +210,7 @@ TEST(RedetectMotionTest, AMovingTargetIsFoundByItsMotion) {
       const float u = static_cast<float>(t - kSeen - kAway);
       return TargetState{{170.f + u, 215.f + 1.5f * u}, 1.f};
     };
-    EXPECT_TRUE((*tracker)->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
+    EXPECT_TRUE(tracker->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
     for (int t = 1; t < kSeen + kAway + kMoving; ++t) {
       const bool away = t >= kSeen && t < kSeen + kAway;
       cv::Mat frame = scene.Render(state(t), t, !away);
@@ -219,7 +223,7 @@ TEST(RedetectMotionTest, AMovingTargetIsFoundByItsMotion) {
         const cv::Rect box = cv::Rect(scene.Box(other)) & cv::Rect(0, 0, frame.cols, frame.rows);
         scene.Render(other, t)(box).copyTo(frame(box));
       }
-      const auto r = (*tracker)->Update(frame);
+      const auto r = tracker->Update(frame);
       EXPECT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
       if (!r.ok()) return -2;
       if (std::getenv("WINGMAN_TEST_VERBOSE") != nullptr) {
@@ -269,21 +273,18 @@ TEST(RedetectOutOfViewTest, DeepInsideNeedsAStrongerConfirmation) {
   // Returns the frames after the return until a measurement with IoU > 0.5 (-1: never), and
   // whether a measurement came while the target was away.
   auto run = [&](const TargetState& back, const TrackerOptions& options, bool* false_measurement) {
-    auto backend = kernels::CreateBackend({"cpu"});
-    EXPECT_TRUE(backend.ok());
-    auto tracker = Tracker::Create(options, std::shared_ptr<kernels::Backend>(std::move(*backend)));
-    EXPECT_TRUE(tracker.ok()) << tracker.status();
-    if (!tracker.ok()) return -2;
+    const std::unique_ptr<Tracker> tracker = CpuTracker(options);
+    if (tracker == nullptr) return -2;
     auto state = [&](int t) {
       if (t >= kIn + kOut) return back;
       return TargetState{{470.f + 7.f * static_cast<float>(t), 240.f}, 1.f};  // x > 660: out
     };
-    EXPECT_TRUE((*tracker)->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
+    EXPECT_TRUE(tracker->Init(scene.Render(state(0), 0), scene.Box(state(0))).ok());
     *false_measurement = false;
     bool left = false;
     for (int t = 1; t < kIn + kOut + kStill; ++t) {
       const bool away = t >= kIn && t < kIn + kOut;
-      const auto r = (*tracker)->Update(scene.Render(state(t), t, !away));
+      const auto r = tracker->Update(scene.Render(state(t), t, !away));
       EXPECT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
       if (!r.ok()) return -2;
       if (std::getenv("WINGMAN_TEST_VERBOSE") != nullptr) {
