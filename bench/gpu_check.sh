@@ -67,6 +67,12 @@ awk -F, 'NR > 1 && $5 == 25 { key = $3 " " $4; if ($1 == "cpu") cpu[key] = $6; i
   END { for (k in vk) if (k in cpu) printf "  %-22s cpu %10.1f us  vulkan %10.1f us  speed-up %6.2fx\n", k, cpu[k], vk[k], cpu[k] / vk[k];
         printf "  devices: cpu = %s; vulkan = %s\n", dev["cpu"], dev["vulkan"] }' \
   "$OUT/kernel_bench.csv" | sort
+echo
+echo "== batching: cost per patch at batch 25 / at batch 1 (median, same run; < 1: batching pays) =="
+awk -F, 'NR > 1 && ($5 == 1 || $5 == 25) && ($1 == "cpu" || $1 == "vulkan") {
+    key = $1 " " $3 " " $4; if ($5 == 1) one[key] = $6; else many[key] = $6 / 25 }
+  END { for (k in many) if (k in one) printf "  %-30s %10.1f us/patch at 1  %10.1f at 25  ratio %5.2f\n", k, one[k], many[k], many[k] / one[k] }' \
+  "$OUT/kernel_bench.csv" | sort
 if [ -x "$BUILD/bin/wingman-track" ]; then
   # A real tracker's frames (the built-in synthetic flight, colour histograms on), profiled:
   # the host's phases and each shader's device time per frame (not in the bundle: wingman-track
