@@ -6,7 +6,9 @@
 # --json track`, as fast as it goes, range from the box's area), and every per-frame answer is
 # compared with the flight's truth.csv. Per flight: the share of visible frames with a
 # measurement (tracking or uncertain), the median and 90th percentile of the relative range
-# error and of the bearing error (the angle between the true and estimated azimuth/elevation),
+# error, the share of measured frames whose range error is within twice the reported
+# range_sigma_m (95 % for a calibrated Gaussian uncertainty), the median and 90th percentile
+# of the bearing error (the angle between the true and estimated azimuth/elevation),
 # and the frames measured while the leader was not visible. Then the means over the flights.
 #
 #   ./bench/sim_sweep.sh                      # build/release, /tmp/wingman-sim-sweep
@@ -70,12 +72,12 @@ import csv, json, math, statistics, sys
 out, flights = sys.argv[1], [f.split()[0] for f in sys.argv[2:]]
 def pct(v, q):
     return sorted(v)[min(len(v) - 1, int(q * len(v)))] if v else float("nan")
-print(f"{'flight':12s} {'measured':>8s} {'range med':>9s} {'range p90':>9s} "
+print(f"{'flight':12s} {'measured':>8s} {'range med':>9s} {'range p90':>9s} {'in 2 sigma':>10s} "
       f"{'bearing med':>11s} {'bearing p90':>11s} {'absent+box':>10s}")
 rows = []
 for name in flights:
     truth = {int(r["frame"]): r for r in csv.DictReader(open(f"{out}/{name}/truth.csv"))}
-    rel, ang, visible, measured, false = [], [], 0, 0, 0
+    rel, ang, visible, measured, false, covered = [], [], 0, 0, 0, 0
     for line in open(f"{out}/{name}/answers.jsonl"):
         if not line.startswith("{"):
             continue
@@ -91,18 +93,24 @@ for name in flights:
                 measured += 1
                 r = float(t["range_m"])
                 rel.append(abs(a["range_m"] - r) / r)
+                # The reported uncertainty's coverage: within 2 sigma (95 % if calibrated).
+                if abs(a["range_m"] - r) <= 2.0 * (a.get("range_sigma_m") or 0.0):
+                    covered += 1
                 ang.append(math.degrees(math.hypot(a["azimuth_rad"] - float(t["azimuth_rad"]),
                                                    a["elevation_rad"] - float(t["elevation_rad"]))))
         elif has:
             false += 1
     share = measured / max(visible, 1)
     rows.append((share, statistics.median(rel) if rel else float("nan"),
-                 statistics.median(ang) if ang else float("nan"), pct(ang, 0.9), false))
+                 statistics.median(ang) if ang else float("nan"), pct(ang, 0.9), false,
+                 covered, measured))
     print(f"{name:12s} {share:8.3f} {100 * rows[-1][1]:8.2f}% {100 * pct(rel, 0.9):8.1f}% "
+          f"{covered / max(measured, 1):10.3f} "
           f"{rows[-1][2]:10.3f}° {rows[-1][3]:10.2f}° {false:10d}")
 print(f"mean measured {statistics.mean(r[0] for r in rows):.3f} (worst {min(r[0] for r in rows):.3f}); "
       f"median range error {100 * statistics.median(r[1] for r in rows):.2f}%; "
       f"median bearing error {statistics.median(r[2] for r in rows):.3f}°; "
       f"worst bearing p90 {max(r[3] for r in rows):.2f}°; "
-      f"frames measured while not visible {sum(r[4] for r in rows)}")
+      f"frames measured while not visible {sum(r[4] for r in rows)}; "
+      f"range within 2 sigma {sum(r[5] for r in rows) / max(sum(r[6] for r in rows), 1):.3f}")
 EOF

@@ -460,15 +460,17 @@ void PrintResult(const v1::TrackStatus status, uint64_t frame, const v1::Box* bo
     const std::string cams =
         camera.empty() ? std::string()
                        : absl::StrCat("\"camera\":\"", camera, "\",\"active_camera\":\"", active, "\",");
-    std::printf("{\"frame\":%d,%s\"status\":\"%s\",\"box\":%s,\"psr\":%s,\"apce\":%s,\"range_m\":%s,"
-                "\"azimuth_rad\":%s,\"elevation_rad\":%s,\"latency_ms\":%s,\"timestamp_ns\":%lld,"
-                "\"dropped_frames\":%llu}\n",
-                static_cast<int>(frame), cams.c_str(), wingman::TrackStatusText(status).c_str(),
-                box ? BoxJson(*box).c_str() : "null", Num(psr).c_str(), Num(apce).c_str(),
-                rb.valid() ? Num(rb.range_m()).c_str() : "null",
-                rb.valid() ? Num(rb.azimuth_rad()).c_str() : "null",
-                rb.valid() ? Num(rb.elevation_rad()).c_str() : "null", Num(latency_ms).c_str(),
-                static_cast<long long>(timestamp_ns), static_cast<unsigned long long>(dropped));
+    std::printf(
+        "{\"frame\":%d,%s\"status\":\"%s\",\"box\":%s,\"psr\":%s,\"apce\":%s,\"range_m\":%s,"
+        "\"range_sigma_m\":%s,\"azimuth_rad\":%s,\"elevation_rad\":%s,\"latency_ms\":%s,"
+        "\"timestamp_ns\":%lld,\"dropped_frames\":%llu}\n",
+        static_cast<int>(frame), cams.c_str(), wingman::TrackStatusText(status).c_str(),
+        box ? BoxJson(*box).c_str() : "null", Num(psr).c_str(), Num(apce).c_str(),
+        rb.valid() ? Num(rb.range_m()).c_str() : "null",
+        rb.valid() ? Num(rb.range_sigma_m()).c_str() : "null",
+        rb.valid() ? Num(rb.azimuth_rad()).c_str() : "null",
+        rb.valid() ? Num(rb.elevation_rad()).c_str() : "null", Num(latency_ms).c_str(),
+        static_cast<long long>(timestamp_ns), static_cast<unsigned long long>(dropped));
   } else {
     std::string line = absl::StrFormat("frame %4d %-11s", frame, wingman::TrackStatusText(status));
     if (!camera.empty()) {

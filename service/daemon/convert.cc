@@ -110,6 +110,7 @@ absl::StatusOr<TrackerOptions> ToTrackerOptions(const wingman::v1::TrackerOption
   WINGMAN_TAKE(motion_acquire_learning_rate)
   WINGMAN_TAKE(motion_acquire_size_psr)
   WINGMAN_TAKE(oov_interior_confirm_factor)
+  WINGMAN_TAKE(motion_acquire_size_sigma)
 #undef WINGMAN_TAKE
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   return o;

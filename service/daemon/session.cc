@@ -492,6 +492,7 @@ void Session::Process(PendingFrame& item) {
   wingman::v1::RangeBearing* rb = resp.mutable_range_bearing();
   std::optional<cv::Rect2f> box;
   bool uncertain = false;
+  float size_sigma = 0.f;
   if (init) {
     absl::Status s = state.tracker->Init(image, *init);
     if (s.ok()) {
@@ -525,12 +526,14 @@ void Session::Process(PendingFrame& item) {
       resp.set_psr(r->psr);
       resp.set_apce(r->apce);
       resp.set_scale(r->scale);
+      resp.set_size_sigma(r->size_sigma);
       resp.set_tracker_ms(r->time_ms);
       // Only measured boxes become range/bearing answers; a predicted box (lost, re-detecting,
       // absent) is reported as such in the frame result but never as a fresh position.
       if (HasMeasurement(r->status)) {
         box = r->box;
         uncertain = r->status == TrackStatus::kUncertain;
+        size_sigma = r->size_sigma;
       }
     }
   }
@@ -542,7 +545,7 @@ void Session::Process(PendingFrame& item) {
   if (resp.has_box()) *rb->mutable_box() = resp.box();
   if (box) {
     const cv::Rect2d b(box->x, box->y, box->width, box->height);
-    auto est = state.estimator.Update(b, uncertain);
+    auto est = state.estimator.Update(b, uncertain, size_sigma);
     if (est.ok()) {
       rb->set_valid(true);
       FromRangeBearing(*est, rb);

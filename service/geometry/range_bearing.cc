@@ -147,8 +147,13 @@ absl::StatusOr<RangeBearing> ComputeRangeBearing(const CameraModel& camera,
                                                  const RangeBearingOptions& options,
                                                  const RigidTransform& camera_to_body,
                                                  const cv::Rect2d& box, double depth_m,
-                                                 double raw_depth_m, bool uncertain) {
+                                                 double raw_depth_m, bool uncertain,
+                                                 double size_sigma_rel) {
   if (!BoxOk(box)) return BadBox(box);
+  if (!(size_sigma_rel >= 0.0) || !std::isfinite(size_sigma_rel)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("size_sigma_rel ", size_sigma_rel, " must be finite and >= 0"));
+  }
   if (!(depth_m > 0.0) || !std::isfinite(depth_m)) {
     return absl::InvalidArgumentError(absl::StrCat("depth ", depth_m, " must be > 0"));
   }
@@ -167,7 +172,7 @@ absl::StatusOr<RangeBearing> ComputeRangeBearing(const CameraModel& camera,
   const double k = uncertain ? 2.0 : 1.0;
   const NormalizedSize s = MeasureSize(camera, options.size_reference, box);
   const double l_px = s.l_n * s.f;
-  const double rel_z = k * options.size_sigma_px / l_px;
+  const double rel_z = std::hypot(k * options.size_sigma_px / l_px, size_sigma_rel);
   const double sigma_z = depth_m * rel_z;
   const double sigma_xn = k * options.center_sigma_px / camera.fx;
   const double sigma_yn = k * options.center_sigma_px / camera.fy;
@@ -190,16 +195,22 @@ RangeBearingEstimator::RangeBearingEstimator(CameraModel camera, RangeBearingOpt
       options_(options),
       camera_to_body_(std::move(camera_to_body)) {}
 
-absl::StatusOr<RangeBearing> RangeBearingEstimator::Update(const cv::Rect2d& box, bool uncertain) {
+absl::StatusOr<RangeBearing> RangeBearingEstimator::Update(const cv::Rect2d& box, bool uncertain,
+                                                           double size_sigma_rel) {
   absl::StatusOr<double> raw = RawDepth(camera_, options_, box);
   if (!raw.ok()) return raw.status();
+  if (!(size_sigma_rel >= 0.0) || !std::isfinite(size_sigma_rel)) {  // before the history moves
+    return absl::InvalidArgumentError(
+        absl::StrCat("size_sigma_rel ", size_sigma_rel, " must be finite and >= 0"));
+  }
   depths_.push_back(*raw);
   while (static_cast<int>(depths_.size()) > options_.smoothing_frames) depths_.pop_front();
   std::vector<double> sorted(depths_.begin(), depths_.end());
   std::sort(sorted.begin(), sorted.end());
   const size_t m = sorted.size();
   const double median = m % 2 == 1 ? sorted[m / 2] : 0.5 * (sorted[m / 2 - 1] + sorted[m / 2]);
-  return ComputeRangeBearing(camera_, options_, camera_to_body_, box, median, *raw, uncertain);
+  return ComputeRangeBearing(camera_, options_, camera_to_body_, box, median, *raw, uncertain,
+                             size_sigma_rel);
 }
 
 }  // namespace wingman::geometry

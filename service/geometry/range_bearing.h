@@ -16,8 +16,10 @@
 // the last N frames with a box (RangeBearingEstimator; N = 5 by default).
 //
 // Uncertainty: the box center has a standard deviation of center_sigma_px and the measured size
-// of size_sigma_px (both doubled for an uncertain box). First-order propagation:
-//   sigma_z / z = sigma_l / l,  sigma_xn = sigma_c / fx,  sigma_yn = sigma_c / fy,
+// of size_sigma_px (both doubled for an uncertain box); the size may also be off as a whole by
+// the relative standard deviation s that the tracker reports (TrackResult::size_sigma: after a
+// re-acquisition that took the size anew). First-order propagation:
+//   sigma_z / z = sqrt((sigma_l / l)^2 + s^2),  sigma_xn = sigma_c / fx,  sigma_yn = sigma_c / fy,
 //   Cov(P_cam) = J diag(sigma_z^2, sigma_xn^2, sigma_yn^2) J^T with J = d(z x_n, z y_n, z) /
 //   d(z, x_n, y_n); sigma_az = sigma_xn / (1 + x_n^2), sigma_el = sigma_yn / (1 + y_n^2),
 //   sigma_range = range sigma_z / z. The body-frame covariance is R Cov R^T.
@@ -90,12 +92,14 @@ absl::StatusOr<double> RawDepth(const CameraModel& camera, const RangeBearingOpt
                                 const cv::Rect2d& box);
 
 // The estimate for `box` given the depth to use (raw or smoothed; raw_depth_m for
-// raw_range_m). `uncertain` doubles the pixel sigmas. INVALID_ARGUMENT for a bad box or depth.
+// raw_range_m). `uncertain` doubles the pixel sigmas; `size_sigma_rel` is s above (>= 0).
+// INVALID_ARGUMENT for a bad box, depth or size sigma.
 absl::StatusOr<RangeBearing> ComputeRangeBearing(const CameraModel& camera,
                                                  const RangeBearingOptions& options,
                                                  const RigidTransform& camera_to_body,
                                                  const cv::Rect2d& box, double depth_m,
-                                                 double raw_depth_m, bool uncertain);
+                                                 double raw_depth_m, bool uncertain,
+                                                 double size_sigma_rel = 0.0);
 
 // Per-session estimator: keeps the last N raw depths and smooths with their median.
 // Hands a target over from one camera to another of the same body (day <-> thermal): the box
@@ -115,7 +119,8 @@ class RangeBearingEstimator {
                         RigidTransform camera_to_body);
 
   // Adds the box of a new frame and returns its estimate.
-  absl::StatusOr<RangeBearing> Update(const cv::Rect2d& box, bool uncertain);
+  absl::StatusOr<RangeBearing> Update(const cv::Rect2d& box, bool uncertain,
+                                      double size_sigma_rel = 0.0);
   // Forgets the depth history (new target).
   void Reset() { depths_.clear(); }
 

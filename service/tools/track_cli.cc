@@ -230,6 +230,8 @@ const std::vector<TrackerFlag>& TrackerFlags() {
        "H_t's PSR at the track above which its best size is taken", kStatus},
       {"--motion-acquire-probation", &O::motion_acquire_probation,
        "frames it must go on moving before it is reported", kStatus},
+      {"--motion-acquire-size-sigma", &O::motion_acquire_size_sigma,
+       "relative std of an acquisition's size, added to the box's", kStatus},
       {"--long-term", &O::long_term, "the long-term machinery below; off = short-term tracker",
        kStatus},
       {"--apce-drift-ratio", &O::apce_drift_ratio, "drift rule: APCE < ratio x its mean", kStatus},

@@ -107,6 +107,9 @@ absl::Status TrackerOptions::Validate() const {
   if (motion_acquire_probation < 0 || motion_acquire_probation > 1000) {
     return Bad("motion_acquire_probation", motion_acquire_probation, "in [0, 1000]");
   }
+  if (!(motion_acquire_size_sigma >= 0.f && motion_acquire_size_sigma <= 10.f)) {
+    return Bad("motion_acquire_size_sigma", motion_acquire_size_sigma, "in [0, 10]");
+  }
   if (apce_mean_frames < 0 || apce_mean_frames > 100000) {
     return Bad("apce_mean_frames", apce_mean_frames, "in [0, 100000] (0 = all learned frames)");
   }

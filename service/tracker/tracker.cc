@@ -157,6 +157,7 @@ class DsstTracker final : public Tracker {
     lost_ = false;
     out_of_view_ = false;
     frames_lost_ = 0;
+    size_sigma_ = 0.f;
     pending_blocks_.clear();
     sizes_.assign(1, std::sqrt(box.area()));
     trajectory_.assign(1, center_);
@@ -250,6 +251,7 @@ class DsstTracker final : public Tracker {
     }
     result.center = {result.box.x + 0.5f * result.box.width, result.box.y + 0.5f * result.box.height};
     result.scale = scale_;
+    result.size_sigma = size_sigma_;
     result.frames_lost = lost_ ? frames_lost_ : 0;
     result.time_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -552,7 +554,7 @@ class DsstTracker final : public Tracker {
     }
     if (probation_ > 0) {
       // The probation of a motion acquisition: not reported until it is over.
-      if (--probation_ == 0) ReleaseAcquiredFrom();
+      if (--probation_ == 0) AcquisitionFinal();
       result->status = TrackStatus::kRedetecting;
       result->predicted = true;
       result->motion_probation = true;
@@ -1080,7 +1082,7 @@ class DsstTracker final : public Tracker {
     sizes_.assign(1, std::sqrt(TargetSize().area()));
     ResumeAt(f.image.size(), options_.motion_acquire_probation, result);
     acquired_track_ = t.id;
-    if (probation_ == 0) ReleaseAcquiredFrom();
+    if (probation_ == 0) AcquisitionFinal();
     result->motion_acquired = true;
     result->model_updated = true;
     result->box = last_box_;
@@ -1091,6 +1093,14 @@ class DsstTracker final : public Tracker {
   static cv::Size2f OwnSize(const motion::MovingTrack& t) {
     return {std::max(1.f, t.box.width - std::abs(t.velocity.x)),
             std::max(1.f, t.box.height - std::abs(t.velocity.y))};
+  }
+
+  // A motion acquisition passed its probation: the filters it replaced go, and the size it took
+  // (never seen by the old scale filter, which the new one does not correct) adds its
+  // uncertainty to the box's.
+  void AcquisitionFinal() {
+    size_sigma_ = std::hypot(size_sigma_, options_.motion_acquire_size_sigma);
+    ReleaseAcquiredFrom();
   }
 
   // The filters a motion acquisition replaced, once it is final.
@@ -1172,6 +1182,7 @@ class DsstTracker final : public Tracker {
   cv::Point2f center_;      // target center, frame px
   cv::Size2f base_size_;    // target size at scale 1 (the init box), frame px
   float scale_ = 1.f;       // current size / base size
+  float size_sigma_ = 0.f;  // TrackResult::size_sigma
   cv::Size cells_;          // translation grid
   cv::Size2f window_base_;  // search window at scale 1, frame px
   cv::Rect2f last_box_;

@@ -220,6 +220,11 @@ struct TrackerOptions {
   float motion_acquire_aspect_band = 2.f;
   float motion_acquire_learning_rate = 1.f;
   int motion_acquire_probation = 10;
+  // The relative standard deviation of an acquisition's size (TrackResult::size_sigma): measured
+  // 0.26 (RMS of ln(box size / true size) just after the probation) over the six acquisitions
+  // of the dev set and the simulated sets, against 0.095 on frames tracked all along; 0.24 is
+  // what the acquisitions add.
+  float motion_acquire_size_sigma = 0.24f;
   // Template memory (MPBTrack's dynamic templates): up to template_memory_size templates (a
   // filter trained on one frame's sample), one taken at most every template_interval tracked
   // frames whose TS > ts_quality, plus the initial one (the first frame's sample). Templates used
@@ -293,6 +298,11 @@ struct TrackResult {
   cv::Rect2f box;
   cv::Point2f center;    // frame pixels, center of box
   float scale = 1.f;     // target size relative to the initial box
+  // Relative standard deviation of the box's absolute size beyond the measurement noise: 0 from
+  // Init; each motion acquisition that passed its probation adds motion_acquire_size_sigma in
+  // quadrature (its size was taken anew, and the new scale filter follows relative changes from
+  // it). A range from the box's size inherits it (service/geometry: range_sigma_m).
+  float size_sigma = 0.f;
   // Translation response PSR (H_t; while lost, at the prediction; while searching, the best
   // detection of this frame's full-frame search, 0 on frames without one).
   float psr = 0.f;

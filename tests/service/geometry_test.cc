@@ -1,13 +1,14 @@
 // Tests of service/geometry: range/bearing against hand-computed cases (with and without
 // distortion), frame transforms and propagated uncertainty, calibration files, follow-point
 // selection with its fallbacks, and the vision/broadcast fusion rule.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <string>
-
-#include <gtest/gtest.h>
+#include <limits>
 #include <opencv2/core/persistence.hpp>
+#include <string>
 
 #include "service/geometry/camera.h"
 #include "service/geometry/follow.h"
@@ -149,6 +150,40 @@ TEST(RangeBearingTest, UncertaintyPropagatesFromPixelSigmas) {
   EXPECT_NEAR(r->covariance_camera(0, 2), 0.0, 1e-12);
   auto u = est.Update({295.0, 225.0, 50.0, 30.0}, true);
   EXPECT_NEAR(u->range_sigma_m, 0.4, 1e-9);
+}
+
+// The tracker's relative size uncertainty s (after a re-acquisition that took the size anew)
+// adds to the pixel one in quadrature: 50 px, 2 px sigma -> 0.04; with s = 0.3 the relative depth
+// sigma is sqrt(0.04^2 + 0.3^2) at z = 5 m on the axis, the covariance's z variance its square.
+TEST(RangeBearingTest, TrackerSizeUncertaintyAddsInQuadrature) {
+  RangeBearingOptions o = Options(0.5);
+  o.smoothing_frames = 3;
+  RangeBearingEstimator est(Pinhole(), o, {});
+  auto r = est.Update({295.0, 225.0, 50.0, 30.0}, false, 0.3);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const double rel = std::sqrt(0.04 * 0.04 + 0.3 * 0.3);
+  EXPECT_NEAR(r->range_sigma_m, 5.0 * rel, 1e-9);
+  EXPECT_NEAR(r->covariance_camera(2, 2), 25.0 * rel * rel, 1e-9);
+  EXPECT_NEAR(r->azimuth_sigma_rad, 0.002, 1e-12);  // the bearing does not depend on the size
+  // Uncertain doubles only the pixel part.
+  auto u = est.Update({295.0, 225.0, 50.0, 30.0}, true, 0.3);
+  ASSERT_TRUE(u.ok());
+  EXPECT_NEAR(u->range_sigma_m, 5.0 * std::sqrt(0.08 * 0.08 + 0.3 * 0.3), 1e-9);
+  // A bad s is refused before the depth history moves: were the three 2.5 m depths kept, the
+  // median of the last three would be 2.5 m.
+  for (double bad : {-0.1, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    auto b = est.Update({295.0, 225.0, 100.0, 60.0}, false, bad);
+    ASSERT_FALSE(b.ok());
+    EXPECT_EQ(b.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(b.status().message().find("size_sigma_rel"), std::string::npos);
+  }
+  auto again = est.Update({295.0, 225.0, 50.0, 30.0}, false);
+  ASSERT_TRUE(again.ok());
+  EXPECT_NEAR(again->depth_m, 5.0, 1e-9);
+  EXPECT_NEAR(again->range_sigma_m, 0.2, 1e-9);
+  EXPECT_FALSE(ComputeRangeBearing(Pinhole(), Options(0.5), {}, {295.0, 225.0, 50.0, 30.0}, 5.0,
+                                   5.0, false, -1.0)
+                   .ok());
 }
 
 TEST(RangeBearingTest, CameraToBodyTransformMovesPositionAndCovariance) {

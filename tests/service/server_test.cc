@@ -449,6 +449,10 @@ TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
                "oov_interior_confirm_factor");
   req = SessionRequest("x");
+  req.mutable_tracker()->set_motion_acquire_size_sigma(-1.f);
+  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
+               "motion_acquire_size_sigma");
+  req = SessionRequest("x");
   req.set_image_width(5000);
   req.set_image_height(5000);
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kResourceExhausted,

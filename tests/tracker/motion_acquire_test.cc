@@ -42,10 +42,11 @@ void Print(int t, const TrackResult& r, const char* what) {
 
 // The target moves at (1.5, 0.5) px a frame; at frame kTurn its texture is replaced by another
 // one (the same background), and it keeps moving. Returns the first frame with a measurement of
-// IoU > 0.5 after the loss the turn causes, or -1; `wrong` counts measurements with IoU < 0.3.
+// IoU > 0.5 after the loss the turn causes, or -1; `wrong` counts measurements with IoU < 0.3;
+// `size_sigma` gets the last frame's TrackResult::size_sigma (0 on every frame before the turn).
 constexpr int kTurn = 30, kAfter = 70;
 int RunTurn(const Scene& before, const Scene& after, const TrackerOptions& options, int* wrong,
-            int* acquisitions) {
+            int* acquisitions, float* size_sigma) {
   auto tracker = MakeTracker(options);
   if (tracker == nullptr) return -2;
   auto state = [](int t) {
@@ -62,6 +63,8 @@ int RunTurn(const Scene& before, const Scene& after, const TrackerOptions& optio
     if (!r.ok()) return -2;
     Print(t, *r, r->motion_acquired ? "motion acquired" : "");
     *acquisitions += r->motion_acquired;
+    *size_sigma = r->size_sigma;
+    if (t < kTurn) EXPECT_EQ(r->size_sigma, 0.f) << "frame " << t;
     if (!HasMeasurement(r->status)) {
       lost = lost || t >= kTurn;
       continue;
@@ -80,11 +83,13 @@ TEST(MotionAcquireTest, ATargetWhoseLookChangesIsTakenAgainByItsMotion) {
     const Scene after({640, 480}, {44.f, 32.f}, CV_8UC1, seed, /*target_seed=*/seed + 100);
     const TrackerOptions defaults;
     int wrong = 0, acquisitions = 0;
-    const int with = RunTurn(before, after, defaults, &wrong, &acquisitions);
+    float size_sigma = -1.f;
+    const int with = RunTurn(before, after, defaults, &wrong, &acquisitions, &size_sigma);
     TrackerOptions off = defaults;
     off.motion_acquire = false;
     int off_wrong = 0, off_acquisitions = 0;
-    const int without = RunTurn(before, after, off, &off_wrong, &off_acquisitions);
+    float off_size_sigma = -1.f;
+    const int without = RunTurn(before, after, off, &off_wrong, &off_acquisitions, &off_size_sigma);
     std::printf(
         "[ ACQUIRE ] seed %d: the turned target measured again from frame %d with re-acquisition "
         "by motion (%d acquisition), %d without (-1: not in %d frames)\n",
@@ -94,7 +99,10 @@ TEST(MotionAcquireTest, ATargetWhoseLookChangesIsTakenAgainByItsMotion) {
     EXPECT_LE(with - kTurn, 30);
     EXPECT_EQ(acquisitions, 1);
     EXPECT_EQ(wrong, 0) << "a measurement off the target";
+    // The size taken anew adds its uncertainty (one acquisition: exactly the option's).
+    EXPECT_FLOAT_EQ(size_sigma, defaults.motion_acquire_size_sigma);
     EXPECT_EQ(off_acquisitions, 0);
+    EXPECT_EQ(off_size_sigma, 0.f);
     EXPECT_TRUE(without < 0 || without > with + 20)
         << "measured as soon without re-acquisition by motion: the scene does not test it";
   }
@@ -139,6 +147,8 @@ TEST(MotionAcquireTest, AThingThatStopsMovingFailsItsProbationAndTheOldLookRetur
       ASSERT_TRUE(r.ok()) << "frame " << t << ": " << r.status();
       Print(t, *r, r->motion_acquired ? "motion acquired" : "");
       acquisitions += r->motion_acquired;
+      // A failed probation took nothing: the size is the one followed since Init.
+      EXPECT_EQ(r->size_sigma, 0.f) << "frame " << t;
       if (gone && t >= kGone + 6) {
         EXPECT_FALSE(HasMeasurement(r->status))
             << "frame " << t << ": a box while the target is gone, psr " << r->psr;
@@ -229,6 +239,7 @@ TEST(MotionAcquireTest, OptionsAreValidated) {
   bad([](TrackerOptions& o) { o.motion_acquire_probation = -1; }, "motion_acquire_probation");
   bad([](TrackerOptions& o) { o.motion_acquire_size_psr = std::nanf(""); },
       "motion_acquire_size_psr");
+  bad([](TrackerOptions& o) { o.motion_acquire_size_sigma = -0.1f; }, "motion_acquire_size_sigma");
   EXPECT_TRUE(TrackerOptions{}.Validate().ok());
 }
 
