@@ -161,6 +161,7 @@ absl::StatusOr<geometry::RangeBearingOptions> ToRangeBearingOptions(
   if (p.has_smoothing_frames()) o.smoothing_frames = p.smoothing_frames();
   if (p.has_center_sigma_px()) o.center_sigma_px = p.center_sigma_px();
   if (p.has_size_sigma_px()) o.size_sigma_px = p.size_sigma_px();
+  if (p.has_size_sigma_frac()) o.size_sigma_frac = p.size_sigma_frac();
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   return o;
 }

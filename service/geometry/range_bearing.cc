@@ -130,6 +130,10 @@ absl::Status RangeBearingOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("geometry.size_sigma_px = ", size_sigma_px, " must be > 0"));
   }
+  if (!std::isfinite(size_sigma_frac) || size_sigma_frac < 0.0 || size_sigma_frac > 1.0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("geometry.size_sigma_frac = ", size_sigma_frac, " must be in [0, 1]"));
+  }
   return absl::OkStatus();
 }
 
@@ -172,7 +176,8 @@ absl::StatusOr<RangeBearing> ComputeRangeBearing(const CameraModel& camera,
   const double k = uncertain ? 2.0 : 1.0;
   const NormalizedSize s = MeasureSize(camera, options.size_reference, box);
   const double l_px = s.l_n * s.f;
-  const double rel_z = std::hypot(k * options.size_sigma_px / l_px, size_sigma_rel);
+  const double measured = k * std::hypot(options.size_sigma_px / l_px, options.size_sigma_frac);
+  const double rel_z = std::hypot(measured, size_sigma_rel);
   const double sigma_z = depth_m * rel_z;
   const double sigma_xn = k * options.center_sigma_px / camera.fx;
   const double sigma_yn = k * options.center_sigma_px / camera.fy;

@@ -16,9 +16,10 @@
 // the last N frames with a box (RangeBearingEstimator; N = 5 by default).
 //
 // Uncertainty: the box center has a standard deviation of center_sigma_px and the measured size
-// of size_sigma_px (both doubled for an uncertain box); the size may also be off as a whole by
-// the relative standard deviation s that the tracker reports (TrackResult::size_sigma: after a
-// re-acquisition that took the size anew). First-order propagation:
+// l one of sigma_l = sqrt(size_sigma_px^2 + (size_sigma_frac l)^2) (both doubled for an
+// uncertain box); the size may also be off as a whole by the relative standard deviation s that
+// the tracker reports (TrackResult::size_sigma: after a re-acquisition that took the size anew).
+// First-order propagation:
 //   sigma_z / z = sqrt((sigma_l / l)^2 + s^2),  sigma_xn = sigma_c / fx,  sigma_yn = sigma_c / fy,
 //   Cov(P_cam) = J diag(sigma_z^2, sigma_xn^2, sigma_yn^2) J^T with J = d(z x_n, z y_n, z) /
 //   d(z, x_n, y_n); sigma_az = sigma_xn / (1 + x_n^2), sigma_el = sigma_yn / (1 + y_n^2),
@@ -64,6 +65,12 @@ struct RangeBearingOptions {
   int smoothing_frames = 5;      // median over this many raw depths (1..100; 1 = none)
   double center_sigma_px = 1.0;  // box center standard deviation, pixels (> 0)
   double size_sigma_px = 2.0;    // measured size standard deviation, pixels (> 0)
+  // ... and relative to the size (>= 0), in quadrature with the pixels: the tracker's box is off
+  // by a few percent beyond pixel noise (its scale steps, slow drift). 0.04: on the 16 simulated
+  // flights of bench/sim_sweep.sh 96.5 % of the measured ranges fall within 2 range sigmas
+  // (90.0 % with the pixels alone; 81.6 % against 74.8 % on six other flights, two of which
+  // track a box ~20 % off the leader's size for most of their frames).
+  double size_sigma_frac = 0.04;
 
   // INVALID_ARGUMENT naming the bad field (target size not finite or <= 0, ...).
   absl::Status Validate() const;

@@ -138,7 +138,9 @@ TEST(RangeBearingTest, MedianSmoothingRejectsAnOutlier) {
 
 TEST(RangeBearingTest, UncertaintyPropagatesFromPixelSigmas) {
   // On the axis at 5 m with l = 50 px: sigma_z = 5 * 2 / 50 = 0.2 m; sigma_x = 5 * 1 / 500.
-  RangeBearingEstimator est(Pinhole(), Options(0.5), {});
+  RangeBearingOptions o = Options(0.5);
+  o.size_sigma_frac = 0.0;  // the pixels alone (the relative part: below)
+  RangeBearingEstimator est(Pinhole(), o, {});
   auto r = est.Update({295.0, 225.0, 50.0, 30.0}, false);
   ASSERT_TRUE(r.ok());
   EXPECT_NEAR(r->range_sigma_m, 0.2, 1e-9);
@@ -152,12 +154,34 @@ TEST(RangeBearingTest, UncertaintyPropagatesFromPixelSigmas) {
   EXPECT_NEAR(u->range_sigma_m, 0.4, 1e-9);
 }
 
+// The size's relative sigma (default 0.04) joins the pixels' in quadrature, both doubled while
+// uncertain: 50 px -> sqrt(0.04^2 + 0.04^2) of 5 m; 200 px (1.25 m) -> sqrt(0.01^2 + 0.04^2).
+TEST(RangeBearingTest, SizeSigmaHasARelativePart) {
+  RangeBearingEstimator est(Pinhole(), Options(0.5), {});
+  EXPECT_DOUBLE_EQ(RangeBearingOptions{}.size_sigma_frac, 0.04);
+  auto r = est.Update({295.0, 225.0, 50.0, 30.0}, false);
+  ASSERT_TRUE(r.ok());
+  EXPECT_NEAR(r->range_sigma_m, 5.0 * std::hypot(0.04, 0.04), 1e-9);
+  auto u = est.Update({295.0, 225.0, 50.0, 30.0}, true);
+  EXPECT_NEAR(u->range_sigma_m, 5.0 * std::hypot(0.08, 0.08), 1e-9);
+  auto big = est.Update({220.0, 180.0, 200.0, 120.0}, false);
+  ASSERT_TRUE(big.ok());
+  EXPECT_NEAR(big->raw_range_m, 1.25, 1e-9);
+  EXPECT_NEAR(big->range_sigma_m / big->range_m, std::hypot(0.01, 0.04), 1e-9);
+  RangeBearingOptions bad = Options(0.5);
+  bad.size_sigma_frac = -0.01;
+  EXPECT_NE(bad.Validate().message().find("size_sigma_frac"), std::string::npos);
+  bad.size_sigma_frac = std::nan("");
+  EXPECT_FALSE(bad.Validate().ok());
+}
+
 // The tracker's relative size uncertainty s (after a re-acquisition that took the size anew)
 // adds to the pixel one in quadrature: 50 px, 2 px sigma -> 0.04; with s = 0.3 the relative depth
 // sigma is sqrt(0.04^2 + 0.3^2) at z = 5 m on the axis, the covariance's z variance its square.
 TEST(RangeBearingTest, TrackerSizeUncertaintyAddsInQuadrature) {
   RangeBearingOptions o = Options(0.5);
   o.smoothing_frames = 3;
+  o.size_sigma_frac = 0.0;
   RangeBearingEstimator est(Pinhole(), o, {});
   auto r = est.Update({295.0, 225.0, 50.0, 30.0}, false, 0.3);
   ASSERT_TRUE(r.ok()) << r.status();
