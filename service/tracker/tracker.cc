@@ -749,7 +749,7 @@ class DsstTracker final : public Tracker {
       float scale = 1.f;  // the size it was found at, relative to the current one
       float score = 0.f;
       bool moving = false;  // a moving blob's center, tried at this size
-      bool interior = false;  // out of view, found where the target cannot have come back yet
+      bool interior = false;  // out of view, found deep inside (oov_interior_confirm_factor)
     };
     std::vector<Candidate> candidates;
     const float diag = std::hypot(window.size.width, window.size.height);
