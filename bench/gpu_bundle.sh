@@ -40,6 +40,7 @@ OUT="${2:-build/gpu-bundle}"
 BINS=(wingman-kernel-bench vulkan_fft_test vulkan_features_test vulkan_response_test
       vulkan_spectral_test vulkan_backend_test)
 LDSO=ld-linux-x86-64.so.2
+LDCONFIG=$(command -v ldconfig || echo /sbin/ldconfig)  # not on a user's PATH on Debian
 
 rm -rf "$OUT"
 mkdir -p "$OUT/bin" "$OUT/lib"
@@ -57,12 +58,12 @@ done
 # glibc's compatibility stubs, which a GPU driver's libraries may still name: ours, to match the
 # bundled libc (the host's would need their own libc's private symbols).
 for stub in libpthread.so.0 libdl.so.2 librt.so.1; do
-  path=$(ldconfig -p | awk -v n="$stub" '$1 == n && $0 ~ /x86-64/ && !p { print $NF; p = 1 }')
+  path=$("$LDCONFIG" -p | awk -v n="$stub" '$1 == n && $0 ~ /x86-64/ && !p { print $NF; p = 1 }')
   [ -n "$path" ] && cp -Ln "$path" "$OUT/lib/$stub" 2>/dev/null || true
 done
 if [ "$validation" = 1 ]; then
   manifest=/usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json
-  layer=$(ldconfig -p | awk '$1 == "libVkLayer_khronos_validation.so" && !p { print $NF; p = 1 }')
+  layer=$("$LDCONFIG" -p | awk '$1 == "libVkLayer_khronos_validation.so" && !p { print $NF; p = 1 }')
   if [ ! -f "$manifest" ] || [ -z "$layer" ]; then
     echo "gpu_bundle: --validation needs vulkan-validationlayers installed here" >&2
     exit 1
