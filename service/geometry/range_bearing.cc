@@ -49,6 +49,13 @@ NormalizedSize MeasureSize(const CameraModel& camera, SizeReference ref, const c
   return w.l_n >= h.l_n ? w : h;
 }
 
+// The tracker's relative size sigma (TrackResult::size_sigma): finite and >= 0.
+absl::Status CheckSizeSigma(double size_sigma_rel) {
+  if (size_sigma_rel >= 0.0 && std::isfinite(size_sigma_rel)) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrCat("size_sigma_rel ", size_sigma_rel, " must be finite and >= 0"));
+}
+
 }  // namespace
 
 double CalibrationTargetSize(const Calibration& calibration, SizeReference reference) {
@@ -154,10 +161,7 @@ absl::StatusOr<RangeBearing> ComputeRangeBearing(const CameraModel& camera,
                                                  double raw_depth_m, bool uncertain,
                                                  double size_sigma_rel) {
   if (!BoxOk(box)) return BadBox(box);
-  if (!(size_sigma_rel >= 0.0) || !std::isfinite(size_sigma_rel)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("size_sigma_rel ", size_sigma_rel, " must be finite and >= 0"));
-  }
+  if (absl::Status st = CheckSizeSigma(size_sigma_rel); !st.ok()) return st;
   if (!(depth_m > 0.0) || !std::isfinite(depth_m)) {
     return absl::InvalidArgumentError(absl::StrCat("depth ", depth_m, " must be > 0"));
   }
@@ -204,10 +208,8 @@ absl::StatusOr<RangeBearing> RangeBearingEstimator::Update(const cv::Rect2d& box
                                                            double size_sigma_rel) {
   absl::StatusOr<double> raw = RawDepth(camera_, options_, box);
   if (!raw.ok()) return raw.status();
-  if (!(size_sigma_rel >= 0.0) || !std::isfinite(size_sigma_rel)) {  // before the history moves
-    return absl::InvalidArgumentError(
-        absl::StrCat("size_sigma_rel ", size_sigma_rel, " must be finite and >= 0"));
-  }
+  // Before the depth history moves.
+  if (absl::Status st = CheckSizeSigma(size_sigma_rel); !st.ok()) return st;
   depths_.push_back(*raw);
   while (static_cast<int>(depths_.size()) > options_.smoothing_frames) depths_.pop_front();
   std::vector<double> sorted(depths_.begin(), depths_.end());

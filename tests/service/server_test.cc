@@ -2,17 +2,7 @@
 // wingman::Client: sessions, streaming results, queries, the watch stream, follow waypoints, two
 // sessions at once, a client cancelled mid-stream, every bad input answered with its status
 // while another session keeps tracking, health and reflection.
-#include <atomic>
-#include <chrono>
-#include <cmath>
-#include <filesystem>
-#include <fstream>
-#include <iterator>
-#include <sstream>
-#include <memory>
-#include <string>
-#include <thread>
-#include <vector>
+#include "service/daemon/server.h"
 
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/dynamic_message.h>
@@ -23,14 +13,27 @@
 #include <grpcpp/security/credentials.h>
 #include <grpcpp/support/byte_buffer.h>
 #include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/match.h"
 #include "client/client.h"
 #include "service/daemon/log.h"
 #include "service/daemon/scheduling.h"
-#include "service/daemon/server.h"
 #include "service/sequence/metrics.h"
 #include "tests/service/in_process_server.h"
 #include "tests/service/test_frames.h"
@@ -420,38 +423,30 @@ TEST_F(ServerTest, BadInputsAreRejectedWhileAnotherSessionKeepsTracking) {
   req = SessionRequest("x");
   req.set_calibration_file("/nonexistent/calibration.yaml");
   ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument, "not found");
-  req = SessionRequest("x");
-  req.mutable_tracker()->set_learning_rate(2.f);
-  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
-               "learning_rate");
-  req = SessionRequest("x");
-  req.mutable_tracker()->set_block_grid(0);  // the long-term options are in the API too
-  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
-               "block_grid");
-  req = SessionRequest("x");
-  req.mutable_tracker()->set_gated_learning_factor(1.5f);
-  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
-               "gated_learning_factor");
-  req = SessionRequest("x");
-  req.mutable_tracker()->set_motion_scale(0.f);  // the moving-object cue's options too
-  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
-               "motion_scale");
-  req = SessionRequest("x");
-  req.mutable_tracker()->set_motion_acquire_frames(1);  // and re-acquisition by motion's
-  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
-               "motion_acquire_frames");
-  req = SessionRequest("x");
-  req.mutable_tracker()->set_motion_acquire_aspect_band(0.5f);
-  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
-               "motion_acquire_aspect_band");
-  req = SessionRequest("x");
-  req.mutable_tracker()->set_oov_interior_confirm_factor(0.5f);
-  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
-               "oov_interior_confirm_factor");
-  req = SessionRequest("x");
-  req.mutable_tracker()->set_motion_acquire_size_sigma(-1.f);
-  ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument,
-               "motion_acquire_size_sigma");
+  // Out-of-range options name their field: the short-term ones, the long-term ones, the
+  // moving-object cue's, re-acquisition by motion's and the geometry's are all in the API.
+  const std::vector<std::pair<std::function<void(v1::OpenSessionRequest*)>, std::string>> options =
+      {
+          {[](auto* r) { r->mutable_tracker()->set_learning_rate(2.f); }, "learning_rate"},
+          {[](auto* r) { r->mutable_tracker()->set_block_grid(0); }, "block_grid"},
+          {[](auto* r) { r->mutable_tracker()->set_gated_learning_factor(1.5f); },
+           "gated_learning_factor"},
+          {[](auto* r) { r->mutable_tracker()->set_motion_scale(0.f); }, "motion_scale"},
+          {[](auto* r) { r->mutable_tracker()->set_motion_acquire_frames(1); },
+           "motion_acquire_frames"},
+          {[](auto* r) { r->mutable_tracker()->set_motion_acquire_aspect_band(0.5f); },
+           "motion_acquire_aspect_band"},
+          {[](auto* r) { r->mutable_tracker()->set_oov_interior_confirm_factor(0.5f); },
+           "oov_interior_confirm_factor"},
+          {[](auto* r) { r->mutable_tracker()->set_motion_acquire_size_sigma(-1.f); },
+           "motion_acquire_size_sigma"},
+          {[](auto* r) { r->mutable_geometry()->set_size_sigma_frac(-0.1); }, "size_sigma_frac"},
+      };
+  for (const auto& [set, field] : options) {
+    req = SessionRequest("x");
+    set(&req);
+    ExpectStatus(client_->OpenSession(req).status(), absl::StatusCode::kInvalidArgument, field);
+  }
   req = SessionRequest("x");
   req.set_image_width(5000);
   req.set_image_height(5000);
