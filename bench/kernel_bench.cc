@@ -18,7 +18,8 @@
 //              tracker calls: DetectTranslationAndScale), in one call over the targets
 //   cameras    the same for `batch` targets on `batch` frames of their own (several cameras or
 //              sessions sharing one backend, DetectTranslationAndScaleFrames)
-// plus the CPU FFT alternatives (backend "cpu-eigen": Eigen's FFT, the same transform).
+// plus the CPU FFT alternatives to the CPU backend's own (kernels/cpu/fft_cpu.h), the same
+// transform: backend "cpu-opencv" (OpenCV's cv::dft) and "cpu-eigen" (Eigen's FFT).
 //
 // --dispatch-csv FILE also runs detect, scale, frame and cameras on a second Vulkan backend with
 // timestamp queries and breaks each step's device time down by dispatch (median over the runs
@@ -49,6 +50,7 @@
 #include "absl/strings/str_cat.h"
 #include "kernels/backend.h"
 #include "kernels/cpu/backend_cpu.h"
+#include "kernels/cpu/fft_cpu.h"
 #include "kernels/cpu/fhog_cpu.h"
 #include "kernels/cpu/patch_cpu.h"
 #include "kernels/cpu/spectral_cpu.h"
@@ -270,8 +272,21 @@ class Bench {
         planes[c].create(size, size, CV_32FC1);
         cv::randu(planes[c], -1.f, 1.f);
       }
-      cv::Mat spectrum;
+      // The CPU backend's transform (kernels/cpu/fft_cpu.h): channel pairs as one complex map.
+      kernels::cpu::Fft2d own(size, size);
+      std::vector<float> spec_a(2 * static_cast<std::size_t>(n)), spec_b(spec_a.size());
       Add("cpu", "fft", size, batch, Time([&] {
+            for (int i = 0; i < batch; ++i) {
+              for (int c = 0; c + 1 < channels; c += 2) {
+                own.ForwardRealPair(planes[c].ptr<float>(), planes[c + 1].ptr<float>(),
+                                    spec_a.data(), spec_b.data());
+              }
+            }
+            return true;
+          }, budget));
+      // The alternatives: OpenCV's dft (the CPU backend's transform until it was replaced)...
+      cv::Mat spectrum;
+      Add("cpu-opencv", "fft", size, batch, Time([&] {
             for (int i = 0; i < batch; ++i) {
               for (int c = 0; c < channels; ++c) {
                 cv::dft(planes[c], spectrum, cv::DFT_COMPLEX_OUTPUT);
@@ -279,7 +294,7 @@ class Bench {
             }
             return true;
           }, budget));
-      // The alternative: Eigen's FFT (kissfft, MPL-2.0), rows then columns.
+      // ... and Eigen's FFT (kissfft, MPL-2.0), rows then columns.
       Eigen::FFT<float> eigen_fft;
       std::vector<std::complex<float>> line(size), out_line(size), image(n);
       Add("cpu-eigen", "fft", size, batch, Time([&] {

@@ -3,6 +3,7 @@ add_library(wingman_kernels
   backend.cc
   batching.cc
   cpu/backend_cpu.cc
+  cpu/fft_cpu.cc
   cpu/fhog_cpu.cc
   cpu/histogram_cpu.cc
   cpu/patch_cpu.cc
@@ -16,6 +17,9 @@ wingman_warnings(wingman_kernels)
 # The per-pixel loops (fHOG's branch-free orientation binning, sampling) need -O3's vectorizer;
 # wingman-cpu-bench's BM_Fhog measures them (README). Debug builds stay unoptimized.
 target_compile_options(wingman_kernels PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
+# The FFT is optimized in Debug builds too (the sanitizer preset): unoptimized, its butterflies
+# are 4x slower than the cv::dft it replaced, which comes optimized from the system.
+set_source_files_properties(cpu/fft_cpu.cc PROPERTIES COMPILE_OPTIONS $<$<CONFIG:Debug>:-O2>)
 
 # The Vulkan compute layer (context, buffers, pipelines, recorder) and its kernels; the shaders
 # are compiled in shaders/ and embedded. Not built in the CPU-only mode (WINGMAN_VULKAN=OFF).

@@ -1,4 +1,4 @@
-// The CPU backend: the reference implementation of kernels::Backend (cv::dft FFTs, fHOG of
+// The CPU backend: the reference implementation of kernels::Backend (its own FFT, fHOG of
 // voc-release5, bilinear patch sampling). Single-threaded by design: on two cores a second
 // thread for patches of this size costs more in hand-over than it saves (FACTS.md).
 #ifndef WINGMAN_KERNELS_CPU_BACKEND_CPU_H_

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <complex>
 
+#include "kernels/cpu/fft_cpu.h"
 #include "kernels/cpu/parallel_cpu.h"
 
 namespace wingman::kernels::cpu {
@@ -79,8 +80,9 @@ cv::Mat GaussianLabelSpectrum2D(const cv::Size& size, float sigma) {
       label.at<float>(y, x) = std::exp(inv * static_cast<float>(dx * dx + dy * dy));
     }
   }
-  cv::Mat spectrum;
-  cv::dft(label, spectrum, cv::DFT_COMPLEX_OUTPUT);
+  cv::Mat spectrum(size, CV_32FC2);
+  ThreadFft2d(size.height, size.width)
+      .ForwardRealPair(label.ptr<float>(), nullptr, spectrum.ptr<float>(), nullptr);
   return spectrum;
 }
 
@@ -91,8 +93,8 @@ cv::Mat GaussianLabelSpectrum1D(int n, float sigma) {
     const float d = static_cast<float>(i) - mid;
     label.at<float>(0, i) = std::exp(-0.5f * d * d / (sigma * sigma));
   }
-  cv::Mat spectrum;
-  cv::dft(label, spectrum, cv::DFT_COMPLEX_OUTPUT | cv::DFT_ROWS);
+  cv::Mat spectrum(1, n, CV_32FC2);
+  ThreadFftRows(n).ForwardReal(label.ptr<float>(), 1, spectrum.ptr<float>());
   return spectrum;
 }
 
@@ -205,12 +207,25 @@ void TranslationFilterCpu::Transform(const FeatureMap& features, std::vector<cv:
                                      bool parallel) const {
   CV_Assert(features.rows == spec_.cells.height && features.cols == spec_.cells.width);
   spectra->resize(features.channels);
-  ParallelFor(features.channels, parallel, [&](int begin, int end) {
-    cv::Mat windowed(spec_.cells, CV_32FC1);
-    for (int c = begin; c < end; ++c) {
-      const cv::Mat plane(spec_.cells, CV_32FC1, const_cast<float*>(features.channel(c)));
-      cv::multiply(plane, window_, windowed);
-      cv::dft(windowed, (*spectra)[c], cv::DFT_COMPLEX_OUTPUT);
+  for (cv::Mat& s : *spectra) s.create(spec_.cells, CV_32FC2);
+  // Channels 2p and 2p + 1 as one complex transform (kernels/cpu/fft_cpu.h).
+  const int n = spec_.cells.area();
+  const int pairs = (features.channels + 1) / 2;
+  ParallelFor(pairs, parallel, [&](int begin, int end) {
+    Fft2d& fft = ThreadFft2d(spec_.cells.height, spec_.cells.width);
+    std::vector<float> windowed(2 * static_cast<std::size_t>(n));
+    const float* w = window_.ptr<float>();
+    for (int p = begin; p < end; ++p) {
+      const int c = 2 * p;
+      const bool second = c + 1 < features.channels;
+      for (int k = 0; k < (second ? 2 : 1); ++k) {
+        const float* plane = features.channel(c + k);
+        float* out = windowed.data() + static_cast<std::size_t>(k) * n;
+        for (int i = 0; i < n; ++i) out[i] = plane[i] * w[i];
+      }
+      fft.ForwardRealPair(windowed.data(), second ? windowed.data() + n : nullptr,
+                          (*spectra)[c].ptr<float>(),
+                          second ? (*spectra)[c + 1].ptr<float>() : nullptr);
     }
   });
 }
@@ -244,7 +259,9 @@ void TranslationFilterCpu::Respond(const std::vector<cv::Mat>& spectra, cv::Mat*
   }
   const float* b = den_.ptr<float>();
   for (int i = 0; i < n; ++i) g[i] /= (b[i] + spec_.lambda);  // eq. 7
-  cv::dft(acc, *response, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  response->create(spec_.cells, CV_32FC1);
+  ThreadFft2d(spec_.cells.height, spec_.cells.width)
+      .InverseToReal(acc.ptr<float>(), response->ptr<float>());
 }
 
 TranslationFilterState TranslationFilterCpu::State() const {
@@ -294,7 +311,8 @@ void ScaleFilterCpu::Transform(const cv::Mat& samples, cv::Mat* spectrum) const 
     float* row = windowed.ptr<float>(r);
     for (int n = 0; n < spec_.num_scales; ++n) row[n] *= window_[n];
   }
-  cv::dft(windowed, *spectrum, cv::DFT_ROWS | cv::DFT_COMPLEX_OUTPUT);
+  spectrum->create(dim_, spec_.num_scales, CV_32FC2);
+  ThreadFftRows(spec_.num_scales).ForwardReal(windowed.ptr<float>(), dim_, spectrum->ptr<float>());
 }
 
 void ScaleFilterCpu::Update(const cv::Mat& spectrum, float learning_rate) {
@@ -324,7 +342,8 @@ void ScaleFilterCpu::Respond(const cv::Mat& spectrum, cv::Mat* response) const {
   }
   const float* b = den_.ptr<float>();
   for (int n = 0; n < s; ++n) g[n] /= (b[n] + spec_.lambda);
-  cv::dft(acc, *response, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE | cv::DFT_ROWS);
+  response->create(1, s, CV_32FC1);
+  ThreadFftRows(s).InverseToReal(acc.ptr<float>(), 1, response->ptr<float>());
 }
 
 }  // namespace wingman::kernels::cpu

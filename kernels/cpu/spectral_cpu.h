@@ -1,6 +1,7 @@
-// The correlation-filter math on the CPU (cv::dft): DSST's multichannel translation filter
-// (SPEC eqs. 4, 6, 7), the 1-D scale filter, and the response reductions (sub-cell peak, PSR,
-// APCE). These functions are the reference the Vulkan kernels are tested against.
+// The correlation-filter math on the CPU (transforms: kernels/cpu/fft_cpu.h): DSST's multichannel
+// translation filter (SPEC eqs. 4, 6, 7), the 1-D scale filter, and the response reductions
+// (sub-cell peak, PSR, APCE). These functions are the reference the Vulkan kernels are tested
+// against.
 #ifndef WINGMAN_KERNELS_CPU_SPECTRAL_CPU_H_
 #define WINGMAN_KERNELS_CPU_SPECTRAL_CPU_H_
 

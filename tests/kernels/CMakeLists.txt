@@ -1,6 +1,7 @@
 # Tests of the compute kernels against references (hand computations, a transcription of
 # voc-release5, OpenCV) and of the CPU backend's contract.
 wingman_test(kernels_fhog_test SOURCES fhog_test.cc fhog_reference.cc LIBS wingman_kernels)
+wingman_test(kernels_fft_test SOURCES fft_test.cc LIBS wingman_kernels)
 wingman_test(kernels_spectral_test SOURCES spectral_test.cc LIBS wingman_kernels)
 wingman_test(kernels_patch_test SOURCES patch_test.cc LIBS wingman_kernels)
 wingman_test(kernels_backend_test SOURCES backend_test.cc LIBS wingman_kernels)

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +19,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
+#include "service/sequence/metrics.h"
 #include "service/sequence/sequence.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/detector.h"
@@ -64,6 +66,25 @@ std::map<std::string, double> Summary(const std::string& output) {
     if (kv.size() == 2 && absl::SimpleAtod(kv[1], &v)) fields[kv[0]] = v;
   }
   return fields;
+}
+
+// Mean IoU of a run's boxes (OTB layout, NaN for no box: IoU 0) with the ground truth over the
+// `count` frames from `from` that have ground truth.
+double MeanIou(const std::string& boxes_path, const std::string& truth_path, int from, int count) {
+  auto boxes = wingman::sequence::ReadGroundTruthFile(boxes_path);
+  auto truth = wingman::sequence::ReadGroundTruthFile(truth_path);
+  EXPECT_TRUE(boxes.ok() && truth.ok()) << boxes_path << ", " << truth_path;
+  if (!boxes.ok() || !truth.ok()) return 0.0;
+  double sum = 0.0;
+  int scored = 0;
+  for (int i = from; i < static_cast<int>(std::min(boxes->size(), truth->size())) && scored < count;
+       ++i) {
+    if (!(*truth)[i]) continue;
+    sum += (*boxes)[i] ? wingman::eval::IoU(*(*boxes)[i], *(*truth)[i]) : 0.0;
+    ++scored;
+  }
+  EXPECT_EQ(scored, count) << boxes_path;
+  return scored > 0 ? sum / scored : 0.0;
 }
 
 // The generator's scene at 320x240 without the pole, the exit or the look-alike drone.
@@ -155,11 +176,17 @@ TEST_F(TrainBinaryTest, TrainsFromASequenceThenTrackStartsByItself) {
   EXPECT_GE(s["detected_frame"], kAppear) << r.output;
   EXPECT_LE(s["detected_frame"], kAppear + 6) << r.output;
   EXPECT_EQ(s["searching"], s["detected_frame"]) << r.output;
-  // Started by the detector, the tracker does about as well as started from the ground truth on
-  // the target's first frame (the searching frames after it count as lost).
+  // Started by the detector, the tracker follows the target about as well as started from the
+  // ground truth on the target's first frame: over the 40 frames after the detection, the mean
+  // IoU is within 0.1 of the other run's on the same frames. (Not the whole runs' AUCs: a later
+  // loss and re-detection happens in one run or the other by rounding, as tracking bifurcates.)
   const RunResult g = Track("--seq " + *dir_ + "/track --no-video --quiet --out " + out + "_gt");
   ASSERT_EQ(g.exit_code, 0) << g.output;
-  EXPECT_GT(s["auc"], Summary(g.output)["auc"] - 0.1) << r.output << g.output;
+  const int from = static_cast<int>(s["detected_frame"]);
+  const double detected = MeanIou(out + "/boxes.txt", *dir_ + "/track/groundtruth.txt", from, 40);
+  const double started = MeanIou(out + "_gt/boxes.txt", *dir_ + "/track/groundtruth.txt", from, 40);
+  EXPECT_GT(detected, 0.7) << r.output;
+  EXPECT_GT(detected, started - 0.1) << r.output << g.output;
   EXPECT_TRUE(absl::StrContains(r.output, "searching")) << r.output;
   EXPECT_TRUE(absl::StrContains(r.output, "  detected\n")) << r.output;
   EXPECT_TRUE(absl::StrContains(r.output, "detected on frame")) << r.output;
