@@ -1,6 +1,7 @@
 #include "kernels/cpu/fft_cpu.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -10,6 +11,10 @@ namespace wingman::kernels::cpu {
 namespace {
 
 #define WINGMAN_FFT_INLINE inline __attribute__((always_inline))
+// A stage reads one buffer and writes another: its inner loops carry no dependence, which GCC
+// cannot prove for the 8-16 streams of a radix-4/5/8 butterfly (too many for its run-time alias
+// checks, so it would not vectorize them at all).
+#define WINGMAN_FFT_IVDEP _Pragma("GCC ivdep")
 
 // One Stockham stage of radix P over a stage length len = P m. With L = the values that share a
 // twiddle (the stride reached so far times the batch), input (a + r m) L + i and output
@@ -30,6 +35,7 @@ WINGMAN_FFT_INLINE void Radix2(int m, int L, const float* __restrict xr, const f
     float* y1r = y0r + L;
     float* y1i = y0i + L;
     if (a == 0) {
+      WINGMAN_FFT_IVDEP
       for (int i = 0; i < L; ++i) {
         const float ar = x0r[i], ai = x0i[i], br = x1r[i], bi = x1i[i];
         y0r[i] = ar + br;
@@ -39,6 +45,7 @@ WINGMAN_FFT_INLINE void Radix2(int m, int L, const float* __restrict xr, const f
       }
     } else {
       const float w1r = wr[2 * a + 1], w1i = wi[2 * a + 1];
+      WINGMAN_FFT_IVDEP
       for (int i = 0; i < L; ++i) {
         const float ar = x0r[i], ai = x0i[i], br = x1r[i], bi = x1i[i];
         y0r[i] = ar + br;
@@ -46,6 +53,72 @@ WINGMAN_FFT_INLINE void Radix2(int m, int L, const float* __restrict xr, const f
         const float dr = ar - br, di = ai - bi;
         y1r[i] = dr * w1r - di * w1i;
         y1i[i] = dr * w1i + di * w1r;
+      }
+    }
+  }
+}
+
+// Radix 8: a radix-2 step across distance 4 (the odd half times w_8^k), then a radix-4
+// butterfly on each half: the even half gives outputs 0, 2, 4, 6, the odd half 1, 3, 5, 7.
+WINGMAN_FFT_INLINE void Radix8(int m, int L, const float* __restrict xr, const float* __restrict xi,
+                               float* __restrict yr, float* __restrict yi, const float* wr,
+                               const float* wi) {
+  constexpr float kH = 0.70710678118654752440f;  // cos(pi / 4)
+  const std::size_t q = static_cast<std::size_t>(m) * L;
+  for (int a = 0; a < m; ++a) {
+    const std::size_t in = static_cast<std::size_t>(a) * L;
+    const float* x0r = xr + in;
+    const float* x0i = xi + in;
+    const std::size_t out = static_cast<std::size_t>(8 * a) * L;
+    float* y0r = yr + out;
+    float* y0i = yi + out;
+    const float* w_r = wr + 8 * a;
+    const float* w_i = wi + 8 * a;
+    WINGMAN_FFT_IVDEP
+    for (int i = 0; i < L; ++i) {
+      float ar[4], ai[4], br[4], bi[4];
+      for (int k = 0; k < 4; ++k) {
+        const float ur = x0r[k * q + i], ui = x0i[k * q + i];
+        const float vr = x0r[(k + 4) * q + i], vi = x0i[(k + 4) * q + i];
+        ar[k] = ur + vr;
+        ai[k] = ui + vi;
+        br[k] = ur - vr;
+        bi[k] = ui - vi;
+      }
+      // b_k times w_8^k: 1, (1 - i) / sqrt 2, -i, -(1 + i) / sqrt 2.
+      {
+        const float r1 = br[1], i1 = bi[1];
+        br[1] = kH * (r1 + i1);
+        bi[1] = kH * (i1 - r1);
+        const float r2 = br[2];
+        br[2] = bi[2];
+        bi[2] = -r2;
+        const float r3 = br[3], i3 = bi[3];
+        br[3] = kH * (i3 - r3);
+        bi[3] = -kH * (r3 + i3);
+      }
+      float outr[8], outi[8];
+      for (int h = 0; h < 2; ++h) {
+        const float* cr = h == 0 ? ar : br;
+        const float* ci = h == 0 ? ai : bi;
+        const float s02r = cr[0] + cr[2], s02i = ci[0] + ci[2];
+        const float d02r = cr[0] - cr[2], d02i = ci[0] - ci[2];
+        const float s13r = cr[1] + cr[3], s13i = ci[1] + ci[3];
+        const float d13r = cr[1] - cr[3], d13i = ci[1] - ci[3];
+        outr[h] = s02r + s13r;
+        outi[h] = s02i + s13i;
+        outr[h + 2] = d02r + d13i;
+        outi[h + 2] = d02i - d13r;
+        outr[h + 4] = s02r - s13r;
+        outi[h + 4] = s02i - s13i;
+        outr[h + 6] = d02r - d13i;
+        outi[h + 6] = d02i + d13r;
+      }
+      y0r[i] = outr[0];
+      y0i[i] = outi[0];
+      for (int r = 1; r < 8; ++r) {
+        y0r[r * L + i] = outr[r] * w_r[r] - outi[r] * w_i[r];
+        y0i[r * L + i] = outr[r] * w_i[r] + outi[r] * w_r[r];
       }
     }
   }
@@ -77,6 +150,7 @@ WINGMAN_FFT_INLINE void Radix4(int m, int L, const float* __restrict xr, const f
     const float w1r = wr[4 * a + 1], w1i = wi[4 * a + 1];
     const float w2r = wr[4 * a + 2], w2i = wi[4 * a + 2];
     const float w3r = wr[4 * a + 3], w3i = wi[4 * a + 3];
+    WINGMAN_FFT_IVDEP
     for (int i = 0; i < L; ++i) {
       const float s02r = x0r[i] + x2r[i], s02i = x0i[i] + x2i[i];
       const float d02r = x0r[i] - x2r[i], d02i = x0i[i] - x2i[i];
@@ -121,6 +195,7 @@ WINGMAN_FFT_INLINE void Radix3(int m, int L, const float* __restrict xr, const f
     float* y2i = y1i + L;
     const float w1r = wr[3 * a + 1], w1i = wi[3 * a + 1];
     const float w2r = wr[3 * a + 2], w2i = wi[3 * a + 2];
+    WINGMAN_FFT_IVDEP
     for (int i = 0; i < L; ++i) {
       const float tr = x1r[i] + x2r[i], ti = x1i[i] + x2i[i];
       const float dr = x1r[i] - x2r[i], di = x1i[i] - x2i[i];
@@ -173,6 +248,7 @@ WINGMAN_FFT_INLINE void Radix5(int m, int L, const float* __restrict xr, const f
     const float w2r = wr[5 * a + 2], w2i = wi[5 * a + 2];
     const float w3r = wr[5 * a + 3], w3i = wi[5 * a + 3];
     const float w4r = wr[5 * a + 4], w4i = wi[5 * a + 4];
+    WINGMAN_FFT_IVDEP
     for (int i = 0; i < L; ++i) {
       const float t1r = x1r[i] + x4r[i], t1i = x1i[i] + x4i[i];
       const float t2r = x2r[i] + x3r[i], t2i = x2i[i] + x3i[i];
@@ -226,6 +302,7 @@ void RadixGeneric(int p, int m, int L, const float* __restrict xr, const float* 
         const double c = cr[r * p + j], s = ci[r * p + j];
         const float* jr = x0r + j * q;
         const float* ji = x0i + j * q;
+        WINGMAN_FFT_IVDEP
         for (int i = 0; i < L; ++i) {
           accr[i] += jr[i] * c - ji[i] * s;
           acci[i] += jr[i] * s + ji[i] * c;
@@ -235,11 +312,13 @@ void RadixGeneric(int p, int m, int L, const float* __restrict xr, const float* 
       float* outi = yi + static_cast<std::size_t>(p * a + r) * L;
       if (a > 0 && r > 0) {
         const double w_r = wr[p * a + r], w_i = wi[p * a + r];
+        WINGMAN_FFT_IVDEP
         for (int i = 0; i < L; ++i) {
           outr[i] = static_cast<float>(accr[i] * w_r - acci[i] * w_i);
           outi[i] = static_cast<float>(accr[i] * w_i + acci[i] * w_r);
         }
       } else {
+        WINGMAN_FFT_IVDEP
         for (int i = 0; i < L; ++i) {
           outr[i] = static_cast<float>(accr[i]);
           outi[i] = static_cast<float>(acci[i]);
@@ -278,6 +357,9 @@ WINGMAN_FFT_INLINE void RunStagesImpl(int n, const std::vector<int>& radices,
       case 5:
         Radix5(m, L, xr, xi, yr, yi, wr, wi);
         break;
+      case 8:
+        Radix8(m, L, xr, xi, yr, yi, wr, wi);
+        break;
       default:
         RadixGeneric(p, m, L, xr, xi, yr, yi, wr, wi);
         break;
@@ -310,13 +392,17 @@ WINGMAN_FFT_INLINE void TransposeImpl(const float* in, int rows, int cols, int i
   }
 }
 
-// Each kernel twice: for any x86-64, and for AVX2 with FMA (the butterflies then run 8 lanes
-// wide), chosen once by the CPU the process runs on. GCC inlines the bodies above into both.
+// Each kernel twice: for any x86-64 (SSE2, 4 lanes) and for AVX2 (8 lanes), chosen once by the
+// CPU the process runs on. GCC inlines the bodies above into both. FMA is left out on purpose:
+// the butterflies are element-wise, so without fused multiply-adds the two give the same floats
+// bit for bit (FftTest.Avx2AndBaselineAgreeBitForBit), and a track does not depend on the
+// machine's instruction set (with FMA they were 10 % faster and differed in the last bit, which a
+// tracker's bifurcations turn into different tracks).
 #if defined(__x86_64__) && defined(__GNUC__)
 #define WINGMAN_FFT_AVX2 1
 #define WINGMAN_FFT_VARIANTS(name, params, args) \
   void name##Base params { name##Impl args; }    \
-  __attribute__((target("avx2,fma"))) void name##Avx2 params { name##Impl args; }
+  __attribute__((target("avx2"))) void name##Avx2 params { name##Impl args; }
 #else
 #define WINGMAN_FFT_AVX2 0
 #define WINGMAN_FFT_VARIANTS(name, params, args) \
@@ -334,14 +420,16 @@ WINGMAN_FFT_VARIANTS(Transpose,
                       int out_stride),
                      (in, rows, cols, in_stride, out, out_stride))
 
-bool UseAvx2() {
+std::atomic<bool>& Avx2Enabled() {
 #if WINGMAN_FFT_AVX2
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return avx2;
+  static std::atomic<bool> enabled{__builtin_cpu_supports("avx2") != 0};
 #else
-  return false;
+  static std::atomic<bool> enabled{false};
 #endif
+  return enabled;
 }
+
+bool UseAvx2() { return Avx2Enabled().load(std::memory_order_relaxed); }
 
 void RunStages(int n, const std::vector<int>& radices, const std::vector<std::vector<float>>& tw_re,
                const std::vector<std::vector<float>>& tw_im, float* re, float* im, int batch,
@@ -367,14 +455,26 @@ constexpr std::size_t kPad = 80;
 }  // namespace
 
 FftPlan::FftPlan(int n) : n_(n) {
+  // The factors of 2 as radix-8 stages where they can be, the rest as one 4 or 2; an 8 and a 2
+  // become two 4s (one pass less: 128 as 8 x 4 x 4 is 1.1x faster than 8 x 8 x 2).
   int r = n;
-  while (r % 4 == 0) {
-    radices_.push_back(4);
-    r /= 4;
-  }
+  int twos = 0;
   while (r % 2 == 0) {
-    radices_.push_back(2);
+    ++twos;
     r /= 2;
+  }
+  int eights = twos / 3;
+  const int rest = twos % 3;
+  if (rest == 1 && eights > 0) --eights;
+  radices_.assign(eights, 8);
+  if (rest == 2) radices_.push_back(4);
+  if (rest == 1) {
+    if (twos >= 4) {
+      radices_.push_back(4);
+      radices_.push_back(4);
+    } else {
+      radices_.push_back(2);
+    }
   }
   while (r % 3 == 0) {
     radices_.push_back(3);
@@ -551,6 +651,18 @@ void FftRows::InverseToReal(const float* spec, int count, float* out) {
     }
   }
 }
+
+bool FftAvx2Available() {
+#if WINGMAN_FFT_AVX2
+  return __builtin_cpu_supports("avx2") != 0;
+#else
+  return false;
+#endif
+}
+
+bool FftUsesAvx2() { return UseAvx2(); }
+
+void SetFftAvx2(bool enabled) { Avx2Enabled().store(enabled && FftAvx2Available()); }
 
 // ---------------------------------------------------------------- per-thread transforms
 

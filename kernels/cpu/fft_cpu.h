@@ -85,6 +85,13 @@ class FftRows {
   std::vector<float> re_, im_, tmp_re_, tmp_im_;
 };
 
+// The kernels' instruction set: AVX2 where the CPU has it, else baseline x86-64; both give the
+// same results bit for bit. SetFftAvx2(false) runs the baseline kernels anyway (tests,
+// benchmarks); SetFftAvx2(true) returns to AVX2 where it is available.
+bool FftAvx2Available();
+bool FftUsesAvx2();
+void SetFftAvx2(bool enabled);
+
 // This thread's transform of the given size, made on first use and kept.
 Fft2d& ThreadFft2d(int rows, int cols);
 FftRows& ThreadFftRows(int n);

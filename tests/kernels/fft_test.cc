@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <opencv2/core.hpp>
 #include <utility>
 #include <vector>
@@ -121,8 +122,35 @@ TEST(FftRowsTest, MatchesOpenCvRows) {
   }
 }
 
+// The AVX2 kernels and the baseline ones give the same floats (no fused multiply-adds), so a
+// track does not depend on the machine's instruction set.
+TEST(FftTest, Avx2AndBaselineAgreeBitForBit) {
+  if (!FftAvx2Available()) GTEST_SKIP() << "this CPU has no AVX2: only the baseline kernels run";
+  for (const auto& [rows, cols] : {std::pair{64, 64}, std::pair{45, 50}, std::pair{33, 7}}) {
+    const cv::Mat a = RandomMap(rows, cols, 7), b = RandomMap(rows, cols, 8);
+    std::vector<float> avx_a(2 * rows * cols), avx_b(avx_a.size()), base_a(avx_a.size()),
+        base_b(avx_a.size());
+    Fft2d fft(rows, cols);
+    SetFftAvx2(true);
+    ASSERT_TRUE(FftUsesAvx2());
+    fft.ForwardRealPair(a.ptr<float>(), b.ptr<float>(), avx_a.data(), avx_b.data());
+    SetFftAvx2(false);
+    ASSERT_FALSE(FftUsesAvx2());
+    fft.ForwardRealPair(a.ptr<float>(), b.ptr<float>(), base_a.data(), base_b.data());
+    SetFftAvx2(true);
+    EXPECT_EQ(0, std::memcmp(avx_a.data(), base_a.data(), avx_a.size() * sizeof(float)))
+        << rows << " x " << cols;
+    EXPECT_EQ(0, std::memcmp(avx_b.data(), base_b.data(), avx_b.size() * sizeof(float)))
+        << rows << " x " << cols;
+  }
+}
+
 TEST(FftPlanTest, FactorsIntoTheRadices) {
-  EXPECT_EQ(FftPlan(128).radices(), (std::vector<int>{4, 4, 4, 2}));
+  EXPECT_EQ(FftPlan(128).radices(), (std::vector<int>{8, 4, 4}));
+  EXPECT_EQ(FftPlan(64).radices(), (std::vector<int>{8, 8}));
+  EXPECT_EQ(FftPlan(32).radices(), (std::vector<int>{8, 4}));
+  EXPECT_EQ(FftPlan(16).radices(), (std::vector<int>{4, 4}));
+  EXPECT_EQ(FftPlan(2).radices(), (std::vector<int>{2}));
   EXPECT_EQ(FftPlan(60).radices(), (std::vector<int>{4, 3, 5}));
   EXPECT_EQ(FftPlan(33).radices(), (std::vector<int>{3, 11}));
   EXPECT_TRUE(FftPlan(1).radices().empty());
