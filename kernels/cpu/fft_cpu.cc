@@ -521,7 +521,7 @@ Fft2d::Fft2d(int rows, int cols)
       n_(static_cast<std::size_t>(rows) * cols),
       blk_n_(static_cast<std::size_t>(cols) * kRowBlock) {
   // The arrays start at different offsets modulo 4 KiB: on power-of-two sizes a stage's loads
-  // and stores would otherwise alias in the cache (a 1.3x slowdown at 64 x 64).
+  // and stores would otherwise alias in the cache (1.08x slower at 128 x 128).
   const std::size_t stride = n_ + kPad;
   const std::size_t blk_stride = blk_n_ + kPad;
   storage_.assign(4 * stride + 2 * blk_stride + kPad, 0.f);
