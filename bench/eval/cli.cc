@@ -3,6 +3,7 @@
 #include <string>
 
 #include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
@@ -42,7 +43,8 @@ absl::StatusOr<CommandLine> ParseCommandLine(absl::Span<const std::string> args)
       flag = flag.substr(0, eq);
       has_value = true;
     }
-    if (flag != "--data" && flag != "--out" && flag != "--seq" && flag != "--trackers") {
+    if (flag != "--data" && flag != "--out" && flag != "--seq" && flag != "--trackers" &&
+        flag != "--starts") {
       return absl::InvalidArgumentError(absl::StrCat("unknown argument '", args[i], "'"));
     }
     if (!has_value) {
@@ -56,6 +58,13 @@ absl::StatusOr<CommandLine> ParseCommandLine(absl::Span<const std::string> args)
       cl.options.data_dir = value;
     } else if (flag == "--out") {
       cl.options.out_dir = value;
+    } else if (flag == "--starts") {
+      int n = 0;
+      if (!absl::SimpleAtoi(value, &n) || n < 1 || n > kMaxStarts) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "--starts: '", value, "' is not a whole number in [1, ", kMaxStarts, "]"));
+      }
+      cl.options.starts = n;
     } else if (flag == "--seq") {
       if (absl::Status s = AppendNames(flag, value, cl.options.sequences); !s.ok()) return s;
     } else {
@@ -71,7 +80,8 @@ absl::StatusOr<CommandLine> ParseCommandLine(absl::Span<const std::string> args)
 
 std::string Usage() {
   return absl::StrCat(
-      "usage: wingman-eval --data DIR [--seq NAME ...] [--trackers NAME,...] --out DIR\n"
+      "usage: wingman-eval --data DIR [--seq NAME ...] [--trackers NAME,...] [--starts N]\n"
+      "                    --out DIR\n"
       "\n"
       "Runs trackers over OTB/UAV123-layout sequences (<seq>/img/*.jpg|png and\n"
       "<seq>/groundtruth.txt) in one-pass evaluation and writes the reports.\n"
@@ -81,11 +91,18 @@ std::string Usage() {
       "  --trackers LIST    comma-separated, repeatable; default: wingman. Known: ",
       absl::StrJoin(TrackerNames(), ", "),
       "\n"
+      "  --starts N         also run from N - 1 starting boxes moved by +0.001, -0.001,\n"
+      "                     +0.002 px, ... in x and y (default 1: the ground truth only);\n"
+      "                     starts.csv and the summary then give the spread and the mean\n"
+      "                     over the starts, the measure to compare trackers or backends by\n"
+      "                     (one run can sit at either end of a bifurcation)\n"
       "  --out DIR          output directory (created if needed)\n"
       "  --help             this text\n"
       "\n"
       "Outputs in --out: results.csv (tracker,sequence,frames,present_frames,success_auc,\n"
-      "precision20,fps), summary.md, success_plot.png, precision_plot.png and\n"
+      "precision20,fps,lt_precision,lt_recall,lt_f; start 0), summary.md, success_plot.png,\n"
+      "precision_plot.png, with --starts starts.csv (tracker,sequence,start,offset_px,\n"
+      "success_auc,precision20,lt_f) and\n"
       "results/<tracker>/<sequence>.txt (OTB format, 1-based x,y,w,h; NaN where lost).\n"
       "Frames whose ground truth is NaN are not scored; lost frames count as IoU 0 and\n"
       "infinite center error; fps = tracker updates per second of tracker time only.\n"

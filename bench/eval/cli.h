@@ -1,6 +1,6 @@
 // Command line of wingman-eval:
 //
-//   wingman-eval --data DIR [--seq NAME ...] [--trackers NAME,...] --out DIR
+//   wingman-eval --data DIR [--seq NAME ...] [--trackers NAME,...] [--starts N] --out DIR
 //
 // --seq and --trackers take one name or a comma-separated list and may be repeated; every flag
 // also accepts --flag=value.
@@ -28,7 +28,8 @@ struct CommandLine {
 };
 
 // Parses the arguments after the program name. INVALID_ARGUMENT for an unknown flag, a flag
-// without its value, an empty name in a list, or a missing --data / --out. Tracker and sequence
+// without its value, an empty name in a list, --starts not a whole number in [1, kMaxStarts],
+// or a missing --data / --out. Tracker and sequence
 // names are checked later, by ResolveSequences (runner.h).
 absl::StatusOr<CommandLine> ParseCommandLine(absl::Span<const std::string> args);
 

@@ -336,6 +336,90 @@ std::string FormatSummaryMarkdown(absl::Span<const std::string> trackers,
   return md;
 }
 
+std::string FormatStartsCsv(absl::Span<const SequenceRun> start_runs) {
+  std::string csv = absl::StrCat(kStartsCsvHeader, "\n");
+  for (const SequenceRun& r : start_runs) {
+    absl::StrAppend(&csv, absl::StrFormat("%s,%s,%d,%.3f,%.4f,%.4f,%.4f\n", r.tracker, r.sequence,
+                                          r.start, r.start_offset_px, r.score.success_auc,
+                                          r.score.precision20, r.long_term.f));
+  }
+  return csv;
+}
+
+std::string FormatStartsMarkdown(absl::Span<const std::string> trackers,
+                                 absl::Span<const std::string> sequences,
+                                 absl::Span<const SequenceRun> start_runs, int starts) {
+  // auc[tracker][start][sequence]; NaN where that run is missing (it failed).
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::vector<std::vector<double>>> auc(
+      trackers.size(),
+      std::vector<std::vector<double>>(starts, std::vector<double>(sequences.size(), nan)));
+  for (const SequenceRun& r : start_runs) {
+    const auto t = std::find(trackers.begin(), trackers.end(), r.tracker);
+    const auto q = std::find(sequences.begin(), sequences.end(), r.sequence);
+    if (t == trackers.end() || q == sequences.end() || r.start < 0 || r.start >= starts) continue;
+    auc[t - trackers.begin()][r.start][q - sequences.begin()] = r.score.success_auc;
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double sum = 0.0;
+    int n = 0;
+    for (const double x : v) {
+      if (std::isnan(x)) continue;
+      sum += x;
+      ++n;
+    }
+    return n > 0 ? sum / n : std::numeric_limits<double>::quiet_NaN();
+  };
+  auto range = [](const std::vector<double>& v) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const double x : v) {
+      if (std::isnan(x)) continue;
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+    return lo <= hi ? absl::StrFormat("%.3f-%.3f", lo, hi) : std::string("n/a");
+  };
+
+  std::string md = absl::StrFormat(
+      "\n## Starting boxes\n\nEach tracker ran from %d starting boxes: the ground truth (start 0, "
+      "the runs above) and the ground truth moved by",
+      starts);
+  for (int k = 1; k < starts; ++k) {
+    absl::StrAppend(&md, k > 1 ? "," : "", absl::StrFormat(" %+.3f", StartOffsetPx(k)));
+  }
+  absl::StrAppend(&md,
+                  " px in x and in y. A tracker that bifurcates (takes one of two near-equal "
+                  "peaks, is lost or not) moves with such offsets; the mean over the starts is "
+                  "the measure to compare two trackers, builds or backends by.\n\n");
+  absl::StrAppend(&md, "| tracker |");
+  for (int k = 0; k < starts; ++k) absl::StrAppend(&md, absl::StrFormat(" %+.3f |", StartOffsetPx(k)));
+  absl::StrAppend(&md, " mean over starts | range |\n|---|");
+  for (int k = 0; k < starts + 2; ++k) absl::StrAppend(&md, "---:|");
+  absl::StrAppend(&md, "\n");
+  for (size_t t = 0; t < trackers.size(); ++t) {
+    std::vector<double> per_start(starts);
+    for (int k = 0; k < starts; ++k) per_start[k] = mean(auc[t][k]);
+    absl::StrAppend(&md, "| ", trackers[t], " |");
+    for (const double v : per_start) absl::StrAppend(&md, " ", FormatScore(v), " |");
+    absl::StrAppend(&md, " **", FormatScore(mean(per_start)), "** | ", range(per_start), " |\n");
+  }
+  absl::StrAppend(&md, "\nSuccess AUC per sequence, mean over the starts (range):\n\n| sequence |");
+  for (const std::string& t : trackers) absl::StrAppend(&md, " ", t, " |");
+  absl::StrAppend(&md, "\n|---|");
+  for (size_t t = 0; t < trackers.size(); ++t) absl::StrAppend(&md, "---:|");
+  absl::StrAppend(&md, "\n");
+  for (size_t q = 0; q < sequences.size(); ++q) {
+    absl::StrAppend(&md, "| ", sequences[q], " |");
+    for (size_t t = 0; t < trackers.size(); ++t) {
+      std::vector<double> v(starts);
+      for (int k = 0; k < starts; ++k) v[k] = auc[t][k][q];
+      absl::StrAppend(&md, " ", FormatScore(mean(v)), " (", range(v), ") |");
+    }
+    absl::StrAppend(&md, "\n");
+  }
+  return md;
+}
+
 cv::Mat DrawSuccessPlot(absl::Span<const TrackerSummary> summaries) {
   PlotSpec spec;
   spec.title = "Success plots of OPE";
@@ -377,7 +461,8 @@ absl::Status WriteOtbResultFile(const std::string& path, absl::Span<const Option
 
 absl::Status WriteReports(const std::string& out_dir, absl::Span<const std::string> trackers,
                           absl::Span<const std::string> sequences,
-                          absl::Span<const SequenceRun> runs) {
+                          absl::Span<const SequenceRun> runs,
+                          absl::Span<const SequenceRun> start_runs, int starts) {
   const fs::path out(out_dir);
   std::error_code ec;
   fs::create_directories(out, ec);
@@ -387,11 +472,15 @@ absl::Status WriteReports(const std::string& out_dir, absl::Span<const std::stri
       !s.ok()) {
     return s;
   }
-  if (absl::Status s = WriteTextFile((out / "summary.md").string(),
-                                     FormatSummaryMarkdown(trackers, sequences, runs));
-      !s.ok()) {
-    return s;
+  std::string summary = FormatSummaryMarkdown(trackers, sequences, runs);
+  if (starts > 1) {
+    absl::StrAppend(&summary, FormatStartsMarkdown(trackers, sequences, start_runs, starts));
+    if (absl::Status s = WriteTextFile((out / "starts.csv").string(), FormatStartsCsv(start_runs));
+        !s.ok()) {
+      return s;
+    }
   }
+  if (absl::Status s = WriteTextFile((out / "summary.md").string(), summary); !s.ok()) return s;
   const std::vector<TrackerSummary> summaries = Summarize(trackers, runs);
   if (absl::Status s = WritePng((out / "success_plot.png").string(), DrawSuccessPlot(summaries));
       !s.ok()) {

@@ -6,6 +6,9 @@
 //   <out>/success_plot.png               success rate vs overlap threshold, AUC in the legend
 //   <out>/precision_plot.png             precision vs location error threshold 0..50 px
 //   <out>/results/<tracker>/<seq>.txt    per-frame boxes, OTB format (see WriteOtbResultFile)
+//   <out>/starts.csv                     with several starts: one row per tracker, sequence and
+//                                        start (kStartsCsvHeader); summary.md then ends with
+//                                        the spread over the starts
 //
 // Curves and means per tracker are over the sequences it ran on, every sequence weighted equally.
 #ifndef WINGMAN_BENCH_EVAL_REPORT_H_
@@ -26,6 +29,10 @@ namespace wingman::eval {
 inline constexpr char kResultsCsvHeader[] =
     "tracker,sequence,frames,present_frames,success_auc,precision20,fps,lt_precision,lt_recall,"
     "lt_f";
+
+// Header line of starts.csv (no newline).
+inline constexpr char kStartsCsvHeader[] =
+    "tracker,sequence,start,offset_px,success_auc,precision20,lt_f";
 
 // One tracker's results averaged over the sequences it ran on.
 struct TrackerSummary {
@@ -58,6 +65,15 @@ std::string FormatSummaryMarkdown(absl::Span<const std::string> trackers,
                                   absl::Span<const std::string> sequences,
                                   absl::Span<const SequenceRun> runs);
 
+// starts.csv text: the header, then one row per run (every start), in the given order.
+std::string FormatStartsCsv(absl::Span<const SequenceRun> start_runs);
+
+// The summary.md section on the starts: per tracker the mean AUC over sequences from each start,
+// their mean and range; per sequence each tracker's mean over the starts and its range.
+std::string FormatStartsMarkdown(absl::Span<const std::string> trackers,
+                                 absl::Span<const std::string> sequences,
+                                 absl::Span<const SequenceRun> start_runs, int starts);
+
 // The success plot image (BGR, 8-bit): mean success curve per tracker, "name [AUC]" legend.
 cv::Mat DrawSuccessPlot(absl::Span<const TrackerSummary> summaries);
 
@@ -71,11 +87,14 @@ cv::Mat DrawPrecisionPlot(absl::Span<const TrackerSummary> summaries);
 // INTERNAL when the file cannot be written.
 absl::Status WriteOtbResultFile(const std::string& path, absl::Span<const OptionalBox> boxes);
 
-// Writes all reports listed at the top of this file to `out_dir` (created as needed).
-// INTERNAL when a directory or file cannot be written.
+// Writes all reports listed at the top of this file to `out_dir` (created as needed): the
+// standard ones from `runs` (start 0), and with starts > 1 starts.csv and the summary's section
+// on the starts from `start_runs` (every start). INTERNAL when a directory or file cannot be
+// written.
 absl::Status WriteReports(const std::string& out_dir, absl::Span<const std::string> trackers,
                           absl::Span<const std::string> sequences,
-                          absl::Span<const SequenceRun> runs);
+                          absl::Span<const SequenceRun> runs,
+                          absl::Span<const SequenceRun> start_runs = {}, int starts = 1);
 
 }  // namespace wingman::eval
 

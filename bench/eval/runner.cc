@@ -23,8 +23,15 @@ absl::Status Annotate(const absl::Status& status, const std::string& context) {
 
 }  // namespace
 
+double StartOffsetPx(int k) {
+  if (k <= 0) return 0.0;
+  const double step = 0.001 * ((k + 1) / 2);
+  return k % 2 == 1 ? step : -step;
+}
+
 absl::StatusOr<SequenceRun> RunSequence(TrackerAdapter& tracker,
-                                        const sequence::SequenceSource& sequence) {
+                                        const sequence::SequenceSource& sequence,
+                                        double start_offset_px) {
   const std::vector<OptionalBox> ground_truth = sequence.AllGroundTruth();
   const auto first_present = std::find_if(ground_truth.begin(), ground_truth.end(),
                                           [](const OptionalBox& b) { return b.has_value(); });
@@ -36,6 +43,7 @@ absl::StatusOr<SequenceRun> RunSequence(TrackerAdapter& tracker,
   SequenceRun run;
   run.tracker = tracker.name();
   run.sequence = sequence.name();
+  run.start_offset_px = start_offset_px;
   run.init_frame = static_cast<int>(first_present - ground_truth.begin());
   run.boxes.assign(ground_truth.size(), std::nullopt);
   run.confidences.assign(ground_truth.size(), 0.f);
@@ -44,9 +52,12 @@ absl::StatusOr<SequenceRun> RunSequence(TrackerAdapter& tracker,
   {
     absl::StatusOr<cv::Mat> frame = sequence.Frame(run.init_frame);
     if (!frame.ok()) return Annotate(frame.status(), absl::StrCat(where, run.init_frame));
-    const absl::Status init = tracker.Init(*frame, **first_present);
+    cv::Rect2f box = **first_present;
+    box.x += static_cast<float>(start_offset_px);
+    box.y += static_cast<float>(start_offset_px);
+    const absl::Status init = tracker.Init(*frame, box);
     if (!init.ok()) return Annotate(init, absl::StrCat(where, run.init_frame, " (init)"));
-    run.boxes[run.init_frame] = *first_present;
+    run.boxes[run.init_frame] = box;
     run.confidences[run.init_frame] = 1.f;
   }
 
@@ -84,6 +95,10 @@ absl::StatusOr<std::vector<std::string>> ResolveSequences(const EvalOptions& opt
     }
   }
   if (options.out_dir.empty()) return absl::InvalidArgumentError("no output directory given");
+  if (options.starts < 1 || options.starts > kMaxStarts) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("starts must be in [1, ", kMaxStarts, "], got ", options.starts));
+  }
   absl::StatusOr<std::vector<std::string>> available = sequence::ListSequences(options.data_dir);
   if (!available.ok()) return available.status();
   if (options.sequences.empty()) {
@@ -114,42 +129,51 @@ absl::Status RunEvaluation(const EvalOptions& options, std::ostream& progress) {
     if (std::find(trackers.begin(), trackers.end(), t) == trackers.end()) trackers.push_back(t);
   }
 
-  std::vector<SequenceRun> runs;
+  std::vector<SequenceRun> runs;        // start 0: the standard one-pass evaluation
+  std::vector<SequenceRun> start_runs;  // every start, when options.starts > 1
   absl::Status first_error;
-  const int total = static_cast<int>(trackers.size() * names->size());
+  const int total = static_cast<int>(trackers.size() * names->size()) * options.starts;
   const int width = static_cast<int>(absl::StrCat(total).size());  // aligns the progress lines
   int done = 0;
   for (const std::string& name : *names) {
     absl::StatusOr<std::unique_ptr<sequence::DiskSequence>> seq =
         sequence::DiskSequence::Open((fs::path(options.data_dir) / name).string());
     for (const std::string& tracker_name : trackers) {
-      ++done;
-      absl::StatusOr<SequenceRun> run = absl::UnknownError("not run");
-      if (!seq.ok()) {
-        run = seq.status();
-      } else if (absl::StatusOr<std::unique_ptr<TrackerAdapter>> tracker =
-                     CreateTrackerAdapter(tracker_name);
-                 !tracker.ok()) {
-        run = tracker.status();
-      } else {
-        run = RunSequence(**tracker, **seq);
+      for (int start = 0; start < options.starts; ++start) {
+        ++done;
+        const double offset = StartOffsetPx(start);
+        absl::StatusOr<SequenceRun> run = absl::UnknownError("not run");
+        if (!seq.ok()) {
+          run = seq.status();
+        } else if (absl::StatusOr<std::unique_ptr<TrackerAdapter>> tracker =
+                       CreateTrackerAdapter(tracker_name);
+                   !tracker.ok()) {
+          run = tracker.status();
+        } else {
+          run = RunSequence(**tracker, **seq, offset);
+        }
+        const std::string label =
+            options.starts > 1 ? absl::StrFormat("%s %+.3f px", name, offset) : name;
+        if (!run.ok()) {
+          progress << absl::StrFormat("[%*d/%d] %-8s %-26s FAILED: %s\n", width, done, total,
+                                      tracker_name, label, run.status().ToString());
+          if (first_error.ok()) first_error = run.status();
+          continue;
+        }
+        run->start = start;
+        progress << absl::StrFormat(
+            "[%*d/%d] %-8s %-26s %5d frames  AUC %.3f  P@20 %.3f  %8.1f fps  LT F %.3f\n", width,
+            done, total, tracker_name, label, run->score.frames, run->score.success_auc,
+            run->score.precision20, run->fps, run->long_term.f);
+        progress.flush();
+        if (options.starts > 1) start_runs.push_back(*run);
+        if (start == 0) runs.push_back(*std::move(run));
       }
-      if (!run.ok()) {
-        progress << absl::StrFormat("[%*d/%d] %-8s %-26s FAILED: %s\n", width, done, total,
-                                    tracker_name, name, run.status().ToString());
-        if (first_error.ok()) first_error = run.status();
-        continue;
-      }
-      progress << absl::StrFormat(
-          "[%*d/%d] %-8s %-26s %5d frames  AUC %.3f  P@20 %.3f  %8.1f fps  LT F %.3f\n", width,
-          done, total, tracker_name, name, run->score.frames, run->score.success_auc,
-          run->score.precision20, run->fps, run->long_term.f);
-      progress.flush();
-      runs.push_back(*std::move(run));
     }
   }
 
-  const absl::Status written = WriteReports(options.out_dir, trackers, *names, runs);
+  const absl::Status written =
+      WriteReports(options.out_dir, trackers, *names, runs, start_runs, options.starts);
   if (!written.ok()) return written;
   progress << "reports written to " << options.out_dir << "\n";
   return first_error;

@@ -30,6 +30,26 @@ TEST(ParseCommandLineTest, SequencesByCommaListAndRepeatedFlag) {
   EXPECT_EQ(cl->options.trackers, (Args{"wingman"}));  // the default
 }
 
+TEST(ParseCommandLineTest, Starts) {
+  absl::StatusOr<CommandLine> cl = ParseCommandLine(Args{"--data", "/d", "--out", "/o"});
+  ASSERT_TRUE(cl.ok()) << cl.status();
+  EXPECT_EQ(cl->options.starts, 1);  // the default: the ground truth only
+  cl = ParseCommandLine(Args{"--data", "/d", "--starts", "6", "--out", "/o"});
+  ASSERT_TRUE(cl.ok()) << cl.status();
+  EXPECT_EQ(cl->options.starts, 6);
+  cl = ParseCommandLine(Args{"--data", "/d", "--starts=99", "--out", "/o"});
+  ASSERT_TRUE(cl.ok()) << cl.status();
+  EXPECT_EQ(cl->options.starts, 99);
+  for (const char* bad : {"0", "-2", "100", "3.5", "six", ""}) {
+    const absl::Status s =
+        ParseCommandLine(Args{"--data", "/d", "--out", "/o", std::string("--starts=") + bad})
+            .status();
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_NE(s.message().find("--starts"), std::string::npos) << s;
+  }
+  EXPECT_NE(Usage().find("--starts N"), std::string::npos);
+}
+
 TEST(ParseCommandLineTest, HelpNeedsNothingElse) {
   absl::StatusOr<CommandLine> cl = ParseCommandLine(Args{"--help"});
   ASSERT_TRUE(cl.ok());

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -120,6 +121,71 @@ TEST_F(EndToEndTest, LibraryWritesOneCsvRowPerTrackerAndSequence) {
   EXPECT_TRUE(fs::exists(root_ / "out" / "summary.md"));
   EXPECT_TRUE(fs::exists(root_ / "out" / "success_plot.png"));
   EXPECT_TRUE(fs::exists(root_ / "out" / "precision_plot.png"));
+}
+
+TEST(StartOffsetTest, AlternatesAroundTheGroundTruthByThousandths) {
+  EXPECT_EQ(StartOffsetPx(0), 0.0);
+  EXPECT_DOUBLE_EQ(StartOffsetPx(1), 0.001);
+  EXPECT_DOUBLE_EQ(StartOffsetPx(2), -0.001);
+  EXPECT_DOUBLE_EQ(StartOffsetPx(3), 0.002);
+  EXPECT_DOUBLE_EQ(StartOffsetPx(4), -0.002);
+  EXPECT_DOUBLE_EQ(StartOffsetPx(5), 0.003);
+}
+
+TEST_F(EndToEndTest, RunSequenceStartsFromTheMovedBox) {
+  absl::StatusOr<std::unique_ptr<sequence::DiskSequence>> seq =
+      sequence::DiskSequence::Open((data_ / "square").string());
+  ASSERT_TRUE(seq.ok()) << seq.status();
+  absl::StatusOr<std::unique_ptr<TrackerAdapter>> kcf = CreateTrackerAdapter("kcf");
+  ASSERT_TRUE(kcf.ok());
+  absl::StatusOr<SequenceRun> run = RunSequence(**kcf, **seq, 0.25);
+  ASSERT_TRUE(run.ok()) << run.status();
+  EXPECT_DOUBLE_EQ(run->start_offset_px, 0.25);
+  ASSERT_TRUE(run->boxes[1].has_value());
+  const cv::Rect2f truth = testing::TargetBox(1);
+  EXPECT_FLOAT_EQ(run->boxes[1]->x, truth.x + 0.25f);
+  EXPECT_FLOAT_EQ(run->boxes[1]->y, truth.y + 0.25f);
+  EXPECT_FLOAT_EQ(run->boxes[1]->width, truth.width);
+  EXPECT_GT(run->score.success_auc, 0.6);
+}
+
+// With starts > 1 every tracker runs from each start: results.csv keeps the standard runs (start
+// 0), starts.csv has every run, and the summary ends with the spread over the starts.
+TEST_F(EndToEndTest, SeveralStartsWriteTheirSpread) {
+  EvalOptions options;
+  options.data_dir = data_.string();
+  options.sequences = {"square_b"};
+  options.trackers = {"mosse", "kcf"};
+  options.starts = 3;
+  options.out_dir = (root_ / "out").string();
+  std::ostringstream progress;
+  const absl::Status status = RunEvaluation(options, progress);
+  ASSERT_TRUE(status.ok()) << status << "\n" << progress.str();
+  EXPECT_NE(progress.str().find("[6/6]"), std::string::npos) << progress.str();
+  EXPECT_NE(progress.str().find("-0.001 px"), std::string::npos) << progress.str();
+
+  EXPECT_EQ(ReadLines(root_ / "out" / "results.csv").size(), 3u);  // header + 2 runs
+  const std::vector<std::string> lines = ReadLines(root_ / "out" / "starts.csv");
+  ASSERT_EQ(lines.size(), 7u);
+  EXPECT_EQ(lines[0], kStartsCsvHeader);
+  const std::vector<std::string> offsets = {"0.000", "0.001", "-0.001"};
+  for (size_t i = 0; i < 6; ++i) {
+    const std::vector<std::string> f = absl::StrSplit(lines[i + 1], ',');
+    ASSERT_EQ(f.size(), 7u) << lines[i + 1];
+    EXPECT_EQ(f[0], i < 3 ? "mosse" : "kcf");
+    EXPECT_EQ(f[1], "square_b");
+    EXPECT_EQ(f[2], std::to_string(i % 3));
+    EXPECT_EQ(f[3], offsets[i % 3]);
+    EXPECT_GT(std::stod(f[4]), 0.6) << lines[i + 1];
+  }
+  std::ifstream in(root_ / "out" / "summary.md");
+  const std::string summary((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(summary.find("## Starting boxes"), std::string::npos);
+  EXPECT_NE(summary.find("mean over starts"), std::string::npos);
+  EXPECT_NE(summary.find("| square_b |"), std::string::npos);
+
+  options.starts = 0;
+  EXPECT_EQ(RunEvaluation(options, progress).code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST_F(EndToEndTest, ResolveSequencesChecksNamesAndDataDir) {

@@ -46,6 +46,37 @@ TEST(ResultsCsvTest, HeaderIsExactlyTheSpecifiedColumns) {
             "lt_recall,lt_f\n");
 }
 
+SequenceRun StartRun(const std::string& tracker, const std::string& sequence, int start,
+                     double auc) {
+  SequenceRun run;
+  run.tracker = tracker;
+  run.sequence = sequence;
+  run.start = start;
+  run.start_offset_px = StartOffsetPx(start);
+  run.score.success_auc = auc;
+  run.score.precision20 = 0.5;
+  run.long_term.f = 0.25;
+  return run;
+}
+
+TEST(StartsReportTest, CsvRowsAndTheSpreadOverStarts) {
+  const std::vector<SequenceRun> runs = {StartRun("a", "s1", 0, 0.6), StartRun("a", "s1", 1, 0.2),
+                                         StartRun("a", "s2", 0, 0.8), StartRun("a", "s2", 1, 0.4)};
+  EXPECT_EQ(FormatStartsCsv(runs),
+            "tracker,sequence,start,offset_px,success_auc,precision20,lt_f\n"
+            "a,s1,0,0.000,0.6000,0.5000,0.2500\n"
+            "a,s1,1,0.001,0.2000,0.5000,0.2500\n"
+            "a,s2,0,0.000,0.8000,0.5000,0.2500\n"
+            "a,s2,1,0.001,0.4000,0.5000,0.2500\n");
+  // Start 0: mean 0.7 over the sequences, start 1: 0.3; their mean 0.5, range 0.3-0.7. A tracker
+  // without runs (b) gets n/a, not a crash; per sequence the mean over starts and its range.
+  const std::string md = FormatStartsMarkdown({"a", "b"}, {"s1", "s2"}, runs, 2);
+  EXPECT_NE(md.find("| a | 0.700 | 0.300 | **0.500** | 0.300-0.700 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| b | n/a | n/a | **n/a** | n/a |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| s1 | 0.400 (0.200-0.600) | n/a (n/a) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("+0.001"), std::string::npos) << md;
+}
+
 TEST(ResultsCsvTest, OneRowPerRunWithFixedDecimals) {
   SequenceRun run;
   run.tracker = "kcf";
