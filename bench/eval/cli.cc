@@ -61,8 +61,8 @@ absl::StatusOr<CommandLine> ParseCommandLine(absl::Span<const std::string> args)
     } else if (flag == "--starts") {
       int n = 0;
       if (!absl::SimpleAtoi(value, &n) || n < 1 || n > kMaxStarts) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "--starts: '", value, "' is not a whole number in [1, ", kMaxStarts, "]"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("--starts: '", value, "' is not a whole number in [1, ", kMaxStarts, "]"));
       }
       cl.options.starts = n;
     } else if (flag == "--seq") {

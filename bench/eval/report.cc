@@ -392,7 +392,9 @@ std::string FormatStartsMarkdown(absl::Span<const std::string> trackers,
                   "peaks, is lost or not) moves with such offsets; the mean over the starts is "
                   "the measure to compare two trackers, builds or backends by.\n\n");
   absl::StrAppend(&md, "| tracker |");
-  for (int k = 0; k < starts; ++k) absl::StrAppend(&md, absl::StrFormat(" %+.3f |", StartOffsetPx(k)));
+  for (int k = 0; k < starts; ++k) {
+    absl::StrAppend(&md, absl::StrFormat(" %+.3f |", StartOffsetPx(k)));
+  }
   absl::StrAppend(&md, " mean over starts | range |\n|---|");
   for (int k = 0; k < starts + 2; ++k) absl::StrAppend(&md, "---:|");
   absl::StrAppend(&md, "\n");

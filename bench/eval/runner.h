@@ -55,8 +55,8 @@ struct SequenceRun {
   std::vector<float> confidences;  // per frame: the tracker's confidence (0 before init)
   SequenceScore score;
   LongTermScore long_term;         // longterm_metrics.h
-  int start = 0;                // which start (EvalOptions::starts); 0 = the ground-truth box
-  double start_offset_px = 0.0; // StartOffsetPx(start)
+  int start = 0;                   // which start (EvalOptions::starts); 0 = the ground-truth box
+  double start_offset_px = 0.0;    // StartOffsetPx(start)
   int init_frame = 0;           // 0-based index of the frame the tracker was initialized on
   int updates = 0;              // Update calls
   double update_seconds = 0.0;  // wall time spent in them
@@ -73,14 +73,15 @@ absl::StatusOr<SequenceRun> RunSequence(TrackerAdapter& tracker,
 
 // Checks `options` before anything runs: at least one tracker, every tracker name known, the data
 // directory exists, each requested sequence is in it (or, with none requested, it holds at least
-// one), starts in [1, kMaxStarts]. Returns the sequence names to run, in the order given (duplicates removed). NOT_FOUND for
-// a missing data directory or sequence, INVALID_ARGUMENT for the rest.
+// one), starts in [1, kMaxStarts]. Returns the sequence names to run, in the order given
+// (duplicates removed). NOT_FOUND for a missing data directory or sequence, INVALID_ARGUMENT for
+// the rest.
 absl::StatusOr<std::vector<std::string>> ResolveSequences(const EvalOptions& options);
 
 // Runs every tracker over every sequence (from every start), printing one progress line per run
-// to `progress`, then writes all reports (report.h WriteReports) to options.out_dir. A run that fails is reported on
-// `progress` and left out of the reports; the first such error is returned after the reports are
-// written. Errors of ResolveSequences are returned before anything runs.
+// to `progress`, then writes all reports (report.h WriteReports) to options.out_dir. A run that
+// fails is reported on `progress` and left out of the reports; the first such error is returned
+// after the reports are written. Errors of ResolveSequences are returned before anything runs.
 absl::Status RunEvaluation(const EvalOptions& options, std::ostream& progress);
 
 }  // namespace wingman::eval

@@ -1101,10 +1101,10 @@ TEST(CreateBackendTest, KindsOnThisMachine) {
 // trackers that differ by float rounding may legitimately part; see RealDevSequences). The day
 // look agrees for 32-48 frames only: its 32^3-bin colour histograms are sampled nearest-
 // neighbour, so a 1e-5 px difference of the window flips bins, and the merged peak follows.
-// The thermal look agreed on all 159 frames while the device transformed each feature channel
-// alone; with two real channels per transform (unpack_pairs.comp, as accurate: fft_vulkan_test)
-// the rounding differs, and the boxes part at frame 128 (IoU 0.949, PSR 47.5 vs 46.6), beyond
-// the 100 frames that parity asks for.
+// The thermal look agreed on all 159 frames while both backends transformed each feature channel
+// alone; while only the device paired two real channels per transform (unpack_pairs.comp) the
+// boxes parted at frame 128 (IoU 0.949, PSR 47.5 vs 46.6); since the CPU's own FFT pairs them
+// too (kernels/cpu/fft_cpu.h) they agree on all 159 again. Parity asks for 100.
 TEST(VulkanTrackerParityTest, SyntheticThermalSequence) {
   if (!CreateBackend({"vulkan"}).ok()) GTEST_SKIP() << "no Vulkan device";
   sequence::SyntheticOptions options;
