@@ -396,8 +396,9 @@ WINGMAN_FFT_INLINE void TransposeImpl(const float* in, int rows, int cols, int i
 // CPU the process runs on. GCC inlines the bodies above into both. FMA is left out on purpose:
 // the butterflies are element-wise, so without fused multiply-adds the two give the same floats
 // bit for bit (FftTest.Avx2AndBaselineAgreeBitForBit), and a track does not depend on the
-// machine's instruction set (with FMA they were 10 % faster and differed in the last bit, which a
-// tracker's bifurcations turn into different tracks).
+// machine's instruction set. With FMA the transforms were no faster (the butterflies are bound
+// by memory) and 77 % of a 45x50 spectrum's values differed from the baseline's in their last
+// bits, which the tracker's bifurcations turn into different tracks.
 #if defined(__x86_64__) && defined(__GNUC__)
 #define WINGMAN_FFT_AVX2 1
 #define WINGMAN_FFT_VARIANTS(name, params, args) \

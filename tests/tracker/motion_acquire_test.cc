@@ -64,7 +64,9 @@ int RunTurn(const Scene& before, const Scene& after, const TrackerOptions& optio
     Print(t, *r, r->motion_acquired ? "motion acquired" : "");
     *acquisitions += r->motion_acquired;
     *size_sigma = r->size_sigma;
-    if (t < kTurn) EXPECT_EQ(r->size_sigma, 0.f) << "frame " << t;
+    if (t < kTurn) {
+      EXPECT_EQ(r->size_sigma, 0.f) << "frame " << t;
+    }
     if (!HasMeasurement(r->status)) {
       lost = lost || t >= kTurn;
       continue;

@@ -274,7 +274,9 @@ TEST(MovingTracksTest, NewTracksMissesAndOrder) {
     ASSERT_EQ(tracks.tracks().size(), miss <= 2 ? 2u : 1u) << "miss " << miss;
     EXPECT_EQ(tracks.tracks()[0].id, weak);
     EXPECT_EQ(tracks.tracks()[0].misses, 0);
-    if (miss <= 2) EXPECT_EQ(tracks.tracks()[1].misses, miss);
+    if (miss <= 2) {
+      EXPECT_EQ(tracks.tracks()[1].misses, miss);
+    }
   }
   EXPECT_EQ(tracks.tracks()[0].hits, 4);
   // Two new blobs within the gate of each other start one track; a third beyond it, another.

@@ -66,7 +66,9 @@ void ExpectConsistent(const TrackResult& r, const TrackerOptions& o, const std::
     EXPECT_FALSE(r.model_updated && !motion_learning);
     EXPECT_FALSE(r.redetector_updated);
     EXPECT_FALSE(r.template_stored);
-    if (!motion_learning) EXPECT_EQ(r.scale_psr, 0.f);
+    if (!motion_learning) {
+      EXPECT_EQ(r.scale_psr, 0.f);
+    }
   }
 }
 
