@@ -42,6 +42,13 @@ void BlendNumerator(const float* __restrict y, const float* __restrict f, float 
   }
 }
 
+// `m` as a continuous rows x cols matrix of `type`, the layout the transforms write: create()
+// alone would keep a view into a larger matrix whose size and type already match.
+void CreateContinuous(cv::Mat* m, int rows, int cols, int type) {
+  if (!m->isContinuous()) m->release();
+  m->create(rows, cols, type);
+}
+
 // Circular distance of index i from 0 on a ring of n.
 inline int Wrap(int i, int n) { return i <= n / 2 ? i : i - n; }
 
@@ -207,7 +214,7 @@ void TranslationFilterCpu::Transform(const FeatureMap& features, std::vector<cv:
                                      bool parallel) const {
   CV_Assert(features.rows == spec_.cells.height && features.cols == spec_.cells.width);
   spectra->resize(features.channels);
-  for (cv::Mat& s : *spectra) s.create(spec_.cells, CV_32FC2);
+  for (cv::Mat& s : *spectra) CreateContinuous(&s, spec_.cells.height, spec_.cells.width, CV_32FC2);
   // Channels 2p and 2p + 1 as one complex transform (kernels/cpu/fft_cpu.h).
   const int n = spec_.cells.area();
   const int pairs = (features.channels + 1) / 2;
@@ -259,7 +266,7 @@ void TranslationFilterCpu::Respond(const std::vector<cv::Mat>& spectra, cv::Mat*
   }
   const float* b = den_.ptr<float>();
   for (int i = 0; i < n; ++i) g[i] /= (b[i] + spec_.lambda);  // eq. 7
-  response->create(spec_.cells, CV_32FC1);
+  CreateContinuous(response, spec_.cells.height, spec_.cells.width, CV_32FC1);
   ThreadFft2d(spec_.cells.height, spec_.cells.width)
       .InverseToReal(acc.ptr<float>(), response->ptr<float>());
 }
@@ -311,7 +318,7 @@ void ScaleFilterCpu::Transform(const cv::Mat& samples, cv::Mat* spectrum) const 
     float* row = windowed.ptr<float>(r);
     for (int n = 0; n < spec_.num_scales; ++n) row[n] *= window_[n];
   }
-  spectrum->create(dim_, spec_.num_scales, CV_32FC2);
+  CreateContinuous(spectrum, dim_, spec_.num_scales, CV_32FC2);
   ThreadFftRows(spec_.num_scales).ForwardReal(windowed.ptr<float>(), dim_, spectrum->ptr<float>());
 }
 
@@ -342,7 +349,7 @@ void ScaleFilterCpu::Respond(const cv::Mat& spectrum, cv::Mat* response) const {
   }
   const float* b = den_.ptr<float>();
   for (int n = 0; n < s; ++n) g[n] /= (b[n] + spec_.lambda);
-  response->create(1, s, CV_32FC1);
+  CreateContinuous(response, 1, s, CV_32FC1);
   ThreadFftRows(s).InverseToReal(acc.ptr<float>(), 1, response->ptr<float>());
 }
 

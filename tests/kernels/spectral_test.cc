@@ -114,6 +114,39 @@ TEST(TranslationFilterTest, PeaksAtCircularShift) {
   }
 }
 
+// Outputs handed in as views into larger matrices (a caller's scratch) are replaced by matrices
+// of their own: the transforms write continuous rows, and the larger matrix is left alone.
+TEST(TranslationFilterTest, OutputViewsAreNotWrittenThrough) {
+  const TranslationSpec spec = Spec(20, 16);
+  TranslationFilterCpu filter(spec);
+  const FeatureMap features = RandomFeatures(16, 20, 5, 3);
+  std::vector<cv::Mat> spectra;
+  filter.Transform(features, &spectra);
+  filter.Update(spectra, 1.f);
+  cv::Mat expected;
+  filter.Respond(spectra, &expected);
+
+  cv::Mat big(40, 50, CV_32FC1, cv::Scalar(7.f)),
+      big_spectra(40, 50, CV_32FC2, cv::Scalar(7.f, 7.f));
+  cv::Mat response = big(cv::Rect(3, 5, 20, 16));
+  ASSERT_FALSE(response.isContinuous());
+  filter.Respond(spectra, &response);
+  EXPECT_EQ(cv::norm(response, expected, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::countNonZero(big != 7.f), 0);
+
+  std::vector<cv::Mat> views(features.channels, big_spectra(cv::Rect(1, 2, 20, 16)));
+  std::vector<cv::Mat> fresh;
+  filter.Transform(features, &views);
+  filter.Transform(features, &fresh);
+  for (int c = 0; c < features.channels; ++c) {
+    EXPECT_TRUE(views[c].isContinuous());
+    EXPECT_EQ(cv::norm(views[c], fresh[c], cv::NORM_INF), 0.0) << c;
+  }
+  std::vector<cv::Mat> planes;
+  cv::split(big_spectra, planes);
+  EXPECT_EQ(cv::countNonZero(planes[0] != 7.f) + cv::countNonZero(planes[1] != 7.f), 0);
+}
+
 // Through Transform (cosine window included) a filter still finds a shifted copy.
 TEST(TranslationFilterTest, WindowedShiftStillFound) {
   const TranslationSpec spec = Spec(32, 32);
