@@ -277,19 +277,12 @@ WINGMAN_FFT_INLINE void Radix5(int m, int L, const float* __restrict xr, const f
   }
 }
 
-// Any radix p: the direct p-point DFT, summed in double precision (the scale filter's S = 33
-// = 3 x 11 runs its radix-11 stage here; float sums of 11 terms were twice as far from an exact
-// DFT as cv::dft), then the twiddles.
+// Any radix p: the direct p-point DFT (the plan's matrix `cr`/`ci`, [r * p + j]), summed in
+// double precision (the scale filter's S = 33 = 3 x 11 runs its radix-11 stage here; float sums
+// of 11 terms were twice as far from an exact DFT as cv::dft), then the twiddles.
 void RadixGeneric(int p, int m, int L, const float* __restrict xr, const float* __restrict xi,
-                  float* __restrict yr, float* __restrict yi, const float* wr, const float* wi) {
-  std::vector<double> cr(static_cast<std::size_t>(p) * p), ci(cr.size());
-  for (int r = 0; r < p; ++r) {
-    for (int j = 0; j < p; ++j) {
-      const double t = -2.0 * M_PI * static_cast<double>((static_cast<long>(j) * r) % p) / p;
-      cr[r * p + j] = std::cos(t);
-      ci[r * p + j] = std::sin(t);
-    }
-  }
+                  float* __restrict yr, float* __restrict yi, const float* wr, const float* wi,
+                  const double* cr, const double* ci) {
   std::vector<double> accr(static_cast<std::size_t>(L)), acci(accr.size());
   const std::size_t q = static_cast<std::size_t>(m) * L;
   for (int a = 0; a < m; ++a) {
@@ -329,9 +322,7 @@ void RadixGeneric(int p, int m, int L, const float* __restrict xr, const float* 
 }
 
 // The stages of a plan over `batch` sequences; the result ends in (re, im).
-WINGMAN_FFT_INLINE void RunStagesImpl(int n, const std::vector<int>& radices,
-                                      const std::vector<std::vector<float>>& tw_re,
-                                      const std::vector<std::vector<float>>& tw_im, float* re,
+WINGMAN_FFT_INLINE void RunStagesImpl(int n, const std::vector<FftStage>& stages, float* re,
                                       float* im, int batch, float* tmp_re, float* tmp_im) {
   float* xr = re;
   float* xi = im;
@@ -339,11 +330,11 @@ WINGMAN_FFT_INLINE void RunStagesImpl(int n, const std::vector<int>& radices,
   float* yi = tmp_im;
   int len = n;
   int L = batch;
-  for (std::size_t k = 0; k < radices.size(); ++k) {
-    const int p = radices[k];
+  for (const FftStage& stage : stages) {
+    const int p = stage.radix;
     const int m = len / p;
-    const float* wr = tw_re[k].data();
-    const float* wi = tw_im[k].data();
+    const float* wr = stage.tw_re.data();
+    const float* wi = stage.tw_im.data();
     switch (p) {
       case 2:
         Radix2(m, L, xr, xi, yr, yi, wr, wi);
@@ -361,7 +352,7 @@ WINGMAN_FFT_INLINE void RunStagesImpl(int n, const std::vector<int>& radices,
         Radix8(m, L, xr, xi, yr, yi, wr, wi);
         break;
       default:
-        RadixGeneric(p, m, L, xr, xi, yr, yi, wr, wi);
+        RadixGeneric(p, m, L, xr, xi, yr, yi, wr, wi, stage.dft_re.data(), stage.dft_im.data());
         break;
     }
     std::swap(xr, yr);
@@ -411,11 +402,9 @@ WINGMAN_FFT_INLINE void TransposeImpl(const float* in, int rows, int cols, int i
 #endif
 
 WINGMAN_FFT_VARIANTS(RunStages,
-                     (int n, const std::vector<int>& radices,
-                      const std::vector<std::vector<float>>& tw_re,
-                      const std::vector<std::vector<float>>& tw_im, float* re, float* im, int batch,
+                     (int n, const std::vector<FftStage>& stages, float* re, float* im, int batch,
                       float* tmp_re, float* tmp_im),
-                     (n, radices, tw_re, tw_im, re, im, batch, tmp_re, tmp_im))
+                     (n, stages, re, im, batch, tmp_re, tmp_im))
 WINGMAN_FFT_VARIANTS(Transpose,
                      (const float* in, int rows, int cols, int in_stride, float* out,
                       int out_stride),
@@ -432,13 +421,12 @@ std::atomic<bool>& Avx2Enabled() {
 
 bool UseAvx2() { return Avx2Enabled().load(std::memory_order_relaxed); }
 
-void RunStages(int n, const std::vector<int>& radices, const std::vector<std::vector<float>>& tw_re,
-               const std::vector<std::vector<float>>& tw_im, float* re, float* im, int batch,
+void RunStages(int n, const std::vector<FftStage>& stages, float* re, float* im, int batch,
                float* tmp_re, float* tmp_im) {
 #if WINGMAN_FFT_AVX2
-  if (UseAvx2()) return RunStagesAvx2(n, radices, tw_re, tw_im, re, im, batch, tmp_re, tmp_im);
+  if (UseAvx2()) return RunStagesAvx2(n, stages, re, im, batch, tmp_re, tmp_im);
 #endif
-  RunStagesBase(n, radices, tw_re, tw_im, re, im, batch, tmp_re, tmp_im);
+  RunStagesBase(n, stages, re, im, batch, tmp_re, tmp_im);
 }
 
 void TransposeAny(const float* in, int rows, int cols, int in_stride, float* out, int out_stride) {
@@ -458,6 +446,7 @@ constexpr std::size_t kPad = 80;
 FftPlan::FftPlan(int n) : n_(n) {
   // The factors of 2 as radix-8 stages where they can be, the rest as one 4 or 2; an 8 and a 2
   // become two 4s (one pass less: 128 as 8 x 4 x 4 is 1.1x faster than 8 x 8 x 2).
+  std::vector<int> radices;
   int r = n;
   int twos = 0;
   while (r % 2 == 0) {
@@ -467,49 +456,68 @@ FftPlan::FftPlan(int n) : n_(n) {
   int eights = twos / 3;
   const int rest = twos % 3;
   if (rest == 1 && eights > 0) --eights;
-  radices_.assign(eights, 8);
-  if (rest == 2) radices_.push_back(4);
+  radices.assign(eights, 8);
+  if (rest == 2) radices.push_back(4);
   if (rest == 1) {
     if (twos >= 4) {
-      radices_.push_back(4);
-      radices_.push_back(4);
+      radices.push_back(4);
+      radices.push_back(4);
     } else {
-      radices_.push_back(2);
+      radices.push_back(2);
     }
   }
   while (r % 3 == 0) {
-    radices_.push_back(3);
+    radices.push_back(3);
     r /= 3;
   }
   while (r % 5 == 0) {
-    radices_.push_back(5);
+    radices.push_back(5);
     r /= 5;
   }
   for (int p = 7; r > 1; p += 2) {
     while (r % p == 0) {
-      radices_.push_back(p);
+      radices.push_back(p);
       r /= p;
     }
   }
   int len = n;
-  for (const int p : radices_) {
+  for (const int p : radices) {
     const int m = len / p;
-    std::vector<float> wr(static_cast<std::size_t>(m) * p), wi(wr.size());
+    FftStage stage;
+    stage.radix = p;
+    stage.tw_re.resize(static_cast<std::size_t>(m) * p);
+    stage.tw_im.resize(stage.tw_re.size());
     for (int a = 0; a < m; ++a) {
       for (int b = 0; b < p; ++b) {
         const double t = -2.0 * M_PI * static_cast<double>(a) * b / len;
-        wr[a * p + b] = static_cast<float>(std::cos(t));
-        wi[a * p + b] = static_cast<float>(std::sin(t));
+        stage.tw_re[a * p + b] = static_cast<float>(std::cos(t));
+        stage.tw_im[a * p + b] = static_cast<float>(std::sin(t));
       }
     }
-    tw_re_.push_back(std::move(wr));
-    tw_im_.push_back(std::move(wi));
+    if (p != 2 && p != 3 && p != 4 && p != 5 && p != 8) {
+      stage.dft_re.resize(static_cast<std::size_t>(p) * p);
+      stage.dft_im.resize(stage.dft_re.size());
+      for (int q = 0; q < p; ++q) {
+        for (int j = 0; j < p; ++j) {
+          const double t = -2.0 * M_PI * static_cast<double>((static_cast<long>(j) * q) % p) / p;
+          stage.dft_re[q * p + j] = std::cos(t);
+          stage.dft_im[q * p + j] = std::sin(t);
+        }
+      }
+    }
+    stages_.push_back(std::move(stage));
     len = m;
   }
 }
 
+std::vector<int> FftPlan::radices() const {
+  std::vector<int> r;
+  for (const FftStage& stage : stages_) r.push_back(stage.radix);
+  return r;
+}
+
 void FftPlan::Forward(float* re, float* im, int batch, float* tmp_re, float* tmp_im) const {
-  RunStages(n_, radices_, tw_re_, tw_im_, re, im, batch, tmp_re, tmp_im);
+  RunStages(n_, stages_, re, im, batch, tmp_re, tmp_im);
 }
 
 // ---------------------------------------------------------------- 2-D

@@ -27,11 +27,20 @@
 
 namespace wingman::kernels::cpu {
 
+// One stage of a plan (FftPlan): its radix p over a stage length len, the twiddles
+// w_len^(a r) for a in [0, len / p), r in [0, p) as [a * p + r], and for a radix without a
+// butterfly of its own (not 2, 3, 4, 5 or 8) the p-point DFT matrix w_p^(j r) as [r * p + j].
+struct FftStage {
+  int radix = 1;
+  std::vector<float> tw_re, tw_im;
+  std::vector<double> dft_re, dft_im;
+};
+
 class FftPlan {
  public:
   explicit FftPlan(int n);  // n >= 1
   int size() const { return n_; }
-  const std::vector<int>& radices() const { return radices_; }
+  std::vector<int> radices() const;
 
   // Forward transform of `batch` sequences in place (element-major, split re/im); `tmp_re` and
   // `tmp_im` hold n * batch values each.
@@ -39,9 +48,7 @@ class FftPlan {
 
  private:
   int n_;
-  std::vector<int> radices_;
-  // Per stage: the twiddles w_len^(a r) for a in [0, len / p), r in [0, p), as [a * p + r].
-  std::vector<std::vector<float>> tw_re_, tw_im_;
+  std::vector<FftStage> stages_;
 };
 
 // 2-D transforms of rows x cols maps.
