@@ -28,11 +28,12 @@ target_link_libraries(wingman-cpu-bench PRIVATE wingman_tracker wingman_kernels 
 wingman_warnings(wingman-cpu-bench)
 
 # wingman-kernel-bench: every compute kernel and the whole per-frame chain, CPU and Vulkan side
-# by side, sizes 32/64/128 cells, batches 1/9/25/64; --csv FILE (README, "Benchmarks").
+# by side, sizes 32/64/128 cells, batches 1/9/25/64; --csv FILE (README, "Benchmarks"). Only the
+# kernels library, Eigen's headers and the Vulkan loader (tests/vulkan: kernel_bench_links).
 if(WINGMAN_VULKAN)
   add_executable(wingman-kernel-bench kernel_bench.cc)
   target_link_libraries(wingman-kernel-bench PRIVATE wingman_kernels wingman_kernels_vulkan
-                                                     Eigen3::Eigen absl::strings)
+                                                     Eigen3::Eigen)
   wingman_warnings(wingman-kernel-bench)
 endif()
 

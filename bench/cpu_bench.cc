@@ -2,17 +2,18 @@
 // detect/update) and of a whole Tracker::Update, on rendered frames. Google Benchmark reports
 // the mean; run with --benchmark_repetitions=10 --benchmark_report_aggregates_only=true for the
 // median and spread. Threads: --threads=1 keeps the backend on one thread (default: OpenCV pool).
+#include <benchmark/benchmark.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
-
-#include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "kernels/backend.h"
 #include "kernels/cpu/fhog_cpu.h"
+#include "kernels/opencv_interop.h"
 #include "service/tracker/tracker.h"
 
 namespace {
@@ -39,7 +40,7 @@ void BM_Fhog(benchmark::State& state) {
   cv::GaussianBlur(patch, patch, {0, 0}, 1.0);
   kernels::cpu::FeatureMap features;
   for (auto _ : state) {
-    kernels::cpu::ComputeFhog(patch, 4, &features);
+    kernels::cpu::ComputeFhog(kernels::PlaneViewOf(patch), 4, &features);
     benchmark::DoNotOptimize(features.data.data());
   }
   state.SetItemsProcessed(state.iterations() * patch.total());  // pixels
@@ -61,7 +62,7 @@ struct TranslationFixture {
     spec.histogram_weight = 0.3f;
     spec.target_cells = {20.f, 20.f};
     model = backend->CreateTranslationModel(spec).value();
-    frame = {TextureFrame(2), 1};
+    frame = kernels::FrameOf(TextureFrame(2), 1);
     const kernels::TranslationUpdateRequest init{model, window, 1.f};
     if (!backend->UpdateTranslation(frame, {&init, 1}).ok()) std::abort();
   }
@@ -96,7 +97,7 @@ void BM_DetectScale(benchmark::State& state) {
   kernels::ScaleSpec spec;
   spec.patch_px = {28, 16};
   const kernels::ModelId model = backend->CreateScaleModel(spec).value();
-  kernels::Frame frame{TextureFrame(3), 1};
+  kernels::Frame frame = kernels::FrameOf(TextureFrame(3), 1);
   const kernels::ScaleUpdateRequest init{model, {640.f, 360.f}, {56.f, 36.f}, 1.f};
   if (!backend->UpdateScale(frame, {&init, 1}).ok()) std::abort();
   const kernels::ScaleDetectRequest req{model, {640.f, 360.f}, {56.f, 36.f}};

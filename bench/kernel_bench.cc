@@ -18,8 +18,10 @@
 //              tracker calls: DetectTranslationAndScale), in one call over the targets
 //   cameras    the same for `batch` targets on `batch` frames of their own (several cameras or
 //              sessions sharing one backend, DetectTranslationAndScaleFrames)
-// plus the CPU FFT alternatives to the CPU backend's own (kernels/cpu/fft_cpu.h), the same
-// transform: backend "cpu-opencv" (OpenCV's cv::dft) and "cpu-eigen" (Eigen's FFT).
+// plus an alternative to the CPU backend's own FFT (kernels/cpu/fft_cpu.h), the same transform:
+// backend "cpu-eigen" (Eigen's FFT). OpenCV's cv::dft, the transform the CPU backend used before,
+// is measured against the own one by wingman-cpu-bench (BM_Fft*): this binary needs nothing but
+// the kernels library and the Vulkan loader, so that it runs on GPU machines without OpenCV.
 //
 // --dispatch-csv FILE also runs detect, scale, frame and cameras on a second Vulkan backend with
 // timestamp queries and breaks each step's device time down by dispatch (median over the runs
@@ -39,24 +41,23 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <random>
+#include <sstream>
 #include <string>
+#include <unsupported/Eigen/FFT>
 #include <utility>
 #include <vector>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
-#include <unsupported/Eigen/FFT>
-
-#include "absl/strings/str_cat.h"
 #include "kernels/backend.h"
 #include "kernels/cpu/backend_cpu.h"
 #include "kernels/cpu/fft_cpu.h"
 #include "kernels/cpu/fhog_cpu.h"
 #include "kernels/cpu/patch_cpu.h"
 #include "kernels/cpu/spectral_cpu.h"
+#include "kernels/types.h"
+#include "kernels/vulkan/backend_vulkan.h"
 #include "kernels/vulkan/compute.h"
 #include "kernels/vulkan/features_vulkan.h"
-#include "kernels/vulkan/backend_vulkan.h"
 #include "kernels/vulkan/fft_vulkan.h"
 #include "kernels/vulkan/response_vulkan.h"
 #include "kernels/vulkan/spectral_vulkan.h"
@@ -130,14 +131,63 @@ std::string CpuName() {
   return "unknown CPU";
 }
 
-cv::Mat RandomFrame(cv::Size size, std::uint64_t seed) {
-  cv::RNG rng(seed);
-  cv::Mat noise(size, CV_32FC3);
-  rng.fill(noise, cv::RNG::UNIFORM, 0.0, 255.0);
-  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 2.5);
-  cv::normalize(noise.reshape(1), noise.reshape(1), 0, 255, cv::NORM_MINMAX);
-  cv::Mat out;
-  noise.convertTo(out, CV_8UC3);
+// A frame of smooth random BGR texture: uniform noise blurred (a Gaussian of sigma 2.5 px, border
+// replicated), stretched to the 8-bit range. It keeps its pixels; `view` shows them.
+struct TextureFrame {
+  std::vector<std::uint8_t> pixels;
+  kernels::ImageView view;
+  kernels::Frame frame(std::uint64_t id) const { return {view, id, nullptr}; }
+};
+
+TextureFrame RandomFrame(kernels::Size size, std::uint64_t seed) {
+  const int w = size.width, h = size.height;
+  std::mt19937 rng(static_cast<std::uint32_t>(seed));
+  std::uniform_real_distribution<float> uniform(0.f, 255.f);
+  std::vector<float> noise(static_cast<std::size_t>(w) * h * 3);
+  for (float& v : noise) v = uniform(rng);
+  constexpr int kRadius = 8;
+  constexpr double kSigma = 2.5;
+  float taps[2 * kRadius + 1];
+  double sum = 0.0;
+  for (int i = -kRadius; i <= kRadius; ++i) sum += std::exp(-0.5 * i * i / (kSigma * kSigma));
+  for (int i = -kRadius; i <= kRadius; ++i) {
+    taps[i + kRadius] = static_cast<float>(std::exp(-0.5 * i * i / (kSigma * kSigma)) / sum);
+  }
+  // Separable: along the rows into `tmp`, then down the columns back into `noise`.
+  std::vector<float> tmp(noise.size());
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      for (int c = 0; c < 3; ++c) {
+        float acc = 0.f;
+        for (int i = -kRadius; i <= kRadius; ++i) {
+          const int xx = std::clamp(x + i, 0, w - 1);
+          acc += taps[i + kRadius] * noise[(static_cast<std::size_t>(y) * w + xx) * 3 + c];
+        }
+        tmp[(static_cast<std::size_t>(y) * w + x) * 3 + c] = acc;
+      }
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      for (int c = 0; c < 3; ++c) {
+        float acc = 0.f;
+        for (int i = -kRadius; i <= kRadius; ++i) {
+          const int yy = std::clamp(y + i, 0, h - 1);
+          acc += taps[i + kRadius] * tmp[(static_cast<std::size_t>(yy) * w + x) * 3 + c];
+        }
+        noise[(static_cast<std::size_t>(y) * w + x) * 3 + c] = acc;
+      }
+    }
+  }
+  const auto [lo, hi] = std::minmax_element(noise.begin(), noise.end());
+  const float scale = *hi > *lo ? 255.f / (*hi - *lo) : 0.f, offset = *lo;
+  TextureFrame out;
+  out.pixels.resize(noise.size());
+  for (std::size_t i = 0; i < noise.size(); ++i) {
+    out.pixels[i] = static_cast<std::uint8_t>(std::lround((noise[i] - offset) * scale));
+  }
+  out.view = {out.pixels.data(), w, h, static_cast<std::size_t>(w) * 3,
+              kernels::PixelFormat::kBgr8};
   return out;
 }
 
@@ -229,8 +279,8 @@ class Bench {
     const double budget = options_.budget_s;
 
     // Source frame and windows (the batch's patches sit at different places).
-    const cv::Size frame_size(std::max(1280, patch_side * 3), std::max(720, patch_side * 3));
-    const cv::Mat frame = RandomFrame(frame_size, 7 + size);
+    const kernels::Size frame_size(std::max(1280, patch_side * 3), std::max(720, patch_side * 3));
+    const TextureFrame frame = RandomFrame(frame_size, 7 + size);
     std::vector<kernels::Window> windows;
     for (int i = 0; i < batch; ++i) {
       const float fx = 0.3f + 0.4f * ((i * 37) % 64) / 64.f;
@@ -239,14 +289,14 @@ class Bench {
                          {static_cast<float>(size * cell), static_cast<float>(size * cell)}});
     }
     kernels::cpu::SourceRegion region;
-    kernels::cpu::ExtractRegion(frame, cv::Rect(0, 0, frame_size.width, frame_size.height), 1,
-                                false, &region);
-    const cv::Size window_px(size * cell, size * cell);
-    const cv::Size patch_px(patch_side, patch_side);
+    kernels::cpu::ExtractRegion(frame.view, {0, 0, frame_size.width, frame_size.height}, 1, false,
+                                &region);
+    const kernels::Size window_px(size * cell, size * cell);
+    const kernels::Size patch_px(patch_side, patch_side);
 
     // ---- features
     {
-      cv::Mat patch;
+      kernels::Plane patch;
       kernels::cpu::FeatureMap fm;
       Add("cpu", "features", size, batch, Time([&] {
             for (int i = 0; i < batch; ++i) {
@@ -267,10 +317,11 @@ class Bench {
 
     // ---- fft (forward, 32 channels per patch)
     {
-      std::vector<cv::Mat> planes(channels);
-      for (int c = 0; c < channels; ++c) {
-        planes[c].create(size, size, CV_32FC1);
-        cv::randu(planes[c], -1.f, 1.f);
+      std::mt19937 rng(static_cast<std::uint32_t>(size));
+      std::uniform_real_distribution<float> uniform(-1.f, 1.f);
+      std::vector<kernels::Plane> planes(channels, kernels::Plane(size, size));
+      for (kernels::Plane& p : planes) {
+        for (std::size_t i = 0; i < p.total(); ++i) p.data()[i] = uniform(rng);
       }
       // The CPU backend's transform (kernels/cpu/fft_cpu.h): channel pairs as one complex map.
       kernels::cpu::Fft2d own(size, size);
@@ -278,29 +329,19 @@ class Bench {
       Add("cpu", "fft", size, batch, Time([&] {
             for (int i = 0; i < batch; ++i) {
               for (int c = 0; c + 1 < channels; c += 2) {
-                own.ForwardRealPair(planes[c].ptr<float>(), planes[c + 1].ptr<float>(),
-                                    spec_a.data(), spec_b.data());
+                own.ForwardRealPair(planes[c].data(), planes[c + 1].data(), spec_a.data(),
+                                    spec_b.data());
               }
             }
             return true;
           }, budget));
-      // The alternatives: OpenCV's dft (the CPU backend's transform until it was replaced)...
-      cv::Mat spectrum;
-      Add("cpu-opencv", "fft", size, batch, Time([&] {
-            for (int i = 0; i < batch; ++i) {
-              for (int c = 0; c < channels; ++c) {
-                cv::dft(planes[c], spectrum, cv::DFT_COMPLEX_OUTPUT);
-              }
-            }
-            return true;
-          }, budget));
-      // ... and Eigen's FFT (kissfft, MPL-2.0), rows then columns.
+      // The alternative: Eigen's FFT (kissfft, MPL-2.0), rows then columns.
       Eigen::FFT<float> eigen_fft;
       std::vector<std::complex<float>> line(size), out_line(size), image(n);
       Add("cpu-eigen", "fft", size, batch, Time([&] {
             for (int i = 0; i < batch; ++i) {
               for (int c = 0; c < channels; ++c) {
-                const float* src = planes[c].ptr<float>();
+                const float* src = planes[c].data();
                 for (int y = 0; y < size; ++y) {
                   for (int x = 0; x < size; ++x) line[x] = src[y * size + x];
                   eigen_fft.fwd(out_line, line);
@@ -336,13 +377,13 @@ class Bench {
       spec.label_sigma = size / 16.f;
       kernels::cpu::TranslationFilterCpu filter(spec);
       kernels::cpu::FeatureMap fm;
-      cv::Mat patch;
+      kernels::Plane patch;
       kernels::cpu::SampleBilinear(region, windows[0], window_px, patch_px, &patch);
       kernels::cpu::ComputeFhog(patch, cell, &fm);
-      std::vector<cv::Mat> spectra;
+      std::vector<kernels::ComplexPlane> spectra;
       filter.Transform(fm, &spectra);
       filter.Update(spectra, 1.f);
-      cv::Mat response;
+      kernels::Plane response;
       Add("cpu", "correlate", size, batch, Time([&] {
             for (int i = 0; i < batch; ++i) filter.Respond(spectra, &response);
             return true;
@@ -373,11 +414,11 @@ class Bench {
   using Measure =
       std::function<void(const std::string& kernel, const std::function<bool()>& step)>;
 
-  void MeasureBackend(const std::string& kind, int size, int batch, const cv::Mat& frame,
+  void MeasureBackend(const std::string& kind, int size, int batch, const TextureFrame& frame,
                       const std::vector<kernels::Window>& windows) {
     kernels::BackendOptions bopts;
     bopts.kind = kind;
-    // Both backends use every core: the CPU backend OpenCV's worker pool (the requests of a batch
+    // Both backends use every core: the CPU backend its worker pool (the requests of a batch
     // in parallel), lavapipe its own threads.
     bopts.threads = 0;
     bopts.device_index = options_.device;
@@ -467,7 +508,7 @@ class Bench {
   }
 
   // The steps the tracker calls, through kernels::Backend: detect, scale, frame, cameras.
-  void RunSteps(kernels::Backend& b, int size, int batch, const cv::Mat& frame,
+  void RunSteps(kernels::Backend& b, int size, int batch, const TextureFrame& frame,
                 const std::vector<kernels::Window>& windows, const Measure& measure) {
     kernels::TranslationSpec tspec;
     tspec.cells = {size, size};
@@ -478,8 +519,8 @@ class Bench {
     auto t = b.CreateTranslationModel(tspec);
     auto s = b.CreateScaleModel(sspec);
     if (!t.ok() || !s.ok()) return;
-    const kernels::Frame f{frame, 1};
-    const cv::Size2f target(size * 4 / 2.f, size * 4 / 2.f);
+    const kernels::Frame f = frame.frame(1);
+    const kernels::Size2f target(size * 4 / 2.f, size * 4 / 2.f);
     if (!b.UpdateTranslation(f, {{*t, windows[0], 1.f}}).ok()) return;
     if (!b.UpdateScale(f, {{*s, windows[0].center, target, 1.f}}).ok()) return;
     std::vector<kernels::TranslationDetectRequest> treq;
@@ -501,7 +542,7 @@ class Bench {
     const float cell_px = windows[0].size.width / static_cast<float>(size);
     const float spacing =
         std::max(1.f, std::round(0.5f * static_cast<float>(cols + 1) / cols * size)) * cell_px;
-    const cv::Point2f mid(0.5f * frame.cols, 0.5f * frame.rows);
+    const kernels::Point2f mid(0.5f * frame.view.width, 0.5f * frame.view.height);
     for (int i = 0; i < batch; ++i) {
       blocks[i].window = {{mid.x + (static_cast<float>(i % cols) - 0.5f * (cols - 1)) * spacing,
                            mid.y + (static_cast<float>(i / cols) - 0.5f * (rows - 1)) * spacing},
@@ -511,7 +552,7 @@ class Bench {
     measure("scale", [&] { return b.DetectScale(f, sreq, &sout).ok(); });
     // frame: `batch` targets on one frame, each a tracker's frame (translation, then scale at
     // its peak: Backend::DetectTranslationAndScale), in one call (one submission on Vulkan).
-    const cv::Point2f lo(0.f, 0.f), hi(frame.cols - 1.f, frame.rows - 1.f);
+    const kernels::Point2f lo(0.f, 0.f), hi(frame.view.width - 1.f, frame.view.height - 1.f);
     std::vector<kernels::TranslationAndScaleRequests> targets;
     for (int i = 0; i < batch; ++i) {
       targets.push_back({f, {&treq[i], 1}, {*s, target, lo, hi}});
@@ -543,7 +584,7 @@ class Bench {
     measure("cameras", [&] {
       targets.clear();
       for (int i = 0; i < batch; ++i) {
-        cam_frames[i] = {frame, kernels::NewFrameId()};
+        cam_frames[i] = frame.frame(kernels::NewFrameId());
         targets.push_back({cam_frames[i], {&cam_t[i], 1}, cam_s[i]});
       }
       b.DetectTranslationAndScaleFrames(targets, &tsout);
@@ -560,7 +601,7 @@ class Bench {
 
   std::unique_ptr<VkSet> MakeVkSet(int size, int batch, const kernels::cpu::SourceRegion& region,
                                    const std::vector<kernels::Window>& windows,
-                                   const cv::Size& window_px, const cv::Size& patch_px) {
+                                   const kernels::Size& window_px, const kernels::Size& patch_px) {
     auto set = std::make_unique<VkSet>();
     const int n = size * size;
     const int channels = kernels::kFeatureChannels;
@@ -591,25 +632,26 @@ class Bench {
       }
       *w.buffer = *std::move(b);
     }
-    std::copy(region.gray.ptr<float>(), region.gray.ptr<float>() + region.gray.total(),
+    std::copy(region.gray.data(), region.gray.data() + region.gray.total(),
               set->regions.as<float>().data());
     auto params = set->sample_params.as<kernels::vulkan::SampleParams>();
     for (int i = 0; i < batch; ++i) {
       const float step = windows[i].size.width / window_px.width;
       auto& p = params[i];
       p.region_offset = 0;
-      p.region_width = region.gray.cols;
-      p.region_height = region.gray.rows;
+      p.region_width = region.gray.cols();
+      p.region_height = region.gray.rows();
       p.center_x = windows[i].center.x;
       p.center_y = windows[i].center.y;
       p.step_x = p.step_y = step;
     }
     std::fill_n(set->window.as<float>().data(), n, 1.f);
-    cv::RNG rng(3);
-    for (float& v : set->num.as<float>()) v = static_cast<float>(rng.uniform(-1.0, 1.0));
-    for (float& v : set->den.as<float>()) v = static_cast<float>(rng.uniform(1.0, 2.0));
-    for (float& v : set->packed.as<float>()) v = static_cast<float>(rng.uniform(-1.0, 1.0));
-    for (float& v : set->features.as<float>()) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> signed_unit(-1.f, 1.f), one_to_two(1.f, 2.f);
+    for (float& v : set->num.as<float>()) v = signed_unit(rng);
+    for (float& v : set->den.as<float>()) v = one_to_two(rng);
+    for (float& v : set->packed.as<float>()) v = signed_unit(rng);
+    for (float& v : set->features.as<float>()) v = signed_unit(rng);
     for (auto& p : set->patch_params.as<kernels::vulkan::CorrelatePatch>()) p = {0, 1e-2f};
     for (auto& p : set->peak_params.as<kernels::vulkan::PeakPatch>()) p = {2, 0.f, 0, 0};
     return set;
@@ -680,11 +722,12 @@ class Bench {
           }
         }
       }
-      const std::string size = absl::StrCat(r.size, "x", r.size);
+      const std::string size = std::to_string(r.size) + "x" + std::to_string(r.size);
+      char ratio_text[32] = "";
+      if (ratio > 0) std::snprintf(ratio_text, sizeof(ratio_text), "%.2f", ratio);
       std::printf("%-10s %-10s %-8s %5d %12.1f %12.1f %14.1f %10s\n", r.backend.c_str(),
                   r.kernel.c_str(), size.c_str(), r.batch, r.median_us, r.p95_us, r.patches_per_s,
-                  ratio > 0 ? absl::StrCat(static_cast<int>(ratio * 100 + 0.5) / 100.0).c_str()
-                            : "");
+                  ratio_text);
     }
   }
 
@@ -714,24 +757,23 @@ class Bench {
       std::sort(labels.begin(), labels.end(),
                 [](const DispatchRow& a, const DispatchRow& b) { return a.median_us > b.median_us; });
       const DispatchRow& r = dispatch_rows_[i];
-      std::string line = absl::StrCat("  ", r.kernel, " ", r.size, "x", r.size, " batch ", r.batch,
-                                      ": wall ", static_cast<int>(wall), " us (prepare ",
-                                      static_cast<int>(prepare), ", submit+wait ",
-                                      static_cast<int>(submit_wait), ", record+results ",
-                                      static_cast<int>(other), "), device ",
-                                      static_cast<int>(gpu), " us");
+      std::ostringstream line;
+      line << "  " << r.kernel << " " << r.size << "x" << r.size << " batch " << r.batch
+           << ": wall " << static_cast<int>(wall) << " us (prepare " << static_cast<int>(prepare)
+           << ", submit+wait " << static_cast<int>(submit_wait) << ", record+results "
+           << static_cast<int>(other) << "), device " << static_cast<int>(gpu) << " us";
       double rest = 0;
       for (size_t j = 0; j < labels.size(); ++j) {
         if (j < 6) {
-          absl::StrAppend(&line, j == 0 ? ": " : ", ", labels[j].dispatch, " x", labels[j].count,
-                          " ", static_cast<int>(labels[j].median_us), " (",
-                          static_cast<int>(100 * labels[j].share + 0.5), "%)");
+          line << (j == 0 ? ": " : ", ") << labels[j].dispatch << " x" << labels[j].count << " "
+               << static_cast<int>(labels[j].median_us) << " ("
+               << static_cast<int>(100 * labels[j].share + 0.5) << "%)";
         } else {
           rest += labels[j].median_us;
         }
       }
-      if (rest > 0) absl::StrAppend(&line, ", others ", static_cast<int>(rest));
-      std::printf("%s\n", line.c_str());
+      if (rest > 0) line << ", others " << static_cast<int>(rest);
+      std::printf("%s\n", line.str().c_str());
       i = end;
     }
   }

@@ -1,4 +1,6 @@
-# Compute backends: the interface (backend.h) and the CPU reference implementation.
+# Compute backends: the interface (backend.h, on the kernels' own types of types.h) and the CPU
+# reference implementation. No OpenCV: callers that use it convert with kernels/opencv_interop.h.
+find_package(Threads REQUIRED)
 add_library(wingman_kernels
   backend.cc
   batching.cc
@@ -8,11 +10,12 @@ add_library(wingman_kernels
   cpu/histogram_cpu.cc
   cpu/patch_cpu.cc
   cpu/spectral_cpu.cc
+  cpu/thread_pool.cc
   window_groups.cc
 )
 target_include_directories(wingman_kernels PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(wingman_kernels PUBLIC ${OpenCV_LIBS} absl::status absl::statusor absl::span
-                                      PRIVATE Eigen3::Eigen)
+target_link_libraries(wingman_kernels PUBLIC absl::status absl::statusor absl::span
+                                      PRIVATE absl::strings Threads::Threads)
 wingman_warnings(wingman_kernels)
 # The per-pixel loops (fHOG's branch-free orientation binning, sampling) need -O3's vectorizer;
 # wingman-cpu-bench's BM_Fhog measures them (README). Debug builds stay unoptimized.

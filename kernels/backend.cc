@@ -66,7 +66,7 @@ absl::Status CheckScaleAtPeak(absl::Span<const TranslationDetectRequest> transla
   if (translation.empty()) {
     return absl::InvalidArgumentError("scale at peak: no translation request");
   }
-  const cv::Point2f lo = scale.center_min, hi = scale.center_max;
+  const Point2f lo = scale.center_min, hi = scale.center_max;
   if (!std::isfinite(lo.x) || !std::isfinite(lo.y) || !std::isfinite(hi.x) ||
       !std::isfinite(hi.y) || lo.x > hi.x || lo.y > hi.y) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -76,32 +76,32 @@ absl::Status CheckScaleAtPeak(absl::Span<const TranslationDetectRequest> transla
   return absl::OkStatus();
 }
 
-cv::Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
-                              absl::Span<const TranslationDetectResult> results,
-                              const ScaleAtPeakRequest& scale) {
+Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
+                          absl::Span<const TranslationDetectResult> results,
+                          const ScaleAtPeakRequest& scale) {
   size_t best = 0;
   for (size_t i = 1; i < results.size(); ++i) {
     if (results[i].psr > results[best].psr) best = i;
   }
-  const cv::Point2f c = translation[best].window.center + results[best].shift_px;
+  const Point2f c = translation[best].window.center + results[best].shift_px;
   return {std::clamp(c.x, scale.center_min.x, scale.center_max.x),
           std::clamp(c.y, scale.center_min.y, scale.center_max.y)};
 }
 
 Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
-                        absl::Span<const cv::Size> cells, const ScaleAtPeakRequest& scale) {
-  cv::Point2f lo(std::numeric_limits<float>::max(), std::numeric_limits<float>::max());
-  cv::Point2f hi(-lo.x, -lo.y);
+                        absl::Span<const Size> cells, const ScaleAtPeakRequest& scale) {
+  Point2f lo(std::numeric_limits<float>::max(), std::numeric_limits<float>::max());
+  Point2f hi(-lo.x, -lo.y);
   for (size_t i = 0; i < translation.size(); ++i) {
     const TranslationDetectRequest& r = translation[i];
-    const cv::Point2f half(r.window.size.width * (0.5f + 1.f / cells[i].width),
-                           r.window.size.height * (0.5f + 1.f / cells[i].height));
+    const Point2f half(r.window.size.width * (0.5f + 1.f / cells[i].width),
+                       r.window.size.height * (0.5f + 1.f / cells[i].height));
     lo = {std::min(lo.x, r.window.center.x - half.x), std::min(lo.y, r.window.center.y - half.y)};
     hi = {std::max(hi.x, r.window.center.x + half.x), std::max(hi.y, r.window.center.y + half.y)};
   }
-  const auto clamp = [&](cv::Point2f p) {
-    return cv::Point2f(std::clamp(p.x, scale.center_min.x, scale.center_max.x),
-                       std::clamp(p.y, scale.center_min.y, scale.center_max.y));
+  const auto clamp = [&](Point2f p) {
+    return Point2f(std::clamp(p.x, scale.center_min.x, scale.center_max.x),
+                   std::clamp(p.y, scale.center_min.y, scale.center_max.y));
   };
   lo = clamp(lo);
   hi = clamp(hi);
@@ -213,11 +213,14 @@ absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& opt
 }
 
 absl::Status CheckFrame(const Frame& frame) {
-  if (frame.image.empty()) return absl::InvalidArgumentError("frame is empty");
-  const int t = frame.image.type();
-  if (t != CV_8UC1 && t != CV_8UC3 && t != CV_16UC1) {
+  const ImageView& v = frame.image;
+  if (v.empty()) {
     return absl::InvalidArgumentError(
-        absl::StrCat("frame type ", t, " unsupported: use CV_8UC1, CV_8UC3 (BGR) or CV_16UC1"));
+        "frame is empty or not of 8-bit gray, 8-bit BGR or 16-bit gray pixels");
+  }
+  if (v.stride < static_cast<std::size_t>(v.width) * BytesPerPixel(v.format)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame rows of ", v.stride, " bytes are shorter than ", v.width, " pixels"));
   }
   return absl::OkStatus();
 }
@@ -257,29 +260,28 @@ absl::Status CheckFilterState(const TranslationSpec& spec, const TranslationFilt
     return absl::InvalidArgumentError(absl::StrCat("filter state has ", state.numerators.size(),
                                                    " numerators, expected ", kFeatureChannels));
   }
-  for (const cv::Mat& a : state.numerators) {
-    if (a.type() != CV_32FC2 || a.size() != spec.cells || !a.isContinuous()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("filter state numerators must be continuous CV_32FC2 maps of ",
-                       spec.cells.width, "x", spec.cells.height, " cells"));
+  for (const ComplexPlane& a : state.numerators) {
+    if (a.size() != spec.cells) {
+      return absl::InvalidArgumentError(absl::StrCat("filter state numerators must be maps of ",
+                                                     spec.cells.width, "x", spec.cells.height,
+                                                     " cells, not ", a.cols(), "x", a.rows()));
     }
   }
-  const cv::Mat& b = state.denominator;
-  if (b.type() != CV_32FC1 || b.size() != spec.cells || !b.isContinuous()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("filter state denominator must be a continuous CV_32FC1 map of ",
-                     spec.cells.width, "x", spec.cells.height, " cells"));
+  const Plane& b = state.denominator;
+  if (b.size() != spec.cells) {
+    return absl::InvalidArgumentError(absl::StrCat("filter state denominator must be a map of ",
+                                                   spec.cells.width, "x", spec.cells.height,
+                                                   " cells, not ", b.cols(), "x", b.rows()));
   }
   return absl::OkStatus();
 }
 
-cv::Mat CenterZeroShift(const cv::Mat& response) {
-  cv::Mat out(response.size(), response.type());
-  const int cy = response.rows / 2;
-  const int cx = response.cols / 2;
-  for (int y = 0; y < response.rows; ++y) {
-    for (int x = 0; x < response.cols; ++x) {
-      out.at<float>((y + cy) % response.rows, (x + cx) % response.cols) = response.at<float>(y, x);
+Plane CenterZeroShift(const Plane& response) {
+  Plane out(response.size());
+  const int rows = response.rows(), cols = response.cols();
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < cols; ++x) {
+      out.at((y + rows / 2) % rows, (x + cols / 2) % cols) = response.at(y, x);
     }
   }
   return out;

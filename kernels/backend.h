@@ -19,21 +19,22 @@
 #include <string_view>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "kernels/types.h"
 
 namespace wingman::kernels {
 
-// A frame handed to a backend: CV_8UC1 (gray), CV_8UC3 (BGR, converted to gray where sampled),
-// or CV_16UC1 (thermal, scaled by 1/256 to the 8-bit range). Backends read only the pixels
-// they sample. `id` is unique per distinct frame content, so a backend may cache an upload
-// across calls on the same frame; 0 means "do not cache".
+// A frame handed to a backend: 8-bit gray, 8-bit BGR (converted to gray where sampled), or
+// 16-bit gray (thermal, scaled by 1/256 to the 8-bit range). Backends read only the pixels they
+// sample, during the call. `id` is unique per distinct frame content, so a backend may cache an
+// upload across calls on the same frame; 0 means "do not cache". `owner`, when set, keeps the
+// pixels alive as long as the frame (kernels/opencv_interop.h's FrameOf holds the cv::Mat).
 struct Frame {
-  cv::Mat image;
+  ImageView image;
   std::uint64_t id = 0;
+  std::shared_ptr<const void> owner;
 };
 
 // A frame id unique in the process (callers that share a backend never collide).
@@ -42,8 +43,8 @@ std::uint64_t NewFrameId();
 // An axis-aligned sampling window in frame pixels (sub-pixel center and size). It is resampled
 // bilinearly to a model's patch size; pixels outside the frame replicate the border.
 struct Window {
-  cv::Point2f center;  // frame pixels, 0-based, +x right, +y down
-  cv::Size2f size;     // frame pixels
+  Point2f center;  // frame pixels, 0-based, +x right, +y down
+  Size2f size;     // frame pixels
 };
 
 // Number of feature channels every model sees: 31 fHOG (18 signed + 9 unsigned orientations +
@@ -53,7 +54,7 @@ inline constexpr int kFeatureChannels = kFhogChannels + 1;
 
 // Geometry and constants of a 2-D translation filter, fixed when the model is created.
 struct TranslationSpec {
-  cv::Size cells;            // feature grid = FFT size, each side 2,3,5-smooth
+  Size cells;                // feature grid = FFT size, each side 2,3,5-smooth
   int cell_size = 4;         // fHOG cell size in patch pixels; the window maps to cells*cell_size px
   float label_sigma = 1.0f;  // Gaussian label sigma in cells (SPEC: output sigma factor x
                              // sqrt(target area), converted to cells)
@@ -65,14 +66,14 @@ struct TranslationSpec {
   float histogram_weight = 0.f;
   float histogram_learning_rate = 0.04f;
   int histogram_bins = 32;   // per colour channel (32^3 BGR bins); gray frames: intensity bins
-  cv::Size2f target_cells;   // target size in cells, centred in the window (foreground box)
+  Size2f target_cells;       // target size in cells, centred in the window (foreground box)
 };
 
 // Geometry and constants of a 1-D scale filter (DSST scale filter, SPEC section 2).
 struct ScaleSpec {
   int num_scales = 33;          // S; odd, the middle sample is the current scale
   float scale_step = 1.02f;     // a; sample n covers base_size * a^(n - (S-1)/2)
-  cv::Size patch_px;            // every scale sample is resampled to this size (multiple of cell)
+  Size patch_px;                // every scale sample is resampled to this size (multiple of cell)
   int cell_size = 4;            // feature cell size in patch pixels
   float label_sigma = 1.4361f;  // Gaussian label sigma in scale samples
   float lambda = 1e-2f;         // regularizer
@@ -108,13 +109,13 @@ struct TranslationDetectRequest {
 struct TranslationDetectResult {
   // Displacement of the response peak from the window center, sub-cell (quadratic fit), in cells,
   // +x right, +y down. Multiply by window.size / (cells * cell_size) * cell_size for frame px.
-  cv::Point2f shift_cells;
+  Point2f shift_cells;
   // The same in frame pixels: ShiftToFramePx(shift_cells, window, model cells).
-  cv::Point2f shift_px;
+  Point2f shift_px;
   float peak = 0.f;  // response value at the integer peak
   float psr = 0.f;   // peak-to-sidelobe ratio (SPEC section 2)
   float apce = 0.f;  // average peak-to-correlation energy (SPEC section 4)
-  cv::Mat response;  // CV_32F, cells-sized, zero shift at the center; only if want_response
+  Plane response;    // cells-sized, zero shift at the center; only if want_response
 };
 
 // Translation update (SPEC eqs. 4 and 6): A = (1-eta) A + eta conj(Y) F, B likewise.
@@ -132,8 +133,8 @@ struct TranslationUpdateRequest {
 // Scale detection: S windows of base_size * a^k around center, one feature column each.
 struct ScaleDetectRequest {
   ModelId model = -1;
-  cv::Point2f center;   // frame pixels
-  cv::Size2f base_size; // the target size at the current scale, frame pixels
+  Point2f center;    // frame pixels
+  Size2f base_size;  // the target size at the current scale, frame pixels
 };
 
 struct ScaleDetectResult {
@@ -148,9 +149,9 @@ struct ScaleDetectResult {
 // (Backend::DetectTranslationAndScale): the S windows are centred on ScaleCenterAtPeak.
 struct ScaleAtPeakRequest {
   ModelId model = -1;
-  cv::Size2f base_size;    // as ScaleDetectRequest::base_size
-  cv::Point2f center_min;  // the center found is clamped per axis into [center_min, center_max]
-  cv::Point2f center_max;
+  Size2f base_size;    // as ScaleDetectRequest::base_size
+  Point2f center_min;  // the center found is clamped per axis into [center_min, center_max]
+  Point2f center_max;
 };
 
 // One frame of a call over several frames of DetectTranslationAndScale
@@ -168,19 +169,20 @@ struct TranslationAndScaleResults {
 
 struct ScaleUpdateRequest {
   ModelId model = -1;
-  cv::Point2f center;
-  cv::Size2f base_size;
+  Point2f center;
+  Size2f base_size;
   float learning_rate = 1.f;
 };
 
 // The learned filter of a translation model (SPEC eq. 4, blended by eq. 6): one numerator A^l
-// per feature channel and the shared denominator B, as full complex spectra in cv::dft's layout
-// (row-major, zero frequency at (0, 0)). The same on every backend, so a filter trained on one
-// (an offline detector, service/tracker/detector.h) can be stored and loaded into another.
-// The histogram model of a spec with histogram_weight > 0 is not part of it.
+// per feature channel and the shared denominator B, as full complex spectra (row-major, zero
+// frequency at (0, 0), the layout of kernels/cpu/fft_cpu.h and of cv::dft). The same on every
+// backend, so a filter trained on one (an offline detector, service/tracker/detector.h) can be
+// stored and loaded into another. The histogram model of a spec with histogram_weight > 0 is not
+// part of it.
 struct TranslationFilterState {
-  std::vector<cv::Mat> numerators;  // kFeatureChannels maps, spec.cells-sized, CV_32FC2
-  cv::Mat denominator;              // spec.cells-sized, CV_32FC1
+  std::vector<ComplexPlane> numerators;  // kFeatureChannels maps, spec.cells-sized
+  Plane denominator;                     // spec.cells-sized, real
 };
 
 // Where a backend's time went since the last Backend::TakeProfile: device time by kernel (the
@@ -319,7 +321,8 @@ class FrameDoneOnExit {
 struct BackendOptions {
   std::string kind = "auto";
   // CPU backend: 1 keeps every step on the calling thread; 0 (default) lets independent work of
-  // a step (the S scale samples, the feature channels' FFTs) run on OpenCV's worker pool.
+  // a step (the S scale samples, the feature channels' FFTs) run on the shared worker pool
+  // (kernels/cpu/thread_pool.h).
   int threads = 0;
   // Vulkan backend: index into vkEnumeratePhysicalDevices (-1: discrete > integrated > virtual >
   // CPU), and the validation layer (also WINGMAN_VK_VALIDATION=1).
@@ -349,7 +352,7 @@ absl::Status CheckScaleAtPeak(absl::Span<const TranslationDetectRequest> transla
 // A translation detection's shift in frame pixels: shift_cells times the window's frame pixels
 // per cell (window.size / cells), per axis, each product rounded once (the Vulkan backend's
 // device computes the same, shaders/scale_follow.comp).
-inline cv::Point2f ShiftToFramePx(cv::Point2f shift_cells, const Window& window, cv::Size cells) {
+inline Point2f ShiftToFramePx(Point2f shift_cells, const Window& window, Size cells) {
   return {shift_cells.x * (window.size.width / static_cast<float>(cells.width)),
           shift_cells.y * (window.size.height / static_cast<float>(cells.height))};
 }
@@ -357,20 +360,20 @@ inline cv::Point2f ShiftToFramePx(cv::Point2f shift_cells, const Window& window,
 // Where DetectTranslationAndScale centres its scale windows: the window center plus shift_px of
 // the translation result with the highest PSR (the first of equals, in request order), clamped
 // into [center_min, center_max] per axis.
-cv::Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
-                              absl::Span<const TranslationDetectResult> results,
-                              const ScaleAtPeakRequest& scale);
+Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
+                          absl::Span<const TranslationDetectResult> results,
+                          const ScaleAtPeakRequest& scale);
 // Before the translation runs, where ScaleCenterAtPeak can fall (what a backend that finds the
 // center on the device must have the source pixels of), given each request's model grid
 // (`cells`, one per request): a shift is at most half its window and half a cell (the peak's
 // sub-cell refinement), so each window center +- half its window and one cell, the union
 // clamped to the bounds.
 Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
-                        absl::Span<const cv::Size> cells, const ScaleAtPeakRequest& scale);
+                        absl::Span<const Size> cells, const ScaleAtPeakRequest& scale);
 
 // A response map with zero shift at index (0, 0) rearranged so that zero shift is at the
 // center (TranslationDetectResult::response).
-cv::Mat CenterZeroShift(const cv::Mat& response);
+Plane CenterZeroShift(const Plane& response);
 
 // True if n's only prime factors are 2, 3 and 5 (FFT-friendly sizes).
 bool IsFftFriendly(int n);

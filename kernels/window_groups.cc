@@ -9,8 +9,7 @@ namespace wingman::kernels {
 namespace {
 
 // The centre offset of `w` from `origin` in whole cells, if it is one within the tolerance.
-bool CellOffset(const Window& origin, const Window& w, cv::Size cells, float tolerance,
-                cv::Point* offset) {
+bool CellOffset(const Window& origin, const Window& w, Size cells, float tolerance, Point* offset) {
   if (w.size != origin.size) return false;
   // Frame pixels per cell along each axis.
   const double cell_x = static_cast<double>(origin.size.width) / cells.width;
@@ -25,28 +24,27 @@ bool CellOffset(const Window& origin, const Window& w, cv::Size cells, float tol
 
 struct Building {
   std::vector<int> members;
-  std::vector<cv::Point> offsets;  // from the first member's cells
-  cv::Point min{0, 0}, max{0, 0};
+  std::vector<Point> offsets;  // from the first member's cells
+  Point min{0, 0}, max{0, 0};
 };
 
 }  // namespace
 
-std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows, cv::Size cells,
-                                             int max_union_cells,
-                                             float tolerance_cells) {
+std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows, Size cells,
+                                             int max_union_cells, float tolerance_cells) {
   std::vector<Building> building;
   for (int i = 0; i < static_cast<int>(windows.size()); ++i) {
     bool joined = false;
     for (Building& g : building) {
-      cv::Point o;
+      Point o;
       if (!CellOffset(windows[g.members[0]], windows[i], cells, tolerance_cells, &o)) {
         continue;
       }
-      const cv::Point lo(std::min(g.min.x, o.x), std::min(g.min.y, o.y));
-      const cv::Point hi(std::max(g.max.x, o.x), std::max(g.max.y, o.y));
+      const Point lo(std::min(g.min.x, o.x), std::min(g.min.y, o.y));
+      const Point hi(std::max(g.max.x, o.x), std::max(g.max.y, o.y));
       // Join only within the size bound and where the window overlaps the union's extent.
-      const cv::Rect window_cells(o, cells);
-      const cv::Rect union_cells(g.min, cells + cv::Size(g.max - g.min));
+      const Rect window_cells(o, cells);
+      const Rect union_cells(g.min, cells + Size(g.max.x - g.min.x, g.max.y - g.min.y));
       if (cells.width + hi.x - lo.x > max_union_cells ||
           cells.height + hi.y - lo.y > max_union_cells ||
           (window_cells & union_cells).empty()) {
@@ -71,7 +69,7 @@ std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows,
     out.push_back(std::move(g));
   };
   for (const Building& b : building) {
-    const cv::Size union_cells(cells.width + b.max.x - b.min.x, cells.height + b.max.y - b.min.y);
+    const Size union_cells(cells.width + b.max.x - b.min.x, cells.height + b.max.y - b.min.y);
     if (b.members.size() < 2 ||
         static_cast<double>(union_cells.area()) >=
             static_cast<double>(cells.area()) * static_cast<double>(b.members.size())) {
@@ -83,7 +81,7 @@ std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows,
     const float cell_y = first.size.height / static_cast<float>(cells.height);
     WindowGroup g;
     g.members = b.members;
-    for (const cv::Point& o : b.offsets) g.first_cell.push_back(o - b.min);
+    for (const Point& o : b.offsets) g.first_cell.push_back(o - b.min);
     g.union_cells = union_cells;
     g.union_window.center = {first.center.x + 0.5f * static_cast<float>(b.min.x + b.max.x) * cell_x,
                              first.center.y + 0.5f * static_cast<float>(b.min.y + b.max.y) * cell_y};
@@ -99,7 +97,7 @@ std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows,
 
 std::vector<WindowGroup> GroupAlignedWindowsPerModel(const std::vector<Window>& windows,
                                                      const std::vector<int>& keys,
-                                                     const std::vector<cv::Size>& cells) {
+                                                     const std::vector<Size>& cells) {
   std::map<int, std::vector<int>> by_key;
   for (int i = 0; i < static_cast<int>(windows.size()); ++i) by_key[keys[i]].push_back(i);
   std::vector<WindowGroup> out;
@@ -116,8 +114,8 @@ std::vector<WindowGroup> GroupAlignedWindowsPerModel(const std::vector<Window>& 
   return out;
 }
 
-bool SameSample(const Window& a, cv::Size cells_a, int cell_size_a, const Window& b,
-                cv::Size cells_b, int cell_size_b) {
+bool SameSample(const Window& a, Size cells_a, int cell_size_a, const Window& b, Size cells_b,
+                int cell_size_b) {
   return a.center == b.center && a.size == b.size && cells_a == cells_b &&
          cell_size_a == cell_size_b;
 }

@@ -11,17 +11,15 @@
 
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "kernels/backend.h"
 
 namespace wingman::kernels {
 
 struct WindowGroup {
   std::vector<int> members;            // indices into the windows given, ascending
-  std::vector<cv::Point> first_cell;   // per member: its top-left cell in the union's grid
+  std::vector<Point> first_cell;       // per member: its top-left cell in the union's grid
   Window union_window;                 // covers every member (frame pixels)
-  cv::Size union_cells;                // the union's grid; a member is `cells` of it
+  Size union_cells;                    // the union's grid; a member is `cells` of it
 };
 
 // Partitions `windows` (all of one model, whose windows map to a grid of `cells`) into
@@ -31,7 +29,7 @@ struct WindowGroup {
 // its own
 // (union_window = the window). Groups whose union holds as many cells as its members
 // together (no overlap) are split into single windows: sharing would only cost memory.
-std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows, cv::Size cells,
+std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows, Size cells,
                                              int max_union_cells = 512,
                                              float tolerance_cells = 1e-3f);
 
@@ -39,12 +37,12 @@ std::vector<WindowGroup> GroupAlignedWindows(const std::vector<Window>& windows,
 // its grid. Members and the groups' order refer to the whole batch (indices into `windows`).
 std::vector<WindowGroup> GroupAlignedWindowsPerModel(const std::vector<Window>& windows,
                                                      const std::vector<int>& keys,
-                                                     const std::vector<cv::Size>& cells);
+                                                     const std::vector<Size>& cells);
 
 // Whether two windows give the same sample, features and spectra: the same window mapped to the
 // same grid of cells of the same size (hence the same cosine window too).
-bool SameSample(const Window& a, cv::Size cells_a, int cell_size_a, const Window& b,
-                cv::Size cells_b, int cell_size_b);
+bool SameSample(const Window& a, Size cells_a, int cell_size_a, const Window& b, Size cells_b,
+                int cell_size_b);
 
 }  // namespace wingman::kernels
 

@@ -1,6 +1,7 @@
 #include "kernels/cpu/backend_cpu.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -34,9 +35,9 @@ struct TranslationModel {
 
 // Buffers of one translation step, reused across calls.
 struct Scratch {
-  cv::Mat patch;
+  Plane patch;
   FeatureMap features;
-  std::vector<cv::Mat> spectra;
+  std::vector<ComplexPlane> spectra;
   BinMap bins;
 };
 
@@ -177,14 +178,14 @@ class CpuBackend final : public Backend {
     // with the pool inside; each window then cuts its cells from it.
     std::vector<Window> windows;
     std::vector<int> keys;
-    std::vector<cv::Size> cells;
+    std::vector<Size> cells;
     for (size_t i = 0; i < requests.size(); ++i) {
       windows.push_back(requests[i].window);
       keys.push_back(requests[i].model);
       cells.push_back(models[i]->spec().cells);
     }
     std::vector<const FeatureMap*> shared(requests.size(), nullptr);
-    std::vector<cv::Point> first_cell(requests.size());
+    std::vector<Point> first_cell(requests.size());
     // The groups' feature maps live in union_features_, kept across calls (their buffers keep
     // their capacity): no element moves while `shared` points into it.
     const std::vector<WindowGroup> groups = GroupAlignedWindowsPerModel(windows, keys, cells);
@@ -210,8 +211,7 @@ class CpuBackend final : public Backend {
       if (g.members.size() < 2) continue;
       FeatureMap& features = union_features_[unions++];
       const int cell = model.spec().cell_size;
-      union_patch_ = cpu::FloatPlaneIn(&union_patch_storage_, (g.union_cells.height + 2) * cell,
-                                       (g.union_cells.width + 2) * cell, 1);
+      union_patch_.Create((g.union_cells.height + 2) * cell, (g.union_cells.width + 2) * cell);
       SampleFeatures(*region, model, g.union_window, g.union_cells, parallel_, &union_patch_,
                      &features);
       for (size_t m = 0; m < g.members.size(); ++m) {
@@ -248,13 +248,13 @@ class CpuBackend final : public Backend {
     // spread over the worker pool, each chunk with its own scratch. One request alone uses the
     // pool inside its steps instead.
     const bool across = parallel_ && requests.size() > 1;
-    if (across && static_cast<int>(worker_scratch_.size()) < cv::getNumThreads()) {
-      worker_scratch_.resize(cv::getNumThreads());
+    if (across && static_cast<int>(worker_scratch_.size()) < cpu::ParallelThreads()) {
+      worker_scratch_.resize(cpu::ParallelThreads());
     }
     std::vector<absl::Status> status(requests.size());
     cpu::ParallelFor(n, across, [&](int begin, int end) {
       // The worker's own buffers, kept across calls (no fresh memory on the per-frame path).
-      const int worker = cv::getThreadNum();
+      const int worker = cpu::ParallelThreadIndex();
       Scratch local;
       Scratch& scratch = !across ? scratch_
                          : worker >= 0 && worker < static_cast<int>(worker_scratch_.size())
@@ -292,7 +292,7 @@ class CpuBackend final : public Backend {
   // One translation detection from the window's spectra (and bins) in `scratch`.
   absl::Status DetectOne(const TranslationModel& model, const TranslationDetectRequest& req,
                          const Scratch& scratch, TranslationDetectResult* r) const {
-    cv::Mat response;
+    Plane response;
     model.filter.Respond(scratch.spectra, &response);
     const cpu::PeakStats stats = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
     r->shift_cells = stats.shift;
@@ -307,10 +307,9 @@ class CpuBackend final : public Backend {
             scratch.bins.num_bins > 64 ? "colour" : "gray"));
       }
       // Staple's merge: the peak of (1 - w) cf + w hist; confidence stays the filter's.
-      cv::Mat hist_response;
+      Plane hist_response;
       model.histogram->Respond(scratch.bins, &hist_response);
-      const float w = model.spec().histogram_weight;
-      cv::addWeighted(response, 1.f - w, hist_response, w, 0.0, response);
+      cpu::MergeResponses(model.spec().histogram_weight, hist_response, &response);
       const cpu::PeakStats merged = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
       r->shift_cells = merged.shift;
       r->peak = merged.value;
@@ -371,12 +370,13 @@ class CpuBackend final : public Backend {
             absl::StrCat("scale model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
-      cv::Mat spectrum, response;
+      ComplexPlane spectrum;
+      Plane response;
       ScaleSpectrum(frame, it->second, req.center, req.base_size, &spectrum);
       it->second.Respond(spectrum, &response);
       const ScaleSpec& spec = it->second.spec();
       // 1-D reductions: argmax, parabolic refinement, PSR with a +-r exclusion.
-      const float* v = response.ptr<float>();
+      const float* v = response.data();
       const int s = spec.num_scales;
       const cpu::ScalePeakStats stats = cpu::AnalyzeScaleResponse(v, s, spec.psr_exclusion);
       auto& r = (*out)[i];
@@ -397,7 +397,7 @@ class CpuBackend final : public Backend {
       if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
-      cv::Mat spectrum;
+      ComplexPlane spectrum;
       ScaleSpectrum(frame, it->second, req.center, req.base_size, &spectrum);
       it->second.Update(spectrum, req.learning_rate);
     }
@@ -405,7 +405,7 @@ class CpuBackend final : public Backend {
   }
 
  private:
-  std::shared_ptr<const SourceRegion> Region(const Frame& frame, const cv::Rect& need, int k,
+  std::shared_ptr<const SourceRegion> Region(const Frame& frame, const Rect& need, int k,
                                              bool with_color) {
     return regions_.For(frame).Get(frame, need, k, with_color);
   }
@@ -430,21 +430,21 @@ class CpuBackend final : public Backend {
   // normalization margin, from its region into `patch`, and computes its features.
   // `parallel`: fHOG may use the worker pool.
   static void SampleFeatures(const SourceRegion& region, const TranslationModel& model,
-                             const Window& window, cv::Size cells, bool parallel, cv::Mat* patch,
+                             const Window& window, Size cells, bool parallel, Plane* patch,
                              FeatureMap* features) {
     const int cell = model.spec().cell_size;
-    const cv::Size window_px(cells.width * cell, cells.height * cell);
-    const cv::Size patch_px = window_px + cv::Size(2 * cell, 2 * cell);
+    const Size window_px(cells.width * cell, cells.height * cell);
+    const Size patch_px = window_px + Size(2 * cell, 2 * cell);
     cpu::SampleBilinear(region, window, window_px, patch_px, patch);
     if (parallel) {
-      cpu::ComputeFhogBands(*patch, cell, cv::getNumThreads(), features);
+      cpu::ComputeFhogBands(*patch, cell, cpu::ParallelThreads(), features);
     } else {
       cpu::ComputeFhog(*patch, cell, features);
     }
   }
 
   // The `cells` grid of `from` whose top-left cell is `first`, into `out`.
-  static void CropCells(const FeatureMap& from, cv::Point first, cv::Size cells, FeatureMap* out) {
+  static void CropCells(const FeatureMap& from, Point first, Size cells, FeatureMap* out) {
     out->rows = cells.height;
     out->cols = cells.width;
     out->channels = from.channels;
@@ -474,12 +474,12 @@ class CpuBackend final : public Backend {
   }
 
   // Samples the S scale windows, one feature column each, and transforms along scales.
-  void ScaleSpectrum(const Frame& frame, const ScaleFilterCpu& filter, const cv::Point2f& center,
-                     const cv::Size2f& base_size, cv::Mat* spectrum) {
+  void ScaleSpectrum(const Frame& frame, const ScaleFilterCpu& filter, const Point2f& center,
+                     const Size2f& base_size, ComplexPlane* spectrum) {
     const ScaleSpec& spec = filter.spec();
     const int s = spec.num_scales;
     const int mid = (s - 1) / 2;
-    const cv::Size patch_px = spec.patch_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+    const Size patch_px = spec.patch_px + Size(2 * spec.cell_size, 2 * spec.cell_size);
     const float smallest = std::pow(spec.scale_step, static_cast<float>(-mid));
     const float largest = std::pow(spec.scale_step, static_cast<float>(mid));
     const int k = cpu::DecimationFor(base_size * smallest, spec.patch_px);
@@ -493,37 +493,39 @@ class CpuBackend final : public Backend {
     // One row per sample (contiguous writes), transposed to the filter's d x S layout below.
     // The S samples are independent: spread them over the worker threads (each writes only its
     // own rows).
-    sample_rows_.create(s, filter.feature_dim(), CV_32FC1);
+    sample_rows_.Create(s, filter.feature_dim());
     cpu::ParallelFor(s, parallel_, [&](int begin, int end) {
-      cv::Mat patch;
+      Plane patch;
       FeatureMap features;
       for (int n = begin; n < end; ++n) {
         const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
         const Window w{center, {base_size.width * f, base_size.height * f}};
         cpu::SampleBilinear(region, w, spec.patch_px, patch_px, &patch);
         cpu::ComputeFhog(patch, spec.cell_size, &features);
-        CV_Assert(static_cast<int>(features.data.size()) == filter.feature_dim());
-        std::copy(features.data.begin(), features.data.end(), sample_rows_.ptr<float>(n));
+        assert(static_cast<int>(features.data.size()) == filter.feature_dim());
+        std::copy(features.data.begin(), features.data.end(), sample_rows_.row(n));
       }
     });
-    cv::transpose(sample_rows_, samples_);
+    samples_.Create(filter.feature_dim(), s);
+    for (int d = 0; d < filter.feature_dim(); ++d) {
+      float* dst = samples_.row(d);
+      for (int n = 0; n < s; ++n) dst[n] = sample_rows_.at(n, d);
+    }
     filter.Transform(samples_, spectrum);
   }
 
-
-
-  const bool parallel_;  // spread independent work over OpenCV's worker threads
+  const bool parallel_;  // spread independent work over the worker pool
   ModelId next_id_ = 1;
   std::map<ModelId, TranslationModel> translation_;
   std::map<ModelId, ScaleFilterCpu> scale_;
   cpu::RegionCaches regions_;
   // Scratch buffers reused across calls.
-  cv::Mat samples_;
-  cv::Mat sample_rows_;
+  Plane samples_;
+  Plane sample_rows_;
   Scratch scratch_;  // the translation steps' buffers when not spread over the pool
-  std::vector<Scratch> worker_scratch_;     // per worker thread (cv::getThreadNum) of a batch
+  std::vector<Scratch> worker_scratch_;     // per pool thread (ParallelThreadIndex) of a batch
   std::vector<FeatureMap> union_features_;  // the shared features of a batch's window groups
-  cv::Mat union_patch_, union_patch_storage_;  // their sampled patch, a view of the storage
+  Plane union_patch_;                       // their sampled patch
 };
 
 }  // namespace

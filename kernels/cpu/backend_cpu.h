@@ -11,7 +11,7 @@
 namespace wingman::kernels {
 
 // threads: 1 runs every step on the calling thread; any other value lets independent work of a
-// step (scale samples, feature channels) use OpenCV's worker pool (cv::setNumThreads sizes it).
+// step (scale samples, feature channels) use the shared worker pool (kernels/cpu/thread_pool.h).
 std::unique_ptr<Backend> CreateCpuBackend(int threads);
 
 }  // namespace wingman::kernels

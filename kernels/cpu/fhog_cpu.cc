@@ -1,6 +1,7 @@
 #include "kernels/cpu/fhog_cpu.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 
 #include "kernels/backend.h"
@@ -29,14 +30,13 @@ struct OrientationTable {
 
 }  // namespace
 
-void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
-  CV_Assert(patch.type() == CV_32FC1 && cell_size >= 1);
-  CV_Assert(patch.rows % cell_size == 0 && patch.cols % cell_size == 0);
+void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out) {
+  assert(cell_size >= 1 && patch.rows % cell_size == 0 && patch.cols % cell_size == 0);
   static const OrientationTable kTable;
 
   const int hb = patch.rows / cell_size;  // histogram grid incl. the border ring
   const int wb = patch.cols / cell_size;
-  CV_Assert(hb >= 3 && wb >= 3);
+  assert(hb >= 3 && wb >= 3);
   const int rows = hb - 2;
   const int cols = wb - 2;
 
@@ -66,9 +66,9 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
   best_o.resize(patch.cols);
   negative.resize(patch.cols);
   for (int y = 1; y < patch.rows - 1; ++y) {
-    const float* prev = patch.ptr<float>(y - 1);
-    const float* row = patch.ptr<float>(y);
-    const float* next = patch.ptr<float>(y + 1);
+    const float* prev = patch.row(y - 1);
+    const float* row = patch.row(y);
+    const float* next = patch.row(y + 1);
     // Gradients and magnitudes of the row first (a loop the compiler vectorizes).
     for (int x = 1; x < patch.cols - 1; ++x) {
       gx[x] = row[x + 1] - row[x - 1];
@@ -191,7 +191,7 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
     for (int x = 0; x < cols; ++x) {
       float s = 0.f;
       for (int dy = 0; dy < cell_size; ++dy) {
-        const float* p = patch.ptr<float>((y + 1) * cell_size + dy) + (x + 1) * cell_size;
+        const float* p = patch.row((y + 1) * cell_size + dy) + (x + 1) * cell_size;
         for (int dx = 0; dx < cell_size; ++dx) s += p[dx];
       }
       inten[y * cols + x] = s * inv_area - 0.5f;
@@ -199,7 +199,7 @@ void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
   }
 }
 
-void ComputeFhogBands(const cv::Mat& patch, int cell_size, int bands, FeatureMap* out,
+void ComputeFhogBands(const PlaneView& patch, int cell_size, int bands, FeatureMap* out,
                       int min_rows_per_band) {
   const int hb = patch.rows / cell_size;  // cell rows of the patch, incl. the border ring
   const int rows = hb - 2;                // output rows
@@ -225,7 +225,7 @@ void ComputeFhogBands(const cv::Mat& patch, int cell_size, int bands, FeatureMap
       const int b = rows * (k + 1) / bands;
       const int s0 = std::max(0, a - 2);
       const int s1 = std::min(hb, b + 4);
-      const cv::Mat sub = patch.rowRange(s0 * cell_size, s1 * cell_size);
+      const PlaneView sub = patch.RowRange(s0 * cell_size, s1 * cell_size);
       ComputeFhog(sub, cell_size, &band);
       // Band output row j is whole-patch output row s0 + j.
       for (int c = 0; c < kFeatureChannels; ++c) {

@@ -10,7 +10,7 @@
 
 #include <vector>
 
-#include <opencv2/core.hpp>
+#include "kernels/types.h"
 
 namespace wingman::kernels::cpu {
 
@@ -24,19 +24,19 @@ struct FeatureMap {
   const float* channel(int c) const { return data.data() + static_cast<size_t>(c) * rows * cols; }
 };
 
-// Computes fHOG + intensity of `patch` (CV_32FC1, gray values in [0, 255]).
+// Computes fHOG + intensity of `patch` (gray values in [0, 255]).
 // The patch must be (rows + 2) * cell_size by (cols + 2) * cell_size pixels: the outer ring of
 // cells provides the normalization neighbourhood and is dropped, as in voc-release5, so the
 // output grid is rows x cols cells, aligned with the patch's inner (rows*cell) x (cols*cell) px.
 // Channels 0-17: signed orientations (bin o covers angle o * 20 deg), 18-26: unsigned, 27-30:
 // texture, 31: mean intensity / 255 - 0.5.
-void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out);
+void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out);
 
-// The same features, computed in horizontal bands on OpenCV's worker pool. Each band works on a
+// The same features, computed in horizontal bands on the worker pool. Each band works on a
 // sub-patch with enough cells of margin above and below that its cells see exactly the pixels
 // they see in the whole patch, so the result equals ComputeFhog's bit for bit. Small patches
 // (fewer than `min_rows_per_band` output rows per band) run ComputeFhog directly.
-void ComputeFhogBands(const cv::Mat& patch, int cell_size, int bands, FeatureMap* out,
+void ComputeFhogBands(const PlaneView& patch, int cell_size, int bands, FeatureMap* out,
                       int min_rows_per_band = 8);
 
 }  // namespace wingman::kernels::cpu

@@ -1,9 +1,8 @@
 #include "kernels/cpu/histogram_cpu.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
-
-#include <opencv2/imgproc.hpp>
 
 namespace wingman::kernels::cpu {
 namespace {
@@ -13,7 +12,7 @@ struct Box {
   int x0, y0, x1, y1;
 };
 
-Box CenteredBox(const cv::Size& grid, float cx, float cy, float w, float h) {
+Box CenteredBox(const Size& grid, float cx, float cy, float w, float h) {
   Box b{static_cast<int>(std::lround(cx - 0.5f * w)), static_cast<int>(std::lround(cy - 0.5f * h)),
         0, 0};
   b.x1 = b.x0 + std::max(1, static_cast<int>(std::lround(w)));
@@ -31,15 +30,15 @@ inline bool Inside(const Box& b, int x, int y) {
 
 }  // namespace
 
-HistogramModelCpu::HistogramModelCpu(const cv::Size& cells, int cell_size,
-                                     const cv::Size2f& target_cells, float learning_rate)
+HistogramModelCpu::HistogramModelCpu(const Size& cells, int cell_size, const Size2f& target_cells,
+                                     float learning_rate)
     : cells_(cells),
       cell_size_(cell_size),
       target_cells_(target_cells),
       learning_rate_(learning_rate) {}
 
 void HistogramModelCpu::Update(const BinMap& sample, float rate_scale) {
-  const cv::Size grid = sample.bins.size();
+  const Size grid = sample.bins.size();
   const float ppc_x = static_cast<float>(grid.width) / cells_.width;   // sample px per cell
   const float ppc_y = static_cast<float>(grid.height) / cells_.height;
   const float tw = target_cells_.width * ppc_x;
@@ -54,7 +53,7 @@ void HistogramModelCpu::Update(const BinMap& sample, float rate_scale) {
   std::vector<float> fg_new(sample.num_bins, 0.f), bg_new(sample.num_bins, 0.f);
   double n_fg = 0.0, n_bg = 0.0;
   for (int y = bg.y0; y < bg.y1; ++y) {
-    const std::uint16_t* row = sample.bins.ptr<std::uint16_t>(y);
+    const std::uint16_t* row = sample.bins.row(y);
     for (int x = bg.x0; x < bg.x1; ++x) {
       if (Inside(fg, x, y)) {
         fg_new[row[x]] += 1.f;
@@ -79,35 +78,46 @@ void HistogramModelCpu::Update(const BinMap& sample, float rate_scale) {
   trained_ = true;
 }
 
-void HistogramModelCpu::Likelihood(const BinMap& sample, cv::Mat* likelihood) const {
-  CV_Assert(trained_ && static_cast<int>(fg_.size()) == sample.num_bins);
+void HistogramModelCpu::Likelihood(const BinMap& sample, Plane* likelihood) const {
+  assert(trained_ && static_cast<int>(fg_.size()) == sample.num_bins);
   // Per-bin likelihood once, then a lookup per pixel.
   std::vector<float> p(sample.num_bins);
   for (int b = 0; b < sample.num_bins; ++b) {
     const float s = fg_[b] + bg_[b];
     p[b] = s > 0.f ? fg_[b] / s : 0.f;
   }
-  likelihood->create(sample.bins.size(), CV_32FC1);
-  for (int y = 0; y < sample.bins.rows; ++y) {
-    const std::uint16_t* in = sample.bins.ptr<std::uint16_t>(y);
-    float* out = likelihood->ptr<float>(y);
-    for (int x = 0; x < sample.bins.cols; ++x) out[x] = p[in[x]];
+  likelihood->Create(sample.bins.size());
+  for (int y = 0; y < sample.bins.rows(); ++y) {
+    const std::uint16_t* in = sample.bins.row(y);
+    float* out = likelihood->row(y);
+    for (int x = 0; x < sample.bins.cols(); ++x) out[x] = p[in[x]];
   }
 }
 
-void HistogramModelCpu::Respond(const BinMap& sample, cv::Mat* response) const {
-  cv::Mat lik;
+void HistogramModelCpu::Respond(const BinMap& sample, Plane* response) const {
+  Plane lik;
   Likelihood(sample, &lik);
-  cv::Mat integral;
-  cv::integral(lik, integral, CV_64F);
-  const cv::Size grid = sample.bins.size();
+  // Summed-area table, (rows + 1) x (cols + 1) with a zero first row and column, in double:
+  // integral(y, x) = sum of lik over [0, x) x [0, y).
+  Array2D<double> integral(lik.rows() + 1, lik.cols() + 1, 0.0);
+  for (int y = 0; y < lik.rows(); ++y) {
+    const float* in = lik.row(y);
+    const double* above = integral.row(y);
+    double* out = integral.row(y + 1);
+    double run = 0.0;
+    for (int x = 0; x < lik.cols(); ++x) {
+      run += in[x];
+      out[x + 1] = above[x + 1] + run;
+    }
+  }
+  const Size grid = sample.bins.size();
   const float ppc_x = static_cast<float>(grid.width) / cells_.width;
   const float ppc_y = static_cast<float>(grid.height) / cells_.height;
   const float tw = target_cells_.width * ppc_x;
   const float th = target_cells_.height * ppc_y;
   const double area = std::max(1.0, static_cast<double>(std::lround(tw))) *
                       std::max(1.0, static_cast<double>(std::lround(th)));
-  response->create(cells_, CV_32FC1);
+  response->Create(cells_);
   for (int j = 0; j < cells_.height; ++j) {
     const int sy = j <= cells_.height / 2 ? j : j - cells_.height;  // wrapped shift, cells
     for (int i = 0; i < cells_.width; ++i) {
@@ -118,12 +128,22 @@ void HistogramModelCpu::Respond(const BinMap& sample, cv::Mat* response) const {
       // that reach past the window are not favoured.
       float v = 0.f;
       if (b.x1 > b.x0 && b.y1 > b.y0) {
-        const double sum = integral.at<double>(b.y1, b.x1) - integral.at<double>(b.y0, b.x1) -
-                           integral.at<double>(b.y1, b.x0) + integral.at<double>(b.y0, b.x0);
+        const double sum = integral.at(b.y1, b.x1) - integral.at(b.y0, b.x1) -
+                           integral.at(b.y1, b.x0) + integral.at(b.y0, b.x0);
         v = static_cast<float>(sum / area);
       }
-      response->at<float>(j, i) = v;
+      response->at(j, i) = v;
     }
+  }
+}
+
+void MergeResponses(float w, const Plane& histogram, Plane* response) {
+  assert(histogram.size() == response->size());
+  const double a = 1.f - w, b = w;
+  float* r = response->data();
+  const float* h = histogram.data();
+  for (std::size_t i = 0; i < response->total(); ++i) {
+    r[i] = static_cast<float>(r[i] * a + h[i] * b);
   }
 }
 

@@ -14,13 +14,13 @@
 #include <cstdint>
 #include <vector>
 
-#include <opencv2/core.hpp>
+#include "kernels/types.h"
 
 namespace wingman::kernels::cpu {
 
-// Bin index of every pixel of a window sample (CV_16UC1), and the number of bins it uses.
+// Bin index of every pixel of a window sample, and the number of bins it uses.
 struct BinMap {
-  cv::Mat bins;         // CV_16UC1, one bin index per sampled pixel
+  Array2D<std::uint16_t> bins;  // one bin index per sampled pixel
   int num_bins = 0;
 };
 
@@ -30,7 +30,7 @@ struct BinMap {
 class HistogramModelCpu {
  public:
   // `target_cells`: target size in cells; `learning_rate`: Staple's rate for both histograms.
-  HistogramModelCpu(const cv::Size& cells, int cell_size, const cv::Size2f& target_cells,
+  HistogramModelCpu(const Size& cells, int cell_size, const Size2f& target_cells,
                     float learning_rate);
 
   bool trained() const { return trained_; }
@@ -45,23 +45,28 @@ class HistogramModelCpu {
   // Per-pixel likelihood P = h_fg / (h_fg + h_bg) averaged over every target-sized box of the
   // window, one value per cell shift, with zero shift at index (0, 0) and circular wrap (the
   // layout of the correlation response). Boxes are clipped to the window.
-  void Respond(const BinMap& sample, cv::Mat* response) const;
+  void Respond(const BinMap& sample, Plane* response) const;
 
   // The per-pixel likelihood map of a sample (for visualisation and tests).
-  void Likelihood(const BinMap& sample, cv::Mat* likelihood) const;
+  void Likelihood(const BinMap& sample, Plane* likelihood) const;
 
   const std::vector<float>& foreground() const { return fg_; }
   const std::vector<float>& background() const { return bg_; }
 
  private:
-  cv::Size cells_;
+  Size cells_;
   int cell_size_;
-  cv::Size2f target_cells_;
+  Size2f target_cells_;
   float learning_rate_;
   std::vector<float> fg_;
   std::vector<float> bg_;
   bool trained_ = false;
 };
+
+// Staple's merge of the correlation response with the histogram response, in place:
+// response = (1 - w) response + w histogram, each value computed in double and rounded once
+// (cv::addWeighted's arithmetic, which both backends used before: the same floats).
+void MergeResponses(float w, const Plane& histogram, Plane* response);
 
 }  // namespace wingman::kernels::cpu
 

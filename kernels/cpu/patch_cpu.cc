@@ -1,10 +1,11 @@
 #include "kernels/cpu/patch_cpu.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <vector>
 
-#include <opencv2/core/utility.hpp>
+#include "kernels/cpu/parallel_cpu.h"
 
 namespace wingman::kernels::cpu {
 namespace {
@@ -12,48 +13,40 @@ namespace {
 inline int Clamp(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
 // Gray value of frame pixel (x, y), both already clamped.
-inline float GrayAt(const cv::Mat& frame, int x, int y) {
-  switch (frame.type()) {
-    case CV_8UC1:
-      return frame.ptr<std::uint8_t>(y)[x];
-    case CV_8UC3: {
-      const std::uint8_t* p = frame.ptr<std::uint8_t>(y) + 3 * x;
+inline float GrayAt(const ImageView& frame, int x, int y) {
+  switch (frame.format) {
+    case PixelFormat::kGray8:
+      return frame.row<std::uint8_t>(y)[x];
+    case PixelFormat::kBgr8: {
+      const std::uint8_t* p = frame.row<std::uint8_t>(y) + 3 * x;
       return 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2];
     }
-    default:  // CV_16UC1
-      return frame.ptr<std::uint16_t>(y)[x] * (1.f / 256.f);
+    case PixelFormat::kGray16:
+      break;
   }
+  return frame.row<std::uint16_t>(y)[x] * (1.f / 256.f);
 }
 
 }  // namespace
 
-cv::Mat FloatPlaneIn(cv::Mat* storage, int rows, int cols, int channels) {
-  const int needed = rows * cols * channels;
-  if (storage->empty() || static_cast<int>(storage->total()) < needed) {
-    storage->create(1, needed, CV_32FC1);
-  }
-  return storage->colRange(0, needed).reshape(channels, rows);
-}
-
-void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_color,
+void ExtractRegion(const ImageView& frame, const Rect& rect, int k, bool with_color,
                    SourceRegion* out, bool parallel) {
-  CV_Assert(!frame.empty() && k >= 1);
-  CV_Assert(frame.type() == CV_8UC1 || frame.type() == CV_8UC3 || frame.type() == CV_16UC1);
+  assert(!frame.empty() && k >= 1);
   const int rows = std::max(1, (rect.height + k - 1) / k);
   const int cols = std::max(1, (rect.width + k - 1) / k);
   out->origin = rect.tl();
   out->decimation = k;
-  out->gray = FloatPlaneIn(&out->gray_storage, rows, cols, 1);
-  const int max_x = frame.cols - 1;
-  const int max_y = frame.rows - 1;
+  out->gray.Create(rows, cols);
+  const int max_x = frame.width - 1;
+  const int max_y = frame.height - 1;
   // Clamped column indices of every frame column the region touches.
   std::vector<int> xs(static_cast<size_t>(cols) * k);
   for (int i = 0; i < cols * k; ++i) xs[i] = Clamp(rect.x + i, 0, max_x);
-  const bool color = with_color && frame.type() == CV_8UC3;
+  const bool color = with_color && frame.format == PixelFormat::kBgr8;
   if (color) {
-    out->color = FloatPlaneIn(&out->color_storage, rows, cols, 3);
+    out->color.Create(rows, 3 * cols);
   } else {
-    out->color = cv::Mat();
+    out->color.Create(0, 0);  // empty; the storage stays for a later colour region
   }
   const float inv = 1.f / static_cast<float>(k * k);
   // Rows [r0, r1) of both planes; every row depends on its own frame rows only.
@@ -63,7 +56,7 @@ void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_
       if (color) {
         std::fill(acc.begin(), acc.end(), 0.f);
         for (int dy = 0; dy < k; ++dy) {
-          const std::uint8_t* src = frame.ptr<std::uint8_t>(Clamp(rect.y + r * k + dy, 0, max_y));
+          const std::uint8_t* src = frame.row<std::uint8_t>(Clamp(rect.y + r * k + dy, 0, max_y));
           for (int c = 0; c < cols; ++c) {
             for (int dx = 0; dx < k; ++dx) {
               const std::uint8_t* p = src + 3 * xs[c * k + dx];
@@ -73,23 +66,23 @@ void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_
             }
           }
         }
-        float* dst = out->color.ptr<float>(r);
+        float* dst = out->color.row(r);
         for (int c = 0; c < 3 * cols; ++c) dst[c] = acc[c] * inv;
       }
-      float* dst = out->gray.ptr<float>(r);
+      float* dst = out->gray.row(r);
       if (k == 1) {
         const int y = Clamp(rect.y + r, 0, max_y);
-        if (frame.type() == CV_8UC1) {
-          const std::uint8_t* src = frame.ptr<std::uint8_t>(y);
+        if (frame.format == PixelFormat::kGray8) {
+          const std::uint8_t* src = frame.row<std::uint8_t>(y);
           for (int c = 0; c < cols; ++c) dst[c] = src[xs[c]];
-        } else if (frame.type() == CV_8UC3) {
-          const std::uint8_t* src = frame.ptr<std::uint8_t>(y);
+        } else if (frame.format == PixelFormat::kBgr8) {
+          const std::uint8_t* src = frame.row<std::uint8_t>(y);
           for (int c = 0; c < cols; ++c) {
             const std::uint8_t* p = src + 3 * xs[c];
             dst[c] = 0.114f * p[0] + 0.587f * p[1] + 0.299f * p[2];
           }
         } else {
-          const std::uint16_t* src = frame.ptr<std::uint16_t>(y);
+          const std::uint16_t* src = frame.row<std::uint16_t>(y);
           for (int c = 0; c < cols; ++c) dst[c] = src[xs[c]] * (1.f / 256.f);
         }
         continue;
@@ -107,26 +100,22 @@ void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_
     }
   };
   // Bands of at least 64 rows: smaller regions are not worth waking the pool for.
-  const int bands = parallel ? std::min(cv::getNumThreads(), rows / 64) : 1;
-  if (bands < 2) {
-    convert(0, rows);
-    return;
-  }
-  cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& b) {
-    for (int i = b.start; i < b.end; ++i) {
+  const int bands = parallel ? std::max(1, std::min(ParallelThreads(), rows / 64)) : 1;
+  ParallelFor(bands, bands >= 2, [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) {
       convert(static_cast<int>(static_cast<long>(rows) * i / bands),
               static_cast<int>(static_cast<long>(rows) * (i + 1) / bands));
     }
   });
 }
 
-int DecimationFor(const cv::Size2f& window, const cv::Size& out) {
+int DecimationFor(const Size2f& window, const Size& out) {
   const float fx = window.width / std::max(1, out.width);
   const float fy = window.height / std::max(1, out.height);
   return std::max(1, static_cast<int>(std::floor(std::min(fx, fy))));
 }
 
-cv::Rect WindowFootprint(const Window& window, int k) {
+Rect WindowFootprint(const Window& window, int k) {
   const float half_w = 0.5f * window.size.width;
   const float half_h = 0.5f * window.size.height;
   const int x0 = static_cast<int>(std::floor(window.center.x - half_w)) - 2 * k;
@@ -136,28 +125,27 @@ cv::Rect WindowFootprint(const Window& window, int k) {
   return {x0, y0, x1 - x0, y1 - y0};
 }
 
-cv::Rect CellMarginFootprint(const Window& window, cv::Size cells, int k) {
+Rect CellMarginFootprint(const Window& window, Size cells, int k) {
   const Window extended{window.center,
                         {window.size.width * (cells.width + 2) / cells.width,
                          window.size.height * (cells.height + 2) / cells.height}};
   return WindowFootprint(extended, k);
 }
 
-void SampleBilinear(const SourceRegion& region, const Window& window, const cv::Size& window_px,
-                    const cv::Size& out_size, cv::Mat* out) {
-  out->create(out_size, CV_32FC1);
+void SampleBilinear(const SourceRegion& region, const Window& window, const Size& window_px,
+                    const Size& out_size, Plane* out) {
+  out->Create(out_size);
   const float step_x = window.size.width / window_px.width;
   const float step_y = window.size.height / window_px.height;
   const float k = static_cast<float>(region.decimation);
-  const int max_c = region.gray.cols - 1;
-  const int max_r = region.gray.rows - 1;
+  const int max_c = region.gray.cols() - 1;
+  const int max_r = region.gray.rows() - 1;
   // The sample's place on the frame's grid of k x k blocks, t = X / k - 0.5 (block j is centred
   // at (j + 0.5) k); the region's pixel grid is aligned to it (RegionCache::PaddedRect), so the
   // region's own index is floor(t) less its origin in blocks, an exact integer. Nothing that is
   // rounded depends on which region serves the window: any two regions covering it, of any
   // extent, give the same samples (and so do both backends, shaders/sample.comp).
-  CV_DbgAssert(region.origin.x % region.decimation == 0 &&
-               region.origin.y % region.decimation == 0);
+  assert(region.origin.x % region.decimation == 0 && region.origin.y % region.decimation == 0);
   const int origin_x = region.origin.x / region.decimation;
   const int origin_y = region.origin.y / region.decimation;
 
@@ -178,9 +166,9 @@ void SampleBilinear(const SourceRegion& region, const Window& window, const cv::
     const float f = std::floor(t);
     const int i = static_cast<int>(f) - origin_y;
     const float ay = t - f;
-    const float* r0 = region.gray.ptr<float>(Clamp(i, 0, max_r));
-    const float* r1 = region.gray.ptr<float>(Clamp(i + 1, 0, max_r));
-    float* dst = out->ptr<float>(v);
+    const float* r0 = region.gray.row(Clamp(i, 0, max_r));
+    const float* r1 = region.gray.row(Clamp(i + 1, 0, max_r));
+    float* dst = out->row(v);
     for (int u = 0; u < out_size.width; ++u) {
       const float top = r0[cx0[u]] + ax[u] * (r0[cx1[u]] - r0[cx0[u]]);
       const float bot = r1[cx0[u]] + ax[u] * (r1[cx1[u]] - r1[cx0[u]]);
@@ -189,18 +177,18 @@ void SampleBilinear(const SourceRegion& region, const Window& window, const cv::
   }
 }
 
-void SampleBins(const SourceRegion& region, const Window& window, const cv::Size& out_size,
-                int bins_per_channel, cv::Mat* bins, int* num_bins) {
-  CV_Assert(bins_per_channel >= 2 && bins_per_channel <= 64);
+void SampleBins(const SourceRegion& region, const Window& window, const Size& out_size,
+                int bins_per_channel, Array2D<std::uint16_t>* bins, int* num_bins) {
+  assert(bins_per_channel >= 2 && bins_per_channel <= 64);
   const bool color = !region.color.empty();
   *num_bins = color ? bins_per_channel * bins_per_channel * bins_per_channel : bins_per_channel;
-  bins->create(out_size, CV_16UC1);
+  bins->Create(out_size);
   const float step_x = window.size.width / out_size.width;
   const float step_y = window.size.height / out_size.height;
   const float k = static_cast<float>(region.decimation);
-  const cv::Mat& src = color ? region.color : region.gray;
-  const int max_c = src.cols - 1;
-  const int max_r = src.rows - 1;
+  const Plane& src = color ? region.color : region.gray;
+  const int max_c = region.gray.cols() - 1;
+  const int max_r = region.gray.rows() - 1;
   const float to_bin = bins_per_channel / 256.f;
   auto bin_of = [&](float v) {
     return std::min(bins_per_channel - 1, static_cast<int>(v * to_bin));
@@ -216,8 +204,8 @@ void SampleBins(const SourceRegion& region, const Window& window, const cv::Size
     const float Y = window.center.y + (v + 0.5f - 0.5f * out_size.height) * step_y;
     const int r =
         Clamp(static_cast<int>(std::floor(Y / k)) - region.origin.y / region.decimation, 0, max_r);
-    const float* row = src.ptr<float>(r);
-    std::uint16_t* dst = bins->ptr<std::uint16_t>(v);
+    const float* row = src.row(r);
+    std::uint16_t* dst = bins->row(v);
     for (int u = 0; u < out_size.width; ++u) {
       if (color) {
         const float* p = row + 3 * cols[u];
@@ -230,7 +218,7 @@ void SampleBins(const SourceRegion& region, const Window& window, const cv::Size
   }
 }
 
-cv::Rect RegionCache::PaddedRect(const cv::Rect& need, int k, cv::Size frame_size) {
+Rect RegionCache::PaddedRect(const Rect& need, int k, Size frame_size) {
   // Pad so that the next step on this frame (the update after a detection, the scale samples
   // around the new center) usually finds its pixels here, but not beyond the frame: outside it
   // the region would only repeat the border.
@@ -246,7 +234,7 @@ cv::Rect RegionCache::PaddedRect(const cv::Rect& need, int k, cv::Size frame_siz
   return {ax, ay, x1 - ax, y1 - ay};
 }
 
-bool RegionCache::Covers(const SourceRegion& r, const cv::Rect& need, int k, bool color) {
+bool RegionCache::Covers(const SourceRegion& r, const Rect& need, int k, bool color) {
   if (r.decimation != k || (color && r.color.empty())) return false;
   // A whole frame at full resolution covers every need: beyond the frame the samplers repeat
   // its border, which is what a region reaching out there would hold.
@@ -256,10 +244,9 @@ bool RegionCache::Covers(const SourceRegion& r, const cv::Rect& need, int k, boo
 void RegionCache::Retire(std::shared_ptr<SourceRegion> r) {
   spare_.push_back(std::move(r));
   if (spare_.size() > kMaxSpare) {
-    auto smallest = std::min_element(spare_.begin(), spare_.end(), [](const auto& a, const auto& b) {
-      return a->gray_storage.total() + a->color_storage.total() <
-             b->gray_storage.total() + b->color_storage.total();
-    });
+    auto smallest = std::min_element(
+        spare_.begin(), spare_.end(),
+        [](const auto& a, const auto& b) { return a->capacity() < b->capacity(); });
     spare_.erase(smallest);
   }
 }
@@ -267,11 +254,9 @@ void RegionCache::Retire(std::shared_ptr<SourceRegion> r) {
 std::shared_ptr<SourceRegion> RegionCache::Recycled(size_t gray, size_t color) {
   // The spare that fits with the least storage; where none fits, the largest (it grows).
   const auto fits = [&](const SourceRegion& r) {
-    return r.gray_storage.total() >= gray && r.color_storage.total() >= color;
+    return r.gray.capacity() >= gray && r.color.capacity() >= color;
   };
-  const auto size = [](const SourceRegion& r) {
-    return r.gray_storage.total() + r.color_storage.total();
-  };
+  const auto size = [](const SourceRegion& r) { return r.capacity(); };
   auto best = spare_.end();
   for (auto it = spare_.begin(); it != spare_.end(); ++it) {
     if (it->use_count() != 1) continue;
@@ -295,9 +280,10 @@ void RegionCache::StartFrame(const Frame& frame) {
     // size, a tracker's initialization) rather than during the first block search.
     reserved_for_ = frame.image.size();
     auto r = std::make_shared<SourceRegion>();
-    const int plane = reserved_for_.area();
-    r->gray_storage = cv::Mat::zeros(1, plane, CV_32FC1);
-    if (frame.image.type() == CV_8UC3) r->color_storage = cv::Mat::zeros(1, 3 * plane, CV_32FC1);
+    r->gray.Assign(reserved_for_.height, reserved_for_.width, 0.f);
+    if (frame.image.format == PixelFormat::kBgr8) {
+      r->color.Assign(reserved_for_.height, 3 * reserved_for_.width, 0.f);
+    }
     Retire(std::move(r));
   }
   if (frame.id == 0 || frame.id != cached_frame_) {
@@ -307,7 +293,7 @@ void RegionCache::StartFrame(const Frame& frame) {
   }
 }
 
-std::shared_ptr<const SourceRegion> RegionCache::Extract(const Frame& frame, const cv::Rect& rect,
+std::shared_ptr<const SourceRegion> RegionCache::Extract(const Frame& frame, const Rect& rect,
                                                          int k, bool color, bool whole_frame) {
   if (regions_.size() >= kMaxRegions) {
     Retire(std::move(regions_.front()));
@@ -322,10 +308,10 @@ std::shared_ptr<const SourceRegion> RegionCache::Extract(const Frame& frame, con
   return region;
 }
 
-std::shared_ptr<const SourceRegion> RegionCache::Get(const Frame& frame, const cv::Rect& need,
-                                                     int k, bool with_color) {
+std::shared_ptr<const SourceRegion> RegionCache::Get(const Frame& frame, const Rect& need, int k,
+                                                     bool with_color) {
   StartFrame(frame);
-  const bool color = with_color && frame.image.type() == CV_8UC3;
+  const bool color = with_color && frame.image.format == PixelFormat::kBgr8;
   if (frame.id != 0) {
     for (const auto& r : regions_) {
       if (Covers(*r, need, k, color)) return r;
@@ -337,21 +323,21 @@ std::shared_ptr<const SourceRegion> RegionCache::Get(const Frame& frame, const c
 void RegionCache::Prepare(const Frame& frame, const std::vector<Need>& needs) {
   StartFrame(frame);
   if (frame.id == 0) return;
-  const cv::Rect whole(0, 0, frame.image.cols, frame.image.rows);
+  const Rect whole(0, 0, frame.image.width, frame.image.height);
   // Worth it where the needs are both spread (their bounding box) and large together (their
   // sum): not for a few overlapping windows around one place.
   double area = 0.0;
-  cv::Rect box;
+  Rect box;
   bool color = false;
   for (const Need& need : needs) {
     if (need.k != 1) continue;
     bool covered = false;
     for (const auto& r : regions_) covered = covered || Covers(*r, need.rect, 1, need.with_color);
     if (covered) continue;
-    const cv::Rect inside = need.rect & whole;
+    const Rect inside = need.rect & whole;
     area += static_cast<double>(inside.area());
     box = box.empty() ? inside : (box | inside);
-    color = color || (need.with_color && frame.image.type() == CV_8UC3);
+    color = color || (need.with_color && frame.image.format == PixelFormat::kBgr8);
   }
   const double threshold = kWholeFrameShare * whole.area();
   if (area > threshold && box.area() > threshold) Extract(frame, whole, 1, color, true);

@@ -9,70 +9,68 @@
 #include <memory>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "kernels/backend.h"
+#include "kernels/types.h"
 
 namespace wingman::kernels::cpu {
 
 // A gray float copy of a rectangle of a frame, decimated by an integer factor.
 // Continuous frame coordinates: pixel i covers [i, i+1). Region pixel (r, c) is the mean of the
 // frame pixels [origin + (c, r) * decimation, + decimation), border-replicated outside the frame.
+//
+// RegionCache keeps regions across frames and extracts into their storage again (Array2D keeps
+// its storage when reshaped): a block search's regions cover megapixels, and first-touching
+// fresh pages costs more than the extraction itself on some machines (13 us a 4 KiB page on the
+// 2-vCPU VM of the README: 60 ms for one 1.6 Mpx region).
 struct SourceRegion {
-  cv::Mat gray;          // CV_32FC1, values in [0, 255]
-  cv::Mat color;         // CV_32FC3 BGR in [0, 255] for colour frames when asked, else empty
+  Plane gray;  // values in [0, 255]
+  // BGR in [0, 255] for colour frames when asked (rows x 3 cols, interleaved), else empty.
+  Plane color;
   // Frame pixel of the region's top-left corner (may be negative), a multiple of `decimation`
   // (the frame's grid of k x k blocks; RegionCache makes them so): the samplers rely on it.
-  cv::Point origin;
+  Point origin;
   int decimation = 1;    // frame pixels per region pixel, per axis
   std::uint64_t frame_id = 0;
   bool whole_frame = false;  // covers exactly the frame, k = 1 (RegionCache::Prepare)
-  // The memory `gray` and `color` are views of (one row each, grown as needed). RegionCache keeps
-  // regions across frames and extracts into their storage again: a block search's regions cover
-  // megapixels, and first-touching fresh pages costs more than the extraction itself on some
-  // machines (13 us a 4 KiB page on the 2-vCPU VM of the README: 60 ms for one 1.6 Mpx region).
-  cv::Mat gray_storage, color_storage;
 
   // Frame rectangle covered by the region.
-  cv::Rect frame_rect() const {
-    return {origin.x, origin.y, gray.cols * decimation, gray.rows * decimation};
+  Rect frame_rect() const {
+    return {origin.x, origin.y, gray.cols() * decimation, gray.rows() * decimation};
   }
+  // Floats the two planes' storage holds (what a recycled region can take without growing).
+  std::size_t capacity() const { return gray.capacity() + color.capacity(); }
 };
 
-// A rows x cols plane of `channels` floats, continuous, in `storage` (one row of CV_32FC1,
-// grown when too small, else reused as it is): a buffer whose shape changes from call to call
-// without touching fresh memory each time.
-cv::Mat FloatPlaneIn(cv::Mat* storage, int rows, int cols, int channels);
-
 // Converts frame pixels of `rect` (may reach outside the frame) to gray, decimated by `k`.
-// Frame types: CV_8UC1, CV_8UC3 (BGR, ITU-R BT.601 luma), CV_16UC1 (divided by 256).
-// With `with_color` and a CV_8UC3 frame, also fills `color`, decimated the same way.
-// The planes are continuous views of out's storage, which is reused where it is large enough.
-// `parallel`: rows are converted on OpenCV's worker pool (the values do not depend on it).
-void ExtractRegion(const cv::Mat& frame, const cv::Rect& rect, int k, bool with_color,
+// Frame formats: 8-bit gray, 8-bit BGR (ITU-R BT.601 luma), 16-bit gray (divided by 256).
+// With `with_color` and a BGR frame, also fills `color`, decimated the same way. The planes'
+// storage is reused where it is large enough. `parallel`: rows are converted on the worker pool
+// (the values do not depend on it). The frame must not be empty, k >= 1.
+void ExtractRegion(const ImageView& frame, const Rect& rect, int k, bool with_color,
                    SourceRegion* out, bool parallel = false);
 
 // The integer decimation for a window of `window` frame pixels resampled to `out` pixels.
-int DecimationFor(const cv::Size2f& window, const cv::Size& out);
+int DecimationFor(const Size2f& window, const Size& out);
 
 // The frame rectangle a window needs (with one pixel of interpolation margin and `k` rounding).
-cv::Rect WindowFootprint(const Window& window, int k);
+Rect WindowFootprint(const Window& window, int k);
 
 // The footprint of a window that maps to a grid of `cells` plus one cell of normalization margin
 // on every side (what fHOG of the window needs, kernels/cpu/fhog_cpu.h), at decimation k.
-cv::Rect CellMarginFootprint(const Window& window, cv::Size cells, int k);
+Rect CellMarginFootprint(const Window& window, Size cells, int k);
 
 // Resamples `window` from the region to `out_size` pixels (bilinear; region border replicated).
 // Output pixel (u, v) samples the frame at window.center + ((u, v) + 0.5 - out_size / 2) * step,
 // step = window.size / window_out_size, where window_out_size is the size the window maps to
 // (it may differ from out_size when the output carries a margin around the window).
-void SampleBilinear(const SourceRegion& region, const Window& window, const cv::Size& window_px,
-                    const cv::Size& out_size, cv::Mat* out);
+void SampleBilinear(const SourceRegion& region, const Window& window, const Size& window_px,
+                    const Size& out_size, Plane* out);
 
 // Histogram bin of every pixel of `window` sampled at `out_size` (nearest neighbour): colour
 // regions use bins_per_channel^3 BGR bins, gray ones bins_per_channel intensity bins.
-void SampleBins(const SourceRegion& region, const Window& window, const cv::Size& out_size,
-                int bins_per_channel, cv::Mat* bins, int* num_bins);
+// bins_per_channel in [2, 64].
+void SampleBins(const SourceRegion& region, const Window& window, const Size& out_size,
+                int bins_per_channel, Array2D<std::uint16_t>* bins, int* num_bins);
 
 // The gray regions made for one frame, reused by later steps on the same frame (the update after
 // a detection, the scale samples around the new center) where they cover the request. Both
@@ -83,7 +81,7 @@ void SampleBins(const SourceRegion& region, const Window& window, const cv::Size
 // touches no fresh memory once the largest regions have been seen.
 class RegionCache {
  public:
-  // `parallel`: extraction uses OpenCV's worker pool.
+  // `parallel`: extraction uses the worker pool.
   explicit RegionCache(bool parallel = false) : parallel_(parallel) {}
 
   // A region of `frame` covering `need` at decimation k (with colour if asked and the frame is
@@ -91,12 +89,12 @@ class RegionCache {
   // here. The region's pixels at a given frame position do not depend on its extent (its grid
   // is aligned to k). Frames with id 0 are never reused. The region stays valid as long as the
   // caller holds it.
-  std::shared_ptr<const SourceRegion> Get(const Frame& frame, const cv::Rect& need, int k,
+  std::shared_ptr<const SourceRegion> Get(const Frame& frame, const Rect& need, int k,
                                           bool with_color);
 
   // One Get a batch is about to make.
   struct Need {
-    cv::Rect rect;
+    Rect rect;
     int k = 1;
     bool with_color = false;
   };
@@ -107,18 +105,18 @@ class RegionCache {
   void Prepare(const Frame& frame, const std::vector<Need>& needs);
 
   // The rectangle Get extracts for `need` in a frame of `frame_size` (tests).
-  static cv::Rect PaddedRect(const cv::Rect& need, int k, cv::Size frame_size);
+  static Rect PaddedRect(const Rect& need, int k, Size frame_size);
 
   static constexpr double kWholeFrameShare = 0.5;
 
  private:
   static constexpr std::size_t kMaxRegions = 4;
   static constexpr std::size_t kMaxSpare = 16;
-  static bool Covers(const SourceRegion& r, const cv::Rect& need, int k, bool color);
+  static bool Covers(const SourceRegion& r, const Rect& need, int k, bool color);
   // A new frame (or frame size): the cached regions become spares; the first frame of a size
   // reserves (and touches) one whole-frame region's storage.
   void StartFrame(const Frame& frame);
-  std::shared_ptr<const SourceRegion> Extract(const Frame& frame, const cv::Rect& rect, int k,
+  std::shared_ptr<const SourceRegion> Extract(const Frame& frame, const Rect& rect, int k,
                                               bool color, bool whole_frame);
   // Keeps `r` as a spare (at most kMaxSpare, the smallest dropped).
   void Retire(std::shared_ptr<SourceRegion> r);
@@ -128,7 +126,7 @@ class RegionCache {
 
   bool parallel_ = false;
   std::uint64_t cached_frame_ = 0;
-  cv::Size reserved_for_;  // the frame size the whole-frame storage was reserved for
+  Size reserved_for_;  // the frame size the whole-frame storage was reserved for
   std::vector<std::shared_ptr<SourceRegion>> regions_;
   std::vector<std::shared_ptr<SourceRegion>> spare_;
 };

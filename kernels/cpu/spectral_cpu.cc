@@ -1,6 +1,7 @@
 #include "kernels/cpu/spectral_cpu.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <complex>
 
@@ -12,9 +13,14 @@ namespace {
 
 using Complex = std::complex<float>;
 
-inline Complex* CPtr(cv::Mat& m) { return reinterpret_cast<Complex*>(m.ptr<float>()); }
-inline const Complex* CPtr(const cv::Mat& m) {
-  return reinterpret_cast<const Complex*>(m.ptr<float>());
+// A spectrum's values as interleaved (re, im) floats, the transforms' layout.
+inline float* Floats(ComplexPlane& m) { return reinterpret_cast<float*>(m.data()); }
+inline const float* Floats(const ComplexPlane& m) {
+  return reinterpret_cast<const float*>(m.data());
+}
+inline float* Floats(ComplexPlane& m, int row) { return reinterpret_cast<float*>(m.row(row)); }
+inline const float* Floats(const ComplexPlane& m, int row) {
+  return reinterpret_cast<const float*>(m.row(row));
 }
 
 // The spectral inner loops, written on interleaved (re, im) floats so that they vectorize
@@ -40,13 +46,6 @@ void BlendNumerator(const float* __restrict y, const float* __restrict f, float 
     a[2 * i + 1] = keep * a[2 * i + 1] + eta * (yr * fi - yi * fr);
     b[i] += fr * fr + fi * fi;
   }
-}
-
-// `m` as a continuous rows x cols matrix of `type`, the layout the transforms write: create()
-// alone would keep a view into a larger matrix whose size and type already match.
-void CreateContinuous(cv::Mat* m, int rows, int cols, int type) {
-  if (!m->isContinuous()) m->release();
-  m->create(rows, cols, type);
 }
 
 // Circular distance of index i from 0 on a ring of n.
@@ -77,47 +76,56 @@ std::vector<float> ScaleHannWindow(int n) {
   return w;
 }
 
-cv::Mat GaussianLabelSpectrum2D(const cv::Size& size, float sigma) {
-  cv::Mat label(size, CV_32FC1);
+ComplexPlane GaussianLabelSpectrum2D(const Size& size, float sigma) {
+  Plane label(size);
   const float inv = -0.5f / (sigma * sigma);
   for (int y = 0; y < size.height; ++y) {
     const int dy = Wrap(y, size.height);
     for (int x = 0; x < size.width; ++x) {
       const int dx = Wrap(x, size.width);
-      label.at<float>(y, x) = std::exp(inv * static_cast<float>(dx * dx + dy * dy));
+      label.at(y, x) = std::exp(inv * static_cast<float>(dx * dx + dy * dy));
     }
   }
-  cv::Mat spectrum(size, CV_32FC2);
+  ComplexPlane spectrum(size);
   ThreadFft2d(size.height, size.width)
-      .ForwardRealPair(label.ptr<float>(), nullptr, spectrum.ptr<float>(), nullptr);
+      .ForwardRealPair(label.data(), nullptr, Floats(spectrum), nullptr);
   return spectrum;
 }
 
-cv::Mat GaussianLabelSpectrum1D(int n, float sigma) {
-  cv::Mat label(1, n, CV_32FC1);
+ComplexPlane GaussianLabelSpectrum1D(int n, float sigma) {
+  Plane label(1, n);
   const float mid = 0.5f * static_cast<float>(n - 1);
   for (int i = 0; i < n; ++i) {
     const float d = static_cast<float>(i) - mid;
-    label.at<float>(0, i) = std::exp(-0.5f * d * d / (sigma * sigma));
+    label.at(0, i) = std::exp(-0.5f * d * d / (sigma * sigma));
   }
-  cv::Mat spectrum(1, n, CV_32FC2);
-  ThreadFftRows(n).ForwardReal(label.ptr<float>(), 1, spectrum.ptr<float>());
+  ComplexPlane spectrum(1, n);
+  ThreadFftRows(n).ForwardReal(label.data(), 1, Floats(spectrum));
   return spectrum;
 }
 
-PeakStats AnalyzeResponse(const cv::Mat& response, int exclusion_radius) {
-  CV_Assert(response.type() == CV_32FC1 && response.isContinuous());
+PeakStats AnalyzeResponse(const PlaneView& response, int exclusion_radius) {
   const int rows = response.rows;
   const int cols = response.cols;
+  assert(rows >= 1 && cols >= 1);
   PeakStats s;
-  double min_v = 0.0, max_v = 0.0;
-  cv::minMaxLoc(response, &min_v, &max_v, nullptr, &s.peak);
-  s.value = static_cast<float>(max_v);
+  // The extremes, and the first maximum in row-major order.
+  float lo = response.row(0)[0], hi = lo;
+  for (int y = 0; y < rows; ++y) {
+    const float* row = response.row(y);
+    for (int x = 0; x < cols; ++x) {
+      if (row[x] > hi) {
+        hi = row[x];
+        s.peak = {x, y};
+      }
+      lo = std::min(lo, row[x]);
+    }
+  }
+  const double min_v = lo, max_v = hi;
+  s.value = hi;
 
   // Sub-cell refinement (circular neighbours).
-  auto at = [&](int y, int x) {
-    return response.at<float>((y + rows) % rows, (x + cols) % cols);
-  };
+  auto at = [&](int y, int x) { return response.row((y + rows) % rows)[(x + cols) % cols]; };
   const int px = s.peak.x;
   const int py = s.peak.y;
   const float ox = cols >= 3 ? ParabolaOffset(at(py, px - 1), s.value, at(py, px + 1)) : 0.f;
@@ -128,7 +136,7 @@ PeakStats AnalyzeResponse(const cv::Mat& response, int exclusion_radius) {
   double sum = 0.0, sum_sq = 0.0, energy = 0.0;
   int count = 0;
   for (int y = 0; y < rows; ++y) {
-    const float* row = response.ptr<float>(y);
+    const float* row = response.row(y);
     int dy = std::abs(y - py);
     dy = std::min(dy, rows - dy);
     for (int x = 0; x < cols; ++x) {
@@ -189,39 +197,25 @@ ScalePeakStats AnalyzeScaleResponse(const float* v, int n, int exclusion_radius)
 TranslationFilterCpu::TranslationFilterCpu(const TranslationSpec& spec) : spec_(spec) {
   const std::vector<float> wy = HannWindow(spec.cells.height);
   const std::vector<float> wx = HannWindow(spec.cells.width);
-  window_.create(spec.cells, CV_32FC1);
+  window_.Create(spec.cells);
   for (int y = 0; y < spec.cells.height; ++y) {
-    for (int x = 0; x < spec.cells.width; ++x) window_.at<float>(y, x) = wy[y] * wx[x];
+    for (int x = 0; x < spec.cells.width; ++x) window_.at(y, x) = wy[y] * wx[x];
   }
   label_spectrum_ = GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
 }
 
-TranslationFilterCpu::TranslationFilterCpu(const TranslationFilterCpu& other) { *this = other; }
-
-TranslationFilterCpu& TranslationFilterCpu::operator=(const TranslationFilterCpu& other) {
-  if (this == &other) return *this;
-  spec_ = other.spec_;
-  window_ = other.window_.clone();
-  label_spectrum_ = other.label_spectrum_.clone();
-  num_.clear();
-  for (const cv::Mat& a : other.num_) num_.push_back(a.clone());
-  den_ = other.den_.clone();
-  trained_ = other.trained_;
-  return *this;
-}
-
-void TranslationFilterCpu::Transform(const FeatureMap& features, std::vector<cv::Mat>* spectra,
+void TranslationFilterCpu::Transform(const FeatureMap& features, std::vector<ComplexPlane>* spectra,
                                      bool parallel) const {
-  CV_Assert(features.rows == spec_.cells.height && features.cols == spec_.cells.width);
+  assert(features.rows == spec_.cells.height && features.cols == spec_.cells.width);
   spectra->resize(features.channels);
-  for (cv::Mat& s : *spectra) CreateContinuous(&s, spec_.cells.height, spec_.cells.width, CV_32FC2);
+  for (ComplexPlane& s : *spectra) s.Create(spec_.cells);
   // Channels 2p and 2p + 1 as one complex transform (kernels/cpu/fft_cpu.h).
   const int n = spec_.cells.area();
   const int pairs = (features.channels + 1) / 2;
   ParallelFor(pairs, parallel, [&](int begin, int end) {
     Fft2d& fft = ThreadFft2d(spec_.cells.height, spec_.cells.width);
     std::vector<float> windowed(2 * static_cast<std::size_t>(n));
-    const float* w = window_.ptr<float>();
+    const float* w = window_.data();
     for (int p = begin; p < end; ++p) {
       const int c = 2 * p;
       const bool second = c + 1 < features.channels;
@@ -231,58 +225,52 @@ void TranslationFilterCpu::Transform(const FeatureMap& features, std::vector<cv:
         for (int i = 0; i < n; ++i) out[i] = plane[i] * w[i];
       }
       fft.ForwardRealPair(windowed.data(), second ? windowed.data() + n : nullptr,
-                          (*spectra)[c].ptr<float>(),
-                          second ? (*spectra)[c + 1].ptr<float>() : nullptr);
+                          Floats((*spectra)[c]), second ? Floats((*spectra)[c + 1]) : nullptr);
     }
   });
 }
 
-void TranslationFilterCpu::Update(const std::vector<cv::Mat>& spectra, float learning_rate) {
+void TranslationFilterCpu::Update(const std::vector<ComplexPlane>& spectra, float learning_rate) {
   const int n = spec_.cells.area();
   const float eta = trained_ ? learning_rate : 1.f;
   if (!trained_) {
-    num_.assign(spectra.size(), cv::Mat());
-    for (auto& a : num_) a = cv::Mat::zeros(spec_.cells, CV_32FC2);
-    den_ = cv::Mat::zeros(spec_.cells, CV_32FC1);
+    num_.assign(spectra.size(), ComplexPlane(spec_.cells));
+    den_.Assign(spec_.cells.height, spec_.cells.width, 0.f);
   }
   std::vector<float> b_new(n, 0.f);
   for (size_t c = 0; c < spectra.size(); ++c) {
     // Eq. 4 (A^l = conj(Y) F^l, B += |F^l|^2) blended by eq. 6.
-    BlendNumerator(label_spectrum_.ptr<float>(), spectra[c].ptr<float>(), eta,
-                   num_[c].ptr<float>(), b_new.data(), n);
+    BlendNumerator(Floats(label_spectrum_), Floats(spectra[c]), eta, Floats(num_[c]), b_new.data(),
+                   n);
   }
-  float* b = den_.ptr<float>();
+  float* b = den_.data();
   for (int i = 0; i < n; ++i) b[i] = (1.f - eta) * b[i] + eta * b_new[i];
   trained_ = true;
 }
 
-void TranslationFilterCpu::Respond(const std::vector<cv::Mat>& spectra, cv::Mat* response) const {
-  CV_Assert(trained_ && spectra.size() == num_.size());
+void TranslationFilterCpu::Respond(const std::vector<ComplexPlane>& spectra,
+                                   Plane* response) const {
+  assert(trained_ && spectra.size() == num_.size());
   const int n = spec_.cells.area();
-  cv::Mat acc = cv::Mat::zeros(spec_.cells, CV_32FC2);
-  Complex* g = CPtr(acc);
+  ComplexPlane acc(spec_.cells);
+  Complex* g = acc.data();
   for (size_t c = 0; c < spectra.size(); ++c) {
-    AccumulateConjProduct(num_[c].ptr<float>(), spectra[c].ptr<float>(), acc.ptr<float>(), n);
+    AccumulateConjProduct(Floats(num_[c]), Floats(spectra[c]), Floats(acc), n);
   }
-  const float* b = den_.ptr<float>();
+  const float* b = den_.data();
   for (int i = 0; i < n; ++i) g[i] /= (b[i] + spec_.lambda);  // eq. 7
-  CreateContinuous(response, spec_.cells.height, spec_.cells.width, CV_32FC1);
-  ThreadFft2d(spec_.cells.height, spec_.cells.width)
-      .InverseToReal(acc.ptr<float>(), response->ptr<float>());
+  response->Create(spec_.cells);
+  ThreadFft2d(spec_.cells.height, spec_.cells.width).InverseToReal(Floats(acc), response->data());
 }
 
 TranslationFilterState TranslationFilterCpu::State() const {
-  CV_Assert(trained_);
-  TranslationFilterState state;
-  for (const cv::Mat& a : num_) state.numerators.push_back(a.clone());
-  state.denominator = den_.clone();
-  return state;
+  assert(trained_);
+  return {num_, den_};
 }
 
 void TranslationFilterCpu::SetState(const TranslationFilterState& state) {
-  num_.clear();
-  for (const cv::Mat& a : state.numerators) num_.push_back(a.clone());
-  den_ = state.denominator.clone();
+  num_ = state.numerators;
+  den_ = state.denominator;
   trained_ = true;
 }
 
@@ -294,63 +282,46 @@ ScaleFilterCpu::ScaleFilterCpu(const ScaleSpec& spec, int feature_dim)
   label_spectrum_ = GaussianLabelSpectrum1D(spec.num_scales, spec.label_sigma);
 }
 
-ScaleFilterCpu::ScaleFilterCpu(const ScaleFilterCpu& other) : spec_(other.spec_), dim_(other.dim_) {
-  *this = other;
-}
-
-ScaleFilterCpu& ScaleFilterCpu::operator=(const ScaleFilterCpu& other) {
-  if (this == &other) return *this;
-  spec_ = other.spec_;
-  dim_ = other.dim_;
-  window_ = other.window_;
-  label_spectrum_ = other.label_spectrum_.clone();
-  num_ = other.num_.clone();
-  den_ = other.den_.clone();
-  trained_ = other.trained_;
-  return *this;
-}
-
-void ScaleFilterCpu::Transform(const cv::Mat& samples, cv::Mat* spectrum) const {
-  CV_Assert(samples.type() == CV_32FC1 && samples.rows == dim_ &&
-            samples.cols == spec_.num_scales);
-  cv::Mat windowed = samples.clone();
+void ScaleFilterCpu::Transform(const Plane& samples, ComplexPlane* spectrum) const {
+  assert(samples.rows() == dim_ && samples.cols() == spec_.num_scales);
+  Plane windowed = samples;
   for (int r = 0; r < dim_; ++r) {
-    float* row = windowed.ptr<float>(r);
+    float* row = windowed.row(r);
     for (int n = 0; n < spec_.num_scales; ++n) row[n] *= window_[n];
   }
-  CreateContinuous(spectrum, dim_, spec_.num_scales, CV_32FC2);
-  ThreadFftRows(spec_.num_scales).ForwardReal(windowed.ptr<float>(), dim_, spectrum->ptr<float>());
+  spectrum->Create(dim_, spec_.num_scales);
+  ThreadFftRows(spec_.num_scales).ForwardReal(windowed.data(), dim_, Floats(*spectrum));
 }
 
-void ScaleFilterCpu::Update(const cv::Mat& spectrum, float learning_rate) {
+void ScaleFilterCpu::Update(const ComplexPlane& spectrum, float learning_rate) {
   const int s = spec_.num_scales;
   const float eta = trained_ ? learning_rate : 1.f;
   if (!trained_) {
-    num_ = cv::Mat::zeros(dim_, s, CV_32FC2);
-    den_ = cv::Mat::zeros(1, s, CV_32FC1);
+    num_.Assign(dim_, s);
+    den_.Assign(1, s, 0.f);
   }
   std::vector<float> b_new(s, 0.f);
   for (int r = 0; r < dim_; ++r) {
-    BlendNumerator(label_spectrum_.ptr<float>(), spectrum.ptr<float>(r), eta, num_.ptr<float>(r),
-                   b_new.data(), s);
+    BlendNumerator(Floats(label_spectrum_), Floats(spectrum, r), eta, Floats(num_, r), b_new.data(),
+                   s);
   }
-  float* b = den_.ptr<float>();
+  float* b = den_.data();
   for (int n = 0; n < s; ++n) b[n] = (1.f - eta) * b[n] + eta * b_new[n];
   trained_ = true;
 }
 
-void ScaleFilterCpu::Respond(const cv::Mat& spectrum, cv::Mat* response) const {
-  CV_Assert(trained_);
+void ScaleFilterCpu::Respond(const ComplexPlane& spectrum, Plane* response) const {
+  assert(trained_);
   const int s = spec_.num_scales;
-  cv::Mat acc = cv::Mat::zeros(1, s, CV_32FC2);
-  Complex* g = CPtr(acc);
+  ComplexPlane acc(1, s);
+  Complex* g = acc.data();
   for (int r = 0; r < dim_; ++r) {
-    AccumulateConjProduct(num_.ptr<float>(r), spectrum.ptr<float>(r), acc.ptr<float>(), s);
+    AccumulateConjProduct(Floats(num_, r), Floats(spectrum, r), Floats(acc), s);
   }
-  const float* b = den_.ptr<float>();
+  const float* b = den_.data();
   for (int n = 0; n < s; ++n) g[n] /= (b[n] + spec_.lambda);
-  CreateContinuous(response, 1, s, CV_32FC1);
-  ThreadFftRows(s).InverseToReal(acc.ptr<float>(), 1, response->ptr<float>());
+  response->Create(1, s);
+  ThreadFftRows(s).InverseToReal(Floats(acc), 1, response->data());
 }
 
 }  // namespace wingman::kernels::cpu

@@ -7,10 +7,9 @@
 
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "kernels/backend.h"
 #include "kernels/cpu/fhog_cpu.h"
+#include "kernels/types.h"
 
 namespace wingman::kernels::cpu {
 
@@ -21,16 +20,16 @@ std::vector<float> HannWindow(int n);
 std::vector<float> ScaleHannWindow(int n);
 
 // 2-D Gaussian label with its peak at (0, 0) and circular wrap (zero shift = index 0), sigma in
-// cells; returns its DFT (CV_32FC2, full complex spectrum).
-cv::Mat GaussianLabelSpectrum2D(const cv::Size& size, float sigma);
+// cells; returns its DFT (the full complex spectrum).
+ComplexPlane GaussianLabelSpectrum2D(const Size& size, float sigma);
 // 1-D Gaussian label over n samples peaking at the middle sample (n - 1) / 2 (DSST's scale
-// label: response index n then means scale offset n - (S - 1) / 2); its DFT, 1 x n CV_32FC2.
-cv::Mat GaussianLabelSpectrum1D(int n, float sigma);
+// label: response index n then means scale offset n - (S - 1) / 2); its DFT, 1 x n.
+ComplexPlane GaussianLabelSpectrum1D(int n, float sigma);
 
-// Reductions on a real response map (CV_32FC1) whose zero shift is at index (0, 0).
+// Reductions on a real response map whose zero shift is at index (0, 0).
 struct PeakStats {
-  cv::Point peak;            // integer peak, index in the map
-  cv::Point2f shift;         // sub-cell displacement from zero shift, wrapped to [-n/2, n/2)
+  Point peak;                // integer peak, index in the map (the first maximum, row-major)
+  Point2f shift;             // sub-cell displacement from zero shift, wrapped to [-n/2, n/2)
   float value = 0.f;         // response at the integer peak
   float psr = 0.f;
   float apce = 0.f;
@@ -38,7 +37,7 @@ struct PeakStats {
 // PSR = (peak - mean(sidelobe)) / std(sidelobe); the sidelobe is every value outside the
 // (2r+1) x (2r+1) window around the peak (circular). APCE = |max - min|^2 / mean((F - min)^2).
 // The sub-cell shift is a parabola through the peak and its two neighbours, per axis.
-PeakStats AnalyzeResponse(const cv::Mat& response, int exclusion_radius);
+PeakStats AnalyzeResponse(const PlaneView& response, int exclusion_radius);
 
 // Reductions on a 1-D scale response of n samples (index (n - 1) / 2 = current scale).
 struct ScalePeakStats {
@@ -52,38 +51,33 @@ struct ScalePeakStats {
 // with |i - best| > exclusion_radius.
 ScalePeakStats AnalyzeScaleResponse(const float* response, int n, int exclusion_radius);
 
-// A multichannel 2-D translation filter in DSST form, spectra as full complex CV_32FC2 maps.
+// A multichannel 2-D translation filter in DSST form, spectra as full complex maps.
 class TranslationFilterCpu {
  public:
   explicit TranslationFilterCpu(const TranslationSpec& spec);
-  // Copies are deep (cv::Mat alone would share the model's buffers): a copy learns on its own.
-  TranslationFilterCpu(const TranslationFilterCpu& other);
-  TranslationFilterCpu& operator=(const TranslationFilterCpu& other);
-  TranslationFilterCpu(TranslationFilterCpu&&) = default;
-  TranslationFilterCpu& operator=(TranslationFilterCpu&&) = default;
 
   const TranslationSpec& spec() const { return spec_; }
   bool trained() const { return trained_; }
 
   // Windowed features -> per-channel spectra (channels in parallel when `parallel`).
-  void Transform(const FeatureMap& features, std::vector<cv::Mat>* spectra,
+  void Transform(const FeatureMap& features, std::vector<ComplexPlane>* spectra,
                  bool parallel = false) const;
   // Eq. 4 on the new sample, blended into the model with eq. 6 (rate 1 = replace).
-  void Update(const std::vector<cv::Mat>& spectra, float learning_rate);
-  // Eq. 7: gamma = IDFT(sum_l conj(A^l) Z^l / (B + lambda)); real CV_32FC1, zero shift at (0, 0).
-  void Respond(const std::vector<cv::Mat>& spectra, cv::Mat* response) const;
+  void Update(const std::vector<ComplexPlane>& spectra, float learning_rate);
+  // Eq. 7: gamma = IDFT(sum_l conj(A^l) Z^l / (B + lambda)); real, zero shift at (0, 0).
+  void Respond(const std::vector<ComplexPlane>& spectra, Plane* response) const;
 
-  // The learned A^l and B (deep copies in), and their replacement (deep copies out); SetState
-  // makes the filter trained. The sizes are the caller's to check (kernels::CheckFilterState).
+  // The learned A^l and B (copies), and their replacement; SetState makes the filter trained.
+  // The sizes are the caller's to check (kernels::CheckFilterState).
   TranslationFilterState State() const;
   void SetState(const TranslationFilterState& state);
 
  private:
   TranslationSpec spec_;
-  cv::Mat window_;             // cos window, CV_32FC1, cells-sized
-  cv::Mat label_spectrum_;     // Y
-  std::vector<cv::Mat> num_;   // A^l, CV_32FC2
-  cv::Mat den_;                // B, CV_32FC1 (real)
+  Plane window_;                   // cos window, cells-sized
+  ComplexPlane label_spectrum_;    // Y
+  std::vector<ComplexPlane> num_;  // A^l
+  Plane den_;                      // B (real)
   bool trained_ = false;
 };
 
@@ -91,30 +85,25 @@ class TranslationFilterCpu {
 class ScaleFilterCpu {
  public:
   ScaleFilterCpu(const ScaleSpec& spec, int feature_dim);
-  // Deep copies, as TranslationFilterCpu's.
-  ScaleFilterCpu(const ScaleFilterCpu& other);
-  ScaleFilterCpu& operator=(const ScaleFilterCpu& other);
-  ScaleFilterCpu(ScaleFilterCpu&&) = default;
-  ScaleFilterCpu& operator=(ScaleFilterCpu&&) = default;
 
   const ScaleSpec& spec() const { return spec_; }
   int feature_dim() const { return dim_; }
   bool trained() const { return trained_; }
 
-  // `samples` is d x S (CV_32FC1, column n = scale sample n); applies the scale window and
-  // returns the DFT along the scale axis per row (d x S CV_32FC2).
-  void Transform(const cv::Mat& samples, cv::Mat* spectrum) const;
-  void Update(const cv::Mat& spectrum, float learning_rate);
-  // Response over the S scales (index (S - 1) / 2 = current scale), CV_32FC1 1 x S.
-  void Respond(const cv::Mat& spectrum, cv::Mat* response) const;
+  // `samples` is d x S (column n = scale sample n); applies the scale window and returns the
+  // DFT along the scale axis per row (d x S).
+  void Transform(const Plane& samples, ComplexPlane* spectrum) const;
+  void Update(const ComplexPlane& spectrum, float learning_rate);
+  // Response over the S scales (index (S - 1) / 2 = current scale), 1 x S.
+  void Respond(const ComplexPlane& spectrum, Plane* response) const;
 
  private:
   ScaleSpec spec_;
   int dim_;
   std::vector<float> window_;
-  cv::Mat label_spectrum_;  // 1 x S
-  cv::Mat num_;             // d x S CV_32FC2
-  cv::Mat den_;             // 1 x S CV_32FC1
+  ComplexPlane label_spectrum_;  // 1 x S
+  ComplexPlane num_;             // d x S
+  Plane den_;                    // 1 x S
   bool trained_ = false;
 };
 

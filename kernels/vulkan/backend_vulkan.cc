@@ -1,8 +1,10 @@
 #include "kernels/vulkan/backend_vulkan.h"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
+#include <complex>
 #include <cstdlib>
 #include <cstring>
 #include <deque>
@@ -301,7 +303,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (!slot.ok()) return slot.status();
     model.slot = *slot;
     // The label spectrum of this model into its slot.
-    const cv::Mat label = cpu::GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
+    const ComplexPlane label = cpu::GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
     if (auto s = WriteLabel(pools_[model.pool], model.slot, label); !s.ok()) return s;
     const ModelId id = next_id_++;
     translation_.emplace(id, std::move(model));
@@ -344,7 +346,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     auto slot = AcquireSlot(&scale_pools_[model.pool]);
     if (!slot.ok()) return slot.status();
     model.slot = *slot;
-    const cv::Mat label = cpu::GaussianLabelSpectrum1D(s, spec.label_sigma);
+    const ComplexPlane label = cpu::GaussianLabelSpectrum1D(s, spec.label_sigma);
     if (auto st = WriteLabel(scale_pools_[model.pool], model.slot, label); !st.ok()) return st;
     const ModelId id = next_id_++;
     scale_.emplace(id, std::move(model));
@@ -402,8 +404,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   // Every call waits for its submission, so a model's slot is read and written between calls: one
-  // transfer of its numerators and one of its denominator (same layout as the CPU's cv::dft
-  // maps: a slot holds the channels' spectra one after the other, each row-major).
+  // transfer of its numerators and one of its denominator (the CPU filter's layout: a slot holds
+  // the channels' spectra one after the other, each row-major).
   absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
     if (!broken_.ok()) return broken_;
     auto it = translation_.find(model);
@@ -415,7 +417,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
           absl::StrCat("translation model ", model, " is untrained"));
     }
     const ModelPool& pool = pools_[it->second.pool];
-    const cv::Size cells = it->second.spec.cells;
+    const Size cells = it->second.spec.cells;
     const std::size_t n = static_cast<std::size_t>(pool.n);
     const int slot = it->second.slot;
     std::vector<float> a(pool.num_bytes() / sizeof(float));
@@ -423,16 +425,17 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         !s.ok()) {
       return s;
     }
-    cv::Mat b(cells, CV_32FC1);
-    if (auto s = ReadDevice(pool.den, pool.den_bytes() * slot, b.ptr<float>(), pool.den_bytes());
+    Plane b(cells);
+    if (auto s = ReadDevice(pool.den, pool.den_bytes() * slot, b.data(), pool.den_bytes());
         !s.ok()) {
       return s;
     }
-    state->numerators.clear();
+    state->numerators.assign(kChannels, ComplexPlane(cells));
     for (int c = 0; c < kChannels; ++c) {
-      state->numerators.push_back(cv::Mat(cells, CV_32FC2, a.data() + 2 * n * c).clone());
+      const auto* values = reinterpret_cast<const std::complex<float>*>(a.data() + 2 * n * c);
+      std::copy(values, values + n, state->numerators[c].data());
     }
-    state->denominator = b;
+    state->denominator = std::move(b);
     return absl::OkStatus();
   }
 
@@ -448,13 +451,13 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const int slot = it->second.slot;
     std::vector<float> a(pool.num_bytes() / sizeof(float));
     for (int c = 0; c < kChannels; ++c) {
-      std::memcpy(a.data() + 2 * n * c, state.numerators[c].ptr<float>(), sizeof(float) * 2 * n);
+      std::memcpy(a.data() + 2 * n * c, state.numerators[c].data(), sizeof(float) * 2 * n);
     }
     if (auto s = WriteDevice(pool.num, pool.num_bytes() * slot, a.data(), pool.num_bytes());
         !s.ok()) {
       return s;
     }
-    if (auto s = WriteDevice(pool.den, pool.den_bytes() * slot, state.denominator.ptr<float>(),
+    if (auto s = WriteDevice(pool.den, pool.den_bytes() * slot, state.denominator.data(),
                              pool.den_bytes());
         !s.ok()) {
       return s;
@@ -609,15 +612,15 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   struct TranslationSample {
     vulkan::SampleParams params;  // where its own patch is sampled (a window on its own)
     int shared = -1;              // else: its union (index into the call's SharedUnion list)
-    cv::Point first_cell;         // and its top-left cell there
+    Point first_cell;             // and its top-left cell there
     int follows = -1;             // or: the request on the same window whose spectra it takes
     cpu::BinMap bins;            // histogram bins (models with a histogram)
-    cv::Mat histogram_response;  // detect: the histogram response (CV_32F, cells), merged later
+    Plane histogram_response;    // detect: the histogram response (cells), merged later
     std::uint32_t histogram_offset = 0;
   };
   struct ScaleWindowSet {
-    cv::Point2f center;
-    cv::Size2f base_size;
+    Point2f center;
+    Size2f base_size;
     // A center the device finds (ScaleFollow::reach): the region covers the windows at every
     // center in it.
     std::optional<Window> reach = std::nullopt;
@@ -637,10 +640,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   struct SharedUnion {
     const TranslationModel* model = nullptr;
     Window window;                // frame px
-    cv::Size cells;               // the union's cells
+    Size cells;                   // the union's cells
     vulkan::SampleParams params;  // the union patch's sampling (PrepareTranslation)
     std::vector<int> members;     // request indices, ascending
-    std::vector<cv::Point> first_cell;  // per member: its top-left cell in the union
+    std::vector<Point> first_cell;  // per member: its top-left cell in the union
   };
   // Requests recorded together: same pool, in request order.
   struct Group {
@@ -804,9 +807,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     for (int f : frames) {
       const TranslationAndScaleRequests& work = batch[f];
       ScaleFollow& follow = follows[f];
-      std::vector<cv::Size> grids;
+      std::vector<Size> grids;
       for (const TranslationDetectRequest& r : work.translation) {
-        const cv::Size cells = translation_.at(r.model).spec.cells;
+        const Size cells = translation_.at(r.model).spec.cells;
         grids.push_back(cells);
         vulkan::FollowCandidate c;
         c.center_x = r.window.center.x;
@@ -942,13 +945,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
               return s;
             }
           }
-          cv::Mat response(spec.cells, CV_32FC1);
+          Plane response(spec.cells);
           const float* g_data = maps.data() + 2 * static_cast<size_t>(n) * j;
-          float* dst = response.ptr<float>();
+          float* dst = response.data();
           for (int k = 0; k < n; ++k) dst[k] = g_data[2 * k];
           if (!samples[i].histogram_response.empty()) {
-            const float w = spec.histogram_weight;
-            cv::addWeighted(response, 1.f - w, samples[i].histogram_response, w, 0.0, response);
+            cpu::MergeResponses(spec.histogram_weight, samples[i].histogram_response, &response);
           }
           r.response = CenterZeroShift(response);
         }
@@ -1268,13 +1270,13 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // unless the slot was released while the work was pending (its old model's update may still
   // read the label there): a session that starts on a shared backend does not submit the other
   // sessions' deferred updates early.
-  absl::Status WriteLabel(ModelPool& pool, int slot, const cv::Mat& label) {
+  absl::Status WriteLabel(ModelPool& pool, int slot, const ComplexPlane& label) {
     const auto& pending = pool.released_pending;
     if (std::find(pending.begin(), pending.end(), slot) != pending.end()) {
       if (auto f = Flush(); !f.ok()) return f;
     }
-    const vulkan::Status s = context_->Upload(pool.labels, pool.label_bytes() * slot,
-                                              label.ptr<float>(), pool.label_bytes());
+    const vulkan::Status s =
+        context_->Upload(pool.labels, pool.label_bytes() * slot, label.data(), pool.label_bytes());
     return s.ok() ? absl::OkStatus() : Fail(s);
   }
   absl::Status ReadDevice(const Buffer& src, std::size_t offset, void* dst, std::size_t bytes) {
@@ -1407,7 +1409,6 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
     }
     const std::uint32_t offset = static_cast<std::uint32_t>(staged_floats_);
-    CV_Assert(region->gray.isContinuous());
     staged_floats_ += region->gray.total();
     staged_.push_back({region->origin, region->decimation, region->gray.size(), offset});
     uploads_.push_back({region, offset});
@@ -1416,7 +1417,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // The same window -> region mapping as cpu::SampleBilinear.
   static vulkan::SampleParams MapWindow(const cpu::SourceRegion& region, const Window& window,
-                                        const cv::Size& window_px, const cv::Size& out_size,
+                                        const Size& window_px, const Size& out_size,
                                         std::uint32_t offset) {
     vulkan::SampleGeometry g;
     g.center_x = window.center.x;
@@ -1428,8 +1429,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     g.decimation = region.decimation;
     g.out_width = static_cast<std::uint32_t>(out_size.width);
     g.out_height = static_cast<std::uint32_t>(out_size.height);
-    return vulkan::MakeSampleParams(g, offset, static_cast<std::uint32_t>(region.gray.cols),
-                                    static_cast<std::uint32_t>(region.gray.rows));
+    return vulkan::MakeSampleParams(g, offset, static_cast<std::uint32_t>(region.gray.cols()),
+                                    static_cast<std::uint32_t>(region.gray.rows()));
   }
 
   absl::Status UploadStaged() {
@@ -1438,8 +1439,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (auto s = Ensure(&Call().regions, sizeof(float) * staged_floats_); !s.ok()) return s;
     float* dst = Call().regions.as<float>().data();
     for (const Upload& u : uploads) {
-      const cv::Mat& gray = u.region->gray;
-      std::memcpy(dst + u.offset, gray.ptr<float>(), sizeof(float) * gray.total());
+      const Plane& gray = u.region->gray;
+      std::memcpy(dst + u.offset, gray.data(), sizeof(float) * gray.total());
     }
     if (!histogram_data_.empty()) {
       if (auto s = Ensure(&Call().histograms, sizeof(float) * histogram_data_.size()); !s.ok()) {
@@ -1489,7 +1490,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         // all (cpu::RegionCache::Prepare, as on the CPU backend).
         std::vector<cpu::RegionCache::Need> needs;
         const auto add = [&](const TranslationModel& model, const Window& member,
-                             const Window& window, cv::Size cells) {
+                             const Window& window, Size cells) {
           const TranslationSpec& spec = model.spec;
           const int k = cpu::DecimationFor(member.size, spec.cells * spec.cell_size);
           needs.push_back(
@@ -1516,9 +1517,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                                          spec.cells * spec.cell_size);
         union_regions[u] = TranslationRegion(&cache, frame, *shared.model, shared.window,
                                              shared.cells, k);
-        const cv::Size window_px = shared.cells * spec.cell_size;
+        const Size window_px = shared.cells * spec.cell_size;
         shared.params = MapWindow(*union_regions[u], shared.window, window_px,
-                                  window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size),
+                                  window_px + Size(2 * spec.cell_size, 2 * spec.cell_size),
                                   StageRegion(union_regions[u]));
       }
       for (size_t i = 0; i < models.size(); ++i) {
@@ -1526,9 +1527,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         const TranslationModel& model = *models[i];
         const TranslationSpec& spec = model.spec;
         const bool hist = model.histogram.has_value();
-        const cv::Size window_px(spec.cells.width * spec.cell_size,
-                                 spec.cells.height * spec.cell_size);
-        const cv::Size patch_px = window_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+        const Size window_px(spec.cells.width * spec.cell_size, spec.cells.height * spec.cell_size);
+        const Size patch_px = window_px + Size(2 * spec.cell_size, 2 * spec.cell_size);
         TranslationSample& s = (*samples)[i];
         std::shared_ptr<const cpu::SourceRegion> region_ptr;
         if (union_of[i] >= 0) {
@@ -1554,11 +1554,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
           }
           if (want_histogram_response && h.trained()) {
             h.Respond(s.bins, &s.histogram_response);
-            CV_Assert(s.histogram_response.isContinuous() &&
-                      s.histogram_response.size() == spec.cells);
+            assert(s.histogram_response.size() == spec.cells);
             s.histogram_offset = static_cast<std::uint32_t>(histogram_data_.size());
-            histogram_data_.insert(histogram_data_.end(), s.histogram_response.ptr<float>(),
-                                   s.histogram_response.ptr<float>() + spec.cells.area());
+            histogram_data_.insert(histogram_data_.end(), s.histogram_response.data(),
+                                   s.histogram_response.data() + spec.cells.area());
           }
         }
       }
@@ -1568,9 +1567,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // The source region of a window of `model` that maps to `cells` (plus one cell of margin), at
   // decimation k: the CPU backend's TranslationRegion.
-  static std::shared_ptr<const cpu::SourceRegion> TranslationRegion(
-      cpu::RegionCache* cache, const Frame& frame, const TranslationModel& model,
-      const Window& window, cv::Size cells, int k) {
+  static std::shared_ptr<const cpu::SourceRegion> TranslationRegion(cpu::RegionCache* cache,
+                                                                    const Frame& frame,
+                                                                    const TranslationModel& model,
+                                                                    const Window& window,
+                                                                    Size cells, int k) {
     return cache->Get(frame, cpu::CellMarginFootprint(window, cells, k), k,
                       model.histogram.has_value());
   }
@@ -1583,7 +1584,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     // Slots repeat across pools: key by model, and by frame (windows share only on one frame).
     std::map<std::pair<const TranslationModel*, int>, int> key_of;
     std::vector<int> keys;
-    std::vector<cv::Size> cells;
+    std::vector<Size> cells;
     for (size_t i = 0; i < models.size(); ++i) {
       const int next = static_cast<int>(key_of.size());
       keys.push_back(key_of.emplace(std::pair{models[i], frame_of[i]}, next).first->second);
@@ -1709,7 +1710,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
       auto crop = ub.crop_params.as<vulkan::CropMember>();
       for (std::uint32_t m = j; m < end; ++m) {
-        const cv::Point first = samples[group.requests[m]].first_cell;
+        const Point first = samples[group.requests[m]].first_cell;
         vulkan::CropMember& c = crop[m - j];
         c = vulkan::CropMember{};
         c.union_rows = urows;
@@ -1858,14 +1859,14 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const ScaleSpec& spec = models[i]->spec;
       const int s = spec.num_scales;
       const int mid = (s - 1) / 2;
-      const cv::Size patch_px = spec.patch_px + cv::Size(2 * spec.cell_size, 2 * spec.cell_size);
+      const Size patch_px = spec.patch_px + Size(2 * spec.cell_size, 2 * spec.cell_size);
       const float smallest = std::pow(spec.scale_step, static_cast<float>(-mid));
       const float largest = std::pow(spec.scale_step, static_cast<float>(mid));
       const int k = cpu::DecimationFor(sets[i].base_size * smallest, spec.patch_px);
       const float grow_x = static_cast<float>(patch_px.width) / spec.patch_px.width;
       const float grow_y = static_cast<float>(patch_px.height) / spec.patch_px.height;
-      const cv::Size2f outer_size(sets[i].base_size.width * largest * grow_x,
-                                  sets[i].base_size.height * largest * grow_y);
+      const Size2f outer_size(sets[i].base_size.width * largest * grow_x,
+                              sets[i].base_size.height * largest * grow_y);
       const std::optional<Window>& reach = sets[i].reach;
       const Window outer = reach ? Window{reach->center, outer_size + reach->size}
                                  : Window{sets[i].center, outer_size};
@@ -1979,9 +1980,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   struct StagedRegion {
-    cv::Point origin;
+    Point origin;
     int decimation;
-    cv::Size size;
+    Size size;
     std::uint32_t offset;
   };
 

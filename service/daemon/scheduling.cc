@@ -6,12 +6,12 @@
 
 #include <cerrno>
 #include <cstring>
-#include <system_error>
-
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
+#include <system_error>
 
 #include "absl/strings/str_cat.h"
+#include "kernels/cpu/thread_pool.h"
 
 namespace wingman::daemon {
 
@@ -20,9 +20,10 @@ absl::Status EnterRealtime(int priority) {
     return absl::InvalidArgumentError(absl::StrCat("real-time priority ", priority,
                                                    " is outside 1..", kMaxRealtimePriority));
   }
-  // OpenCV creates its pool on first use, from the thread that uses it; started here, before the
-  // policy changes, its threads keep SCHED_OTHER.
+  // OpenCV and the CPU backend create their pools on first use, from the thread that uses them;
+  // started here, before the policy changes, their threads keep SCHED_OTHER.
   cv::parallel_for_(cv::Range(0, 4 * cv::getNumThreads()), [](const cv::Range&) {});
+  kernels::cpu::ThreadPool::Shared();
   sched_param param{};
   param.sched_priority = priority;
   if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {

@@ -16,6 +16,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "kernels/opencv_interop.h"
 #include "wingman/v1/detector.pb.h"
 
 namespace wingman {
@@ -126,12 +127,15 @@ absl::Status DetectorModel::Validate() const {
   if (auto s = kernels::CheckFilterState(Spec(), filter); !s.ok()) {
     return BadModel(std::string(s.message()));
   }
-  for (const cv::Mat& a : filter.numerators) {
-    if (!AllFinite(a)) return BadModel("a numerator spectrum has a non-finite value");
+  for (const kernels::ComplexPlane& a : filter.numerators) {
+    if (!AllFinite(kernels::MatOf(a))) {
+      return BadModel("a numerator spectrum has a non-finite value");
+    }
   }
+  const cv::Mat denominator = kernels::MatOf(filter.denominator);
   double min_b = 0.0;
-  cv::minMaxLoc(filter.denominator, &min_b);
-  if (!AllFinite(filter.denominator) || min_b < 0.0) {
+  cv::minMaxLoc(denominator, &min_b);
+  if (!AllFinite(denominator) || min_b < 0.0) {
     return BadModel("the denominator spectrum must be finite and >= 0");
   }
   return absl::OkStatus();
@@ -294,8 +298,8 @@ absl::StatusOr<std::vector<Detection>> Detector::Search(const kernels::Frame& fr
   if (windows_searched != nullptr) *windows_searched = 0;
   if (windows.empty()) return tiled;
   if (auto s = Detect(frame, windows, &tiled); !s.ok()) return s;
-  const cv::Rect2f image(0.f, 0.f, static_cast<float>(frame.image.cols),
-                         static_cast<float>(frame.image.rows));
+  const cv::Rect2f image(0.f, 0.f, static_cast<float>(frame.image.width),
+                         static_cast<float>(frame.image.height));
   // A peak whose center left the frame is a wrap-around of the circular correlation (or a
   // target that is mostly outside): never the target.
   tiled.erase(std::remove_if(tiled.begin(), tiled.end(),
@@ -443,7 +447,7 @@ absl::StatusOr<DetectorModel> TrainDetector(
   for (const TrainingFrame& t : frames) {
     absl::StatusOr<cv::Mat> image = ReadTrainingFrame(*t.source, t.index);
     if (!image.ok()) return image.status();
-    const kernels::Frame frame{*image, kernels::NewFrameId()};
+    const kernels::Frame frame = kernels::FrameOf(*image, kernels::NewFrameId());
     const kernels::FrameDoneOnExit frame_done(backend.get(), frame.id);
     for (float s : options.scales) {
       const cv::Size2f box = t.box.size() * s;
@@ -485,7 +489,7 @@ absl::StatusOr<DetectorModel> TrainDetector(
     const TrainingFrame& t = frames[i];
     absl::StatusOr<cv::Mat> image = ReadTrainingFrame(*t.source, t.index);
     if (!image.ok()) return image.status();
-    const kernels::Frame frame{*image, kernels::NewFrameId()};
+    const kernels::Frame frame = kernels::FrameOf(*image, kernels::NewFrameId());
     const kernels::FrameDoneOnExit frame_done(backend.get(), frame.id);
     const DetectorWindow at{Center(t.box), t.box.size()};
     std::vector<Detection> det;
@@ -553,11 +557,11 @@ absl::StatusOr<std::string> SerializeDetectorModel(const DetectorModel& model) {
   ps->set_search_background_psr(s.search_background_psr);
   const int n = model.cells.area();
   p.mutable_numerator()->Reserve(2 * n * kernels::kFeatureChannels);
-  for (const cv::Mat& a : model.filter.numerators) {
-    const float* v = a.ptr<float>();
+  for (const kernels::ComplexPlane& a : model.filter.numerators) {
+    const float* v = reinterpret_cast<const float*>(a.data());
     p.mutable_numerator()->Add(v, v + 2 * n);
   }
-  const float* b = model.filter.denominator.ptr<float>();
+  const float* b = model.filter.denominator.data();
   p.mutable_denominator()->Add(b, b + n);
   p.set_checksum(Checksum(p.numerator(), p.denominator()));
   std::string bytes;
@@ -616,12 +620,11 @@ absl::StatusOr<DetectorModel> ParseDetectorModel(const std::string& bytes,
   model.mean_box = {p.mean_box_width(), p.mean_box_height()};
   model.mean_aspect = p.mean_aspect();
   for (int c = 0; c < kernels::kFeatureChannels; ++c) {
-    model.filter.numerators.push_back(
-        cv::Mat(model.cells, CV_32FC2, const_cast<float*>(p.numerator().data() + 2 * n * c))
-            .clone());
+    model.filter.numerators.push_back(kernels::ComplexPlaneOf(
+        cv::Mat(model.cells, CV_32FC2, const_cast<float*>(p.numerator().data() + 2 * n * c))));
   }
   model.filter.denominator =
-      cv::Mat(model.cells, CV_32FC1, const_cast<float*>(p.denominator().data())).clone();
+      kernels::PlaneOf(cv::Mat(model.cells, CV_32FC1, const_cast<float*>(p.denominator().data())));
   const v1::DetectorTrainingStats& ps = p.stats();
   DetectorTrainingStats& s = model.stats;
   s.sequences = static_cast<int>(ps.sequences());

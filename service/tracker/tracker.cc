@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "kernels/opencv_interop.h"
 #include "service/tracker/detector.h"
 #include "service/tracker/kalman.h"
 #include "service/tracker/longterm.h"
@@ -122,7 +123,7 @@ class DsstTracker final : public Tracker {
       scale_model_ = *smodel;
     }
 
-    const Frame f{frame, kernels::NewFrameId()};
+    const Frame f = kernels::FrameOf(frame, kernels::NewFrameId());
     const kernels::FrameDoneOnExit frame_done(backend_.get(), f.id);
     std::vector<kernels::TranslationUpdateRequest> treqs{
         {translation_model_, TranslationWindow(), 1.f}};
@@ -233,7 +234,7 @@ class DsstTracker final : public Tracker {
           color_ ? "BGR colour" : "gray", " frame; call Reinit to switch cameras"));
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const Frame f{frame, kernels::NewFrameId()};
+    const Frame f = kernels::FrameOf(frame, kernels::NewFrameId());
     const kernels::FrameDoneOnExit frame_done(backend_.get(), f.id);
     TrackResult result;
     if (options_.long_term) kalman_.Predict();
@@ -282,7 +283,7 @@ class DsstTracker final : public Tracker {
   // passes detector_psr and detector_peak_ratio initializes the tracker; otherwise, on every
   // detector_interval-th frame, a full-frame search for new candidates.
   absl::Status SearchStep(const cv::Mat& image, TrackResult* result) {
-    const Frame f{image, kernels::NewFrameId()};
+    const Frame f = kernels::FrameOf(image, kernels::NewFrameId());
     const kernels::FrameDoneOnExit frame_done(backend_.get(), f.id);
     result->status = TrackStatus::kSearching;
     if (!search_candidates_.empty()) {
@@ -444,7 +445,8 @@ class DsstTracker final : public Tracker {
     // it stops being seen moving where the box is (its new filter is still learning its look).
     const bool failed_probation =
         probation_ > 0 &&
-        (acquired_from_.has_value() ? !AcquiredTrackMovesOn(f.image) : d.psr < options_.weak_psr);
+        (acquired_from_.has_value() ? !AcquiredTrackMovesOn(kernels::MatOf(f.image))
+                                    : d.psr < options_.weak_psr);
     if (options_.long_term && (joint_drift || weak_too_long || failed_probation)) {
       // Drift: this frame's box is not the target's; undo the step and handle it as a loss.
       center_ = old_center;
@@ -792,7 +794,7 @@ class DsstTracker final : public Tracker {
     std::optional<float> acquire_scale;
     if (options_.motion_redetect && motion_.has_previous()) {
       // Moving blobs, each at every re-detection size.
-      const std::vector<motion::MovingBlob> moving = motion_.Step(f.image);
+      const std::vector<motion::MovingBlob> moving = motion_.Step(kernels::MatOf(f.image));
       result->moving_blobs = static_cast<int>(moving.size());
       // Only where the block search looks (or would look, before the first one): a moving
       // look-alike elsewhere must not end the loss sooner than the search would reach it.

@@ -46,7 +46,7 @@ TEST(BackendFactoryTest, KindsAndErrors) {
 
 TEST(BackendTest, ModelLifecycleErrors) {
   auto b = Cpu();
-  const Frame frame{Texture(128, 128, 1), 1};
+  const Frame frame = FrameOf(Texture(128, 128, 1), 1);
   auto id = b->CreateTranslationModel(Spec16());
   ASSERT_TRUE(id.ok());
   std::vector<TranslationDetectResult> out;
@@ -61,7 +61,7 @@ TEST(BackendTest, ModelLifecycleErrors) {
   const TranslationUpdateRequest nan_window{*id, {{NAN, 64.f}, {10.f, 10.f}}, 1.f};
   EXPECT_EQ(b->UpdateTranslation(frame, {&nan_window, 1}).code(),
             absl::StatusCode::kInvalidArgument);
-  const Frame float_frame{cv::Mat(8, 8, CV_32FC1, cv::Scalar(0)), 2};
+  const Frame float_frame = FrameOf(cv::Mat(8, 8, CV_32FC1, cv::Scalar(0)), 2);
   const TranslationUpdateRequest ok_req{*id, req.window, 1.f};
   EXPECT_EQ(b->UpdateTranslation(float_frame, {&ok_req, 1}).code(),
             absl::StatusCode::kInvalidArgument);
@@ -77,7 +77,7 @@ TEST(BackendTest, ModelLifecycleErrors) {
 // fractional number of pixels, reports the target at minus that offset.
 TEST(BackendTest, RecoversSubCellTranslation) {
   auto b = Cpu();
-  const Frame frame{Texture(256, 256, 3), 10};
+  const Frame frame = FrameOf(Texture(256, 256, 3), 10);
   auto id = b->CreateTranslationModel(Spec16());
   ASSERT_TRUE(id.ok());
   const cv::Point2f c(128.f, 128.f);
@@ -99,7 +99,7 @@ TEST(BackendTest, RecoversSubCellTranslation) {
 // A batch of requests gives the same results as the requests one by one.
 TEST(BackendTest, BatchEqualsSingleCalls) {
   auto b = Cpu();
-  const Frame frame{Texture(256, 256, 4), 20};
+  const Frame frame = FrameOf(Texture(256, 256, 4), 20);
   std::vector<ModelId> ids;
   const cv::Point2f centers[] = {{60.f, 70.f}, {180.f, 150.f}, {128.f, 40.f}};
   for (const cv::Point2f& c : centers) {
@@ -127,7 +127,7 @@ TEST(BackendTest, BatchEqualsSingleCalls) {
 // histograms beside one without keeps its own.
 TEST(BackendTest, ModelsOnOneWindowGiveWhatTheyGiveAlone) {
   auto b = Cpu();
-  const Frame frame{Texture(256, 256, 5), 21};
+  const Frame frame = FrameOf(Texture(256, 256, 5), 21);
   std::vector<ModelId> ids;
   for (int k = 0; k < 4; ++k) {
     TranslationSpec spec = Spec16();
@@ -174,14 +174,15 @@ TEST(BackendTest, ModelsOnOneWindowGiveWhatTheyGiveAlone) {
     ASSERT_TRUE(c->ReadTranslationFilter(c_ids[k], &sc).ok());
     ASSERT_EQ(sa.numerators.size(), sc.numerators.size());
     for (size_t ch = 0; ch < sa.numerators.size(); ++ch) {
-      EXPECT_EQ(cv::norm(sa.numerators[ch], sc.numerators[ch], cv::NORM_INF), 0.0) << k << " " << ch;
+      EXPECT_EQ(cv::norm(MatOf(sa.numerators[ch]), MatOf(sc.numerators[ch]), cv::NORM_INF), 0.0)
+          << k << " " << ch;
     }
   }
 }
 
 TEST(BackendTest, CopyModelGivesIdenticalResponses) {
   auto b = Cpu();
-  const Frame frame{Texture(200, 200, 5), 30};
+  const Frame frame = FrameOf(Texture(200, 200, 5), 30);
   const ModelId a = b->CreateTranslationModel(Spec16()).value();
   const ModelId c = b->CreateTranslationModel(Spec16()).value();
   const TranslationUpdateRequest train{a, {{100.f, 100.f}, {64.f, 64.f}}, 1.f};
@@ -199,7 +200,7 @@ TEST(BackendTest, CopyModelGivesIdenticalResponses) {
   EXPECT_EQ(b->CopyModel(a, d).code(), absl::StatusCode::kInvalidArgument);
   // The copy is a snapshot: the source learning afterwards does not change it.
   const float copy_psr = out[1].psr;
-  const Frame other_frame{Texture(200, 200, 6), 31};
+  const Frame other_frame = FrameOf(Texture(200, 200, 6), 31);
   const TranslationUpdateRequest relearn{a, {{100.f, 100.f}, {64.f, 64.f}}, 0.5f};
   ASSERT_TRUE(b->UpdateTranslation(other_frame, {&relearn, 1}).ok());
   ASSERT_TRUE(b->DetectTranslation(frame, reqs, &out).ok());
@@ -212,9 +213,9 @@ TEST(BackendTest, CopyModelGivesIdenticalResponses) {
 // detector trains); bad states are clear errors.
 TEST(BackendTest, FilterStateRoundTripsAndAveragesSamples) {
   auto b = Cpu();
-  const Frame f1{Texture(200, 200, 7), 40};
-  const Frame f2{Texture(200, 200, 8), 41};
-  const Frame f3{Texture(200, 200, 9), 42};
+  const Frame f1 = FrameOf(Texture(200, 200, 7), 40);
+  const Frame f2 = FrameOf(Texture(200, 200, 8), 41);
+  const Frame f3 = FrameOf(Texture(200, 200, 9), 42);
   const Window w{{100.f, 100.f}, {64.f, 64.f}};
   const ModelId mean = b->CreateTranslationModel(Spec16()).value();
   const Frame* frames[] = {&f1, &f2, &f3};
@@ -232,15 +233,17 @@ TEST(BackendTest, FilterStateRoundTripsAndAveragesSamples) {
   ASSERT_TRUE(b->ReadTranslationFilter(mean, &state).ok());
   ASSERT_EQ(static_cast<int>(state.numerators.size()), kFeatureChannels);
   for (int c = 0; c < kFeatureChannels; ++c) {
-    const cv::Mat expected =
-        (singles[0].numerators[c] + singles[1].numerators[c] + singles[2].numerators[c]) / 3.f;
-    EXPECT_LT(cv::norm(state.numerators[c], expected, cv::NORM_INF),
+    const cv::Mat expected = (MatOf(singles[0].numerators[c]) + MatOf(singles[1].numerators[c]) +
+                              MatOf(singles[2].numerators[c])) /
+                             3.f;
+    EXPECT_LT(cv::norm(MatOf(state.numerators[c]), expected, cv::NORM_INF),
               1e-4 * (1.0 + cv::norm(expected, cv::NORM_INF)))
         << "channel " << c;
   }
-  const cv::Mat expected_b =
-      (singles[0].denominator + singles[1].denominator + singles[2].denominator) / 3.f;
-  EXPECT_LT(cv::norm(state.denominator, expected_b, cv::NORM_INF),
+  const cv::Mat expected_b = (MatOf(singles[0].denominator) + MatOf(singles[1].denominator) +
+                              MatOf(singles[2].denominator)) /
+                             3.f;
+  EXPECT_LT(cv::norm(MatOf(state.denominator), expected_b, cv::NORM_INF),
             1e-4 * (1.0 + cv::norm(expected_b, cv::NORM_INF)));
 
   const ModelId loaded = b->CreateTranslationModel(Spec16()).value();
@@ -251,7 +254,7 @@ TEST(BackendTest, FilterStateRoundTripsAndAveragesSamples) {
   ASSERT_TRUE(b->DetectTranslation(f2, reqs, &out).ok());
   EXPECT_EQ(out[0].shift_cells, out[1].shift_cells);
   EXPECT_EQ(out[0].psr, out[1].psr);
-  EXPECT_EQ(cv::norm(out[0].response, out[1].response, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(MatOf(out[0].response), MatOf(out[1].response), cv::NORM_INF), 0.0);
 
   const ModelId untrained = b->CreateTranslationModel(Spec16()).value();
   TranslationFilterState none;
@@ -279,7 +282,7 @@ TEST(BackendTest, FilterStateRoundTripsAndAveragesSamples) {
 // current size 1.08 s, it answers a factor of about 1 / 1.08.
 TEST(BackendTest, ScaleFilterRecoversKnownRescale) {
   auto b = Cpu();
-  const Frame f{BlobFrame(), 40};
+  const Frame f = FrameOf(BlobFrame(), 40);
   ScaleSpec spec;
   spec.num_scales = 33;
   spec.scale_step = 1.02f;
@@ -319,7 +322,7 @@ TEST(ScaleAtPeakTest, CenterAndReachByHand) {
   EXPECT_EQ(ScaleCenterAtPeak(reqs, res, tight), cv::Point2f(105.f, 62.f));
   // Reach, 8 x 4 cells of 5 x 5 px: half a window and a cell is 25 x 15 px, so x from
   // 90 - 25 = 65 to 110 + 25 = 135, y from 40 - 15 = 25 to 60 + 15 = 75.
-  const std::vector<cv::Size> cells(3, cv::Size(8, 4));
+  const std::vector<Size> cells(3, Size(8, 4));
   const Window reach = ScaleCenterReach(reqs, cells, free);
   EXPECT_EQ(reach.center, cv::Point2f(100.f, 50.f));
   EXPECT_EQ(reach.size, cv::Size2f(70.f, 50.f));
@@ -350,7 +353,7 @@ TEST(ScaleAtPeakTest, CenterAndReachByHand) {
 TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
   auto b = Cpu();
   const cv::Mat frame = BlobFrame();
-  const Frame f{frame, 41};
+  const Frame f = FrameOf(frame, 41);
   ScaleSpec sspec;
   sspec.patch_px = {28, 20};
   auto s = b->CreateScaleModel(sspec);
@@ -364,7 +367,7 @@ TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
   const ScaleAtPeakRequest q{*s, {70.f, 50.f}, {0.f, 0.f}, {320.f, 240.f}};
   std::vector<TranslationDetectResult> det;
   ScaleDetectResult scale;
-  const Frame g{frame, 42};
+  const Frame g = FrameOf(frame, 42);
   ASSERT_TRUE(b->DetectTranslationAndScale(g, reqs, q, &det, &scale).ok());
   ASSERT_EQ(det.size(), 1u);
   EXPECT_NEAR(det[0].shift_px.x, -3.f, 0.5f);
@@ -372,7 +375,7 @@ TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
   EXPECT_EQ(det[0].shift_px, ShiftToFramePx(det[0].shift_cells, moved, Spec16().cells));
   const ScaleDetectRequest at{*s, ScaleCenterAtPeak(reqs, det, q), {70.f, 50.f}};
   std::vector<ScaleDetectResult> two;
-  const Frame h{frame, 43};  // a fresh frame id: nothing cached from the call above
+  const Frame h = FrameOf(frame, 43);  // a fresh frame id: nothing cached from the call above
   ASSERT_TRUE(b->DetectScale(h, {&at, 1}, &two).ok());
   EXPECT_EQ(scale.response, two[0].response);
   EXPECT_EQ(scale.scale_factor, two[0].scale_factor);

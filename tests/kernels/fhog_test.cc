@@ -1,14 +1,14 @@
 // fHOG + intensity features: hand-computed cases and the optimized implementation against a
 // direct transcription of voc-release5.
-#include "kernels/cpu/fhog_cpu.h"
+#include <gtest/gtest.h>
 
 #include <cmath>
-
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "kernels/backend.h"
+#include "kernels/cpu/fhog_cpu.h"
+#include "tests/kernels/cv_kernels.h"
 #include "tests/kernels/fhog_reference.h"
 
 namespace wingman::kernels::cpu {

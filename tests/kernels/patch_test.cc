@@ -1,13 +1,14 @@
 // Patch sampling: region extraction with decimation, bilinear resampling, border replication,
 // colour conversion and histogram bins, against hand-computed values.
-#include "kernels/cpu/patch_cpu.h"
+#include <gtest/gtest.h>
 
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <opencv2/core.hpp>
+#include "kernels/cpu/patch_cpu.h"
+#include "tests/kernels/cv_kernels.h"
 
 namespace wingman::kernels::cpu {
 namespace {
@@ -25,15 +26,15 @@ TEST(ExtractRegionTest, GrayConversionOfEachFrameType) {
   cv::Mat bgr(4, 4, CV_8UC3, cv::Scalar(10, 20, 30));
   SourceRegion r;
   ExtractRegion(bgr, {0, 0, 4, 4}, 1, false, &r);
-  EXPECT_NEAR(r.gray.at<float>(1, 1), 0.114f * 10 + 0.587f * 20 + 0.299f * 30, 1e-4f);
+  EXPECT_NEAR(r.gray.at(1, 1), 0.114f * 10 + 0.587f * 20 + 0.299f * 30, 1e-4f);
   EXPECT_TRUE(r.color.empty());
   ExtractRegion(bgr, {0, 0, 4, 4}, 1, true, &r);
   ASSERT_FALSE(r.color.empty());
-  EXPECT_EQ(r.color.at<cv::Vec3f>(2, 2), cv::Vec3f(10, 20, 30));
+  EXPECT_EQ(ColorOf(r).at<cv::Vec3f>(2, 2), cv::Vec3f(10, 20, 30));
 
   cv::Mat thermal(4, 4, CV_16UC1, cv::Scalar(256 * 100));
   ExtractRegion(thermal, {0, 0, 4, 4}, 1, true, &r);
-  EXPECT_FLOAT_EQ(r.gray.at<float>(0, 0), 100.f);
+  EXPECT_FLOAT_EQ(r.gray.at(0, 0), 100.f);
   EXPECT_TRUE(r.color.empty());  // no colour for single-channel frames
 }
 
@@ -41,18 +42,18 @@ TEST(ExtractRegionTest, DecimationAveragesBlocks) {
   const cv::Mat f = RampFrame(16, 16);
   SourceRegion r;
   ExtractRegion(f, {4, 4, 8, 8}, 2, false, &r);
-  ASSERT_EQ(r.gray.size(), cv::Size(4, 4));
+  ASSERT_EQ(r.gray.size(), Size(4, 4));
   // Region pixel (0, 0) averages frame pixels x in {4, 5}, y in {4, 5}: 2 * 4.5 + 3 * 4.5.
-  EXPECT_FLOAT_EQ(r.gray.at<float>(0, 0), 2 * 4.5f + 3 * 4.5f);
-  EXPECT_FLOAT_EQ(r.gray.at<float>(3, 1), 2 * 6.5f + 3 * 10.5f);
+  EXPECT_FLOAT_EQ(r.gray.at(0, 0), 2 * 4.5f + 3 * 4.5f);
+  EXPECT_FLOAT_EQ(r.gray.at(3, 1), 2 * 6.5f + 3 * 10.5f);
 }
 
 TEST(ExtractRegionTest, ReplicatesBorderOutsideFrame) {
   const cv::Mat f = RampFrame(8, 8);
   SourceRegion r;
   ExtractRegion(f, {-3, -2, 6, 5}, 1, false, &r);
-  EXPECT_FLOAT_EQ(r.gray.at<float>(0, 0), 0.f);               // clamped to pixel (0, 0)
-  EXPECT_FLOAT_EQ(r.gray.at<float>(4, 5), 2 * 2.f + 3 * 2.f);  // frame pixel (2, 2)
+  EXPECT_FLOAT_EQ(r.gray.at(0, 0), 0.f);                // clamped to pixel (0, 0)
+  EXPECT_FLOAT_EQ(r.gray.at(4, 5), 2 * 2.f + 3 * 2.f);  // frame pixel (2, 2)
 }
 
 // Bilinear sampling of a linear ramp reproduces the ramp at sub-pixel positions.
@@ -160,6 +161,9 @@ std::vector<RegionCache::Need> Needs(const std::vector<cv::Rect>& rects, bool wi
 bool Identical(const cv::Mat& a, const cv::Mat& b) {
   return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0.0;
 }
+bool Identical(const Plane& a, const Plane& b) {
+  return a.size() == b.size() && (a.empty() || Identical(MatOf(a), MatOf(b)));
+}
 
 TEST(ExtractRegionTest, ParallelRowsEqualSerial) {
   const cv::Mat f = TexturedBgr(300, 260);
@@ -176,31 +180,17 @@ TEST(ExtractRegionTest, ReusesLargeEnoughStorage) {
   const cv::Mat f = TexturedBgr(64, 48);
   SourceRegion r;
   ExtractRegion(f, {0, 0, 64, 48}, 1, true, &r);
-  const uchar* gray = r.gray.data;
-  const uchar* color = r.color.data;
+  const float* gray = r.gray.data();
+  const float* color = r.color.data();
   ExtractRegion(f, {10, 5, 30, 20}, 1, true, &r);  // smaller: the same memory
-  EXPECT_EQ(r.gray.data, gray);
-  EXPECT_EQ(r.color.data, color);
-  ASSERT_EQ(r.gray.size(), cv::Size(30, 20));
-  EXPECT_TRUE(r.gray.isContinuous());
+  EXPECT_EQ(r.gray.data(), gray);
+  EXPECT_EQ(r.color.data(), color);
+  ASSERT_EQ(r.gray.size(), Size(30, 20));
+  ASSERT_EQ(r.color.size(), Size(90, 20));
   SourceRegion fresh;
   ExtractRegion(f, {10, 5, 30, 20}, 1, true, &fresh);
   EXPECT_TRUE(Identical(r.gray, fresh.gray));
   EXPECT_TRUE(Identical(r.color, fresh.color));
-}
-
-TEST(FloatPlaneInTest, ViewsOfOneGrowingBuffer) {
-  cv::Mat storage;
-  cv::Mat a = FloatPlaneIn(&storage, 4, 5, 3);
-  EXPECT_EQ(a.size(), cv::Size(5, 4));
-  EXPECT_EQ(a.type(), CV_32FC3);
-  EXPECT_TRUE(a.isContinuous());
-  const uchar* first = storage.data;
-  cv::Mat b = FloatPlaneIn(&storage, 6, 10, 1);  // 60 <= 60 floats: no new memory
-  EXPECT_EQ(b.data, first);
-  cv::Mat c = FloatPlaneIn(&storage, 10, 10, 1);  // grows
-  EXPECT_EQ(c.size(), cv::Size(10, 10));
-  EXPECT_GE(storage.total(), 100u);
 }
 
 TEST(RegionCacheTest, PaddingStaysInsideTheFrame) {
@@ -218,14 +208,14 @@ TEST(RegionCacheTest, ReusesItsMemoryFromFrameToFrame) {
   const cv::Mat f = TexturedBgr(200, 150);
   RegionCache cache;
   const cv::Rect need(40, 30, 60, 50);
-  const uchar* first = nullptr;
+  const float* first = nullptr;
   for (std::uint64_t id = 1; id <= 3; ++id) {
-    const Frame frame{f, id};
+    const Frame frame = FrameOf(f, id);
     auto r = cache.Get(frame, need, 1, true);
     if (id == 1) {
-      first = r->gray.data;
+      first = r->gray.data();
     } else {
-      EXPECT_EQ(r->gray.data, first) << "frame " << id << " extracted into fresh memory";
+      EXPECT_EQ(r->gray.data(), first) << "frame " << id << " extracted into fresh memory";
     }
     SourceRegion fresh;
     ExtractRegion(f, RegionCache::PaddedRect(need, 1, f.size()), 1, true, &fresh);
@@ -240,16 +230,16 @@ TEST(RegionCacheTest, HeldRegionsAreNotOverwritten) {
   cv::flip(a, b, 1);
   RegionCache cache;
   const cv::Rect need(10, 10, 50, 40);
-  auto held = cache.Get({a, 1}, need, 1, false);
-  const cv::Mat copy = held->gray.clone();
-  auto next = cache.Get({b, 2}, need, 1, false);  // a new frame while `held` is still in use
-  EXPECT_NE(next->gray.data, held->gray.data);
+  auto held = cache.Get(FrameOf(a, 1), need, 1, false);
+  const Plane copy = held->gray;
+  auto next = cache.Get(FrameOf(b, 2), need, 1, false);  // a new frame while `held` is in use
+  EXPECT_NE(next->gray.data(), held->gray.data());
   EXPECT_TRUE(Identical(held->gray, copy));
 }
 
 TEST(RegionCacheTest, SpreadBatchSharesOneWholeFrameRegion) {
   const cv::Mat f = TexturedBgr(320, 240);
-  const Frame frame{f, 7};
+  const Frame frame = FrameOf(f, 7);
   RegionCache cache;
   // A 3x3 block search over most of the frame, one block hanging out of it.
   std::vector<cv::Rect> needs;
@@ -285,7 +275,7 @@ TEST(RegionCacheTest, SpreadBatchSharesOneWholeFrameRegion) {
 
 TEST(RegionCacheTest, OverlappingWindowsKeepTheirOwnRegion) {
   const cv::Mat f = TexturedBgr(320, 240);
-  const Frame frame{f, 9};
+  const Frame frame = FrameOf(f, 9);
   RegionCache cache;
   // A local search: several sizes around one place, together larger than half the frame.
   std::vector<cv::Rect> needs;
@@ -300,22 +290,22 @@ TEST(RegionCacheTest, OverlappingWindowsKeepTheirOwnRegion) {
 TEST(RegionCachesTest, OneCachePerFrameInFlight) {
   RegionCaches caches;
   const cv::Mat f = TexturedBgr(120, 90);
-  RegionCache& a = caches.For({f, 11});
-  RegionCache& b = caches.For({f, 12});  // another stream's frame, while 11 is in flight
+  RegionCache& a = caches.For(FrameOf(f, 11));
+  RegionCache& b = caches.For(FrameOf(f, 12));  // another stream's frame, while 11 is in flight
   EXPECT_NE(&a, &b);
-  EXPECT_EQ(&caches.For({f, 11}), &a);  // 11's next step finds its own cache
-  EXPECT_EQ(&caches.For({f, 12}), &b);
+  EXPECT_EQ(&caches.For(FrameOf(f, 11)), &a);  // 11's next step finds its own cache
+  EXPECT_EQ(&caches.For(FrameOf(f, 12)), &b);
   EXPECT_EQ(caches.size(), 2u);
   // One stream reporting its frames done keeps using one cache.
   caches.Done(11);
-  EXPECT_EQ(&caches.For({f, 13}), &a);
+  EXPECT_EQ(&caches.For(FrameOf(f, 13)), &a);
   caches.Done(13);
-  EXPECT_EQ(&caches.For({f, 14}), &a);
+  EXPECT_EQ(&caches.For(FrameOf(f, 14)), &a);
   EXPECT_EQ(caches.size(), 2u);
   // Frames never reported done: new caches up to the limit, then the least recently used.
-  for (std::uint64_t id = 100; id < 98 + RegionCaches::kMaxCaches; ++id) caches.For({f, id});
+  for (std::uint64_t id = 100; id < 98 + RegionCaches::kMaxCaches; ++id) caches.For(FrameOf(f, id));
   EXPECT_EQ(caches.size(), RegionCaches::kMaxCaches);
-  EXPECT_EQ(&caches.For({f, 200}), &b);  // 12 was used least recently
+  EXPECT_EQ(&caches.For(FrameOf(f, 200)), &b);  // 12 was used least recently
 }
 
 }  // namespace

@@ -1,17 +1,18 @@
 // The correlation-filter math: the DSST identities (a filter trained on a patch peaks at the
 // shift of a circularly shifted copy), sub-cell refinement, PSR/APCE on hand-made response maps,
 // Gaussian labels and the scale filter.
-#include "kernels/cpu/spectral_cpu.h"
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <numeric>
-#include <vector>
-
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "kernels/backend.h"
+#include "kernels/cpu/spectral_cpu.h"
+#include "kernels/opencv_interop.h"
+#include "tests/kernels/cv_kernels.h"
 
 namespace wingman::kernels::cpu {
 namespace {
@@ -51,7 +52,7 @@ TranslationSpec Spec(int w, int h) {
 }
 
 TEST(GaussianLabelTest, PeakAtZeroShiftAndUnitHeight) {
-  cv::Mat spectrum = GaussianLabelSpectrum2D({16, 12}, 1.5f);
+  const cv::Mat spectrum = MatOf(GaussianLabelSpectrum2D({16, 12}, 1.5f)).clone();
   cv::Mat label;
   cv::dft(spectrum, label, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
   double max_v;
@@ -65,7 +66,7 @@ TEST(GaussianLabelTest, PeakAtZeroShiftAndUnitHeight) {
 }
 
 TEST(GaussianLabelTest, ScaleLabelPeaksAtMiddleSample) {
-  cv::Mat spectrum = GaussianLabelSpectrum1D(33, 1.4f);
+  const cv::Mat spectrum = MatOf(GaussianLabelSpectrum1D(33, 1.4f)).clone();
   cv::Mat label;
   cv::dft(spectrum, label, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE | cv::DFT_ROWS);
   double max_v;
@@ -92,19 +93,21 @@ TEST(TranslationFilterTest, PeaksAtCircularShift) {
   // (Transform would window them).
   TranslationFilterCpu filter(spec);
   const FeatureMap base = RandomFeatures(16, 20, 5, 11);
-  std::vector<cv::Mat> train, test;
-  auto spectra_of = [&](const FeatureMap& f, std::vector<cv::Mat>* out) {
+  std::vector<ComplexPlane> train, test;
+  auto spectra_of = [&](const FeatureMap& f, std::vector<ComplexPlane>* out) {
     out->resize(f.channels);
     for (int c = 0; c < f.channels; ++c) {
       cv::Mat plane(16, 20, CV_32FC1, const_cast<float*>(f.channel(c)));
-      cv::dft(plane, (*out)[c], cv::DFT_COMPLEX_OUTPUT);
+      cv::Mat spectrum;
+      cv::dft(plane, spectrum, cv::DFT_COMPLEX_OUTPUT);
+      (*out)[c] = ComplexPlaneOf(spectrum);
     }
   };
   spectra_of(base, &train);
   filter.Update(train, 1.f);
   for (const cv::Point d : {cv::Point(3, -2), cv::Point(-7, 5), cv::Point(0, 0), cv::Point(9, 7)}) {
     spectra_of(Shift(base, d.x, d.y), &test);
-    cv::Mat response;
+    Plane response;
     filter.Respond(test, &response);
     const PeakStats s = AnalyzeResponse(response, 2);
     EXPECT_NEAR(s.shift.x, d.x, 1e-3) << d;
@@ -112,39 +115,6 @@ TEST(TranslationFilterTest, PeaksAtCircularShift) {
     EXPECT_NEAR(s.value, 1.f, 0.02f);
     EXPECT_GT(s.psr, 20.f);
   }
-}
-
-// Outputs handed in as views into larger matrices (a caller's scratch) are replaced by matrices
-// of their own: the transforms write continuous rows, and the larger matrix is left alone.
-TEST(TranslationFilterTest, OutputViewsAreNotWrittenThrough) {
-  const TranslationSpec spec = Spec(20, 16);
-  TranslationFilterCpu filter(spec);
-  const FeatureMap features = RandomFeatures(16, 20, 5, 3);
-  std::vector<cv::Mat> spectra;
-  filter.Transform(features, &spectra);
-  filter.Update(spectra, 1.f);
-  cv::Mat expected;
-  filter.Respond(spectra, &expected);
-
-  cv::Mat big(40, 50, CV_32FC1, cv::Scalar(7.f)),
-      big_spectra(40, 50, CV_32FC2, cv::Scalar(7.f, 7.f));
-  cv::Mat response = big(cv::Rect(3, 5, 20, 16));
-  ASSERT_FALSE(response.isContinuous());
-  filter.Respond(spectra, &response);
-  EXPECT_EQ(cv::norm(response, expected, cv::NORM_INF), 0.0);
-  EXPECT_EQ(cv::countNonZero(big != 7.f), 0);
-
-  std::vector<cv::Mat> views(features.channels, big_spectra(cv::Rect(1, 2, 20, 16)));
-  std::vector<cv::Mat> fresh;
-  filter.Transform(features, &views);
-  filter.Transform(features, &fresh);
-  for (int c = 0; c < features.channels; ++c) {
-    EXPECT_TRUE(views[c].isContinuous());
-    EXPECT_EQ(cv::norm(views[c], fresh[c], cv::NORM_INF), 0.0) << c;
-  }
-  std::vector<cv::Mat> planes;
-  cv::split(big_spectra, planes);
-  EXPECT_EQ(cv::countNonZero(planes[0] != 7.f) + cv::countNonZero(planes[1] != 7.f), 0);
 }
 
 // Through Transform (cosine window included) a filter still finds a shifted copy.
@@ -168,11 +138,11 @@ TEST(TranslationFilterTest, WindowedShiftStillFound) {
       b.data[y * 32 + x] = field.at<float>(y + 16 - 3, x + 16 - 4);  // content moved (+4, +3)
     }
   }
-  std::vector<cv::Mat> sa, sb;
+  std::vector<ComplexPlane> sa, sb;
   filter.Transform(a, &sa);
   filter.Update(sa, 1.f);
   filter.Transform(b, &sb);
-  cv::Mat response;
+  Plane response;
   filter.Respond(sb, &response);
   const PeakStats s = AnalyzeResponse(response, 2);
   EXPECT_NEAR(s.shift.x, 4.f, 0.5f);
@@ -185,23 +155,23 @@ TEST(TranslationFilterTest, UpdateBlendsWithLearningRate) {
   TranslationFilterCpu filter(spec);
   const FeatureMap a = RandomFeatures(16, 16, 3, 1);
   const FeatureMap b = RandomFeatures(16, 16, 3, 2);
-  std::vector<cv::Mat> sa, sb;
+  std::vector<ComplexPlane> sa, sb;
   filter.Transform(a, &sa);
   filter.Transform(b, &sb);
   filter.Update(sa, 1.f);
-  cv::Mat r_before;
+  Plane r_before;
   filter.Respond(sa, &r_before);
   filter.Update(sb, 0.01f);
-  cv::Mat r_after;
+  Plane r_after;
   filter.Respond(sa, &r_after);
   // Still recognizes a at zero shift, a little weaker.
-  EXPECT_EQ(AnalyzeResponse(r_after, 2).peak, cv::Point(0, 0));
-  EXPECT_LT(r_after.at<float>(0, 0), r_before.at<float>(0, 0));
-  EXPECT_GT(r_after.at<float>(0, 0), 0.8f * r_before.at<float>(0, 0));
+  EXPECT_EQ(AnalyzeResponse(r_after, 2).peak, Point(0, 0));
+  EXPECT_LT(r_after.at(0, 0), r_before.at(0, 0));
+  EXPECT_GT(r_after.at(0, 0), 0.8f * r_before.at(0, 0));
   filter.Update(sb, 1.f);
-  cv::Mat r_replaced;
+  Plane r_replaced;
   filter.Respond(sb, &r_replaced);
-  EXPECT_NEAR(r_replaced.at<float>(0, 0), 1.f, 0.05f);
+  EXPECT_NEAR(r_replaced.at(0, 0), 1.f, 0.05f);
 }
 
 // PSR and APCE on a hand-made map: peak 10 at (2, 3); sidelobe (outside the 5x5 exclusion)
@@ -307,22 +277,23 @@ TEST(ScaleFilterTest, RecoversShiftAlongScales) {
   ScaleFilterCpu filter(spec, d);
   // Column n holds a feature vector that is a smooth function of (n + offset).
   auto samples_at = [&](float offset) {
-    cv::Mat m(d, spec.num_scales, CV_32FC1);
+    Plane m(d, spec.num_scales);
     for (int r = 0; r < d; ++r) {
       for (int n = 0; n < spec.num_scales; ++n) {
         const float t = static_cast<float>(n) + offset;
-        m.at<float>(r, n) = std::sin(0.35f * t * (1 + r % 5) + r);
+        m.at(r, n) = std::sin(0.35f * t * (1 + r % 5) + r);
       }
     }
     return m;
   };
-  cv::Mat s0, s1, response;
+  ComplexPlane s0, s1;
+  Plane response;
   filter.Transform(samples_at(0.f), &s0);
   filter.Update(s0, 1.f);
   filter.Transform(samples_at(2.f), &s1);  // the target's features appear 2 samples earlier
   filter.Respond(s1, &response);
   cv::Point at;
-  cv::minMaxLoc(response, nullptr, nullptr, nullptr, &at);
+  cv::minMaxLoc(MatOf(response), nullptr, nullptr, nullptr, &at);
   EXPECT_EQ(at.x - (spec.num_scales - 1) / 2, -2);
 }
 

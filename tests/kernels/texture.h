@@ -3,9 +3,10 @@
 #define WINGMAN_TESTS_KERNELS_TEXTURE_H_
 
 #include <cstdint>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "kernels/opencv_interop.h"
 
 namespace wingman::testing {
 

@@ -84,7 +84,7 @@ TEST(SharedFeaturesTest, BlockSearchBatchEqualsOneWindowAtATime) {
     auto backend = CreateBackend({"cpu"});
     ASSERT_TRUE(backend.ok());
     Backend& b = **backend;
-    const Frame frame{Texture(640, 480, 9, c.type), 31};
+    const Frame frame = FrameOf(Texture(640, 480, 9, c.type), 31);
     TranslationSpec spec;
     spec.cells = {16, 16};
     spec.histogram_weight = c.histogram_weight;

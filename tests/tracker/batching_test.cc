@@ -11,13 +11,13 @@
 #include <iostream>
 #include <memory>
 #include <mutex>
+#include <opencv2/core.hpp>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "kernels/backend.h"
+#include "kernels/opencv_interop.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/tracker.h"
 
@@ -207,7 +207,8 @@ TEST(BackendGroupTest, MembersSeeOnlyTheirOwnModels) {
   auto group = kernels::BackendGroup::Create(*kernels::CreateBackend({"cpu"}));
   auto a = group->NewMember();
   auto b = group->NewMember();
-  const kernels::Frame frame{cv::Mat(240, 320, CV_8UC1, cv::Scalar(90)), kernels::NewFrameId()};
+  const kernels::Frame frame =
+      kernels::FrameOf(cv::Mat(240, 320, CV_8UC1, cv::Scalar(90)), kernels::NewFrameId());
   const kernels::Window window{{160.f, 120.f}, {64.f, 64.f}};
   auto ma = a->CreateTranslationModel(Spec());
   ASSERT_TRUE(ma.ok()) << ma.status();
@@ -238,7 +239,8 @@ TEST(BackendGroupTest, ABadRequestFailsOnlyItsMember) {
                                              {std::chrono::milliseconds(100)});
   auto good = group->NewMember();
   auto bad = group->NewMember();
-  const kernels::Frame frame{cv::Mat(240, 320, CV_8UC1, cv::Scalar(90)), kernels::NewFrameId()};
+  const kernels::Frame frame =
+      kernels::FrameOf(cv::Mat(240, 320, CV_8UC1, cv::Scalar(90)), kernels::NewFrameId());
   const kernels::Window window{{160.f, 120.f}, {64.f, 64.f}};
   auto mg = good->CreateTranslationModel(Spec());
   auto mbad = bad->CreateTranslationModel(Spec());
@@ -249,7 +251,8 @@ TEST(BackendGroupTest, ABadRequestFailsOnlyItsMember) {
     member->FrameDone(frame.id);
   }
   // The next frame together: one call over both frames, of which one is bad.
-  const kernels::Frame next{cv::Mat(240, 320, CV_8UC1, cv::Scalar(95)), kernels::NewFrameId()};
+  const kernels::Frame next =
+      kernels::FrameOf(cv::Mat(240, 320, CV_8UC1, cv::Scalar(95)), kernels::NewFrameId());
   Barrier barrier(2);
   absl::Status good_status, bad_status;
   std::thread t1([&] {
@@ -281,7 +284,8 @@ TEST(BackendGroupTest, NobodyWaitsForAMemberOutsideAFrame) {
                                              {std::chrono::seconds(120)});
   auto a = group->NewMember();
   auto idle = group->NewMember();  // never steps: outside any frame
-  const kernels::Frame frame{cv::Mat(240, 320, CV_8UC1, cv::Scalar(90)), kernels::NewFrameId()};
+  const kernels::Frame frame =
+      kernels::FrameOf(cv::Mat(240, 320, CV_8UC1, cv::Scalar(90)), kernels::NewFrameId());
   auto m = a->CreateTranslationModel(Spec());
   ASSERT_TRUE(m.ok());
   const auto start = std::chrono::steady_clock::now();

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "kernels/backend.h"
+#include "kernels/opencv_interop.h"
 #include "service/sequence/sequence.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/tracker.h"
@@ -153,9 +154,12 @@ TEST(DetectorModelFileTest, RoundTripKeepsEveryFieldAndTheFilter) {
   EXPECT_EQ(read->mean_aspect, model.mean_aspect);
   ASSERT_EQ(read->filter.numerators.size(), model.filter.numerators.size());
   for (size_t c = 0; c < model.filter.numerators.size(); ++c) {
-    EXPECT_TRUE(SameMat(read->filter.numerators[c], model.filter.numerators[c])) << "channel " << c;
+    EXPECT_TRUE(SameMat(kernels::MatOf(read->filter.numerators[c]),
+                        kernels::MatOf(model.filter.numerators[c])))
+        << "channel " << c;
   }
-  EXPECT_TRUE(SameMat(read->filter.denominator, model.filter.denominator));
+  EXPECT_TRUE(
+      SameMat(kernels::MatOf(read->filter.denominator), kernels::MatOf(model.filter.denominator)));
   const DetectorTrainingStats& a = read->stats;
   const DetectorTrainingStats& b = model.stats;
   EXPECT_EQ(a.sequences, b.sequences);
@@ -266,8 +270,7 @@ TEST(DetectorModelTest, ValidateAndSerializeRejectInconsistentModels) {
   EXPECT_EQ(m.Validate().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(SerializeDetectorModel(m).status().code(), absl::StatusCode::kInvalidArgument);
   m = good;
-  m.filter.denominator = good.filter.denominator.clone();  // cv::Mat copies share pixels
-  m.filter.denominator.at<float>(0, 0) = std::nanf("");
+  m.filter.denominator.at(0, 0) = std::nanf("");
   EXPECT_EQ(m.Validate().code(), absl::StatusCode::kInvalidArgument);
   m = good;
   m.cells.width = 7;  // not 2,3,5-smooth
@@ -395,7 +398,8 @@ TEST(DetectorSearchTest, FindsTheTargetInFramesItWasNotTrainedOn) {
     for (int i : {120, 135, 150, 165, 240, 255, 270, 285}) {
       const sequence::GroundTruthBox gt = scenes.with_target->GroundTruth(i);
       ASSERT_TRUE(gt.has_value()) << i;
-      const kernels::Frame frame{*scenes.with_target->Frame(i), kernels::NewFrameId()};
+      const kernels::Frame frame =
+          kernels::FrameOf(*scenes.with_target->Frame(i), kernels::NewFrameId());
       int windows = 0;
       absl::StatusOr<std::vector<Detection>> d =
           (*detector)->Search(frame, DetectorSearchOptions{}, &windows);

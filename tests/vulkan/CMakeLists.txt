@@ -13,11 +13,11 @@ endforeach()
 wingman_test(vulkan_compute_test SOURCES compute_test.cc
              LIBS wingman_kernels_vulkan ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 wingman_test(vulkan_response_test SOURCES response_vulkan_test.cc
-             LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+             LIBS wingman_kernels_vulkan wingman_kernels ${OpenCV_LIBS} ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 wingman_test(vulkan_fft_test SOURCES fft_vulkan_test.cc
-             LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+             LIBS wingman_kernels_vulkan wingman_kernels ${OpenCV_LIBS} ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 wingman_test(vulkan_spectral_test SOURCES spectral_vulkan_test.cc
-             LIBS wingman_kernels_vulkan wingman_kernels ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+             LIBS wingman_kernels_vulkan wingman_kernels ${OpenCV_LIBS} ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 wingman_test(vulkan_features_test SOURCES features_vulkan_test.cc
              LIBS wingman_kernels_vulkan wingman_kernels wingman_sequence
              ENVIRONMENT WINGMAN_VK_VALIDATION=1 TEST_PREFIX vulkan_features.)
@@ -44,7 +44,7 @@ gtest_discover_tests(vulkan_tracker_parity_test DISCOVERY_TIMEOUT 60 TEST_PREFIX
                      ENVIRONMENT_MODIFICATION WINGMAN_VK_FORCE_STAGING=set:1 LABELS long)
 # Device buffers and the host transfers that reach them, with and without staging.
 wingman_test(vulkan_staging_test SOURCES staging_test.cc
-             LIBS wingman_kernels wingman_kernels_vulkan ENVIRONMENT WINGMAN_VK_VALIDATION=1)
+             LIBS wingman_kernels wingman_kernels_vulkan ${OpenCV_LIBS} ENVIRONMENT WINGMAN_VK_VALIDATION=1)
 
 # No driver: context creation must fail with UNAVAILABLE, not crash. A plain add_test (not
 # discovered) so that the loader sees the variables from the start.

@@ -8,22 +8,23 @@
 // Tolerances (float32 on both sides, different FFT algorithms and summation orders): response
 // maps within 2e-3 of a peak of about 1 (absolute), sub-cell shifts within 0.02 cells, PSR and
 // APCE within 1 % relative, integer peaks equal.
+#include "kernels/vulkan/backend_vulkan.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <set>
 #include <string>
 #include <tuple>
 #include <vector>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "kernels/backend.h"
 #include "kernels/cpu/backend_cpu.h"
-#include "kernels/vulkan/backend_vulkan.h"
+#include "kernels/opencv_interop.h"
 #include "service/sequence/synthetic.h"
 #include "service/tracker/tracker.h"
 #include "tests/vulkan/tracker_parity.h"
@@ -124,7 +125,9 @@ class VulkanBackendTest : public ::testing::Test {
     EXPECT_NEAR(v.apce, c.apce, 0.01 * std::abs(c.apce) + 1e-3) << what;
     if (!c.response.empty()) {
       ASSERT_EQ(v.response.size(), c.response.size()) << what;
-      EXPECT_LT(cv::norm(v.response, c.response, cv::NORM_INF), 2e-3) << what;
+      EXPECT_LT(cv::norm(kernels::MatOf(v.response), kernels::MatOf(c.response), cv::NORM_INF),
+                2e-3)
+          << what;
     }
   }
 
@@ -139,15 +142,16 @@ TEST_F(VulkanBackendTest, TranslationMatchesCpuOnEveryFrameType) {
       const std::string what = "type " + std::to_string(type) + " hist " + std::to_string(hist);
       const TranslationSpec spec = Spec({36, 40}, hist);
       auto [mc, mv] = Both(spec);
-      const Frame f0{TexturedFrame(type, 1), 101};
+      const Frame f0 = FrameOf(TexturedFrame(type, 1), 101);
       const Window w0{{320.f, 215.f}, {150.f, 165.f}};
       ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{mc, w0, 1.f}}).ok());
       ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{mv, w0, 1.f}}).ok()) << what;
       // A second frame shifted by a few pixels; a second update with a rate.
       cv::Mat shifted;
       const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, 5.5, 0, 1, -3.25);
-      cv::warpAffine(f0.image, shifted, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-      const Frame f1{shifted, 102};
+      cv::warpAffine(MatOf(f0.image), shifted, m, f0.image.size(), cv::INTER_LINEAR,
+                     cv::BORDER_REPLICATE);
+      const Frame f1 = FrameOf(shifted, 102);
       std::vector<TranslationDetectResult> rc, rv;
       const TranslationDetectRequest req{mc, w0, true};
       const TranslationDetectRequest reqv{mv, w0, true};
@@ -168,7 +172,7 @@ TEST_F(VulkanBackendTest, TranslationMatchesCpuOnEveryFrameType) {
 TEST_F(VulkanBackendTest, BlockSearchBatchIsOneSubmissionAndMatchesSingleCalls) {
   const TranslationSpec spec = Spec({32, 32}, 0.3f);
   auto [mc, mv] = Both(spec);
-  const Frame f0{TexturedFrame(CV_8UC3, 7, {1280, 720}), 201};
+  const Frame f0 = FrameOf(TexturedFrame(CV_8UC3, 7, {1280, 720}), 201);
   const Window w0{{320.f, 215.f}, {140.f, 140.f}};
   ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{mc, w0, 1.f}}).ok());
   ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{mv, w0, 1.f}}).ok());
@@ -209,7 +213,7 @@ TEST_F(VulkanBackendTest, SteadyFramesAllocateNoDescriptorSets) {
   const cv::Size2f target(56.f, 56.f);
   std::uint64_t after_warm_up = 0;
   for (int i = 0; i < 6; ++i) {
-    const Frame f{TexturedFrame(CV_8UC3, 40 + i), 4000 + static_cast<std::uint64_t>(i)};
+    const Frame f = FrameOf(TexturedFrame(CV_8UC3, 40 + i), 4000 + static_cast<std::uint64_t>(i));
     // One tracker frame: detect, scale, update both (the first frame only updates).
     if (i > 0) {
       const TranslationDetectRequest rc{mc, w, false}, rv{mv, w, false};
@@ -255,7 +259,7 @@ TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
   const cv::Size2f target(56.f, 56.f);
   Window w{{320.f, 215.f}, {140.f, 140.f}};
   for (int i = 0; i < 6; ++i) {
-    const Frame f{TexturedFrame(CV_8UC3, 70 + i), 7000 + static_cast<std::uint64_t>(i)};
+    const Frame f = FrameOf(TexturedFrame(CV_8UC3, 70 + i), 7000 + static_cast<std::uint64_t>(i));
     const int before_d = info_->submission_count(), before_i = iinfo->submission_count();
     if (i > 0) {
       const TranslationDetectRequest rd{*td, w, true}, ri{*ti, w, true};
@@ -267,7 +271,10 @@ TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
       EXPECT_EQ(dd[0].peak, di[0].peak) << what;
       EXPECT_EQ(dd[0].psr, di[0].psr) << what;
       EXPECT_EQ(dd[0].apce, di[0].apce) << what;
-      EXPECT_EQ(cv::norm(dd[0].response, di[0].response, cv::NORM_INF), 0.0) << what;
+      EXPECT_EQ(
+          cv::norm(kernels::MatOf(dd[0].response), kernels::MatOf(di[0].response), cv::NORM_INF),
+          0.0)
+          << what;
       w.center += cv::Point2f(dd[0].shift_cells.x, dd[0].shift_cells.y) * 4.f;
       const ScaleDetectRequest qd{*sd, w.center, target}, qi{*si, w.center, target};
       std::vector<ScaleDetectResult> ed, ei;
@@ -294,13 +301,17 @@ TEST_F(VulkanBackendTest, DeferredUpdatesRunWithTheNextCallAndChangeNoResult) {
   ASSERT_TRUE(deferred.ReadTranslationFilter(*td, &fd).ok());
   ASSERT_TRUE(immediate.ReadTranslationFilter(*ti, &fi).ok());
   for (int c = 0; c < kFeatureChannels; ++c) {
-    EXPECT_EQ(cv::norm(fd.numerators[c], fi.numerators[c], cv::NORM_INF), 0.0) << "channel " << c;
+    EXPECT_EQ(
+        cv::norm(kernels::MatOf(fd.numerators[c]), kernels::MatOf(fi.numerators[c]), cv::NORM_INF),
+        0.0)
+        << "channel " << c;
   }
-  EXPECT_EQ(cv::norm(fd.denominator, fi.denominator, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(kernels::MatOf(fd.denominator), kernels::MatOf(fi.denominator), cv::NORM_INF),
+            0.0);
 
   // Many updates in a row (a detector's training) run a few at a time, then a copy of the model
   // takes them all.
-  const Frame g{TexturedFrame(CV_8UC3, 90), 7100};
+  const Frame g = FrameOf(TexturedFrame(CV_8UC3, 90), 7100);
   const int before = info_->submission_count();
   for (int k = 0; k < 10; ++k) {
     const Window wk{{300.f + 3.f * k, 210.f + 2.f * k}, w.size};
@@ -337,7 +348,7 @@ TEST_F(VulkanBackendTest, NewModelsLeaveDeferredUpdatesDeferred) {
   Backend& immediate = *made;
   Backend& deferred = *vulkan_;
   const TranslationSpec spec = Spec({32, 32}, 0.f);
-  const Frame f{TexturedFrame(CV_8UC3, 95), 9500};
+  const Frame f = FrameOf(TexturedFrame(CV_8UC3, 95), 9500);
   const Window w{{320.f, 215.f}, {140.f, 140.f}};
   auto ad = deferred.CreateTranslationModel(spec), ai = immediate.CreateTranslationModel(spec);
   auto cd = deferred.CreateTranslationModel(spec);
@@ -367,10 +378,14 @@ TEST_F(VulkanBackendTest, NewModelsLeaveDeferredUpdatesDeferred) {
     ASSERT_TRUE(deferred.ReadTranslationFilter(d, &sd).ok());
     ASSERT_TRUE(immediate.ReadTranslationFilter(i, &si).ok());
     for (int c = 0; c < kFeatureChannels; ++c) {
-      EXPECT_EQ(cv::norm(sd.numerators[c], si.numerators[c], cv::NORM_INF), 0.0)
+      EXPECT_EQ(cv::norm(kernels::MatOf(sd.numerators[c]), kernels::MatOf(si.numerators[c]),
+                         cv::NORM_INF),
+                0.0)
           << "model " << d << " channel " << c;
     }
-    EXPECT_EQ(cv::norm(sd.denominator, si.denominator, cv::NORM_INF), 0.0) << "model " << d;
+    EXPECT_EQ(
+        cv::norm(kernels::MatOf(sd.denominator), kernels::MatOf(si.denominator), cv::NORM_INF), 0.0)
+        << "model " << d;
   }
   EXPECT_EQ(AsVulkanBackend(&immediate)->validation_error_count(), 0);
 }
@@ -384,7 +399,7 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
   auto [good_c, good_v] = Both(spec);
   auto [off_c, off_v] = Both(spec);
   const auto [sc, sv] = BothScale();
-  const Frame f0{TexturedFrame(CV_8UC3, 21), 8001};
+  const Frame f0 = FrameOf(TexturedFrame(CV_8UC3, 21), 8001);
   const Window w{{320.f, 215.f}, {140.f, 140.f}};
   const Window elsewhere{{140.f, 380.f}, {140.f, 140.f}};
   const cv::Size2f target(56.f, 56.f);
@@ -398,8 +413,9 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
   // The target moved by (6.5, -4) px; the better model is the second request.
   cv::Mat shifted;
   const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, 6.5, 0, 1, -4.0);
-  cv::warpAffine(f0.image, shifted, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  const Frame f1{shifted, 8002};
+  cv::warpAffine(MatOf(f0.image), shifted, m, f0.image.size(), cv::INTER_LINEAR,
+                 cv::BORDER_REPLICATE);
+  const Frame f1 = FrameOf(shifted, 8002);
   struct Case {
     std::string what;
     cv::Point2f lo, hi;  // center bounds
@@ -477,7 +493,7 @@ TEST_F(VulkanBackendTest, ScaleAtPeakOverSeveralFramesIsOneSubmission) {
   const auto train = [&](cv::Size cells, cv::Size scale_px, std::uint64_t seed, cv::Point2f at,
                          cv::Point2f moved) {
     Camera c;
-    const Frame f0{TexturedFrame(CV_8UC3, seed), 9000 + seed};
+    const Frame f0 = FrameOf(TexturedFrame(CV_8UC3, seed), 9000 + seed);
     const Window w{at, {140.f, 140.f}};
     auto t = vulkan_->CreateTranslationModel(Spec(cells, 0.f));
     ScaleSpec sspec;
@@ -488,8 +504,9 @@ TEST_F(VulkanBackendTest, ScaleAtPeakOverSeveralFramesIsOneSubmission) {
     EXPECT_TRUE(vulkan_->UpdateScale(f0, {{*s, at, target, 1.f}}).ok());
     const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, moved.x, 0, 1, moved.y);
     cv::Mat shifted;
-    cv::warpAffine(f0.image, shifted, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    c.frame = {shifted, 9100 + seed};
+    cv::warpAffine(MatOf(f0.image), shifted, m, f0.image.size(), cv::INTER_LINEAR,
+                   cv::BORDER_REPLICATE);
+    c.frame = FrameOf(shifted, 9100 + seed);
     c.translation = {{*t, w, false}};
     c.scale = {*s, target, {0.f, 0.f}, {639.f, 479.f}};
     return c;
@@ -620,7 +637,7 @@ TEST_F(VulkanBackendTest, DispatchTimingsCoverEverySubmissionUntilTaken) {
   sspec.patch_px = {24, 20};
   auto st = (*timed)->CreateScaleModel(sspec);
   ASSERT_TRUE(mt.ok() && mv.ok() && st.ok());
-  const Frame f0{TexturedFrame(CV_8UC1, 5), 301};
+  const Frame f0 = FrameOf(TexturedFrame(CV_8UC1, 5), 301);
   const Window w{{320.f, 215.f}, {140.f, 140.f}};
   ASSERT_TRUE((*timed)->UpdateTranslation(f0, {{*mt, w, 1.f}}).ok());
   ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{*mv, w, 1.f}}).ok());
@@ -668,7 +685,7 @@ TEST_F(VulkanBackendTest, SharedFeatureBlocksMatchCpuInAMixedBatch) {
     const TranslationSpec spec = Spec({32, 32}, hist);
     auto [mc, mv] = Both(spec);
     auto [oc, ov] = Both(Spec({24, 20}, 0.f));
-    const Frame f0{TexturedFrame(CV_8UC3, 11, {1280, 720}), hist > 0.f ? 302u : 301u};
+    const Frame f0 = FrameOf(TexturedFrame(CV_8UC3, 11, {1280, 720}), hist > 0.f ? 302u : 301u);
     const Window w0{{320.f, 215.f}, {140.f, 140.f}};
     const Window o0{{700.f, 400.f}, {96.f, 80.f}};
     for (auto [b, m, o] : {std::tuple{cpu_.get(), mc, oc}, std::tuple{vulkan_.get(), mv, ov}}) {
@@ -731,7 +748,7 @@ TEST_F(VulkanBackendTest, SharedFeatureBlocksMatchCpuInAMixedBatch) {
 // device too: only the first computes sample, fHOG and FFT; each result still matches the CPU,
 // and learning two models from one window matches learning them one at a time.
 TEST_F(VulkanBackendTest, ModelsOnOneWindowShareItsSpectra) {
-  const Frame f0{TexturedFrame(CV_8UC3, 13), 401};
+  const Frame f0 = FrameOf(TexturedFrame(CV_8UC3, 13), 401);
   const Window w0{{320.f, 215.f}, {150.f, 120.f}};
   std::vector<std::pair<ModelId, ModelId>> ids;
   for (int k = 0; k < 3; ++k) {
@@ -764,7 +781,7 @@ TEST_F(VulkanBackendTest, ModelsOnOneWindowShareItsSpectra) {
   EXPECT_EQ(info_->last_translation_samples(), 1);
   ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{a, w0, 1.f}}).ok());
   ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{b, w0, 1.f}}).ok());
-  const Frame f1{TexturedFrame(CV_8UC3, 14), 402};
+  const Frame f1 = FrameOf(TexturedFrame(CV_8UC3, 14), 402);
   for (auto [c, v] : {std::pair{a, av}, std::pair{b, bv}}) {
     const TranslationDetectRequest qc{c, w0, true}, qv{v, w0, true};
     ASSERT_TRUE(cpu_->DetectTranslation(f1, {&qc, 1}, &oc).ok());
@@ -775,7 +792,7 @@ TEST_F(VulkanBackendTest, ModelsOnOneWindowShareItsSpectra) {
 
 TEST_F(VulkanBackendTest, ManyModelsOfSeveralSizesInOneCall) {
   // Ten models (the pool grows past its first capacity), two grid sizes, one call.
-  const Frame f0{TexturedFrame(CV_8UC1, 3), 301};
+  const Frame f0 = FrameOf(TexturedFrame(CV_8UC1, 3), 301);
   std::vector<std::pair<ModelId, ModelId>> ids;
   std::vector<Window> windows;
   for (int i = 0; i < 10; ++i) {
@@ -818,7 +835,7 @@ TEST_F(VulkanBackendTest, ScaleMatchesCpu) {
   auto mc = cpu_->CreateScaleModel(spec);
   auto mv = vulkan_->CreateScaleModel(spec);
   ASSERT_TRUE(mc.ok() && mv.ok());
-  const Frame f0{TexturedFrame(CV_8UC3, 5), 401};
+  const Frame f0 = FrameOf(TexturedFrame(CV_8UC3, 5), 401);
   const cv::Point2f c{320.f, 215.f};
   const cv::Size2f base{44.f, 34.f};
   ASSERT_TRUE(cpu_->UpdateScale(f0, {{*mc, c, base, 1.f}}).ok());
@@ -826,8 +843,9 @@ TEST_F(VulkanBackendTest, ScaleMatchesCpu) {
   for (float zoom : {1.f, 1.06f, 0.95f}) {
     cv::Mat zoomed;
     const cv::Mat m = cv::getRotationMatrix2D(c, 0.0, zoom);
-    cv::warpAffine(f0.image, zoomed, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    const Frame f{zoomed, 402 + static_cast<std::uint64_t>(zoom * 100)};
+    cv::warpAffine(MatOf(f0.image), zoomed, m, f0.image.size(), cv::INTER_LINEAR,
+                   cv::BORDER_REPLICATE);
+    const Frame f = FrameOf(zoomed, 402 + static_cast<std::uint64_t>(zoom * 100));
     std::vector<ScaleDetectResult> rc, rv;
     const ScaleDetectRequest qc{*mc, c, base}, qv{*mv, c, base};
     ASSERT_TRUE(cpu_->DetectScale(f, {&qc, 1}, &rc).ok());
@@ -859,7 +877,8 @@ TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
   sspec.patch_px = {24, 20};
   sspec.cell_size = 4;
   for (int c = 0; c < 3; ++c) {
-    frames.push_back({TexturedFrame(types[c], 31 + c), 601u + static_cast<std::uint64_t>(c)});
+    frames.push_back(
+        FrameOf(TexturedFrame(types[c], 31 + c), 601u + static_cast<std::uint64_t>(c)));
     translation.push_back(Both(Spec({32, 30}, c == 1 ? 0.3f : 0.f)));
     auto sc = cpu_->CreateScaleModel(sspec);
     auto sv = vulkan_->CreateScaleModel(sspec);
@@ -902,9 +921,9 @@ TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
   for (int c = 0; c < 3; ++c) {
     cv::Mat shifted;
     const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, 3.5 + c, 0, 1, -2.0);
-    cv::warpAffine(frames[c].image, shifted, m, frames[c].image.size(), cv::INTER_LINEAR,
+    cv::warpAffine(MatOf(frames[c].image), shifted, m, frames[c].image.size(), cv::INTER_LINEAR,
                    cv::BORDER_REPLICATE);
-    moved.push_back({shifted, 611u + static_cast<std::uint64_t>(c)});
+    moved.push_back(FrameOf(shifted, 611u + static_cast<std::uint64_t>(c)));
   }
   // Two windows per frame (a local search and a neighbour) so that grouping across frames is
   // exercised; the same model sits in one pool for all three cameras.
@@ -988,7 +1007,7 @@ TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
 TEST_F(VulkanBackendTest, FilterStateMovesBetweenBackends) {
   const TranslationSpec spec = Spec({36, 30}, 0.f);
   auto [mc, mv] = Both(spec);
-  const Frame f0{TexturedFrame(CV_8UC1, 3), 301};
+  const Frame f0 = FrameOf(TexturedFrame(CV_8UC1, 3), 301);
   const Window w0{{320.f, 215.f}, {150.f, 125.f}};
   ASSERT_TRUE(cpu_->UpdateTranslation(f0, {{mc, w0, 1.f}}).ok());
   TranslationFilterState state;
@@ -998,14 +1017,20 @@ TEST_F(VulkanBackendTest, FilterStateMovesBetweenBackends) {
   ASSERT_TRUE(vulkan_->ReadTranslationFilter(mv, &back).ok());
   ASSERT_EQ(back.numerators.size(), state.numerators.size());
   for (size_t c = 0; c < state.numerators.size(); ++c) {
-    EXPECT_EQ(cv::norm(back.numerators[c], state.numerators[c], cv::NORM_INF), 0.0) << c;
+    EXPECT_EQ(cv::norm(kernels::MatOf(back.numerators[c]), kernels::MatOf(state.numerators[c]),
+                       cv::NORM_INF),
+              0.0)
+        << c;
   }
-  EXPECT_EQ(cv::norm(back.denominator, state.denominator, cv::NORM_INF), 0.0);
+  EXPECT_EQ(
+      cv::norm(kernels::MatOf(back.denominator), kernels::MatOf(state.denominator), cv::NORM_INF),
+      0.0);
 
   cv::Mat shifted;
   const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, -4.5, 0, 1, 2.75);
-  cv::warpAffine(f0.image, shifted, m, f0.image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  const Frame f1{shifted, 302};
+  cv::warpAffine(MatOf(f0.image), shifted, m, f0.image.size(), cv::INTER_LINEAR,
+                 cv::BORDER_REPLICATE);
+  const Frame f1 = FrameOf(shifted, 302);
   const TranslationDetectRequest rc{mc, w0, true};
   const TranslationDetectRequest rv{mv, w0, true};
   std::vector<TranslationDetectResult> oc, ov;
@@ -1018,8 +1043,9 @@ TEST_F(VulkanBackendTest, FilterStateMovesBetweenBackends) {
   ASSERT_TRUE(vulkan_->UpdateTranslation(f0, {{trained_v, w0, 1.f}}).ok());
   ASSERT_TRUE(vulkan_->ReadTranslationFilter(trained_v, &back).ok());
   for (size_t c = 0; c < state.numerators.size(); ++c) {
-    EXPECT_LT(cv::norm(back.numerators[c], state.numerators[c], cv::NORM_INF),
-              1e-3 * (1.0 + cv::norm(state.numerators[c], cv::NORM_INF)))
+    EXPECT_LT(cv::norm(kernels::MatOf(back.numerators[c]), kernels::MatOf(state.numerators[c]),
+                       cv::NORM_INF),
+              1e-3 * (1.0 + cv::norm(kernels::MatOf(state.numerators[c]), cv::NORM_INF)))
         << c;
   }
   const ModelId untrained = vulkan_->CreateTranslationModel(spec).value();
@@ -1031,7 +1057,7 @@ TEST_F(VulkanBackendTest, FilterStateMovesBetweenBackends) {
 }
 
 TEST_F(VulkanBackendTest, BadRequestsAreClearErrors) {
-  const Frame f{TexturedFrame(CV_8UC1, 9), 501};
+  const Frame f = FrameOf(TexturedFrame(CV_8UC1, 9), 501);
   auto m = vulkan_->CreateTranslationModel(Spec({32, 32}, 0.f));
   ASSERT_TRUE(m.ok());
   std::vector<TranslationDetectResult> r;
@@ -1044,9 +1070,10 @@ TEST_F(VulkanBackendTest, BadRequestsAreClearErrors) {
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(vulkan_->UpdateTranslation(f, {{*m, {{1.f, 1.f}, {50.f, 50.f}}, 1.5f}}).code(),
             absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(vulkan_->UpdateTranslation(Frame{cv::Mat(), 0}, {{*m, {{1.f, 1.f}, {50.f, 50.f}}, 1.f}})
-                .code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      vulkan_->UpdateTranslation(FrameOf(cv::Mat(), 0), {{*m, {{1.f, 1.f}, {50.f, 50.f}}, 1.f}})
+          .code(),
+      absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(vulkan_->CreateTranslationModel(Spec({7, 32}, 0.f)).status().code(),
             absl::StatusCode::kInvalidArgument);
   // The backend still works after the errors.
@@ -1055,7 +1082,7 @@ TEST_F(VulkanBackendTest, BadRequestsAreClearErrors) {
 }
 
 TEST_F(VulkanBackendTest, DeviceFailureEndsTheBackendAndAutoFallsBack) {
-  const Frame f{TexturedFrame(CV_8UC1, 11), 601};
+  const Frame f = FrameOf(TexturedFrame(CV_8UC1, 11), 601);
   auto m = vulkan_->CreateTranslationModel(Spec({32, 32}, 0.f));
   ASSERT_TRUE(m.ok());
   const TranslationUpdateRequest u{*m, {{100.f, 100.f}, {80.f, 80.f}}, 1.f};

@@ -24,6 +24,8 @@
 //    0.07), mean |difference| 1.6e-5; the test allows 1 % and a mean of 1e-4.
 #include "kernels/vulkan/features_vulkan.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -32,19 +34,19 @@
 #include <cstring>
 #include <iostream>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <random>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <opencv2/core.hpp>
-
 #include "kernels/backend.h"
 #include "kernels/cpu/fhog_cpu.h"
 #include "kernels/cpu/patch_cpu.h"
+#include "kernels/opencv_interop.h"
 #include "kernels/vulkan/compute.h"
 #include "kernels/vulkan/status.h"
 #include "service/sequence/synthetic.h"
+#include "tests/kernels/cv_kernels.h"
 #include "tests/vulkan/vulkan_test_util.h"
 
 namespace wingman::kernels::vulkan {
@@ -67,7 +69,7 @@ cv::Mat RandomImage(int rows, int cols, bool integer, std::mt19937* rng) {
 
 cpu::SourceRegion MakeRegion(cv::Mat gray, cv::Point origin, int decimation) {
   cpu::SourceRegion r;
-  r.gray = std::move(gray);
+  r.gray = PlaneOf(gray);
   r.origin = origin;
   r.decimation = decimation;
   return r;
@@ -102,15 +104,15 @@ SampleParams ParamsFor(const cpu::SourceRegion& region, std::uint32_t offset, co
   g.decimation = region.decimation;
   g.out_width = static_cast<std::uint32_t>(out_size.width);
   g.out_height = static_cast<std::uint32_t>(out_size.height);
-  return MakeSampleParams(g, offset, static_cast<std::uint32_t>(region.gray.cols),
-                          static_cast<std::uint32_t>(region.gray.rows));
+  return MakeSampleParams(g, offset, static_cast<std::uint32_t>(region.gray.cols()),
+                          static_cast<std::uint32_t>(region.gray.rows()));
 }
 
 // The shader's arithmetic on the host (the CPU's, operation for operation).
 cv::Mat MirrorSample(const cpu::SourceRegion& region, const SampleParams& p,
                      const cv::Size& out_size) {
   cv::Mat out(out_size, CV_32FC1);
-  const int max_c = region.gray.cols - 1, max_r = region.gray.rows - 1;
+  const int max_c = region.gray.cols() - 1, max_r = region.gray.rows() - 1;
   for (int v = 0; v < out_size.height; ++v) {
     const float Y = p.center_y + (v + 0.5f - 0.5f * out_size.height) * p.step_y;
     const float ty = Y / p.decimation - 0.5f;
@@ -118,8 +120,8 @@ cv::Mat MirrorSample(const cpu::SourceRegion& region, const SampleParams& p,
     const float ay = ty - fy;
     const int k = static_cast<int>(p.decimation);
     const int iy = static_cast<int>(fy) - static_cast<int>(p.origin_y) / k;
-    const float* r0 = region.gray.ptr<float>(std::clamp(iy, 0, max_r));
-    const float* r1 = region.gray.ptr<float>(std::clamp(iy + 1, 0, max_r));
+    const float* r0 = region.gray.row(std::clamp(iy, 0, max_r));
+    const float* r1 = region.gray.row(std::clamp(iy + 1, 0, max_r));
     for (int u = 0; u < out_size.width; ++u) {
       const float X = p.center_x + (u + 0.5f - 0.5f * out_size.width) * p.step_x;
       const float tx = X / p.decimation - 0.5f;
@@ -240,8 +242,7 @@ class FeaturesVulkanTest : public VulkanTest {
   Buffer UploadRegions(const std::vector<cpu::SourceRegion>& regions) {
     std::vector<float> all;
     for (const cpu::SourceRegion& r : regions) {
-      EXPECT_TRUE(r.gray.isContinuous());
-      all.insert(all.end(), r.gray.ptr<float>(), r.gray.ptr<float>() + r.gray.total());
+      all.insert(all.end(), r.gray.data(), r.gray.data() + r.gray.total());
     }
     return UploadFloats(all.data(), all.size());
   }
@@ -462,7 +463,7 @@ TEST_P(SampleParityTest, ArbitraryWindowsMatchCpuWithinCoordinateRounding) {
     cpu::SampleBilinear(r, specs[i].window, c.window_px, out_size, &want);
     const cv::Point2d dt = CoordinateDifference(r, specs[i].window, c.window_px, out_size,
                                                 params[i]);
-    const cv::Point2d slope = MaxSlope(r.gray);
+    const cv::Point2d slope = MaxSlope(MatOf(r.gray));
     const double bound = kSampleTolerance + dt.x * slope.x + dt.y * slope.y;
     const double d = MaxAbsDiff(want, patch);
     EXPECT_LE(d, bound) << "patch " << i << ": |dt| = " << dt.x << ", " << dt.y;
@@ -495,9 +496,9 @@ TEST_F(FeaturesVulkanTest, SampleReplicatesBorderAndGuardsRegions) {
                                       ParamsFor(regions[0], 100, far_right, px, px)};
   const std::vector<float> got = SampleOnDevice(regions, params, px);
   for (int i = 0; i < px.area(); ++i) {
-    EXPECT_EQ(got[i], regions[0].gray.at<float>(0, 0));
+    EXPECT_EQ(got[i], regions[0].gray.at(0, 0));
     // Rows: t_y = v + 1 exactly; columns clamped to the last one.
-    EXPECT_EQ(got[px.area() + i], regions[0].gray.at<float>(i / px.width + 1, 11));
+    EXPECT_EQ(got[px.area() + i], regions[0].gray.at(i / px.width + 1, 11));
     EXPECT_EQ(got[2 * px.area() + i], 0.f);  // 100 + 120 floats > the 120 in the buffer
   }
   cv::Mat want;
@@ -760,7 +761,7 @@ TEST_F(RealImageTest, TrackerGeometryEndToEnd) {
     const std::vector<float> sampled = SampleOnDevice({b.region}, params, patch_px);
     std::vector<cv::Mat> gpu_patches;
     double worst_sample = 0.0;
-    const cv::Point2d slope = MaxSlope(b.region.gray);
+    const cv::Point2d slope = MaxSlope(MatOf(b.region.gray));
     for (std::size_t i = 0; i < b.windows.size(); ++i) {
       cv::Mat p(patch_px, CV_32FC1);
       std::memcpy(p.ptr<float>(), sampled.data() + i * patch_px.area(),

@@ -8,6 +8,8 @@
 // The Timings test prints device and CPU times (no assertion on them).
 #include "kernels/vulkan/response_vulkan.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,17 +19,17 @@
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <random>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <opencv2/core.hpp>
-
 #include "kernels/backend.h"
 #include "kernels/cpu/spectral_cpu.h"
+#include "kernels/opencv_interop.h"
 #include "kernels/vulkan/compute.h"
 #include "kernels/vulkan/spectral_vulkan.h"
 #include "kernels/vulkan/status.h"
+#include "tests/kernels/cv_kernels.h"
 #include "tests/vulkan/vulkan_test_util.h"
 
 namespace wingman::kernels::vulkan {
@@ -508,8 +510,9 @@ TEST_F(VulkanResponseTest, ScaleTransformMatchesScaleFilterCpu) {
   for (int n = 0; n < s; ++n) {
     for (int c = 0; c < d; ++c) columns.at<float>(c, n) = samples[n * d + c];
   }
-  cv::Mat want;
-  filter.Transform(columns, &want);
+  ComplexPlane want_spectrum;
+  filter.Transform(PlaneOf(columns), &want_spectrum);
+  const cv::Mat want = MatOf(want_spectrum);
   Buffer xb = MakeBuffer(samples.size() * 4), wb = MakeBuffer(s * 4), fb = MakeBuffer(d * s * 8);
   Upload(samples, &xb);
   Upload(ScaleWindow(s), &wb);
@@ -648,16 +651,16 @@ TEST_F(VulkanResponseTest, ScaleChainMatchesScaleFilterCpu) {
       return m;
     };
     cpu::ScaleFilterCpu filter(spec, d);
-    cv::Mat spectrum, response;
-    filter.Transform(columns(t), &spectrum);
+    ComplexPlane spectrum;
+    Plane response;
+    filter.Transform(PlaneOf(columns(t)), &spectrum);
     filter.Update(spectrum, 1.f);
-    filter.Transform(columns(a), &spectrum);
+    filter.Transform(PlaneOf(columns(a)), &spectrum);
     filter.Update(spectrum, 0.025f);
-    filter.Transform(columns(z), &spectrum);
+    filter.Transform(PlaneOf(columns(z)), &spectrum);
     filter.Respond(spectrum, &response);
-    cpu_responses.push_back(response);
-    cpu_stats.push_back(
-        cpu::AnalyzeScaleResponse(response.ptr<float>(), s, spec.psr_exclusion));
+    cpu_responses.push_back(MatOf(response).clone());
+    cpu_stats.push_back(cpu::AnalyzeScaleResponse(response.data(), s, spec.psr_exclusion));
   }
 
   const std::size_t sample_bytes = r * s * d * 4, spectrum_bytes = r * d * s * 8;
@@ -672,8 +675,8 @@ TEST_F(VulkanResponseTest, ScaleChainMatchesScaleFilterCpu) {
   Upload(again, &x2b);
   Upload(detect, &zb);
   Upload(ScaleWindow(s), &wb);
-  const cv::Mat label = cpu::GaussianLabelSpectrum1D(s, spec.label_sigma);
-  std::memcpy(yb.data(), label.ptr<float>(), s * 8);
+  const ComplexPlane label = cpu::GaussianLabelSpectrum1D(s, spec.label_sigma);
+  std::memcpy(yb.data(), label.data(), s * 8);
   // Requests in reverse model order: request q updates model r - 1 - q, patch q reads it.
   Upload(std::vector<UpdateRequest>{{1, 0, 1.f, kOwnSample}, {0, 0, 1.f, kOwnSample}}, &u1);
   Upload(std::vector<UpdateRequest>{{1, 0, 0.025f, kOwnSample}, {0, 0, 0.025f, kOwnSample}}, &u2);
@@ -954,8 +957,10 @@ TEST_F(VulkanResponseTest, Timings) {
   for (int n = 0; n < s; ++n) {
     for (int c = 0; c < d; ++c) columns.at<float>(c, n) = samples[n * d + c];
   }
-  cv::Mat spectrum, response;
-  filter.Transform(columns, &spectrum);
+  const Plane column_plane = PlaneOf(columns);
+  ComplexPlane spectrum;
+  Plane response;
+  filter.Transform(column_plane, &spectrum);
   filter.Update(spectrum, 1.f);
   std::vector<double> device, wall, cpu, per_dispatch[3];
   for (int rep = 0; rep < kReps; ++rep) {
@@ -972,9 +977,9 @@ TEST_F(VulkanResponseTest, Timings) {
     }
     device.push_back(total);
     const auto t1 = Clock::now();
-    filter.Transform(columns, &spectrum);
+    filter.Transform(column_plane, &spectrum);
     filter.Respond(spectrum, &response);
-    cpu::AnalyzeScaleResponse(response.ptr<float>(), s, spec.psr_exclusion);
+    cpu::AnalyzeScaleResponse(response.data(), s, spec.psr_exclusion);
     cpu.push_back(ms_since(t1));
   }
   std::cout << "scale detection S" << s << " d" << d << ": device " << MedianMs(device)

@@ -4,6 +4,8 @@
 // the validation layer and asserts that it reported no error.
 #include "kernels/vulkan/spectral_vulkan.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -11,15 +13,15 @@
 #include <iostream>
 #include <memory>
 #include <numeric>
+#include <opencv2/core.hpp>
 #include <random>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <opencv2/core.hpp>
-
 #include "kernels/cpu/spectral_cpu.h"
+#include "kernels/opencv_interop.h"
 #include "kernels/vulkan/compute.h"
 #include "kernels/vulkan/status.h"
+#include "tests/kernels/cv_kernels.h"
 #include "tests/vulkan/vulkan_test_util.h"
 
 namespace wingman::kernels::vulkan {
@@ -258,20 +260,21 @@ TEST_F(VulkanTest, MatchesTranslationFilterCpu) {
     f.data = Random(static_cast<std::size_t>(n) * channels, -0.5f, 0.5f, &rng);
     return f;
   };
-  std::vector<cv::Mat> s1, s2, zs;
+  std::vector<ComplexPlane> s1, s2, zs;
   filter.Transform(features(), &s1);
   filter.Transform(features(), &s2);
   filter.Transform(features(), &zs);
   filter.Update(s1, 1.f);
   filter.Update(s2, 0.02f);
-  cv::Mat want;
-  filter.Respond(zs, &want);
+  Plane want_response;
+  filter.Respond(zs, &want_response);
+  const cv::Mat want = MatOf(want_response);
 
-  auto pack = [&](const std::vector<cv::Mat>& spectra, Buffer* buffer) {
+  auto pack = [&](const std::vector<ComplexPlane>& spectra, Buffer* buffer) {
     float* dst = static_cast<float*>(buffer->data());
     for (int c = 0; c < channels; ++c) {
-      ASSERT_TRUE(spectra[c].isContinuous() && spectra[c].type() == CV_32FC2);
-      std::memcpy(dst + static_cast<std::size_t>(c) * n * 2, spectra[c].ptr<float>(),
+      ASSERT_EQ(spectra[c].size(), spec.cells);
+      std::memcpy(dst + static_cast<std::size_t>(c) * n * 2, spectra[c].data(),
                   static_cast<std::size_t>(n) * 2 * sizeof(float));
     }
   };
@@ -284,8 +287,8 @@ TEST_F(VulkanTest, MatchesTranslationFilterCpu) {
   pack(s1, &f1);
   pack(s2, &f2);
   pack(zs, &z);
-  const cv::Mat label = cpu::GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
-  std::memcpy(y.data(), label.ptr<float>(), n * 8);
+  const ComplexPlane label = cpu::GaussianLabelSpectrum2D(spec.cells, spec.label_sigma);
+  std::memcpy(y.data(), label.data(), n * 8);
   Upload(std::vector<UpdateRequest>{{0, 0, 1.f, kOwnSample}}, &r1);
   Upload(std::vector<UpdateRequest>{{0, 0, 0.02f, kOwnSample}}, &r2);
   Upload(std::vector<CorrelatePatch>{{0, spec.lambda}}, &pp);

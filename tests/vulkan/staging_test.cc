@@ -5,17 +5,18 @@
 // backend's models (trained, read, written, copied, moved by pool growth) and responses equal bit
 // for bit with and without staging. The rest of the backend's tests also run with staging forced
 // (ctest's staging.* variants, WINGMAN_VK_FORCE_STAGING=1).
+#include <gtest/gtest.h>
+
 #include <cstdint>
 #include <memory>
 #include <numeric>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "kernels/backend.h"
+#include "kernels/opencv_interop.h"
 #include "kernels/vulkan/backend_vulkan.h"
 #include "kernels/vulkan/compute.h"
 #include "kernels/vulkan/spectral_vulkan.h"
@@ -238,7 +239,7 @@ TEST(VulkanStagingBackendTest, ModelsAreEqualWithAndWithoutStaging) {
   cv::Mat shifted;
   const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, 3.5, 0, 1, -2.25);
   cv::warpAffine(image, shifted, m, image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  const Frame f0{image, 1}, f1{shifted, 2};
+  const Frame f0 = FrameOf(image, 1), f1 = FrameOf(shifted, 2);
   const Window w{{165.f, 112.f}, {100.f, 90.f}};
   TranslationSpec spec;
   spec.cells = {24, 20};
@@ -285,12 +286,18 @@ TEST(VulkanStagingBackendTest, ModelsAreEqualWithAndWithoutStaging) {
                                const std::string& what) {
     ASSERT_EQ(x.numerators.size(), y.numerators.size()) << what;
     for (size_t c = 0; c < x.numerators.size(); ++c) {
-      EXPECT_EQ(cv::norm(x.numerators[c], y.numerators[c], cv::NORM_INF), 0.0) << what << " " << c;
+      EXPECT_EQ(
+          cv::norm(kernels::MatOf(x.numerators[c]), kernels::MatOf(y.numerators[c]), cv::NORM_INF),
+          0.0)
+          << what << " " << c;
     }
-    EXPECT_EQ(cv::norm(x.denominator, y.denominator, cv::NORM_INF), 0.0) << what;
+    EXPECT_EQ(cv::norm(kernels::MatOf(x.denominator), kernels::MatOf(y.denominator), cv::NORM_INF),
+              0.0)
+        << what;
   };
   const TranslationFilterState& reference = outcome[0].trained;
-  EXPECT_GT(cv::norm(reference.denominator, cv::NORM_INF), 0.0);  // a trained model, not zeros
+  EXPECT_GT(cv::norm(kernels::MatOf(reference.denominator), cv::NORM_INF),
+            0.0);  // a trained model, not zeros
   for (int staged = 0; staged < 2; ++staged) {
     const Outcome& o = outcome[staged];
     const std::string what = staged ? "staged" : "mapped";
@@ -307,7 +314,8 @@ TEST(VulkanStagingBackendTest, ModelsAreEqualWithAndWithoutStaging) {
     EXPECT_EQ(x.apce, y.apce) << i;
     ASSERT_EQ(x.response.empty(), y.response.empty()) << i;
     if (!x.response.empty()) {
-      EXPECT_EQ(cv::norm(x.response, y.response, cv::NORM_INF), 0.0) << i;
+      EXPECT_EQ(cv::norm(kernels::MatOf(x.response), kernels::MatOf(y.response), cv::NORM_INF), 0.0)
+          << i;
     }
   }
   EXPECT_FALSE(outcome[1].detected[0].response.empty());
