@@ -24,7 +24,8 @@ wingman_warnings(wingman-eval)
 # update, on rendered frames (no data needed).
 find_package(benchmark REQUIRED)
 add_executable(wingman-cpu-bench cpu_bench.cc)
-target_link_libraries(wingman-cpu-bench PRIVATE wingman_tracker wingman_kernels benchmark::benchmark)
+target_link_libraries(wingman-cpu-bench PRIVATE wingman_tracker wingman_kernels ${OpenCV_LIBS}
+                                                  Eigen3::Eigen benchmark::benchmark)
 wingman_warnings(wingman-cpu-bench)
 
 # wingman-kernel-bench: every compute kernel and the whole per-frame chain, CPU and Vulkan side

@@ -1,17 +1,22 @@
 // wingman-cpu-bench: timings of the CPU backend's steps (fHOG, translation detect/update, scale
-// detect/update) and of a whole Tracker::Update, on rendered frames. Google Benchmark reports
+// detect/update) and of a whole Tracker::Update, on rendered frames, and of the CPU backend's FFT
+// against OpenCV's cv::dft (the transform it replaced) and Eigen's FFT. Google Benchmark reports
 // the mean; run with --benchmark_repetitions=10 --benchmark_report_aggregates_only=true for the
-// median and spread. Threads: --threads=1 keeps the backend on one thread (default: OpenCV pool).
+// median and spread. Threads: --threads=1 keeps the backend on one thread (default: its pool).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <complex>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <unsupported/Eigen/FFT>
+#include <vector>
 
 #include "kernels/backend.h"
+#include "kernels/cpu/fft_cpu.h"
 #include "kernels/cpu/fhog_cpu.h"
 #include "kernels/opencv_interop.h"
 #include "service/tracker/tracker.h"
@@ -136,6 +141,68 @@ void BM_TrackerUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_TrackerUpdate)->Unit(benchmark::kMicrosecond);
 
+// The forward 2-D FFT of 32 real feature channels of n x n cells (one patch), three ways: the CPU
+// backend's own transform (channel pairs as one complex transform, kernels/cpu/fft_cpu.h),
+// OpenCV's cv::dft per channel, and Eigen's FFT (kissfft) rows then columns. Arg: n.
+constexpr int kFftChannels = 32;
+
+std::vector<cv::Mat> FftPlanes(int n) {
+  std::vector<cv::Mat> planes(kFftChannels);
+  cv::RNG rng(n);
+  for (cv::Mat& p : planes) {
+    p.create(n, n, CV_32FC1);
+    rng.fill(p, cv::RNG::UNIFORM, -1.0, 1.0);
+  }
+  return planes;
+}
+
+void BM_FftOwn(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<cv::Mat> planes = FftPlanes(n);
+  kernels::cpu::Fft2d fft(n, n);
+  std::vector<float> a(2 * n * n), b(2 * n * n);
+  for (auto _ : state) {
+    for (int c = 0; c < kFftChannels; c += 2) {
+      fft.ForwardRealPair(planes[c].ptr<float>(), planes[c + 1].ptr<float>(), a.data(), b.data());
+    }
+    benchmark::DoNotOptimize(a.data());
+  }
+}
+BENCHMARK(BM_FftOwn)->Arg(32)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
+
+void BM_FftOpenCv(benchmark::State& state) {
+  const std::vector<cv::Mat> planes = FftPlanes(static_cast<int>(state.range(0)));
+  cv::Mat spectrum;
+  for (auto _ : state) {
+    for (const cv::Mat& p : planes) cv::dft(p, spectrum, cv::DFT_COMPLEX_OUTPUT);
+    benchmark::DoNotOptimize(spectrum.data);
+  }
+}
+BENCHMARK(BM_FftOpenCv)->Arg(32)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
+
+void BM_FftEigen(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<cv::Mat> planes = FftPlanes(n);
+  Eigen::FFT<float> fft;
+  std::vector<std::complex<float>> line(n), out(n), image(n * n);
+  for (auto _ : state) {
+    for (const cv::Mat& p : planes) {
+      for (int y = 0; y < n; ++y) {
+        for (int x = 0; x < n; ++x) line[x] = p.at<float>(y, x);
+        fft.fwd(out, line);
+        std::copy(out.begin(), out.end(), image.begin() + y * n);
+      }
+      for (int x = 0; x < n; ++x) {
+        for (int y = 0; y < n; ++y) line[y] = image[y * n + x];
+        fft.fwd(out, line);
+        for (int y = 0; y < n; ++y) image[y * n + x] = out[y];
+      }
+    }
+    benchmark::DoNotOptimize(image.data());
+  }
+}
+BENCHMARK(BM_FftEigen)->Arg(32)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -152,7 +219,7 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::AddCustomContext("backend", "cpu");
-  benchmark::AddCustomContext("threads", g_threads == 1 ? "1" : "OpenCV pool");
+  benchmark::AddCustomContext("threads", g_threads == 1 ? "1" : "the backend's pool");
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;
