@@ -1,5 +1,7 @@
-# Compute backends: the interface (backend.h, on the kernels' own types of types.h) and the CPU
-# reference implementation. No OpenCV: callers that use it convert with kernels/opencv_interop.h.
+# Compute backends: the interface (backend.h, on the kernels' own types of types.h and status.h)
+# and the CPU reference implementation. Nothing beyond the C++ library (and, with Vulkan, the
+# loader): callers that use OpenCV or abseil convert with kernels/opencv_interop.h and
+# kernels/absl_interop.h.
 find_package(Threads REQUIRED)
 add_library(wingman_kernels
   backend.cc
@@ -14,8 +16,7 @@ add_library(wingman_kernels
   window_groups.cc
 )
 target_include_directories(wingman_kernels PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(wingman_kernels PUBLIC absl::status absl::statusor absl::span
-                                      PRIVATE absl::strings Threads::Threads)
+target_link_libraries(wingman_kernels PRIVATE Threads::Threads)
 wingman_warnings(wingman_kernels)
 # The per-pixel loops (fHOG's branch-free orientation binning, sampling) need -O3's vectorizer;
 # wingman-cpu-bench's BM_Fhog measures them (README). Debug builds stay unoptimized.

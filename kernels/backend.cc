@@ -8,7 +8,6 @@
 #include <map>
 #include <mutex>
 
-#include "absl/strings/str_cat.h"
 #include "kernels/cpu/backend_cpu.h"
 #if WINGMAN_HAVE_VULKAN
 #include "kernels/vulkan/backend_vulkan.h"
@@ -35,25 +34,23 @@ std::uint64_t NewFrameId() {
   return next.fetch_add(1);
 }
 
-void Backend::DetectTranslationFrames(
-    absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
-    std::vector<FrameResults<TranslationDetectResult>>* out) {
+void Backend::DetectTranslationFrames(Span<const FrameRequests<TranslationDetectRequest>> batch,
+                                      std::vector<FrameResults<TranslationDetectResult>>* out) {
   out->assign(batch.size(), {});
   for (size_t f = 0; f < batch.size(); ++f) {
     (*out)[f].status = DetectTranslation(batch[f].frame, batch[f].requests, &(*out)[f].results);
   }
 }
 
-void Backend::UpdateTranslationFrames(
-    absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
-    std::vector<absl::Status>* out) {
-  out->assign(batch.size(), absl::OkStatus());
+void Backend::UpdateTranslationFrames(Span<const FrameRequests<TranslationUpdateRequest>> batch,
+                                      std::vector<Status>* out) {
+  out->assign(batch.size(), OkStatus());
   for (size_t f = 0; f < batch.size(); ++f) {
     (*out)[f] = UpdateTranslation(batch[f].frame, batch[f].requests);
   }
 }
 
-void Backend::DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
+void Backend::DetectScaleFrames(Span<const FrameRequests<ScaleDetectRequest>> batch,
                                 std::vector<FrameResults<ScaleDetectResult>>* out) {
   out->assign(batch.size(), {});
   for (size_t f = 0; f < batch.size(); ++f) {
@@ -61,23 +58,22 @@ void Backend::DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectReques
   }
 }
 
-absl::Status CheckScaleAtPeak(absl::Span<const TranslationDetectRequest> translation,
-                              const ScaleAtPeakRequest& scale) {
+Status CheckScaleAtPeak(Span<const TranslationDetectRequest> translation,
+                        const ScaleAtPeakRequest& scale) {
   if (translation.empty()) {
-    return absl::InvalidArgumentError("scale at peak: no translation request");
+    return InvalidArgumentError("scale at peak: no translation request");
   }
   const Point2f lo = scale.center_min, hi = scale.center_max;
   if (!std::isfinite(lo.x) || !std::isfinite(lo.y) || !std::isfinite(hi.x) ||
       !std::isfinite(hi.y) || lo.x > hi.x || lo.y > hi.y) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "scale at peak: center bounds (", lo.x, ", ", lo.y, ") .. (", hi.x, ", ", hi.y,
-        ") are not finite or not ordered"));
+    return InvalidArgumentError(Concat("scale at peak: center bounds (", lo.x, ", ", lo.y, ") .. (",
+                                       hi.x, ", ", hi.y, ") are not finite or not ordered"));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
-                          absl::Span<const TranslationDetectResult> results,
+Point2f ScaleCenterAtPeak(Span<const TranslationDetectRequest> translation,
+                          Span<const TranslationDetectResult> results,
                           const ScaleAtPeakRequest& scale) {
   size_t best = 0;
   for (size_t i = 1; i < results.size(); ++i) {
@@ -88,8 +84,8 @@ Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation
           std::clamp(c.y, scale.center_min.y, scale.center_max.y)};
 }
 
-Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
-                        absl::Span<const Size> cells, const ScaleAtPeakRequest& scale) {
+Window ScaleCenterReach(Span<const TranslationDetectRequest> translation, Span<const Size> cells,
+                        const ScaleAtPeakRequest& scale) {
   Point2f lo(std::numeric_limits<float>::max(), std::numeric_limits<float>::max());
   Point2f hi(-lo.x, -lo.y);
   for (size_t i = 0; i < translation.size(); ++i) {
@@ -108,10 +104,11 @@ Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
   return {0.5f * (lo + hi), {hi.x - lo.x, hi.y - lo.y}};
 }
 
-absl::Status Backend::DetectTranslationAndScale(
-    const Frame& frame, absl::Span<const TranslationDetectRequest> translation,
-    const ScaleAtPeakRequest& scale, std::vector<TranslationDetectResult>* translation_out,
-    ScaleDetectResult* scale_out) {
+Status Backend::DetectTranslationAndScale(const Frame& frame,
+                                          Span<const TranslationDetectRequest> translation,
+                                          const ScaleAtPeakRequest& scale,
+                                          std::vector<TranslationDetectResult>* translation_out,
+                                          ScaleDetectResult* scale_out) {
   if (auto s = CheckScaleAtPeak(translation, scale); !s.ok()) return s;
   if (auto s = DetectTranslation(frame, translation, translation_out); !s.ok()) return s;
   const ScaleDetectRequest req{scale.model, ScaleCenterAtPeak(translation, *translation_out, scale),
@@ -119,10 +116,10 @@ absl::Status Backend::DetectTranslationAndScale(
   std::vector<ScaleDetectResult> out;
   if (auto s = DetectScale(frame, {&req, 1}, &out); !s.ok()) return s;
   *scale_out = std::move(out[0]);
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-void Backend::DetectTranslationAndScaleFrames(absl::Span<const TranslationAndScaleRequests> batch,
+void Backend::DetectTranslationAndScaleFrames(Span<const TranslationAndScaleRequests> batch,
                                               std::vector<TranslationAndScaleResults>* out) {
   out->assign(batch.size(), {});
   for (size_t f = 0; f < batch.size(); ++f) {
@@ -133,20 +130,20 @@ void Backend::DetectTranslationAndScaleFrames(absl::Span<const TranslationAndSca
   }
 }
 
-void Backend::UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
-                                std::vector<absl::Status>* out) {
-  out->assign(batch.size(), absl::OkStatus());
+void Backend::UpdateScaleFrames(Span<const FrameRequests<ScaleUpdateRequest>> batch,
+                                std::vector<Status>* out) {
+  out->assign(batch.size(), OkStatus());
   for (size_t f = 0; f < batch.size(); ++f) {
     (*out)[f] = UpdateScale(batch[f].frame, batch[f].requests);
   }
 }
 
-absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options) {
+Result<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options) {
   // The one place that decides the backend; nothing else asks again.
   if (options.kind == "cpu") return CreateCpuBackend(options.threads);
   if (options.kind != "auto" && options.kind != "vulkan") {
-    return absl::InvalidArgumentError(
-        absl::StrCat("unknown backend '", options.kind, "': valid are auto, vulkan, cpu"));
+    return InvalidArgumentError(
+        Concat("unknown backend '", options.kind, "': valid are auto, vulkan, cpu"));
   }
 #if WINGMAN_HAVE_VULKAN
   VulkanBackendOptions vopts;
@@ -156,15 +153,17 @@ absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& opt
   if (options.kind == "vulkan") {
     auto b = CreateVulkanBackend(vopts);
     if (!b.ok()) {
-      return absl::UnavailableError(absl::StrCat("backend 'vulkan' requested but unusable: ",
-                                                 std::string(b.status().message())));
+      return UnavailableError(
+          Concat("backend 'vulkan' requested but unusable: ", std::string(b.status().message())));
     }
     return b;
   }
   // auto
   if (const std::string reason = VulkanUnhealthyReason(); !reason.empty()) {
-    LogOnce(absl::StrCat("wingman: backend auto: using the CPU backend (the Vulkan device failed "
-                         "earlier in this process: ", reason, ")"));
+    LogOnce(
+        Concat("wingman: backend auto: using the CPU backend (the Vulkan device failed "
+               "earlier in this process: ",
+               reason, ")"));
     return CreateCpuBackend(options.threads);
   }
   // Probe the devices once per process (and device index): creating a backend per tracker
@@ -181,30 +180,30 @@ absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& opt
       auto context = vulkan::VulkanContext::Create(copts);
       std::string reason;
       if (!context.ok()) {
-        reason = absl::StrCat("no usable Vulkan device: ", std::string(context.status().message()));
+        reason = Concat("no usable Vulkan device: ", std::string(context.status().message()));
       } else if ((*context)->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU &&
                  options.device_index < 0) {
-        reason = absl::StrCat("the only Vulkan device, '", (*context)->device_name(),
-                              "', is a CPU implementation; choose backend vulkan to use it");
+        reason = Concat("the only Vulkan device, '", (*context)->device_name(),
+                        "', is a CPU implementation; choose backend vulkan to use it");
       }
       it = probe.emplace(options.device_index, reason).first;
     }
     why_not = it->second;
   }
   if (!why_not.empty()) {
-    LogOnce(absl::StrCat("wingman: backend auto: using the CPU backend (", why_not, ")"));
+    LogOnce(Concat("wingman: backend auto: using the CPU backend (", why_not, ")"));
     return CreateCpuBackend(options.threads);
   }
   auto b = CreateVulkanBackend(vopts);
   if (!b.ok()) {
-    LogOnce(absl::StrCat("wingman: backend auto: using the CPU backend (Vulkan setup failed: ",
-                         std::string(b.status().message()), ")"));
+    LogOnce(Concat("wingman: backend auto: using the CPU backend (Vulkan setup failed: ",
+                   std::string(b.status().message()), ")"));
     return CreateCpuBackend(options.threads);
   }
   return b;
 #else
   if (options.kind == "vulkan") {
-    return absl::UnavailableError(
+    return UnavailableError(
         "backend 'vulkan' requested but this build has no Vulkan (built with WINGMAN_VULKAN=OFF)");
   }
   LogOnce("wingman: backend auto: using the CPU backend (built without Vulkan)");
@@ -212,68 +211,68 @@ absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& opt
 #endif
 }
 
-absl::Status CheckFrame(const Frame& frame) {
+Status CheckFrame(const Frame& frame) {
   const ImageView& v = frame.image;
   if (v.empty()) {
-    return absl::InvalidArgumentError(
+    return InvalidArgumentError(
         "frame is empty or not of 8-bit gray, 8-bit BGR or 16-bit gray pixels");
   }
   if (v.stride < static_cast<std::size_t>(v.width) * BytesPerPixel(v.format)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("frame rows of ", v.stride, " bytes are shorter than ", v.width, " pixels"));
+    return InvalidArgumentError(
+        Concat("frame rows of ", v.stride, " bytes are shorter than ", v.width, " pixels"));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status CheckWindow(const Window& w) {
+Status CheckWindow(const Window& w) {
   if (!std::isfinite(w.center.x) || !std::isfinite(w.center.y) || !std::isfinite(w.size.width) ||
       !std::isfinite(w.size.height) || w.size.width <= 0.f || w.size.height <= 0.f) {
-    return absl::InvalidArgumentError("sampling window must have a finite center and size > 0");
+    return InvalidArgumentError("sampling window must have a finite center and size > 0");
   }
   // A window of more than 2^15 px per side cannot come from a real frame.
   if (w.size.width > 32768.f || w.size.height > 32768.f) {
-    return absl::InvalidArgumentError("sampling window larger than 32768 px");
+    return InvalidArgumentError("sampling window larger than 32768 px");
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status CheckLearningRate(float rate) {
+Status CheckLearningRate(float rate) {
   if (!(rate > 0.f && rate <= 1.f)) {
-    return absl::InvalidArgumentError("learning_rate must be in (0, 1]");
+    return InvalidArgumentError("learning_rate must be in (0, 1]");
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status CheckRateScale(float scale) {
+Status CheckRateScale(float scale) {
   if (!(scale >= 0.f && scale <= 1.f)) {
-    return absl::InvalidArgumentError("histogram_rate_scale must be in [0, 1]");
+    return InvalidArgumentError("histogram_rate_scale must be in [0, 1]");
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
-absl::Status CheckFilterState(const TranslationSpec& spec, const TranslationFilterState& state) {
+Status CheckFilterState(const TranslationSpec& spec, const TranslationFilterState& state) {
   if (spec.histogram_weight > 0.f) {
-    return absl::InvalidArgumentError(
+    return InvalidArgumentError(
         "a filter state cannot be written into a model with a histogram model");
   }
   if (static_cast<int>(state.numerators.size()) != kFeatureChannels) {
-    return absl::InvalidArgumentError(absl::StrCat("filter state has ", state.numerators.size(),
-                                                   " numerators, expected ", kFeatureChannels));
+    return InvalidArgumentError(Concat("filter state has ", state.numerators.size(),
+                                       " numerators, expected ", kFeatureChannels));
   }
   for (const ComplexPlane& a : state.numerators) {
     if (a.size() != spec.cells) {
-      return absl::InvalidArgumentError(absl::StrCat("filter state numerators must be maps of ",
-                                                     spec.cells.width, "x", spec.cells.height,
-                                                     " cells, not ", a.cols(), "x", a.rows()));
+      return InvalidArgumentError(Concat("filter state numerators must be maps of ",
+                                         spec.cells.width, "x", spec.cells.height, " cells, not ",
+                                         a.cols(), "x", a.rows()));
     }
   }
   const Plane& b = state.denominator;
   if (b.size() != spec.cells) {
-    return absl::InvalidArgumentError(absl::StrCat("filter state denominator must be a map of ",
-                                                   spec.cells.width, "x", spec.cells.height,
-                                                   " cells, not ", b.cols(), "x", b.rows()));
+    return InvalidArgumentError(Concat("filter state denominator must be a map of ",
+                                       spec.cells.width, "x", spec.cells.height, " cells, not ",
+                                       b.cols(), "x", b.rows()));
   }
-  return absl::OkStatus();
+  return OkStatus();
 }
 
 Plane CenterZeroShift(const Plane& response) {

@@ -19,9 +19,7 @@
 #include <string_view>
 #include <vector>
 
-#include "absl/status/status.h"
-#include "absl/status/statusor.h"
-#include "absl/types/span.h"
+#include "kernels/status.h"
 #include "kernels/types.h"
 
 namespace wingman::kernels {
@@ -88,14 +86,14 @@ using ModelId = std::int32_t;
 template <typename Request>
 struct FrameRequests {
   Frame frame;
-  absl::Span<const Request> requests;
+  Span<const Request> requests;
 };
 
 // What a call over several frames returns for one frame: its own status (a bad request fails
 // its frame only) and, for a detection, its results in request order.
 template <typename Result>
 struct FrameResults {
-  absl::Status status;
+  Status status;
   std::vector<Result> results;
 };
 
@@ -158,11 +156,11 @@ struct ScaleAtPeakRequest {
 // (Backend::DetectTranslationAndScaleFrames), and what it returns.
 struct TranslationAndScaleRequests {
   Frame frame;
-  absl::Span<const TranslationDetectRequest> translation;
+  Span<const TranslationDetectRequest> translation;
   ScaleAtPeakRequest scale;
 };
 struct TranslationAndScaleResults {
-  absl::Status status;
+  Status status;
   std::vector<TranslationDetectResult> translation;  // in request order
   ScaleDetectResult scale;
 };
@@ -217,42 +215,40 @@ class Backend {
 
   // Models live in the backend until released. A new model is untrained: Update with learning
   // rate 1 before Detect, or Detect fails with FAILED_PRECONDITION.
-  virtual absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) = 0;
-  virtual absl::StatusOr<ModelId> CreateScaleModel(const ScaleSpec& spec) = 0;
-  virtual absl::Status ReleaseModel(ModelId model) = 0;
+  virtual Result<ModelId> CreateTranslationModel(const TranslationSpec& spec) = 0;
+  virtual Result<ModelId> CreateScaleModel(const ScaleSpec& spec) = 0;
+  virtual Status ReleaseModel(ModelId model) = 0;
   // Copies a trained model's state into another model of the same spec (a re-detector snapshot).
-  virtual absl::Status CopyModel(ModelId from, ModelId to) = 0;
+  virtual Status CopyModel(ModelId from, ModelId to) = 0;
 
   // The filter of a trained translation model. NOT_FOUND for an unknown model,
   // FAILED_PRECONDITION for an untrained one.
-  virtual absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) = 0;
+  virtual Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) = 0;
   // Replaces a translation model's filter with `state`; the model is then trained. NOT_FOUND for
   // an unknown model; INVALID_ARGUMENT when the state's channels, sizes or types do not match
   // the model's spec, or the model has a histogram model (it would stay untrained).
-  virtual absl::Status WriteTranslationFilter(ModelId model,
-                                              const TranslationFilterState& state) = 0;
+  virtual Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) = 0;
 
   // Batched steps. `out` is resized to the number of requests, in request order.
-  virtual absl::Status DetectTranslation(const Frame& frame,
-                                         absl::Span<const TranslationDetectRequest> requests,
-                                         std::vector<TranslationDetectResult>* out) = 0;
-  virtual absl::Status UpdateTranslation(const Frame& frame,
-                                         absl::Span<const TranslationUpdateRequest> requests) = 0;
-  virtual absl::Status DetectScale(const Frame& frame,
-                                   absl::Span<const ScaleDetectRequest> requests,
-                                   std::vector<ScaleDetectResult>* out) = 0;
-  virtual absl::Status UpdateScale(const Frame& frame,
-                                   absl::Span<const ScaleUpdateRequest> requests) = 0;
+  virtual Status DetectTranslation(const Frame& frame,
+                                   Span<const TranslationDetectRequest> requests,
+                                   std::vector<TranslationDetectResult>* out) = 0;
+  virtual Status UpdateTranslation(const Frame& frame,
+                                   Span<const TranslationUpdateRequest> requests) = 0;
+  virtual Status DetectScale(const Frame& frame, Span<const ScaleDetectRequest> requests,
+                             std::vector<ScaleDetectResult>* out) = 0;
+  virtual Status UpdateScale(const Frame& frame, Span<const ScaleUpdateRequest> requests) = 0;
 
   // A tracker's frame in one call: translation detection, then scale detection around the
   // translation's answer (ScaleCenterAtPeak), which the Vulkan backend finds on the device, so
   // that the whole chain is one submission. The default makes the two calls. Errors are those
   // of the two calls; INVALID_ARGUMENT also for no translation request or a center_min above
   // center_max (or not finite).
-  virtual absl::Status DetectTranslationAndScale(
-      const Frame& frame, absl::Span<const TranslationDetectRequest> translation,
-      const ScaleAtPeakRequest& scale, std::vector<TranslationDetectResult>* translation_out,
-      ScaleDetectResult* scale_out);
+  virtual Status DetectTranslationAndScale(const Frame& frame,
+                                           Span<const TranslationDetectRequest> translation,
+                                           const ScaleAtPeakRequest& scale,
+                                           std::vector<TranslationDetectResult>* translation_out,
+                                           ScaleDetectResult* scale_out);
 
   // The caller makes no more calls on this frame (a tracker, at the end of each frame): the
   // backend may let go of what it keeps for the frame (its source regions), and a shared
@@ -271,7 +267,7 @@ class Backend {
   // deferred work now and waits for it (benchmarks that time an update alone; a caller that
   // wants a device failure reported before it goes on); OK when nothing is deferred. The CPU
   // backend defers nothing.
-  virtual absl::Status Flush() { return absl::OkStatus(); }
+  virtual Status Flush() { return OkStatus(); }
 
   // The same steps over several frames in one call; `out` gets one entry per frame, in order.
   // A frame whose requests are invalid gets the error its one-frame call would return and
@@ -279,20 +275,18 @@ class Backend {
   // makes the one-frame call per frame; the Vulkan backend records every frame's work into one
   // submission, so the cost per frame falls as the batch grows where one frame leaves the
   // device idle.
-  virtual void DetectTranslationFrames(
-      absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
-      std::vector<FrameResults<TranslationDetectResult>>* out);
-  virtual void UpdateTranslationFrames(
-      absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
-      std::vector<absl::Status>* out);
-  virtual void DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
+  virtual void DetectTranslationFrames(Span<const FrameRequests<TranslationDetectRequest>> batch,
+                                       std::vector<FrameResults<TranslationDetectResult>>* out);
+  virtual void UpdateTranslationFrames(Span<const FrameRequests<TranslationUpdateRequest>> batch,
+                                       std::vector<Status>* out);
+  virtual void DetectScaleFrames(Span<const FrameRequests<ScaleDetectRequest>> batch,
                                  std::vector<FrameResults<ScaleDetectResult>>* out);
-  virtual void UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
-                                 std::vector<absl::Status>* out);
+  virtual void UpdateScaleFrames(Span<const FrameRequests<ScaleUpdateRequest>> batch,
+                                 std::vector<Status>* out);
   // DetectTranslationAndScale over several frames (several cameras' trackers, each at its
   // frame): on Vulkan every frame's translation, scale at its peak and the updates deferred
   // before it in one submission.
-  virtual void DetectTranslationAndScaleFrames(absl::Span<const TranslationAndScaleRequests> batch,
+  virtual void DetectTranslationAndScaleFrames(Span<const TranslationAndScaleRequests> batch,
                                                std::vector<TranslationAndScaleResults>* out);
 };
 
@@ -333,21 +327,21 @@ struct BackendOptions {
   bool profile = false;
 };
 
-absl::StatusOr<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options);
+Result<std::unique_ptr<Backend>> CreateBackend(const BackendOptions& options);
 
 // Request checks shared by the backends (INVALID_ARGUMENT naming the problem): a frame of a
 // supported type, a finite window with sides in (0, 32768] px, a learning rate in (0, 1], a
 // histogram rate scale in [0, 1].
-absl::Status CheckFrame(const Frame& frame);
-absl::Status CheckWindow(const Window& window);
-absl::Status CheckLearningRate(float rate);
-absl::Status CheckRateScale(float scale);
+Status CheckFrame(const Frame& frame);
+Status CheckWindow(const Window& window);
+Status CheckLearningRate(float rate);
+Status CheckRateScale(float scale);
 // A filter state that fits a model of `spec` (WriteTranslationFilter's INVALID_ARGUMENT cases).
-absl::Status CheckFilterState(const TranslationSpec& spec, const TranslationFilterState& state);
+Status CheckFilterState(const TranslationSpec& spec, const TranslationFilterState& state);
 // A ScaleAtPeakRequest's own checks (INVALID_ARGUMENT): at least one translation request,
 // finite bounds with center_min <= center_max.
-absl::Status CheckScaleAtPeak(absl::Span<const TranslationDetectRequest> translation,
-                              const ScaleAtPeakRequest& scale);
+Status CheckScaleAtPeak(Span<const TranslationDetectRequest> translation,
+                        const ScaleAtPeakRequest& scale);
 
 // A translation detection's shift in frame pixels: shift_cells times the window's frame pixels
 // per cell (window.size / cells), per axis, each product rounded once (the Vulkan backend's
@@ -360,16 +354,16 @@ inline Point2f ShiftToFramePx(Point2f shift_cells, const Window& window, Size ce
 // Where DetectTranslationAndScale centres its scale windows: the window center plus shift_px of
 // the translation result with the highest PSR (the first of equals, in request order), clamped
 // into [center_min, center_max] per axis.
-Point2f ScaleCenterAtPeak(absl::Span<const TranslationDetectRequest> translation,
-                          absl::Span<const TranslationDetectResult> results,
+Point2f ScaleCenterAtPeak(Span<const TranslationDetectRequest> translation,
+                          Span<const TranslationDetectResult> results,
                           const ScaleAtPeakRequest& scale);
 // Before the translation runs, where ScaleCenterAtPeak can fall (what a backend that finds the
 // center on the device must have the source pixels of), given each request's model grid
 // (`cells`, one per request): a shift is at most half its window and half a cell (the peak's
 // sub-cell refinement), so each window center +- half its window and one cell, the union
 // clamped to the bounds.
-Window ScaleCenterReach(absl::Span<const TranslationDetectRequest> translation,
-                        absl::Span<const Size> cells, const ScaleAtPeakRequest& scale);
+Window ScaleCenterReach(Span<const TranslationDetectRequest> translation, Span<const Size> cells,
+                        const ScaleAtPeakRequest& scale);
 
 // A response map with zero shift at index (0, 0) rearranged so that zero shift is at the
 // center (TranslationDetectResult::response).

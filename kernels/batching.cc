@@ -5,8 +5,6 @@
 #include <string>
 #include <utility>
 
-#include "absl/strings/str_cat.h"
-
 namespace wingman::kernels {
 
 using Clock = std::chrono::steady_clock;
@@ -28,10 +26,10 @@ struct BackendGroup::Step {
   int member = 0;
   const Frame* frame = nullptr;
   // The requests of `kind` (the others stay empty) and where detection results go.
-  absl::Span<const TranslationDetectRequest> detect_translation;
-  absl::Span<const TranslationUpdateRequest> update_translation;
-  absl::Span<const ScaleDetectRequest> detect_scale;
-  absl::Span<const ScaleUpdateRequest> update_scale;
+  Span<const TranslationDetectRequest> detect_translation;
+  Span<const TranslationUpdateRequest> update_translation;
+  Span<const ScaleDetectRequest> detect_scale;
+  Span<const ScaleUpdateRequest> update_scale;
   std::vector<TranslationDetectResult>* translation_out = nullptr;
   std::vector<ScaleDetectResult>* scale_out = nullptr;
   // kDetectTranslationAndScale: detect_translation, then the scale at its peak.
@@ -40,7 +38,7 @@ struct BackendGroup::Step {
 
   Clock::time_point enqueued;
   bool first_of_frame = false;  // its member's first step on this frame
-  absl::Status status;
+  Status status;
   bool done = false;
 };
 
@@ -51,8 +49,8 @@ using Step = BackendGroup::Step;
 // The steps of `kind` and their frames' requests (Step::*requests), as one call's work.
 template <typename Request>
 std::vector<FrameRequests<Request>> Collect(const std::vector<Step*>& steps, StepKind kind,
-                                           absl::Span<const Request> Step::*requests,
-                                           std::vector<Step*>* of_kind) {
+                                            Span<const Request> Step::*requests,
+                                            std::vector<Step*>* of_kind) {
   std::vector<FrameRequests<Request>> work;
   for (Step* s : steps) {
     if (s->kind != kind) continue;
@@ -67,8 +65,8 @@ std::vector<FrameRequests<Request>> Collect(const std::vector<Step*>& steps, Ste
 // Returns the number of frames (0: none of this kind).
 template <typename Request, typename Result>
 int RunDetections(Backend& b, const std::vector<Step*>& steps, StepKind kind,
-                  absl::Span<const Request> Step::*requests, std::vector<Result>* Step::*out,
-                  void (Backend::*call)(absl::Span<const FrameRequests<Request>>,
+                  Span<const Request> Step::*requests, std::vector<Result>* Step::*out,
+                  void (Backend::*call)(Span<const FrameRequests<Request>>,
                                         std::vector<FrameResults<Result>>*)) {
   std::vector<Step*> of_kind;
   const std::vector<FrameRequests<Request>> work = Collect(steps, kind, requests, &of_kind);
@@ -85,13 +83,12 @@ int RunDetections(Backend& b, const std::vector<Step*>& steps, StepKind kind,
 // The same for update steps (a status per frame).
 template <typename Request>
 int RunUpdates(Backend& b, const std::vector<Step*>& steps, StepKind kind,
-               absl::Span<const Request> Step::*requests,
-               void (Backend::*call)(absl::Span<const FrameRequests<Request>>,
-                                     std::vector<absl::Status>*)) {
+               Span<const Request> Step::*requests,
+               void (Backend::*call)(Span<const FrameRequests<Request>>, std::vector<Status>*)) {
   std::vector<Step*> of_kind;
   const std::vector<FrameRequests<Request>> work = Collect(steps, kind, requests, &of_kind);
   if (work.empty()) return 0;
-  std::vector<absl::Status> status;
+  std::vector<Status> status;
   (b.*call)(work, &status);
   for (size_t i = 0; i < of_kind.size(); ++i) of_kind[i]->status = status[i];
   return static_cast<int>(work.size());
@@ -141,49 +138,48 @@ class GroupMember final : public Backend {
     return group_->backend_->preferred_windows_per_call();
   }
 
-  absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
+  Result<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
     std::lock_guard<std::mutex> lock(group_->backend_mu_);
-    absl::StatusOr<ModelId> id = group_->backend_->CreateTranslationModel(spec);
+    Result<ModelId> id = group_->backend_->CreateTranslationModel(spec);
     if (id.ok()) models_.insert(*id);
     return id;
   }
-  absl::StatusOr<ModelId> CreateScaleModel(const ScaleSpec& spec) override {
+  Result<ModelId> CreateScaleModel(const ScaleSpec& spec) override {
     std::lock_guard<std::mutex> lock(group_->backend_mu_);
-    absl::StatusOr<ModelId> id = group_->backend_->CreateScaleModel(spec);
+    Result<ModelId> id = group_->backend_->CreateScaleModel(spec);
     if (id.ok()) models_.insert(*id);
     return id;
   }
-  absl::Status ReleaseModel(ModelId model) override {
+  Status ReleaseModel(ModelId model) override {
     if (auto s = Owns(model, "model"); !s.ok()) return s;
     std::lock_guard<std::mutex> lock(group_->backend_mu_);
-    absl::Status s = group_->backend_->ReleaseModel(model);
+    Status s = group_->backend_->ReleaseModel(model);
     if (s.ok()) models_.erase(model);
     return s;
   }
-  absl::Status CopyModel(ModelId from, ModelId to) override {
+  Status CopyModel(ModelId from, ModelId to) override {
     if (auto s = Owns(from, "model"); !s.ok()) return s;
     if (auto s = Owns(to, "model"); !s.ok()) return s;
     std::lock_guard<std::mutex> lock(group_->backend_mu_);
     return group_->backend_->CopyModel(from, to);
   }
-  absl::Status Flush() override {
+  Status Flush() override {
     std::lock_guard<std::mutex> lock(group_->backend_mu_);
     return group_->backend_->Flush();
   }
-  absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
+  Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
     if (auto s = Owns(model, "translation model"); !s.ok()) return s;
     std::lock_guard<std::mutex> lock(group_->backend_mu_);
     return group_->backend_->ReadTranslationFilter(model, state);
   }
-  absl::Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) override {
+  Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) override {
     if (auto s = Owns(model, "translation model"); !s.ok()) return s;
     std::lock_guard<std::mutex> lock(group_->backend_mu_);
     return group_->backend_->WriteTranslationFilter(model, state);
   }
 
-  absl::Status DetectTranslation(const Frame& frame,
-                                 absl::Span<const TranslationDetectRequest> requests,
-                                 std::vector<TranslationDetectResult>* out) override {
+  Status DetectTranslation(const Frame& frame, Span<const TranslationDetectRequest> requests,
+                           std::vector<TranslationDetectResult>* out) override {
     if (auto s = OwnsAll(requests, "translation model"); !s.ok()) return s;
     BackendGroup::Step step;
     step.kind = StepKind::kDetectTranslation;
@@ -191,16 +187,16 @@ class GroupMember final : public Backend {
     step.translation_out = out;
     return Run(frame, &step);
   }
-  absl::Status UpdateTranslation(const Frame& frame,
-                                 absl::Span<const TranslationUpdateRequest> requests) override {
+  Status UpdateTranslation(const Frame& frame,
+                           Span<const TranslationUpdateRequest> requests) override {
     if (auto s = OwnsAll(requests, "translation model"); !s.ok()) return s;
     BackendGroup::Step step;
     step.kind = StepKind::kUpdateTranslation;
     step.update_translation = requests;
     return Run(frame, &step);
   }
-  absl::Status DetectScale(const Frame& frame, absl::Span<const ScaleDetectRequest> requests,
-                           std::vector<ScaleDetectResult>* out) override {
+  Status DetectScale(const Frame& frame, Span<const ScaleDetectRequest> requests,
+                     std::vector<ScaleDetectResult>* out) override {
     if (auto s = OwnsAll(requests, "scale model"); !s.ok()) return s;
     BackendGroup::Step step;
     step.kind = StepKind::kDetectScale;
@@ -208,19 +204,18 @@ class GroupMember final : public Backend {
     step.scale_out = out;
     return Run(frame, &step);
   }
-  absl::Status UpdateScale(const Frame& frame,
-                           absl::Span<const ScaleUpdateRequest> requests) override {
+  Status UpdateScale(const Frame& frame, Span<const ScaleUpdateRequest> requests) override {
     if (auto s = OwnsAll(requests, "scale model"); !s.ok()) return s;
     BackendGroup::Step step;
     step.kind = StepKind::kUpdateScale;
     step.update_scale = requests;
     return Run(frame, &step);
   }
-  absl::Status DetectTranslationAndScale(const Frame& frame,
-                                         absl::Span<const TranslationDetectRequest> translation,
-                                         const ScaleAtPeakRequest& scale,
-                                         std::vector<TranslationDetectResult>* translation_out,
-                                         ScaleDetectResult* scale_out) override {
+  Status DetectTranslationAndScale(const Frame& frame,
+                                   Span<const TranslationDetectRequest> translation,
+                                   const ScaleAtPeakRequest& scale,
+                                   std::vector<TranslationDetectResult>* translation_out,
+                                   ScaleDetectResult* scale_out) override {
     if (auto s = OwnsAll(translation, "translation model"); !s.ok()) return s;
     if (auto s = Owns(scale.model, "scale model"); !s.ok()) return s;
     BackendGroup::Step step;
@@ -234,18 +229,18 @@ class GroupMember final : public Backend {
 
  private:
   // Another member's model is as unknown to this one as a model that does not exist.
-  absl::Status Owns(ModelId model, const char* what) const {
-    if (models_.count(model) != 0) return absl::OkStatus();
-    return absl::NotFoundError(absl::StrCat("no ", what, " ", model));
+  Status Owns(ModelId model, const char* what) const {
+    if (models_.count(model) != 0) return OkStatus();
+    return NotFoundError(Concat("no ", what, " ", model));
   }
   template <typename Request>
-  absl::Status OwnsAll(absl::Span<const Request> requests, const char* what) const {
+  Status OwnsAll(Span<const Request> requests, const char* what) const {
     for (const Request& r : requests) {
       if (auto s = Owns(r.model, what); !s.ok()) return s;
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
-  absl::Status Run(const Frame& frame, BackendGroup::Step* step) {
+  Status Run(const Frame& frame, BackendGroup::Step* step) {
     step->member = id_;
     step->frame = &frame;
     group_->Run(step);
@@ -385,7 +380,7 @@ void BackendGroup::Execute(const std::vector<Step*>& steps,
   count(RunUpdates(b, steps, StepKind::kUpdateScale, &Step::update_scale,
                    &Backend::UpdateScaleFrames));
   const bool device_failed = std::any_of(steps.begin(), steps.end(), [](const Step* s) {
-    return s->status.code() == absl::StatusCode::kUnavailable;
+    return s->status.code() == StatusCode::kUnavailable;
   });
   std::lock_guard<std::mutex> lock(mu_);
   failed_ = failed_ || device_failed;

@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "kernels/absl_interop.h"
 #include "service/tracker/tracker.h"
 
 namespace wingman::eval {
@@ -195,7 +196,7 @@ absl::StatusOr<std::unique_ptr<TrackerAdapter>> CreateTrackerAdapter(std::string
     kernels::BackendOptions backend_options;
     backend_options.kind = name == "wingman" ? "auto" : std::string(name.substr(8));
     auto backend = kernels::CreateBackend(backend_options);
-    if (!backend.ok()) return backend.status();
+    if (!backend.ok()) return kernels::ToAbsl(backend.status());
     absl::StatusOr<std::unique_ptr<Tracker>> tracker =
         Tracker::Create(TrackerOptions{}, std::shared_ptr<kernels::Backend>(*std::move(backend)));
     if (!tracker.ok()) return tracker.status();

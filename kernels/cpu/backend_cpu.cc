@@ -8,7 +8,6 @@
 #include <optional>
 #include <utility>
 
-#include "absl/strings/str_cat.h"
 #include "kernels/cpu/fhog_cpu.h"
 #include "kernels/cpu/histogram_cpu.h"
 #include "kernels/cpu/parallel_cpu.h"
@@ -52,26 +51,26 @@ class CpuBackend final : public Backend {
   // on 2 cores (median 15.7 ms, worst 21.4 ms; one window at a time it took 60-80 ms).
   int preferred_windows_per_call() const override { return 25; }
 
-  absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
+  Result<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
     if (spec.cell_size < 1 || spec.cells.width < 4 || spec.cells.height < 4) {
-      return absl::InvalidArgumentError("translation model needs >= 4x4 cells and cell_size >= 1");
+      return InvalidArgumentError("translation model needs >= 4x4 cells and cell_size >= 1");
     }
     if (!IsFftFriendly(spec.cells.width) || !IsFftFriendly(spec.cells.height)) {
-      return absl::InvalidArgumentError(absl::StrCat("translation grid ", spec.cells.width, "x",
-                                                     spec.cells.height, " is not 2,3,5-smooth"));
+      return InvalidArgumentError(Concat("translation grid ", spec.cells.width, "x",
+                                         spec.cells.height, " is not 2,3,5-smooth"));
     }
     if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f) || spec.psr_exclusion < 0) {
-      return absl::InvalidArgumentError("label_sigma and lambda must be > 0, psr_exclusion >= 0");
+      return InvalidArgumentError("label_sigma and lambda must be > 0, psr_exclusion >= 0");
     }
     if (spec.histogram_weight < 0.f || spec.histogram_weight > 1.f) {
-      return absl::InvalidArgumentError("histogram_weight must be in [0, 1]");
+      return InvalidArgumentError("histogram_weight must be in [0, 1]");
     }
     TranslationModel model{TranslationFilterCpu(spec), std::nullopt};
     if (spec.histogram_weight > 0.f) {
       if (!(spec.target_cells.width > 0.f && spec.target_cells.height > 0.f) ||
           spec.histogram_bins < 2 || spec.histogram_bins > 64 ||
           !(spec.histogram_learning_rate > 0.f && spec.histogram_learning_rate <= 1.f)) {
-        return absl::InvalidArgumentError(
+        return InvalidArgumentError(
             "histogram model needs target_cells > 0, 2..64 bins and a rate in (0, 1]");
       }
       model.histogram.emplace(spec.cells, spec.cell_size, spec.target_cells,
@@ -82,18 +81,18 @@ class CpuBackend final : public Backend {
     return id;
   }
 
-  absl::StatusOr<ModelId> CreateScaleModel(const ScaleSpec& spec) override {
+  Result<ModelId> CreateScaleModel(const ScaleSpec& spec) override {
     if (spec.num_scales < 3 || spec.num_scales % 2 == 0) {
-      return absl::InvalidArgumentError("num_scales must be odd and >= 3");
+      return InvalidArgumentError("num_scales must be odd and >= 3");
     }
     if (!(spec.scale_step > 1.f) || spec.cell_size < 1 || spec.patch_px.width < spec.cell_size ||
         spec.patch_px.height < spec.cell_size || spec.patch_px.width % spec.cell_size != 0 ||
         spec.patch_px.height % spec.cell_size != 0) {
-      return absl::InvalidArgumentError(
+      return InvalidArgumentError(
           "scale model needs scale_step > 1 and a patch that is a positive multiple of the cell");
     }
     if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f)) {
-      return absl::InvalidArgumentError("scale label_sigma and lambda must be > 0");
+      return InvalidArgumentError("scale label_sigma and lambda must be > 0");
     }
     const int dim = (spec.patch_px.width / spec.cell_size) *
                     (spec.patch_px.height / spec.cell_size) * kFeatureChannels;
@@ -102,59 +101,57 @@ class CpuBackend final : public Backend {
     return id;
   }
 
-  absl::Status ReleaseModel(ModelId model) override {
+  Status ReleaseModel(ModelId model) override {
     if (translation_.erase(model) + scale_.erase(model) == 0) {
-      return absl::NotFoundError(absl::StrCat("no model ", model));
+      return NotFoundError(Concat("no model ", model));
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status CopyModel(ModelId from, ModelId to) override {
+  Status CopyModel(ModelId from, ModelId to) override {
     if (auto f = translation_.find(from), t = translation_.find(to);
         f != translation_.end() && t != translation_.end()) {
       if (f->second.spec().cells != t->second.spec().cells) {
-        return absl::InvalidArgumentError("CopyModel: translation models differ in size");
+        return InvalidArgumentError("CopyModel: translation models differ in size");
       }
       t->second = f->second;
-      return absl::OkStatus();
+      return OkStatus();
     }
     if (auto f = scale_.find(from), t = scale_.find(to); f != scale_.end() && t != scale_.end()) {
       if (f->second.feature_dim() != t->second.feature_dim() ||
           f->second.spec().num_scales != t->second.spec().num_scales) {
-        return absl::InvalidArgumentError("CopyModel: scale models differ in size");
+        return InvalidArgumentError("CopyModel: scale models differ in size");
       }
       t->second = f->second;
-      return absl::OkStatus();
+      return OkStatus();
     }
-    return absl::NotFoundError(absl::StrCat("CopyModel: no pair of models ", from, ", ", to));
+    return NotFoundError(Concat("CopyModel: no pair of models ", from, ", ", to));
   }
 
-  absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
+  Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
     auto it = translation_.find(model);
     if (it == translation_.end()) {
-      return absl::NotFoundError(absl::StrCat("no translation model ", model));
+      return NotFoundError(Concat("no translation model ", model));
     }
     if (!it->second.filter.trained()) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("translation model ", model, " is untrained"));
+      return FailedPreconditionError(Concat("translation model ", model, " is untrained"));
     }
     *state = it->second.filter.State();
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) override {
+  Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) override {
     auto it = translation_.find(model);
     if (it == translation_.end()) {
-      return absl::NotFoundError(absl::StrCat("no translation model ", model));
+      return NotFoundError(Concat("no translation model ", model));
     }
     if (auto s = CheckFilterState(it->second.spec(), state); !s.ok()) return s;
     it->second.filter.SetState(state);
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status DetectTranslation(const Frame& frame,
-                                 absl::Span<const TranslationDetectRequest> requests,
-                                 std::vector<TranslationDetectResult>* out) override {
+  Status DetectTranslation(const Frame& frame, Span<const TranslationDetectRequest> requests,
+                           std::vector<TranslationDetectResult>* out) override {
     if (auto s = CheckFrame(frame); !s.ok()) return s;
     out->assign(requests.size(), TranslationDetectResult{});
     // Serial part: checks and the source regions (the region cache is not thread-safe).
@@ -164,11 +161,10 @@ class CpuBackend final : public Backend {
       const auto& req = requests[i];
       auto it = translation_.find(req.model);
       if (it == translation_.end()) {
-        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+        return NotFoundError(Concat("no translation model ", req.model));
       }
       if (!it->second.filter.trained()) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("translation model ", req.model, " is untrained"));
+        return FailedPreconditionError(Concat("translation model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
       models[i] = &it->second;
@@ -251,7 +247,7 @@ class CpuBackend final : public Backend {
     if (across && static_cast<int>(worker_scratch_.size()) < cpu::ParallelThreads()) {
       worker_scratch_.resize(cpu::ParallelThreads());
     }
-    std::vector<absl::Status> status(requests.size());
+    std::vector<Status> status(requests.size());
     cpu::ParallelFor(n, across, [&](int begin, int end) {
       // The worker's own buffers, kept across calls (no fresh memory on the per-frame path).
       const int worker = cpu::ParallelThreadIndex();
@@ -272,10 +268,10 @@ class CpuBackend final : public Backend {
         status[i] = DetectOne(*models[i], requests[i], *from, &(*out)[i]);
       }
     });
-    for (const absl::Status& s : status) {
+    for (const Status& s : status) {
       if (!s.ok()) return s;
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // Whether two requests see the same spectra and histogram bins: the same window, cells and
@@ -290,8 +286,8 @@ class CpuBackend final : public Backend {
   }
 
   // One translation detection from the window's spectra (and bins) in `scratch`.
-  absl::Status DetectOne(const TranslationModel& model, const TranslationDetectRequest& req,
-                         const Scratch& scratch, TranslationDetectResult* r) const {
+  Status DetectOne(const TranslationModel& model, const TranslationDetectRequest& req,
+                   const Scratch& scratch, TranslationDetectResult* r) const {
     Plane response;
     model.filter.Respond(scratch.spectra, &response);
     const cpu::PeakStats stats = cpu::AnalyzeResponse(response, model.spec().psr_exclusion);
@@ -301,10 +297,10 @@ class CpuBackend final : public Backend {
     r->apce = stats.apce;
     if (model.histogram) {
       if (model.histogram->num_bins() != scratch.bins.num_bins) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "translation model ", req.model, " learned its histograms on ",
-            model.histogram->num_bins() > 64 ? "colour" : "gray", " frames; this frame is ",
-            scratch.bins.num_bins > 64 ? "colour" : "gray"));
+        return InvalidArgumentError(
+            Concat("translation model ", req.model, " learned its histograms on ",
+                   model.histogram->num_bins() > 64 ? "colour" : "gray", " frames; this frame is ",
+                   scratch.bins.num_bins > 64 ? "colour" : "gray"));
       }
       // Staple's merge: the peak of (1 - w) cf + w hist; confidence stays the filter's.
       Plane hist_response;
@@ -316,11 +312,11 @@ class CpuBackend final : public Backend {
     }
     r->shift_px = ShiftToFramePx(r->shift_cells, req.window, model.spec().cells);
     if (req.want_response) r->response = CenterZeroShift(response);
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status UpdateTranslation(const Frame& frame,
-                                 absl::Span<const TranslationUpdateRequest> requests) override {
+  Status UpdateTranslation(const Frame& frame,
+                           Span<const TranslationUpdateRequest> requests) override {
     if (auto s = CheckFrame(frame); !s.ok()) return s;
     // A request on the window of the one before (H_rd learning beside H_t) reuses its spectra.
     const TranslationModel* last = nullptr;
@@ -328,7 +324,7 @@ class CpuBackend final : public Backend {
     for (const auto& req : requests) {
       auto it = translation_.find(req.model);
       if (it == translation_.end()) {
-        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+        return NotFoundError(Concat("no translation model ", req.model));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
@@ -346,28 +342,27 @@ class CpuBackend final : public Backend {
       const BinMap& bins_ = scratch_.bins;
       if (model.histogram && model.histogram->trained() &&
           model.histogram->num_bins() != bins_.num_bins) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "translation model ", req.model, " learned its histograms on ",
-            model.histogram->num_bins() > 64 ? "colour" : "gray", " frames; this frame is ",
-            bins_.num_bins > 64 ? "colour" : "gray"));
+        return InvalidArgumentError(
+            Concat("translation model ", req.model, " learned its histograms on ",
+                   model.histogram->num_bins() > 64 ? "colour" : "gray", " frames; this frame is ",
+                   bins_.num_bins > 64 ? "colour" : "gray"));
       }
       model.filter.Update(scratch_.spectra, req.learning_rate);
       if (model.histogram) model.histogram->Update(bins_, req.histogram_rate_scale);
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status DetectScale(const Frame& frame, absl::Span<const ScaleDetectRequest> requests,
-                           std::vector<ScaleDetectResult>* out) override {
+  Status DetectScale(const Frame& frame, Span<const ScaleDetectRequest> requests,
+                     std::vector<ScaleDetectResult>* out) override {
     if (auto s = CheckFrame(frame); !s.ok()) return s;
     out->assign(requests.size(), ScaleDetectResult{});
     for (size_t i = 0; i < requests.size(); ++i) {
       const auto& req = requests[i];
       auto it = scale_.find(req.model);
-      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      if (it == scale_.end()) return NotFoundError(Concat("no scale model ", req.model));
       if (!it->second.trained()) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("scale model ", req.model, " is untrained"));
+        return FailedPreconditionError(Concat("scale model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
       ComplexPlane spectrum;
@@ -386,22 +381,21 @@ class CpuBackend final : public Backend {
       r.scale_factor = std::pow(spec.scale_step, r.peak_offset);
       r.response.assign(v, v + s);
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status UpdateScale(const Frame& frame,
-                           absl::Span<const ScaleUpdateRequest> requests) override {
+  Status UpdateScale(const Frame& frame, Span<const ScaleUpdateRequest> requests) override {
     if (auto s = CheckFrame(frame); !s.ok()) return s;
     for (const auto& req : requests) {
       auto it = scale_.find(req.model);
-      if (it == scale_.end()) return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+      if (it == scale_.end()) return NotFoundError(Concat("no scale model ", req.model));
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
       ComplexPlane spectrum;
       ScaleSpectrum(frame, it->second, req.center, req.base_size, &spectrum);
       it->second.Update(spectrum, req.learning_rate);
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
  private:

@@ -18,7 +18,6 @@
 #include <utility>
 #include <vector>
 
-#include "absl/strings/str_cat.h"
 #include "kernels/cpu/histogram_cpu.h"
 #include "kernels/cpu/patch_cpu.h"
 #include "kernels/cpu/spectral_cpu.h"
@@ -49,34 +48,6 @@ std::string& UnhealthyReason() {
 }
 
 std::string ColourName(int num_bins) { return num_bins > 64 ? "colour" : "gray"; }
-
-// The compute layer's Status as the Backend interface's: the same code (callers rely on
-// UNAVAILABLE for a missing device) and the same message. A device failure during a call goes
-// through VulkanBackend::Fail instead, which makes it UNAVAILABLE and ends the backend.
-absl::Status ToAbsl(const vulkan::Status& status) {
-  absl::StatusCode code = absl::StatusCode::kUnknown;
-  switch (status.code()) {
-    case vulkan::StatusCode::kOk:
-      code = absl::StatusCode::kOk;
-      break;
-    case vulkan::StatusCode::kInvalidArgument:
-      code = absl::StatusCode::kInvalidArgument;
-      break;
-    case vulkan::StatusCode::kDeadlineExceeded:
-      code = absl::StatusCode::kDeadlineExceeded;
-      break;
-    case vulkan::StatusCode::kFailedPrecondition:
-      code = absl::StatusCode::kFailedPrecondition;
-      break;
-    case vulkan::StatusCode::kInternal:
-      code = absl::StatusCode::kInternal;
-      break;
-    case vulkan::StatusCode::kUnavailable:
-      code = absl::StatusCode::kUnavailable;
-      break;
-  }
-  return absl::Status(code, status.message());
-}
 
 // Models of one geometry share device buffers, one slot per model, so that one dispatch can
 // serve requests on many models (the correlate and update kernels index models by slot). The
@@ -178,16 +149,15 @@ class ScopeTimer {
 
 class VulkanBackend final : public Backend, public VulkanBackendInfo {
  public:
-  static absl::StatusOr<std::unique_ptr<VulkanBackend>> Create(
-      const VulkanBackendOptions& options) {
+  static Result<std::unique_ptr<VulkanBackend>> Create(const VulkanBackendOptions& options) {
     vulkan::VulkanContextOptions copts;
     copts.device_index = options.device_index;
     copts.validation = options.validation;
     copts.force_staging = options.force_staging;
     auto context = VulkanContext::Create(copts);
-    if (!context.ok()) return ToAbsl(context.status());
+    if (!context.ok()) return context.status();
     std::unique_ptr<VulkanBackend> b(new VulkanBackend(*std::move(context)));
-    if (auto s = b->Init(options); !s.ok()) return ToAbsl(s);
+    if (auto s = b->Init(options); !s.ok()) return s;
     return b;
   }
 
@@ -218,7 +188,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   std::string last_timings() const override {
     std::string out;
     for (const auto& t : recorder_->timings()) {
-      absl::StrAppend(&out, out.empty() ? "" : "; ", t.label, " ", t.milliseconds);
+      out += Concat(out.empty() ? "" : "; ", t.label, " ", t.milliseconds);
     }
     return out;
   }
@@ -251,22 +221,21 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   std::string_view name() const override { return "vulkan"; }
   void FrameDone(std::uint64_t frame_id) override { regions_.Done(frame_id); }
 
-  absl::StatusOr<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
+  Result<ModelId> CreateTranslationModel(const TranslationSpec& spec) override {
     if (!broken_.ok()) return broken_;
     if (spec.cell_size < 1 || spec.cells.width < 4 || spec.cells.height < 4) {
-      return absl::InvalidArgumentError("translation model needs >= 4x4 cells and cell_size >= 1");
+      return InvalidArgumentError("translation model needs >= 4x4 cells and cell_size >= 1");
     }
     if (!fft_->Supports(spec.cells.width) || !fft_->Supports(spec.cells.height)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("translation grid ", spec.cells.width, "x", spec.cells.height,
-                       " is not 2,3,5-smooth or exceeds the device FFT length ",
-                       fft_->max_length()));
+      return InvalidArgumentError(
+          Concat("translation grid ", spec.cells.width, "x", spec.cells.height,
+                 " is not 2,3,5-smooth or exceeds the device FFT length ", fft_->max_length()));
     }
     if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f) || spec.psr_exclusion < 0) {
-      return absl::InvalidArgumentError("label_sigma and lambda must be > 0, psr_exclusion >= 0");
+      return InvalidArgumentError("label_sigma and lambda must be > 0, psr_exclusion >= 0");
     }
     if (spec.histogram_weight < 0.f || spec.histogram_weight > 1.f) {
-      return absl::InvalidArgumentError("histogram_weight must be in [0, 1]");
+      return InvalidArgumentError("histogram_weight must be in [0, 1]");
     }
     TranslationModel model;
     model.spec = spec;
@@ -274,7 +243,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (!(spec.target_cells.width > 0.f && spec.target_cells.height > 0.f) ||
           spec.histogram_bins < 2 || spec.histogram_bins > 64 ||
           !(spec.histogram_learning_rate > 0.f && spec.histogram_learning_rate <= 1.f)) {
-        return absl::InvalidArgumentError(
+        return InvalidArgumentError(
             "histogram model needs target_cells > 0, 2..64 bins and a rate in (0, 1]");
       }
       model.histogram.emplace(spec.cells, spec.cell_size, spec.target_cells,
@@ -310,19 +279,19 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return id;
   }
 
-  absl::StatusOr<ModelId> CreateScaleModel(const ScaleSpec& spec) override {
+  Result<ModelId> CreateScaleModel(const ScaleSpec& spec) override {
     if (!broken_.ok()) return broken_;
     if (spec.num_scales < 3 || spec.num_scales % 2 == 0) {
-      return absl::InvalidArgumentError("num_scales must be odd and >= 3");
+      return InvalidArgumentError("num_scales must be odd and >= 3");
     }
     if (!(spec.scale_step > 1.f) || spec.cell_size < 1 || spec.patch_px.width < spec.cell_size ||
         spec.patch_px.height < spec.cell_size || spec.patch_px.width % spec.cell_size != 0 ||
         spec.patch_px.height % spec.cell_size != 0) {
-      return absl::InvalidArgumentError(
+      return InvalidArgumentError(
           "scale model needs scale_step > 1 and a patch that is a positive multiple of the cell");
     }
     if (!(spec.label_sigma > 0.f) || !(spec.lambda > 0.f)) {
-      return absl::InvalidArgumentError("scale label_sigma and lambda must be > 0");
+      return InvalidArgumentError("scale label_sigma and lambda must be > 0");
     }
     ScaleModel model;
     model.spec = spec;
@@ -353,7 +322,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return id;
   }
 
-  absl::Status ReleaseModel(ModelId model) override {
+  Status ReleaseModel(ModelId model) override {
     const auto release = [&](ModelPool* pool, int slot) {
       pool->free_slots.push_back(slot);
       if (deferred_calls_ > 0) pool->released_pending.push_back(slot);
@@ -361,22 +330,22 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     if (auto it = translation_.find(model); it != translation_.end()) {
       release(&pools_[it->second.pool], it->second.slot);
       translation_.erase(it);
-      return absl::OkStatus();
+      return OkStatus();
     }
     if (auto it = scale_.find(model); it != scale_.end()) {
       release(&scale_pools_[it->second.pool], it->second.slot);
       scale_.erase(it);
-      return absl::OkStatus();
+      return OkStatus();
     }
-    return absl::NotFoundError(absl::StrCat("no model ", model));
+    return NotFoundError(Concat("no model ", model));
   }
 
-  absl::Status CopyModel(ModelId from, ModelId to) override {
+  Status CopyModel(ModelId from, ModelId to) override {
     if (!broken_.ok()) return broken_;
     if (auto f = translation_.find(from), t = translation_.find(to);
         f != translation_.end() && t != translation_.end()) {
       if (f->second.spec.cells != t->second.spec.cells) {
-        return absl::InvalidArgumentError("CopyModel: translation models differ in size");
+        return InvalidArgumentError("CopyModel: translation models differ in size");
       }
       if (auto s = CopySlot(pools_[f->second.pool], f->second.slot, t->second.slot); !s.ok()) {
         return s;
@@ -384,12 +353,12 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const int slot = t->second.slot;
       t->second = f->second;
       t->second.slot = slot;
-      return absl::OkStatus();
+      return OkStatus();
     }
     if (auto f = scale_.find(from), t = scale_.find(to); f != scale_.end() && t != scale_.end()) {
       if (f->second.dim != t->second.dim ||
           f->second.spec.num_scales != t->second.spec.num_scales) {
-        return absl::InvalidArgumentError("CopyModel: scale models differ in size");
+        return InvalidArgumentError("CopyModel: scale models differ in size");
       }
       if (auto s = CopySlot(scale_pools_[f->second.pool], f->second.slot, t->second.slot);
           !s.ok()) {
@@ -398,23 +367,22 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const int slot = t->second.slot;
       t->second = f->second;
       t->second.slot = slot;
-      return absl::OkStatus();
+      return OkStatus();
     }
-    return absl::NotFoundError(absl::StrCat("CopyModel: no pair of models ", from, ", ", to));
+    return NotFoundError(Concat("CopyModel: no pair of models ", from, ", ", to));
   }
 
   // Every call waits for its submission, so a model's slot is read and written between calls: one
   // transfer of its numerators and one of its denominator (the CPU filter's layout: a slot holds
   // the channels' spectra one after the other, each row-major).
-  absl::Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
+  Status ReadTranslationFilter(ModelId model, TranslationFilterState* state) override {
     if (!broken_.ok()) return broken_;
     auto it = translation_.find(model);
     if (it == translation_.end()) {
-      return absl::NotFoundError(absl::StrCat("no translation model ", model));
+      return NotFoundError(Concat("no translation model ", model));
     }
     if (!it->second.trained) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("translation model ", model, " is untrained"));
+      return FailedPreconditionError(Concat("translation model ", model, " is untrained"));
     }
     const ModelPool& pool = pools_[it->second.pool];
     const Size cells = it->second.spec.cells;
@@ -436,14 +404,14 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       std::copy(values, values + n, state->numerators[c].data());
     }
     state->denominator = std::move(b);
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) override {
+  Status WriteTranslationFilter(ModelId model, const TranslationFilterState& state) override {
     if (!broken_.ok()) return broken_;
     auto it = translation_.find(model);
     if (it == translation_.end()) {
-      return absl::NotFoundError(absl::StrCat("no translation model ", model));
+      return NotFoundError(Concat("no translation model ", model));
     }
     if (auto s = CheckFilterState(it->second.spec, state); !s.ok()) return s;
     const ModelPool& pool = pools_[it->second.pool];
@@ -463,39 +431,37 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       return s;
     }
     it->second.trained = true;
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // One frame is a batch of one frame (DetectTranslationFrames and the others below).
-  absl::Status DetectTranslation(const Frame& frame,
-                                 absl::Span<const TranslationDetectRequest> requests,
-                                 std::vector<TranslationDetectResult>* out) override {
+  Status DetectTranslation(const Frame& frame, Span<const TranslationDetectRequest> requests,
+                           std::vector<TranslationDetectResult>* out) override {
     const FrameRequests<TranslationDetectRequest> one{frame, requests};
     std::vector<FrameResults<TranslationDetectResult>> results;
-    DetectTranslationFrames(absl::MakeConstSpan(&one, 1), &results);
+    DetectTranslationFrames(Span<const decltype(one)>(&one, 1), &results);
     *out = std::move(results[0].results);
     return results[0].status;
   }
-  absl::Status UpdateTranslation(const Frame& frame,
-                                 absl::Span<const TranslationUpdateRequest> requests) override {
+  Status UpdateTranslation(const Frame& frame,
+                           Span<const TranslationUpdateRequest> requests) override {
     const FrameRequests<TranslationUpdateRequest> one{frame, requests};
-    std::vector<absl::Status> status;
-    UpdateTranslationFrames(absl::MakeConstSpan(&one, 1), &status);
+    std::vector<Status> status;
+    UpdateTranslationFrames(Span<const decltype(one)>(&one, 1), &status);
     return status[0];
   }
-  absl::Status DetectScale(const Frame& frame, absl::Span<const ScaleDetectRequest> requests,
-                           std::vector<ScaleDetectResult>* out) override {
+  Status DetectScale(const Frame& frame, Span<const ScaleDetectRequest> requests,
+                     std::vector<ScaleDetectResult>* out) override {
     const FrameRequests<ScaleDetectRequest> one{frame, requests};
     std::vector<FrameResults<ScaleDetectResult>> results;
-    DetectScaleFrames(absl::MakeConstSpan(&one, 1), &results);
+    DetectScaleFrames(Span<const decltype(one)>(&one, 1), &results);
     *out = std::move(results[0].results);
     return results[0].status;
   }
-  absl::Status UpdateScale(const Frame& frame,
-                           absl::Span<const ScaleUpdateRequest> requests) override {
+  Status UpdateScale(const Frame& frame, Span<const ScaleUpdateRequest> requests) override {
     const FrameRequests<ScaleUpdateRequest> one{frame, requests};
-    std::vector<absl::Status> status;
-    UpdateScaleFrames(absl::MakeConstSpan(&one, 1), &status);
+    std::vector<Status> status;
+    UpdateScaleFrames(Span<const decltype(one)>(&one, 1), &status);
     return status[0];
   }
 
@@ -504,31 +470,31 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // source region that covers every center the translation can give. A frame whose translation
   // requests are on models of different pools (their results in separate buffers) takes the
   // default's two submissions.
-  absl::Status DetectTranslationAndScale(const Frame& frame,
-                                         absl::Span<const TranslationDetectRequest> translation,
-                                         const ScaleAtPeakRequest& scale,
-                                         std::vector<TranslationDetectResult>* translation_out,
-                                         ScaleDetectResult* scale_out) override {
+  Status DetectTranslationAndScale(const Frame& frame,
+                                   Span<const TranslationDetectRequest> translation,
+                                   const ScaleAtPeakRequest& scale,
+                                   std::vector<TranslationDetectResult>* translation_out,
+                                   ScaleDetectResult* scale_out) override {
     const TranslationAndScaleRequests work{frame, translation, scale};
     std::vector<TranslationAndScaleResults> out;
     DetectTranslationAndScaleFrames({&work, 1}, &out);
     if (!out[0].status.ok()) return out[0].status;
     *translation_out = std::move(out[0].translation);
     *scale_out = std::move(out[0].scale);
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // Several frames (cameras sharing the backend): every valid frame's translation and scale at
   // its peak in one submission.
-  void DetectTranslationAndScaleFrames(absl::Span<const TranslationAndScaleRequests> batch,
+  void DetectTranslationAndScaleFrames(Span<const TranslationAndScaleRequests> batch,
                                        std::vector<TranslationAndScaleResults>* out) override {
     out->assign(batch.size(), {});
     std::vector<TranslationAndScaleRequests> joint;
     std::vector<size_t> joint_of;
-    std::vector<absl::Status> checked;  // of the joint frames, checked once
+    std::vector<Status> checked;  // of the joint frames, checked once
     for (size_t f = 0; f < batch.size(); ++f) {
       const TranslationAndScaleRequests& work = batch[f];
-      absl::Status check = CheckTranslationAndScale(work);
+      Status check = CheckTranslationAndScale(work);
       if (broken_.ok() && check.ok() && !OnePool(work.translation)) {
         TranslationAndScaleResults& r = (*out)[f];
         r.status = Backend::DetectTranslationAndScale(work.frame, work.translation, work.scale,
@@ -541,8 +507,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       checked.push_back(std::move(check));
     }
     std::vector<TranslationAndScaleResults> results(joint.size());
-    const std::vector<absl::Status> status = RunFrames(
-        absl::Span<const TranslationAndScaleRequests>(joint),
+    const std::vector<Status> status = RunFrames(
+        Span<const TranslationAndScaleRequests>(joint),
         [&](const TranslationAndScaleRequests& work) { return checked[&work - joint.data()]; },
         [&](const std::vector<int>& frames) {
           return RunDetectTranslationAndScale(joint, frames, &results);
@@ -557,7 +523,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // Each frame's status into its results; a failed frame has none.
   template <typename Result>
-  static void AttachStatuses(const std::vector<absl::Status>& status,
+  static void AttachStatuses(const std::vector<Status>& status,
                              std::vector<FrameResults<Result>>* out) {
     for (size_t f = 0; f < status.size(); ++f) {
       (*out)[f].status = status[f];
@@ -566,10 +532,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   // Several frames: every valid frame's requests go into one submission.
-  void DetectTranslationFrames(absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
+  void DetectTranslationFrames(Span<const FrameRequests<TranslationDetectRequest>> batch,
                                std::vector<FrameResults<TranslationDetectResult>>* out) override {
     out->assign(batch.size(), {});
-    const std::vector<absl::Status> status = RunFrames(
+    const std::vector<Status> status = RunFrames(
         batch,
         [&](const FrameRequests<TranslationDetectRequest>& work) {
           return CheckTranslationRequests(work);
@@ -577,8 +543,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         [&](const std::vector<int>& frames) { return RunDetectTranslation(batch, frames, out); });
     AttachStatuses(status, out);
   }
-  void UpdateTranslationFrames(absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
-                               std::vector<absl::Status>* out) override {
+  void UpdateTranslationFrames(Span<const FrameRequests<TranslationUpdateRequest>> batch,
+                               std::vector<Status>* out) override {
     *out = RunFrames(
         batch,
         [&](const FrameRequests<TranslationUpdateRequest>& work) {
@@ -586,19 +552,17 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         },
         [&](const std::vector<int>& frames) { return RunUpdateTranslation(batch, frames); });
   }
-  void DetectScaleFrames(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
+  void DetectScaleFrames(Span<const FrameRequests<ScaleDetectRequest>> batch,
                          std::vector<FrameResults<ScaleDetectResult>>* out) override {
     out->assign(batch.size(), {});
-    const std::vector<absl::Status> status = RunFrames(
+    const std::vector<Status> status = RunFrames(
         batch,
-        [&](const FrameRequests<ScaleDetectRequest>& work) {
-          return CheckScaleRequests(work);
-        },
+        [&](const FrameRequests<ScaleDetectRequest>& work) { return CheckScaleRequests(work); },
         [&](const std::vector<int>& frames) { return RunDetectScale(batch, frames, out); });
     AttachStatuses(status, out);
   }
-  void UpdateScaleFrames(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
-                         std::vector<absl::Status>* out) override {
+  void UpdateScaleFrames(Span<const FrameRequests<ScaleUpdateRequest>> batch,
+                         std::vector<Status>* out) override {
     *out = RunFrames(
         batch,
         [&](const FrameRequests<ScaleUpdateRequest>& work) {
@@ -634,7 +598,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::uint32_t peak_slots = 0;
     Window reach;  // where the center can fall (ScaleCenterReach)
   };
-  using ReadBack = std::function<absl::Status()>;
+  using ReadBack = std::function<Status()>;
   // Windows of one model on a common grid of cells (a block search), as on the CPU backend:
   // the union patch is sampled and its fHOG computed once; each member crops its cells.
   struct SharedUnion {
@@ -663,7 +627,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     std::vector<std::pair<int, int>> slot;
   };
   template <typename Request>
-  static Flat<Request> Flatten(absl::Span<const FrameRequests<Request>> batch,
+  static Flat<Request> Flatten(Span<const FrameRequests<Request>> batch,
                                const std::vector<int>& frames) {
     Flat<Request> flat;
     for (int f : frames) {
@@ -683,8 +647,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // without breaking the backend (one frame's colour model on a gray frame), each frame runs
   // on its own, so that only its own frame fails.
   template <typename Work, typename Check, typename Run>
-  std::vector<absl::Status> RunFrames(absl::Span<const Work> batch, Check check, Run run) {
-    std::vector<absl::Status> status(batch.size(), broken_);
+  std::vector<Status> RunFrames(Span<const Work> batch, Check check, Run run) {
+    std::vector<Status> status(batch.size(), broken_);
     if (!broken_.ok()) return status;
     std::vector<int> valid;
     for (size_t f = 0; f < batch.size(); ++f) {
@@ -692,7 +656,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (status[f].ok()) valid.push_back(static_cast<int>(f));
     }
     if (valid.empty()) return status;
-    const absl::Status joint = run(valid);
+    const Status joint = run(valid);
     if (joint.ok() || !broken_.ok() || valid.size() == 1) {
       for (int f : valid) status[f] = joint;
       return status;
@@ -701,66 +665,62 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return status;
   }
 
-  absl::Status CheckTranslationRequests(
-      const FrameRequests<TranslationDetectRequest>& work) const {
+  Status CheckTranslationRequests(const FrameRequests<TranslationDetectRequest>& work) const {
     if (auto s = CheckFrame(work.frame); !s.ok()) return s;
     for (const auto& req : work.requests) {
       auto it = translation_.find(req.model);
       if (it == translation_.end()) {
-        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+        return NotFoundError(Concat("no translation model ", req.model));
       }
       if (!it->second.trained) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("translation model ", req.model, " is untrained"));
+        return FailedPreconditionError(Concat("translation model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
-  absl::Status CheckTranslationRequests(
-      const FrameRequests<TranslationUpdateRequest>& work) const {
+  Status CheckTranslationRequests(const FrameRequests<TranslationUpdateRequest>& work) const {
     if (auto s = CheckFrame(work.frame); !s.ok()) return s;
     for (const auto& req : work.requests) {
       if (translation_.find(req.model) == translation_.end()) {
-        return absl::NotFoundError(absl::StrCat("no translation model ", req.model));
+        return NotFoundError(Concat("no translation model ", req.model));
       }
       if (auto s = CheckWindow(req.window); !s.ok()) return s;
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
       if (auto s = CheckRateScale(req.histogram_rate_scale); !s.ok()) return s;
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
-  absl::Status CheckScaleRequests(const FrameRequests<ScaleDetectRequest>& work) const {
+  Status CheckScaleRequests(const FrameRequests<ScaleDetectRequest>& work) const {
     if (auto s = CheckFrame(work.frame); !s.ok()) return s;
     for (const auto& req : work.requests) {
       auto it = scale_.find(req.model);
       if (it == scale_.end()) {
-        return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+        return NotFoundError(Concat("no scale model ", req.model));
       }
       if (!it->second.trained) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("scale model ", req.model, " is untrained"));
+        return FailedPreconditionError(Concat("scale model ", req.model, " is untrained"));
       }
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
-  absl::Status CheckScaleRequests(const FrameRequests<ScaleUpdateRequest>& work) const {
+  Status CheckScaleRequests(const FrameRequests<ScaleUpdateRequest>& work) const {
     if (auto s = CheckFrame(work.frame); !s.ok()) return s;
     for (const auto& req : work.requests) {
       if (scale_.find(req.model) == scale_.end()) {
-        return absl::NotFoundError(absl::StrCat("no scale model ", req.model));
+        return NotFoundError(Concat("no scale model ", req.model));
       }
       if (auto s = CheckWindow({req.center, req.base_size}); !s.ok()) return s;
       if (auto s = CheckLearningRate(req.learning_rate); !s.ok()) return s;
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // The steps over the checked frames `frames` of `batch`, recorded into one submission.
-  absl::Status RunDetectTranslation(absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
-                                    const std::vector<int>& frames,
-                                    std::vector<FrameResults<TranslationDetectResult>>* out) {
+  Status RunDetectTranslation(Span<const FrameRequests<TranslationDetectRequest>> batch,
+                              const std::vector<int>& frames,
+                              std::vector<FrameResults<TranslationDetectResult>>* out) {
     ReadBack read;
     if (auto s = RecordDetectTranslation(batch, frames, out, &read); !s.ok()) return s;
     if (auto s = Submit(); !s.ok()) return s;
@@ -774,7 +734,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     int slot = 0;
   };
 
-  absl::Status CheckTranslationAndScale(const TranslationAndScaleRequests& work) const {
+  Status CheckTranslationAndScale(const TranslationAndScaleRequests& work) const {
     if (auto s = CheckScaleAtPeak(work.translation, work.scale); !s.ok()) return s;
     if (auto s = CheckTranslationRequests({work.frame, work.translation}); !s.ok()) return s;
     const ScaleDetectRequest at{work.scale.model, work.scale.center_min, work.scale.base_size};
@@ -782,7 +742,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
   // Whether the models of `translation` (valid ids) share one pool, so that their results are in
   // one buffer for scale_follow.comp.
-  bool OnePool(absl::Span<const TranslationDetectRequest> translation) const {
+  bool OnePool(Span<const TranslationDetectRequest> translation) const {
     const int pool = translation_.at(translation[0].model).pool;
     return std::all_of(translation.begin(), translation.end(),
                        [&](const auto& r) { return translation_.at(r.model).pool == pool; });
@@ -793,9 +753,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // the middle of where they can be, from the region that covers them all (ScaleCenterReach);
   // sampling rounds the same in any covering region (cpu::SampleBilinear), so the results are
   // those of the two calls.
-  absl::Status RunDetectTranslationAndScale(absl::Span<const TranslationAndScaleRequests> batch,
-                                            const std::vector<int>& frames,
-                                            std::vector<TranslationAndScaleResults>* out) {
+  Status RunDetectTranslationAndScale(Span<const TranslationAndScaleRequests> batch,
+                                      const std::vector<int>& frames,
+                                      std::vector<TranslationAndScaleResults>* out) {
     std::vector<FrameRequests<TranslationDetectRequest>> tbatch;
     std::vector<ScaleDetectRequest> sreqs(batch.size());
     std::vector<FrameRequests<ScaleDetectRequest>> sbatch;
@@ -863,15 +823,15 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       (*out)[f].translation = std::move(tres[f].results);
       (*out)[f].scale = std::move(sres[f].results[0]);
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // Records a translation detection into the submission under way; `read` fills `out` once it
   // has run. `slots` (if given) gets each request's PeakSlot, in flat request order.
-  absl::Status RecordDetectTranslation(
-      absl::Span<const FrameRequests<TranslationDetectRequest>> batch,
-      const std::vector<int>& frames, std::vector<FrameResults<TranslationDetectResult>>* out,
-      ReadBack* read, std::vector<PeakSlot>* slots = nullptr) {
+  Status RecordDetectTranslation(Span<const FrameRequests<TranslationDetectRequest>> batch,
+                                 const std::vector<int>& frames,
+                                 std::vector<FrameResults<TranslationDetectResult>>* out,
+                                 ReadBack* read, std::vector<PeakSlot>* slots = nullptr) {
     if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<TranslationDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
@@ -907,17 +867,17 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       }
     }
     *read = [this, flat, models, samples = std::move(samples), groups = std::move(groups),
-             buffers = &Call(), out]() -> absl::Status {
+             buffers = &Call(), out]() -> Status {
       return ReadDetectTranslation(flat, models, samples, groups, *buffers, out);
     };
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status ReadDetectTranslation(const Flat<TranslationDetectRequest>& flat,
-                                     const std::vector<const TranslationModel*>& models,
-                                     const std::vector<TranslationSample>& samples,
-                                     const std::vector<Group>& groups, const CallBuffers& buffers,
-                                     std::vector<FrameResults<TranslationDetectResult>>* out) {
+  Status ReadDetectTranslation(const Flat<TranslationDetectRequest>& flat,
+                               const std::vector<const TranslationModel*>& models,
+                               const std::vector<TranslationSample>& samples,
+                               const std::vector<Group>& groups, const CallBuffers& buffers,
+                               std::vector<FrameResults<TranslationDetectResult>>* out) {
     const auto result = [&](int i) -> TranslationDetectResult& {
       return (*out)[flat.slot[i].first].results[flat.slot[i].second];
     };
@@ -956,11 +916,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         }
       }
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status RunUpdateTranslation(absl::Span<const FrameRequests<TranslationUpdateRequest>> batch,
-                                    const std::vector<int>& frames) {
+  Status RunUpdateTranslation(Span<const FrameRequests<TranslationUpdateRequest>> batch,
+                              const std::vector<int>& frames) {
     if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<TranslationUpdateRequest> flat = Flatten(batch, frames);
     std::vector<const TranslationModel*> models;
@@ -1012,7 +972,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       args.request_params = &ws.request_params;
       args.numerators = &pool.num;
       args.denominators = &pool.den;
-      if (auto s = ToAbsl(spectral_->RecordUpdate(recorder_.get(), args)); !s.ok()) return s;
+      if (auto s = spectral_->RecordUpdate(recorder_.get(), args); !s.ok()) return s;
     }
     // Histograms learn on the host, in request order (their bins were sampled in Prepare).
     for (size_t i = 0; i < flat.requests.size(); ++i) {
@@ -1024,9 +984,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return EndUpdateCall();
   }
 
-  absl::Status RunDetectScale(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
-                              const std::vector<int>& frames,
-                              std::vector<FrameResults<ScaleDetectResult>>* out) {
+  Status RunDetectScale(Span<const FrameRequests<ScaleDetectRequest>> batch,
+                        const std::vector<int>& frames,
+                        std::vector<FrameResults<ScaleDetectResult>>* out) {
     ReadBack read;
     if (auto s = RecordDetectScale(batch, frames, out, /*follows=*/nullptr, &read); !s.ok()) {
       return s;
@@ -1038,10 +998,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // Records a scale detection into the submission under way; `read` fills `out` once it has run.
   // With `follows` (one per request, in flat order), each request's windows are centred where
   // the device finds its translation peak (ScaleFollow), anywhere in its reach.
-  absl::Status RecordDetectScale(absl::Span<const FrameRequests<ScaleDetectRequest>> batch,
-                                 const std::vector<int>& frames,
-                                 std::vector<FrameResults<ScaleDetectResult>>* out,
-                                 const std::vector<ScaleFollow>* follows, ReadBack* read) {
+  Status RecordDetectScale(Span<const FrameRequests<ScaleDetectRequest>> batch,
+                           const std::vector<int>& frames,
+                           std::vector<FrameResults<ScaleDetectResult>>* out,
+                           const std::vector<ScaleFollow>* follows, ReadBack* read) {
     if (auto s = BeginCall(/*same_submission=*/follows != nullptr); !s.ok()) return s;
     const Flat<ScaleDetectRequest> flat = Flatten(batch, frames);
     for (int f : frames) (*out)[f].results.assign(batch[f].requests.size(), {});
@@ -1091,7 +1051,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       c.samples = &ws.spectra;
       c.patch_params = &ws.request_params;
       c.responses = &ws.responses;
-      if (auto st = ToAbsl(spectral_->RecordCorrelate(recorder_.get(), c)); !st.ok()) return st;
+      if (auto st = spectral_->RecordCorrelate(recorder_.get(), c); !st.ok()) return st;
       vulkan::ScalePeakArgs p;
       p.num_scales = s;
       p.requests = r;
@@ -1099,19 +1059,18 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       p.spectra = &ws.responses;
       p.responses = &ws.scale_responses;
       p.results = &ws.results;
-      if (auto st = ToAbsl(response_->RecordScalePeak(recorder_.get(), p)); !st.ok()) return st;
+      if (auto st = response_->RecordScalePeak(recorder_.get(), p); !st.ok()) return st;
     }
-    *read = [this, flat, models, groups = std::move(groups), buffers = &Call(),
-             out]() -> absl::Status {
+    *read = [this, flat, models, groups = std::move(groups), buffers = &Call(), out]() -> Status {
       return ReadDetectScale(flat, models, groups, *buffers, out);
     };
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status ReadDetectScale(const Flat<ScaleDetectRequest>& flat,
-                               const std::vector<const ScaleModel*>& models,
-                               const std::vector<Group>& groups, const CallBuffers& buffers,
-                               std::vector<FrameResults<ScaleDetectResult>>* out) const {
+  Status ReadDetectScale(const Flat<ScaleDetectRequest>& flat,
+                         const std::vector<const ScaleModel*>& models,
+                         const std::vector<Group>& groups, const CallBuffers& buffers,
+                         std::vector<FrameResults<ScaleDetectResult>>* out) const {
     for (size_t g = 0; g < groups.size(); ++g) {
       const Workspace& ws = buffers.workspaces[g];
       const Group& group = groups[g];
@@ -1129,11 +1088,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         r.response.assign(v, v + s);
       }
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
-  absl::Status RunUpdateScale(absl::Span<const FrameRequests<ScaleUpdateRequest>> batch,
-                              const std::vector<int>& frames) {
+  Status RunUpdateScale(Span<const FrameRequests<ScaleUpdateRequest>> batch,
+                        const std::vector<int>& frames) {
     if (auto s = BeginCall(); !s.ok()) return s;
     const Flat<ScaleUpdateRequest> flat = Flatten(batch, frames);
     std::vector<const ScaleModel*> models;
@@ -1176,7 +1135,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       args.request_params = &ws.request_params;
       args.numerators = &pool.num;
       args.denominators = &pool.den;
-      if (auto s = ToAbsl(spectral_->RecordUpdate(recorder_.get(), args)); !s.ok()) return s;
+      if (auto s = spectral_->RecordUpdate(recorder_.get(), args); !s.ok()) return s;
     }
     return EndUpdateCall();
   }
@@ -1210,16 +1169,16 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // A device failure ends this backend: the call and every later one fail with UNAVAILABLE,
   // and CreateBackend("auto") chooses the CPU for new backends.
-  absl::Status Fail(const vulkan::Status& cause) {
-    broken_ = absl::UnavailableError(absl::StrCat(
-        "Vulkan backend on '", context_->device_name(), "' failed: ", cause.message(),
-        "; this backend cannot continue (new sessions with backend auto use the CPU)"));
+  Status Fail(const vulkan::Status& cause) {
+    broken_ = UnavailableError(
+        Concat("Vulkan backend on '", context_->device_name(), "' failed: ", cause.message(),
+               "; this backend cannot continue (new sessions with backend auto use the CPU)"));
     MarkVulkanUnhealthy(cause.message());
     return broken_;
   }
 
   // Submits what the recorder holds (this call's dispatches after the deferred calls') and waits.
-  absl::Status Submit() {
+  Status Submit() {
     const ScopeTimer timer(&host_times_.submit_wait_ms);
     ++host_times_.calls;
     deferred_calls_ = 0;
@@ -1238,20 +1197,20 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (kept_timings_.size() >= kMaxKeptTimings) break;
       kept_timings_.push_back(t);
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // Grows a scratch buffer to at least `bytes` (contents are not kept), in `residency` memory
   // (each Workspace buffer always asks for the same).
-  absl::Status Ensure(Buffer* buffer, std::size_t bytes,
-                      vulkan::Residency residency = vulkan::Residency::kHost) {
+  Status Ensure(Buffer* buffer, std::size_t bytes,
+                vulkan::Residency residency = vulkan::Residency::kHost) {
     bytes = std::max<std::size_t>(bytes, 64);
-    if (buffer->handle() != VK_NULL_HANDLE && buffer->size() >= bytes) return absl::OkStatus();
+    if (buffer->handle() != VK_NULL_HANDLE && buffer->size() >= bytes) return OkStatus();
     const std::size_t want = std::max(bytes, buffer->size() + buffer->size() / 2);
     auto b = context_->CreateBuffer(want, residency);
     if (!b.ok()) return Fail(b.status());
     *buffer = *std::move(b);
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // The host's only ways into a device buffer (ModelPool, the device scratch of a Workspace):
@@ -1259,42 +1218,41 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // A failing transfer is a device failure and ends the backend, as a failing submission does.
   // Each first runs the deferred updates, so that a transfer sees (and never overwrites before
   // they run) what they read and write.
-  absl::Status WriteDevice(const Buffer& dst, std::size_t offset, const void* src,
-                           std::size_t bytes) {
+  Status WriteDevice(const Buffer& dst, std::size_t offset, const void* src, std::size_t bytes) {
     if (auto f = Flush(); !f.ok()) return f;
     const vulkan::Status s = context_->Upload(dst, offset, src, bytes);
-    return s.ok() ? absl::OkStatus() : Fail(s);
+    return s.ok() ? OkStatus() : Fail(s);
   }
   // A new model's label spectrum into its slot. Deferred work touches only the slots of the
   // models it was recorded for, so the label goes in at once, without running that work first,
   // unless the slot was released while the work was pending (its old model's update may still
   // read the label there): a session that starts on a shared backend does not submit the other
   // sessions' deferred updates early.
-  absl::Status WriteLabel(ModelPool& pool, int slot, const ComplexPlane& label) {
+  Status WriteLabel(ModelPool& pool, int slot, const ComplexPlane& label) {
     const auto& pending = pool.released_pending;
     if (std::find(pending.begin(), pending.end(), slot) != pending.end()) {
       if (auto f = Flush(); !f.ok()) return f;
     }
     const vulkan::Status s =
         context_->Upload(pool.labels, pool.label_bytes() * slot, label.data(), pool.label_bytes());
-    return s.ok() ? absl::OkStatus() : Fail(s);
+    return s.ok() ? OkStatus() : Fail(s);
   }
-  absl::Status ReadDevice(const Buffer& src, std::size_t offset, void* dst, std::size_t bytes) {
+  Status ReadDevice(const Buffer& src, std::size_t offset, void* dst, std::size_t bytes) {
     if (auto f = Flush(); !f.ok()) return f;
     const vulkan::Status s = context_->Download(src, offset, dst, bytes);
-    return s.ok() ? absl::OkStatus() : Fail(s);
+    return s.ok() ? OkStatus() : Fail(s);
   }
-  absl::Status CopyDevice(const Buffer& src, std::size_t src_offset, const Buffer& dst,
-                          std::size_t dst_offset, std::size_t bytes) {
+  Status CopyDevice(const Buffer& src, std::size_t src_offset, const Buffer& dst,
+                    std::size_t dst_offset, std::size_t bytes) {
     if (auto f = Flush(); !f.ok()) return f;
     const vulkan::Status s = context_->Copy(src, src_offset, dst, dst_offset, bytes);
-    return s.ok() ? absl::OkStatus() : Fail(s);
+    return s.ok() ? OkStatus() : Fail(s);
   }
 
-  absl::Status EnsureWorkspaces(std::size_t groups) {
+  Status EnsureWorkspaces(std::size_t groups) {
     std::vector<Workspace>& workspaces = Call().workspaces;
     while (workspaces.size() < groups) workspaces.emplace_back();
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // This call's buffers (CallBuffers), and its g-th group's workspace.
@@ -1304,29 +1262,29 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // Starts a call's recording on buffers of its own: after the deferred calls' (if there are
   // kMaxDeferredCalls already, they run first, unless the call must share the submission with
   // the one recorded just before it: a scale detection at a translation peak).
-  absl::Status BeginCall(bool same_submission = false) {
+  Status BeginCall(bool same_submission = false) {
     if (!same_submission && deferred_calls_ >= kMaxDeferredCalls) {
       if (auto s = Flush(); !s.ok()) return s;
     }
     call_ = deferred_calls_;
     while (calls_.size() <= static_cast<std::size_t>(call_)) calls_.emplace_back();
-    return absl::OkStatus();
+    return OkStatus();
   }
   // Ends an update's call: deferred to the next submission, or submitted now.
-  absl::Status EndUpdateCall() {
+  Status EndUpdateCall() {
     if (!defer_updates_) return Submit();
     ++deferred_calls_;
     ++deferred_total_;
-    return absl::OkStatus();
+    return OkStatus();
   }
   // Runs the deferred updates, if any (Backend::Flush).
-  absl::Status Flush() override {
+  Status Flush() override {
     if (!broken_.ok()) return broken_;
-    if (deferred_calls_ == 0) return absl::OkStatus();
+    if (deferred_calls_ == 0) return OkStatus();
     return Submit();
   }
 
-  absl::StatusOr<int> AcquireSlot(ModelPool* pool) {
+  Result<int> AcquireSlot(ModelPool* pool) {
     if (pool->free_slots.empty()) {
       // Double the pool; the models' contents move to the new buffers, on the device.
       const int old_cap = pool->capacity;
@@ -1338,9 +1296,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       if (!den.ok()) return Fail(den.status());
       if (!labels.ok()) return Fail(labels.status());
       if (old_cap > 0) {
-        for (absl::Status s : {CopyDevice(pool->num, 0, *num, 0, pool->num.size()),
-                               CopyDevice(pool->den, 0, *den, 0, pool->den.size()),
-                               CopyDevice(pool->labels, 0, *labels, 0, pool->labels.size())}) {
+        for (Status s : {CopyDevice(pool->num, 0, *num, 0, pool->num.size()),
+                         CopyDevice(pool->den, 0, *den, 0, pool->den.size()),
+                         CopyDevice(pool->labels, 0, *labels, 0, pool->labels.size())}) {
           if (!s.ok()) return s;
         }
       }
@@ -1355,14 +1313,14 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     return slot;
   }
 
-  absl::Status CopySlot(const ModelPool& pool, int from, int to) {
-    if (from == to) return absl::OkStatus();
+  Status CopySlot(const ModelPool& pool, int from, int to) {
+    if (from == to) return OkStatus();
     for (const auto& [buffer, bytes] :
          {std::pair{&pool.num, pool.num_bytes()}, std::pair{&pool.den, pool.den_bytes()},
           std::pair{&pool.labels, pool.label_bytes()}}) {
       if (auto s = CopyDevice(*buffer, bytes * from, *buffer, bytes * to, bytes); !s.ok()) return s;
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   template <typename Model>
@@ -1433,7 +1391,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                                     static_cast<std::uint32_t>(region.gray.rows()));
   }
 
-  absl::Status UploadStaged() {
+  Status UploadStaged() {
     const std::vector<Upload> uploads = std::move(uploads_);
     uploads_.clear();
     if (auto s = Ensure(&Call().regions, sizeof(float) * staged_floats_); !s.ok()) return s;
@@ -1449,18 +1407,18 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       std::copy(histogram_data_.begin(), histogram_data_.end(),
                 Call().histograms.as<float>().data());
     }
-    return absl::OkStatus();
+    return OkStatus();
   }
 
   // Host side of translation requests: regions, sampling parameters, histogram bins and (for
   // detection) the histogram responses; then uploads the regions. Request i is on
   // frames[frame_of[i]]; a union's members share a frame.
-  absl::Status PrepareTranslation(const std::vector<const Frame*>& frames,
-                                  const std::vector<int>& frame_of,
-                                  const std::vector<const TranslationModel*>& models,
-                                  const std::vector<Window>& windows, bool want_histogram_response,
-                                  std::vector<TranslationSample>* samples,
-                                  std::vector<SharedUnion>* unions = nullptr) {
+  Status PrepareTranslation(const std::vector<const Frame*>& frames,
+                            const std::vector<int>& frame_of,
+                            const std::vector<const TranslationModel*>& models,
+                            const std::vector<Window>& windows, bool want_histogram_response,
+                            std::vector<TranslationSample>* samples,
+                            std::vector<SharedUnion>* unions = nullptr) {
     const ScopeTimer timer(&host_times_.prepare_ms);
     staged_floats_ = 0;
     uploads_.clear();
@@ -1548,9 +1506,9 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
                           &s.bins.bins, &s.bins.num_bins);
           const cpu::HistogramModelCpu& h = *model.histogram;
           if (h.trained() && h.num_bins() != s.bins.num_bins) {
-            return absl::InvalidArgumentError(absl::StrCat(
-                "translation model learned its histograms on ", ColourName(h.num_bins()),
-                " frames; this frame is ", ColourName(s.bins.num_bins)));
+            return InvalidArgumentError(Concat("translation model learned its histograms on ",
+                                               ColourName(h.num_bins()), " frames; this frame is ",
+                                               ColourName(s.bins.num_bins)));
           }
           if (want_histogram_response && h.trained()) {
             h.Respond(s.bins, &s.histogram_response);
@@ -1602,10 +1560,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // Records the sampling of `patches` patches of (cols + 2) x (rows + 2) cells of `cell` px (their
   // SampleParams in `params`) into `patch_buffer`, and their fHOG into `out` (times `window`
   // when given; real or as packed channel pairs), with `scratch` for fHOG's first stage.
-  absl::Status RecordSampleAndFhog(std::uint32_t rows, std::uint32_t cols, std::uint32_t cell,
-                                   std::uint32_t patches, const Buffer& params,
-                                   const Buffer& patch_buffer, const Buffer& scratch,
-                                   const Buffer* window, bool packed_pairs, const Buffer& out) {
+  Status RecordSampleAndFhog(std::uint32_t rows, std::uint32_t cols, std::uint32_t cell,
+                             std::uint32_t patches, const Buffer& params,
+                             const Buffer& patch_buffer, const Buffer& scratch,
+                             const Buffer* window, bool packed_pairs, const Buffer& out) {
     vulkan::SampleArgs sa;
     sa.out_width = (cols + 2) * cell;
     sa.out_height = (rows + 2) * cell;
@@ -1613,7 +1571,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     sa.regions = &Call().regions;
     sa.params = &params;
     sa.patches_out = &patch_buffer;
-    if (auto s = ToAbsl(features_->RecordSample(recorder_.get(), sa)); !s.ok()) return s;
+    if (auto s = features_->RecordSample(recorder_.get(), sa); !s.ok()) return s;
     vulkan::FhogArgs fa;
     fa.rows = rows;
     fa.cols = cols;
@@ -1624,7 +1582,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     fa.packed_pairs = packed_pairs;
     fa.out = &out;
     fa.scratch = &scratch;
-    return ToAbsl(features_->RecordFhog(recorder_.get(), fa));
+    return features_->RecordFhog(recorder_.get(), fa);
   }
 
   // Records sampling + fHOG (windowed, complex) + forward FFT of a translation group into
@@ -1633,10 +1591,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   // fHOG'd once (real, unwindowed) and its members cropped from it (crop_cells). The 32 real
   // channels go through the FFT as 16 complex images (ws.packed: channel pairs), whose spectra
   // unpack_pairs.comp separates into ws.features: half the forward transforms.
-  absl::Status RecordTranslationFeatures(const Group& group,
-                                         const std::vector<const TranslationModel*>& models,
-                                         const std::vector<TranslationSample>& samples,
-                                         const std::vector<SharedUnion>& unions, Workspace* ws) {
+  Status RecordTranslationFeatures(const Group& group,
+                                   const std::vector<const TranslationModel*>& models,
+                                   const std::vector<TranslationSample>& samples,
+                                   const std::vector<SharedUnion>& unions, Workspace* ws) {
     const TranslationSpec& spec = models[group.requests[0]]->spec;
     const std::uint32_t p = static_cast<std::uint32_t>(group.requests.size());
     const std::uint32_t rows = static_cast<std::uint32_t>(spec.cells.height);
@@ -1649,10 +1607,10 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     while (own > 0 && samples[group.requests[own - 1]].follows >= 0) --own;
     std::uint32_t alone = 0;
     while (alone < own && samples[group.requests[alone]].shared < 0) ++alone;
-    for (absl::Status s : {Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p,
-                                  vulkan::Residency::kDevice),
-                           Ensure(&ws->packed, sizeof(float) * kChannels * rows * cols * own,
-                                  vulkan::Residency::kDevice)}) {
+    for (Status s : {Ensure(&ws->features, sizeof(float) * 2 * kChannels * rows * cols * p,
+                            vulkan::Residency::kDevice),
+                     Ensure(&ws->packed, sizeof(float) * kChannels * rows * cols * own,
+                            vulkan::Residency::kDevice)}) {
       if (!s.ok()) return s;
     }
     if (alone > 0) {
@@ -1690,7 +1648,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       const SharedUnion& shared = unions[static_cast<size_t>(u)];
       const std::uint32_t urows = static_cast<std::uint32_t>(shared.cells.height);
       const std::uint32_t ucols = static_cast<std::uint32_t>(shared.cells.width);
-      for (absl::Status s :
+      for (Status s :
            {Ensure(&ub.sample_params, sizeof(vulkan::SampleParams)),
             Ensure(&ub.patch, sizeof(float) * (ucols + 2) * cell * (urows + 2) * cell,
                    vulkan::Residency::kDevice),
@@ -1727,18 +1685,17 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
       ca.params = &ub.crop_params;
       ca.window = &pools_[group.pool].window;
       ca.out = &ws->packed;
-      if (auto s = ToAbsl(features_->RecordCropCells(recorder_.get(), ca)); !s.ok()) return s;
+      if (auto s = features_->RecordCropCells(recorder_.get(), ca); !s.ok()) return s;
       j = end;
     }
     last_translation_samples_ += static_cast<int>(own);
     const std::uint32_t pairs = own * (kChannels / 2);
-    if (auto s = ToAbsl(fft_->Record2D(recorder_.get(), ws->packed, rows, cols, pairs,
-                                       /*inverse=*/false));
+    if (auto s = fft_->Record2D(recorder_.get(), ws->packed, rows, cols, pairs,
+                                /*inverse=*/false);
         !s.ok()) {
       return s;
     }
-    return ToAbsl(
-        fft_->RecordUnpackPairs(recorder_.get(), ws->packed, ws->features, rows, cols, pairs));
+    return fft_->RecordUnpackPairs(recorder_.get(), ws->packed, ws->features, rows, cols, pairs);
   }
 
   // Orders a translation group for recording: windows on their own first, then each union's
@@ -1779,8 +1736,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   }
 
   // Records correlation, inverse FFT and the peak reductions of a detection group.
-  absl::Status RecordDetect(const Group& group, const std::vector<const TranslationModel*>& models,
-                            const std::vector<TranslationSample>& samples, Workspace* ws) {
+  Status RecordDetect(const Group& group, const std::vector<const TranslationModel*>& models,
+                      const std::vector<TranslationSample>& samples, Workspace* ws) {
     const TranslationSpec& spec = models[group.requests[0]]->spec;
     ModelPool& pool = pools_[group.pool];
     const std::uint32_t p = static_cast<std::uint32_t>(group.requests.size());
@@ -1818,11 +1775,11 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     c.samples = &ws->features;
     c.patch_params = &ws->request_params;
     c.responses = &ws->responses;
-    if (auto s = ToAbsl(spectral_->RecordCorrelate(recorder_.get(), c)); !s.ok()) return s;
+    if (auto s = spectral_->RecordCorrelate(recorder_.get(), c); !s.ok()) return s;
     const std::uint32_t rows = static_cast<std::uint32_t>(spec.cells.height);
     const std::uint32_t cols = static_cast<std::uint32_t>(spec.cells.width);
-    if (auto s = ToAbsl(fft_->Record2D(recorder_.get(), ws->responses, rows, cols, p,
-                                       /*inverse=*/true));
+    if (auto s = fft_->Record2D(recorder_.get(), ws->responses, rows, cols, p,
+                                /*inverse=*/true);
         !s.ok()) {
       return s;
     }
@@ -1834,15 +1791,14 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     pa.histograms = any_histogram ? &Call().histograms : nullptr;
     pa.params = &ws->peak_params;
     pa.results = &ws->results;
-    return ToAbsl(response_->RecordPeak(recorder_.get(), pa));
+    return response_->RecordPeak(recorder_.get(), pa);
   }
 
   // Host side of scale requests: one region per request covering its S windows, S sampling
   // parameters each (request-major), uploaded. Request i is on frames[frame_of[i]].
-  absl::Status PrepareScale(const std::vector<const Frame*>& frames,
-                            const std::vector<int>& frame_of,
-                            const std::vector<const ScaleModel*>& models,
-                            const std::vector<ScaleWindowSet>& sets) {
+  Status PrepareScale(const std::vector<const Frame*>& frames, const std::vector<int>& frame_of,
+                      const std::vector<const ScaleModel*>& models,
+                      const std::vector<ScaleWindowSet>& sets) {
     const ScopeTimer timer(&host_times_.prepare_ms);
     staged_floats_ = 0;
     uploads_.clear();
@@ -1886,8 +1842,8 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // Records sampling + fHOG (real) + the scale transform of a scale group into ws.spectra
   // (R x d x S complex).
-  absl::Status RecordScaleFeatures(const Group& group, const std::vector<const ScaleModel*>& models,
-                                   const std::vector<ScaleFollow>* follows, Workspace* ws) {
+  Status RecordScaleFeatures(const Group& group, const std::vector<const ScaleModel*>& models,
+                             const std::vector<ScaleFollow>* follows, Workspace* ws) {
     const ScaleModel& first = *models[group.requests[0]];
     const ScaleSpec& spec = first.spec;
     const std::uint32_t s = static_cast<std::uint32_t>(spec.num_scales);
@@ -1900,7 +1856,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     const std::uint32_t out_h = (rows + 2) * cell;
     const std::uint32_t dim = static_cast<std::uint32_t>(first.dim);
     if (auto st = Ensure(&ws->sample_params, sizeof(vulkan::SampleParams) * p); !st.ok()) return st;
-    for (absl::Status st :
+    for (Status st :
          {Ensure(&ws->patches, sizeof(float) * out_w * out_h * p, vulkan::Residency::kDevice),
           Ensure(&ws->fhog_scratch, vulkan::FeatureKernels::ScratchBytes(rows, cols, cell, p),
                  vulkan::Residency::kDevice),
@@ -1957,7 +1913,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
         fa.request_buffer = &ws->follow_requests;
         fa.candidate_buffer = &ws->follow_candidates;
         fa.param_buffer = &ws->sample_params;
-        if (auto st = ToAbsl(response_->RecordScaleFollow(recorder_.get(), fa)); !st.ok()) {
+        if (auto st = response_->RecordScaleFollow(recorder_.get(), fa); !st.ok()) {
           return st;
         }
         j = end;
@@ -1976,7 +1932,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     ta.samples = &ws->features;
     ta.window = &scale_pools_[group.pool].window;
     ta.spectra = &ws->spectra;
-    return ToAbsl(response_->RecordScaleTransform(recorder_.get(), ta));
+    return response_->RecordScaleTransform(recorder_.get(), ta);
   }
 
   struct StagedRegion {
@@ -2026,7 +1982,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
   std::vector<vulkan::SampleParams> scale_params_;  // S per scale request, request-major
   std::vector<std::size_t> scale_param_offset_;     // first of each request's S
 
-  absl::Status broken_;
+  Status broken_;
   bool inject_loss_ = false;
   int submissions_ = 0;
   std::vector<vulkan::DispatchTiming> kept_timings_;  // TakeDispatchTimings
@@ -2046,7 +2002,7 @@ std::string VulkanUnhealthyReason() {
   return UnhealthyReason();
 }
 
-absl::StatusOr<std::unique_ptr<Backend>> CreateVulkanBackend(const VulkanBackendOptions& options) {
+Result<std::unique_ptr<Backend>> CreateVulkanBackend(const VulkanBackendOptions& options) {
   auto b = VulkanBackend::Create(options);
   if (!b.ok()) return b.status();
   return std::unique_ptr<Backend>(*std::move(b));

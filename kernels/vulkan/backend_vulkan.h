@@ -29,7 +29,6 @@
 #include <memory>
 #include <string>
 
-#include "absl/status/statusor.h"
 #include "kernels/backend.h"
 #include "kernels/vulkan/compute.h"
 
@@ -98,7 +97,7 @@ class VulkanBackendInfo {
 };
 
 // UNAVAILABLE when there is no Vulkan driver or device; INTERNAL when the device cannot set up.
-absl::StatusOr<std::unique_ptr<Backend>> CreateVulkanBackend(const VulkanBackendOptions& options);
+Result<std::unique_ptr<Backend>> CreateVulkanBackend(const VulkanBackendOptions& options);
 
 // Process-wide health of the Vulkan path: a backend that hits a device failure marks it, and
 // CreateBackend("auto") then chooses the CPU for new backends. Empty reason = healthy.

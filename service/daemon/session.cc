@@ -10,10 +10,11 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "kernels/absl_interop.h"
 #include "kernels/backend.h"
 #include "service/daemon/convert.h"
-#include "service/daemon/scheduling.h"
 #include "service/daemon/log.h"
+#include "service/daemon/scheduling.h"
 
 namespace wingman::daemon {
 namespace {
@@ -83,10 +84,10 @@ absl::StatusOr<std::unique_ptr<kernels::Backend>> CreateSessionBackend(const std
   bo.kind = kind;
   auto backend = kernels::CreateBackend(bo);
   if (!backend.ok()) {
-    return absl::Status(backend.status().code(),
+    return absl::Status(kernels::ToAbslCode(backend.status().code()),
                         absl::StrCat("backend: ", backend.status().message()));
   }
-  return backend;
+  return kernels::ToAbsl(std::move(backend));
 }
 
 absl::StatusOr<std::shared_ptr<Session>> Session::Create(SessionConfig config) {

@@ -172,7 +172,7 @@ int Run(const TrackCommandLine& cl) {
   backend_options.kind = cl.backend;
   backend_options.device_index = cl.device;
   backend_options.profile = cl.profile;
-  absl::StatusOr<std::unique_ptr<kernels::Backend>> backend =
+  kernels::Result<std::unique_ptr<kernels::Backend>> backend =
       kernels::CreateBackend(backend_options);
   if (!backend.ok()) return Fail(kExitFailure, backend.status().ToString());
   const std::shared_ptr<kernels::Backend> shared_backend(*std::move(backend));

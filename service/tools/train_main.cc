@@ -53,7 +53,7 @@ int Run(const TrainCommandLine& cl) {
 
   kernels::BackendOptions backend_options;
   backend_options.kind = "cpu";
-  absl::StatusOr<std::unique_ptr<kernels::Backend>> backend =
+  kernels::Result<std::unique_ptr<kernels::Backend>> backend =
       kernels::CreateBackend(backend_options);
   if (!backend.ok()) return Fail(kTrainExitFailure, backend.status().ToString());
 

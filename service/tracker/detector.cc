@@ -16,6 +16,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "kernels/absl_interop.h"
 #include "kernels/opencv_interop.h"
 #include "wingman/v1/detector.pb.h"
 
@@ -208,14 +209,15 @@ absl::StatusOr<std::unique_ptr<Detector>> Detector::Create(
   if (model == nullptr) return absl::InvalidArgumentError("no detector model");
   if (backend == nullptr) return absl::InvalidArgumentError("no backend for the detector");
   if (auto s = model->Validate(); !s.ok()) return s;
-  absl::StatusOr<kernels::ModelId> id = backend->CreateTranslationModel(model->Spec());
+  absl::StatusOr<kernels::ModelId> id =
+      kernels::ToAbsl(backend->CreateTranslationModel(model->Spec()));
   if (!id.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "detector model on backend ", std::string(backend->name()), ": ", id.status().message()));
   }
   if (auto s = backend->WriteTranslationFilter(*id, model->filter); !s.ok()) {
     (void)backend->ReleaseModel(*id);
-    return s;
+    return kernels::ToAbsl(s);
   }
   return std::unique_ptr<Detector>(new Detector(std::move(model), std::move(backend), *id));
 }
@@ -265,7 +267,7 @@ absl::Status Detector::Detect(const kernels::Frame& frame, absl::Span<const Dete
   reqs.reserve(windows.size());
   for (const DetectorWindow& w : windows) reqs.push_back(Request(w));
   std::vector<kernels::TranslationDetectResult> det;
-  if (auto s = backend_->DetectTranslation(frame, reqs, &det); !s.ok()) return s;
+  if (auto s = backend_->DetectTranslation(frame, reqs, &det); !s.ok()) return kernels::ToAbsl(s);
   out->clear();
   for (size_t i = 0; i < windows.size(); ++i) out->push_back(ToDetection(windows[i], det[i]));
   return absl::OkStatus();
@@ -437,7 +439,8 @@ absl::StatusOr<DetectorModel> TrainDetector(
 
   // Pass 2: the samples; the n-th with learning rate 1/n keeps the filter the mean of eq. 4
   // over all of them.
-  absl::StatusOr<kernels::ModelId> id = backend->CreateTranslationModel(model.Spec());
+  absl::StatusOr<kernels::ModelId> id =
+      kernels::ToAbsl(backend->CreateTranslationModel(model.Spec()));
   if (!id.ok()) return id.status();
   struct ReleaseModel {  // the training model goes with this function, whatever its exit
     kernels::Backend* backend;
@@ -458,7 +461,8 @@ absl::StatusOr<DetectorModel> TrainDetector(
       ++stats.samples;
       const kernels::TranslationUpdateRequest req{
           *id, {Center(t.box), model.WindowFor(box)}, 1.f / static_cast<float>(stats.samples)};
-      if (auto st = backend->UpdateTranslation(frame, {&req, 1}); !st.ok()) return st;
+      if (auto st = backend->UpdateTranslation(frame, {&req, 1}); !st.ok())
+        return kernels::ToAbsl(st);
     }
   }
   if (stats.samples == 0) {
@@ -466,7 +470,8 @@ absl::StatusOr<DetectorModel> TrainDetector(
                                                    absl::StrJoin(names, ", "), " has a side < ",
                                                    kMinSidePx, " px at its scale"));
   }
-  if (auto s = backend->ReadTranslationFilter(*id, &model.filter); !s.ok()) return s;
+  if (auto s = backend->ReadTranslationFilter(*id, &model.filter); !s.ok())
+    return kernels::ToAbsl(s);
   if (auto s = model.Validate(); !s.ok()) return s;
 
   // Pass 3, the self-check: PSR at every used box, and full-frame searches on a few frames.

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "kernels/absl_interop.h"
 #include "kernels/opencv_interop.h"
 #include "service/tracker/detector.h"
 #include "service/tracker/kalman.h"
@@ -102,7 +103,7 @@ class DsstTracker final : public Tracker {
     tspec.histogram_bins = options_.histogram_bins;
     tspec.target_cells = base_size_ * (resize / cs);
     auto tmodel = backend_->CreateTranslationModel(tspec);
-    if (!tmodel.ok()) return tmodel.status();
+    if (!tmodel.ok()) return kernels::ToAbsl(tmodel.status());
     translation_model_ = *tmodel;
 
     if (options_.num_scales > 1) {
@@ -119,7 +120,7 @@ class DsstTracker final : public Tracker {
       sspec.lambda = options_.scale_lambda;
       sspec.psr_exclusion = 3;
       auto smodel = backend_->CreateScaleModel(sspec);
-      if (!smodel.ok()) return smodel.status();
+      if (!smodel.ok()) return kernels::ToAbsl(smodel.status());
       scale_model_ = *smodel;
     }
 
@@ -130,19 +131,19 @@ class DsstTracker final : public Tracker {
     if (options_.long_term) {
       // H_rd starts from the first frame, then learns only on frames with PSR > T_d.
       auto rd = backend_->CreateTranslationModel(tspec);
-      if (!rd.ok()) return rd.status();
+      if (!rd.ok()) return kernels::ToAbsl(rd.status());
       redetector_model_ = *rd;
       treqs.push_back({redetector_model_, TranslationWindow(), 1.f});
       // The initial template of the memory: a filter of the first frame's sample, kept as is.
       auto init_template = backend_->CreateTranslationModel(tspec);
-      if (!init_template.ok()) return init_template.status();
+      if (!init_template.ok()) return kernels::ToAbsl(init_template.status());
       templates_.push_back({*init_template, 1.f});
       treqs.push_back({*init_template, TranslationWindow(), 1.f});
     }
-    if (auto s = backend_->UpdateTranslation(f, treqs); !s.ok()) return s;
+    if (auto s = backend_->UpdateTranslation(f, treqs); !s.ok()) return kernels::ToAbsl(s);
     if (scale_model_ >= 0) {
       const kernels::ScaleUpdateRequest sreq{scale_model_, center_, base_size_, 1.f};
-      if (auto s = backend_->UpdateScale(f, {&sreq, 1}); !s.ok()) return s;
+      if (auto s = backend_->UpdateScale(f, {&sreq, 1}); !s.ok()) return kernels::ToAbsl(s);
     }
     last_box_ = box;
     apce_mean_ = 0.0;
@@ -374,10 +375,10 @@ class DsstTracker final : public Tracker {
       const auto [lo, hi] = CenterBounds(f.image.size());
       const kernels::ScaleAtPeakRequest sreq{scale_model_, TargetSize(), lo, hi};
       if (auto s = backend_->DetectTranslationAndScale(f, reqs, sreq, &det, &scale_det); !s.ok()) {
-        return s;
+        return kernels::ToAbsl(s);
       }
     } else if (auto s = backend_->DetectTranslation(f, reqs, &det); !s.ok()) {
-      return s;
+      return kernels::ToAbsl(s);
     }
     size_t best = 0;
     for (size_t i = 1; i < det.size(); ++i) {
@@ -501,7 +502,7 @@ class DsstTracker final : public Tracker {
         new_template = *slot;
         if (new_template >= 0) ureqs.push_back({new_template, TranslationWindow(), 1.f});
       }
-      if (auto s = backend_->UpdateTranslation(f, ureqs); !s.ok()) return s;
+      if (auto s = backend_->UpdateTranslation(f, ureqs); !s.ok()) return kernels::ToAbsl(s);
       if (new_template >= 0) {
         templates_.push_back({new_template, result->ts});
         result->template_stored = true;
@@ -518,7 +519,7 @@ class DsstTracker final : public Tracker {
       if (scale_model_ >= 0 && scale_psr > options_.scale_update_psr) {
         const kernels::ScaleUpdateRequest su{scale_model_, center_, TargetSize(),
                                              options_.scale_learning_rate};
-        if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return s;
+        if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return kernels::ToAbsl(s);
       }
       sizes_.push_back(std::sqrt(size.area()));
       if (static_cast<int>(sizes_.size()) > options_.scr_history) sizes_.erase(sizes_.begin());
@@ -530,11 +531,11 @@ class DsstTracker final : public Tracker {
       const float k = options_.gated_learning_factor;
       const kernels::TranslationUpdateRequest u{translation_model_, TranslationWindow(),
                                                 options_.learning_rate * k, k};
-      if (auto s = backend_->UpdateTranslation(f, {&u, 1}); !s.ok()) return s;
+      if (auto s = backend_->UpdateTranslation(f, {&u, 1}); !s.ok()) return kernels::ToAbsl(s);
       if (scale_model_ >= 0 && scale_psr > options_.scale_update_psr) {
         const kernels::ScaleUpdateRequest su{scale_model_, center_, TargetSize(),
                                              options_.scale_learning_rate * k};
-        if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return s;
+        if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return kernels::ToAbsl(s);
       }
       result->model_updated = true;
     }
@@ -740,7 +741,7 @@ class DsstTracker final : public Tracker {
     result->blocks_searched = static_cast<int>(blocks.size());
 
     std::vector<kernels::TranslationDetectResult> det;
-    if (auto s = backend_->DetectTranslation(f, reqs, &det); !s.ok()) return s;
+    if (auto s = backend_->DetectTranslation(f, reqs, &det); !s.ok()) return kernels::ToAbsl(s);
     result->psr = det[0].psr;
     result->apce = det[0].apce;
 
@@ -829,7 +830,7 @@ class DsstTracker final : public Tracker {
         creqs.push_back({translation_model_, {c.center, window_base_ * candidate_scale(c)}, false});
       }
       std::vector<kernels::TranslationDetectResult> conf;
-      if (auto s = backend_->DetectTranslation(f, creqs, &conf); !s.ok()) return s;
+      if (auto s = backend_->DetectTranslation(f, creqs, &conf); !s.ok()) return kernels::ToAbsl(s);
       int accepted = -1;
       float best_margin = 0.f;
       for (const auto& c : conf) result->confirm_psr = std::max(result->confirm_psr, c.psr);
@@ -1035,13 +1036,13 @@ class DsstTracker final : public Tracker {
   absl::Status AcquireMovingTrack(const Frame& f, const motion::MovingTrack& t,
                                   std::optional<float> size_scale, TrackResult* result) {
     auto translation = backend_->CreateTranslationModel(tspec_);
-    if (!translation.ok()) return translation.status();
+    if (!translation.ok()) return kernels::ToAbsl(translation.status());
     ModelId scale = -1;
     if (scale_model_ >= 0) {
       auto s = backend_->CreateScaleModel(sspec_);
       if (!s.ok()) {
         (void)backend_->ReleaseModel(*translation);
-        return s.status();
+        return kernels::ToAbsl(s.status());
       }
       scale = *s;
     }
@@ -1067,17 +1068,18 @@ class DsstTracker final : public Tracker {
     const float rate = options_.motion_acquire_learning_rate;
     if (rate < 1.f) {
       if (auto s = backend_->CopyModel(acquired_from_->translation, translation_model_); !s.ok()) {
-        return s;
+        return kernels::ToAbsl(s);
       }
       if (scale_model_ >= 0) {
-        if (auto s = backend_->CopyModel(acquired_from_->scale, scale_model_); !s.ok()) return s;
+        if (auto s = backend_->CopyModel(acquired_from_->scale, scale_model_); !s.ok())
+          return kernels::ToAbsl(s);
       }
     }
     const kernels::TranslationUpdateRequest u{translation_model_, TranslationWindow(), rate};
-    if (auto s = backend_->UpdateTranslation(f, {&u, 1}); !s.ok()) return s;
+    if (auto s = backend_->UpdateTranslation(f, {&u, 1}); !s.ok()) return kernels::ToAbsl(s);
     if (scale_model_ >= 0) {
       const kernels::ScaleUpdateRequest su{scale_model_, center_, TargetSize(), rate};
-      if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return s;
+      if (auto s = backend_->UpdateScale(f, {&su, 1}); !s.ok()) return kernels::ToAbsl(s);
     }
     apce_mean_ = psr_mean_ = peak_mean_ = 0.0;
     peak_count_ = num_updates_ = 0;
@@ -1124,7 +1126,7 @@ class DsstTracker final : public Tracker {
       templates_.erase(templates_.begin() + 1);
       return slot;
     }
-    return backend_->CreateTranslationModel(tspec_);
+    return kernels::ToAbsl(backend_->CreateTranslationModel(tspec_));
   }
 
   cv::Point2f PredictedCenter() const {
@@ -1247,7 +1249,7 @@ absl::StatusOr<std::unique_ptr<Tracker>> Tracker::Create(const TrackerOptions& o
   if (auto s = options.Validate(); !s.ok()) return s;
   if (!backend) {
     auto b = kernels::CreateBackend({});
-    if (!b.ok()) return b.status();
+    if (!b.ok()) return kernels::ToAbsl(b.status());
     backend = std::move(*b);
   }
   return std::unique_ptr<Tracker>(new DsstTracker(options, std::move(backend)));

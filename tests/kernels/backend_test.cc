@@ -40,8 +40,8 @@ TEST(BackendFactoryTest, KindsAndErrors) {
   auto automatic = CreateBackend({"auto"});
   ASSERT_TRUE(automatic.ok());
   auto bad = CreateBackend({"quantum"});
-  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(bad.status().message().find("quantum"), absl::string_view::npos);
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("quantum"), std::string::npos);
 }
 
 TEST(BackendTest, ModelLifecycleErrors) {
@@ -52,25 +52,21 @@ TEST(BackendTest, ModelLifecycleErrors) {
   std::vector<TranslationDetectResult> out;
   const TranslationDetectRequest req{*id, {{64.f, 64.f}, {64.f, 64.f}}, false};
   EXPECT_EQ(b->DetectTranslation(frame, {&req, 1}, &out).code(),
-            absl::StatusCode::kFailedPrecondition);  // untrained
+            StatusCode::kFailedPrecondition);  // untrained
   const TranslationDetectRequest unknown{*id + 100, req.window, false};
-  EXPECT_EQ(b->DetectTranslation(frame, {&unknown, 1}, &out).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(b->DetectTranslation(frame, {&unknown, 1}, &out).code(), StatusCode::kNotFound);
   const TranslationUpdateRequest bad_window{*id, {{64.f, 64.f}, {0.f, 10.f}}, 1.f};
-  EXPECT_EQ(b->UpdateTranslation(frame, {&bad_window, 1}).code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(b->UpdateTranslation(frame, {&bad_window, 1}).code(), StatusCode::kInvalidArgument);
   const TranslationUpdateRequest nan_window{*id, {{NAN, 64.f}, {10.f, 10.f}}, 1.f};
-  EXPECT_EQ(b->UpdateTranslation(frame, {&nan_window, 1}).code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(b->UpdateTranslation(frame, {&nan_window, 1}).code(), StatusCode::kInvalidArgument);
   const Frame float_frame = FrameOf(cv::Mat(8, 8, CV_32FC1, cv::Scalar(0)), 2);
   const TranslationUpdateRequest ok_req{*id, req.window, 1.f};
-  EXPECT_EQ(b->UpdateTranslation(float_frame, {&ok_req, 1}).code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(b->UpdateTranslation(float_frame, {&ok_req, 1}).code(), StatusCode::kInvalidArgument);
   TranslationSpec not_smooth = Spec16();
   not_smooth.cells = {14, 16};  // 14 = 2 * 7
-  EXPECT_EQ(b->CreateTranslationModel(not_smooth).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(b->CreateTranslationModel(not_smooth).status().code(), StatusCode::kInvalidArgument);
   EXPECT_TRUE(b->ReleaseModel(*id).ok());
-  EXPECT_EQ(b->ReleaseModel(*id).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(b->ReleaseModel(*id).code(), StatusCode::kNotFound);
 }
 
 // Sub-cell accuracy: a model trained at the window centre, asked at a window moved by a
@@ -197,7 +193,7 @@ TEST(BackendTest, CopyModelGivesIdenticalResponses) {
   TranslationSpec other = Spec16();
   other.cells = {20, 20};
   const ModelId d = b->CreateTranslationModel(other).value();
-  EXPECT_EQ(b->CopyModel(a, d).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(b->CopyModel(a, d).code(), StatusCode::kInvalidArgument);
   // The copy is a snapshot: the source learning afterwards does not change it.
   const float copy_psr = out[1].psr;
   const Frame other_frame = FrameOf(Texture(200, 200, 6), 31);
@@ -258,24 +254,22 @@ TEST(BackendTest, FilterStateRoundTripsAndAveragesSamples) {
 
   const ModelId untrained = b->CreateTranslationModel(Spec16()).value();
   TranslationFilterState none;
-  EXPECT_EQ(b->ReadTranslationFilter(untrained, &none).code(),
-            absl::StatusCode::kFailedPrecondition);
-  EXPECT_EQ(b->ReadTranslationFilter(9999, &none).code(), absl::StatusCode::kNotFound);
-  EXPECT_EQ(b->WriteTranslationFilter(9999, state).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(b->ReadTranslationFilter(untrained, &none).code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(b->ReadTranslationFilter(9999, &none).code(), StatusCode::kNotFound);
+  EXPECT_EQ(b->WriteTranslationFilter(9999, state).code(), StatusCode::kNotFound);
   TranslationSpec other = Spec16();
   other.cells = {20, 20};
   EXPECT_EQ(b->WriteTranslationFilter(b->CreateTranslationModel(other).value(), state).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   TranslationSpec with_histogram = Spec16();
   with_histogram.histogram_weight = 0.3f;
   with_histogram.target_cells = {6.f, 6.f};
   EXPECT_EQ(
       b->WriteTranslationFilter(b->CreateTranslationModel(with_histogram).value(), state).code(),
-      absl::StatusCode::kInvalidArgument);
+      StatusCode::kInvalidArgument);
   TranslationFilterState short_state = state;
   short_state.numerators.pop_back();
-  EXPECT_EQ(b->WriteTranslationFilter(untrained, short_state).code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(b->WriteTranslationFilter(untrained, short_state).code(), StatusCode::kInvalidArgument);
 }
 
 // The scale filter recovers a known rescale: trained on a target of size s, asked with a
@@ -343,9 +337,9 @@ TEST(ScaleAtPeakTest, CenterAndReachByHand) {
   }
   // The request checks.
   EXPECT_TRUE(CheckScaleAtPeak(reqs, free).ok());
-  EXPECT_EQ(CheckScaleAtPeak({}, free).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(CheckScaleAtPeak({}, free).code(), StatusCode::kInvalidArgument);
   const ScaleAtPeakRequest reversed{7, {10.f, 10.f}, {5.f, 0.f}, {4.f, 10.f}};
-  EXPECT_EQ(CheckScaleAtPeak(reqs, reversed).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(CheckScaleAtPeak(reqs, reversed).code(), StatusCode::kInvalidArgument);
 }
 
 // The default DetectTranslationAndScale (the CPU's) is the two calls: translation, then scale at
@@ -380,10 +374,10 @@ TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
   EXPECT_EQ(scale.response, two[0].response);
   EXPECT_EQ(scale.scale_factor, two[0].scale_factor);
   EXPECT_EQ(b->DetectTranslationAndScale(g, {}, q, &det, &scale).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   const ScaleAtPeakRequest unknown{*s + 100, {70.f, 50.f}, {0.f, 0.f}, {320.f, 240.f}};
   EXPECT_EQ(b->DetectTranslationAndScale(g, reqs, unknown, &det, &scale).code(),
-            absl::StatusCode::kNotFound);
+            StatusCode::kNotFound);
   // Over several frames: each frame as its own call; a bad frame fails alone, with no results.
   const std::vector<TranslationAndScaleRequests> batch{
       {g, reqs, q}, {g, reqs, unknown}, {h, reqs, q}};
@@ -396,7 +390,7 @@ TEST(ScaleAtPeakTest, DefaultIsTheTwoCalls) {
     EXPECT_EQ(out[i].translation[0].shift_px, det[0].shift_px);
     EXPECT_EQ(out[i].scale.response, scale.response);
   }
-  EXPECT_EQ(out[1].status.code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(out[1].status.code(), StatusCode::kNotFound);
   EXPECT_TRUE(out[1].translation.empty());
 }
 
@@ -405,10 +399,10 @@ TEST(BackendTest, ScaleSpecValidation) {
   ScaleSpec spec;
   spec.patch_px = {16, 16};
   spec.num_scales = 32;  // even
-  EXPECT_EQ(b->CreateScaleModel(spec).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(b->CreateScaleModel(spec).status().code(), StatusCode::kInvalidArgument);
   spec.num_scales = 33;
   spec.patch_px = {18, 16};  // not a multiple of the cell
-  EXPECT_EQ(b->CreateScaleModel(spec).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(b->CreateScaleModel(spec).status().code(), StatusCode::kInvalidArgument);
 }
 
 }  // namespace

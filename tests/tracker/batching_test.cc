@@ -95,7 +95,7 @@ class BackendGroupTrackingTest : public ::testing::TestWithParam<std::string> {
     o.profile = profile;
     auto b = kernels::CreateBackend(o);
     if (!b.ok()) {
-      EXPECT_TRUE(absl::IsUnavailable(b.status())) << b.status();
+      EXPECT_TRUE(b.status().code() == kernels::StatusCode::kUnavailable) << b.status();
       return nullptr;
     }
     return *std::move(b);
@@ -216,22 +216,23 @@ TEST(BackendGroupTest, MembersSeeOnlyTheirOwnModels) {
   // b cannot use, copy, read or release a's model.
   std::vector<kernels::TranslationDetectResult> out;
   const kernels::TranslationDetectRequest req{*ma, window, false};
-  absl::Status s = b->DetectTranslation(frame, {&req, 1}, &out);
-  EXPECT_EQ(s.code(), absl::StatusCode::kNotFound) << s;
+  kernels::Status s = b->DetectTranslation(frame, {&req, 1}, &out);
+  EXPECT_EQ(s.code(), kernels::StatusCode::kNotFound) << s;
   EXPECT_NE(s.message().find(std::to_string(*ma)), std::string::npos) << s;
-  EXPECT_EQ(b->UpdateTranslation(frame, {{*ma, window, 1.f}}).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(b->UpdateTranslation(frame, {{*ma, window, 1.f}}).code(),
+            kernels::StatusCode::kNotFound);
   kernels::TranslationFilterState state;
-  EXPECT_EQ(b->ReadTranslationFilter(*ma, &state).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(b->ReadTranslationFilter(*ma, &state).code(), kernels::StatusCode::kNotFound);
   auto mb = b->CreateTranslationModel(Spec());
   ASSERT_TRUE(mb.ok());
-  EXPECT_EQ(b->CopyModel(*ma, *mb).code(), absl::StatusCode::kNotFound);
-  EXPECT_EQ(b->ReleaseModel(*ma).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(b->CopyModel(*ma, *mb).code(), kernels::StatusCode::kNotFound);
+  EXPECT_EQ(b->ReleaseModel(*ma).code(), kernels::StatusCode::kNotFound);
   // Members going away release their models; the others' stay.
   b.reset();
   EXPECT_TRUE(a->DetectTranslation(frame, {&req, 1}, &out).ok());
   ASSERT_EQ(out.size(), 1u);
   EXPECT_TRUE(a->ReleaseModel(*ma).ok());
-  EXPECT_EQ(a->ReleaseModel(*ma).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(a->ReleaseModel(*ma).code(), kernels::StatusCode::kNotFound);
 }
 
 TEST(BackendGroupTest, ABadRequestFailsOnlyItsMember) {
@@ -254,7 +255,7 @@ TEST(BackendGroupTest, ABadRequestFailsOnlyItsMember) {
   const kernels::Frame next =
       kernels::FrameOf(cv::Mat(240, 320, CV_8UC1, cv::Scalar(95)), kernels::NewFrameId());
   Barrier barrier(2);
-  absl::Status good_status, bad_status;
+  kernels::Status good_status, bad_status;
   std::thread t1([&] {
     barrier.Wait();
     good_status = good->UpdateTranslation(next, {{*mg, window, 0.5f}});
@@ -269,7 +270,7 @@ TEST(BackendGroupTest, ABadRequestFailsOnlyItsMember) {
   t1.join();
   t2.join();
   EXPECT_TRUE(good_status.ok()) << good_status;
-  EXPECT_EQ(bad_status.code(), absl::StatusCode::kInvalidArgument) << bad_status;
+  EXPECT_EQ(bad_status.code(), kernels::StatusCode::kInvalidArgument) << bad_status;
   EXPECT_EQ(group->stats().max_frames, 2);
   // The good member's model learned: it detects.
   std::vector<kernels::TranslationDetectResult> out;

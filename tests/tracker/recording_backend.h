@@ -19,44 +19,46 @@ class RecordingBackend final : public kernels::Backend {
 
   std::string_view name() const override { return inner_->name(); }
   int preferred_windows_per_call() const override { return inner_->preferred_windows_per_call(); }
-  absl::StatusOr<kernels::ModelId> CreateTranslationModel(
+  kernels::Result<kernels::ModelId> CreateTranslationModel(
       const kernels::TranslationSpec& spec) override {
     return inner_->CreateTranslationModel(spec);
   }
-  absl::StatusOr<kernels::ModelId> CreateScaleModel(const kernels::ScaleSpec& spec) override {
+  kernels::Result<kernels::ModelId> CreateScaleModel(const kernels::ScaleSpec& spec) override {
     return inner_->CreateScaleModel(spec);
   }
-  absl::Status ReleaseModel(kernels::ModelId model) override { return inner_->ReleaseModel(model); }
-  absl::Status CopyModel(kernels::ModelId from, kernels::ModelId to) override {
+  kernels::Status ReleaseModel(kernels::ModelId model) override {
+    return inner_->ReleaseModel(model);
+  }
+  kernels::Status CopyModel(kernels::ModelId from, kernels::ModelId to) override {
     return inner_->CopyModel(from, to);
   }
-  absl::Status ReadTranslationFilter(kernels::ModelId model,
-                                     kernels::TranslationFilterState* state) override {
+  kernels::Status ReadTranslationFilter(kernels::ModelId model,
+                                        kernels::TranslationFilterState* state) override {
     return inner_->ReadTranslationFilter(model, state);
   }
-  absl::Status WriteTranslationFilter(kernels::ModelId model,
-                                      const kernels::TranslationFilterState& state) override {
+  kernels::Status WriteTranslationFilter(kernels::ModelId model,
+                                         const kernels::TranslationFilterState& state) override {
     return inner_->WriteTranslationFilter(model, state);
   }
-  absl::Status DetectTranslation(const kernels::Frame& frame,
-                                 absl::Span<const kernels::TranslationDetectRequest> requests,
-                                 std::vector<kernels::TranslationDetectResult>* out) override {
+  kernels::Status DetectTranslation(const kernels::Frame& frame,
+                                    kernels::Span<const kernels::TranslationDetectRequest> requests,
+                                    std::vector<kernels::TranslationDetectResult>* out) override {
     detect_batches.push_back(static_cast<int>(requests.size()));
     return inner_->DetectTranslation(frame, requests, out);
   }
-  absl::Status UpdateTranslation(
+  kernels::Status UpdateTranslation(
       const kernels::Frame& frame,
-      absl::Span<const kernels::TranslationUpdateRequest> requests) override {
+      kernels::Span<const kernels::TranslationUpdateRequest> requests) override {
     translation_updates += static_cast<int>(requests.size());
     return inner_->UpdateTranslation(frame, requests);
   }
-  absl::Status DetectScale(const kernels::Frame& frame,
-                           absl::Span<const kernels::ScaleDetectRequest> requests,
-                           std::vector<kernels::ScaleDetectResult>* out) override {
+  kernels::Status DetectScale(const kernels::Frame& frame,
+                              kernels::Span<const kernels::ScaleDetectRequest> requests,
+                              std::vector<kernels::ScaleDetectResult>* out) override {
     return inner_->DetectScale(frame, requests, out);
   }
-  absl::Status UpdateScale(const kernels::Frame& frame,
-                           absl::Span<const kernels::ScaleUpdateRequest> requests) override {
+  kernels::Status UpdateScale(const kernels::Frame& frame,
+                              kernels::Span<const kernels::ScaleUpdateRequest> requests) override {
     scale_updates += static_cast<int>(requests.size());
     return inner_->UpdateScale(frame, requests);
   }

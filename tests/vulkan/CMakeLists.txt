@@ -75,6 +75,16 @@ add_test(NAME vulkan_layer_links_only_vulkan
                  ${sanitizer_runtimes} -P ${CMAKE_CURRENT_SOURCE_DIR}/vulkan_layer_ldd.cmake)
 set_tests_properties(vulkan_layer_links_only_vulkan PROPERTIES TIMEOUT 60)
 
+# The kernel benchmark needs nothing beyond the Vulkan loader either: the kernels library (backend
+# interface, CPU backend, Vulkan backend) has no OpenCV, abseil or gRPC, so the binary runs on a
+# GPU machine where only a Vulkan driver is installed.
+if(TARGET wingman-kernel-bench)
+  add_test(NAME kernel_bench_links_only_vulkan
+           COMMAND ${CMAKE_COMMAND} -DBINARY=$<TARGET_FILE:wingman-kernel-bench>
+                   ${sanitizer_runtimes} -P ${CMAKE_CURRENT_SOURCE_DIR}/vulkan_layer_ldd.cmake)
+  set_tests_properties(kernel_bench_links_only_vulkan PROPERTIES TIMEOUT 60)
+endif()
+
 # The kernel benchmark runs end to end (one small size, short budget) and writes its CSV.
 if(TARGET wingman-kernel-bench)
   add_test(NAME kernel_bench_smoke

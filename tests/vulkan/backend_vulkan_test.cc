@@ -60,7 +60,8 @@ class VulkanBackendTest : public ::testing::Test {
     VulkanBackendOptions options;
     options.validation = true;
     auto vk = CreateVulkanBackend(options);
-    if (absl::IsUnavailable(vk.status())) GTEST_SKIP() << "no Vulkan device: " << vk.status();
+    if (vk.status().code() == StatusCode::kUnavailable)
+      GTEST_SKIP() << "no Vulkan device: " << vk.status();
     ASSERT_TRUE(vk.ok()) << vk.status();
     vulkan_ = *std::move(vk);
     info_ = AsVulkanBackend(vulkan_.get());
@@ -156,7 +157,7 @@ TEST_F(VulkanBackendTest, TranslationMatchesCpuOnEveryFrameType) {
       const TranslationDetectRequest req{mc, w0, true};
       const TranslationDetectRequest reqv{mv, w0, true};
       ASSERT_TRUE(cpu_->DetectTranslation(f1, {&req, 1}, &rc).ok());
-      const absl::Status s = vulkan_->DetectTranslation(f1, {&reqv, 1}, &rv);
+      const Status s = vulkan_->DetectTranslation(f1, {&reqv, 1}, &rv);
       ASSERT_TRUE(s.ok()) << what << ": " << s;
       ExpectSameDetection(rc[0], rv[0], what);
       EXPECT_GT(rc[0].shift_cells.x, 0.5f) << what;  // the target moved right: a real signal
@@ -467,16 +468,16 @@ TEST_F(VulkanBackendTest, ScaleAtTheTranslationPeakIsOneSubmission) {
   EXPECT_EQ(e.response, two[0].response);
   // Errors name the problem; nothing is left half done.
   EXPECT_EQ(vulkan_->DetectTranslationAndScale(f1, {}, q, &t, &e).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   const ScaleAtPeakRequest reversed{sv, target, {10.f, 10.f}, {5.f, 50.f}};
-  const absl::Status bad = vulkan_->DetectTranslationAndScale(f1, mixed, reversed, &t, &e);
-  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  const Status bad = vulkan_->DetectTranslationAndScale(f1, mixed, reversed, &t, &e);
+  EXPECT_EQ(bad.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(std::string(bad.message()).find("center bounds"), std::string::npos) << bad;
   const ScaleAtPeakRequest unknown{9999, target, {-1e4f, -1e4f}, {1e4f, 1e4f}};
   EXPECT_EQ(vulkan_->DetectTranslationAndScale(f1, mixed, unknown, &t, &e).code(),
-            absl::StatusCode::kNotFound);
+            StatusCode::kNotFound);
   EXPECT_EQ(cpu_->DetectTranslationAndScale(f1, {}, q, &t, &e).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
 }
 
 // The same over several frames (cameras sharing the backend, kernels/batching.h): one submission
@@ -537,7 +538,7 @@ TEST_F(VulkanBackendTest, ScaleAtPeakOverSeveralFramesIsOneSubmission) {
   EXPECT_EQ(info_->submission_count(), before + 1);
   ASSERT_EQ(out.size(), 5u);
   for (int bad : {2, 3}) {
-    EXPECT_EQ(out[bad].status.code(), absl::StatusCode::kNotFound) << out[bad].status;
+    EXPECT_EQ(out[bad].status.code(), StatusCode::kNotFound) << out[bad].status;
     EXPECT_TRUE(out[bad].translation.empty());
   }
   const auto expect_own_call = [&](const TranslationAndScaleResults& r, const Camera& c,
@@ -711,7 +712,7 @@ TEST_F(VulkanBackendTest, SharedFeatureBlocksMatchCpuInAMixedBatch) {
     }
     std::vector<TranslationDetectResult> rc, rv;
     ASSERT_TRUE(cpu_->DetectTranslation(f0, rq_c, &rc).ok());
-    const absl::Status sv = vulkan_->DetectTranslation(f0, rq_v, &rv);
+    const Status sv = vulkan_->DetectTranslation(f0, rq_v, &rv);
     ASSERT_TRUE(sv.ok()) << sv;
     ASSERT_EQ(rv.size(), order.size());
     for (size_t i = 0; i < order.size(); ++i) {
@@ -821,9 +822,9 @@ TEST_F(VulkanBackendTest, ManyModelsOfSeveralSizesInOneCall) {
   ASSERT_TRUE(vulkan_->DetectTranslation(f0, {&rq, 1}, &rcopy).ok());
   ExpectSameDetection(rv[1], rcopy[0], "copy");
   EXPECT_TRUE(vulkan_->ReleaseModel(*copy).ok());
-  EXPECT_EQ(vulkan_->ReleaseModel(*copy).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(vulkan_->ReleaseModel(*copy).code(), StatusCode::kNotFound);
   EXPECT_EQ(vulkan_->CopyModel(ids[0].second, ids[1].second).code(),
-            absl::StatusCode::kInvalidArgument);  // different sizes
+            StatusCode::kInvalidArgument);  // different sizes
 }
 
 TEST_F(VulkanBackendTest, ScaleMatchesCpu) {
@@ -894,14 +895,14 @@ TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
   for (int c = 0; c < 3; ++c) {
     tu_v[c] = {translation[c].second, windows[c], 1.f};
     su_v[c] = {scale[c].second, windows[c].center, {48.f, 40.f}, 1.f};
-    absl::Status s = cpu_->UpdateTranslation(frames[c], {{translation[c].first, windows[c], 1.f}});
+    Status s = cpu_->UpdateTranslation(frames[c], {{translation[c].first, windows[c], 1.f}});
     ASSERT_TRUE(s.ok()) << s;
     s = cpu_->UpdateScale(frames[c], {{scale[c].first, windows[c].center, {48.f, 40.f}, 1.f}});
     ASSERT_TRUE(s.ok()) << s;
     tu.push_back({frames[c], {&tu_v[c], 1}});
     su.push_back({frames[c], {&su_v[c], 1}});
   }
-  std::vector<absl::Status> status;
+  std::vector<Status> status;
   // The updates are deferred (VulkanBackendOptions::defer_updates): one call each, recorded, no
   // submission of their own; they run in the detection's submission below.
   int before = info_->submission_count();
@@ -910,9 +911,9 @@ TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
   EXPECT_EQ(info_->submission_count(), before);
   EXPECT_EQ(info_->deferred_call_count(), deferred_before + 1);
   ASSERT_EQ(status.size(), 3u);
-  for (const absl::Status& s : status) ASSERT_TRUE(s.ok()) << s;
+  for (const Status& s : status) ASSERT_TRUE(s.ok()) << s;
   vulkan_->UpdateScaleFrames(su, &status);
-  for (const absl::Status& s : status) ASSERT_TRUE(s.ok()) << s;
+  for (const Status& s : status) ASSERT_TRUE(s.ok()) << s;
   EXPECT_EQ(info_->submission_count(), before);
   EXPECT_EQ(info_->deferred_call_count(), deferred_before + 2);
 
@@ -941,7 +942,7 @@ TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
   vulkan_->DetectTranslationFrames(dt, &results);
   EXPECT_EQ(info_->submission_count(), before + 1);
   ASSERT_EQ(results.size(), 3u);
-  EXPECT_EQ(results[1].status.code(), absl::StatusCode::kNotFound) << results[1].status;
+  EXPECT_EQ(results[1].status.code(), StatusCode::kNotFound) << results[1].status;
   EXPECT_NE(results[1].status.message().find("9999"), std::string::npos);
   for (int c : {0, 2}) {
     ASSERT_TRUE(results[c].status.ok()) << results[c].status;
@@ -974,7 +975,7 @@ TEST_F(VulkanBackendTest, SeveralFramesInOneSubmissionMatchTheCpu) {
     vulkan_->DetectTranslationFrames(mixed, &results);
     ASSERT_EQ(results.size(), 2u);
     EXPECT_TRUE(results[0].status.ok()) << results[0].status;
-    EXPECT_EQ(results[1].status.code(), absl::StatusCode::kInvalidArgument) << results[1].status;
+    EXPECT_EQ(results[1].status.code(), StatusCode::kInvalidArgument) << results[1].status;
     EXPECT_NE(results[1].status.message().find("colour"), std::string::npos);
   }
 
@@ -1050,10 +1051,9 @@ TEST_F(VulkanBackendTest, FilterStateMovesBetweenBackends) {
   }
   const ModelId untrained = vulkan_->CreateTranslationModel(spec).value();
   EXPECT_EQ(vulkan_->ReadTranslationFilter(untrained, &back).code(),
-            absl::StatusCode::kFailedPrecondition);
+            StatusCode::kFailedPrecondition);
   state.numerators.pop_back();
-  EXPECT_EQ(vulkan_->WriteTranslationFilter(untrained, state).code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(vulkan_->WriteTranslationFilter(untrained, state).code(), StatusCode::kInvalidArgument);
 }
 
 TEST_F(VulkanBackendTest, BadRequestsAreClearErrors) {
@@ -1063,19 +1063,19 @@ TEST_F(VulkanBackendTest, BadRequestsAreClearErrors) {
   std::vector<TranslationDetectResult> r;
   const TranslationDetectRequest untrained{*m, {{100.f, 100.f}, {80.f, 80.f}}, false};
   EXPECT_EQ(vulkan_->DetectTranslation(f, {&untrained, 1}, &r).code(),
-            absl::StatusCode::kFailedPrecondition);
+            StatusCode::kFailedPrecondition);
   const TranslationDetectRequest unknown{999, {{100.f, 100.f}, {80.f, 80.f}}, false};
-  EXPECT_EQ(vulkan_->DetectTranslation(f, {&unknown, 1}, &r).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(vulkan_->DetectTranslation(f, {&unknown, 1}, &r).code(), StatusCode::kNotFound);
   EXPECT_EQ(vulkan_->UpdateTranslation(f, {{*m, {{1.f, 1.f}, {0.f, 5.f}}, 1.f}}).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   EXPECT_EQ(vulkan_->UpdateTranslation(f, {{*m, {{1.f, 1.f}, {50.f, 50.f}}, 1.5f}}).code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   EXPECT_EQ(
       vulkan_->UpdateTranslation(FrameOf(cv::Mat(), 0), {{*m, {{1.f, 1.f}, {50.f, 50.f}}, 1.f}})
           .code(),
-      absl::StatusCode::kInvalidArgument);
+      StatusCode::kInvalidArgument);
   EXPECT_EQ(vulkan_->CreateTranslationModel(Spec({7, 32}, 0.f)).status().code(),
-            absl::StatusCode::kInvalidArgument);
+            StatusCode::kInvalidArgument);
   // The backend still works after the errors.
   EXPECT_TRUE(vulkan_->UpdateTranslation(f, {{*m, {{100.f, 100.f}, {80.f, 80.f}}, 1.f}}).ok());
   EXPECT_TRUE(vulkan_->DetectTranslation(f, {&untrained, 1}, &r).ok());
@@ -1093,13 +1093,13 @@ TEST_F(VulkanBackendTest, DeviceFailureEndsTheBackendAndAutoFallsBack) {
   info_->InjectDeviceLossForTesting();
   // The update is deferred: accepted, then the device fails under the call it runs with.
   ASSERT_TRUE(vulkan_->UpdateTranslation(f, {&u, 1}).ok());
-  const absl::Status lost = vulkan_->DetectTranslation(f, {&d, 1}, &r);
-  EXPECT_EQ(lost.code(), absl::StatusCode::kUnavailable) << lost;
+  const Status lost = vulkan_->DetectTranslation(f, {&d, 1}, &r);
+  EXPECT_EQ(lost.code(), StatusCode::kUnavailable) << lost;
   EXPECT_NE(std::string(lost.message()).find("DEVICE_LOST"), std::string::npos) << lost;
   // Every later call reports the same failure instead of touching the device.
-  EXPECT_EQ(vulkan_->UpdateTranslation(f, {&u, 1}).code(), absl::StatusCode::kUnavailable);
-  EXPECT_EQ(vulkan_->Flush().code(), absl::StatusCode::kUnavailable);
-  EXPECT_EQ(vulkan_->DetectTranslation(f, {&d, 1}, &r).code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(vulkan_->UpdateTranslation(f, {&u, 1}).code(), StatusCode::kUnavailable);
+  EXPECT_EQ(vulkan_->Flush().code(), StatusCode::kUnavailable);
+  EXPECT_EQ(vulkan_->DetectTranslation(f, {&d, 1}, &r).code(), StatusCode::kUnavailable);
   EXPECT_FALSE(VulkanUnhealthyReason().empty());
   // New work under "auto" goes to the CPU; "vulkan" can still be asked for explicitly.
   auto fallback = CreateBackend({"auto"});
@@ -1109,7 +1109,7 @@ TEST_F(VulkanBackendTest, DeviceFailureEndsTheBackendAndAutoFallsBack) {
 
 TEST(CreateBackendTest, KindsOnThisMachine) {
   auto vk = CreateBackend({"vulkan"});
-  if (absl::IsUnavailable(vk.status())) GTEST_SKIP() << vk.status();
+  if (vk.status().code() == StatusCode::kUnavailable) GTEST_SKIP() << vk.status();
   ASSERT_TRUE(vk.ok()) << vk.status();
   EXPECT_EQ((*vk)->name(), "vulkan");
   auto cpu = CreateBackend({"cpu"});
@@ -1119,7 +1119,7 @@ TEST(CreateBackendTest, KindsOnThisMachine) {
   auto automatic = CreateBackend({"auto"});
   ASSERT_TRUE(automatic.ok());
   EXPECT_EQ((*automatic)->name(), AsVulkanBackend(vk->get())->is_cpu_device() ? "cpu" : "vulkan");
-  EXPECT_EQ(CreateBackend({"cuda"}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(CreateBackend({"cuda"}).status().code(), StatusCode::kInvalidArgument);
 }
 
 // ------------------------------------------------------------------ whole-tracker parity

@@ -33,7 +33,7 @@ TEST(VulkanNoDeviceTest, BackendChoiceFallsBackToCpu) {
   }
   auto vk = CreateBackend({"vulkan"});
   ASSERT_FALSE(vk.ok());
-  EXPECT_EQ(vk.status().code(), absl::StatusCode::kUnavailable) << vk.status();
+  EXPECT_EQ(vk.status().code(), StatusCode::kUnavailable) << vk.status();
   EXPECT_NE(std::string(vk.status().message()).find("vulkan"), std::string::npos) << vk.status();
   auto automatic = CreateBackend({"auto"});
   ASSERT_TRUE(automatic.ok()) << automatic.status();

@@ -228,7 +228,8 @@ TEST(VulkanStagingBackendTest, ModelsAreEqualWithAndWithoutStaging) {
     options.validation = true;
     options.force_staging = staged == 1;
     auto b = CreateVulkanBackend(options);
-    if (absl::IsUnavailable(b.status())) GTEST_SKIP() << "no Vulkan device: " << b.status();
+    if (b.status().code() == StatusCode::kUnavailable)
+      GTEST_SKIP() << "no Vulkan device: " << b.status();
     ASSERT_TRUE(b.ok()) << b.status();
     backends[staged] = *std::move(b);
   }

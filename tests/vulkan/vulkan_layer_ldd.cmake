@@ -1,6 +1,7 @@
-# ctest vulkan_layer_links_only_vulkan: the shared libraries BINARY loads (ldd, transitively) are
-# only the Vulkan loader and the C/C++ runtime; anything else (abseil, OpenCV, TBB, protobuf,
-# gRPC, ...) fails. BINARY is vulkan_layer_selfcheck, which links the Vulkan compute layer alone.
+# ctest vulkan_layer_links_only_vulkan and kernel_bench_links_only_vulkan: the shared libraries
+# BINARY loads (ldd, transitively) are only the Vulkan loader and the C/C++ runtime; anything
+# else (abseil, OpenCV, TBB, protobuf, gRPC, ...) fails. BINARY is vulkan_layer_selfcheck (the
+# Vulkan compute layer alone) or wingman-kernel-bench (the whole kernels library).
 # ALLOW: more library names, a regular expression (the sanitizer runtimes in the asan preset).
 set(allowed "linux-vdso|ld-linux[-_a-z0-9]*|libc|libm|libgcc_s|libstdc\\+\\+|libvulkan")
 if(ALLOW)
