@@ -12,9 +12,9 @@
 #include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
-#include <unsupported/Eigen/FFT>
 #include <vector>
 
+#include "bench/eigen_fft2d.h"
 #include "kernels/backend.h"
 #include "kernels/cpu/fft_cpu.h"
 #include "kernels/cpu/fhog_cpu.h"
@@ -183,22 +183,9 @@ BENCHMARK(BM_FftOpenCv)->Arg(32)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecon
 void BM_FftEigen(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const std::vector<cv::Mat> planes = FftPlanes(n);
-  Eigen::FFT<float> fft;
-  std::vector<std::complex<float>> line(n), out(n), image(n * n);
+  bench::EigenFft2d fft(n, n);
   for (auto _ : state) {
-    for (const cv::Mat& p : planes) {
-      for (int y = 0; y < n; ++y) {
-        for (int x = 0; x < n; ++x) line[x] = p.at<float>(y, x);
-        fft.fwd(out, line);
-        std::copy(out.begin(), out.end(), image.begin() + y * n);
-      }
-      for (int x = 0; x < n; ++x) {
-        for (int y = 0; y < n; ++y) line[y] = image[y * n + x];
-        fft.fwd(out, line);
-        for (int y = 0; y < n; ++y) image[y * n + x] = out[y];
-      }
-    }
-    benchmark::DoNotOptimize(image.data());
+    for (const cv::Mat& p : planes) benchmark::DoNotOptimize(fft.Forward(p.ptr<float>()).data());
   }
 }
 BENCHMARK(BM_FftEigen)->Arg(32)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);

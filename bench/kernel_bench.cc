@@ -48,6 +48,7 @@
 #include <utility>
 #include <vector>
 
+#include "bench/eigen_fft2d.h"
 #include "kernels/backend.h"
 #include "kernels/cpu/backend_cpu.h"
 #include "kernels/cpu/fft_cpu.h"
@@ -153,32 +154,29 @@ TextureFrame RandomFrame(kernels::Size size, std::uint64_t seed) {
   for (int i = -kRadius; i <= kRadius; ++i) {
     taps[i + kRadius] = static_cast<float>(std::exp(-0.5 * i * i / (kSigma * kSigma)) / sum);
   }
-  // Separable: along the rows into `tmp`, then down the columns back into `noise`.
+  // Separable: along the rows into `tmp`, then down the columns back into `noise`. `step` is the
+  // distance of neighbours along the pass (floats), `n` their count.
+  const auto blur = [&](const std::vector<float>& in, std::vector<float>* out, bool rows) {
+    const int n = rows ? w : h;
+    const std::size_t step = rows ? 3 : static_cast<std::size_t>(w) * 3;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const int at = rows ? x : y;
+        for (int c = 0; c < 3; ++c) {
+          const std::size_t here = (static_cast<std::size_t>(y) * w + x) * 3 + c;
+          const float* base = in.data() + here - at * step;  // this line's first value
+          float acc = 0.f;
+          for (int i = -kRadius; i <= kRadius; ++i) {
+            acc += taps[i + kRadius] * base[std::clamp(at + i, 0, n - 1) * step];
+          }
+          (*out)[here] = acc;
+        }
+      }
+    }
+  };
   std::vector<float> tmp(noise.size());
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      for (int c = 0; c < 3; ++c) {
-        float acc = 0.f;
-        for (int i = -kRadius; i <= kRadius; ++i) {
-          const int xx = std::clamp(x + i, 0, w - 1);
-          acc += taps[i + kRadius] * noise[(static_cast<std::size_t>(y) * w + xx) * 3 + c];
-        }
-        tmp[(static_cast<std::size_t>(y) * w + x) * 3 + c] = acc;
-      }
-    }
-  }
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      for (int c = 0; c < 3; ++c) {
-        float acc = 0.f;
-        for (int i = -kRadius; i <= kRadius; ++i) {
-          const int yy = std::clamp(y + i, 0, h - 1);
-          acc += taps[i + kRadius] * tmp[(static_cast<std::size_t>(yy) * w + x) * 3 + c];
-        }
-        noise[(static_cast<std::size_t>(y) * w + x) * 3 + c] = acc;
-      }
-    }
-  }
+  blur(noise, &tmp, true);
+  blur(tmp, &noise, false);
   const auto [lo, hi] = std::minmax_element(noise.begin(), noise.end());
   const float scale = *hi > *lo ? 255.f / (*hi - *lo) : 0.f, offset = *lo;
   TextureFrame out;
@@ -336,23 +334,10 @@ class Bench {
             return true;
           }, budget));
       // The alternative: Eigen's FFT (kissfft, MPL-2.0), rows then columns.
-      Eigen::FFT<float> eigen_fft;
-      std::vector<std::complex<float>> line(size), out_line(size), image(n);
+      EigenFft2d eigen_fft(size, size);
       Add("cpu-eigen", "fft", size, batch, Time([&] {
             for (int i = 0; i < batch; ++i) {
-              for (int c = 0; c < channels; ++c) {
-                const float* src = planes[c].data();
-                for (int y = 0; y < size; ++y) {
-                  for (int x = 0; x < size; ++x) line[x] = src[y * size + x];
-                  eigen_fft.fwd(out_line, line);
-                  std::copy(out_line.begin(), out_line.end(), image.begin() + y * size);
-                }
-                for (int x = 0; x < size; ++x) {
-                  for (int y = 0; y < size; ++y) line[y] = image[y * size + x];
-                  eigen_fft.fwd(out_line, line);
-                  for (int y = 0; y < size; ++y) image[y * size + x] = out_line[y];
-                }
-              }
+              for (int c = 0; c < channels; ++c) eigen_fft.Forward(planes[c].data());
             }
             return true;
           }, budget));

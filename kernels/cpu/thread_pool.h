@@ -38,7 +38,7 @@ class ThreadPool {
   int size() const { return static_cast<int>(workers_.size()) + 1; }
 
   // Runs task(i) for every i in [0, tasks), each once, and returns when all have run. Tasks must
-  // write only to their own items.
+  // write only to their own items and must not throw.
   void Run(int tasks, const std::function<void(int)>& task);
 
   // The index of the thread running the current task in [0, size()): 0 on a job's calling
