@@ -9,3 +9,7 @@ wingman_test(kernels_histogram_test SOURCES histogram_test.cc LIBS wingman_kerne
 wingman_test(kernels_window_groups_test SOURCES window_groups_test.cc LIBS wingman_kernels ${OpenCV_LIBS})
 wingman_test(kernels_thread_pool_test SOURCES thread_pool_test.cc LIBS wingman_kernels)
 wingman_test(kernels_types_test SOURCES types_test.cc LIBS wingman_kernels ${OpenCV_LIBS})
+add_test(NAME kernels_include_only_own
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/kernels_includes.cmake)
+set_tests_properties(kernels_include_only_own PROPERTIES TIMEOUT 60)
