@@ -263,7 +263,7 @@ class CpuBackend final : public Backend {
         } else if (auto it = kept.find(i); it != kept.end()) {
           from = &it->second;
         } else {
-          prepare(i, !across, &scratch);
+          prepare(i, parallel_ && !across, &scratch);  // one request: the pool inside its steps
         }
         status[i] = DetectOne(*models[i], requests[i], *from, &(*out)[i]);
       }

@@ -74,6 +74,7 @@ void ThreadPool::Run(int tasks, const std::function<void(int)>& task) {
     pending_.store(tasks);
     generation_.fetch_add(1);
   }
+  jobs_published_.fetch_add(1);
   cv_.notify_all();
   const int saved = current_thread;
   current_thread = 0;

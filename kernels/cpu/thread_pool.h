@@ -41,6 +41,10 @@ class ThreadPool {
   // write only to their own items and must not throw.
   void Run(int tasks, const std::function<void(int)>& task);
 
+  // Jobs handed to the workers so far (not those run inline): how a test tells whether a step
+  // used the pool.
+  std::uint64_t jobs_published() const { return jobs_published_.load(); }
+
   // The index of the thread running the current task in [0, size()): 0 on a job's calling
   // thread (and on any thread outside the pool), k >= 1 on worker k.
   static int CurrentThread();
@@ -63,6 +67,7 @@ class ThreadPool {
   std::atomic<int> next_{0};          // the next task to take
   std::atomic<int> pending_{0};       // tasks not yet finished
   std::atomic<int> busy_workers_{0};  // workers inside Drain for the current job
+  std::atomic<std::uint64_t> jobs_published_{0};
 };
 
 }  // namespace wingman::kernels::cpu

@@ -1,13 +1,15 @@
 // The CPU backend's contract: model lifecycle and errors, batching, sub-cell translation and
 // scale recovery on rendered frames.
 #include "kernels/backend.h"
-#include "tests/kernels/texture.h"
-
-#include <cmath>
 
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "kernels/cpu/thread_pool.h"
+#include "tests/kernels/texture.h"
 
 namespace wingman::kernels {
 namespace {
@@ -42,6 +44,39 @@ TEST(BackendFactoryTest, KindsAndErrors) {
   auto bad = CreateBackend({"quantum"});
   EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
   EXPECT_NE(bad.status().message().find("quantum"), std::string::npos);
+}
+
+// BackendOptions::threads = 1 keeps every step on the calling thread: one window and a batch,
+// translation and scale, hand nothing to the worker pool; the default uses it.
+TEST(BackendTest, OneThreadNeverUsesThePool) {
+  if (cpu::ThreadPool::Shared().size() < 2) GTEST_SKIP() << "one hardware thread: no pool";
+  for (int threads : {1, 0}) {
+    SCOPED_TRACE(::testing::Message() << "threads " << threads);
+    auto b = std::move(CreateBackend({"cpu", threads}).value());
+    const Frame frame = FrameOf(Texture(640, 480, 3), 70 + threads);
+    TranslationSpec spec = Spec16();
+    spec.cells = {40, 40};  // fHOG in bands, 16 channel pairs: work the pool would take
+    const ModelId t = b->CreateTranslationModel(spec).value();
+    ScaleSpec sspec;
+    sspec.patch_px = {32, 24};
+    const ModelId sc = b->CreateScaleModel(sspec).value();
+    const std::uint64_t before = cpu::ThreadPool::Shared().jobs_published();
+    const Window w{{320.f, 240.f}, {160.f, 160.f}};
+    ASSERT_TRUE(b->UpdateTranslation(frame, {{t, w, 1.f}}).ok());
+    ASSERT_TRUE(b->UpdateScale(frame, {{sc, w.center, {64.f, 48.f}, 1.f}}).ok());
+    std::vector<TranslationDetectResult> out;
+    ASSERT_TRUE(b->DetectTranslation(frame, {{t, w, false}}, &out).ok());
+    const TranslationDetectRequest two[] = {{t, w, false}, {t, {{300.f, 250.f}, w.size}, false}};
+    ASSERT_TRUE(b->DetectTranslation(frame, two, &out).ok());
+    std::vector<ScaleDetectResult> scale_out;
+    ASSERT_TRUE(b->DetectScale(frame, {{sc, w.center, {64.f, 48.f}}}, &scale_out).ok());
+    const std::uint64_t jobs = cpu::ThreadPool::Shared().jobs_published() - before;
+    if (threads == 1) {
+      EXPECT_EQ(jobs, 0u);
+    } else {
+      EXPECT_GT(jobs, 0u);
+    }
+  }
 }
 
 TEST(BackendTest, ModelLifecycleErrors) {
