@@ -2,7 +2,7 @@
 // multichannel spectral correlation of SPEC eq. 7 (correlate.comp) and the filter update of
 // eqs. 4 and 6 (update.comp). Spectra are full complex N-point spectra stored as interleaved
 // (re, im) floats, channel-major per patch/model, exactly like the CPU reference
-// (kernels/cpu/spectral_cpu.h) stores one CV_32FC2 map per channel.
+// (kernels/cpu/spectral_cpu.h) stores one ComplexPlane per channel.
 #ifndef WINGMAN_KERNELS_VULKAN_SPECTRAL_VULKAN_H_
 #define WINGMAN_KERNELS_VULKAN_SPECTRAL_VULKAN_H_
 
