@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <string>
+#include <thread>
 
 #if defined(__linux__)
 #include <pthread.h>
@@ -19,10 +20,17 @@ thread_local bool inside_job = false;  // this thread runs a task of a pool job
 // and a sleeping thread takes tens of microseconds to wake (measured, README "CPU backend").
 constexpr std::chrono::microseconds kSpin{1000};
 
-inline void Pause() {
+// One wait of a spin: the first checks pause the core briefly, the later ones yield it, so that a
+// waiting thread gives way to any runnable one (a Vulkan driver's threads on a CPU device, other
+// sessions' tracking) instead of holding its core for the whole spin.
+inline void SpinWait(int round) {
+  if (round < 16) {
 #if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
+    for (int i = 0; i < 16; ++i) __builtin_ia32_pause();
 #endif
+  } else {
+    std::this_thread::yield();
+  }
 }
 
 }  // namespace
@@ -83,7 +91,9 @@ void ThreadPool::Run(int tasks, const std::function<void(int)>& task) {
   // Every task has been taken; wait until the workers have finished theirs and left the job.
   const auto finished = [&] { return pending_.load() == 0 && busy_workers_.load() == 0; };
   const auto spin_end = std::chrono::steady_clock::now() + kSpin;
-  while (!finished() && std::chrono::steady_clock::now() < spin_end) Pause();
+  for (int round = 0; !finished() && std::chrono::steady_clock::now() < spin_end; ++round) {
+    SpinWait(round);
+  }
   std::unique_lock<std::mutex> lock(mutex_);
   done_cv_.wait(lock, finished);
   task_ = nullptr;
@@ -101,9 +111,10 @@ void ThreadPool::WorkerLoop(int index) {
   for (;;) {
     // Spin briefly for the next job, then sleep until one is published.
     const auto spin_end = std::chrono::steady_clock::now() + kSpin;
-    while (generation_.load(std::memory_order_acquire) == seen &&
-           std::chrono::steady_clock::now() < spin_end) {
-      Pause();
+    for (int round = 0; generation_.load(std::memory_order_acquire) == seen &&
+                        std::chrono::steady_clock::now() < spin_end;
+         ++round) {
+      SpinWait(round);
     }
     std::unique_lock<std::mutex> lock(mutex_);
     cv_.wait(lock, [&] { return generation_.load() != seen; });

@@ -5,8 +5,8 @@
 // A job runs its tasks on the pool's workers and on the calling thread. The pool takes one job at
 // a time: a job started while another runs (another thread's backend), or from inside a task
 // (nested parallelism), runs its tasks on its own calling thread instead, in order. Workers wait
-// for the next job spinning for a millisecond, then sleep; the caller waits for the workers the
-// same way.
+// for the next job spinning for a millisecond (yielding the core after a few pauses), then sleep;
+// the caller waits for the workers the same way.
 //
 // The workers are started by the first Shared() call and inherit that thread's scheduling (nice
 // value, policy): a daemon that changes its own policy starts the pool before it does
