@@ -489,8 +489,10 @@ class CpuBackend final : public Backend {
     // own rows).
     sample_rows_.Create(s, filter.feature_dim());
     cpu::ParallelFor(s, parallel_, [&](int begin, int end) {
-      Plane patch;
-      FeatureMap features;
+      // Each thread's own buffers, kept across chunks and calls (a step hands out several
+      // chunks per thread): no allocation on the per-frame path.
+      thread_local Plane patch;
+      thread_local FeatureMap features;
       for (int n = begin; n < end; ++n) {
         const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
         const Window w{center, {base_size.width * f, base_size.height * f}};
