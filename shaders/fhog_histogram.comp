@@ -1,8 +1,8 @@
 #version 450
 // fHOG stage 2 of 3 (Felzenszwalb et al., PAMI 2010, voc-release5; the device side of
 // kernels/cpu/fhog_cpu.h ComputeFhog, step 2): the 18-bin orientation histogram and the gradient
-// energy of every cell of every patch, border ring included, from the pixels' magnitudes and
-// bins of fhog_gradient.comp. Each pixel votes m into the 2x2 cells around its position
+// energy of every cell of every patch, border ring included, from the pixels' orientation votes
+// of fhog_gradient.comp. Each pixel votes its two magnitudes into the 2x2 cells around its position
 // ((x + 0.5) / cell - 0.5, (y + 0.5) / cell - 0.5), bilinearly; votes falling outside the grid
 // are dropped.
 //
@@ -15,7 +15,7 @@
 // Energy = sum over the 9 unsigned bins of (h[o] + h[o + 9])^2.
 //
 // Scratch: histograms P x hb x wb x 18 floats, then energies P x hb x wb floats (written here),
-// then the gradients P x H x W x 2 floats (read). One invocation per cell: x = cell column,
+// then the votes P x H x W x 3 floats (read). One invocation per cell: x = cell column,
 // y = cell row, z = patch.
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
@@ -30,14 +30,19 @@ layout(push_constant) uniform PushConstants {
   float inv_cell;  // 1 / cell_size, rounded to float on the host like the CPU's
   float u[9];      // cos(o * pi / 9), from the host (the CPU's table)
   float v[9];      // sin(o * pi / 9)
+  float half_over_sin;  // (stage 1's)
 } pc;
 
-// Gradient magnitude and orientation bin of pixel (x, y), 1 <= x < width-1, 1 <= y < height-1
-// (stage 1's).
-void PixelVote(uint base, int width, int x, int y, out float m, out int bo) {
-  const uint i = base + 2u * (uint(y) * uint(width) + uint(x));
-  m = scratch[i];
-  bo = int(scratch[i + 1u]);
+// The two orientation votes of pixel (x, y), 1 <= x < width-1, 1 <= y < height-1 (stage 1's):
+// magnitudes m1 into bin b1, m2 into b2.
+void PixelVotes(uint base, int width, int x, int y, out float m1, out float m2, out int b1,
+                out int b2) {
+  const uint i = base + 3u * (uint(y) * uint(width) + uint(x));
+  m1 = scratch[i];
+  m2 = scratch[i + 1u];
+  const int bins = int(scratch[i + 2u]);
+  b1 = bins / 18;
+  b2 = bins - 18 * b1;
 }
 
 // The left (top) cell of pixel column (row) x's bilinear pair, computed like the CPU's.
@@ -54,8 +59,8 @@ void main() {
   const int cs = int(pc.cell_size);
   const int width = int(pc.wb) * cs;
   const int height = int(pc.hb) * cs;
-  // Stage 1's pairs of this patch (the gradients start after the histograms and energies).
-  const uint base = pc.patches * pc.hb * pc.wb * 19u + 2u * p * uint(width) * uint(height);
+  // Stage 1's votes of this patch (they start after the histograms and energies).
+  const uint base = pc.patches * pc.hb * pc.wb * 19u + 3u * p * uint(width) * uint(height);
 
   precise float h[18];
   for (int o = 0; o < 18; ++o) h[o] = 0.0;
@@ -84,15 +89,17 @@ void main() {
       precise float xp = (float(x) + 0.5) * pc.inv_cell - 0.5;
       const float fxp = floor(xp);
       const int ixp = int(fxp);
-      float m;
-      int bo;
-      PixelVote(base, width, x, y, m, bo);
-      if (m == 0.0) continue;
+      float m1, m2;
+      int b1, b2;
+      PixelVotes(base, width, x, y, m1, m2, b1, b2);
+      if (m1 == 0.0 && m2 == 0.0) continue;
       precise float vx0 = xp - fxp;
       precise float vx1 = 1.0 - vx0;
       const float wx = ixp == icx ? vx1 : vx0;  // this cell is the left or the right one
-      precise float vote = wx * wy * m;
-      h[bo] += vote;
+      precise float vote1 = wx * wy * m1;
+      precise float vote2 = wx * wy * m2;
+      h[b1] += vote1;
+      h[b2] += vote2;
     }
   }
 

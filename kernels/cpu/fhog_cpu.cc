@@ -15,10 +15,12 @@ constexpr float kTruncation = 0.2f;       // voc-release5: min(h / norm, 0.2)
 constexpr float kTextureWeight = 0.2357f; // voc-release5: 1 / sqrt(18)
 constexpr float kEps = 1e-4f;
 
-// Unit vectors of the 9 orientation bin centers, angle o * 20 degrees.
+// Unit vectors of the 9 orientation bin centers, angle o * 20 degrees, and the constant of the
+// orientation interpolation (OrientationVotes).
 struct OrientationTable {
   float u[kOrientations];
   float v[kOrientations];
+  float half_over_sin = OrientationHalfOverSin();
   OrientationTable() {
     for (int o = 0; o < kOrientations; ++o) {
       const double a = o * M_PI / kOrientations;
@@ -79,7 +81,7 @@ void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out) {
     const int iyp = static_cast<int>(std::floor(yp));
     const float vy0 = yp - iyp;
     const float vy1 = 1.f - vy0;
-    // Snap every pixel to one of 18 signed orientations: the unsigned bin o whose axis has the
+    // Every pixel's nearest of the 18 signed orientations: the unsigned bin o whose axis has the
     // largest |dot product| with the gradient, then o + 9 when the gradient points the other
     // way. Bin-major loops over the row keep this branch-free and vectorizable.
     for (int x = 1; x < patch.cols - 1; ++x) {
@@ -109,18 +111,25 @@ void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out) {
         }
       }
     }
+    // Each pixel votes into its nearest signed orientation and the next nearest one, the
+    // magnitude shared between the two (fhog_cpu.h); then bilinearly into the 2x2 cells.
     for (int x = 1; x < patch.cols - 1; ++x) {
       if (mag[x] == 0.f) continue;
-      const int bo = best_o[x] + kOrientations * negative[x];
+      const OrientationVotes ov =
+          VoteOrientations(kTable.u[best_o[x]], kTable.v[best_o[x]], kTable.half_over_sin, gx[x],
+                           gy[x], mag[x], best_o[x], negative[x] != 0);
       const float vx0 = weight_x[x];
       const float vx1 = 1.f - vx0;
-      const float m = mag[x];
       float* top = bin(iyp, cell_x[x]);
       float* bottom = top + static_cast<size_t>(hw) * 18;
-      top[bo] += vx1 * vy1 * m;
-      top[18 + bo] += vx0 * vy1 * m;
-      bottom[bo] += vx1 * vy0 * m;
-      bottom[18 + bo] += vx0 * vy0 * m;
+      top[ov.first] += vx1 * vy1 * ov.first_magnitude;
+      top[18 + ov.first] += vx0 * vy1 * ov.first_magnitude;
+      bottom[ov.first] += vx1 * vy0 * ov.first_magnitude;
+      bottom[18 + ov.first] += vx0 * vy0 * ov.first_magnitude;
+      top[ov.second] += vx1 * vy1 * ov.second_magnitude;
+      top[18 + ov.second] += vx0 * vy1 * ov.second_magnitude;
+      bottom[ov.second] += vx1 * vy0 * ov.second_magnitude;
+      bottom[18 + ov.second] += vx0 * vy0 * ov.second_magnitude;
     }
   }
   // The normalization reads the histograms in place (cells 0..hb-1 of the padded grid).

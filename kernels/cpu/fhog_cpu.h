@@ -8,6 +8,7 @@
 #ifndef WINGMAN_KERNELS_CPU_FHOG_CPU_H_
 #define WINGMAN_KERNELS_CPU_FHOG_CPU_H_
 
+#include <cmath>
 #include <vector>
 
 #include "kernels/types.h"
@@ -24,12 +25,51 @@ struct FeatureMap {
   const float* channel(int c) const { return data.data() + static_cast<size_t>(c) * rows * cols; }
 };
 
+// A pixel's orientation votes. voc-release5 snaps each pixel to its nearest of the 18 signed
+// orientations; we also give part of the magnitude to the next nearest one, as Dalal and Triggs'
+// HOG (and gradientHist of Dollar's toolbox with softBin >= 0) interpolate between orientation
+// bins. With delta the angle from the nearest bin's axis to the gradient (|delta| <= 10 deg), the
+// next bin gets w = 0.5 sin|delta| / sin(10 deg) of the magnitude (within 0.001 of the linear
+// weight |delta| / 20 deg) and the nearest 1 - w, so the votes are continuous in the gradient:
+// a gradient on the boundary between two bins gives each half, from either side. Without it a
+// change of 1e-6 in a pixel can move its whole magnitude to another bin, and a tracker built on
+// the features amplifies that: two runs from starting boxes 1e-5 px apart were 0.5 px apart
+// three frames later (otb_jogging1), and the CPU and Vulkan backends, whose FFTs round
+// differently, tracked apart. With the interpolation they stay within 1e-4 px.
+//
+// u, v: the unit axis of unsigned bin o (cos, sin of o * 20 deg) that has the largest
+// |u gx + v gy|; negative: that dot product is negative (signed bin o + 9); m > 0: the gradient's
+// magnitude; half_over_sin: OrientationHalfOverSin(). The device's fhog_gradient.comp does the
+// same float operations in the same order.
+inline float OrientationHalfOverSin() { return static_cast<float>(0.5 / std::sin(M_PI / 18)); }
+struct OrientationVotes {
+  int first = 0;   // signed bin, 0-17
+  int second = 0;  // the neighbouring signed bin on the gradient's side
+  float first_magnitude = 0.f;
+  float second_magnitude = 0.f;
+};
+inline OrientationVotes VoteOrientations(float u, float v, float half_over_sin, float gx, float gy,
+                                         float m, int o, bool negative) {
+  OrientationVotes votes;
+  votes.first = negative ? o + 9 : o;
+  // m sin(delta): the cross product of the bin's (signed) axis with the gradient.
+  const float axis_cross = u * gy - v * gx;
+  const float cross = negative ? -axis_cross : axis_cross;
+  const float ratio = (cross < 0.f ? -cross : cross) / m;
+  const float w = ratio * half_over_sin < 0.5f ? ratio * half_over_sin : 0.5f;
+  votes.second = cross > 0.f ? (votes.first + 1) % 18 : (votes.first + 17) % 18;
+  votes.second_magnitude = w * m;
+  votes.first_magnitude = (1.f - w) * m;
+  return votes;
+}
+
 // Computes fHOG + intensity of `patch` (gray values in [0, 255]).
 // The patch must be (rows + 2) * cell_size by (cols + 2) * cell_size pixels: the outer ring of
 // cells provides the normalization neighbourhood and is dropped, as in voc-release5, so the
 // output grid is rows x cols cells, aligned with the patch's inner (rows*cell) x (cols*cell) px.
-// Channels 0-17: signed orientations (bin o covers angle o * 20 deg), 18-26: unsigned, 27-30:
-// texture, 31: mean intensity / 255 - 0.5.
+// Channels 0-17: signed orientations (bin o is centred on angle o * 20 deg; votes interpolated
+// between neighbouring bins, VoteOrientations), 18-26: unsigned, 27-30: texture, 31: mean
+// intensity / 255 - 0.5.
 void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out);
 
 // The same features, computed in horizontal bands on the worker pool. Each band works on a

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <string>
 
+#include "kernels/cpu/fhog_cpu.h"
+
 namespace wingman::kernels::vulkan {
 namespace {
 
@@ -32,8 +34,9 @@ struct HistogramPush {
   float inv_cell;
   float u[kOrientations];
   float v[kOrientations];
+  float half_over_sin;
 };
-static_assert(sizeof(HistogramPush) == 92);
+static_assert(sizeof(HistogramPush) == 96);
 struct CropPush {
   std::uint32_t rows, cols, members, first;
 };
@@ -115,10 +118,10 @@ Result<std::unique_ptr<FeatureKernels>> FeatureKernels::Create(const VulkanConte
 std::size_t FeatureKernels::ScratchBytes(std::uint32_t rows, std::uint32_t cols,
                                          std::uint32_t cell_size, std::uint32_t patches) {
   // Per cell of the histogram grid (border ring included): 18 bins and one energy; then per
-  // pixel of the patch, its gradient magnitude and orientation bin.
+  // pixel of the patch, its two orientation votes (fhog_gradient.comp).
   const std::size_t cells = static_cast<std::size_t>(patches) * (std::size_t{rows} + 2) *
                             (std::size_t{cols} + 2);
-  return (cells * (kBins + 1) + 2 * cells * cell_size * cell_size) * sizeof(float);
+  return (cells * (kBins + 1) + 3 * cells * cell_size * cell_size) * sizeof(float);
 }
 
 Status FeatureKernels::RecordSample(Recorder* recorder, const SampleArgs& a) const {
@@ -196,6 +199,7 @@ Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
     hist.u[o] = static_cast<float>(std::cos(angle));
     hist.v[o] = static_cast<float>(std::sin(angle));
   }
+  hist.half_over_sin = cpu::OrientationHalfOverSin();
   const int cell = static_cast<int>(a.cell_size);
   const FeaturesPush features{a.rows,
                               a.cols,

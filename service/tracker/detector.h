@@ -46,8 +46,10 @@ namespace wingman {
 inline constexpr char kDetectorFormat[] = "wingman.detector";
 // The file format version this build writes and reads.
 inline constexpr int kDetectorModelVersion = 1;
-// The features this build computes (kernels/backend.h): 31 fHOG channels + intensity.
-inline constexpr char kDetectorFeatures[] = "fhog31+intensity";
+// The features this build computes (kernels/backend.h): 31 fHOG channels + intensity, each
+// pixel's orientation vote shared between its two nearest orientations (kernels/cpu/fhog_cpu.h).
+// Models of earlier builds, "fhog31+intensity" (one orientation per pixel), are refused.
+inline constexpr char kDetectorFeatures[] = "fhog31s+intensity";
 
 // What went into a detector and how well it detects its own training frames.
 struct DetectorTrainingStats {

@@ -110,7 +110,7 @@ struct TrackerOptions {
   // is weak: it sits on an occluder or the background; TS does not separate these from a
   // deforming target on the dev set, so it is not part of this rule). 0 disables.
   int uncertain_lost_frames = 5;
-  float weak_psr = 7.5f;
+  float weak_psr = 8.0f;
   // Motion model (Kalman, state [x, y, w, h, vx, vy]): Q = q I, R = r I. While the target is
   // lost the local search follows the prediction, whose velocity is multiplied by
   // loss_velocity_decay each frame (1 keeps it constant).

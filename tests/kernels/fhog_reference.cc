@@ -1,10 +1,14 @@
 // A direct, unoptimized transcription of voc-release5's features.cc (Felzenszwalb et al.,
-// PAMI 2010): per pixel the best of 18 orientations by dot product, bilinear voting into cells,
-// block normalization with truncation at 0.2. The test holds the optimized ComputeFhog to it.
+// PAMI 2010): bilinear voting into cells, block normalization with truncation at 0.2. The one
+// departure, as in ComputeFhog: each pixel's vote is shared between its two nearest of the 18
+// orientations (kernels/cpu/fhog_cpu.h VoteOrientations). Here that is computed from the
+// gradient's angle (atan2, in double) rather than from dot and cross products with the bins'
+// axes. The test holds the optimized ComputeFhog to it.
 #include "tests/kernels/fhog_reference.h"
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "kernels/backend.h"
 
@@ -19,25 +23,11 @@ constexpr float kTruncation = 0.2f;       // voc-release5: min(h / norm, 0.2)
 constexpr float kTextureWeight = 0.2357f; // voc-release5: 1 / sqrt(18)
 constexpr float kEps = 1e-4f;
 
-// Unit vectors of the 9 orientation bin centers, angle o * 20 degrees.
-struct OrientationTable {
-  float u[kOrientations];
-  float v[kOrientations];
-  OrientationTable() {
-    for (int o = 0; o < kOrientations; ++o) {
-      const double a = o * M_PI / kOrientations;
-      u[o] = static_cast<float>(std::cos(a));
-      v[o] = static_cast<float>(std::sin(a));
-    }
-  }
-};
-
 }  // namespace
 
 void ReferenceFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
   CV_Assert(patch.type() == CV_32FC1 && cell_size >= 1);
   CV_Assert(patch.rows % cell_size == 0 && patch.cols % cell_size == 0);
-  static const OrientationTable kTable;
 
   const int hb = patch.rows / cell_size;  // histogram grid incl. the border ring
   const int wb = patch.cols / cell_size;
@@ -62,27 +52,30 @@ void ReferenceFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
       const float dy = next[x] - prev[x];
       const float mag = std::sqrt(dx * dx + dy * dy);
       if (mag == 0.f) continue;
-      // Snap to one of 18 signed orientations.
-      float best_dot = 0.f;
-      int best_o = 0;
-      for (int o = 0; o < kOrientations; ++o) {
-        const float dot = kTable.u[o] * dx + kTable.v[o] * dy;
-        if (dot > best_dot) {
-          best_dot = dot;
-          best_o = o;
-        } else if (-dot > best_dot) {
-          best_dot = -dot;
-          best_o = o + kOrientations;
-        }
-      }
+      // The nearest of the 18 signed orientations (bin b centred on b * 20 deg), the angle
+      // delta from it, and the next nearest bin on delta's side, which gets
+      // 0.5 sin|delta| / sin(10 deg) of the magnitude.
+      const double step = M_PI / kOrientations;
+      double angle = std::atan2(static_cast<double>(dy), static_cast<double>(dx));
+      if (angle < 0.0) angle += 2.0 * M_PI;
+      const int nearest = static_cast<int>(std::lround(angle / step)) % (2 * kOrientations);
+      double delta = angle - nearest * step;
+      if (delta > M_PI) delta -= 2.0 * M_PI;  // the bin at 0 deg seen from just below 360
+      const int neighbour =
+          (nearest + (delta > 0.0 ? 1 : 2 * kOrientations - 1)) % (2 * kOrientations);
+      const double w = std::min(0.5, 0.5 * std::sin(std::abs(delta)) / std::sin(0.5 * step));
       const float xp = (x + 0.5f) * inv_cell - 0.5f;
       const int ixp = static_cast<int>(std::floor(xp));
       const float vx0 = xp - ixp;
       const float vx1 = 1.f - vx0;
-      if (ixp >= 0 && iyp >= 0) bin(iyp, ixp)[best_o] += vx1 * vy1 * mag;
-      if (ixp + 1 < wb && iyp >= 0) bin(iyp, ixp + 1)[best_o] += vx0 * vy1 * mag;
-      if (ixp >= 0 && iyp + 1 < hb) bin(iyp + 1, ixp)[best_o] += vx1 * vy0 * mag;
-      if (ixp + 1 < wb && iyp + 1 < hb) bin(iyp + 1, ixp + 1)[best_o] += vx0 * vy0 * mag;
+      for (const auto& [b, m] : {std::pair<int, double>{nearest, (1.0 - w) * mag},
+                                 std::pair<int, double>{neighbour, w * mag}}) {
+        const float vote = static_cast<float>(m);
+        if (ixp >= 0 && iyp >= 0) bin(iyp, ixp)[b] += vx1 * vy1 * vote;
+        if (ixp + 1 < wb && iyp >= 0) bin(iyp, ixp + 1)[b] += vx0 * vy1 * vote;
+        if (ixp >= 0 && iyp + 1 < hb) bin(iyp + 1, ixp)[b] += vx1 * vy0 * vote;
+        if (ixp + 1 < wb && iyp + 1 < hb) bin(iyp + 1, ixp + 1)[b] += vx0 * vy0 * vote;
+      }
     }
   }
 

@@ -1,7 +1,8 @@
-// fHOG + intensity features: hand-computed cases and the optimized implementation against a
-// direct transcription of voc-release5.
+// fHOG + intensity features: hand-computed cases, the orientation votes, and the optimized
+// implementation against a direct transcription of voc-release5 (with the same vote sharing).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -76,6 +77,99 @@ TEST(FhogTest, SignedOrientation) {
   EXPECT_NEAR(At(f, 9, 2, 2), 0.4f, 1e-5f);
   EXPECT_NEAR(At(f, 0, 2, 2), 0.f, 1e-6f);
   EXPECT_NEAR(At(f, 18, 2, 2), 0.4f, 1e-5f);
+}
+
+// VoteOrientations, hand-computed: a gradient of magnitude 2 at angle a (degrees) votes into the
+// nearest signed bin round(a / 20) and the next one on its side, which gets
+// 0.5 sin|delta| / sin(10 deg) of the magnitude.
+TEST(FhogTest, VotesShareTheMagnitudeWithTheNextBin) {
+  struct Case {
+    double degrees;
+    int first, second;
+  };
+  const Case cases[] = {{5.0, 0, 1},  {-5.0, 0, 17},   {185.0, 9, 10}, {175.0, 9, 8},
+                        {62.0, 3, 4}, {338.0, 17, 16}, {0.0, 0, 17},   {100.0, 5, 4}};
+  for (const Case& c : cases) {
+    const double a = c.degrees * M_PI / 180.0;
+    const float gx = static_cast<float>(2.0 * std::cos(a));
+    const float gy = static_cast<float>(2.0 * std::sin(a));
+    const float m = std::sqrt(gx * gx + gy * gy);
+    // The nearest unsigned axis and the sign, as ComputeFhog finds them.
+    int o = 0;
+    float best = -1.f;
+    bool negative = false;
+    for (int k = 0; k < 9; ++k) {
+      const float dot = static_cast<float>(std::cos(k * M_PI / 9)) * gx +
+                        static_cast<float>(std::sin(k * M_PI / 9)) * gy;
+      if (std::abs(dot) > best) {
+        best = std::abs(dot);
+        o = k;
+        negative = dot < 0.f;
+      }
+    }
+    const OrientationVotes v = VoteOrientations(static_cast<float>(std::cos(o * M_PI / 9)),
+                                                static_cast<float>(std::sin(o * M_PI / 9)),
+                                                OrientationHalfOverSin(), gx, gy, m, o, negative);
+    const double delta = std::remainder(c.degrees, 20.0) * M_PI / 180.0;
+    const double w = 0.5 * std::sin(std::abs(delta)) / std::sin(M_PI / 18);
+    EXPECT_EQ(v.first, c.first) << c.degrees << " deg";
+    if (delta != 0.0) {
+      EXPECT_EQ(v.second, c.second) << c.degrees << " deg";
+    }
+    EXPECT_NEAR(v.second_magnitude, 2.0 * w, 1e-5) << c.degrees << " deg";
+    EXPECT_NEAR(v.first_magnitude, 2.0 * (1.0 - w), 1e-5) << c.degrees << " deg";
+  }
+  // 5 degrees: 0.5 sin 5 / sin 10 = 0.250955, within 0.001 of the linear 0.25.
+  const float gx = static_cast<float>(std::cos(5.0 * M_PI / 180.0));
+  const float gy = static_cast<float>(std::sin(5.0 * M_PI / 180.0));
+  const OrientationVotes v = VoteOrientations(1.f, 0.f, OrientationHalfOverSin(), gx, gy,
+                                              std::sqrt(gx * gx + gy * gy), 0, false);
+  EXPECT_NEAR(v.second_magnitude, 0.250955f, 1e-6f);
+}
+
+// On either side of the boundary between two bins (10 deg) the nearest bin changes, but the
+// votes do not jump: each bin gets half the magnitude, to within the angle moved.
+TEST(FhogTest, VotesAreContinuousAcrossABinBoundary) {
+  for (const double boundary : {10.0, 170.0, 190.0, 350.0}) {
+    for (const double eps : {1e-4, -1e-4}) {
+      const double a = (boundary + eps) * M_PI / 180.0;
+      const float gx = static_cast<float>(std::cos(a));
+      const float gy = static_cast<float>(std::sin(a));
+      const int side = eps > 0 ? 1 : 0;
+      // The bin on each side of the boundary.
+      const int lower = static_cast<int>(std::floor(boundary / 20.0)) % 18;
+      const int upper = (lower + 1) % 18;
+      const int o = (side ? upper : lower) % 9;
+      const bool negative = (side ? upper : lower) >= 9;
+      const OrientationVotes v = VoteOrientations(
+          static_cast<float>(std::cos(o * M_PI / 9)), static_cast<float>(std::sin(o * M_PI / 9)),
+          OrientationHalfOverSin(), gx, gy, 1.f, o, negative);
+      EXPECT_EQ(v.first, side ? upper : lower) << boundary << " + " << eps;
+      EXPECT_EQ(v.second, side ? lower : upper) << boundary << " + " << eps;
+      EXPECT_NEAR(v.first_magnitude, 0.5f, 1e-5f) << boundary << " + " << eps;
+      EXPECT_NEAR(v.second_magnitude, 0.5f, 1e-5f) << boundary << " + " << eps;
+    }
+  }
+}
+
+// Features continuous in the pixels: a change of at most 1e-3 grey levels per pixel changes no
+// feature by more than 1e-3 (1.4e-4 measured). Snapping each pixel to one orientation, as
+// voc-release5 does, a pixel near a bin boundary moves its whole vote: the same change then
+// moved a feature by 0.05.
+TEST(FhogTest, FeaturesAreContinuousInThePixels) {
+  cv::RNG rng(11);
+  cv::Mat patch(34 * kCell, 34 * kCell, CV_32FC1);
+  rng.fill(patch, cv::RNG::UNIFORM, 0.0, 255.0);
+  cv::GaussianBlur(patch, patch, {0, 0}, 1.5);
+  cv::Mat noise(patch.size(), CV_32FC1);
+  rng.fill(noise, cv::RNG::UNIFORM, -1e-3, 1e-3);
+  FeatureMap a, b;
+  ComputeFhog(patch, kCell, &a);
+  ComputeFhog(patch + noise, kCell, &b);
+  float worst = 0.f;
+  for (size_t i = 0; i < a.data.size(); ++i)
+    worst = std::max(worst, std::abs(a.data[i] - b.data[i]));
+  EXPECT_LT(worst, 1e-3f);
 }
 
 // The optimized implementation equals the transcription of voc-release5 on random patches of

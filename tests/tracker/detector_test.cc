@@ -243,8 +243,20 @@ TEST(DetectorModelFileTest, WrongVersionOrFeaturesAreRejectedNamingTheFile) {
   EXPECT_EQ(read.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(read.status().message().find("features"), absl::string_view::npos) << read.status();
 
-  // Geometry that disagrees with the spectra (checksum intact): caught by the size checks.
+  // A model trained before the orientation votes were shared (features "fhog31+intensity",
+  // one orientation per pixel): its filter does not match this build's features.
   p.mutable_features()->set_channels(kernels::kFeatureChannels);
+  p.mutable_features()->set_name("fhog31+intensity");
+  WriteBytes(path, p.SerializeAsString());
+  read = ReadDetectorModel(path);
+  EXPECT_EQ(read.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(read.status().message().find("'fhog31+intensity'"), absl::string_view::npos)
+      << read.status();
+  EXPECT_NE(read.status().message().find(kDetectorFeatures), absl::string_view::npos)
+      << read.status();
+  p.mutable_features()->set_name(kDetectorFeatures);
+
+  // Geometry that disagrees with the spectra (checksum intact): caught by the size checks.
   p.set_cells_width(p.cells_width() + 1);
   WriteBytes(path, p.SerializeAsString());
   read = ReadDetectorModel(path);

@@ -264,9 +264,10 @@ TEST(RedetectMotionTest, AMovingTargetIsFoundByItsMotion) {
 // A target that leaves over the right edge comes back, still, either deep inside the frame
 // (farther than a search window from every edge) or within a window of the edge it left by.
 // Out of view, a candidate deep inside needs oov_interior_confirm_factor x the confirmation PSR:
-// with the factor at 1 both returns are re-acquired; with it out of reach (10) the one inside is
-// never re-acquired while the one at the edge is, as fast as without the factor; at the default
-// (1.5) the target's own look, well matched, is taken back inside too.
+// with the factor at 1 both returns are re-acquired; with it out of reach (10 x a confirmation
+// PSR of 15) the one inside is never re-acquired while the one at the edge is, as fast as without
+// the factor; at the defaults (1.5 x 8.5) the target's own look, well matched, is taken back
+// inside too.
 TEST(RedetectOutOfViewTest, DeepInsideNeedsAStrongerConfirmation) {
   constexpr int kIn = 30, kOut = 40, kStill = 80;
   const Scene scene({640, 480}, {40.f, 32.f}, CV_8UC1, 3);
@@ -302,9 +303,12 @@ TEST(RedetectOutOfViewTest, DeepInsideNeedsAStrongerConfirmation) {
   };
   const TargetState inside{{470.f, 240.f}, 1.f};  // 170 px from the edge it left by
   const TargetState edge{{595.f, 240.f}, 1.f};    // 45 px from it (a window: 76 px)
+  // The target's own texture comes back matched almost perfectly (PSR above 100), so the two
+  // runs that test the factor confirm at PSR 15: a factor of 10 then asks for 150 inside.
   TrackerOptions plain;
+  plain.redetect_confirm_psr = 15.f;
   plain.oov_interior_confirm_factor = 1.f;
-  TrackerOptions strict;
+  TrackerOptions strict = plain;
   strict.oov_interior_confirm_factor = 10.f;
   bool false_measurement = true;
   const int plain_inside = run(inside, plain, &false_measurement);

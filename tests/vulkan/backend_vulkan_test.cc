@@ -1124,18 +1124,21 @@ TEST(CreateBackendTest, KindsOnThisMachine) {
 
 // ------------------------------------------------------------------ whole-tracker parity
 
-// The synthetic thermal flight without the pole and the exit (the occlusion is where two
-// trackers that differ by float rounding may legitimately part; see RealDevSequences). The day
-// look agrees for 32-48 frames only: its 32^3-bin colour histograms are sampled nearest-
-// neighbour, so a 1e-5 px difference of the window flips bins, and the merged peak follows.
-// The thermal look agreed on all 159 frames while both backends transformed each feature channel
+// The synthetic flights without the pole and the exit (the occlusion is where two trackers that
+// differ by float rounding may legitimately part; see RealDevSequences), thermal and day. The
+// thermal look agreed on all 159 frames while both backends transformed each feature channel
 // alone; while only the device paired two real channels per transform (unpack_pairs.comp) the
 // boxes parted at frame 128 (IoU 0.949, PSR 47.5 vs 46.6); since the CPU's own FFT pairs them
-// too (kernels/cpu/fft_cpu.h) they agree on all 159 again. Parity asks for 100.
-TEST(VulkanTrackerParityTest, SyntheticThermalSequence) {
+// too (kernels/cpu/fft_cpu.h) they agree on all 159 again. The day look agreed for 32-48 frames
+// only while fHOG gave each pixel's vote to one orientation (a 1e-6 change of a pixel could move
+// its whole vote); with the votes shared (kernels/cpu/fhog_cpu.h) it agrees on all 159 too.
+// Parity asks for 100.
+class VulkanTrackerParityTest : public ::testing::TestWithParam<sequence::SyntheticLook> {};
+
+TEST_P(VulkanTrackerParityTest, SyntheticSequence) {
   if (!CreateBackend({"vulkan"}).ok()) GTEST_SKIP() << "no Vulkan device";
   sequence::SyntheticOptions options;
-  options.look = sequence::SyntheticLook::kThermal;
+  options.look = GetParam();
   options.num_frames = 160;
   options.occlusion = false;
   options.exit_and_reentry = false;
@@ -1143,8 +1146,16 @@ TEST(VulkanTrackerParityTest, SyntheticThermalSequence) {
   ASSERT_TRUE(seq.ok()) << seq.status();
   const int agree = AgreeingFrames(**seq, 160);
   std::printf("[ PARITY   ] %s: %d frames agree\n", (*seq)->name().c_str(), agree);
-  EXPECT_GE(agree, 100);
+  EXPECT_GE(agree, 159);
 }
+
+INSTANTIATE_TEST_SUITE_P(Looks, VulkanTrackerParityTest,
+                         ::testing::Values(sequence::SyntheticLook::kThermal,
+                                           sequence::SyntheticLook::kDay),
+                         [](const ::testing::TestParamInfo<sequence::SyntheticLook>& look) {
+                           return std::string(
+                               look.param == sequence::SyntheticLook::kDay ? "Day" : "Thermal");
+                         });
 
 }  // namespace
 }  // namespace wingman::kernels

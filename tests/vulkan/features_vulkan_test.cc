@@ -17,11 +17,12 @@
 //    CPU's float operations and summation orders (precise, no fused multiply-add), so the
 //    orientation choice, including exact ties on integer-valued patches, is the CPU's; no value
 //    is allowed to differ by more (on lavapipe they are bit-identical).
-//  - sampling + fHOG with the tracker's float geometry (TrackerGeometryEndToEnd): the sampling
-//    difference above (~1e-3 gray) moves pixels of nearly flat areas, whose gradient is tiny,
-//    across orientation-bin boundaries, a discontinuity of fHOG. On the synthetic scene's 36x36
-//    translation window 146 of 41472 values (0.35 %) differ by more than 2e-4 (the largest by
-//    0.07), mean |difference| 1.6e-5; the test allows 1 % and a mean of 1e-4.
+//  - sampling + fHOG with the tracker's float geometry (TrackerGeometryEndToEnd): on lavapipe
+//    both are bit-identical (0 of 41472 values differ). A device that rounds the sample
+//    coordinates differently feeds fHOG patches that differ by the sampling bound above; the
+//    features follow continuously (the orientation votes are interpolated, fhog_cpu.h), but a
+//    nearly flat cell's block normalization magnifies them, so the test allows 1 % of the values
+//    over 2e-4 and a mean |difference| of 1e-4.
 #include "kernels/vulkan/features_vulkan.h"
 
 #include <gtest/gtest.h>
@@ -545,8 +546,9 @@ TEST_P(FhogParityTest, RandomPatchesMatchCpu) {
             << " values\n";
 }
 
-// Smooth images: a plane I = 128 + a x + b y (angles 0, 40, 90 and 130 degrees) puts all of a
-// pixel's vote in one orientation bin, and the features equal the CPU's.
+// Smooth images: a plane I = 128 + a x + b y (angles 0, 40, 90, 130 and 17 degrees: on a bin's
+// axis, on the boundary between two, and between) gives every pixel the same two votes, and the
+// features equal the CPU's.
 TEST_P(FhogParityTest, SmoothGradientsMatchCpu) {
   const FhogCase c = GetParam();
   std::vector<cv::Mat> patches;
@@ -714,9 +716,9 @@ TEST_F(RealImageTest, FhogOfSampledPatchesMatchesCpu) {
 // The tracker's own float geometry (translation window and 33 scale samples): device sampling
 // differs from the CPU's by the sample-coordinate rounding only (bounded as in
 // ArbitraryWindowsMatchCpuWithinCoordinateRounding), and the fHOG of the device's samples stays
-// close to the CPU's features: a sampling difference of a few 1e-3 gray levels can move a
-// pixel's orientation across a bin boundary (a discontinuity of fHOG), so a few values may
-// differ by more than the fHOG tolerance; their share is measured and bounded.
+// close to the CPU's features: a sampling difference of a few 1e-3 gray levels moves the
+// features continuously, but a nearly flat cell's normalization can magnify it past the fHOG
+// tolerance; the share of such values is measured and bounded.
 TEST_F(RealImageTest, TrackerGeometryEndToEnd) {
   const int cell = 4;
   struct Batch {
@@ -917,9 +919,9 @@ TEST_F(FeaturesVulkanTest, RejectsBadFhogArguments) {
   Buffer out = MakeBuffer(std::size_t{p} * 32 * rows * cols * 4);
   Buffer scratch = MakeBuffer(FeatureKernels::ScratchBytes(rows, cols, cell, p));
   Buffer window = MakeBuffer(rows * cols * 4);
-  // 19 floats a cell (18 bins, the energy), 2 a pixel (magnitude, bin).
+  // 19 floats a cell (18 bins, the energy), 3 a pixel (its two votes and their bins).
   EXPECT_EQ(FeatureKernels::ScratchBytes(rows, cols, cell, p),
-            std::size_t{p} * 5 * 6 * (19 + 2 * 16) * 4);
+            std::size_t{p} * 5 * 6 * (19 + 3 * 16) * 4);
   FhogArgs a;
   a.rows = rows;
   a.cols = cols;
