@@ -60,8 +60,7 @@ void main() {
   precise float axis_cross = pc.u[o_best] * gy - pc.v[o_best] * gx;
   const float cross = negative ? -axis_cross : axis_cross;
   precise float ratio = abs(cross) / mag;
-  precise float scaled = ratio * pc.half_over_sin;
-  const float w = scaled < 0.5 ? scaled : 0.5;
+  precise float w = ratio * pc.half_over_sin;  // <= 0.5 to rounding (not clamped, as the CPU)
   const int second = cross > 0.0 ? (first + 1) % 18 : (first + 17) % 18;
   precise float second_mag = w * mag;
   precise float first_mag = (1.0 - w) * mag;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "kernels/backend.h"
 #include "kernels/cpu/parallel_cpu.h"
@@ -20,12 +22,16 @@ constexpr float kEps = 1e-4f;
 struct OrientationTable {
   float u[kOrientations];
   float v[kOrientations];
+  std::int32_t u_bits[kOrientations];  // the same as bit patterns
+  std::int32_t v_bits[kOrientations];
   float half_over_sin = OrientationHalfOverSin();
   OrientationTable() {
     for (int o = 0; o < kOrientations; ++o) {
       const double a = o * M_PI / kOrientations;
       u[o] = static_cast<float>(std::cos(a));
       v[o] = static_cast<float>(std::sin(a));
+      std::memcpy(&u_bits[o], &u[o], sizeof u[o]);
+      std::memcpy(&v_bits[o], &v[o], sizeof v[o]);
     }
   }
 };
@@ -62,11 +68,13 @@ void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out) {
     cell_x[x] = static_cast<int>(std::floor(xp));
     weight_x[x] = xp - cell_x[x];
   }
-  thread_local std::vector<float> gx, gy, mag, best;
-  thread_local std::vector<int> best_o, negative;
-  for (auto* v : {&gx, &gy, &mag, &best}) v->resize(patch.cols);
-  best_o.resize(patch.cols);
-  negative.resize(patch.cols);
+  thread_local std::vector<float> gx, gy, mag, best, mag1, mag2;
+  thread_local std::vector<int> best_o, negative, bin1, bin2;
+  // The nearest axis's cos and sin, as float bit patterns (blended as integers: exact, and the
+  // loop stays vectorizable).
+  thread_local std::vector<std::int32_t> best_u, best_v;
+  for (auto* v : {&gx, &gy, &mag, &best, &mag1, &mag2}) v->resize(patch.cols);
+  for (auto* v : {&best_o, &negative, &bin1, &bin2, &best_u, &best_v}) v->resize(patch.cols);
   for (int y = 1; y < patch.rows - 1; ++y) {
     const float* prev = patch.row(y - 1);
     const float* row = patch.row(y);
@@ -88,17 +96,26 @@ void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out) {
       best[x] = -1.f;
       negative[x] = 0;
       best_o[x] = 0;
+      best_u[x] = 0;
+      best_v[x] = 0;
     }
+    const int end = patch.cols - 1;
     {
       const float* __restrict pgx = gx.data();
       const float* __restrict pgy = gy.data();
       float* __restrict pbest = best.data();
+      std::int32_t* __restrict pu = best_u.data();
+      std::int32_t* __restrict pv = best_v.data();
       int* __restrict pneg = negative.data();
       int* __restrict po = best_o.data();
-      const int end = patch.cols - 1;
       for (int o = 0; o < kOrientations; ++o) {
         const float u = kTable.u[o];
         const float v = kTable.v[o];
+        const std::int32_t u_bits = kTable.u_bits[o];
+        const std::int32_t v_bits = kTable.v_bits[o];
+        // (The streams do not overlap; without the pragma there are too many of them for GCC's
+        // run-time alias checks, and the loop would not vectorize.)
+#pragma GCC ivdep
         for (int x = 1; x < end; ++x) {
           // Arithmetic selects instead of branches: gradients of real images change direction
           // often enough that a branch here mispredicts badly.
@@ -108,28 +125,56 @@ void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out) {
           pbest[x] = std::max(a, pbest[x]);
           po[x] += better * (o - po[x]);
           pneg[x] += better * (static_cast<int>(dot < 0.f) - pneg[x]);
+          const std::int32_t keep = better - 1;  // 0 where better, all ones where not
+          pu[x] = (u_bits & ~keep) | (pu[x] & keep);
+          pv[x] = (v_bits & ~keep) | (pv[x] & keep);
         }
       }
     }
-    // Each pixel votes into its nearest signed orientation and the next nearest one, the
-    // magnitude shared between the two (fhog_cpu.h); then bilinearly into the 2x2 cells.
-    for (int x = 1; x < patch.cols - 1; ++x) {
+    // Each pixel's two votes: its nearest signed orientation and the next nearest one, the
+    // magnitude shared between the two (VoteOrientations), for the whole row (vectorized).
+    {
+      const float* __restrict pgx = gx.data();
+      const float* __restrict pgy = gy.data();
+      const float* __restrict pm = mag.data();
+      const std::int32_t* __restrict pu = best_u.data();
+      const std::int32_t* __restrict pv = best_v.data();
+      const int* __restrict po = best_o.data();
+      const int* __restrict pneg = negative.data();
+      float* __restrict pm1 = mag1.data();
+      float* __restrict pm2 = mag2.data();
+      int* __restrict pb1 = bin1.data();
+      int* __restrict pb2 = bin2.data();
+#pragma GCC ivdep
+      for (int x = 1; x < end; ++x) {
+        float u, v;
+        std::memcpy(&u, &pu[x], sizeof u);
+        std::memcpy(&v, &pv[x], sizeof v);
+        const OrientationVotes ov = VoteOrientations(u, v, kTable.half_over_sin, pgx[x], pgy[x],
+                                                     pm[x], po[x], pneg[x] != 0);
+        pm1[x] = ov.first_magnitude;
+        pm2[x] = ov.second_magnitude;
+        pb1[x] = ov.first;
+        pb2[x] = ov.second;
+      }
+    }
+    // Then bilinearly into the 2x2 cells around the pixel.
+    for (int x = 1; x < end; ++x) {
       if (mag[x] == 0.f) continue;
-      const OrientationVotes ov =
-          VoteOrientations(kTable.u[best_o[x]], kTable.v[best_o[x]], kTable.half_over_sin, gx[x],
-                           gy[x], mag[x], best_o[x], negative[x] != 0);
       const float vx0 = weight_x[x];
       const float vx1 = 1.f - vx0;
       float* top = bin(iyp, cell_x[x]);
       float* bottom = top + static_cast<size_t>(hw) * 18;
-      top[ov.first] += vx1 * vy1 * ov.first_magnitude;
-      top[18 + ov.first] += vx0 * vy1 * ov.first_magnitude;
-      bottom[ov.first] += vx1 * vy0 * ov.first_magnitude;
-      bottom[18 + ov.first] += vx0 * vy0 * ov.first_magnitude;
-      top[ov.second] += vx1 * vy1 * ov.second_magnitude;
-      top[18 + ov.second] += vx0 * vy1 * ov.second_magnitude;
-      bottom[ov.second] += vx1 * vy0 * ov.second_magnitude;
-      bottom[18 + ov.second] += vx0 * vy0 * ov.second_magnitude;
+      const int b1 = bin1[x], b2 = bin2[x];
+      const float m1 = mag1[x], m2 = mag2[x];
+      top[b1] += vx1 * vy1 * m1;
+      top[18 + b1] += vx0 * vy1 * m1;
+      bottom[b1] += vx1 * vy0 * m1;
+      bottom[18 + b1] += vx0 * vy0 * m1;
+      top[b2] += vx1 * vy1 * m2;
+      top[18 + b2] += vx0 * vy1 * m2;
+      bottom[b2] += vx1 * vy0 * m2;
+      bottom[18 + b2] += vx0 * vy0 * m2;
     }
   }
   // The normalization reads the histograms in place (cells 0..hb-1 of the padded grid).

@@ -50,14 +50,19 @@ struct OrientationVotes {
 };
 inline OrientationVotes VoteOrientations(float u, float v, float half_over_sin, float gx, float gy,
                                          float m, int o, bool negative) {
+  // Written with arithmetic selects (exact: a product with +-1, integer blends), so that a loop
+  // of these vectorizes.
+  const int neg = negative ? 1 : 0;
   OrientationVotes votes;
-  votes.first = negative ? o + 9 : o;
+  votes.first = o + 9 * neg;
   // m sin(delta): the cross product of the bin's (signed) axis with the gradient.
-  const float axis_cross = u * gy - v * gx;
-  const float cross = negative ? -axis_cross : axis_cross;
-  const float ratio = (cross < 0.f ? -cross : cross) / m;
-  const float w = ratio * half_over_sin < 0.5f ? ratio * half_over_sin : 0.5f;
-  votes.second = cross > 0.f ? (votes.first + 1) % 18 : (votes.first + 17) % 18;
+  const float cross = (1.f - 2.f * static_cast<float>(neg)) * (u * gy - v * gx);
+  // At most 0.5, to rounding: the nearest axis is within 10 deg of the gradient. (Not clamped:
+  // a select on floats would keep the loop from vectorizing.)
+  const float w = std::abs(cross) / m * half_over_sin;
+  const int up = votes.first + 1 - 18 * static_cast<int>(votes.first == 17);
+  const int down = votes.first - 1 + 18 * static_cast<int>(votes.first == 0);
+  votes.second = down + static_cast<int>(cross > 0.f) * (up - down);
   votes.second_magnitude = w * m;
   votes.first_magnitude = (1.f - w) * m;
   return votes;
