@@ -7,7 +7,8 @@
 // gy = I(x, y+1) - I(x, y-1), magnitude m = sqrt(gx^2 + gy^2); nearest orientation: the bin o of
 // the 9 axes (o * 20 deg) with the largest |u_o gx + v_o gy| (the first one on ties), o + 9 when
 // that dot product is negative; then the magnitude shared between that bin and the next nearest
-// one (kernels/cpu/fhog_cpu.h VoteOrientations, the same operations in the same order).
+// one within the band of a bin boundary that share_lo / share_k give (kernels/cpu/fhog_cpu.h
+// VoteShare and VoteOrientations, the same operations in the same order).
 // `precise` keeps each multiply and add separately rounded, like the CPU's float code, so that
 // the votes are the CPU's exactly.
 //
@@ -29,7 +30,8 @@ layout(push_constant) uniform PushConstants {
   float inv_cell;  // (stage 2's)
   float u[9];      // cos(o * pi / 9), from the host (the CPU's table)
   float v[9];      // sin(o * pi / 9)
-  float half_over_sin;  // 0.5 / sin(pi / 18), the host's (OrientationHalfOverSin)
+  float share_lo;  // cpu::VoteShare of the band (the host's floats)
+  float share_k;
 } pc;
 
 void main() {
@@ -60,7 +62,8 @@ void main() {
   precise float axis_cross = pc.u[o_best] * gy - pc.v[o_best] * gx;
   const float cross = negative ? -axis_cross : axis_cross;
   precise float ratio = abs(cross) / mag;
-  precise float w = ratio * pc.half_over_sin;  // <= 0.5 to rounding (not clamped, as the CPU)
+  precise float ramp = (ratio - pc.share_lo) * pc.share_k;
+  precise float w = 0.5 * (ramp + abs(ramp));  // max(ramp, 0) exactly, as the CPU's; <= 0.5
   const int second = cross > 0.0 ? (first + 1) % 18 : (first + 17) % 18;
   precise float second_mag = w * mag;
   precise float first_mag = (1.0 - w) * mag;

@@ -30,7 +30,8 @@ layout(push_constant) uniform PushConstants {
   float inv_cell;  // 1 / cell_size, rounded to float on the host like the CPU's
   float u[9];      // cos(o * pi / 9), from the host (the CPU's table)
   float v[9];      // sin(o * pi / 9)
-  float half_over_sin;  // (stage 1's)
+  float share_lo;  // cpu::VoteShare of the band (the host's floats)
+  float share_k;
 } pc;
 
 // The two orientation votes of pixel (x, y), 1 <= x < width-1, 1 <= y < height-1 (stage 1's):

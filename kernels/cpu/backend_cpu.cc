@@ -497,7 +497,7 @@ class CpuBackend final : public Backend {
         const float f = std::pow(spec.scale_step, static_cast<float>(n - mid));
         const Window w{center, {base_size.width * f, base_size.height * f}};
         cpu::SampleBilinear(region, w, spec.patch_px, patch_px, &patch);
-        cpu::ComputeFhog(patch, spec.cell_size, &features);
+        cpu::ComputeFhog(patch, spec.cell_size, &features, cpu::kScaleShareBand);
         assert(static_cast<int>(features.data.size()) == filter.feature_dim());
         std::copy(features.data.begin(), features.data.end(), sample_rows_.row(n));
       }

@@ -17,14 +17,12 @@ constexpr float kTruncation = 0.2f;       // voc-release5: min(h / norm, 0.2)
 constexpr float kTextureWeight = 0.2357f; // voc-release5: 1 / sqrt(18)
 constexpr float kEps = 1e-4f;
 
-// Unit vectors of the 9 orientation bin centers, angle o * 20 degrees, and the constant of the
-// orientation interpolation (OrientationVotes).
+// Unit vectors of the 9 orientation bin centers, angle o * 20 degrees.
 struct OrientationTable {
   float u[kOrientations];
   float v[kOrientations];
   std::int32_t u_bits[kOrientations];  // the same as bit patterns
   std::int32_t v_bits[kOrientations];
-  float half_over_sin = OrientationHalfOverSin();
   OrientationTable() {
     for (int o = 0; o < kOrientations; ++o) {
       const double a = o * M_PI / kOrientations;
@@ -38,7 +36,7 @@ struct OrientationTable {
 
 }  // namespace
 
-void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out) {
+void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out, float share_band_degrees) {
   assert(cell_size >= 1 && patch.rows % cell_size == 0 && patch.cols % cell_size == 0);
   static const OrientationTable kTable;
 
@@ -145,13 +143,14 @@ void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out) {
       float* __restrict pm2 = mag2.data();
       int* __restrict pb1 = bin1.data();
       int* __restrict pb2 = bin2.data();
+      const VoteShare share = VoteShareFor(share_band_degrees);
 #pragma GCC ivdep
       for (int x = 1; x < end; ++x) {
         float u, v;
         std::memcpy(&u, &pu[x], sizeof u);
         std::memcpy(&v, &pv[x], sizeof v);
-        const OrientationVotes ov = VoteOrientations(u, v, kTable.half_over_sin, pgx[x], pgy[x],
-                                                     pm[x], po[x], pneg[x] != 0);
+        const OrientationVotes ov =
+            VoteOrientations(u, v, share, pgx[x], pgy[x], pm[x], po[x], pneg[x] != 0);
         pm1[x] = ov.first_magnitude;
         pm2[x] = ov.second_magnitude;
         pb1[x] = ov.first;

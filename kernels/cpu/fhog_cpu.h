@@ -37,29 +37,51 @@ struct FeatureMap {
 // three frames later (otb_jogging1), and the CPU and Vulkan backends, whose FFTs round
 // differently, tracked apart. With the interpolation they stay within 1e-4 px.
 //
+// How near a bin boundary the vote is shared: within `band_degrees` (in (0, 10]) of the boundary
+// between the nearest and the next nearest orientation, the next one gets
+//   w = 0.5 (sin|delta| - sin(10 deg - band)) / (sin 10 deg - sin(10 deg - band))
+// of the magnitude (0 farther from the boundary), the nearest 1 - w: still continuous, but the
+// features of a gradient near a bin's axis are voc-release5's. The translation filter shares
+// everywhere (band 10: w = 0.5 sin|delta| / sin 10 deg, within 0.001 of linear in the angle);
+// the scale filter within 5 deg of a boundary: with votes shared everywhere its estimate drifted
+// small (boxes 2-8 % below the target's size on four of sixteen simulated flights, 11 % median
+// range error in the demo against 5 %), with none it parted from itself after 8 frames from a
+// start moved by 0.001 px (dtb70_mountainbike6; 42 at 5 deg).
+inline constexpr float kTranslationShareBand = 10.f;
+inline constexpr float kScaleShareBand = 0.5f;
+
+// The constants of a band, in float: w = max(0, (|cross| / m - lo) * k).
+struct VoteShare {
+  float lo = 0.f;
+  float k = 0.f;
+};
+inline VoteShare VoteShareFor(float band_degrees) {
+  const double lo = std::sin((10.0 - band_degrees) * M_PI / 180.0);
+  return {static_cast<float>(lo), static_cast<float>(0.5 / (std::sin(M_PI / 18.0) - lo))};
+}
+
 // u, v: the unit axis of unsigned bin o (cos, sin of o * 20 deg) that has the largest
 // |u gx + v gy|; negative: that dot product is negative (signed bin o + 9); m > 0: the gradient's
-// magnitude; half_over_sin: OrientationHalfOverSin(). The device's fhog_gradient.comp does the
-// same float operations in the same order.
-inline float OrientationHalfOverSin() { return static_cast<float>(0.5 / std::sin(M_PI / 18)); }
+// magnitude; share: VoteShareFor(band). The device's fhog_gradient.comp does the same float
+// operations in the same order.
 struct OrientationVotes {
   int first = 0;   // signed bin, 0-17
   int second = 0;  // the neighbouring signed bin on the gradient's side
   float first_magnitude = 0.f;
   float second_magnitude = 0.f;
 };
-inline OrientationVotes VoteOrientations(float u, float v, float half_over_sin, float gx, float gy,
-                                         float m, int o, bool negative) {
-  // Written with arithmetic selects (exact: a product with +-1, integer blends), so that a loop
-  // of these vectorizes.
+inline OrientationVotes VoteOrientations(float u, float v, const VoteShare& share, float gx,
+                                         float gy, float m, int o, bool negative) {
+  // Written with arithmetic selects (exact: a product with +-1, (x + |x|) / 2 for max(x, 0),
+  // integer blends), so that a loop of these vectorizes (a float select would keep it scalar).
   const int neg = negative ? 1 : 0;
   OrientationVotes votes;
   votes.first = o + 9 * neg;
   // m sin(delta): the cross product of the bin's (signed) axis with the gradient.
   const float cross = (1.f - 2.f * static_cast<float>(neg)) * (u * gy - v * gx);
-  // At most 0.5, to rounding: the nearest axis is within 10 deg of the gradient. (Not clamped:
-  // a select on floats would keep the loop from vectorizing.)
-  const float w = std::abs(cross) / m * half_over_sin;
+  // At most 0.5, to rounding: the nearest axis is within 10 deg of the gradient.
+  const float ramp = (std::abs(cross) / m - share.lo) * share.k;
+  const float w = 0.5f * (ramp + std::abs(ramp));  // max(ramp, 0), exactly
   const int up = votes.first + 1 - 18 * static_cast<int>(votes.first == 17);
   const int down = votes.first - 1 + 18 * static_cast<int>(votes.first == 0);
   votes.second = down + static_cast<int>(cross > 0.f) * (up - down);
@@ -75,7 +97,9 @@ inline OrientationVotes VoteOrientations(float u, float v, float half_over_sin, 
 // Channels 0-17: signed orientations (bin o is centred on angle o * 20 deg; votes interpolated
 // between neighbouring bins, VoteOrientations), 18-26: unsigned, 27-30: texture, 31: mean
 // intensity / 255 - 0.5.
-void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out);
+// share_band_degrees: see VoteShare (in (0, 10]).
+void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out,
+                 float share_band_degrees = kTranslationShareBand);
 
 // The same features, computed in horizontal bands on the worker pool. Each band works on a
 // sub-patch with enough cells of margin above and below that its cells see exactly the pixels

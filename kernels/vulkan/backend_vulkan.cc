@@ -1559,11 +1559,13 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
 
   // Records the sampling of `patches` patches of (cols + 2) x (rows + 2) cells of `cell` px (their
   // SampleParams in `params`) into `patch_buffer`, and their fHOG into `out` (times `window`
-  // when given; real or as packed channel pairs), with `scratch` for fHOG's first stage.
+  // when given; real or as packed channel pairs), with `scratch` for fHOG's first stage; the
+  // orientation votes shared as the translation or the scale filter shares them (cpu::VoteShare).
   Status RecordSampleAndFhog(std::uint32_t rows, std::uint32_t cols, std::uint32_t cell,
                              std::uint32_t patches, const Buffer& params,
                              const Buffer& patch_buffer, const Buffer& scratch,
-                             const Buffer* window, bool packed_pairs, const Buffer& out) {
+                             const Buffer* window, bool packed_pairs, const Buffer& out,
+                             float share_band_degrees = cpu::kTranslationShareBand) {
     vulkan::SampleArgs sa;
     sa.out_width = (cols + 2) * cell;
     sa.out_height = (rows + 2) * cell;
@@ -1582,6 +1584,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     fa.packed_pairs = packed_pairs;
     fa.out = &out;
     fa.scratch = &scratch;
+    fa.share_band_degrees = share_band_degrees;
     return features_->RecordFhog(recorder_.get(), fa);
   }
 
@@ -1921,7 +1924,7 @@ class VulkanBackend final : public Backend, public VulkanBackendInfo {
     }
     if (auto st = RecordSampleAndFhog(rows, cols, cell, p, ws->sample_params, ws->patches,
                                       ws->fhog_scratch, /*window=*/nullptr,
-                                      /*packed_pairs=*/false, ws->features);
+                                      /*packed_pairs=*/false, ws->features, cpu::kScaleShareBand);
         !st.ok()) {
       return st;
     }

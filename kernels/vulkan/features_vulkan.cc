@@ -34,9 +34,10 @@ struct HistogramPush {
   float inv_cell;
   float u[kOrientations];
   float v[kOrientations];
-  float half_over_sin;
+  float share_lo;  // cpu::VoteShare
+  float share_k;
 };
-static_assert(sizeof(HistogramPush) == 96);
+static_assert(sizeof(HistogramPush) == 100);
 struct CropPush {
   std::uint32_t rows, cols, members, first;
 };
@@ -164,6 +165,10 @@ Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
                                        " px exceed ", kMaxSide, " px per patch side or ",
                                        kMaxCellSize, " px per cell"));
   }
+  if (!(a.share_band_degrees > 0.f && a.share_band_degrees <= 10.f)) {
+    return InvalidArgumentError(
+        Concat("fhog: share_band_degrees ", a.share_band_degrees, " not in (0, 10]"));
+  }
   if (a.patches == 0) return OkStatus();
   const std::uint32_t hb = a.rows + 2, wb = a.cols + 2;
   const std::size_t patch_floats = std::size_t{hb} * a.cell_size * wb * a.cell_size;
@@ -199,7 +204,9 @@ Status FeatureKernels::RecordFhog(Recorder* recorder, const FhogArgs& a) const {
     hist.u[o] = static_cast<float>(std::cos(angle));
     hist.v[o] = static_cast<float>(std::sin(angle));
   }
-  hist.half_over_sin = cpu::OrientationHalfOverSin();
+  const cpu::VoteShare share = cpu::VoteShareFor(a.share_band_degrees);
+  hist.share_lo = share.lo;
+  hist.share_k = share.k;
   const int cell = static_cast<int>(a.cell_size);
   const FeaturesPush features{a.rows,
                               a.cols,

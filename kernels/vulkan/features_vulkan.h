@@ -83,6 +83,9 @@ struct FhogArgs {
   // Scratch: at least ScratchBytes(rows, cols, cell_size, patches) bytes (per-pixel gradients,
   // per-cell histograms and norms).
   const Buffer* scratch = nullptr;
+  // How near a bin boundary a pixel's orientation vote is shared, degrees in (0, 10]
+  // (cpu::VoteShare: 10 for the translation filter, 5 for the scale filter's samples).
+  float share_band_degrees = 10.f;
 };
 
 // Shared block-search features (kernels/window_groups.h): where member m of a group takes its

@@ -34,8 +34,9 @@ inline void SampleBins(const SourceRegion& region, const Window& window, const S
   *bins = cv::Mat(b.rows(), b.cols(), CV_16UC1, b.data()).clone();
 }
 
-inline void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
-  ComputeFhog(PlaneViewOf(patch), cell_size, out);
+inline void ComputeFhog(const cv::Mat& patch, int cell_size, FeatureMap* out,
+                        float share_band_degrees = kTranslationShareBand) {
+  ComputeFhog(PlaneViewOf(patch), cell_size, out, share_band_degrees);
 }
 
 inline void ComputeFhogBands(const cv::Mat& patch, int cell_size, int bands, FeatureMap* out,

@@ -1,7 +1,8 @@
 // A direct, unoptimized transcription of voc-release5's features.cc (Felzenszwalb et al.,
 // PAMI 2010): bilinear voting into cells, block normalization with truncation at 0.2. The one
-// departure, as in ComputeFhog: each pixel's vote is shared between its two nearest of the 18
-// orientations (kernels/cpu/fhog_cpu.h VoteOrientations). Here that is computed from the
+// departure, as in ComputeFhog by default: each pixel's vote is shared between its two nearest of
+// the 18 orientations (kernels/cpu/fhog_cpu.h VoteOrientations); share_votes = false is
+// voc-release5's own voting, all of it to the nearest. Here that is computed from the
 // gradient's angle (atan2, in double) rather than from dot and cross products with the bins'
 // axes. The test holds the optimized ComputeFhog to it.
 #include "tests/kernels/fhog_reference.h"
@@ -25,7 +26,8 @@ constexpr float kEps = 1e-4f;
 
 }  // namespace
 
-void ReferenceFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
+void ReferenceFhog(const cv::Mat& patch, int cell_size, FeatureMap* out,
+                   double share_band_degrees) {
   CV_Assert(patch.type() == CV_32FC1 && cell_size >= 1);
   CV_Assert(patch.rows % cell_size == 0 && patch.cols % cell_size == 0);
 
@@ -63,7 +65,13 @@ void ReferenceFhog(const cv::Mat& patch, int cell_size, FeatureMap* out) {
       if (delta > M_PI) delta -= 2.0 * M_PI;  // the bin at 0 deg seen from just below 360
       const int neighbour =
           (nearest + (delta > 0.0 ? 1 : 2 * kOrientations - 1)) % (2 * kOrientations);
-      const double w = std::min(0.5, 0.5 * std::sin(std::abs(delta)) / std::sin(0.5 * step));
+      // Shared within share_band_degrees of the boundary (10 deg from the nearest axis).
+      const double lo = std::sin(0.5 * step - share_band_degrees * M_PI / 180.0);
+      const double w =
+          share_band_degrees > 0.0
+              ? std::clamp(0.5 * (std::sin(std::abs(delta)) - lo) / (std::sin(0.5 * step) - lo),
+                           0.0, 0.5)
+              : 0.0;
       const float xp = (x + 0.5f) * inv_cell - 0.5f;
       const int ixp = static_cast<int>(std::floor(xp));
       const float vx0 = xp - ixp;

@@ -8,8 +8,10 @@
 
 namespace wingman::testing {
 
-// Same contract as kernels::cpu::ComputeFhog.
-void ReferenceFhog(const cv::Mat& patch, int cell_size, kernels::cpu::FeatureMap* out);
+// Same contract as kernels::cpu::ComputeFhog (share_band_degrees in (0, 10], VoteShare; 0 gives
+// voc-release5's own voting, all to the nearest orientation).
+void ReferenceFhog(const cv::Mat& patch, int cell_size, kernels::cpu::FeatureMap* out,
+                   double share_band_degrees = 10.0);
 
 }  // namespace wingman::testing
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -107,9 +108,9 @@ TEST(FhogTest, VotesShareTheMagnitudeWithTheNextBin) {
         negative = dot < 0.f;
       }
     }
-    const OrientationVotes v = VoteOrientations(static_cast<float>(std::cos(o * M_PI / 9)),
-                                                static_cast<float>(std::sin(o * M_PI / 9)),
-                                                OrientationHalfOverSin(), gx, gy, m, o, negative);
+    const OrientationVotes v = VoteOrientations(
+        static_cast<float>(std::cos(o * M_PI / 9)), static_cast<float>(std::sin(o * M_PI / 9)),
+        VoteShareFor(kTranslationShareBand), gx, gy, m, o, negative);
     const double delta = std::remainder(c.degrees, 20.0) * M_PI / 180.0;
     const double w = 0.5 * std::sin(std::abs(delta)) / std::sin(M_PI / 18);
     EXPECT_EQ(v.first, c.first) << c.degrees << " deg";
@@ -122,7 +123,7 @@ TEST(FhogTest, VotesShareTheMagnitudeWithTheNextBin) {
   // 5 degrees: 0.5 sin 5 / sin 10 = 0.250955, within 0.001 of the linear 0.25.
   const float gx = static_cast<float>(std::cos(5.0 * M_PI / 180.0));
   const float gy = static_cast<float>(std::sin(5.0 * M_PI / 180.0));
-  const OrientationVotes v = VoteOrientations(1.f, 0.f, OrientationHalfOverSin(), gx, gy,
+  const OrientationVotes v = VoteOrientations(1.f, 0.f, VoteShareFor(kTranslationShareBand), gx, gy,
                                               std::sqrt(gx * gx + gy * gy), 0, false);
   EXPECT_NEAR(v.second_magnitude, 0.250955f, 1e-6f);
 }
@@ -143,7 +144,7 @@ TEST(FhogTest, VotesAreContinuousAcrossABinBoundary) {
       const bool negative = (side ? upper : lower) >= 9;
       const OrientationVotes v = VoteOrientations(
           static_cast<float>(std::cos(o * M_PI / 9)), static_cast<float>(std::sin(o * M_PI / 9)),
-          OrientationHalfOverSin(), gx, gy, 1.f, o, negative);
+          VoteShareFor(kTranslationShareBand), gx, gy, 1.f, o, negative);
       EXPECT_EQ(v.first, side ? upper : lower) << boundary << " + " << eps;
       EXPECT_EQ(v.second, side ? lower : upper) << boundary << " + " << eps;
       EXPECT_NEAR(v.first_magnitude, 0.5f, 1e-5f) << boundary << " + " << eps;
@@ -191,6 +192,43 @@ TEST(FhogTest, MatchesReferenceOnRandomPatches) {
     }
     EXPECT_LT(worst, 1e-5f) << c.width << "x" << c.height << " cells";
   }
+}
+
+// The scale filter's band (votes shared within 5 deg of a bin boundary) against the reference
+// computing the same weight from the gradient's angle; it differs from full sharing, and it is
+// still continuous in the pixels (steeper: 4x the full band's largest change measured here).
+TEST(FhogTest, NarrowShareBandMatchesReference) {
+  cv::RNG rng(13);
+  for (const cv::Size& c : {cv::Size(1, 1), cv::Size(7, 4), cv::Size(40, 30)}) {
+    cv::Mat patch((c.height + 2) * kCell, (c.width + 2) * kCell, CV_32FC1);
+    rng.fill(patch, cv::RNG::UNIFORM, 0.0, 255.0);
+    cv::GaussianBlur(patch, patch, {0, 0}, 1.0);
+    FeatureMap fast, ref, full;
+    ComputeFhog(patch, kCell, &fast, kScaleShareBand);
+    testing::ReferenceFhog(patch, kCell, &ref, kScaleShareBand);
+    ComputeFhog(patch, kCell, &full);
+    ASSERT_EQ(fast.data.size(), ref.data.size());
+    float worst = 0.f, apart = 0.f;
+    for (size_t i = 0; i < ref.data.size(); ++i) {
+      worst = std::max(worst, std::abs(fast.data[i] - ref.data[i]));
+      apart = std::max(apart, std::abs(fast.data[i] - full.data[i]));
+    }
+    EXPECT_LT(worst, 1e-5f) << c.width << "x" << c.height << " cells";
+    EXPECT_GT(apart, 1e-2f) << "the two bands should differ";
+  }
+  cv::Mat patch(34 * kCell, 34 * kCell, CV_32FC1);
+  rng.fill(patch, cv::RNG::UNIFORM, 0.0, 255.0);
+  cv::GaussianBlur(patch, patch, {0, 0}, 1.5);
+  cv::Mat noise(patch.size(), CV_32FC1);
+  rng.fill(noise, cv::RNG::UNIFORM, -1e-3, 1e-3);
+  FeatureMap a, b;
+  ComputeFhog(patch, kCell, &a, kScaleShareBand);
+  ComputeFhog(patch + noise, kCell, &b, kScaleShareBand);
+  float worst = 0.f;
+  for (size_t i = 0; i < a.data.size(); ++i)
+    worst = std::max(worst, std::abs(a.data[i] - b.data[i]));
+  std::cout << "band " << kScaleShareBand << " deg: largest feature change " << worst << "\n";
+  EXPECT_LT(worst, 4e-3f);
 }
 
 // Computing in bands equals computing the whole patch, bit for bit, for every band count.

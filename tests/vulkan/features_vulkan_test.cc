@@ -277,7 +277,8 @@ class FeaturesVulkanTest : public VulkanTest {
   // fHOG of `patches` on the device (one submission); returns the P x 32 x rows x cols values
   // (unpacked from the channel pairs when packed).
   std::vector<float> FhogOnDevice(const std::vector<cv::Mat>& patches, int rows, int cols, int cell,
-                                  const std::vector<float>* window, bool packed) {
+                                  const std::vector<float>* window, bool packed,
+                                  float share_band_degrees = cpu::kTranslationShareBand) {
     std::vector<float> pixels;
     for (const cv::Mat& p : patches) {
       EXPECT_EQ(p.rows, (rows + 2) * cell);
@@ -302,6 +303,7 @@ class FeaturesVulkanTest : public VulkanTest {
     args.patches_in = &in;
     args.window = window != nullptr ? &window_buffer : nullptr;
     args.packed_pairs = packed;
+    args.share_band_degrees = share_band_degrees;
     args.out = &out;
     args.scratch = &scratch;
     const Status recorded = kernels_->RecordFhog(recorder_.get(), args);
@@ -322,11 +324,12 @@ class FeaturesVulkanTest : public VulkanTest {
 
 // cpu::ComputeFhog of every patch, times the window when given, concatenated like the device.
 std::vector<float> FhogOnCpu(const std::vector<cv::Mat>& patches, int cell,
-                             const std::vector<float>* window) {
+                             const std::vector<float>* window,
+                             float share_band_degrees = cpu::kTranslationShareBand) {
   std::vector<float> all;
   cpu::FeatureMap f;
   for (const cv::Mat& p : patches) {
-    cpu::ComputeFhog(p, cell, &f);
+    cpu::ComputeFhog(p, cell, &f, share_band_degrees);
     const std::size_t plane = static_cast<std::size_t>(f.rows) * f.cols;
     for (std::size_t i = 0; i < f.data.size(); ++i) {
       all.push_back(window != nullptr ? f.data[i] * (*window)[i % plane] : f.data[i]);
@@ -544,6 +547,23 @@ TEST_P(FhogParityTest, RandomPatchesMatchCpu) {
   EXPECT_LE(cmp.max_diff, kFhogTolerance);
   std::cout << "fhog max |gpu - cpu| = " << cmp.max_diff << " over " << got.size()
             << " values\n";
+}
+
+// The scale filter's band (votes shared within 5 deg of a bin boundary) matches the CPU's too.
+TEST_P(FhogParityTest, ScaleShareBandMatchesCpu) {
+  const FhogCase c = GetParam();
+  std::mt19937 rng(2000 + c.rows * 7 + c.cols + c.cell + c.patches);
+  std::vector<cv::Mat> patches;
+  for (int i = 0; i < c.patches; ++i) {
+    patches.push_back(
+        RandomImage((c.rows + 2) * c.cell, (c.cols + 2) * c.cell, c.integer_pixels, &rng));
+  }
+  const std::vector<float> got =
+      FhogOnDevice(patches, c.rows, c.cols, c.cell, nullptr, c.complex, cpu::kScaleShareBand);
+  const std::vector<float> want = FhogOnCpu(patches, c.cell, nullptr, cpu::kScaleShareBand);
+  const Comparison cmp = Compare(got, want, kFhogTolerance);
+  EXPECT_EQ(cmp.nan, 0u);
+  EXPECT_EQ(cmp.over, 0u) << "worst at " << Where(cmp.worst, c.rows, c.cols);
 }
 
 // Smooth images: a plane I = 128 + a x + b y (angles 0, 40, 90, 130 and 17 degrees: on a bin's
