@@ -43,10 +43,11 @@ struct FeatureMap {
 // of the magnitude (0 farther from the boundary), the nearest 1 - w: still continuous, but the
 // features of a gradient near a bin's axis are voc-release5's. The translation filter shares
 // everywhere (band 10: w = 0.5 sin|delta| / sin 10 deg, within 0.001 of linear in the angle);
-// the scale filter within 5 deg of a boundary: with votes shared everywhere its estimate drifted
-// small (boxes 2-8 % below the target's size on four of sixteen simulated flights, 11 % median
-// range error in the demo against 5 %), with none it parted from itself after 8 frames from a
-// start moved by 0.001 px (dtb70_mountainbike6; 42 at 5 deg).
+// the scale filter within 0.5 deg of a boundary: with votes shared everywhere its estimate
+// drifted small (boxes 2-8 % below the target's size on four of sixteen simulated flights; the
+// demo's median range error 11 % against 4.8 %, 15.5 % within 5 deg, 4.7 % within 0.5 deg), with
+// none it parted from itself after 8 frames from a start moved by 0.001 px (dtb70_mountainbike6;
+// 51 within 0.5 deg).
 inline constexpr float kTranslationShareBand = 10.f;
 inline constexpr float kScaleShareBand = 0.5f;
 

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <iostream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -153,11 +152,9 @@ TEST(FhogTest, VotesAreContinuousAcrossABinBoundary) {
   }
 }
 
-// Features continuous in the pixels: a change of at most 1e-3 grey levels per pixel changes no
-// feature by more than 1e-3 (1.4e-4 measured). Snapping each pixel to one orientation, as
-// voc-release5 does, a pixel near a bin boundary moves its whole vote: the same change then
-// moved a feature by 0.05.
-TEST(FhogTest, FeaturesAreContinuousInThePixels) {
+// The largest change of any feature when every pixel of a smooth random patch moves by up to
+// 1e-3 gray levels, with the votes shared within `band` degrees of a bin boundary.
+float LargestChangeUnderNoise(float band) {
   cv::RNG rng(11);
   cv::Mat patch(34 * kCell, 34 * kCell, CV_32FC1);
   rng.fill(patch, cv::RNG::UNIFORM, 0.0, 255.0);
@@ -165,12 +162,21 @@ TEST(FhogTest, FeaturesAreContinuousInThePixels) {
   cv::Mat noise(patch.size(), CV_32FC1);
   rng.fill(noise, cv::RNG::UNIFORM, -1e-3, 1e-3);
   FeatureMap a, b;
-  ComputeFhog(patch, kCell, &a);
-  ComputeFhog(patch + noise, kCell, &b);
+  ComputeFhog(patch, kCell, &a, band);
+  ComputeFhog(patch + noise, kCell, &b, band);
   float worst = 0.f;
-  for (size_t i = 0; i < a.data.size(); ++i)
+  for (size_t i = 0; i < a.data.size(); ++i) {
     worst = std::max(worst, std::abs(a.data[i] - b.data[i]));
-  EXPECT_LT(worst, 1e-3f);
+  }
+  return worst;
+}
+
+// Features continuous in the pixels: a change of at most 1e-3 grey levels per pixel changes no
+// feature by more than 1e-3 (1.4e-4 measured). Snapping each pixel to one orientation, as
+// voc-release5 does, a pixel near a bin boundary moves its whole vote: the same change then
+// moved a feature by 0.05.
+TEST(FhogTest, FeaturesAreContinuousInThePixels) {
+  EXPECT_LT(LargestChangeUnderNoise(kTranslationShareBand), 1e-3f);
 }
 
 // The optimized implementation equals the transcription of voc-release5 on random patches of
@@ -194,9 +200,9 @@ TEST(FhogTest, MatchesReferenceOnRandomPatches) {
   }
 }
 
-// The scale filter's band (votes shared within 5 deg of a bin boundary) against the reference
+// The scale filter's band (votes shared within 0.5 deg of a bin boundary) against the reference
 // computing the same weight from the gradient's angle; it differs from full sharing, and it is
-// still continuous in the pixels (steeper: 4x the full band's largest change measured here).
+// still continuous in the pixels.
 TEST(FhogTest, NarrowShareBandMatchesReference) {
   cv::RNG rng(13);
   for (const cv::Size& c : {cv::Size(1, 1), cv::Size(7, 4), cv::Size(40, 30)}) {
@@ -216,19 +222,8 @@ TEST(FhogTest, NarrowShareBandMatchesReference) {
     EXPECT_LT(worst, 1e-5f) << c.width << "x" << c.height << " cells";
     EXPECT_GT(apart, 1e-2f) << "the two bands should differ";
   }
-  cv::Mat patch(34 * kCell, 34 * kCell, CV_32FC1);
-  rng.fill(patch, cv::RNG::UNIFORM, 0.0, 255.0);
-  cv::GaussianBlur(patch, patch, {0, 0}, 1.5);
-  cv::Mat noise(patch.size(), CV_32FC1);
-  rng.fill(noise, cv::RNG::UNIFORM, -1e-3, 1e-3);
-  FeatureMap a, b;
-  ComputeFhog(patch, kCell, &a, kScaleShareBand);
-  ComputeFhog(patch + noise, kCell, &b, kScaleShareBand);
-  float worst = 0.f;
-  for (size_t i = 0; i < a.data.size(); ++i)
-    worst = std::max(worst, std::abs(a.data[i] - b.data[i]));
-  std::cout << "band " << kScaleShareBand << " deg: largest feature change " << worst << "\n";
-  EXPECT_LT(worst, 4e-3f);
+  // Still continuous, but steeper: 1.4e-3 measured, 10x the full band's.
+  EXPECT_LT(LargestChangeUnderNoise(kScaleShareBand), 4e-3f);
 }
 
 // Computing in bands equals computing the whole patch, bit for bit, for every band count.

@@ -549,7 +549,7 @@ TEST_P(FhogParityTest, RandomPatchesMatchCpu) {
             << " values\n";
 }
 
-// The scale filter's band (votes shared within 5 deg of a bin boundary) matches the CPU's too.
+// The scale filter's band (votes shared within 0.5 deg of a bin boundary) matches the CPU's too.
 TEST_P(FhogParityTest, ScaleShareBandMatchesCpu) {
   const FhogCase c = GetParam();
   std::mt19937 rng(2000 + c.rows * 7 + c.cols + c.cell + c.patches);
