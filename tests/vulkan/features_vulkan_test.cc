@@ -968,6 +968,11 @@ TEST_F(FeaturesVulkanTest, RejectsBadFhogArguments) {
   bad = a;
   bad.scratch = nullptr;
   expect_invalid(bad, "no scratch buffer");
+  for (const float band : {0.f, -1.f, 10.5f, std::nanf("")}) {
+    bad = a;
+    bad.share_band_degrees = band;
+    expect_invalid(bad, "share_band_degrees");
+  }
   bad = a;
   bad.patches_in = nullptr;
   expect_invalid(bad, "no patch buffer");
