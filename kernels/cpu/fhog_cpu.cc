@@ -73,6 +73,7 @@ void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out, float s
   thread_local std::vector<std::int32_t> best_u, best_v;
   for (auto* v : {&gx, &gy, &mag, &best, &mag1, &mag2}) v->resize(patch.cols);
   for (auto* v : {&best_o, &negative, &bin1, &bin2, &best_u, &best_v}) v->resize(patch.cols);
+  const VoteShare share = VoteShareFor(share_band_degrees);  // once, not per row
   for (int y = 1; y < patch.rows - 1; ++y) {
     const float* prev = patch.row(y - 1);
     const float* row = patch.row(y);
@@ -143,7 +144,6 @@ void ComputeFhog(const PlaneView& patch, int cell_size, FeatureMap* out, float s
       float* __restrict pm2 = mag2.data();
       int* __restrict pb1 = bin1.data();
       int* __restrict pb2 = bin2.data();
-      const VoteShare share = VoteShareFor(share_band_degrees);
 #pragma GCC ivdep
       for (int x = 1; x < end; ++x) {
         float u, v;

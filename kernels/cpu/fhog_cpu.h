@@ -35,7 +35,8 @@ struct FeatureMap {
 // change of 1e-6 in a pixel can move its whole magnitude to another bin, and a tracker built on
 // the features amplifies that: two runs from starting boxes 1e-5 px apart were 0.5 px apart
 // three frames later (otb_jogging1), and the CPU and Vulkan backends, whose FFTs round
-// differently, tracked apart. With the interpolation they stay within 1e-4 px.
+// differently, tracked apart. With the votes shared in every feature they stayed within 1e-4 px
+// over 40 frames (the scale filter now shares less, below).
 //
 // How near a bin boundary the vote is shared: within `band_degrees` (in (0, 10]) of the boundary
 // between the nearest and the next nearest orientation, the next one gets

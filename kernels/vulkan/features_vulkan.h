@@ -84,7 +84,8 @@ struct FhogArgs {
   // per-cell histograms and norms).
   const Buffer* scratch = nullptr;
   // How near a bin boundary a pixel's orientation vote is shared, degrees in (0, 10]
-  // (cpu::VoteShare: 10 for the translation filter, 5 for the scale filter's samples).
+  // (cpu::VoteShare: kTranslationShareBand, 10, for the translation filter; kScaleShareBand,
+  // 0.5, for the scale filter's samples).
   float share_band_degrees = 10.f;
 };
 
