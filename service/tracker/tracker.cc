@@ -442,12 +442,16 @@ class DsstTracker final : public Tracker {
         (!options_.drift_needs_scr || longterm::ScrOutsideBand(result->scr, options_.scr_band));
     const bool weak_too_long =
         options_.uncertain_lost_frames > 0 && weak_streak_ > options_.uncertain_lost_frames;
-    // A re-found target on probation fails it with a weak peak; one found by its motion, when
-    // it stops being seen moving where the box is (its new filter is still learning its look).
+    // A re-found target on probation fails it with a weak peak: PSR below weak_psr x the share
+    // of its box inside the frame (a target coming back over the frame's edge responds with the
+    // part of it in view: a leader re-found half in view reached PSR 7.65 on its probation
+    // frame). One found by its motion fails when it stops being seen moving where the box is
+    // (its new filter is still learning its look).
     const bool failed_probation =
         probation_ > 0 &&
-        (acquired_from_.has_value() ? !AcquiredTrackMovesOn(kernels::MatOf(f.image))
-                                    : d.psr < options_.weak_psr);
+        (acquired_from_.has_value()
+             ? !AcquiredTrackMovesOn(kernels::MatOf(f.image))
+             : d.psr < options_.weak_psr * InViewShare(BoxAt(center_), f.image.size()));
     if (options_.long_term && (joint_drift || weak_too_long || failed_probation)) {
       // Drift: this frame's box is not the target's; undo the step and handle it as a loss.
       center_ = old_center;
@@ -1091,6 +1095,14 @@ class DsstTracker final : public Tracker {
     result->model_updated = true;
     result->box = last_box_;
     return absl::OkStatus();
+  }
+
+  // The share of `box`'s area inside a frame of `frame`'s size (1 for an empty box).
+  static float InViewShare(const cv::Rect2f& box, const cv::Size& frame) {
+    if (!(box.area() > 0.f)) return 1.f;
+    const cv::Rect2f view(0.f, 0.f, static_cast<float>(frame.width),
+                          static_cast<float>(frame.height));
+    return (box & view).area() / box.area();
   }
 
   // A moving track's box less its own motion: the blob spans where it was and where it is.

@@ -128,8 +128,10 @@ struct TrackerOptions {
   float redetect_confirm_psr = 8.5f;
   float redetect_confirm_apce_ratio = 0.15f;
   // After a re-detection the target is on probation for redetect_probation frames: reported
-  // `redetecting` (no measurement, nothing learned); a frame with PSR < weak_psr on probation is a
-  // loss again. Tracking resumes (with a measurement) after the probation.
+  // `redetecting` (no measurement, nothing learned); a frame on probation with PSR < weak_psr x
+  // the share of the box inside the frame (less for a target coming back over the frame's edge,
+  // partly out of view) is a loss again. Tracking resumes (with a measurement) after the
+  // probation.
   int redetect_probation = 1;
   // Candidates are ranked by PSR x exp(-0.5 (d / (redetect_distance_sigma x D))^2), d their
   // distance from the local search center, D the search window's diagonal (a look-alike far

@@ -3,15 +3,20 @@
 // the mean IoU (and the rendering rate) and asserts a loose floor, so that a look the tracker
 // cannot hold is noticed. On a flight with an occluder: no measurement while the leader is hidden
 // (after a short grace at the start of the occlusion, while it is still partly seen) and the
-// leader re-acquired within a bounded number of frames once it is visible again.
+// leader re-acquired within a bounded number of frames once it is visible again; the same for a
+// fast leader that leaves the view and comes back over the frame's edge.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
 
 #include "service/sequence/metrics.h"
 #include "service/sim/simulator.h"
+#include "service/sim/writer.h"
 #include "service/tracker/tracker.h"
 
 namespace wingman::sim {
@@ -25,13 +30,28 @@ struct FlightRun {
   int longest_gap = 0;     // most consecutive visible frames without a measurement of IoU > 0.3
 };
 
+// Where the tracked frames come from.
+enum class Frames {
+  kRendered,  // rendered in memory (lossless)
+  kWritten,   // as wingman-sim writes them (day: JPEG) and a user plays them back
+};
+
 // Tracks a flight. A hidden frame counts towards hidden_measured when it lies more than
 // `grace` frames into its run of hidden frames.
-FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 3) {
+FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 3,
+                      Frames frames = Frames::kRendered) {
   FlightRun run;
   absl::StatusOr<std::unique_ptr<FlightSimulator>> sim = FlightSimulator::Create(options);
   EXPECT_TRUE(sim.ok()) << sim.status();
   if (!sim.ok()) return run;
+  std::string dir;
+  if (frames == Frames::kWritten) {
+    dir = ::testing::TempDir() + "/sim_tracking_" + std::to_string(options.seed);
+    std::filesystem::remove_all(dir);
+    const absl::Status written = WriteFlight(**sim, dir);
+    EXPECT_TRUE(written.ok()) << written;
+    if (!written.ok()) return run;
+  }
   TrackerOptions to;
   absl::StatusOr<std::unique_ptr<Tracker>> tracker = Tracker::Create(to);
   EXPECT_TRUE(tracker.ok()) << tracker.status();
@@ -41,7 +61,15 @@ FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 
   bool started = false;
   for (int i = 0; i < (*sim)->size(); ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    absl::StatusOr<SimFrame> frame = (*sim)->Render(i);
+    absl::StatusOr<SimFrame> frame = SimFrame{cv::Mat(), (*sim)->truth(i)};
+    if (frames == Frames::kRendered) {
+      frame = (*sim)->Render(i);
+    } else {
+      frame->image =
+          cv::imread(dir + "/img/" + FrameFileName(i, options.look), cv::IMREAD_UNCHANGED);
+      EXPECT_FALSE(frame->image.empty()) << "frame " << i << " of " << dir;
+      if (frame->image.empty()) return run;
+    }
     render_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_TRUE(frame.ok()) << frame.status();
     if (!frame.ok()) return run;
@@ -72,6 +100,7 @@ FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 
     run.longest_gap = std::max(run.longest_gap, gap);
   }
   run.mean_iou = n > 0 ? sum / n : 0;
+  if (!dir.empty()) std::filesystem::remove_all(dir);
   std::printf(
       "[%s] frames=%d scored=%d unmeasured=%d mean_iou=%.3f hidden=%d hidden_measured=%d "
       "longest_gap=%d render_fps=%.1f\n",
@@ -109,6 +138,27 @@ TEST(SimTrackingTest, NoBoxWhileBehindAPillarAndReacquired) {
   EXPECT_EQ(run.hidden_measured, 0);
   EXPECT_LE(run.longest_gap, 5);
   EXPECT_GT(run.mean_iou, 0.7);
+}
+
+// A zigzag flight with a 6 m/s leader (bench/sim_sweep.sh's fast25, played from its files)
+// that swings out of the view over the left edge (frames 57-127) and back over it, nearer than
+// when it left (1.2x its width). It is re-found half in view, and its PSR on the probation frame
+// is below weak_psr (7.65 against 8), which the share of its box inside the frame allows for
+// (tracker.h, redetect_probation). It must be measured again within a few frames of re-entering
+// (before the rule: not for the next 120 frames, from any of six starts), and nothing is
+// measured while it is out of view, after the frames it takes to leave (its box follows the part
+// still in view for a few frames after the truth counts it as gone, as on the long-term tests'
+// exits).
+TEST(SimTrackingTest, FastLeaderReacquiredAsItComesBackOverTheEdge) {
+  SimOptions o;
+  o.seed = 25;
+  o.speed_mps = 6;
+  o.path = FlightPath::kZigzag;
+  const FlightRun run = TrackFlight(o, "day zigzag, 6 m/s leader", /*grace=*/8, Frames::kWritten);
+  ASSERT_GT(run.hidden, 50) << "the leader never leaves the view: the test checks nothing";
+  EXPECT_EQ(run.hidden_measured, 0);
+  EXPECT_LE(run.longest_gap, 10);
+  EXPECT_GT(run.mean_iou, 0.75);
 }
 
 }  // namespace
