@@ -6,6 +6,7 @@
 // leader re-acquired within a bounded number of frames once it is visible again; the same for a
 // fast leader that leaves the view and comes back over the frame's edge.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -46,7 +47,8 @@ FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 
   if (!sim.ok()) return run;
   std::string dir;
   if (frames == Frames::kWritten) {
-    dir = ::testing::TempDir() + "/sim_tracking_" + std::to_string(options.seed);
+    dir = ::testing::TempDir() + "/sim_tracking_" + std::to_string(options.seed) + "_" +
+          std::to_string(::getpid());
     std::filesystem::remove_all(dir);
     const absl::Status written = WriteFlight(**sim, dir);
     EXPECT_TRUE(written.ok()) << written;
@@ -56,7 +58,7 @@ FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 
   absl::StatusOr<std::unique_ptr<Tracker>> tracker = Tracker::Create(to);
   EXPECT_TRUE(tracker.ok()) << tracker.status();
   if (!tracker.ok()) return run;
-  double sum = 0, render_s = 0;
+  double sum = 0, source_s = 0;  // source_s: rendering or reading the frames
   int n = 0, lost = 0, hidden_run = 0, gap = 0;
   bool started = false;
   for (int i = 0; i < (*sim)->size(); ++i) {
@@ -70,7 +72,7 @@ FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 
       EXPECT_FALSE(frame->image.empty()) << "frame " << i << " of " << dir;
       if (frame->image.empty()) return run;
     }
-    render_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    source_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_TRUE(frame.ok()) << frame.status();
     if (!frame.ok()) return run;
     const sequence::GroundTruthBox& truth = frame->truth.box;
@@ -103,9 +105,10 @@ FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 
   if (!dir.empty()) std::filesystem::remove_all(dir);
   std::printf(
       "[%s] frames=%d scored=%d unmeasured=%d mean_iou=%.3f hidden=%d hidden_measured=%d "
-      "longest_gap=%d render_fps=%.1f\n",
+      "longest_gap=%d %s_fps=%.1f\n",
       label, (*sim)->size(), n, lost, run.mean_iou, run.hidden, run.hidden_measured,
-      run.longest_gap, (*sim)->size() / std::max(1e-9, render_s));
+      run.longest_gap, frames == Frames::kRendered ? "render" : "read",
+      (*sim)->size() / std::max(1e-9, source_s));
   return run;
 }
 
