@@ -446,12 +446,18 @@ class DsstTracker final : public Tracker {
     // of its box inside the frame (a target coming back over the frame's edge responds with the
     // part of it in view: a leader re-found half in view reached PSR 7.65 on its probation
     // frame). One found by its motion fails when it stops being seen moving where the box is
-    // (its new filter is still learning its look).
-    const bool failed_probation =
+    // (its new filter is still learning its look) unless the look the target had before the
+    // loss confirms the box (OldLookConfirms).
+    bool failed_probation =
         probation_ > 0 &&
         (acquired_from_.has_value()
              ? !AcquiredTrackMovesOn(kernels::MatOf(f.image))
              : d.psr < options_.weak_psr * InViewShare(BoxAt(center_), f.image.size()));
+    if (failed_probation && acquired_from_.has_value()) {
+      absl::StatusOr<bool> confirmed = OldLookConfirms(f);
+      if (!confirmed.ok()) return confirmed.status();
+      failed_probation = !*confirmed;
+    }
     if (options_.long_term && (joint_drift || weak_too_long || failed_probation)) {
       // Drift: this frame's box is not the target's; undo the step and handle it as a loss.
       center_ = old_center;
@@ -1033,6 +1039,22 @@ class DsstTracker final : public Tracker {
       }
     }
     return false;
+  }
+
+  // On the probation of a motion acquisition whose moving track ended or left the box: whether
+  // H_t as it was before the loss (kept through the probation) confirms the box at this frame,
+  // with PSR > redetect_confirm_psr. A leader that flies away from the follower while the camera
+  // turns with it hardly moves against the background, so its track ends, but it is still the
+  // target the old look knew (PSR 9-10.5 there, 8.5 needed); a background patch that a track
+  // left the acquisition on is not.
+  absl::StatusOr<bool> OldLookConfirms(const Frame& f) {
+    const kernels::TranslationDetectRequest request{acquired_from_->translation,
+                                                    TranslationWindow(), false};
+    std::vector<kernels::TranslationDetectResult> result;
+    if (auto s = backend_->DetectTranslation(f, {&request, 1}, &result); !s.ok()) {
+      return kernels::ToAbsl(s);
+    }
+    return result.front().psr > options_.redetect_confirm_psr;
   }
 
   // Ends the loss at a moving track: H_t and the scale filter learn the object's look anew (the

@@ -210,7 +210,9 @@ struct TrackerOptions {
   // motion_acquire_resize_ratio either way. H_t and the scale filter learn there in new models at
   // motion_acquire_learning_rate (1: anew; below, blended into a copy of the old look); the old
   // ones are kept through motion_acquire_probation frames on which the target is followed and H_t
-  // learns but nothing is reported, and the track must still be seen moving at the box. A failed
+  // learns but nothing is reported, and the track must still be seen moving at the box, or else
+  // the old H_t must confirm the box (PSR > redetect_confirm_psr: a target that moves with the
+  // background, flying away from the follower while the camera turns, ends its track). A failed
   // probation restores the old look and the loss (H_rd and the templates never learn the new
   // look on probation).
   bool motion_acquire = true;

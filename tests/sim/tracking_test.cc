@@ -164,5 +164,24 @@ TEST(SimTrackingTest, FastLeaderReacquiredAsItComesBackOverTheEdge) {
   EXPECT_GT(run.mean_iou, 0.75);
 }
 
+// The same flight rendered in memory (lossless, as a camera gives it) loses the leader another
+// way: it is re-acquired by its motion as it comes back, and 5 frames into the probation it flies
+// away from the follower while the camera turns with it, so that it hardly moves against the
+// background (1-15 moving pixels in the analysis image) and its moving track ends. The look it
+// had before the loss still confirms it (PSR 9-10.5, 8.5 needed), so the acquisition stands
+// (tracker.h, motion_acquire); before that rule it was dropped and the leader was not measured
+// for the next 124 frames.
+TEST(SimTrackingTest, FastLeaderHeldWhileItMovesWithTheBackground) {
+  SimOptions o;
+  o.seed = 25;
+  o.speed_mps = 6;
+  o.path = FlightPath::kZigzag;
+  const FlightRun run = TrackFlight(o, "day zigzag, 6 m/s leader, in memory", /*grace=*/8);
+  ASSERT_GT(run.hidden, 50) << "the leader never leaves the view: the test checks nothing";
+  EXPECT_EQ(run.hidden_measured, 0);
+  EXPECT_LE(run.longest_gap, 20);
+  EXPECT_GT(run.mean_iou, 0.65);
+}
+
 }  // namespace
 }  // namespace wingman::sim
