@@ -143,44 +143,43 @@ TEST(SimTrackingTest, NoBoxWhileBehindAPillarAndReacquired) {
   EXPECT_GT(run.mean_iou, 0.7);
 }
 
-// A zigzag flight with a 6 m/s leader (bench/sim_sweep.sh's fast25, played from its files)
-// that swings out of the view over the left edge (frames 57-127) and back over it, nearer than
-// when it left (1.2x its width). It is re-found half in view, and its PSR on the probation frame
-// is below weak_psr (7.65 against 8), which the share of its box inside the frame allows for
-// (tracker.h, redetect_probation). It must be measured again within a few frames of re-entering
-// (before the rule: not for the next 120 frames, from any of six starts), and nothing is
-// measured while it is out of view, after the frames it takes to leave (its box follows the part
-// still in view for a few frames after the truth counts it as gone, as on the long-term tests'
-// exits).
-TEST(SimTrackingTest, FastLeaderReacquiredAsItComesBackOverTheEdge) {
+// bench/sim_sweep.sh's fast25: a zigzag flight with a 6 m/s leader that swings out of the view
+// over the left edge (frames 57-127) and back over it, nearer than when it left (1.2x its
+// width). Tracked from `frames`, it must be measured again within `max_gap` visible frames of
+// re-entering, with mean IoU above `min_iou`, and nothing may be measured while it is out of
+// view after the frames it takes to leave (its box follows the part still in view for a few
+// frames after the truth counts it as gone, as on the long-term tests' exits).
+void CheckFastLeaderFlight(Frames frames, const char* label, int max_gap, double min_iou) {
   SimOptions o;
   o.seed = 25;
   o.speed_mps = 6;
   o.path = FlightPath::kZigzag;
-  const FlightRun run = TrackFlight(o, "day zigzag, 6 m/s leader", /*grace=*/8, Frames::kWritten);
+  const FlightRun run = TrackFlight(o, label, /*grace=*/8, frames);
   ASSERT_GT(run.hidden, 50) << "the leader never leaves the view: the test checks nothing";
   EXPECT_EQ(run.hidden_measured, 0);
-  EXPECT_LE(run.longest_gap, 10);
-  EXPECT_GT(run.mean_iou, 0.75);
+  EXPECT_LE(run.longest_gap, max_gap);
+  EXPECT_GT(run.mean_iou, min_iou);
 }
 
-// The same flight rendered in memory (lossless, as a camera gives it) loses the leader another
-// way: it is re-acquired by its motion as it comes back, and 5 frames into the probation it flies
-// away from the follower while the camera turns with it, so that it hardly moves against the
-// background (1-15 moving pixels in the analysis image) and its moving track ends. The look it
-// had before the loss still confirms it (PSR 9-10.5, 8.5 needed), so the acquisition stands
-// (tracker.h, motion_acquire); before that rule it was dropped and the leader was not measured
-// for the next 124 frames.
+// Played from its files (day: JPEG), the leader is re-found half in view, and its PSR on the
+// probation frame is below weak_psr (7.65 against 8), which the share of its box inside the frame
+// allows for (tracker.h, redetect_probation). Before that rule it was not measured for the next
+// 120 frames, from any of six starts; now the longest gap is 2 frames.
+TEST(SimTrackingTest, FastLeaderReacquiredAsItComesBackOverTheEdge) {
+  CheckFastLeaderFlight(Frames::kWritten, "day zigzag, 6 m/s leader", /*max_gap=*/10,
+                        /*min_iou=*/0.75);
+}
+
+// Rendered in memory (lossless, as a camera gives it) the leader is re-acquired by its motion as
+// it comes back, and 5 frames into the probation it flies away from the follower while the camera
+// turns with it, so that it hardly moves against the background (1-15 moving pixels in the
+// analysis image) and its moving track ends. The look it had before the loss still confirms it
+// (PSR 9-10.5, 8.5 needed), so the acquisition stands (tracker.h, motion_acquire). Before that
+// rule it was dropped and the leader was not measured for the next 124 frames; now the longest
+// gap is 13.
 TEST(SimTrackingTest, FastLeaderHeldWhileItMovesWithTheBackground) {
-  SimOptions o;
-  o.seed = 25;
-  o.speed_mps = 6;
-  o.path = FlightPath::kZigzag;
-  const FlightRun run = TrackFlight(o, "day zigzag, 6 m/s leader, in memory", /*grace=*/8);
-  ASSERT_GT(run.hidden, 50) << "the leader never leaves the view: the test checks nothing";
-  EXPECT_EQ(run.hidden_measured, 0);
-  EXPECT_LE(run.longest_gap, 20);
-  EXPECT_GT(run.mean_iou, 0.65);
+  CheckFastLeaderFlight(Frames::kRendered, "day zigzag, 6 m/s leader, in memory",
+                        /*max_gap=*/20, /*min_iou=*/0.65);
 }
 
 }  // namespace
