@@ -58,20 +58,19 @@ FlightRun TrackFlight(const SimOptions& options, const char* label, int grace = 
   absl::StatusOr<std::unique_ptr<Tracker>> tracker = Tracker::Create(to);
   EXPECT_TRUE(tracker.ok()) << tracker.status();
   if (!tracker.ok()) return run;
+  // Frame i as written, with its truth.
+  auto read = [&](int i) -> absl::StatusOr<SimFrame> {
+    const std::string path = dir + "/img/" + FrameFileName(i, options.look);
+    SimFrame frame{cv::imread(path, cv::IMREAD_UNCHANGED), (*sim)->truth(i)};
+    if (frame.image.empty()) return absl::NotFoundError("cannot read " + path);
+    return frame;
+  };
   double sum = 0, source_s = 0;  // source_s: rendering or reading the frames
   int n = 0, lost = 0, hidden_run = 0, gap = 0;
   bool started = false;
   for (int i = 0; i < (*sim)->size(); ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    absl::StatusOr<SimFrame> frame = SimFrame{cv::Mat(), (*sim)->truth(i)};
-    if (frames == Frames::kRendered) {
-      frame = (*sim)->Render(i);
-    } else {
-      frame->image =
-          cv::imread(dir + "/img/" + FrameFileName(i, options.look), cv::IMREAD_UNCHANGED);
-      EXPECT_FALSE(frame->image.empty()) << "frame " << i << " of " << dir;
-      if (frame->image.empty()) return run;
-    }
+    absl::StatusOr<SimFrame> frame = frames == Frames::kRendered ? (*sim)->Render(i) : read(i);
     source_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_TRUE(frame.ok()) << frame.status();
     if (!frame.ok()) return run;
